@@ -1,0 +1,5 @@
+"""Doctest configuration: headless matplotlib."""
+
+import matplotlib
+
+matplotlib.use("Agg")

@@ -1,0 +1,45 @@
+"""Named numerical tolerances of ctrl_pwa.
+
+Every tolerance used by the library is defined here, with what it is
+relative to.  Functions take them as keyword defaults so that a user can
+override any of them per call.  Relative tolerances are scaled by the size
+of the data they compare (matrix norms, right-hand sides, state norms).
+"""
+
+__all__ = [
+    "CONTAINS_RTOL", "INTERIOR_RTOL", "MATCHING_RTOL", "INJECTIVE_RTOL",
+    "HURWITZ_MARGIN", "LMI_MARGIN", "LMI_VERIFY_RTOL", "EVENT_TOL",
+    "DEFAULT_RTOL", "DEFAULT_ATOL",
+]
+
+#: Membership x in {E x >= f}: a row may be violated by at most
+#: ``CONTAINS_RTOL * max(1, |f_k|, ||E_k|| ||x||)``.
+CONTAINS_RTOL = 1e-9
+
+#: A polyhedron has a non-empty interior when its Chebyshev radius exceeds
+#: ``INTERIOR_RTOL * max(1, ||chebyshev centre||)``.
+INTERIOR_RTOL = 1e-7
+
+#: The matching equations are solved when the relative residual
+#: ``||res|| / max(1, ||data||)`` is below this value.
+MATCHING_RTOL = 1e-8
+
+#: P is injective when sigma_min(P) > INJECTIVE_RTOL * sigma_max(P).
+INJECTIVE_RTOL = 1e-9
+
+#: A matrix is Hurwitz when max Re(eig) < -HURWITZ_MARGIN * max(1, ||A||).
+HURWITZ_MARGIN = 1e-9
+
+#: Margin imposed on strict LMIs in the solver, relative to the problem scale.
+LMI_MARGIN = 1e-7
+
+#: Re-verification of a returned certificate: an LMI X >= 0 passes when
+#: lambda_min(X) >= -LMI_VERIFY_RTOL * max(1, ||X||).
+LMI_VERIFY_RTOL = 1e-9
+
+#: Switching instants are located to within this many seconds.
+EVENT_TOL = 1e-9
+
+#: Default integrator tolerances (users compare trajectories and bounds).
+DEFAULT_RTOL = 1e-8
+DEFAULT_ATOL = 1e-10
