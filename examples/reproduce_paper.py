@@ -1,0 +1,134 @@
+"""Reproduce the two simulation cases of the paper (Section IV).
+
+Usage::
+
+    python examples/reproduce_paper.py --out figures
+
+For each case it builds the system with the paper's parameters, certifies
+the simulation function (LMIs through picos, re-verified in numpy),
+simulates the hierarchical closed loop under the paper's disturbance and
+writes three figures:
+
+* ``caseN_outputs.png``: the partition with both outputs, start and target
+  discs (paper Figs. 2 and 5);
+* ``caseN_simulation_function.png``: ||e|| and the simulation function with
+  the paper's kappa (Figs. 3 and 6);
+* ``caseN_bound.png``: the paper's bound and ours on the same axes
+  (Figs. 4 and 7).
+
+It ends with a table of lambda, the bounds, max ||e|| and their ratios.
+"""
+
+import argparse
+import os
+import time
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+import ctrl_pwa as cp  # noqa: E402
+
+
+def run_case(case, out, lam=None):
+    """Certify, simulate and plot one paper case; return a summary row."""
+    t0 = time.perf_counter()
+    asim = cp.ApproximateSimulation(case.concrete, case.abstraction,
+                                    K=case.K, L=case.L)
+    t_setup = time.perf_counter() - t0
+    ubar_sup = float(np.max(np.linalg.norm(case.ubar[1], axis=1)))
+    x2_sup = max(ubar_sup, float(np.linalg.norm(case.x2_0)))
+    t0 = time.perf_counter()
+    cert = asim.certify(lam=lam, ubar_sup=ubar_sup, x2_sup=x2_sup)
+    t_cert = time.perf_counter() - t0
+    report = cert.verify()
+    t0 = time.perf_counter()
+    resp = asim.simulate(case.T, case.x1_0, case.x2_0, case.ubar,
+                         disturbance=case.disturbance)
+    t_sim = time.perf_counter() - t0
+
+    name = case.name
+    fig, ax = plt.subplots(figsize=(7, 5))
+    cp.plot_outputs(resp, ax=ax, bounds=case.bounds, start=case.start,
+                    target=case.target)
+    ax.set_title(f"{name}: outputs of the concrete system and abstraction")
+    fig.tight_layout()
+    fig.savefig(os.path.join(out, f"{name}_outputs.png"), dpi=120)
+    plt.close(fig)
+
+    fig, ax = plt.subplots(figsize=(7, 4))
+    cp.plot_simulation_function(resp, kappa=case.kappa, ax=ax)
+    ax.set_title(f"{name}: output error and simulation function "
+                 f"(kappa = {case.kappa:g})")
+    fig.tight_layout()
+    fig.savefig(os.path.join(out, f"{name}_simulation_function.png"),
+                dpi=120)
+    plt.close(fig)
+
+    fig, ax = plt.subplots(figsize=(7, 4))
+    cp.plot_bounds(resp, kappa=case.kappa, ax=ax)
+    ax.set_title(f"{name}: error bounds, paper's and ours")
+    fig.tight_layout()
+    fig.savefig(os.path.join(out, f"{name}_bound.png"), dpi=120)
+    plt.close(fig)
+
+    emax = float(np.max(resp.error_norm))
+    bounds = {kind: float(np.max(resp.bound(kind, kappa=case.kappa)))
+              for kind in ("trajectory", "corrected", "paper")}
+    holds = {kind: bool(np.all(resp.error_norm
+                               <= resp.bound(kind, kappa=case.kappa)))
+             for kind in bounds}
+    nsw = sum(1 for s in resp.switches if s.kind == "crossing")
+    return dict(case=name, lam=cert.lam, emax=emax, bounds=bounds,
+                holds=holds, t_setup=t_setup, t_cert=t_cert, t_sim=t_sim,
+                verified=report.ok, switches=nsw,
+                sliding=len(resp.sliding_intervals), status=resp.status,
+                pairs=asim.pairs)
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", default="figures",
+                        help="directory for the PNG figures")
+    parser.add_argument("--lam", type=float, default=None,
+                        help="fix lambda instead of searching it")
+    parser.add_argument("--case", choices=("1", "2", "both"), default="both")
+    args = parser.parse_args(argv)
+    os.makedirs(args.out, exist_ok=True)
+    cases = {"1": [cp.cases.case1], "2": [cp.cases.case2],
+             "both": [cp.cases.case1, cp.cases.case2]}[args.case]
+    rows = []
+    for make in cases:
+        case = make()
+        row = run_case(case, args.out, lam=args.lam)
+        rows.append(row)
+        print(f"{case.name}: pairs {row['pairs']}, {row['switches']} "
+              f"crossings, {row['sliding']} sliding intervals, status "
+              f"{row['status']}, certificate verified: {row['verified']}")
+
+    head = (f"{'case':6} {'lambda':>7} {'max|e|':>9} {'trajectory':>11} "
+            f"{'corrected':>10} {'paper':>9} {'traj/e':>7} {'corr/e':>7} "
+            f"{'paper/e':>8} {'certify s':>9} {'sim s':>6}")
+    print()
+    print(head)
+    print("-" * len(head))
+    for r in rows:
+        b, e = r["bounds"], r["emax"]
+        print(f"{r['case']:6} {r['lam']:7.3f} {e:9.4f} {b['trajectory']:11.4f} "
+              f"{b['corrected']:10.4f} {b['paper']:9.3f} "
+              f"{b['trajectory'] / e:7.2f} {b['corrected'] / e:7.2f} "
+              f"{b['paper'] / e:8.1f} {r['t_cert']:9.2f} {r['t_sim']:6.2f}")
+    print()
+    for r in rows:
+        ok = all(r["holds"].values())
+        print(f"{r['case']}: ||e(t)|| <= bound(t) at every sample for every "
+              f"kind: {ok} {r['holds']}")
+    print(f"figures written to {os.path.abspath(args.out)}")
+    if not all(all(r["holds"].values()) and r["verified"] for r in rows):
+        raise SystemExit("a bound failed or a certificate did not verify")
+
+
+if __name__ == "__main__":
+    main()
