@@ -1,3 +1,376 @@
-"""Placeholder: filled in by its issue."""
+"""The interface u_v that makes the concrete system track the abstraction.
 
-__all__ = []
+Paper eqs. (In) and (In_ij): for the pair (i, j) of the active concrete
+mode i and abstraction mode j,
+
+    u_v = R_ij u~_2 + (Q_ij + R_ij L_j) x_2 + K_i x~,     x~ = x_1 - P x_2,
+
+with the abstraction input transformation u_2 = L_j x_2 + u~_2 (paper eq.
+(abstraction_ioft)).  K_i must make A_i + B_i K_i Hurwitz, L_j must make
+F_j + G_j L_j Hurwitz; R_ij is free.
+
+Design decision D1: the paper's R = B^T (B B^T)^-1 P G needs B B^T to be
+invertible, which fails whenever B has fewer columns than rows (p < n, the
+usual case: in both paper cases B B^T is singular).  We use the
+least-squares choice R_ij = pinv(B_i) P G_j (Moore-Penrose), which
+minimises ||B_i R_ij - P G_j||.  In both paper cases it gives R = 0, so
+B_i R_ij - P G_j = -P G_j is not zero.
+"""
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import control as ct
+
+from .errors import DimensionError, GainError, ModelError
+from .matching import MatchingSolution, _modes
+from .tolerances import HURWITZ_MARGIN
+
+__all__ = ["Interface", "design_interface", "is_hurwitz"]
+
+
+def is_hurwitz(A, margin=HURWITZ_MARGIN):
+    """Whether every eigenvalue of ``A`` has real part below
+    ``-margin * max(1, ||A||_2)`` (`~ctrl_pwa.tolerances.HURWITZ_MARGIN`).
+
+    This is the stability requirement on A_i + B_i K_i and F_j + G_j L_j
+    stated with paper eqs. (In) and (abstraction_ioft).
+
+    Examples
+    --------
+    >>> from ctrl_pwa import is_hurwitz
+    >>> is_hurwitz([[-1, 0], [0, -2]]), is_hurwitz([[0, 1], [0, 0]])
+    (True, False)
+    """
+    A = np.atleast_2d(np.array(A, dtype=float))
+    if A.size == 0:
+        return True
+    ev = np.linalg.eigvals(A)
+    return bool(ev.real.max() < -margin * max(1.0, np.linalg.norm(A, 2)))
+
+
+def _worst_eig(A):
+    ev = np.linalg.eigvals(A)
+    return ev[np.argmax(ev.real)]
+
+
+def _fmt_eig(z):
+    if abs(z.imag) < 1e-14 * max(1.0, abs(z)):
+        return f"{z.real:.6g}"
+    return f"{z.real:.6g}{z.imag:+.6g}j"
+
+
+def _as_matrix(value, shape, what):
+    M = np.array(value, dtype=float)
+    if M.ndim < 2 and M.size == shape[0] * shape[1]:
+        M = M.reshape(shape)
+    if M.shape != shape:
+        raise DimensionError(
+            f"{what} has shape {M.shape}, expected {shape}.")
+    if not np.all(np.isfinite(M)):
+        raise ModelError(f"{what} contains NaN or inf.")
+    return M
+
+
+def _per_mode(value, nmodes, shape, what):
+    """A single matrix for every mode, or a list with one per mode."""
+    if isinstance(value, np.ndarray) and value.ndim == 3:
+        value = list(value)
+    try:
+        vshape = np.shape(value)
+    except ValueError:             # ragged list of per-mode matrices
+        vshape = None
+    if isinstance(value, np.ndarray) or vshape == shape:
+        M = _as_matrix(value, shape, what)
+        return [M.copy() for _ in range(nmodes)]
+    if isinstance(value, (list, tuple)):
+        if len(value) != nmodes:
+            raise DimensionError(
+                f"{what}: got a list of {len(value)} entries; give a single "
+                f"{shape} matrix or a list of {nmodes} (one per mode).")
+        return [_as_matrix(v, shape, f"{what} of mode {k} (paper {k + 1})")
+                for k, v in enumerate(value)]
+    M = _as_matrix(value, shape, what)
+    return [M.copy() for _ in range(nmodes)]
+
+
+def _lqr_gain(A, B, Qw, Rw, what):
+    try:
+        K = ct.lqr(A, B, Qw, Rw)[0]
+    except Exception as exc:  # LinAlgError, ControlArgument, ...
+        raise GainError(
+            f"control.lqr failed for {what}: {exc}.  The mode is probably "
+            "not stabilisable; pass an explicit stabilising gain, or check "
+            "(A, B).") from exc
+    return -np.asarray(K, dtype=float)
+
+
+def _place_gain(A, B, poles, what):
+    try:
+        K = ct.place(A, B, poles)
+    except Exception as exc:
+        raise GainError(
+            f"control.place failed for {what}: {exc}.  Check that the mode "
+            "is controllable and that no pole is repeated more often than "
+            "rank(B).") from exc
+    return -np.asarray(K, dtype=float)
+
+
+@dataclass(frozen=True, eq=False)
+class Interface:
+    """Interface gains of paper eqs. (In) and (In_ij).
+
+    ``u_v = R_ij u~_2 + (Q_ij + R_ij L_j) x_2 + K_i x~``.
+
+    Attributes
+    ----------
+    P : ndarray (n, m)
+        Common matching map (D3).
+    Q : dict
+        ``(i, j) -> (p, m)`` matching input matrices.
+    R : dict
+        ``(i, j) -> (p, q)`` feed-forward gains (D1 default
+        ``pinv(B_i) P G_j``).
+    K : list of ndarray (p, n)
+        One feedback gain per concrete mode; A_i + B_i K_i is Hurwitz.
+    L : list of ndarray (q, m)
+        One gain per abstraction mode; F_j + G_j L_j is Hurwitz.
+    pairs : list of tuple
+        The pairs (i, j) the interface is defined on, 0-based.
+
+    Examples
+    --------
+    >>> import numpy as np, control as ct
+    >>> from ctrl_pwa import solve_matching, design_interface
+    >>> conc = ct.ss([[0, 1], [0, 0]], [[0], [1]], [[1, 0]], 0)
+    >>> absys = ct.ss(0, 1, 1, 0)
+    >>> itf = design_interface(conc, absys, solve_matching(conc, absys),
+    ...                        K=[[-1, -2]], L=[[-1]])
+    >>> float(itf.u((0, 0), [1.0, 0.0], [2.0], [0.5])[0])
+    -1.0
+    """
+
+    P: np.ndarray
+    Q: dict
+    R: dict
+    K: list
+    L: list
+    pairs: list
+    meta: dict = field(default_factory=dict)
+
+    def _check_pair(self, pair):
+        pair = tuple(int(v) for v in pair)
+        if pair not in self.Q:
+            raise DimensionError(
+                f"pair {pair} has no interface; known pairs (0-based): "
+                f"{self.pairs}.")
+        return pair
+
+    def gains(self, pair):
+        """``(K_i, L_j, R_ij, Q_ij)`` of ``pair = (i, j)``."""
+        i, j = pair = self._check_pair(pair)
+        return self.K[i], self.L[j], self.R[pair], self.Q[pair]
+
+    def u(self, pair, x_tilde, x2, ubar):
+        """Concrete input u_v of paper eq. (In_ij) for the pair (i, j).
+
+        Parameters
+        ----------
+        pair : tuple (i, j)
+        x_tilde : array_like (n,)
+            x~ = x_1 - P x_2.
+        x2 : array_like (m,)
+            Abstraction state.
+        ubar : array_like (q,)
+            Transformed abstraction input u~_2.
+
+        Returns
+        -------
+        ndarray (p,)
+        """
+        K, L, R, Q = self.gains(pair)
+        xt = np.asarray(x_tilde, dtype=float).reshape(-1)
+        x2 = np.asarray(x2, dtype=float).reshape(-1)
+        ub = np.asarray(ubar, dtype=float).reshape(-1)
+        return R @ ub + (Q + R @ L) @ x2 + K @ xt
+
+
+def design_interface(concrete, abstraction, matching, K=None, L=None,
+                     R=None, poles=None, lqr_weights=None,
+                     margin=HURWITZ_MARGIN):
+    """Design the interface of paper eqs. (In) / (In_ij).
+
+    Parameters
+    ----------
+    concrete : PWASystem or control.StateSpace
+        Modes (A_i, B_i, C_i).
+    abstraction : control.StateSpace or PWASystem
+        Modes (F_j, G_j, H_j); a StateSpace is the single mode j = 0.
+    matching : MatchingSolution
+        From `~ctrl_pwa.solve_matching`; gives P, Q_ij and the pairs.
+    K : None, "lqr", "place", array_like or list, optional
+        Concrete feedback, one K_i (p, n) per mode.  ``None``/"lqr":
+        ``K_i = -control.lqr(A_i, B_i, Qw, Rw)[0]`` with identity weights
+        or ``lqr_weights=(Qw, Rw)``.  ``"place"``:
+        ``K_i = -control.place(A_i, B_i, poles)``.  A single matrix is used
+        for every mode; a list gives one per mode.
+    L : None, array_like or list, optional
+        Abstraction gain, one L_j (q, m) per abstraction mode.  ``None``:
+        ``L_j = -control.lqr(F_j, G_j, I, I)[0]``.
+    R : None, array_like or dict, optional
+        Feed-forward R_ij (p, q).  ``None``: ``pinv(B_i) P G_j`` (D1; the
+        paper's ``B^T (B B^T)^-1`` is singular when p < n, and both paper
+        cases give R = 0).  A single matrix is used for every pair; a dict
+        maps pairs to matrices (missing pairs get the default).
+    poles : array_like, optional
+        For ``K="place"``: n poles used for every mode, or a sequence of
+        one n-vector per mode.
+    lqr_weights : (Qw, Rw), optional
+        LQR weights for K (defaults identity).
+    margin : float
+        Hurwitz margin (`~ctrl_pwa.tolerances.HURWITZ_MARGIN`).
+
+    Returns
+    -------
+    Interface
+
+    Raises
+    ------
+    GainError
+        A closed loop A_i + B_i K_i or F_j + G_j L_j is not Hurwitz (the
+        mode and its worst eigenvalue are named), a gain cannot be designed
+        (lqr/place failure), or ``K="place"`` without ``poles``.
+    DimensionError
+        A gain has the wrong shape.
+
+    Examples
+    --------
+    The paper's Case 1 in one axis: R = pinv(B) P G = 0 and the LQR gain
+    stabilises the triple integrator.
+
+    >>> import numpy as np, control as ct
+    >>> from ctrl_pwa import solve_matching, design_interface, is_hurwitz
+    >>> conc = ct.ss(np.diag([1.0, 1.0], k=1), [[0], [0], [1]],
+    ...              [[1, 0, 0]], 0)
+    >>> absys = ct.ss(0, 1, 1, 0)
+    >>> itf = design_interface(conc, absys, solve_matching(conc, absys))
+    >>> float(abs(itf.R[0, 0]).max()), itf.L[0].tolist()
+    (0.0, [[-1.0]])
+    >>> is_hurwitz(conc.A + conc.B @ itf.K[0])
+    True
+    """
+    con = _modes(concrete, "concrete")
+    abs_ = _modes(abstraction, "abstraction")
+    if not isinstance(matching, MatchingSolution):
+        raise TypeError("matching must be a MatchingSolution from "
+                        "solve_matching().")
+    n, p, m = con.nstates, con.ninputs, abs_.nstates
+    q = abs_.ninputs
+    P = np.asarray(matching.P, dtype=float)
+    if P.shape != (n, m):
+        raise DimensionError(
+            f"matching.P has shape {P.shape}, expected ({n}, {m}).")
+    pairs = list(matching.pairs)
+
+    # -- K per concrete mode ---------------------------------------------
+    Ks = _design_K(con, K, poles, lqr_weights)
+    for i, Ki in enumerate(Ks):
+        Acl = con.As[i] + con.Bs[i] @ Ki
+        if not is_hurwitz(Acl, margin):
+            z = _worst_eig(Acl)
+            raise GainError(
+                f"A_i + B_i K_i is not Hurwitz for concrete mode i = {i} "
+                f"(paper mode {i + 1}): eigenvalue {_fmt_eig(z)} has the "
+                "largest real part.  Use K='place' with poles=[...] in the "
+                "open left half-plane, or an LQR gain (K=None).")
+
+    # -- L per abstraction mode ------------------------------------------
+    if L is None or (isinstance(L, str) and L == "lqr"):
+        Ls = [_lqr_gain(abs_.As[j], abs_.Bs[j], np.eye(m), np.eye(q),
+                        f"abstraction mode j = {j} (paper {j + 1})")
+              for j in range(abs_.nmodes)]
+    elif isinstance(L, str):
+        raise ValueError(f"L must be None, 'lqr' or matrices, got {L!r}.")
+    else:
+        Ls = _per_mode(L, abs_.nmodes, (q, m), "L")
+    for j, Lj in enumerate(Ls):
+        Fcl = abs_.As[j] + abs_.Bs[j] @ Lj
+        if not is_hurwitz(Fcl, margin):
+            z = _worst_eig(Fcl)
+            raise GainError(
+                f"F_j + G_j L_j is not Hurwitz for abstraction mode j = {j} "
+                f"(paper mode {j + 1}): eigenvalue {_fmt_eig(z)} has the "
+                "largest real part.  Choose L_j with F_j + G_j L_j stable "
+                "(e.g. L_j = -k I with k large enough), or L=None for LQR.")
+
+    # -- R per pair (D1) --------------------------------------------------
+    Rs = {}
+    given = {}
+    if isinstance(R, dict):
+        given = {tuple(int(v) for v in k): v for k, v in R.items()}
+        unknown = [k for k in given if k not in pairs]
+        if unknown:
+            raise DimensionError(
+                f"R given for pairs {unknown} that are not matched pairs "
+                f"{pairs}.")
+    elif R is not None:
+        Rall = _as_matrix(R, (p, q), "R")
+    for pr in pairs:
+        i, j = pr
+        if isinstance(R, dict) and pr in given:
+            Rs[pr] = _as_matrix(given[pr], (p, q),
+                                f"R of pair {pr} (paper {(i + 1, j + 1)})")
+        elif R is None or isinstance(R, dict):
+            Rs[pr] = np.linalg.pinv(con.Bs[i]) @ P @ abs_.Bs[j]
+        else:
+            Rs[pr] = Rall.copy()
+
+    Q = {pr: np.asarray(matching.Q[pr], dtype=float) for pr in pairs}
+    meta = {"K_method": K if isinstance(K, str) or K is None else "given",
+            "residuals": dict(matching.residuals)}
+    return Interface(P=P, Q=Q, R=Rs, K=Ks, L=Ls, pairs=pairs, meta=meta)
+
+
+def _design_K(con, K, poles, lqr_weights):
+    n, p = con.nstates, con.ninputs
+    s = con.nmodes
+    if K is None or (isinstance(K, str) and K == "lqr"):
+        if lqr_weights is None:
+            Qw, Rw = np.eye(n), np.eye(p)
+        else:
+            Qw, Rw = lqr_weights
+            Qw = _as_matrix(Qw, (n, n), "lqr_weights[0] (state weight)")
+            Rw = _as_matrix(Rw, (p, p), "lqr_weights[1] (input weight)")
+        return [_lqr_gain(con.As[i], con.Bs[i], Qw, Rw,
+                          f"concrete mode i = {i} (paper {i + 1})")
+                for i in range(s)]
+    if isinstance(K, str):
+        if K != "place":
+            raise ValueError(
+                f"K must be None, 'lqr', 'place' or matrices, got {K!r}.")
+        if poles is None:
+            raise GainError(
+                "K='place' needs poles=[...]: n closed-loop poles (used for "
+                "every mode) or one list of n poles per mode.")
+        arr = np.asarray(poles, dtype=complex)
+        if arr.ndim == 1:
+            plist = [arr] * s
+        elif arr.ndim == 2 and arr.shape[0] == s:
+            plist = list(arr)
+        else:
+            raise DimensionError(
+                f"poles has shape {arr.shape}; give {n} poles, or an "
+                f"({s}, {n}) array (one row per mode).")
+        for i, pl in enumerate(plist):
+            if pl.size != n:
+                raise DimensionError(
+                    f"mode {i} (paper {i + 1}): {pl.size} poles given, "
+                    f"{n} needed.")
+        out = []
+        for i in range(s):
+            pl = plist[i]
+            pl = pl.real if np.all(pl.imag == 0) else pl
+            out.append(_place_gain(con.As[i], con.Bs[i], pl,
+                                   f"concrete mode i = {i} (paper {i + 1})"))
+        return out
+    return _per_mode(K, s, (p, n), "K")

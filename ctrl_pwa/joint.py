@@ -10,16 +10,32 @@ blocks (design decision D2): with the interface (In_ij),
     x_2' = (F_j + G_j L_j) x_2 + G_j u~_2
 
 where Delta_ij = A_i P + B_i Q_ij - P F_j is the matching residual (zero
-when the matching equations (approximate_relation_ij) hold exactly).
+when the matching equations (approximate_relation_ij) hold exactly), and
+e = y_1 - y_2 = C_i x~ + (C_i P - H_j) x_2 (the second term vanishes when
+H_j = C_i P).
+
+The builders below give the joint matrices of a pair (`joint_system`),
+the cell bounding of D4 (projected abstraction switching, D5, or the
+abstraction switching on its own state), the pair's region in
+z = [x_1; x_2] for the simulator (`pair_region`) and the admissible pairs
+(`admissible_pairs`, `match_and_pair`).
 """
 
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from .errors import DimensionError, MatchingError
+from .interface import Interface
+from .matching import (MatchingSolution, _check_compatible, _check_pairs,
+                       _modes, solve_matching)
 from .polyhedron import Polyhedron
+from .tolerances import INTERIOR_RTOL, MATCHING_RTOL
 
-__all__ = ["JointSystem"]
+__all__ = ["JointSystem", "joint_system", "pair_region", "abstraction_cells",
+           "PairReport", "admissible_pairs", "match_and_pair"]
+
+_SWITCHING = ("projected", "own")
 
 
 @dataclass(frozen=True, eq=False)
@@ -45,7 +61,9 @@ class JointSystem:
     B2 : ndarray (N, q)
         B'_2 = [B_i R_ij - P G_j; G_j].
     C_prime : ndarray (k, N)
-        [C_i, 0].
+        [C_i, C_i P - H_j], which is [C_i, 0] when the output matching
+        equation H_j = C_i P holds (always, except for pairs matched with
+        ``exact=False``).
     Ebar : ndarray (b, N + 1)
         Cell bounding acting on omega_bar (rows >= 0 inside the cell).
     Delta : ndarray (n, m)
@@ -116,3 +134,443 @@ class JointSystem:
     def Cbar(self):
         """Cbar = [C', 0], shape (k, N+1)."""
         return np.hstack([self.C_prime, np.zeros((self.C_prime.shape[0], 1))])
+
+
+# ---------------------------------------------------------------------------
+# builders (paper eqs. (entire_under_In_ij), (partition_ij); D2, D4, D5)
+# ---------------------------------------------------------------------------
+def _check_switching(switching):
+    if switching not in _SWITCHING:
+        raise ValueError(
+            f"switching must be 'projected' (D5: abstraction mode j is the "
+            f"one whose region contains pinv(P) x_1) or 'own' (it switches "
+            f"on its own state x_2), got {switching!r}.")
+
+
+def _as_P(P, n, m):
+    P = np.array(P, dtype=float)
+    if P.ndim == 1 and m == 1:
+        P = P.reshape(-1, 1)
+    if P.shape != (n, m):
+        raise DimensionError(
+            f"P has shape {P.shape}, expected (n, m) = ({n}, {m}).")
+    return P
+
+
+def abstraction_cells(abstraction, P):
+    """Regions of the abstraction written in the state space of x_1 (D5).
+
+    Paper eq. (partition_ij) uses E_cj x_1 >= f_cj for the partition of
+    x_2 seen from x_1.  Design decision D5 takes E_cj = E_aj pinv(P) and
+    f_cj = f_aj: abstraction mode j is active when pinv(P) x_1 lies in
+    X_2^j.  Since pinv(P) P = I for injective P, E_cj P = E_aj.
+
+    Parameters
+    ----------
+    abstraction : control.StateSpace or PWASystem
+        For a StateSpace the single region is all of R^n.
+    P : array_like (n, m)
+
+    Returns
+    -------
+    list of Polyhedron
+        One region in R^n per abstraction mode.
+
+    Examples
+    --------
+    >>> import numpy as np, control as ct
+    >>> from ctrl_pwa import abstraction_cells
+    >>> cells = abstraction_cells(ct.ss(0, 1, 1, 0), [[1.0], [0.0]])
+    >>> len(cells), cells[0].dim, cells[0].nconstraints
+    (1, 2, 0)
+    """
+    abs_ = _modes(abstraction, "abstraction")
+    m = abs_.nstates
+    P = np.array(P, dtype=float)
+    if P.ndim == 1 and m == 1:
+        P = P.reshape(-1, 1)
+    if P.ndim != 2 or P.shape[1] != m:
+        raise DimensionError(
+            f"P has shape {P.shape}, expected (n, {m}).")
+    Pp = np.linalg.pinv(P)
+    return [Polyhedron(X.E @ Pp, X.f, dim=P.shape[0]) for X in abs_.regions]
+
+
+def _ebar_rows(con, abs_, P, pair, switching):
+    """Rows of Ebar (D4) and the abstraction rows (E_c, f_c) in x_1-space."""
+    i, j = pair
+    n, m = con.nstates, abs_.nstates
+    Xi, Xj = con.regions[i], abs_.regions[j]
+    rows = [np.hstack([Xi.E, Xi.E @ P, -Xi.f[:, None]])]
+    if switching == "projected":
+        Ec = Xj.E @ np.linalg.pinv(P)
+        fc = Xj.f.copy()
+        rows.append(np.hstack([Ec, Ec @ P, -fc[:, None]]))
+    else:
+        Ec, fc = np.zeros((0, n)), np.zeros(0)
+        rows.append(np.hstack([np.zeros((Xj.nconstraints, n)), Xj.E,
+                               -Xj.f[:, None]]))
+    Ebar = np.vstack(rows) if rows else np.zeros((0, n + m + 1))
+    return Ebar, Ec, fc
+
+
+def joint_system(concrete, abstraction, interface, pair,
+                 switching="projected"):
+    """Joint system of the pair (i, j) under the interface (paper eqs.
+    (entire_under_In), (entire_under_In_ij); cell bounding (partition_ij)).
+
+    Derived as in D2 (omega = [x~; x_2], x~ = x_1 - P x_2)::
+
+        A'  = blkdiag(A_i + B_i K_i, F_j + G_j L_j)
+        B'1 = [(B_i R_ij - P G_j) L_j + Delta_ij; 0]
+        B'2 = [B_i R_ij - P G_j; G_j]
+        C'  = [C_i, C_i P - H_j]                (= [C_i, 0], D2)
+        Delta_ij = A_i P + B_i Q_ij - P F_j     (0 for an exact matching)
+
+    and the cell bounding of D4 on omega_bar = [x~; x_2; 1]:
+
+    * ``switching="projected"`` (default, D5):
+      ``Ebar = [[E_i, E_i P, -f_i], [E_cj, E_cj P, -f_cj]]`` with
+      ``E_cj = E_aj pinv(P)``, ``f_cj = f_aj``;
+    * ``switching="own"`` (the abstraction switches on x_2):
+      ``Ebar = [[E_i, E_i P, -f_i], [0, E_aj, -f_aj]]``.
+
+    A linear abstraction (region R^m) adds no rows.
+
+    Parameters
+    ----------
+    concrete : PWASystem (or control.StateSpace)
+    abstraction : control.StateSpace or PWASystem
+    interface : Interface
+        From `~ctrl_pwa.design_interface`; must cover ``pair``.
+    pair : tuple (i, j)
+        0-based concrete and abstraction mode.
+    switching : {"projected", "own"}
+
+    Returns
+    -------
+    JointSystem
+        ``c_bound = ||offset_i|| + disturbance_bound_i``;
+        ``meta`` holds ``switching``, ``E_c``, ``f_c`` (abstraction rows in
+        x_1-space, empty for "own"), ``matching_residual`` (relative
+        ||Delta_ij||) and ``x1_region`` (the pair's set in x_1-space for
+        "projected").
+
+    Examples
+    --------
+    >>> import numpy as np, control as ct
+    >>> from ctrl_pwa import solve_matching, design_interface, joint_system
+    >>> conc = ct.ss([[0, 1], [0, 0]], [[0], [1]], [[1, 0]], 0)
+    >>> absys = ct.ss(0, 1, 1, 0)
+    >>> sol = solve_matching(conc, absys)
+    >>> itf = design_interface(conc, absys, sol, K=[[-1, -2]], L=[[-1]])
+    >>> J = joint_system(conc, absys, itf, (0, 0))
+    >>> J.A_prime.tolist()
+    [[0.0, 1.0, 0.0], [-1.0, -2.0, 0.0], [0.0, 0.0, -1.0]]
+    >>> J.B2.ravel().tolist(), J.Ebar.shape, J.is_cone
+    ([-1.0, 0.0, 1.0], (0, 4), True)
+    """
+    _check_switching(switching)
+    con = _modes(concrete, "concrete")
+    abs_ = _modes(abstraction, "abstraction")
+    _check_compatible(con, abs_)
+    if not isinstance(interface, Interface):
+        raise TypeError("interface must be an Interface from "
+                        "design_interface().")
+    (i, j), = _check_pairs([pair], con, abs_)
+    n, m = con.nstates, abs_.nstates
+    P = _as_P(interface.P, n, m)
+    K, L, R, Q = interface.gains((i, j))
+    A, B, C = con.As[i], con.Bs[i], con.Cs[i]
+    F, G = abs_.As[j], abs_.Bs[j]
+    q = G.shape[1]
+
+    Delta = A @ P + B @ Q - P @ F
+    D = B @ R - P @ G
+    A_prime = np.zeros((n + m, n + m))
+    A_prime[:n, :n] = A + B @ K
+    A_prime[n:, n:] = F + G @ L
+    B1 = np.vstack([D @ L + Delta, np.zeros((m, m))])
+    B2 = np.vstack([D, G]).reshape(n + m, q)
+    # e = C_i x1 - H_j x2 = C_i x~ + (C_i P - H_j) x2
+    C_prime = np.hstack([C, C @ P - abs_.Cs[j]])
+    Ebar, Ec, fc = _ebar_rows(con, abs_, P, (i, j), switching)
+    c_bound = float(np.linalg.norm(con.offsets[i]) + con.dbound[i])
+    scale = max(1.0, np.linalg.norm(A, 2) * np.linalg.norm(P),
+                np.linalg.norm(P) * np.linalg.norm(F, 2))
+    meta = {
+        "switching": switching,
+        "E_c": Ec,
+        "f_c": fc,
+        "matching_residual": float(np.linalg.norm(Delta) / scale),
+        "output_residual": C @ P - abs_.Cs[j],
+        "x1_region": (con.regions[i].intersect(Polyhedron(Ec, fc, dim=n))
+                      if switching == "projected" else con.regions[i]),
+    }
+    return JointSystem(pair=(i, j), n=n, m=m, A_prime=A_prime, B1=B1, B2=B2,
+                       C_prime=C_prime, Ebar=Ebar, Delta=Delta,
+                       c_bound=c_bound, meta=meta)
+
+
+def pair_region(concrete, abstraction, P, pair, switching="projected"):
+    """Region of the pair (i, j) in the closed-loop state z = [x_1; x_2].
+
+    This is where the simulator keeps the pair active (the cell of paper
+    eq. (partition_ij) written in (x_1, x_2) instead of omega):
+
+    * ``"projected"`` (D5): ``{E_i x_1 >= f_i, E_cj x_1 >= f_cj}`` with
+      ``E_cj = E_aj pinv(P)``, ``f_cj = f_aj`` (no x_2 columns);
+    * ``"own"``: ``{E_i x_1 >= f_i, E_aj x_2 >= f_aj}``.
+
+    Returns
+    -------
+    Polyhedron
+        In R^(n+m).
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> from ctrl_pwa import pair_region
+    >>> conc = ct.ss([[0, 1], [0, 0]], [[0], [1]], [[1, 0]], 0)
+    >>> Z = pair_region(conc, ct.ss(0, 1, 1, 0), [[1], [0]], (0, 0))
+    >>> Z.dim, Z.nconstraints
+    (3, 0)
+    """
+    _check_switching(switching)
+    con = _modes(concrete, "concrete")
+    abs_ = _modes(abstraction, "abstraction")
+    (i, j), = _check_pairs([pair], con, abs_)
+    n, m = con.nstates, abs_.nstates
+    P = _as_P(P, n, m)
+    Xi, Xj = con.regions[i], abs_.regions[j]
+    rows = [np.hstack([Xi.E, np.zeros((Xi.nconstraints, m))])]
+    if switching == "projected":
+        Ec = Xj.E @ np.linalg.pinv(P)
+        rows.append(np.hstack([Ec, np.zeros((Xj.nconstraints, m))]))
+    else:
+        rows.append(np.hstack([np.zeros((Xj.nconstraints, n)), Xj.E]))
+    return Polyhedron(np.vstack(rows), np.concatenate([Xi.f, Xj.f]),
+                      dim=n + m)
+
+
+@dataclass(frozen=True, eq=False)
+class PairReport:
+    """Which pairs (i, j) have a joint cell with non-empty interior (D4).
+
+    Attributes
+    ----------
+    pairs : list of tuple
+        Admissible pairs, 0-based, in (i, j) order.
+    pruned : list of (tuple, str)
+        Discarded pairs with the reason.
+    cells : dict
+        ``(i, j) -> Polyhedron`` in omega-space (every pair, admissible or
+        not), the cell {Ebar omega_bar >= 0} of paper eq. (partition_ij).
+    switching : str
+        "projected" or "own".
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> from ctrl_pwa import admissible_pairs
+    >>> conc = ct.ss([[0, 1], [0, 0]], [[0], [1]], [[1, 0]], 0)
+    >>> rep = admissible_pairs(conc, ct.ss(0, 1, 1, 0), [[1], [0]])
+    >>> rep.pairs, rep.pruned
+    ([(0, 0)], [])
+    """
+
+    pairs: list
+    pruned: list
+    cells: dict
+    switching: str = "projected"
+
+    def __str__(self):
+        lines = [f"PairReport ({self.switching} switching): "
+                 f"{len(self.pairs)} admissible pair(s), "
+                 f"{len(self.pruned)} pruned"]
+        if self.pairs:
+            lines.append("  admissible (0-based): " + ", ".join(
+                f"({i}, {j})" for i, j in self.pairs))
+        for (i, j), why in self.pruned:
+            lines.append(f"  pruned ({i}, {j}) [paper ({i + 1}, {j + 1})]: "
+                         f"{why}")
+        return "\n".join(lines)
+
+
+def _classify(X, tol):
+    """None when X has interior, else the reason it has none."""
+    center, r = X.chebyshev_center()
+    if center is None or (r < 0 and not X.contains(center)):
+        return "cell is empty"
+    if r > tol * max(1.0, float(np.linalg.norm(center))):
+        return None
+    return ("cell is lower-dimensional (Chebyshev radius 0): regions only "
+            "touch")
+
+
+def admissible_pairs(concrete, abstraction, P, switching="projected",
+                     tol=INTERIOR_RTOL):
+    """Admissible pairs (i, j): joint cells with non-empty interior (D4).
+
+    The joint cell of paper eq. (partition_ij) is
+    ``Omega_ij = {omega : Ebar_ij omega_bar >= 0}``.  Only pairs whose cell
+    has an interior (LP: Chebyshev radius > ``tol * max(1, ||centre||)``)
+    get an LMI.  The cell is the image of a set in z = [x_1; x_2] under the
+    linear bijection (x_1, x_2) -> (x_1 - P x_2, x_2), so it has an
+    interior exactly when that set does:
+
+    * ``"projected"``: the set is ``S x R^m`` with
+      ``S = X_1^i ∩ {E_cj x_1 >= f_cj}`` (a cylinder in omega-space), so
+      the interior is decided on S in R^n.  This is equivalent and better
+      conditioned than an LP on the unbounded cylinder.
+    * ``"own"``: the set is ``X_1^i x X_2^j``, which has an interior when
+      both factors have one.
+
+    Parameters
+    ----------
+    concrete : PWASystem (or control.StateSpace)
+    abstraction : control.StateSpace or PWASystem
+    P : array_like (n, m)
+    switching : {"projected", "own"}
+    tol : float
+        `~ctrl_pwa.tolerances.INTERIOR_RTOL`.
+
+    Returns
+    -------
+    PairReport
+
+    Examples
+    --------
+    Two strips x <= 0, x >= 0 of a 1-D concrete system against an
+    abstraction on the same strips:
+
+    >>> import control as ct, ctrl_pwa as cp
+    >>> m = ct.ss(-1.0, 1.0, 1.0, 0)
+    >>> halves = [([[-1.0]], [0.0]), ([[1.0]], [0.0])]
+    >>> conc = cp.PWASystem([m, m], halves)
+    >>> absys = cp.PWASystem([m, m], halves)
+    >>> rep = cp.admissible_pairs(conc, absys, [[1.0]])
+    >>> rep.pairs
+    [(0, 0), (1, 1)]
+    >>> pair, why = rep.pruned[0]
+    >>> pair
+    (0, 1)
+    >>> print(why)
+    cell is lower-dimensional (Chebyshev radius 0): regions only touch
+    """
+    _check_switching(switching)
+    con = _modes(concrete, "concrete")
+    abs_ = _modes(abstraction, "abstraction")
+    _check_compatible(con, abs_)
+    n, m = con.nstates, abs_.nstates
+    P = _as_P(P, n, m)
+    pairs, pruned, cells = [], [], {}
+    for i in range(con.nmodes):
+        for j in range(abs_.nmodes):
+            Ebar, Ec, fc = _ebar_rows(con, abs_, P, (i, j), switching)
+            cells[(i, j)] = Polyhedron(Ebar[:, :-1], -Ebar[:, -1],
+                                       dim=n + m)
+            if switching == "projected":
+                why = _classify(con.regions[i].intersect(
+                    Polyhedron(Ec, fc, dim=n)), tol)
+            else:
+                why = _classify(con.regions[i], tol)
+                if why is not None:
+                    why = f"concrete region {i}: {why}"
+                else:
+                    why = _classify(abs_.regions[j], tol)
+                    if why is not None:
+                        why = f"abstraction region {j}: {why}"
+            if why is None:
+                pairs.append((i, j))
+            else:
+                pruned.append(((i, j), why))
+    return PairReport(pairs=pairs, pruned=pruned, cells=cells,
+                      switching=switching)
+
+
+def match_and_pair(concrete, abstraction, P=None, switching="projected",
+                   rtol=MATCHING_RTOL, max_iter=5, tol=INTERIOR_RTOL):
+    """Find P, the admissible pairs and the matching together.
+
+    With D5 the admissible pairs depend on P (through E_cj = E_aj pinv(P))
+    and P depends on the pairs (paper eq. (approximate_relation_ij) is
+    solved on the admissible pairs only).  This helper resolves the loop:
+
+    1. With P given: pairs = `admissible_pairs` (P); Q on those pairs.
+    2. Without P: start from the minimum-norm solution P_0 of the output
+       equations C_i P = H_j of all pairs, then alternate
+       pairs_k = admissible_pairs(P_k), P_{k+1} = solve_matching(pairs_k)
+       until the pairs stop changing (at most ``max_iter`` rounds).
+
+    For ``switching="own"`` P (and exact Q) come from the projected
+    partition as above; Q on the extra "own" pairs is then the
+    least-squares solution (``exact=False``), so their residual Delta_ij
+    enters the joint B1.
+
+    Returns
+    -------
+    (MatchingSolution, PairReport)
+
+    Raises
+    ------
+    MatchingError
+        No consistent P was found.
+
+    Examples
+    --------
+    >>> import control as ct, ctrl_pwa as cp
+    >>> m = ct.ss(-1.0, 1.0, 1.0, 0)
+    >>> halves = [([[-1.0]], [0.0]), ([[1.0]], [0.0])]
+    >>> conc = cp.PWASystem([m, m], halves)
+    >>> sol, rep = cp.match_and_pair(conc, cp.PWASystem([m, m], halves))
+    >>> sol.pairs, round(float(sol.P[0, 0]), 12)
+    ([(0, 0), (1, 1)], 1.0)
+    """
+    _check_switching(switching)
+    con = _modes(concrete, "concrete")
+    abs_ = _modes(abstraction, "abstraction")
+    _check_compatible(con, abs_)
+    n, m = con.nstates, abs_.nstates
+    if P is not None:
+        P = _as_P(P, n, m)
+        rep = admissible_pairs(con, abs_, P, "projected", tol)
+        sol = solve_matching(con, abs_, P=P, pairs=rep.pairs, rtol=rtol)
+    else:
+        Cs = np.vstack([np.kron(np.eye(m), con.Cs[i])
+                        for i in range(con.nmodes) for _ in abs_.Cs])
+        hs = np.concatenate([abs_.Cs[j].reshape(-1, order="F")
+                             for _ in range(con.nmodes)
+                             for j in range(abs_.nmodes)])
+        Pk = np.linalg.lstsq(Cs, hs, rcond=None)[0].reshape(
+            (n, m), order="F")
+        seen = None
+        sol = rep = None
+        for _ in range(max(1, int(max_iter))):
+            rep = admissible_pairs(con, abs_, Pk, "projected", tol)
+            if not rep.pairs:
+                raise MatchingError(
+                    "no admissible pair for the current P; give P or "
+                    "check the regions.")
+            if rep.pairs == seen:
+                break
+            sol = solve_matching(con, abs_, pairs=rep.pairs, rtol=rtol)
+            seen, Pk = rep.pairs, sol.P
+        else:
+            rep = admissible_pairs(con, abs_, Pk, "projected", tol)
+            if rep.pairs != seen:
+                raise MatchingError(
+                    f"the admissible pairs did not settle after {max_iter} "
+                    "rounds of matching; pass P explicitly.")
+    if switching == "own":
+        rep = admissible_pairs(con, abs_, sol.P, "own", tol)
+        extra = [pr for pr in rep.pairs if pr not in sol.pairs]
+        if extra:
+            ls = solve_matching(con, abs_, P=sol.P, pairs=extra, rtol=rtol,
+                                exact=False)
+            Q = {**sol.Q, **ls.Q}
+            res = {**sol.residuals, **ls.residuals}
+            sol = MatchingSolution(P=sol.P, Q=Q, residuals=res,
+                                   pairs=list(rep.pairs), exact=False,
+                                   meta={"exact_pairs": list(sol.pairs)})
+    return sol, rep
