@@ -1,0 +1,515 @@
+"""Tests of ctrl_pwa.certificate: the LMIs (L1)-(L3) of SPEC section 5
+(paper eqs. (LMI_M), (LMI_stable), (LMI_Mij), (LMI_stable_ij)).
+
+Joint systems are built here directly from matrices (D2, D4, D5), so the
+tests do not depend on the builders in joint.py.  Every certificate the
+tests obtain is re-checked with eigenvalues computed in the test itself.
+"""
+
+import numpy as np
+import pytest
+from scipy.linalg import sqrtm
+
+from ctrl_pwa.certificate import Certificate, certify
+from ctrl_pwa.errors import CertificateError, DimensionError, ModelError
+from ctrl_pwa.joint import JointSystem
+
+I2 = np.eye(2)
+Z2 = np.zeros((2, 2))
+
+
+# ---------------------------------------------------------------------------
+# local builders (independent of joint.joint_system)
+# ---------------------------------------------------------------------------
+def make_joint(pair, A, B, K, C, F, G, L, P, E, f, Ea=None, fa=None,
+               c_bound=0.0):
+    """JointSystem of D2/D4/D5 from raw matrices, with R = pinv(B) P G
+    (D1), Q = 0, E_cj = E_aj pinv(P)."""
+    n, m = P.shape
+    R = np.linalg.pinv(B) @ P @ G
+    Delta = A @ P - P @ F
+    BRPG = B @ R - P @ G
+    Ap = np.block([[A + B @ K, np.zeros((n, m))],
+                   [np.zeros((m, n)), F + G @ L]])
+    B1 = np.vstack([BRPG @ L + Delta, np.zeros((m, m))])
+    B2 = np.vstack([BRPG, G])
+    Cp = np.hstack([C, np.zeros((C.shape[0], m))])
+    E = np.atleast_2d(np.asarray(E, float))
+    rows = [np.hstack([E, E @ P, -np.asarray(f, float).reshape(-1, 1)])]
+    if Ea is not None:
+        Ec = np.atleast_2d(np.asarray(Ea, float)) @ np.linalg.pinv(P)
+        rows.append(np.hstack([Ec, Ec @ P,
+                               -np.asarray(fa, float).reshape(-1, 1)]))
+    Ebar = np.vstack(rows)
+    return JointSystem(tuple(pair), n, m, Ap, B1, B2, Cp, Ebar, Delta,
+                       float(c_bound))
+
+
+def case1_joints(universe=False):
+    """Case 1 (SPEC section 6): three cone pairs, n = 6, m = 2."""
+    A = np.block([[Z2, I2, Z2], [Z2, Z2, I2], [Z2, Z2, Z2]])
+    B0 = np.vstack([Z2, Z2, I2])
+    Bs = [B0, 2 * B0, 0.5 * B0]
+    K1 = -np.hstack([52 * I2, 52.3 * I2, 13 * I2])
+    Ks = [K1, K1 / 2, 2 * K1]
+    C = np.hstack([I2, Z2, Z2])
+    P = np.vstack([I2, Z2, Z2])
+    E1 = np.array([[-1.0, 1.0], [-1.0, -1.0]])
+    cones = [E1, np.array([[-1.0, 1.0], [1.0, 1.0]]), -E1]
+    out = []
+    for i in range(3):
+        E = np.hstack([cones[i], np.zeros((2, 4))])
+        if universe:
+            E = np.zeros((0, 6))
+        out.append(make_joint((i, 0), A, Bs[i], Ks[i], C, Z2, I2, -I2, P,
+                              E, np.zeros(E.shape[0]),
+                              c_bound=0.15 * np.sqrt(6)))
+        if universe:
+            break
+    return out
+
+
+STRIPS = [([-1.0], [1.5]), ([1.0, -1.0], [-1.5, 0.5]),
+          ([1.0, -1.0], [-0.5, -0.5]), ([1.0, -1.0], [0.5, -1.5]),
+          ([1.0], [1.5])]
+ABS_STRIPS = [([-1.0], [0.5]), ([1.0, -1.0], [-0.5, -0.5]), ([1.0], [0.5])]
+PAIRS2 = [(0, 0), (1, 0), (2, 1), (3, 2), (4, 2)]
+
+
+def _strip(coefs, n):
+    E = np.zeros((len(coefs), n))
+    E[:, 0] = coefs
+    return E
+
+
+def case2_joints(pairs=PAIRS2):
+    """Case 2 (SPEC section 6, D6): strips, all cells affine, n = 4,
+    m = 2."""
+    eta1 = [1.0, 1.0, 2.0, 0.5, 0.5]
+    eta_abs, k_abs = [1.0, 2.0, 0.5], [3.0, 4.0, 2.5]
+    J4 = np.block([[I2, I2], [Z2, I2]])
+    B0 = np.vstack([Z2, I2])
+    K1 = -np.hstack([50 * I2, 10 * I2])
+    Ks = [K1, K1, K1 / 2, 2 * K1, 2 * K1]
+    C = np.hstack([I2, Z2])
+    P = np.vstack([I2, Z2])
+    out = []
+    for i, j in pairs:
+        Ec, fc = STRIPS[i]
+        Ea, fa = ABS_STRIPS[j]
+        out.append(make_joint((i, j), eta1[i] * J4, eta1[i] * B0, Ks[i], C,
+                              eta_abs[j] * I2, I2, -k_abs[j] * I2, P,
+                              _strip(Ec, 4), fc, _strip(Ea, 2), fa,
+                              c_bound=0.3))
+    return out
+
+
+def mixed_joints():
+    """A double integrator (n = 2) by a single integrator (m = 1) with a
+    cone cell x1_0 >= 0 and an affine cell -3 <= x1_0 <= 1 (both written on
+    x1 = x~ + P x_2)."""
+    A = np.array([[0.0, 1.0], [0.0, 0.0]])
+    B = np.array([[0.0], [1.0]])
+    K = -np.array([[4.0, 4.0]])
+    C = np.array([[1.0, 0.0]])
+    P = np.array([[1.0], [0.0]])
+    F, G, L = np.zeros((1, 1)), np.eye(1), -np.eye(1)
+    cone = make_joint((0, 0), A, B, K, C, F, G, L, P, [[1.0, 0.0]], [0.0],
+                      c_bound=0.1)
+    aff = make_joint((1, 0), A, B, K, C, F, G, L, P,
+                     [[-1.0, 0.0], [1.0, 0.0]], [-1.0, -3.0], c_bound=0.1)
+    return [cone, aff]
+
+
+# ---------------------------------------------------------------------------
+# independent check (eigenvalues computed here, not by verify())
+# ---------------------------------------------------------------------------
+def independent_check(cert, joints, tol=1e-9):
+    """Assert (L1)-(L3), U, W >= 0 and the structure, from the raw joint
+    matrices and the certificate's numbers."""
+    jd = {J.pair: J for J in joints}
+    assert set(cert.pairs) == set(jd)
+    lifted_any = any(not J.is_cone for J in joints)
+    for p in cert.pairs:
+        J = jd[p]
+        N = J.N
+        M = np.asarray(cert.M[p])
+        assert np.array_equal(M, M.T)
+        lifted = (lifted_any if cert.structure == "common"
+                  else not J.is_cone)
+        if lifted:
+            Mb = np.zeros((N + 1, N + 1))
+            Mb[:N, :N] = M
+            Mb[N, N] = cert.m[p]
+            A = np.zeros((N + 1, N + 1))
+            A[:N, :N] = J.A_prime
+            C = np.hstack([J.C_prime, np.zeros((J.C_prime.shape[0], 1))])
+            E = J.Ebar
+            lamb = np.diag([cert.lam] * N + [0.0])
+            assert cert.m[p] > 0
+        else:
+            Mb, A, C, E = M, J.A_prime, J.C_prime, J.Ebar[:, :N]
+            lamb = cert.lam * np.eye(N)
+            assert cert.m[p] == 0.0
+        assert np.allclose(cert.Mbar(p), Mb, rtol=0, atol=0)
+        U, W = np.asarray(cert.U[p]), np.asarray(cert.W[p])
+        assert U.shape == W.shape == (E.shape[0], E.shape[0])
+        assert np.array_equal(U, U.T) and np.array_equal(W, W.T)
+        assert (U.size == 0 or U.min() >= 0) and (W.size == 0 or W.min() >= 0)
+        X1 = Mb - C.T @ C
+        X2 = Mb - E.T @ U @ E
+        X3 = A.T @ Mb + Mb @ A + E.T @ W @ E + lamb @ Mb
+        assert np.linalg.eigvalsh(X1).min() >= -tol * max(1, np.abs(X1).max())
+        assert np.linalg.eigvalsh(X2).min() > 0
+        X3 = 0.5 * (X3 + X3.T)
+        assert np.linalg.eigvalsh(X3).max() <= tol * max(1, np.abs(X3).max())
+    if cert.structure == "common":
+        Ms = [np.asarray(cert.M[p]) for p in cert.pairs]
+        assert all(np.array_equal(Ms[0], X) for X in Ms)
+        assert len({cert.m[p] for p in cert.pairs}) == 1
+
+
+def bound_by_hand(cert, joints, ubar_sup, x2_sup):
+    """sqrt(m) + 2 dbar / lam with scipy's sqrtm of Mbar and the bar
+    matrices (D9)."""
+    dbar = 0.0
+    for J in joints:
+        Mb = cert.Mbar(J.pair)
+        R = np.real(sqrtm(Mb))
+        D = Mb.shape[0]
+        B1, B2, Cc = J.B1bar[:D], J.B2bar[:D], J.C_c_bar[:D]
+        g1 = np.linalg.norm(R @ B2, 2)
+        g2 = np.linalg.norm(R @ Cc, 2)
+        g3 = np.linalg.norm(R @ B1, 2)
+        dbar = max(dbar, g1 * ubar_sup + g2 * J.c_bound + g3 * x2_sup)
+    return np.sqrt(max(cert.m.values())) + 2 * dbar / cert.lam
+
+
+# ---------------------------------------------------------------------------
+# fixtures
+# ---------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def c1():
+    joints = case1_joints()
+    return joints, certify(joints, lam=1.0)
+
+
+@pytest.fixture(scope="module")
+def c2():
+    joints = case2_joints()
+    return joints, certify(joints, lam=1.0, ubar_sup=2.0, x2_sup=2.0)
+
+
+# ---------------------------------------------------------------------------
+# Case 1: cones
+# ---------------------------------------------------------------------------
+def test_case1_lam1_verifies(c1):
+    joints, cert = c1
+    assert isinstance(cert, Certificate)
+    assert cert.lam == 1.0 and cert.structure == "common"
+    assert cert.pairs == [(0, 0), (1, 0), (2, 0)]
+    rep = cert.verify()
+    assert rep.ok and bool(rep)
+    assert rep.worst[1] in ("L1", "L2", "L3") and rep.worst[2] > 0
+    independent_check(cert, joints)
+    assert all(cert.Mbar(p).shape == (8, 8) for p in cert.pairs)
+    assert all(cert.m[p] == 0.0 for p in cert.pairs)
+    # the same array for every pair (common structure)
+    assert cert.M[(0, 0)] is cert.M[(2, 0)]
+    assert cert.search == [(1.0, cert.bound)]
+
+
+def test_case1_bound_matches_hand_computation(c1):
+    joints, cert = c1
+    assert np.isclose(cert.bound, bound_by_hand(cert, joints, 1.0, 1.0),
+                      rtol=1e-8)
+    assert np.isclose(cert.corrected_bound(), cert.bound)
+    # S(0) dominates when large
+    assert cert.corrected_bound(S0=1e3) == 1e3
+
+
+def test_case1_report_table_and_margins(c1):
+    _, cert = c1
+    rep = cert.verify()
+    text = str(rep)
+    assert "L3" in text and "verified" in text
+    for lmi in ("L1", "L2", "L3"):
+        mg = rep.margins(lmi)
+        assert set(mg) == set(cert.pairs)
+        assert all(v > 0 for v in mg.values())
+    assert "lam=1" in repr(cert)
+
+
+def test_case1_objective_weights_matter():
+    """The objective is the D9 bound, not trace(M): the certificate
+    optimised for (ubar_sup, x2_sup) beats the one optimised for other
+    weights when both are evaluated at (ubar_sup, x2_sup)."""
+    joints = case1_joints()
+    a = certify(joints, lam=1.0, ubar_sup=10.0, x2_sup=0.1)
+    b = certify(joints, lam=1.0, ubar_sup=0.1, x2_sup=10.0)
+    assert a.corrected_bound(0, 10.0, 0.1) <= \
+        b.corrected_bound(0, 10.0, 0.1) * (1 + 1e-6)
+    assert b.corrected_bound(0, 0.1, 10.0) <= \
+        a.corrected_bound(0, 0.1, 10.0) * (1 + 1e-6)
+    assert a.gains((0, 0))[0] <= b.gains((0, 0))[0] * (1 + 1e-6)
+    assert np.isclose(a.bound, bound_by_hand(a, joints, 10.0, 0.1))
+
+
+def test_case1_lam_search_is_best():
+    joints = case1_joints()
+    cert = certify(joints, lam=None)
+    cert.verify()
+    independent_check(cert, joints)
+    assert 0 < cert.lam <= cert.lam_max <= 2.0 + 1e-12
+    assert cert.lam_max > 1.9                 # x_2 decays at rate 1
+    feasible = [b for _, b in cert.search if b is not None]
+    assert any(b is None for _, b in cert.search)   # the bracket 2 fails
+    assert cert.bound == min(feasible)
+    for lam in (0.5, 1.0, 1.5):
+        other = certify(joints, lam=lam)
+        assert cert.bound <= other.bound * (1 + 1e-3)
+    # restricted range
+    sub = certify(joints, lam=None, lam_range=(0.2, 0.6))
+    assert 0.2 <= sub.lam <= 0.6 and sub.bound >= cert.bound
+
+
+def test_case1_infeasible_lam_raises():
+    joints = case1_joints()
+    with pytest.raises(CertificateError) as info:
+        certify(joints, lam=2.5)   # > 2 * decay rate of x_2 (= 1)
+    err = info.value
+    assert err.pair in [(0, 0), (1, 0), (2, 0)]
+    assert "smaller lam" in str(err) and "2.5" in str(err)
+    assert err.margin is None or err.margin < 0
+
+
+def test_non_hurwitz_raises_with_pair():
+    joints = case1_joints()
+    J = joints[1]
+    A = J.A_prime.copy()
+    A[6:, 6:] = 0.5 * np.eye(2)          # unstable abstraction block
+    bad = JointSystem(J.pair, J.n, J.m, A, J.B1, J.B2, J.C_prime, J.Ebar,
+                      J.Delta, J.c_bound)
+    with pytest.raises(CertificateError) as info:
+        certify([joints[0], bad, joints[2]], lam=0.5)
+    assert info.value.pair == (1, 0)
+    with pytest.raises(CertificateError):
+        certify([joints[0], bad], lam=None)
+
+
+def test_per_pair_structure_case1(c1):
+    joints, common = c1
+    cert = certify(joints, lam=1.0, structure="per_pair")
+    assert cert.structure == "per_pair"
+    cert.verify()
+    independent_check(cert, joints)
+    # fewer constraints than the common structure
+    assert cert.bound <= common.bound * (1 + 1e-4)
+
+
+# ---------------------------------------------------------------------------
+# Case 2: affine cells
+# ---------------------------------------------------------------------------
+def test_case2_affine_cells(c2):
+    joints, cert = c2
+    assert all(not J.is_cone for J in joints)
+    cert.verify()
+    independent_check(cert, joints)
+    assert all(cert.lifted[p] for p in cert.pairs)
+    assert all(cert.m[p] > 0 for p in cert.pairs)
+    assert all(cert.Mbar(p).shape == (7, 7) for p in cert.pairs)
+    assert np.isclose(cert.bound, bound_by_hand(cert, joints, 2.0, 2.0),
+                      rtol=1e-8)
+    mats = cert.matrices((2, 1))
+    assert mats.lifted and mats.A.shape == (7, 7) and mats.Lam[6, 6] == 0
+
+
+def test_case2_per_pair_and_large_lam():
+    joints = case2_joints(pairs=[(0, 0), (2, 1)])
+    cert = certify(joints, lam=1.5, structure="per_pair")
+    independent_check(cert, joints)
+    with pytest.raises(CertificateError):
+        certify(joints, lam=4.5)         # x_2 decays at rate 2
+
+
+def test_mixed_cone_and_affine_lifts_every_pair():
+    joints = mixed_joints()
+    assert joints[0].is_cone and not joints[1].is_cone
+    cert = certify(joints, lam=0.5)
+    independent_check(cert, joints)
+    assert cert.lifted[(0, 0)] and cert.lifted[(1, 0)]
+    assert cert.m[(0, 0)] == cert.m[(1, 0)] > 0
+    # the reduced cone LMIs hold as well (the lift loses nothing)
+    J = joints[0]
+    M = cert.M[(0, 0)]
+    E = J.Ebar[:, :J.N]
+    X3 = (J.A_prime.T @ M + M @ J.A_prime + E.T @ cert.W[(0, 0)] @ E
+          + cert.lam * M)
+    assert np.linalg.eigvalsh(X3).max() <= 1e-9
+    per = certify(joints, lam=0.5, structure="per_pair")
+    independent_check(per, joints)
+    assert per.m[(0, 0)] == 0.0 and per.m[(1, 0)] > 0
+    assert per.Mbar((0, 0)).shape == (3, 3)
+    assert per.Mbar((1, 0)).shape == (4, 4)
+
+
+# ---------------------------------------------------------------------------
+# soundness on random systems
+# ---------------------------------------------------------------------------
+def _random_joints(rng, npairs):
+    n, m = 2, 1
+    N = n + m
+    out = []
+    for k in range(npairs):
+        X = rng.normal(size=(n, n))
+        A11 = X - (np.max(np.linalg.eigvals(X).real)
+                   + rng.uniform(0.5, 2.0)) * np.eye(n)
+        A = np.zeros((N, N))
+        A[:n, :n] = A11
+        A[n:, n:] = -rng.uniform(0.5, 2.0)
+        B1 = np.vstack([rng.normal(size=(n, m)), np.zeros((m, m))])
+        B2 = np.vstack([rng.normal(size=(n, 1)), np.ones((m, 1))])
+        C = np.hstack([rng.normal(size=(1, n)), np.zeros((1, m))])
+        Ebar = rng.normal(size=(2, N + 1))
+        if rng.uniform() < 0.5:
+            Ebar[:, -1] = 0.0
+        out.append(JointSystem((k, 0), n, m, A, B1, B2, C, Ebar,
+                               np.zeros((n, m)), float(rng.uniform(0, 0.5))))
+    return out
+
+
+def test_random_systems_sound():
+    rng = np.random.default_rng(20240601)
+    certified = failed = 0
+    for trial in range(14):
+        joints = _random_joints(rng, int(rng.integers(2, 4)))
+        rate = min(-np.max(np.linalg.eigvals(J.A_prime).real)
+                   for J in joints)
+        # up to 3x the slowest rate: some fail, some pass thanks to the
+        # S-procedure (cells exclude the slow direction)
+        lam = float(rng.uniform(0.1, 3.0)) * rate
+        structure = "common" if trial % 3 else "per_pair"
+        try:
+            cert = certify(joints, lam=lam, structure=structure)
+        except CertificateError as err:
+            failed += 1
+            assert err.pair in [J.pair for J in joints]
+            continue
+        certified += 1
+        assert cert.verify().ok
+        independent_check(cert, joints)
+        assert np.isclose(cert.bound, bound_by_hand(cert, joints, 1, 1),
+                          rtol=1e-7)
+    assert certified >= 5 and failed >= 1
+    assert certified + failed == 14
+
+
+# ---------------------------------------------------------------------------
+# tampering
+# ---------------------------------------------------------------------------
+def _copy(cert):
+    return Certificate(
+        cert.lam, list(cert.pairs), dict(cert.M), dict(cert.m),
+        {p: u.copy() for p, u in cert.U.items()},
+        {p: w.copy() for p, w in cert.W.items()}, dict(cert.lifted),
+        cert.structure, cert.solver, cert.status, cert.solve_time,
+        dict(cert.joints))
+
+
+def _all(cert, X):
+    for p in cert.pairs:
+        cert.M[p] = X
+
+
+@pytest.mark.parametrize("how, lmi", [
+    ("scale", "L1"), ("flip", "L1"), ("asym", "M sym"), ("U", "U>=0"),
+    ("W", "W>=0"), ("lam", "L3"), ("common", "common")])
+def test_tampering_is_detected(c1, how, lmi):
+    _, cert = c1
+    bad = _copy(cert)
+    M = cert.M[(0, 0)]
+    if how == "scale":
+        _all(bad, 0.5 * M)
+    elif how == "flip":
+        _all(bad, -M)
+    elif how == "asym":
+        X = M.copy()
+        X[0, 1] += 1e-3
+        _all(bad, X)
+    elif how == "U":
+        bad.U[(1, 0)][0, 1] = bad.U[(1, 0)][1, 0] = -0.5
+    elif how == "W":
+        bad.W[(2, 0)][0, 0] = -1e-3
+    elif how == "lam":
+        bad.lam = 3.0
+    elif how == "common":
+        bad.M[(1, 0)] = M * (1 + 1e-3)
+    rep = bad.verify(raise_on_failure=False)
+    assert not rep.ok
+    assert lmi in {r.lmi for r in rep.failures}
+    with pytest.raises(CertificateError) as info:
+        bad.verify()
+    assert info.value.pair in cert.pairs or info.value.pair is None
+    # the original is untouched
+    assert cert.verify().ok
+
+
+def test_tampering_affine_m(c2):
+    _, cert = c2
+    bad = _copy(cert)
+    for p in bad.pairs:
+        bad.m[p] = -1e-3
+    rep = bad.verify(raise_on_failure=False)
+    assert {"m", "L2"} <= {r.lmi for r in rep.failures}
+    bad = _copy(cert)
+    for p in bad.pairs:
+        bad.m[p] = 0.0
+    assert not bad.verify(raise_on_failure=False).ok
+
+
+def test_verify_catches_nonfinite_and_shape(c1):
+    _, cert = c1
+    bad = _copy(cert)
+    X = cert.M[(0, 0)].copy()
+    X[0, 0] = np.nan
+    _all(bad, X)
+    assert "finite" in {r.lmi for r in bad.verify(raise_on_failure=False)
+                        .failures}
+    bad = _copy(cert)
+    _all(bad, np.eye(3))
+    assert "shape" in {r.lmi for r in bad.verify(raise_on_failure=False)
+                       .failures}
+
+
+# ---------------------------------------------------------------------------
+# arguments
+# ---------------------------------------------------------------------------
+def test_bad_arguments():
+    joints = case1_joints()
+    with pytest.raises(ModelError):
+        certify(joints, lam=-1.0)
+    with pytest.raises(ModelError):
+        certify(joints, lam=1.0, structure="shared")
+    with pytest.raises(ModelError):
+        certify([], lam=1.0)
+    with pytest.raises(ModelError):
+        certify(joints + [joints[0]], lam=1.0)
+    with pytest.raises(ModelError):
+        certify(joints, lam=1.0, ubar_sup=-1)
+    with pytest.raises(ModelError):
+        certify(joints, lam=None, lam_range=(1.0, 0.5))
+    with pytest.raises(DimensionError):
+        certify([joints[0], case2_joints(pairs=[(1, 0)])[0]], lam=1.0)
+    with pytest.raises(CertificateError):
+        certify(joints, lam=1.0, solver="no-such-solver")
+    with pytest.raises(CertificateError):
+        cert = certify(joints[:1], lam=1.0)
+        cert.Mbar((5, 5))
+
+
+def test_dict_input_and_universe_cell():
+    joints = case1_joints(universe=True)
+    assert joints[0].Ebar.shape == (0, 9)
+    cert = certify({J.pair: J for J in joints}, lam=1.0)
+    independent_check(cert, joints)
+    assert cert.U[(0, 0)].shape == (0, 0)
