@@ -1,3 +1,789 @@
-"""Placeholder: filled in by its issue."""
+"""Continuous-time piecewise-affine (PWA) systems.
 
-__all__ = []
+A `PWASystem` is the concrete system of the paper, eq. (PWA_concrete):
+
+    dx/dt = A_i x + B_i u + c_i,  y = C_i x,  while x in X^i = {E_i x >= f_i},
+
+for modes i = 0, ..., nmodes - 1 (the paper counts from 1).  The affine term
+is split into a constant ``offsets[i]`` and an additive disturbance w(t)
+whose Euclidean norm is bounded by ``disturbance_bound[i]`` (SPEC D8), so
+that the paper's c_i(t) is ``offsets[i] + w(t)``.  It also serves as the
+PWA abstraction of eq. (PWA_abstraction).
+"""
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import control as ct
+
+from .errors import (DimensionError, ModelError, OutsideDomainError,
+                     PWAError, RegionError)
+from .polyhedron import Polyhedron
+from .tolerances import CONTAINS_RTOL, INTERIOR_RTOL
+
+__all__ = ["PWASystem", "PartitionReport"]
+
+
+# ---------------------------------------------------------------------------
+# partition helpers (shared by the constructor and PWASystem.check)
+# ---------------------------------------------------------------------------
+def _interior_witness(P, tol=INTERIOR_RTOL):
+    """Chebyshev centre of ``P`` if it has a non-empty interior, else None.
+
+    Returns ``(center, radius)``; ``center`` is None when the interior is
+    empty (radius below ``tol * max(1, ||centre||)``).
+    """
+    center, r = P.chebyshev_center()
+    if center is None:
+        return None, r
+    if r > tol * max(1.0, float(np.linalg.norm(center))):
+        return center, r
+    return None, r
+
+
+def _find_empty(regions, tol=INTERIOR_RTOL):
+    """Indices (and radii) of the regions without interior."""
+    out = []
+    for k, R in enumerate(regions):
+        c, r = _interior_witness(R, tol)
+        if c is None:
+            out.append((k, r))
+    return out
+
+
+def _find_overlaps(regions, tol=INTERIOR_RTOL):
+    """Pairs (i, j, witness), i < j, whose intersection has interior."""
+    out = []
+    for i in range(len(regions)):
+        for j in range(i + 1, len(regions)):
+            c, _ = _interior_witness(regions[i].intersect(regions[j]), tol)
+            if c is not None:
+                out.append((i, j, c))
+    return out
+
+
+def _difference(P, Q, tol=INTERIOR_RTOL):
+    """Pieces (closed polyhedra with interior) covering P minus Q.
+
+    With Q = {E x >= f} of rows k = 0..b-1, the k-th piece is
+    P and {E_l x >= f_l, l < k} and {E_k x <= f_k}; the pieces cover the
+    closure of P \\ Q and intersect only on boundaries.
+    """
+    if _interior_witness(P.intersect(Q), tol)[0] is None:
+        return [P]                 # Q does not cut P: keep P whole
+    pieces = []
+    E, f = P.E, P.f
+    for k in range(Q.nconstraints):
+        rows_E = np.vstack([E, Q.E[:k], -Q.E[k:k + 1]])
+        rows_f = np.concatenate([f, Q.f[:k], -Q.f[k:k + 1]])
+        piece = Polyhedron(rows_E, rows_f, dim=P.dim)
+        if _interior_witness(piece, tol)[0] is not None:
+            pieces.append(piece)
+    return pieces
+
+
+def _find_gaps(domain, regions, tol=INTERIOR_RTOL):
+    """Witness points of the parts of ``domain`` covered by no region.
+
+    Exact recursive polyhedral set difference ``domain - R_0 - R_1 - ...``,
+    keeping only pieces with non-empty interior; one witness (Chebyshev
+    centre) per remaining piece.
+    """
+    pieces = [domain] if _interior_witness(domain, tol)[0] is not None \
+        else []
+    for R in regions:
+        new = []
+        for piece in pieces:
+            new.extend(_difference(piece, R, tol))
+        pieces = new
+        if not pieces:
+            break
+    return [_interior_witness(p, tol)[0] for p in pieces]
+
+
+@dataclass
+class PartitionReport:
+    """Result of `PWASystem.check`: does the partition of eq. (PWA_concrete)
+    consist of full-dimensional, non-overlapping regions covering a domain?
+
+    Attributes
+    ----------
+    empty : list of int
+        Regions without interior.
+    overlaps : list of (int, int, ndarray)
+        Region pairs ``(i, j)`` whose intersection has interior, with a
+        witness point (Chebyshev centre of the intersection).
+    gaps : list of ndarray
+        Witness points of the domain covered by no region (one per piece of
+        the uncovered set); empty when no domain was given.
+    domain : Polyhedron or None
+        The domain the gaps were computed in.
+
+    Examples
+    --------
+    >>> import numpy as np, control as ct, ctrl_pwa as cp
+    >>> m = ct.ss([[-1.0]], [[1.0]], [[1.0]], [[0.0]])
+    >>> sys = cp.PWASystem([m, m], [([[-1.0]], [1.0]), ([[1.0]], [2.0])])
+    >>> rep = sys.check(domain=cp.Polyhedron([[1.0], [-1.0]], [-5.0, -5.0]))
+    >>> rep.ok, len(rep.gaps), round(float(rep.gaps[0][0]), 6)
+    (False, 1, 0.5)
+    """
+
+    empty: list = field(default_factory=list)
+    overlaps: list = field(default_factory=list)
+    gaps: list = field(default_factory=list)
+    domain: object = None
+
+    @property
+    def ok(self):
+        """True when there are no empty regions, overlaps or gaps."""
+        return not (self.empty or self.overlaps or self.gaps)
+
+    def __str__(self):
+        if self.ok:
+            tail = " covering the domain" if self.domain is not None else ""
+            return f"PartitionReport: ok (no empty regions, no overlaps{tail})"
+        lines = ["PartitionReport: problems found"]
+        for k in self.empty:
+            lines.append(f"  region {k} has no interior")
+        for i, j, w in self.overlaps:
+            lines.append(f"  regions {i} and {j} overlap, e.g. at "
+                         f"{np.array2string(np.asarray(w), precision=4)}")
+        for w in self.gaps:
+            lines.append(f"  gap: no region contains "
+                         f"{np.array2string(np.asarray(w), precision=4)}")
+        return "\n".join(lines)
+
+
+def _centroid(xy):
+    """Area centroid of a polygon (vertex mean when degenerate)."""
+    x, y = xy[:, 0], xy[:, 1]
+    xn, yn = np.roll(x, -1), np.roll(y, -1)
+    cross = x * yn - xn * y
+    area = cross.sum() / 2.0
+    scale = max(1.0, float(np.max(np.abs(xy)))) ** 2
+    if abs(area) <= 1e-12 * scale:
+        return xy.mean(axis=0)
+    return (np.sum((x + xn) * cross) / (6 * area),
+            np.sum((y + yn) * cross) / (6 * area))
+
+
+def _fmt(x):
+    return np.array2string(np.asarray(x, dtype=float), precision=4,
+                           separator=", ")
+
+
+# ---------------------------------------------------------------------------
+class PWASystem(ct.NonlinearIOSystem):
+    """Continuous-time piecewise-affine system, paper eq. (PWA_concrete).
+
+    dx/dt = A_i x + B_i u + c_i, y = C_i x while x is in the region
+    X^i = {x : E_i x >= f_i}.  ``c_i`` is the constant ``offsets[i]``; the
+    additive disturbance w(t) with ||w(t)|| <= ``disturbance_bound[i]``
+    (Euclidean, SPEC D8) is given to `simulate` separately.
+
+    It is a `control.NonlinearIOSystem`, so
+    ``control.input_output_response(sys, T, U, X0)`` works: the right-hand
+    side picks the mode with `mode` at every evaluation (no event handling;
+    use `simulate` for accurate switching and sliding).
+
+    Parameters
+    ----------
+    modes : list of control.StateSpace
+        Continuous-time modes (A_i, B_i, C_i) with D_i == 0, all of the same
+        size (states, inputs, outputs).
+    regions : list of Polyhedron or (E, f) tuples
+        One region per mode, in R^nstates, each with non-empty interior;
+        regions may share boundaries but may not overlap.
+    offsets : list of array_like (nstates,), optional
+        Constant affine terms c_i (default zeros).
+    disturbance_bound : float or sequence of float, optional
+        Bound on the Euclidean norm of the additive disturbance in each mode
+        (default 0).  Stored as an ndarray of shape (nmodes,).
+    name : str, optional
+        System name (python-control).
+
+    Attributes
+    ----------
+    modes : list of control.StateSpace
+    regions : list of Polyhedron
+    offsets : list of ndarray (nstates,)
+    disturbance_bound : ndarray (nmodes,)
+    nmodes, nstates, ninputs, noutputs : int
+    As, Bs, Cs : list of ndarray
+        The mode matrices; ``A(i)``, ``B(i)``, ``C(i)`` return one.
+    is_cone : bool
+        Every region is a cone (all f_i == 0, the paper's index set I_0).
+
+    Raises
+    ------
+    ModelError
+        Non-StateSpace, discrete-time, non-strictly-proper mode, NaN/inf data.
+    DimensionError
+        Sizes that do not agree.
+    RegionError
+        A region without interior, or two overlapping regions.
+
+    Examples
+    --------
+    Two modes on the half-lines x <= 0 and x >= 0:
+
+    >>> import numpy as np, control as ct, ctrl_pwa as cp
+    >>> m0 = ct.ss([[-1.0]], [[1.0]], [[1.0]], [[0.0]])
+    >>> m1 = ct.ss([[-2.0]], [[1.0]], [[2.0]], [[0.0]])
+    >>> sys = cp.PWASystem([m0, m1], [([[-1.0]], [0.0]), ([[1.0]], [0.0])],
+    ...                    offsets=[[1.0], [0.0]], name="half")
+    >>> sys.nmodes, sys.nstates, sys.ninputs, sys.noutputs, sys.is_cone
+    (2, 1, 1, 1, True)
+    >>> sys.mode([-3.0]), sys.mode([2.0])
+    (0, 1)
+    >>> resp = ct.input_output_response(sys, np.linspace(0, 5, 51), 0, [2.0])
+    >>> round(float(resp.states[0, -1]), 4)     # x = 2 exp(-2 t)
+    0.0001
+    """
+
+    def __init__(self, modes, regions, offsets=None, disturbance_bound=None,
+                 name=None):
+        modes = self._check_modes(modes)
+        n, q, p = modes[0].nstates, modes[0].ninputs, modes[0].noutputs
+        self._modes = modes
+        self._As = [np.array(m.A, dtype=float) for m in modes]
+        self._Bs = [np.array(m.B, dtype=float) for m in modes]
+        self._Cs = [np.array(m.C, dtype=float) for m in modes]
+        for M in self._As + self._Bs + self._Cs:
+            M.setflags(write=False)
+        self._regions = self._check_regions(regions, len(modes), n)
+        self._offsets = self._check_offsets(offsets, len(modes), n)
+        self._dbound = self._check_dbound(disturbance_bound, len(modes))
+        super().__init__(self._updfcn, self._outfcn, inputs=q, outputs=p,
+                         states=n, name=name, dt=0)
+
+    # -- validation -------------------------------------------------------
+    @staticmethod
+    def _check_modes(modes):
+        if isinstance(modes, ct.StateSpace):
+            modes = [modes]
+        try:
+            modes = list(modes)
+        except TypeError:
+            raise ModelError(
+                "modes must be a list of control.StateSpace, got "
+                f"{type(modes).__name__}.") from None
+        if not modes:
+            raise ModelError("PWASystem needs at least one mode.")
+        for k, m in enumerate(modes):
+            if not isinstance(m, ct.StateSpace):
+                raise ModelError(
+                    f"mode {k} is a {type(m).__name__}, not a "
+                    "control.StateSpace; convert it with control.ss(...).")
+            if not m.isctime():
+                raise ModelError(
+                    f"mode {k} is discrete-time (dt={m.dt}); give "
+                    "continuous-time StateSpace (dt=0).")
+            for nm in "ABCD":
+                M = np.asarray(getattr(m, nm), dtype=float)
+                if not np.all(np.isfinite(M)):
+                    raise ModelError(
+                        f"mode {k}: {nm} contains NaN/inf; give finite "
+                        "matrices.")
+            D = np.asarray(m.D, dtype=float)
+            if D.size and np.any(D != 0):
+                raise ModelError(
+                    f"mode {k} has D != 0 (max |D| = "
+                    f"{float(np.max(np.abs(D))):.3g}); PWA modes must be "
+                    "strictly proper (y = C_i x), set D = 0.")
+        m0 = modes[0]
+        size0 = (m0.nstates, m0.ninputs, m0.noutputs)
+        for k, m in enumerate(modes[1:], start=1):
+            size = (m.nstates, m.ninputs, m.noutputs)
+            if size != size0:
+                raise DimensionError(
+                    f"mode {k} has {size[0]} states, {size[1]} inputs, "
+                    f"{size[2]} outputs but mode 0 has {size0[0]} states, "
+                    f"{size0[1]} inputs, {size0[2]} outputs; all modes must "
+                    "have the same sizes.")
+        if m0.nstates == 0:
+            raise DimensionError("modes have no states; PWASystem needs "
+                                 "nstates >= 1.")
+        return modes
+
+    @staticmethod
+    def _check_regions(regions, nmodes, n):
+        if isinstance(regions, Polyhedron):
+            regions = [regions]
+        regions = list(regions)
+        if len(regions) != nmodes:
+            raise DimensionError(
+                f"got {len(regions)} regions for {nmodes} modes; give "
+                "exactly one region per mode.")
+        out = []
+        for k, R in enumerate(regions):
+            if not isinstance(R, Polyhedron):
+                if isinstance(R, (tuple, list)) and len(R) == 2:
+                    try:
+                        R = Polyhedron(R[0], R[1])
+                    except PWAError as err:
+                        raise type(err)(f"region {k}: {err}") from None
+                else:
+                    raise ModelError(
+                        f"region {k} is a {type(R).__name__}; give a "
+                        "Polyhedron or an (E, f) tuple meaning E x >= f.")
+            if R.dim != n:
+                raise DimensionError(
+                    f"region {k} lives in R^{R.dim} but the modes have "
+                    f"{n} states; give E with {n} columns.")
+            out.append(R)
+        for k, r in _find_empty(out):
+            raise RegionError(
+                f"region {k} has no interior (Chebyshev radius "
+                f"{r + 0.0:.3g}); it is empty or lower-dimensional. Check "
+                "the sign convention E x >= f (not E x <= f).")
+        for i, j, w in _find_overlaps(out):
+            raise RegionError(
+                f"regions {i} and {j} overlap (their intersection has "
+                f"interior, e.g. the point {_fmt(w)}); regions may share "
+                "boundaries only.")
+        return out
+
+    @staticmethod
+    def _check_offsets(offsets, nmodes, n):
+        if offsets is None:
+            out = [np.zeros(n) for _ in range(nmodes)]
+        else:
+            if isinstance(offsets, np.ndarray) and offsets.ndim == 2:
+                offsets = list(offsets)
+            elif isinstance(offsets, np.ndarray) and offsets.ndim <= 1:
+                offsets = [offsets]
+            else:
+                offsets = list(offsets)
+            if len(offsets) != nmodes:
+                raise DimensionError(
+                    f"got {len(offsets)} offsets for {nmodes} modes; give "
+                    f"one vector of length {n} per mode.")
+            out = []
+            for k, c in enumerate(offsets):
+                c = np.array(c, dtype=float).reshape(-1) \
+                    if np.size(c) == n else np.array(c, dtype=float)
+                if c.shape != (n,):
+                    raise DimensionError(
+                        f"offset {k} (mode {k}) has shape {c.shape}; give a "
+                        f"vector of length {n}.")
+                if not np.all(np.isfinite(c)):
+                    raise ModelError(f"offset {k} (mode {k}) contains "
+                                     "NaN/inf; give finite numbers.")
+                out.append(c)
+        for c in out:
+            c.setflags(write=False)
+        return out
+
+    @staticmethod
+    def _check_dbound(bound, nmodes):
+        if bound is None:
+            out = np.zeros(nmodes)
+        else:
+            arr = np.array(bound, dtype=float)
+            if arr.ndim == 0:
+                arr = np.full(nmodes, float(arr))
+            arr = arr.reshape(-1) if arr.ndim <= 1 else arr
+            if arr.shape != (nmodes,):
+                raise DimensionError(
+                    f"disturbance_bound has shape {np.shape(bound)}; give "
+                    f"a float or one bound per mode ({nmodes}).")
+            if not np.all(np.isfinite(arr)):
+                raise ModelError("disturbance_bound contains NaN/inf; give "
+                                 "finite bounds.")
+            if np.any(arr < 0):
+                k = int(np.argmax(arr < 0))
+                raise ModelError(
+                    f"disturbance_bound of mode {k} is {arr[k]:g} < 0; "
+                    "bounds on ||w|| must be >= 0.")
+            out = arr
+        out.setflags(write=False)
+        return out
+
+    # -- attributes -------------------------------------------------------
+    @property
+    def modes(self):
+        """The modes (A_i, B_i, C_i), list of `control.StateSpace`."""
+        return list(self._modes)
+
+    @property
+    def regions(self):
+        """The regions X^i = {E_i x >= f_i}, list of `Polyhedron`."""
+        return list(self._regions)
+
+    @property
+    def offsets(self):
+        """Constant affine terms c_i, list of ndarray (nstates,)."""
+        return list(self._offsets)
+
+    @property
+    def disturbance_bound(self):
+        """Euclidean bounds on the additive disturbance, ndarray (nmodes,)."""
+        return self._dbound
+
+    @property
+    def nmodes(self):
+        """Number of modes."""
+        return len(self._modes)
+
+    @property
+    def As(self):
+        """State matrices A_i, list of ndarray (nstates, nstates)."""
+        return list(self._As)
+
+    @property
+    def Bs(self):
+        """Input matrices B_i, list of ndarray (nstates, ninputs)."""
+        return list(self._Bs)
+
+    @property
+    def Cs(self):
+        """Output matrices C_i, list of ndarray (noutputs, nstates)."""
+        return list(self._Cs)
+
+    def A(self, i):
+        """State matrix A_i of mode ``i`` (paper eq. (PWA_concrete)).
+
+        Examples
+        --------
+        >>> import control as ct, ctrl_pwa as cp
+        >>> m0 = ct.ss([[-1.0]], [[2.0]], [[3.0]], [[0.0]])
+        >>> m1 = ct.ss([[-4.0]], [[5.0]], [[6.0]], [[0.0]])
+        >>> sys = cp.PWASystem([m0, m1], [([[-1.0]], [0.0]), ([[1.0]], [0.0])])
+        >>> sys.A(1).tolist(), sys.B(1).tolist(), sys.C(0).tolist()
+        ([[-4.0]], [[5.0]], [[3.0]])
+        """
+        return self._As[i]
+
+    def B(self, i):
+        """Input matrix B_i of mode ``i`` (paper eq. (PWA_concrete)).
+
+        Examples
+        --------
+        >>> import control as ct, ctrl_pwa as cp
+        >>> m0 = ct.ss([[-1.0]], [[2.0]], [[3.0]], [[0.0]])
+        >>> m1 = ct.ss([[-4.0]], [[5.0]], [[6.0]], [[0.0]])
+        >>> sys = cp.PWASystem([m0, m1], [([[-1.0]], [0.0]), ([[1.0]], [0.0])])
+        >>> sys.A(1).tolist(), sys.B(1).tolist(), sys.C(0).tolist()
+        ([[-4.0]], [[5.0]], [[3.0]])
+        """
+        return self._Bs[i]
+
+    def C(self, i):
+        """Output matrix C_i of mode ``i`` (paper eq. (PWA_concrete)).
+
+        Examples
+        --------
+        >>> import control as ct, ctrl_pwa as cp
+        >>> m0 = ct.ss([[-1.0]], [[2.0]], [[3.0]], [[0.0]])
+        >>> m1 = ct.ss([[-4.0]], [[5.0]], [[6.0]], [[0.0]])
+        >>> sys = cp.PWASystem([m0, m1], [([[-1.0]], [0.0]), ([[1.0]], [0.0])])
+        >>> sys.A(1).tolist(), sys.B(1).tolist(), sys.C(0).tolist()
+        ([[-4.0]], [[5.0]], [[3.0]])
+        """
+        return self._Cs[i]
+
+    @property
+    def is_cone(self):
+        """True when every region is a cone (all f_i == 0, index set I_0)."""
+        return all(R.is_cone for R in self._regions)
+
+    # -- modes ------------------------------------------------------------
+    def _as_state(self, x):
+        x = np.asarray(x, dtype=float).reshape(-1) \
+            if np.size(x) == self.nstates else np.asarray(x, dtype=float)
+        if x.shape != (self.nstates,):
+            raise DimensionError(
+                f"state has shape {x.shape}; {self.name} has "
+                f"{self.nstates} states.")
+        return x
+
+    def modes_of(self, x, tol=CONTAINS_RTOL):
+        """All regions containing ``x`` (several on shared boundaries).
+
+        Membership as in `Polyhedron.contains` (regions of eq.
+        (PWA_concrete)).
+
+        Examples
+        --------
+        >>> import control as ct, ctrl_pwa as cp
+        >>> m = ct.ss([[-1.0]], [[1.0]], [[1.0]], [[0.0]])
+        >>> sys = cp.PWASystem([m, m], [([[-1.0]], [0.0]), ([[1.0]], [0.0])])
+        >>> sys.modes_of([0.0]), sys.modes_of([1.0])
+        ([0, 1], [1])
+        """
+        x = self._as_state(x)
+        return [k for k, R in enumerate(self._regions)
+                if bool(R.contains(x, tol))]
+
+    def mode(self, x, tol=CONTAINS_RTOL):
+        """Index of the first region of eq. (PWA_concrete) containing ``x``.
+
+        On a boundary shared by several regions the lowest index is
+        returned; the hybrid simulator (`simulate`) instead chooses the next
+        mode by the direction of the vector field.
+
+        Parameters
+        ----------
+        x : array_like (nstates,)
+        tol : float
+            Relative membership tolerance (`Polyhedron.contains`).
+
+        Raises
+        ------
+        OutsideDomainError
+            No region contains ``x``; ``.state`` holds ``x`` and the message
+            names the nearest region and its most violated row.
+
+        Examples
+        --------
+        >>> import control as ct, ctrl_pwa as cp
+        >>> m = ct.ss([[-1.0]], [[1.0]], [[1.0]], [[0.0]])
+        >>> sys = cp.PWASystem([m, m], [([[1.0], [-1.0]], [-1.0, 0.0]),
+        ...                             ([[1.0], [-1.0]], [0.0, -1.0])])
+        >>> sys.mode([-0.5]), sys.mode([0.0]), sys.mode([0.5])
+        (0, 0, 1)
+        >>> try:
+        ...     sys.mode([3.0])
+        ... except cp.OutsideDomainError as err:
+        ...     print(err.state)
+        [3.]
+        """
+        x = self._as_state(x)
+        for k, R in enumerate(self._regions):
+            if R.contains(x, tol):
+                return k
+        raise self._outside_error(x)
+
+    def _outside_error(self, x, time=None):
+        best = None
+        for k, R in enumerate(self._regions):
+            s = R.slack(x)
+            viol = -s / R._scale(x)
+            r = int(np.argmax(viol))
+            if best is None or viol[r] < best[0]:
+                best = (float(viol[r]), k, r, float(-s[r]))
+        _, k, r, v = best
+        when = "" if time is None else f" at t={time:.6g}"
+        return OutsideDomainError(
+            f"state {_fmt(x)}{when} lies in no region of {self.name}; the "
+            f"nearest is region {k}, whose row {r} (E x >= f) is violated "
+            f"by {v:.3g}. Keep the state inside the partition or add a "
+            "region.", state=x.copy(), time=time)
+
+    # -- python-control callbacks ----------------------------------------
+    def _updfcn(self, t, x, u, params):
+        x = np.asarray(x, dtype=float).reshape(-1)
+        try:
+            i = self.mode(x)
+        except OutsideDomainError as err:
+            raise self._outside_error(x, time=float(t)) from err
+        u = np.asarray(u, dtype=float).reshape(-1)
+        return self._As[i] @ x + self._Bs[i] @ u + self._offsets[i]
+
+    def _outfcn(self, t, x, u, params):
+        x = np.asarray(x, dtype=float).reshape(-1)
+        try:
+            i = self.mode(x)
+        except OutsideDomainError as err:
+            raise self._outside_error(x, time=float(t)) from err
+        return self._Cs[i] @ x
+
+    # -- partition check ---------------------------------------------------
+    def check(self, domain=None, tol=INTERIOR_RTOL):
+        """Check the partition: empty regions, overlaps and gaps.
+
+        The regions X^i of eq. (PWA_concrete) should be full-dimensional,
+        overlap at most on boundaries and cover the state space (or a
+        ``domain``).  Gaps are computed exactly, by the recursive polyhedral
+        set difference ``domain - X^0 - X^1 - ...`` keeping pieces with
+        non-empty interior.
+
+        Parameters
+        ----------
+        domain : Polyhedron or (E, f), optional
+            Set that the regions should cover (e.g. ``Polyhedron.universe(n)``
+            or a box).  None skips the gap check.
+        tol : float
+            Interior tolerance (`~ctrl_pwa.tolerances.INTERIOR_RTOL`).
+
+        Returns
+        -------
+        PartitionReport
+
+        Examples
+        --------
+        >>> import control as ct, ctrl_pwa as cp
+        >>> m = ct.ss([[-1.0]], [[1.0]], [[1.0]], [[0.0]])
+        >>> sys = cp.PWASystem([m, m], [([[-1.0]], [0.0]), ([[1.0]], [0.0])])
+        >>> rep = sys.check(domain=cp.Polyhedron.universe(1))
+        >>> rep.ok
+        True
+        >>> print(rep)
+        PartitionReport: ok (no empty regions, no overlaps covering the domain)
+        """
+        regions = self._regions
+        empty = [k for k, _ in _find_empty(regions, tol)]
+        overlaps = _find_overlaps(regions, tol)
+        gaps = []
+        if domain is not None:
+            if not isinstance(domain, Polyhedron):
+                domain = Polyhedron(domain[0], domain[1])
+            if domain.dim != self.nstates:
+                raise DimensionError(
+                    f"domain lives in R^{domain.dim} but {self.name} has "
+                    f"{self.nstates} states.")
+            gaps = _find_gaps(domain, regions, tol)
+        return PartitionReport(empty=empty, overlaps=overlaps, gaps=gaps,
+                               domain=domain)
+
+    # -- plotting -----------------------------------------------------------
+    def plot_partition(self, ax=None, dims=(0, 1), bounds=None, labels=True,
+                       **kwargs):
+        """Draw the regions X^i of eq. (PWA_concrete) projected on ``dims``.
+
+        Parameters
+        ----------
+        ax : matplotlib Axes, optional
+            Defaults to ``plt.gca()``.
+        dims : (int, int)
+            State coordinates to draw.
+        bounds : ((xlo, xhi), (ylo, yhi)) or (lo, hi) box, optional
+            Window used to clip unbounded regions.  A pair of pairs is
+            always read as the window of ``dims`` (other coordinates are
+            clipped to a wide range; for n == 1 the second pair sets the
+            y-limits).  Otherwise ``(lo, hi)`` with scalars or arrays of
+            length n is passed to `Polyhedron.plot` as ``box``.  Default:
+            the default box of `Polyhedron.plot`.
+        labels : bool
+            Write the region index at the centroid of its clipped drawing.
+        **kwargs
+            Passed to `Polyhedron.plot` (matplotlib Polygon).
+
+        Returns
+        -------
+        matplotlib Axes
+
+        Examples
+        --------
+        >>> import matplotlib; matplotlib.use("Agg")
+        >>> import control as ct, ctrl_pwa as cp
+        >>> m = ct.ss([[-1.0]], [[1.0]], [[1.0]], [[0.0]])
+        >>> sys = cp.PWASystem([m, m], [([[-1.0]], [0.0]), ([[1.0]], [0.0])])
+        >>> ax = sys.plot_partition(bounds=((-2, 2), (-1, 1)))
+        >>> len(ax.patches), [t.get_text() for t in ax.texts]
+        (2, ['0', '1'])
+        """
+        import matplotlib.pyplot as plt
+        if ax is None:
+            ax = plt.gca()
+        n = self.nstates
+        box = None
+        if bounds is not None:
+            b = [np.asarray(v, dtype=float) for v in bounds] \
+                if np.ndim(bounds) >= 1 and len(bounds) == 2 else None
+            if b is not None and all(v.shape == (2,) for v in b) and \
+                    not (n != 2 and all(v.shape == (n,) for v in b)):
+                # a window ((xlo, xhi), (ylo, yhi)) for dims
+                wide = 1e3 * max(10.0, float(np.max(np.abs(b))))
+                lo, hi = np.full(n, -wide), np.full(n, wide)
+                ds = tuple(dims)[:1] if n == 1 else tuple(dims)
+                for d, v in zip(ds, b):
+                    lo[d], hi[d] = v[0], v[1]
+                box = (lo, hi)
+                if n == 1:
+                    ax.set_ylim(*b[1])
+            else:
+                box = bounds
+        colors = plt.get_cmap("Pastel1").colors + \
+            plt.get_cmap("Pastel2").colors
+        for k, R in enumerate(self._regions):
+            opts = dict(facecolor=colors[k % len(colors)], alpha=0.8,
+                        edgecolor="0.3", linestyle="--", linewidth=1.0)
+            opts.update(kwargs)
+            artist = R.plot(ax=ax, dims=dims, box=box, **opts)
+            if labels and artist is not None:
+                xy = np.asarray(artist.get_xy(), dtype=float)
+                if len(xy) > 1 and np.allclose(xy[0], xy[-1]):
+                    xy = xy[:-1]
+                cx, cy = _centroid(xy)
+                ax.text(cx, cy, str(k), ha="center", va="center",
+                        transform=artist.get_transform())
+        return ax
+
+    # -- simulation ---------------------------------------------------------
+    def simulate(self, T, x0, inputs=None, disturbance=None, **solver_opts):
+        """Event-based hybrid simulation of eq. (PWA_concrete).
+
+        dx/dt = A_i x + B_i u(t) + c_i + w(t, x) while x is in X^i, with
+        exact switching: each mode segment is integrated by
+        `control.input_output_response` with terminal events on the region
+        rows, the switching time is refined to within ``event_tol`` and the
+        next mode is chosen by the direction of the vector field (not by the
+        region index, unlike `mode`).  Delegates to
+        `ctrl_pwa.hybrid.simulate_pwa`.
+
+        Parameters
+        ----------
+        T : float or array_like
+            Final time (start at 0), or output times (``T[0]`` .. ``T[-1]``).
+        x0 : array_like (nstates,)
+            Initial state (must lie in some region).
+        inputs : None, scalar, array, callable f(t) or (timepts, values)
+            Input u (zeros by default; samples are held piecewise constant).
+        disturbance : None, array, callable f(t) or f(t, x), or samples
+            Additive disturbance w in the state equation.
+        **solver_opts
+            ``event_tol`` (switching-time accuracy, default
+            `~ctrl_pwa.tolerances.EVENT_TOL`), ``max_switches`` (default
+            1000; reaching it stops with `SwitchingLimitWarning`),
+            ``sliding`` ("filippov": continue on the facet with Filippov's
+            convex combination, or "stop"), ``outside`` ("raise":
+            `OutsideDomainError`, or "stop": end the run and keep the data),
+            ``method``, ``rtol``, ``atol``, ``max_step`` (passed to
+            `scipy.integrate.solve_ivp`).
+
+        Returns
+        -------
+        HybridResponse
+            A `control.TimeResponseData` with extra ``modes``, ``switches``,
+            ``sliding_intervals``, ``sliding`` and ``status``.
+
+        Examples
+        --------
+        A 1-D system driven from x = -1 across x = 0 by a constant input:
+
+        >>> import control as ct, ctrl_pwa as cp
+        >>> m0 = ct.ss([[0.0]], [[1.0]], [[1.0]], [[0.0]])
+        >>> m1 = ct.ss([[0.0]], [[2.0]], [[1.0]], [[0.0]])
+        >>> sys = cp.PWASystem([m0, m1], [([[-1.0]], [0.0]), ([[1.0]], [0.0])])
+        >>> resp = sys.simulate(2.0, [-1.0], inputs=1.0)
+        >>> len(resp.switches), resp.switches[0].to_mode
+        (1, 1)
+        >>> round(float(resp.switches[0].time), 6)
+        1.0
+        >>> round(float(resp.states[0, -1]), 6)
+        2.0
+        """
+        from .hybrid import simulate_pwa
+        return simulate_pwa(self, T, x0, inputs=inputs,
+                            disturbance=disturbance, **solver_opts)
+
+    # -- printing -----------------------------------------------------------
+    def __repr__(self):
+        return (f"PWASystem(name={self.name!r}, nmodes={self.nmodes}, "
+                f"nstates={self.nstates}, ninputs={self.ninputs}, "
+                f"noutputs={self.noutputs})")
+
+    def __str__(self):
+        lines = [f"PWASystem {self.name}: {self.nmodes} modes, "
+                 f"{self.nstates} states, {self.ninputs} inputs, "
+                 f"{self.noutputs} outputs"
+                 f"{', conic partition' if self.is_cone else ''}"]
+        for k, R in enumerate(self._regions):
+            lines.append(
+                f"  mode {k}: region with {R.nconstraints} constraints, "
+                f"||c|| = {np.linalg.norm(self._offsets[k]):.3g}, "
+                f"||w|| <= {self._dbound[k]:.3g}")
+        return "\n".join(lines)
