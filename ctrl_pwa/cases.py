@@ -71,8 +71,10 @@ class PaperCase:
         c(t) of the paper.
     disturbance_bound : float
         Euclidean bound on c (D8).
-    ubar : tuple
-        The plan u~_2 as piecewise-constant samples ``(timepts, values)``.
+    ubar : callable
+        The plan u~_2(t): the abstraction follows a smooth path from the
+        start disc to the target disc (16 s in case 1, 10 s in case 2),
+        then holds.
     x1_0, x2_0 : ndarray
         Initial states.
     T : float
@@ -96,6 +98,23 @@ class PaperCase:
     start: tuple
     target: tuple
     bounds: tuple = field(default=((-4.0, 4.0), (-1.5, 4.0)))
+
+
+def _smooth_plan(path, dpath, T_move, gain):
+    """u~_2(t) that makes x_2' = -gain x_2 + u~_2 follow ``path`` exactly.
+
+    The path is traversed with the smoothstep s = 3 r^2 - 2 r^3,
+    r = t / T_move, and held at its end afterwards; with x_2(0) = path(0),
+    u~_2 = gain path(s) + path'(s) s' gives x_2(t) = path(s(t)).
+    """
+
+    def ubar(t):
+        r = min(max(t / T_move, 0.0), 1.0)
+        s = r * r * (3.0 - 2.0 * r)
+        ds = 6.0 * r * (1.0 - r) / T_move
+        return gain * path(s) + dpath(s) * ds
+
+    return ubar
 
 
 def _blk(*rows):
@@ -144,17 +163,26 @@ def case1():
     K1 = -np.hstack([52.0 * I, 52.3 * I, 13.0 * I])
     K = [K1, 0.5 * K1, 2.0 * K1]            # K_1 = 2 K_2 = 0.5 K_3
     L = [-I]
-    # Plan: hold u~_2 at way-points; x_2' = -x_2 + u~_2 tracks them.
+    # Plan: an arc over the top from the start disc (region 1) through
+    # region 2 to the target disc (region 3); x_2' = -x_2 + u~_2.
     start, target = np.array([-3.0, 0.5]), np.array([3.0, 0.5])
-    timepts = np.array([0.0, 6.0])
-    values = np.array([[0.0, 3.2], target])
+
+    def path(s):
+        th = np.pi * (1.0 - s)
+        return np.array([3.0 * np.cos(th), 0.5 + 2.5 * np.sin(th)])
+
+    def dpath(s):
+        th = np.pi * (1.0 - s)
+        return np.pi * np.array([3.0 * np.sin(th), -2.5 * np.cos(th)])
+
+    ubar = _smooth_plan(path, dpath, 16.0, 1.0)
     x2_0 = start.copy()
     x1_0 = np.concatenate([start + np.array([-0.1, -0.1]), np.zeros(4)])
     return PaperCase(
         name="case1", concrete=concrete, abstraction=abstraction, K=K, L=L,
         kappa=8.0, disturbance=paper_disturbance(6),
-        disturbance_bound=dbound, ubar=(timepts, values), x1_0=x1_0,
-        x2_0=x2_0, T=14.0, start=(start, 0.3), target=(target, 0.3),
+        disturbance_bound=dbound, ubar=ubar, x1_0=x1_0,
+        x2_0=x2_0, T=20.0, start=(start, 0.3), target=(target, 0.3),
         bounds=((-4.0, 4.0), (-1.0, 4.0)))
 
 
@@ -206,15 +234,22 @@ def case2():
     K1 = -np.hstack([50.0 * I, 10.0 * I])
     K = [K1, K1, 0.5 * K1, 2.0 * K1, 2.0 * K1]
     L = [-k * I for k in (3.0, 4.0, 2.5)]
-    # Plan: x_2' = -2 x_2 + u~_2, so u~_2 = 2 p holds x_2 at p.
+    # Plan: left to right across the five strips with a gentle bend;
+    # x_2' = -2 x_2 + u~_2 in every abstraction mode.
     start, target = np.array([-2.5, 0.0]), np.array([2.5, 0.5])
-    timepts = np.array([0.0, 4.0, 8.0])
-    waypoints = np.array([[-1.0, 0.6], [1.0, 0.6], target])
+
+    def path(s):
+        return np.array([-2.5 + 5.0 * s, 0.5 * s + 0.4 * np.sin(np.pi * s)])
+
+    def dpath(s):
+        return np.array([5.0, 0.5 + 0.4 * np.pi * np.cos(np.pi * s)])
+
+    ubar = _smooth_plan(path, dpath, 10.0, 2.0)
     x2_0 = start.copy()
     x1_0 = np.concatenate([start + np.array([-0.1, 0.1]), np.zeros(2)])
     return PaperCase(
         name="case2", concrete=concrete, abstraction=abstraction, K=K, L=L,
         kappa=12.0, disturbance=paper_disturbance(4),
-        disturbance_bound=dbound, ubar=(timepts, 2.0 * waypoints),
+        disturbance_bound=dbound, ubar=ubar,
         x1_0=x1_0, x2_0=x2_0, T=14.0, start=(start, 0.3),
         target=(target, 0.3), bounds=((-3.5, 3.5), (-1.5, 2.0)))

@@ -38,8 +38,12 @@ def run_case(case, out, lam=None):
     asim = cp.ApproximateSimulation(case.concrete, case.abstraction,
                                     K=case.K, L=case.L)
     t_setup = time.perf_counter() - t0
-    ubar_sup = float(np.max(np.linalg.norm(case.ubar[1], axis=1)))
-    x2_sup = max(ubar_sup, float(np.linalg.norm(case.x2_0)))
+    # Signal sizes that weight the LMI objective (the bound of D9): the
+    # plan is known in advance, and x_2 follows the planned path.
+    ts = np.linspace(0.0, case.T, 2001)
+    ubar_sup = max(float(np.linalg.norm(case.ubar(t))) for t in ts)
+    x2_sup = max(float(np.linalg.norm(case.x2_0)),
+                 float(np.linalg.norm(case.target[0])) + case.target[1])
     t0 = time.perf_counter()
     cert = asim.certify(lam=lam, ubar_sup=ubar_sup, x2_sup=x2_sup)
     t_cert = time.perf_counter() - t0
