@@ -79,14 +79,19 @@ def plot_outputs(resp, ax=None, bounds=None, start=None, target=None,
     --------
     >>> import matplotlib
     >>> matplotlib.use("Agg")
+    >>> import matplotlib.pyplot as plt
     >>> import ctrl_pwa as cp
     >>> case = cp.cases.case1()
     >>> asim = cp.ApproximateSimulation(case.concrete, case.abstraction,
     ...                                 K=case.K, L=case.L)
     >>> resp = asim.simulate(1.0, case.x1_0, case.x2_0, case.ubar,
     ...                      disturbance=case.disturbance)
-    >>> ax = cp.plot_outputs(resp, bounds=case.bounds, start=case.start,
-    ...                      target=case.target)
+    >>> fig, ax = plt.subplots()
+    >>> ax = cp.plot_outputs(resp, ax=ax, bounds=case.bounds,
+    ...                      start=case.start, target=case.target)
+    >>> [line.get_label() for line in ax.lines]
+    ['abstraction $y_2$', 'concrete $y_1$']
+    >>> plt.close(fig)
     """
     import matplotlib.patches as mpatches
     ax = _axis(ax)
@@ -126,6 +131,23 @@ def plot_simulation_function(resp, kappa=1.0, ax=None):
     Returns
     -------
     matplotlib axis
+
+    Examples
+    --------
+    >>> import matplotlib
+    >>> matplotlib.use("Agg")
+    >>> import matplotlib.pyplot as plt
+    >>> import ctrl_pwa as cp
+    >>> case = cp.cases.case1()
+    >>> asim = cp.ApproximateSimulation(case.concrete, case.abstraction,
+    ...                                 K=case.K, L=case.L)
+    >>> resp = asim.simulate(1.0, case.x1_0, case.x2_0, case.ubar,
+    ...                      disturbance=case.disturbance)
+    >>> fig, ax = plt.subplots()
+    >>> ax = cp.plot_simulation_function(resp, kappa=case.kappa, ax=ax)
+    >>> len(ax.lines) >= 3
+    True
+    >>> plt.close(fig)
     """
     ax = _axis(ax)
     ax.plot(resp.time, resp.error_norm, color="k", lw=1.2,
@@ -148,6 +170,23 @@ def plot_bounds(resp, kappa=1.0, ax=None,
     Returns
     -------
     matplotlib axis
+
+    Examples
+    --------
+    >>> import matplotlib
+    >>> matplotlib.use("Agg")
+    >>> import matplotlib.pyplot as plt
+    >>> import ctrl_pwa as cp
+    >>> case = cp.cases.case1()
+    >>> asim = cp.ApproximateSimulation(case.concrete, case.abstraction,
+    ...                                 K=case.K, L=case.L)
+    >>> resp = asim.simulate(1.0, case.x1_0, case.x2_0, case.ubar,
+    ...                      disturbance=case.disturbance)
+    >>> fig, ax = plt.subplots()
+    >>> ax = cp.plot_bounds(resp, kappa=case.kappa, ax=ax)
+    >>> len(ax.lines) >= 4
+    True
+    >>> plt.close(fig)
     """
     ax = _axis(ax)
     for kind in kinds:

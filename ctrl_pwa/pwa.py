@@ -668,10 +668,12 @@ class PWASystem(ct.NonlinearIOSystem):
         Examples
         --------
         >>> import matplotlib; matplotlib.use("Agg")
+        >>> import matplotlib.pyplot as plt
         >>> import control as ct, ctrl_pwa as cp
         >>> m = ct.ss([[-1.0]], [[1.0]], [[1.0]], [[0.0]])
         >>> sys = cp.PWASystem([m, m], [([[-1.0]], [0.0]), ([[1.0]], [0.0])])
-        >>> ax = sys.plot_partition(bounds=((-2, 2), (-1, 1)))
+        >>> fig, ax = plt.subplots()
+        >>> ax = sys.plot_partition(ax=ax, bounds=((-2, 2), (-1, 1)))
         >>> len(ax.patches), [t.get_text() for t in ax.texts]
         (2, ['0', '1'])
         """
