@@ -84,6 +84,7 @@ def plot_outputs(resp, ax=None, bounds=None, start=None, target=None,
     >>> case = cp.cases.case1()
     >>> asim = cp.ApproximateSimulation(case.concrete, case.abstraction,
     ...                                 K=case.K, L=case.L)
+    >>> cert = asim.certify(lam=1.0)
     >>> resp = asim.simulate(1.0, case.x1_0, case.x2_0, case.ubar,
     ...                      disturbance=case.disturbance)
     >>> fig, ax = plt.subplots()
@@ -141,6 +142,7 @@ def plot_simulation_function(resp, kappa=1.0, ax=None):
     >>> case = cp.cases.case1()
     >>> asim = cp.ApproximateSimulation(case.concrete, case.abstraction,
     ...                                 K=case.K, L=case.L)
+    >>> cert = asim.certify(lam=1.0)
     >>> resp = asim.simulate(1.0, case.x1_0, case.x2_0, case.ubar,
     ...                      disturbance=case.disturbance)
     >>> fig, ax = plt.subplots()
@@ -180,6 +182,7 @@ def plot_bounds(resp, kappa=1.0, ax=None,
     >>> case = cp.cases.case1()
     >>> asim = cp.ApproximateSimulation(case.concrete, case.abstraction,
     ...                                 K=case.K, L=case.L)
+    >>> cert = asim.certify(lam=1.0)
     >>> resp = asim.simulate(1.0, case.x1_0, case.x2_0, case.ubar,
     ...                      disturbance=case.disturbance)
     >>> fig, ax = plt.subplots()
