@@ -370,6 +370,36 @@ class Polyhedron:
                     return False
         return True
 
+    def remove_duplicate_rows(self, tol=CONTAINS_RTOL):
+        """The same set without repeated constraints.
+
+        Rows are compared after scaling each (E_k, f_k) to a unit normal;
+        two rows that agree within ``tol`` describe the same half-space
+        and only the first is kept.  Intersections such as a pair's region
+        {E_i x >= f_i} with {E_cj x >= f_cj} repeat the shared facets; the
+        hybrid simulator sees one facet instead of a false corner.
+
+        Examples
+        --------
+        >>> import ctrl_pwa as cp
+        >>> X = cp.Polyhedron([[1, 0], [2, 0], [0, 1]], [1, 2, 0])
+        >>> X.remove_duplicate_rows().nconstraints
+        2
+        """
+        keep, seen = [], []
+        for k in range(self.nconstraints):
+            nrm = self._row_norms[k]
+            if nrm == 0:
+                keep.append(k)
+                continue
+            row = np.append(self.E[k], self.f[k]) / nrm
+            if any(np.allclose(row, r, rtol=0, atol=tol * max(1.0, abs(row[-1])))
+                   for r in seen):
+                continue
+            seen.append(row)
+            keep.append(k)
+        return Polyhedron(self.E[keep], self.f[keep], dim=self.dim)
+
     def intersect(self, other):
         """Intersection with another `Polyhedron` (rows stacked).
 

@@ -298,3 +298,27 @@ def test_wrong_sizes_raise(case1):
         asim.simulate(1.0, case.x1_0, case.x2_0, np.ones(3))
     with pytest.raises(cp.ModelError):
         cp.ApproximateSimulation(case.concrete, "not a system")
+
+
+def test_case2_slides_on_strip_boundary(case2):
+    """Parking the plan on p_1 = 0.5 under the constant part of the paper's
+    disturbance makes the closed loop slide along the boundary of strips 3
+    and 4 (paper numbering): there strip 3's field pushes p_1 up and strip
+    4's pushes it down, so the run must follow Filippov's solution."""
+    case, asim = case2
+    c = -0.1 * np.ones(4)                 # ||c|| = 0.2 <= 0.3
+    resp = asim.simulate(4.0, [0.2, 0, 0, 0], [0.2, 0], [1.0, 0.0],
+                         disturbance=c)
+    assert resp.status == "completed"
+    assert len(resp.sliding_intervals) >= 1
+    t0, t1, a, b = resp.sliding_intervals[0]
+    assert {asim.pairs[a], asim.pairs[b]} == {(2, 1), (3, 2)}
+    assert t1 - t0 > 0.05
+    on = resp.sliding & (resp.time > t0) & (resp.time < t1)
+    assert on.sum() >= 3
+    p1, v1 = resp.x1[0, on], resp.x1[2, on]
+    assert np.allclose(p1, 0.5, atol=1e-7)
+    # p_1' = eta_i1 (p_1 + v_1) + c_1 on each side of the facet:
+    assert np.all(2.0 * (p1 + v1) + c[0] > 0)       # strip 3 pushes up
+    assert np.all(0.5 * (p1 + v1) + c[0] < 0)       # strip 4 pushes down
+    _check_bounds(resp, case.kappa)
