@@ -1,3 +1,1575 @@
-"""Placeholder: filled in by its issue."""
+"""Event-based simulation of switched (piecewise) vector fields.
 
-__all__ = []
+This is the simulation engine behind `PWASystem.simulate` (the concrete
+system of paper eq. (PWA_concrete)) and behind the closed-loop simulation
+of the joint system (paper eq. (entire_under_In)).  It knows nothing about
+PWA matrices: it integrates a list of vector fields ``fields[q](t, z)``, mode
+``q`` being active while ``z`` lies in the polyhedron ``regions[q]``.
+
+How a run proceeds (SPEC section 4)
+-----------------------------------
+* Every *segment* (one mode, or one sliding motion, between two events) is
+  integrated by `control.input_output_response` on a cached per-mode
+  `control.NonlinearIOSystem` with no inputs, ``evaluation_times=None`` and
+  one terminal event per region row (``E_k z - f_k`` crossing zero
+  downwards; a row that starts on its boundary is shifted by a tiny margin
+  so that it neither fires at once nor misses a slow exit).
+  python-control drops the event data, so the crossing is read from the
+  last sample (scipy puts the terminal event point last, located by
+  ``brentq`` on the step interpolant to 4 eps), the crossed row is
+  identified from the region rows, and the time is refined by Newton steps
+  on that row, ``g(t) = E_k z(t) - f_k``, ``g' = E_k f_q(t, z)``, with tiny
+  corrective `scipy.integrate.solve_ivp` steps (forward or backward) until
+  the correction is below ``event_tol``.
+* An integrator step can jump over a crossing and its return (polynomial
+  trajectories give huge steps).  After each mode segment the cubic Hermite
+  interpolant of every row between samples (with the field at the samples,
+  which explicit Runge-Kutta solvers provide for free) is checked; a step
+  where a row may dip below zero is re-integrated with small steps
+  (``check_grazing``).
+* Breakpoints (jump times of piecewise-constant inputs) end a segment too.
+  Inside a segment ending at a breakpoint the fields are evaluated with
+  ``t`` clamped to just below it, so no stage sees the value after the jump.
+* After a crossing, the next mode is chosen by the vector field: among the
+  regions containing the point, one whose field points into it (for every
+  active row ``E_k f >= 0``), preferring the largest minimum entry rate --
+  never by index order.  When the field of the current mode points out
+  through one facet and the field of a neighbour across it points back, the
+  motion is *sliding*: with ``sliding="filippov"`` it continues on the facet
+  with Filippov's convex combination ``f_s = a f_a + (1 - a) f_b``,
+  ``a = e.f_b / (e.f_b - e.f_a)``, until ``e.f_a`` turns positive (back into
+  a), ``e.f_b`` turns negative (into b) or another row of a or b is reached
+  (a corner: the mode is chosen again, or the run stops with a
+  `SlidingWarning`); the state is projected back onto the facet at the end
+  of every sliding segment.  With ``sliding="stop"`` the run ends.
+* ``max_switches`` bounds the number of switches plus events without a
+  switch (zero-length segments, boundary touches), so chattering and Zeno
+  behaviour end with a `SwitchingLimitWarning` instead of a hang.
+* A crossing after which no region contains the state, or only the region
+  being left, leaves the domain: `OutsideDomainError`, or with
+  ``outside="stop"`` the run ends there and keeps its data.
+
+Output samples
+--------------
+With a float ``T`` the output holds the integrator's natural steps.  With an
+array ``T`` it holds exactly the requested times plus the switching
+instants: each segment is run with ``evaluation_times = [t_start,
+requested times inside, t_end]``; scipy stops at the terminal event but then
+does not return the event point, so it is recovered from the solver's
+interpolant of the last step (same ``brentq`` root finding as scipy); with
+``lean=False`` a second short call with ``evaluation_times=None`` from the
+last returned sample produces it instead.  In both cases every switching
+instant appears twice, before (old mode) and after (new mode) the switch.
+
+Speed
+-----
+By default (``lean=True``) the segment system's own right-hand side is
+handed to the integrator through a thin `scipy.integrate.OdeSolver`
+subclass passed as ``method``, so python-control's input interpolation
+(empty here: the segment systems have no inputs) is not evaluated at every
+right-hand-side call; `control.input_output_response` still runs the
+segment, builds the response and evaluates the outputs.  ``lean=False``
+uses python-control's own wrapper; both integrate the same function.
+"""
+
+import math
+import os
+import sys
+import time as _time
+import warnings
+from dataclasses import dataclass, field as _dc_field
+
+import numpy as np
+import control as ct
+from scipy.integrate import (BDF, DOP853, LSODA, RK23, RK45, OdeSolver,
+                             Radau, solve_ivp)
+from scipy.optimize import brentq
+
+from .errors import (DimensionError, ModelError, OutsideDomainError,
+                     SimulationError, SlidingWarning, SwitchingLimitWarning)
+from .polyhedron import Polyhedron
+from .signals import as_signal
+from .tolerances import (CONTAINS_RTOL, DEFAULT_ATOL, DEFAULT_RTOL,
+                         EVENT_TOL)
+
+__all__ = ["Switch", "HybridTrajectory", "HybridResponse",
+           "simulate_hybrid", "simulate_pwa"]
+
+#: A vector field f "points into" a region through an active row e when
+#: ``e . f >= -DIRECTION_RTOL * ||e|| * ||f||`` (relative to ||e|| ||f||).
+#: (New tolerance of this module; to be moved into tolerances.py.)
+DIRECTION_RTOL = 1e-9
+
+_SCIPY_METHODS = {"RK23": RK23, "RK45": RK45, "DOP853": DOP853,
+                  "Radau": Radau, "BDF": BDF, "LSODA": LSODA}
+_RK_METHODS = (RK23, RK45, DOP853)     # explicit Runge-Kutta with FSAL f
+
+#: Start value of a row event that begins on its boundary, relative to
+#: max(1, |f_k|, ||E_k|| ||z||) (internal; far below CONTAINS_RTOL).
+_EVENT_MARGIN = 1e-12
+
+#: At most this many Newton corrections per located crossing.
+_MAX_REFINE = 8
+
+_VALID_OPTIONS = ("mode0", "breakpoints", "event_tol", "max_switches",
+                  "sliding", "outside", "method", "rtol", "atol", "max_step",
+                  "mode_labels", "lean", "check_grazing")
+
+
+# ---------------------------------------------------------------------------
+# result containers
+# ---------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Switch:
+    """One discrete transition of a hybrid run.
+
+    Attributes
+    ----------
+    time : float
+        Switching instant.
+    from_mode, to_mode : int
+        Mode indices (0-based) before and after.  For ``"sliding_start"``
+        ``to_mode`` is the mode across the sliding facet; for
+        ``"sliding_end"`` ``from_mode`` is the mode the sliding motion came
+        from and ``to_mode`` the mode it leaves into.
+    kind : str
+        ``"crossing"``, ``"sliding_start"`` or ``"sliding_end"``.
+    state : ndarray or None
+        The state at the switch.
+
+    Examples
+    --------
+    >>> from ctrl_pwa.hybrid import Switch
+    >>> Switch(1.0, 0, 1, "crossing").kind
+    'crossing'
+    """
+
+    time: float
+    from_mode: int
+    to_mode: int
+    kind: str
+    state: np.ndarray = _dc_field(default=None, compare=False)
+
+
+@dataclass
+class HybridTrajectory:
+    """Result of `simulate_hybrid` (a run of paper eq. (PWA_concrete) or of
+    the joint system eq. (entire_under_In)).
+
+    Attributes
+    ----------
+    time : ndarray, shape (N,)
+        Sample times (a switching instant appears twice).
+    states : ndarray, shape (nz, N)
+    modes : ndarray of int, shape (N,)
+        Active mode at each sample; during sliding the mode the trajectory
+        came from.
+    sliding : ndarray of bool, shape (N,)
+        True at samples taken during a sliding motion.
+    switches : list of Switch
+    sliding_intervals : list of tuple
+        ``(t_start, t_end, mode_a, mode_b)``.
+    status : str
+        ``"completed"``, ``"max_switches"``, ``"outside"`` or
+        ``"sliding_stop"``.
+    message : str
+    stats : dict
+        ``segments``, ``rhs_evaluations``, ``switches``, ``stalls`` (events
+        without a switch: zero-length segments, boundary touches),
+        ``refinement_steps`` (corrective Newton integrations),
+        ``integrator_calls`` (calls of input_output_response),
+        ``sliding_segments``, ``grazing_checks`` (steps re-integrated by the
+        grazing check), ``wall_time``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from ctrl_pwa import Polyhedron
+    >>> from ctrl_pwa.hybrid import simulate_hybrid
+    >>> tr = simulate_hybrid([lambda t, z: np.array([1.0])],
+    ...                      [Polyhedron.universe(1)], 2.0, [0.0])
+    >>> tr.status, round(float(tr.states[0, -1]), 9)
+    ('completed', 2.0)
+    """
+
+    time: np.ndarray
+    states: np.ndarray
+    modes: np.ndarray
+    sliding: np.ndarray
+    switches: list = _dc_field(default_factory=list)
+    sliding_intervals: list = _dc_field(default_factory=list)
+    status: str = "completed"
+    message: str = ""
+    stats: dict = _dc_field(default_factory=dict)
+
+    @property
+    def final_state(self):
+        """State at the last sample."""
+        return self.states[:, -1].copy()
+
+    @property
+    def final_mode(self):
+        """Mode at the last sample."""
+        return int(self.modes[-1])
+
+
+class HybridResponse(ct.TimeResponseData):
+    """Time response of a PWA system (`simulate_pwa`), a
+    `control.TimeResponseData` with the discrete information of the run.
+
+    Simulates paper eq. (PWA_concrete).  ``time``, ``outputs``, ``states``,
+    ``inputs`` behave as in python-control; ``outputs`` are ``C_i x`` with
+    the active mode ``i`` at each sample.
+
+    Attributes
+    ----------
+    modes : ndarray of int, shape (N,)
+    sliding : ndarray of bool, shape (N,)
+    switches : list of Switch
+    sliding_intervals : list of tuple
+    status : str
+    message : str
+    stats : dict
+    trajectory : HybridTrajectory
+
+    Examples
+    --------
+    >>> import numpy as np, control as ct
+    >>> from ctrl_pwa.hybrid import HybridResponse
+    >>> r = HybridResponse([0.0, 1.0], np.zeros((1, 2)), np.zeros((1, 2)),
+    ...                    np.zeros((1, 2)), modes=np.zeros(2, int))
+    >>> isinstance(r, ct.TimeResponseData), r.status
+    (True, 'completed')
+    """
+
+    def __init__(self, time, outputs, states, inputs, *, modes,
+                 switches=(), sliding_intervals=(), sliding=None,
+                 status="completed", message="", stats=None,
+                 trajectory=None, **kwargs):
+        outputs = np.asarray(outputs, dtype=float)
+        inputs = np.asarray(inputs, dtype=float)
+        if "issiso" not in kwargs:
+            kwargs["issiso"] = bool(inputs.shape[0] == 1
+                                    and outputs.shape[0] == 1)
+        kwargs.setdefault("success", status == "completed")
+        super().__init__(time, outputs, states, inputs, message=message,
+                         **kwargs)
+        self.modes = np.asarray(modes, dtype=int)
+        self.sliding = (np.zeros(self.modes.shape, dtype=bool)
+                        if sliding is None else np.asarray(sliding, bool))
+        self.switches = list(switches)
+        self.sliding_intervals = list(sliding_intervals)
+        self.status = status
+        self.stats = dict(stats or {})
+        self.trajectory = trajectory
+
+
+# ---------------------------------------------------------------------------
+# integrator plumbing
+# ---------------------------------------------------------------------------
+_LEAN_CLASSES = {}
+
+
+def _lean_method(base):
+    """OdeSolver subclass of ``base`` that integrates ``lean_fun`` (the
+    segment system's own rhs) instead of python-control's wrapper.
+
+    With ``lean_sink`` (a list) the solver appends itself to it, so that
+    the caller can read ``nfev`` afterwards; Runge-Kutta solvers also keep
+    ``_rec``, the derivative f(t_k, y_k) at every accepted step (their FSAL
+    value, no extra evaluation), used by the grazing check.
+    """
+    cls = _LEAN_CLASSES.get(base)
+    if cls is None:
+        is_rk = issubclass(base, _RK_METHODS)
+
+        def __init__(self, fun, t0, y0, t_bound, lean_fun=None,
+                     lean_sink=None, **kw):
+            base.__init__(self, fun if lean_fun is None else lean_fun,
+                          t0, y0, t_bound, **kw)
+            self._rec = [self.f.copy()] if (is_rk and lean_sink is not None) \
+                else None
+            if lean_sink is not None:
+                lean_sink.append(self)
+        body = {"__init__": __init__, "__doc__": base.__doc__}
+        if is_rk:
+            def _step_impl(self):
+                out = base._step_impl(self)
+                if self._rec is not None and out[0]:
+                    self._rec.append(self.f.copy())
+                return out
+            body["_step_impl"] = _step_impl
+        cls = type("Lean" + base.__name__, (base,), body)
+        _LEAN_CLASSES[base] = cls
+    return cls
+
+
+class _SegmentSystem(ct.NonlinearIOSystem):
+    """A `control.NonlinearIOSystem` with no inputs whose state derivative
+    is ``rhs(t, x)``; ``_rhs``/``_out`` skip python-control's conversions."""
+
+    def __init__(self, rhs, nz, name):
+        super().__init__(lambda t, x, u, params: rhs(t, x), None,
+                         inputs=0, states=nz, name=name)
+        self._direct = rhs
+
+    def _rhs(self, t, x, u):
+        return self._direct(t, x)
+
+    def _out(self, t, x, u):
+        return x
+
+
+def _resolve_method(method):
+    if isinstance(method, str):
+        if method not in _SCIPY_METHODS:
+            raise SimulationError(
+                f"unknown integration method {method!r}; valid methods are "
+                f"{sorted(_SCIPY_METHODS)} or an OdeSolver subclass.")
+        return _SCIPY_METHODS[method]
+    if isinstance(method, type) and issubclass(method, OdeSolver):
+        return method
+    raise SimulationError(
+        f"method must be one of {sorted(_SCIPY_METHODS)} or an OdeSolver "
+        f"subclass, got {method!r}.")
+
+
+def _warn(warning):
+    """Issue ``warning`` at the first caller outside ctrl_pwa."""
+    pkg = os.path.dirname(os.path.abspath(__file__))
+    level, frame = 1, sys._getframe(1)
+    while frame is not None and os.path.dirname(
+            os.path.abspath(frame.f_code.co_filename)) == pkg:
+        frame = frame.f_back
+        level += 1
+    warnings.warn(warning, stacklevel=level)
+
+
+def _label(labels, q):
+    return q if labels is None else labels[q]
+
+
+# ---------------------------------------------------------------------------
+# the engine
+# ---------------------------------------------------------------------------
+class _Engine:
+    """State shared by one run of `simulate_hybrid`."""
+
+    def __init__(self, fields, regions, nz, opts):
+        self.fields = fields
+        self.nq = len(fields)
+        self.nz = nz
+        self.labels = opts["mode_labels"]
+        self.event_tol = opts["event_tol"]
+        self.base_method = opts["method"]
+        self.ivp_opts = dict(rtol=opts["rtol"], atol=opts["atol"],
+                             max_step=opts["max_step"])
+        self.lean = opts["lean"]
+        self.method_arg = (_lean_method(self.base_method) if self.lean
+                           else self.base_method)
+        # stacked rows of all regions
+        Es = [r.E for r in regions]
+        fs = [r.f for r in regions]
+        self.counts = np.array([E.shape[0] for E in Es], dtype=int)
+        self.starts = np.concatenate([[0], np.cumsum(self.counts)])
+        self.E = np.vstack(Es) if Es else np.zeros((0, nz))
+        self.f = np.concatenate(fs) if fs else np.zeros(0)
+        self.owner = np.repeat(np.arange(self.nq), self.counts)
+        self.rn = np.linalg.norm(self.E, axis=1)
+        self.rn_safe = np.where(self.rn > 0, self.rn, 1.0)
+        self.absf = np.maximum(1.0, np.abs(self.f))
+        self.rows_of = [np.arange(self.starts[q], self.starts[q + 1])
+                        for q in range(self.nq)]
+        # mutable state read by every rhs: [time clamp, rhs evaluations]
+        self.st = [np.inf, 0]
+        self.mode_cache = {}
+        self.slide_cache = {}
+        self.checked = np.zeros(self.nq, dtype=bool)
+        self.bp_set = frozenset()
+        self.last_rec = None
+        self.last_solver = None
+        self.stats = dict(segments=0, rhs_evaluations=0, switches=0,
+                          stalls=0, refinement_steps=0, integrator_calls=0,
+                          sliding_segments=0, grazing_checks=0)
+
+    # -- geometry ------------------------------------------------------
+    def lab(self, q):
+        return _label(self.labels, q)
+
+    def field(self, q, t, z):
+        out = self.fields[q](t, z)
+        if not self.checked[q]:
+            arr = np.asarray(out, dtype=float)
+            if arr.shape != (self.nz,):
+                raise SimulationError(
+                    f"field of mode {self.lab(q)} returned shape "
+                    f"{arr.shape}, expected ({self.nz},).")
+            if not np.all(np.isfinite(arr)):
+                raise SimulationError(
+                    f"field of mode {self.lab(q)} returned a non-finite "
+                    f"value at t={t:.6g}, z={z.tolist()}.")
+            self.checked[q] = True
+        return np.asarray(out, dtype=float)
+
+    def membership(self, z):
+        """(slack, tol scale, per-region containment)"""
+        s = self.E @ z - self.f
+        scale = CONTAINS_RTOL * np.maximum(self.absf,
+                                           self.rn * np.linalg.norm(z))
+        bad = s < -scale
+        nbad = np.bincount(self.owner[bad], minlength=self.nq)
+        return s, scale, nbad == 0
+
+    def rate(self, q, t, z, s, scale):
+        """(min entry rate over active rows, field value, tolerance)."""
+        fq = self.field(q, t, z)
+        rows = self.rows_of[q]
+        tol = DIRECTION_RTOL * float(np.linalg.norm(fq))
+        if rows.size == 0:
+            return math.inf, fq, tol
+        act = rows[np.abs(s[rows]) <= scale[rows]]
+        if act.size == 0:
+            return math.inf, fq, tol
+        r = (self.E[act] @ fq) / self.rn_safe[act]
+        return float(r.min()), fq, tol
+
+    def decide(self, t, z, prefer=None):
+        """Mode (or sliding pair) to continue with at (t, z).
+
+        Returns ``("m", q)``, ``("s", a, b, row)``, ``("stuck", q)`` (no
+        field points in, no sliding; best effort) or ``("outside",)``.
+        """
+        s, scale, inside = self.membership(z)
+        cands = [int(q) for q in np.flatnonzero(inside)]
+        if not cands:
+            return ("outside",)
+        info = {}
+        valid = []
+        for q in cands:
+            r, fq, tol = self.rate(q, t, z, s, scale)
+            info[q] = (r, fq, tol)
+            if r >= -tol:
+                valid.append((r, q, tol))
+        if valid:
+            rmax = max(v[0] for v in valid)
+            for r, q, tol in valid:
+                if q == prefer and r >= rmax - tol:
+                    return ("m", q)
+            return ("m", min(q for r, q, tol in valid if r == rmax))
+        # no field points into its region: sliding on one facet?
+        order = ([prefer] if prefer in info else []) + \
+            [q for q in cands if q != prefer]
+        for a in order:
+            ra, fa, tola = info[a]
+            rows = self.rows_of[a]
+            act = rows[np.abs(s[rows]) <= scale[rows]]
+            if act.size == 0:
+                continue
+            rates = (self.E[act] @ fa) / self.rn_safe[act]
+            out = act[rates < -tola]
+            if out.size != 1:
+                continue             # leaves through a corner: no sliding
+            k = int(out[0])
+            n = self.E[k] / self.rn_safe[k]
+            sa = float(n @ fa)
+            partners = []
+            for b in cands:
+                if b == a:
+                    continue
+                rb, fb, tolb = info[b]
+                sb = float(n @ fb)
+                if sb <= tolb:
+                    continue
+                brows = self.rows_of[b]
+                bact = brows[np.abs(s[brows]) <= scale[brows]]
+                score = 0.0
+                if bact.size:
+                    cos = (self.E[bact] @ n) / self.rn_safe[bact]
+                    score = float(-cos.min())
+                partners.append((-score, b, sb, fb))
+            for _, b, sb, fb in sorted(partners, key=lambda p: p[:2]):
+                # the Filippov field must not leave a or b through another
+                # active row (that would be sliding on a corner)
+                al = sb / (sb - sa)
+                fs = fb + al * (fa - fb)
+                tols = DIRECTION_RTOL * max(float(np.linalg.norm(fa)),
+                                            float(np.linalg.norm(fb)))
+                ok = True
+                for r in np.concatenate([self.rows_of[a], self.rows_of[b]]):
+                    if r == k or abs(s[r]) > scale[r]:
+                        continue
+                    er = self.E[r] / self.rn_safe[r]
+                    if abs(abs(float(er @ n)) - 1.0) < 1e-9:
+                        continue     # the facet itself
+                    if float(er @ fs) < -tols:
+                        ok = False
+                        break
+                if ok:
+                    return ("s", a, b, k)
+        if cands == [prefer]:
+            # only the region being left contains the point and its field
+            # points out: the trajectory leaves the domain
+            return ("outside",)
+        # stuck: best effort, the least outward field
+        stuck = max(cands, key=lambda q: (info[q][0], q != prefer, -q))
+        return ("stuck", stuck)
+
+    def outward_rows(self, q, t, z):
+        """True when the field of mode q points out of its region at z."""
+        s, scale, inside = self.membership(z)
+        r, fq, tol = self.rate(q, t, z, s, scale)
+        return (not inside[q]) or r < -tol
+
+    def closest_region(self, z):
+        s = self.E @ z - self.f
+        worst = []
+        for q in range(self.nq):
+            rows = self.rows_of[q]
+            if rows.size == 0:
+                worst.append((0.0, -1))
+                continue
+            g = s[rows] / self.rn_safe[rows]
+            j = int(np.argmin(g))
+            worst.append((float(g[j]), j))
+        q = int(np.argmax([w[0] for w in worst]))
+        return q, worst[q]
+
+    # -- segment systems -------------------------------------------------
+    def _row_event(self, row, off):
+        e = self.E[row].copy()
+        c = float(self.f[row])
+
+        def ev(t, z):
+            return e @ z - c + off[0]
+        ev.terminal = True
+        ev.direction = -1
+        return ev
+
+    def mode_system(self, q):
+        entry = self.mode_cache.get(q)
+        if entry is not None:
+            return entry
+        fq = self.fields[q]
+        st = self.st
+
+        def rhs(t, z):
+            st[1] += 1
+            if t > st[0]:
+                t = st[0]
+            return fq(t, z)
+        sysobj = _SegmentSystem(rhs, self.nz, f"hybrid_mode_{q}")
+        sysobj._raw = fq
+        rows = self.rows_of[q]
+        offs = [[0.0] for _ in rows]
+        events = [self._row_event(int(r), o) for r, o in zip(rows, offs)]
+        entry = (sysobj, rhs, events, rows, offs)
+        self.mode_cache[q] = entry
+        return entry
+
+    def slide_system(self, a, b, k):
+        key = (a, b, k)
+        entry = self.slide_cache.get(key)
+        if entry is not None:
+            return entry
+        fa, fb = self.fields[a], self.fields[b]
+        n = self.E[k].copy()
+        st = self.st
+
+        def rhs(t, z):
+            st[1] += 1
+            if t > st[0]:
+                t = st[0]
+            va = np.asarray(fa(t, z))
+            vb = np.asarray(fb(t, z))
+            sa = n @ va
+            sb = n @ vb
+            den = sb - sa
+            al = sb / den if den > 0.0 else 0.5
+            return vb + al * (va - vb)
+        sysobj = _SegmentSystem(rhs, self.nz, f"hybrid_slide_{a}_{b}")
+        sysobj._raw = None
+
+        def ev_a(t, z):      # field of a turns back into a
+            return n @ fa(t, z)
+        ev_a.terminal, ev_a.direction = True, 1
+
+        def ev_b(t, z):      # field of b turns into b
+            return n @ fb(t, z)
+        ev_b.terminal, ev_b.direction = True, -1
+        # other rows of a and b (not the sliding facet itself)
+        nn = n / self.rn_safe[k]
+        c = self.f[k] / self.rn_safe[k]
+        rows = []
+        for r in np.concatenate([self.rows_of[a], self.rows_of[b]]):
+            r = int(r)
+            if r == k:
+                continue
+            er = self.E[r] / self.rn_safe[r]
+            fr = self.f[r] / self.rn_safe[r]
+            cos = float(er @ nn)
+            if (abs(abs(cos) - 1.0) < 1e-9
+                    and abs(fr - cos * c) <= 1e-9 * max(1.0, abs(c))):
+                continue     # the same hyperplane as the facet
+            rows.append(r)
+        rows = np.array(rows, dtype=int)
+        offs = [[0.0] for _ in rows]
+        events = [ev_a, ev_b] + [self._row_event(int(r), o)
+                                 for r, o in zip(rows, offs)]
+        entry = (sysobj, rhs, events, rows, offs, n, ev_a, ev_b)
+        self.slide_cache[key] = entry
+        return entry
+
+    def set_offsets(self, rows, offs, z):
+        """Shift the row events of a segment starting at z: a row whose
+        slack at z is below ``margin`` gets the event ``slack + off`` with
+        ``off = margin - slack``, so that the event starts at the small
+        positive value ``margin`` (``_EVENT_MARGIN`` times the row scale,
+        far above rounding noise and far below the containment tolerance).
+        Otherwise a row that starts at (or rounding-wise just below) zero
+        and stays there (a field tangent to the facet) would trigger
+        scipy's event detection at once, and one that starts slightly
+        negative and decreases would never trigger."""
+        if len(rows):
+            s = self.E[rows] @ z - self.f[rows]
+            margin = _EVENT_MARGIN * np.maximum(
+                self.absf[rows], self.rn[rows] * np.linalg.norm(z))
+            for o, v, mg in zip(offs, s, margin):
+                o[0] = (mg - v) if v < mg else 0.0
+
+    # -- integration ---------------------------------------------------------
+    def integrate(self, sysobj, rhs, events, t, z, t1, teval, clamp=None,
+                  max_step=None):
+        """One call of input_output_response; returns (ts, zs)."""
+        tc = t1 if clamp is None else clamp
+        self.st[0] = np.nextafter(tc, -np.inf)
+        kw = dict(events=events, method=self.method_arg, **self.ivp_opts)
+        if max_step is not None:
+            kw["max_step"] = min(kw["max_step"], max_step)
+        sink = None
+        if self.lean:
+            # the raw field needs no time clamp unless the segment ends at a
+            # breakpoint; its evaluations are counted by the solver (nfev)
+            raw = sysobj._raw
+            kw["lean_fun"] = raw if (raw is not None and
+                                     tc not in self.bp_set) else rhs
+            sink = kw["lean_sink"] = []
+        self.stats["integrator_calls"] += 1
+        try:
+            resp = ct.input_output_response(
+                sysobj, np.array([t, t1]), 0, z, evaluation_times=teval,
+                solve_ivp_kwargs=kw)
+        except RuntimeError as exc:
+            raise SimulationError(
+                f"integration failed on [{t:.6g}, {t1:.6g}] "
+                f"({sysobj.name}): {exc}; try method='LSODA' or 'Radau', "
+                "a smaller max_step or looser rtol/atol.") from exc
+        ts, zs = resp.t, resp.x
+        self.last_rec = None
+        self.last_solver = sink[-1] if sink else None
+        if sink:
+            solver = sink[-1]
+            if kw["lean_fun"] is not rhs:
+                self.st[1] += solver.nfev
+            rec = solver._rec
+            if rec is not None and len(rec) >= ts.size - 1 and teval is None:
+                # derivative at every natural sample (the last one may be a
+                # terminal event point, whose derivative is not recorded)
+                self.last_rec = rec
+        if not np.all(np.isfinite(zs[:, -1])):
+            raise SimulationError(
+                f"the state became non-finite near t={ts[-1]:.6g} "
+                f"({sysobj.name}); the vector field diverges.")
+        return ts, zs
+
+    def find_dip(self, rhs, rows, ts, zs, start=0, rec=None):
+        """First sample interval k >= start on which a row of the region may
+        go below zero although no event was reported (a crossing and return
+        inside one integrator step, or a sample already outside).  Uses the
+        cubic Hermite interpolant of g = E z - f with g' = E rhs(t, z)
+        (``rec[k]``, the
+        derivatives recorded by the solver at the samples, when given).
+        Returns k or None."""
+        N = ts.size
+        if N - start < 2 or not len(rows):
+            return None
+        idx = np.arange(start, N)
+        Er, fr = self.E[rows], self.f[rows]
+        G = Er @ zs[:, idx] - fr[:, None]
+        F = np.empty((self.nz, idx.size))
+        for j, k in enumerate(idx):
+            if rec is not None and k < len(rec):
+                F[:, j] = rec[k]
+            else:
+                F[:, j] = rhs(ts[k], zs[:, k])
+        h = np.diff(ts[idx])
+        D = Er @ F
+        g0, g1 = G[:, :-1], G[:, 1:]
+        d0, d1 = D[:, :-1] * h, D[:, 1:] * h
+        zn = np.linalg.norm(zs[:, idx[:-1]], axis=0)
+        tol = CONTAINS_RTOL * np.maximum(self.absf[rows][:, None],
+                                         self.rn[rows][:, None] * zn)
+        # quick bound: the Hermite cubic differs from the chord by at most
+        # max(|d0 - dg|, |d1 - dg|) / 4 (dg = g1 - g0)
+        dg = g1 - g0
+        low = np.minimum(g0, g1) - 0.25 * np.maximum(np.abs(d0 - dg),
+                                                     np.abs(d1 - dg))
+        cand = (low < -tol) & (g0 >= -tol)
+        if not np.any(cand):
+            return None
+        a = 2.0 * (g0 - g1) + d0 + d1
+        b = 3.0 * (g1 - g0) - 2.0 * d0 - d1
+        c = d0
+        pmin = np.minimum(g0, g1)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            disc = np.maximum(b * b - 3.0 * a * c, 0.0)
+            sq = np.sqrt(disc)
+            lin = np.abs(a) <= 1e-14 * (np.abs(b) + np.abs(c) + 1e-300)
+            roots = [np.where(lin, -c / (2.0 * b), (-b + sq) / (3.0 * a)),
+                     np.where(lin, np.nan, (-b - sq) / (3.0 * a))]
+            for s in roots:
+                ok = (s > 0.0) & (s < 1.0)
+                ps = ((a * s + b) * s + c) * s + g0
+                pmin = np.where(ok & cand, np.minimum(pmin, ps), pmin)
+        bad = np.any((pmin < -tol) & cand, axis=0)
+        hits = np.flatnonzero(bad)
+        return int(idx[hits[0]]) if hits.size else None
+
+    def event_in_last_step(self, events):
+        """Terminal event of the last integrator step, from the solver's
+        dense output (used with ``evaluation_times``, where scipy does not
+        return the event point).  Same root finding as scipy: the earliest
+        root, to 4 eps, of the events that changed sign in the direction
+        they watch.  Returns (t, z) or None."""
+        solver = self.last_solver
+        if solver is None or solver.t_old is None:
+            return None
+        sol = solver.dense_output()
+        ta, tb = float(solver.t_old), float(solver.t)
+        za, zb = sol(ta), solver.y
+        best = None
+        for ev in events:
+            ga, gb = ev(ta, za), ev(tb, zb)
+            d = ev.direction
+            if not ((d <= 0 and ga >= 0 >= gb) or (d >= 0 and ga <= 0 <= gb)):
+                continue
+            if ga == 0:
+                root = ta
+            else:
+                root = brentq(lambda tt: ev(tt, sol(tt)), ta, tb,
+                              xtol=4 * np.finfo(float).eps,
+                              rtol=4 * np.finfo(float).eps)
+            if best is None or root < best:
+                best = root
+        if best is None:
+            return None
+        return float(best), np.asarray(sol(best), dtype=float)
+
+    def step(self, rhs, t, z, tn):
+        """Tiny corrective integration from t to tn (either direction)."""
+        self.stats["refinement_steps"] += 1
+        sol = solve_ivp(rhs, (t, tn), z, method=self.base_method,
+                        **self.ivp_opts)
+        if not sol.success:
+            raise SimulationError(f"event refinement failed near t={t:.6g}: "
+                                  f"{sol.message}")
+        return sol.y[:, -1]
+
+    def refine(self, rhs, row, t, z, tlo, thi):
+        """Newton on g(t) = E_row z(t) - f_row, g' = E_row rhs(t, z)."""
+        e = self.E[row]
+        c = self.f[row]
+        for _ in range(_MAX_REFINE):
+            g = float(e @ z - c)
+            gd = float(e @ rhs(t, z))
+            if not gd < 0.0:
+                break
+            dt = -g / gd
+            if abs(dt) <= self.event_tol:
+                break
+            tn = min(max(t + dt, tlo), thi)
+            if tn == t:
+                break
+            z = self.step(rhs, t, z, tn)
+            t = tn
+        return t, z
+
+
+# ---------------------------------------------------------------------------
+# public driver
+# ---------------------------------------------------------------------------
+def _check_regions(regions, nq):
+    out = []
+    for q, r in enumerate(regions):
+        if isinstance(r, Polyhedron):
+            out.append(r)
+        elif isinstance(r, (tuple, list)) and len(r) == 2:
+            out.append(Polyhedron(r[0], r[1]))
+        else:
+            raise ModelError(f"region {q} must be a Polyhedron or a tuple "
+                             f"(E, f), got {type(r).__name__}.")
+    if len(out) != nq:
+        raise DimensionError(f"{nq} fields but {len(out)} regions; give one "
+                             "region per mode.")
+    return out
+
+
+def simulate_hybrid(fields, regions, T, x0, *, mode0=None, breakpoints=(),
+                    event_tol=EVENT_TOL, max_switches=1000,
+                    sliding="filippov", outside="raise", method="RK45",
+                    rtol=DEFAULT_RTOL, atol=DEFAULT_ATOL, max_step=np.inf,
+                    mode_labels=None, lean=True, check_grazing=True,
+                    **unknown):
+    """Simulate a switched system z' = f_q(t, z), q active while z in X_q.
+
+    The generic engine behind the concrete system of paper
+    eq. (PWA_concrete) and the joint system of eq. (entire_under_In); see
+    the module docstring for the event, sliding and sampling semantics.
+
+    Parameters
+    ----------
+    fields : sequence of callable
+        ``fields[q](t, z) -> ndarray (nz,)``.
+    regions : sequence of Polyhedron or (E, f)
+        ``regions[q] = {z : E z >= f}`` in R^nz (zero columns allowed).
+    T : float or array_like
+        Final time (start at 0) or increasing output times (start T[0],
+        end T[-1]).
+    x0 : array_like, shape (nz,)
+        Initial state.
+    mode0 : int, optional
+        Initial mode; default: the containing region chosen by the field.
+    breakpoints : array_like, optional
+        Times where the fields may jump (piecewise-constant inputs); each
+        ends a segment.
+    event_tol : float, optional
+        Switching instants are located to within this many seconds.
+    max_switches : int, optional
+        Bound on switches plus events without a switch; reaching it stops
+        the run (status ``"max_switches"``, `SwitchingLimitWarning`).
+    sliding : {"filippov", "stop"}
+    outside : {"raise", "stop"}
+    method, rtol, atol, max_step
+        Passed to `scipy.integrate.solve_ivp`.
+    mode_labels : sequence, optional
+        Names of the modes used in messages (e.g. pairs (i, j)).
+    lean : bool, optional
+        Hand the segment rhs to the integrator directly (default) instead of
+        through python-control's input interpolation; same result.
+    check_grazing : bool, optional
+        After each mode segment, look for a region row that dips below zero
+        and comes back between two samples (a crossing the integrator
+        stepped over, e.g. for polynomial trajectories where steps are
+        huge), using the cubic Hermite interpolant of the row with the
+        field at the samples; such a step is re-integrated with small steps.
+        Free for RK23/RK45/DOP853 with ``lean=True`` (the solver's own
+        derivatives are used), one field evaluation per sample otherwise
+        (default True).
+
+    Returns
+    -------
+    HybridTrajectory
+
+    Notes
+    -----
+    Switching times are located relative to the computed trajectory: the
+    event point is scipy's root of the row on the step interpolant, and the
+    Newton correction integrates from there.  Sliding exits (sign changes
+    of ``e.f_a``, ``e.f_b``) are located by scipy's root finding only, and
+    the grazing check is applied to mode segments, not to sliding ones.
+    Sliding is handled on one facet at a time; where a Filippov solution
+    would need several facets at once (a corner), the run stops with a
+    `SlidingWarning` (status ``"sliding_stop"``).
+
+    Raises
+    ------
+    OutsideDomainError
+        ``x0`` lies in no region, or (``outside="raise"``) the trajectory
+        leaves every region.
+    SimulationError
+        Unknown options or option values, a field of the wrong shape,
+        integrator failure (the message names the mode and the interval).
+
+    Examples
+    --------
+    Two half planes with constant fields; the switch at x_0 = 1 is found at
+    t = 1:
+
+    >>> import numpy as np
+    >>> from ctrl_pwa import Polyhedron
+    >>> from ctrl_pwa.hybrid import simulate_hybrid
+    >>> fields = [lambda t, z: np.array([1.0, 0.0]),
+    ...           lambda t, z: np.array([1.0, 1.0])]
+    >>> regions = [Polyhedron([[-1, 0]], [-1]), Polyhedron([[1, 0]], [1])]
+    >>> tr = simulate_hybrid(fields, regions, 3.0, [0.0, 0.0])
+    >>> sw = tr.switches[0]
+    >>> round(sw.time, 9), sw.from_mode, sw.to_mode, sw.kind
+    (1.0, 0, 1, 'crossing')
+    >>> np.round(tr.final_state, 9)
+    array([3., 2.])
+    """
+    wall0 = _time.perf_counter()
+    if unknown:
+        raise SimulationError(
+            f"unknown option(s) {sorted(unknown)}; valid options are "
+            f"{', '.join(_VALID_OPTIONS)}.")
+    fields = list(fields)
+    nq = len(fields)
+    if nq == 0:
+        raise ModelError("simulate_hybrid needs at least one mode.")
+    for q, fq in enumerate(fields):
+        if not callable(fq):
+            raise ModelError(f"field of mode {q} is not callable.")
+    regions = _check_regions(regions, nq)
+    nz = regions[0].dim
+    for q, r in enumerate(regions):
+        if r.dim != nz:
+            raise DimensionError(f"region {q} lives in R^{r.dim}, region 0 "
+                                 f"in R^{nz}; all regions need one space.")
+    if mode_labels is not None:
+        mode_labels = list(mode_labels)
+        if len(mode_labels) != nq:
+            raise DimensionError(f"{len(mode_labels)} mode_labels for {nq} "
+                                 "modes.")
+    z0 = np.array(x0, dtype=float)
+    if z0.ndim > 1 and z0.size == nz and 1 in z0.shape:
+        z0 = z0.reshape(nz)
+    if z0.shape != (nz,):
+        raise DimensionError(f"x0 has shape {z0.shape}, expected ({nz},).")
+    if not np.all(np.isfinite(z0)):
+        raise ModelError(f"x0 = {z0.tolist()} contains NaN or inf.")
+
+    # time grid
+    Tarr = np.array(T, dtype=float)
+    if Tarr.ndim == 0:
+        t0, tf = 0.0, float(Tarr)
+        if not (np.isfinite(tf) and tf > 0):
+            raise SimulationError(f"final time T={T!r} must be a positive "
+                                  "finite number (or give an array).")
+        requested = None
+    else:
+        Tarr = Tarr.reshape(-1)
+        if Tarr.size < 2 or not np.all(np.isfinite(Tarr)) or \
+                np.any(np.diff(Tarr) <= 0):
+            raise SimulationError(
+                "T must be a positive final time or a strictly increasing "
+                "array of at least two finite output times.")
+        t0, tf = float(Tarr[0]), float(Tarr[-1])
+        requested = Tarr
+
+    # options
+    if sliding not in ("filippov", "stop"):
+        raise SimulationError(f"sliding={sliding!r}; valid: 'filippov', "
+                              "'stop'.")
+    if outside not in ("raise", "stop"):
+        raise SimulationError(f"outside={outside!r}; valid: 'raise', "
+                              "'stop'.")
+    base = _resolve_method(method)
+    if not (np.all(np.asarray(rtol) > 0) and np.all(np.asarray(atol) > 0)):
+        raise SimulationError("rtol and atol must be positive.")
+    if not max_step > 0:
+        raise SimulationError("max_step must be positive.")
+    if not event_tol > 0:
+        raise SimulationError("event_tol must be positive.")
+    max_switches = int(max_switches)
+    if max_switches < 0:
+        raise SimulationError("max_switches must be >= 0.")
+    bps = np.unique(np.array(breakpoints, dtype=float).reshape(-1))
+    if not np.all(np.isfinite(bps)):
+        raise SimulationError("breakpoints must be finite times.")
+    bps = bps[(bps > t0) & (bps < tf)]
+
+    eng = _Engine(fields, regions, nz, dict(
+        mode_labels=mode_labels, event_tol=float(event_tol), method=base,
+        rtol=rtol, atol=atol, max_step=max_step, lean=bool(lean)))
+    lab = eng.lab
+
+    eng.bp_set = frozenset(bps.tolist())
+    run = _Run(eng, nz, requested, max_switches, sliding, outside)
+    run.check_grazing = bool(check_grazing)
+    run.start(t0, z0, mode0)
+    if run.status is None:
+        run.loop(tf, bps.tolist())
+    return run.finish(wall0)
+
+
+class _Run:
+    """Book-keeping of one `simulate_hybrid` run (samples, switches)."""
+
+    def __init__(self, eng, nz, requested, max_switches, sliding, outside):
+        self.eng = eng
+        self.nz = nz
+        self.requested = requested
+        self.max_switches = max_switches
+        self.sliding_opt = sliding
+        self.outside_opt = outside
+        self.chunks = []          # (ts, zs, mode, sliding)
+        self.switches = []
+        self.intervals = []
+        self.status = None
+        self.message = ""
+        self.cur = None           # ("m", q) or ("s", a, b, row)
+        self.last_stuck = None
+        self.slide_t0 = None
+        self.t = None
+        self.z = None
+
+    # -- samples -----------------------------------------------------------
+    def emit(self, ts, zs, q, sl):
+        if len(ts):
+            self.chunks.append((np.asarray(ts, dtype=float),
+                                np.asarray(zs, dtype=float).reshape(
+                                    self.nz, -1), q, sl))
+
+    def point(self, t, z, q, sl):
+        t = float(t)
+        if self.chunks:
+            ts, zs, q0, sl0 = self.chunks[-1]
+            if ts[-1] == t and q0 == q and sl0 == sl:
+                # same instant, same mode: replace instead of duplicating
+                # (a requested time that coincides with an event)
+                if ts.size == 1:
+                    self.chunks.pop()
+                else:
+                    self.chunks[-1] = (ts[:-1], zs[:, :-1], q0, sl0)
+        self.chunks.append((np.array([t]),
+                            np.array(z, dtype=float).reshape(self.nz, 1),
+                            q, sl))
+
+    def last_time(self):
+        return self.chunks[-1][0][-1] if self.chunks else None
+
+    def mode(self):
+        return self.cur[1]
+
+    def is_sliding(self):
+        return self.cur[0] == "s"
+
+    # -- switching -----------------------------------------------------------
+    def budget_left(self):
+        return (len(self.switches) + self.eng.stats["stalls"]
+                < self.max_switches)
+
+    def stop(self, status, t, z, msg=None):
+        eng = self.eng
+        self.status = status
+        if status == "max_switches":
+            self.message = (
+                f"stopped at t={t:.6g} after {len(self.switches)} switches "
+                f"(max_switches={self.max_switches}; "
+                f"{eng.stats['stalls']} segments without progress): "
+                "chattering or Zeno behaviour; raise max_switches, or check "
+                "the partition near the state "
+                f"{np.round(z, 6).tolist()}.")
+            _warn(SwitchingLimitWarning(self.message))
+        elif status == "outside":
+            if self.outside_opt == "raise":
+                qc, _ = eng.closest_region(z)
+                raise OutsideDomainError(
+                    f"the trajectory left every region at t={t:.6g} (from "
+                    f"mode {eng.lab(self.mode())}), state {z.tolist()}; "
+                    f"closest region: mode {eng.lab(qc)}. Extend the "
+                    "partition or pass outside='stop'.", state=z.copy(),
+                    time=t)
+            self.message = (f"the trajectory left every region at "
+                            f"t={t:.6g}, state {z.tolist()} "
+                            "(outside='stop').")
+        else:
+            self.message = msg or f"stopped at t={t:.6g}."
+
+    def apply(self, d, t, z):
+        """Apply decision d at (t, z).  Returns (running, z)."""
+        eng, cur = self.eng, self.cur
+        lab = eng.lab
+        if d[0] == "outside":
+            self.stop("outside", t, z)
+            return False, z
+        if d[0] in ("m", "stuck"):
+            new = ("m", d[1])
+            if new == cur:
+                return True, z
+            if not self.budget_left():
+                self.stop("max_switches", t, z)
+                return False, z
+            self._before(t, z)
+            if cur[0] == "m":
+                self.switches.append(Switch(t, cur[1], d[1], "crossing",
+                                            z.copy()))
+            else:
+                self.switches.append(Switch(t, cur[1], d[1], "sliding_end",
+                                            z.copy()))
+                self.intervals.append((self.slide_t0, t, cur[1], cur[2]))
+        else:
+            a, bb, k = d[1], d[2], d[3]
+            new = ("s", a, bb, k)
+            if new == cur:
+                return True, z
+            if self.sliding_opt == "stop":
+                self._before(t, z)
+                self.stop("sliding_stop", t, z, (
+                    f"sliding between modes {lab(a)} and {lab(bb)} began at "
+                    f"t={t:.6g}; stopped (sliding='stop')."))
+                return False, z
+            if not self.budget_left():
+                self.stop("max_switches", t, z)
+                return False, z
+            self._before(t, z)
+            if cur is not None and cur[0] == "s":
+                self.switches.append(Switch(t, cur[1], a, "sliding_end",
+                                            z.copy()))
+                self.intervals.append((self.slide_t0, t, cur[1], cur[2]))
+                if not self.budget_left():
+                    self.stop("max_switches", t, z)
+                    return False, z
+            z = _project(z, eng.E[k], eng.f[k])
+            self.switches.append(Switch(t, a, bb, "sliding_start", z.copy()))
+            self.slide_t0 = t
+        self.cur = new
+        self.point(t, z, self.mode(), self.is_sliding())
+        return True, z
+
+    def _before(self, t, z):
+        """Make sure the sample just before a switch exists."""
+        if self.cur is not None and self.last_time() != t:
+            self.point(t, z, self.mode(), self.is_sliding())
+
+    # -- driver ------------------------------------------------------------
+    def start(self, t0, z0, mode0):
+        eng = self.eng
+        lab = eng.lab
+        nq = eng.nq
+        self.t, self.z = t0, z0.copy()
+        self.check_start = False
+        if mode0 is not None:
+            if not (isinstance(mode0, (int, np.integer))
+                    and 0 <= mode0 < nq):
+                raise SimulationError(f"mode0={mode0!r} is not a mode index "
+                                      f"in 0..{nq - 1}.")
+            mode0 = int(mode0)
+            _, _, inside = eng.membership(z0)
+            if not inside[mode0]:
+                raise OutsideDomainError(
+                    f"x0 = {z0.tolist()} is not in the region of mode0="
+                    f"{lab(mode0)}; give a mode whose region contains x0 or "
+                    "leave mode0=None.", state=z0, time=t0)
+            self.cur = ("m", mode0)
+            self.check_start = True
+            self.point(t0, z0, mode0, False)
+            return
+        d = eng.decide(t0, z0)
+        if d[0] == "outside":
+            q, (viol, j) = eng.closest_region(z0)
+            raise OutsideDomainError(
+                f"x0 = {z0.tolist()} at t={t0:.6g} lies outside every "
+                f"region; the closest is the region of mode {lab(q)} "
+                f"(row {j} violated by {-viol:.3g}). Move x0 into a region "
+                "or extend the partition.", state=z0, time=t0)
+        if d[0] in ("m", "stuck"):
+            self.cur = ("m", d[1])
+            self.point(t0, z0, d[1], False)
+            return
+        # starts on a sliding facet
+        self.cur = ("m", d[1])
+        self.point(t0, z0, d[1], False)
+        running, self.z = self.apply(d, t0, z0)
+
+    def loop(self, tf, bp_list):
+        eng = self.eng
+        requested = self.requested
+        bp_i = 0
+        t, z = self.t, self.z
+        while t < tf:
+            cur = self.cur
+            if self.check_start:
+                self.check_start = False
+                d = self._start_check(t, z)
+                if d is not None:
+                    running, z = self.apply(d, t, z)
+                    if not running:
+                        break
+                    cur = self.cur
+            while bp_i < len(bp_list) and bp_list[bp_i] <= t:
+                bp_i += 1
+            t1 = bp_list[bp_i] if bp_i < len(bp_list) else tf
+            tstart = t
+            if cur[0] == "m":
+                sysobj, rhs, events, rows, offs = eng.mode_system(cur[1])
+            else:
+                (sysobj, rhs, events, rows, offs, n_k, _,
+                 _) = eng.slide_system(cur[1], cur[2], cur[3])
+                eng.stats["sliding_segments"] += 1
+            eng.set_offsets(rows, offs, z)
+            eng.stats["segments"] += 1
+            q, sl = self.mode(), self.is_sliding()
+
+            # -- integrate ------------------------------------------------
+            if requested is None:
+                ts, zs = eng.integrate(sysobj, rhs, events, t, z, t1, None)
+                if cur[0] == "m" and self.check_grazing:
+                    ts, zs = self._grazing(sysobj, rhs, events, rows, offs,
+                                           ts, zs, t1)
+                self.emit(ts[1:-1], zs[:, 1:-1], q, sl)
+                t_end, z_end = float(ts[-1]), zs[:, -1].copy()
+                hit = t_end < t1
+                keep_end = True
+            else:
+                i0 = np.searchsorted(requested, t, side="right")
+                i1 = np.searchsorted(requested, t1, side="left")
+                t1_req = bool(i1 < requested.size and requested[i1] == t1)
+                teval = np.concatenate([[t], requested[i0:i1], [t1]])
+                ts, zs = eng.integrate(sysobj, rhs, events, t, z, t1, teval)
+                found = None
+                if cur[0] == "m" and self.check_grazing:
+                    ts, zs, found = self._grazing(sysobj, rhs, events, rows,
+                                                  offs, ts, zs, t1, keep=True)
+                t_end, z_end = float(ts[-1]), zs[:, -1].copy()
+                hit = t_end < t1
+                keep_end = t1_req
+                if found is not None:
+                    # a crossing hidden inside one step, found by _grazing
+                    self.emit(ts[1:], zs[:, 1:], q, sl)
+                    t_end, z_end = found
+                elif not hit:
+                    self.emit(ts[1:-1], zs[:, 1:-1], q, sl)
+                elif cur[0] == "m" and _on_event(eng, events, rows, t_end,
+                                                 z_end):
+                    # the last requested sample is the crossing itself
+                    self.emit(ts[1:-1], zs[:, 1:-1], q, sl)
+                else:
+                    self.emit(ts[1:], zs[:, 1:], q, sl)
+                    ev_pt = eng.event_in_last_step(events)
+                    if ev_pt is not None and ev_pt[0] >= t_end:
+                        t_end, z_end = ev_pt
+                    else:
+                        # no solver at hand (lean=False): a second short
+                        # call from the last sample returns the event last
+                        eng.set_offsets(rows, offs, z_end)
+                        ts2, zs2 = eng.integrate(sysobj, rhs, events, t_end,
+                                                 z_end, t1, None)
+                        t_end, z_end = float(ts2[-1]), zs2[:, -1].copy()
+                        hit = t_end < t1
+
+            if not hit:
+                t, z = float(t1), z_end
+                if cur[0] == "s":
+                    z = _project(z, eng.E[cur[3]], eng.f[cur[3]])
+                if keep_end:
+                    self.point(t, z, q, sl)
+                self.check_start = t < tf
+                continue
+
+            # -- an event ended the segment -------------------------------
+            if cur[0] == "m":
+                g = np.array([ev(t_end, z_end) for ev in events])
+                row = int(rows[int(np.argmin(g / eng.rn_safe[rows]))])
+                t_end, z_end = eng.refine(rhs, row, t_end, z_end, tstart, t1)
+                self.point(t_end, z_end, q, False)
+                t, z = t_end, z_end
+                d = eng.decide(t, z, prefer=q)
+                if d[0] == "stuck":
+                    if self.last_stuck is not None and \
+                            t - self.last_stuck <= eng.event_tol:
+                        msg = (f"no mode can continue at t={t:.6g}, state "
+                               f"{np.round(z, 9).tolist()}: every field "
+                               "points out of its region and no sliding on "
+                               "a single facet exists (a corner); stopped.")
+                        _warn(SlidingWarning(msg))
+                        self.stop("sliding_stop", t, z, msg)
+                        break
+                    self.last_stuck = t
+            else:
+                a, b, k = cur[1], cur[2], cur[3]
+                which, row = _which_slide_event(eng, events, rows, n_k, a, b,
+                                                t_end, z_end)
+                if which == "row":
+                    t_end, z_end = eng.refine(rhs, row, t_end, z_end, tstart,
+                                              t1)
+                z_end = _project(z_end, eng.E[k], eng.f[k])
+                self.point(t_end, z_end, a, True)
+                t, z = t_end, z_end
+                if which == "a":
+                    d = ("m", a)
+                elif which == "b":
+                    d = ("m", b)
+                else:
+                    d = eng.decide(t, z, prefer=a)
+                    if d[0] == "stuck":
+                        msg = (f"sliding between modes {eng.lab(a)} and "
+                               f"{eng.lab(b)} reached a corner at t={t:.6g} "
+                               "where no mode can continue; stopped.")
+                        _warn(SlidingWarning(msg))
+                        self.intervals.append((self.slide_t0, t, a, b))
+                        self.stop("sliding_stop", t, z, msg)
+                        break
+            prev = self.cur
+            running, z = self.apply(d, t, z)
+            if not running:
+                break
+            if self.cur == prev:
+                # an event without a switch (a zero-length segment, or a
+                # touch of the boundary after which the same mode goes on):
+                # count it against the budget so that nothing loops forever
+                eng.stats["stalls"] += 1
+                if len(self.switches) + eng.stats["stalls"] > \
+                        self.max_switches:
+                    self.stop("max_switches", t, z)
+                    break
+        self.t, self.z = t, z
+
+    def _grazing(self, sysobj, rhs, events, rows, offs, ts, zs, t1,
+                 keep=False):
+        """Look for crossings that the integrator stepped over (a row that
+        dips below zero and comes back inside one step) and re-integrate
+        that step with small steps.  Returns the truncated samples (and,
+        with ``keep``, the crossing (t, z) found, samples kept up to the
+        step start)."""
+        eng = self.eng
+        # natural samples: the last one may be a terminal event (skip the
+        # interval ending there); requested samples (keep=True) are all
+        # before any event
+        n = ts.size - (1 if (not keep and ts[-1] < t1) else 0)
+        rec = eng.last_rec
+        start = 0
+        while True:
+            k = eng.find_dip(rhs, rows, ts[:n], zs[:, :n], start, rec)
+            if k is None:
+                break
+            eng.stats["grazing_checks"] += 1
+            ta, tb = float(ts[k]), float(ts[k + 1])
+            eng.set_offsets(rows, offs, zs[:, k])
+            t2, z2 = eng.integrate(sysobj, rhs, events, ta, zs[:, k].copy(),
+                                   tb, None, clamp=t1,
+                                   max_step=(tb - ta) / 16.0)
+            if t2[-1] < tb:                   # the hidden crossing
+                if keep:
+                    return ts[:k + 1], zs[:, :k + 1], (float(t2[-1]),
+                                                       z2[:, -1].copy())
+                return (np.concatenate([ts[:k + 1], t2[1:]]),
+                        np.hstack([zs[:, :k + 1], z2[:, 1:]]))
+            start = k + 1
+        eng.st[0] = np.nextafter(t1, -np.inf)
+        if keep:
+            return ts, zs, None
+        return ts, zs
+
+    def _start_check(self, t, z):
+        """At t0 (given mode0) or a breakpoint: does the current dynamics
+        still apply?  Returns a decision or None."""
+        eng, cur = self.eng, self.cur
+        if cur[0] == "m":
+            if eng.outward_rows(cur[1], t, z):
+                return eng.decide(t, z, prefer=cur[1])
+            return None
+        a, b, k = cur[1], cur[2], cur[3]
+        n = eng.E[k] / eng.rn_safe[k]
+        va, vb = eng.field(a, t, z), eng.field(b, t, z)
+        if float(n @ va) >= -DIRECTION_RTOL * np.linalg.norm(va):
+            return ("m", a)
+        if float(n @ vb) <= DIRECTION_RTOL * np.linalg.norm(vb):
+            return ("m", b)
+        return None
+
+    def finish(self, wall0):
+        cur = self.cur
+        if cur is not None and cur[0] == "s" and (
+                not self.intervals or self.intervals[-1][0] != self.slide_t0):
+            # a sliding motion still in progress at the end of the run
+            self.intervals.append((self.slide_t0, float(self.t), cur[1],
+                                   cur[2]))
+        if self.status is None:
+            self.status = "completed"
+            self.message = (f"completed at t={self.t:.6g} with "
+                            f"{len(self.switches)} switches.")
+        return _finish(self.chunks, self.nz, self.switches, self.intervals,
+                       self.status, self.message, self.eng, wall0)
+
+
+def _project(z, e, c):
+    """Project z onto the hyperplane e . z = c."""
+    ee = float(e @ e)
+    if ee == 0.0:
+        return z
+    return z - e * ((float(e @ z) - c) / ee)
+
+
+def _on_event(eng, events, rows, t, z):
+    """Whether (t, z) already lies on a row event surface of a mode
+    segment."""
+    if not len(rows):
+        return False
+    g = np.array([ev(t, z) for ev in events])
+    scale = CONTAINS_RTOL * np.maximum(
+        eng.absf[rows], eng.rn[rows] * np.linalg.norm(z))
+    return bool(np.any(g <= scale))
+
+
+def _which_slide_event(eng, events, rows, n, a, b, t, z):
+    """Which exit event of a sliding segment fired: ('a'|'b'|'row', row)."""
+    va = eng.fields[a](t, z)
+    vb = eng.fields[b](t, z)
+    nn = float(np.linalg.norm(n))
+    vs = max(float(np.linalg.norm(va)), float(np.linalg.norm(vb)), 1e-300)
+    cand = [(abs(float(n @ va)) / (nn * vs), "a", -1),
+            (abs(float(n @ vb)) / (nn * vs), "b", -1)]
+    if len(rows):
+        g = np.array([ev(t, z) for ev in events[2:]])
+        sc = np.maximum(eng.absf[rows], eng.rn[rows] * np.linalg.norm(z))
+        for r, gv, s in zip(rows, g, sc):
+            cand.append((abs(float(gv)) / float(s), "row", int(r)))
+    best = min(cand, key=lambda c: c[0])
+    return best[1], best[2]
+
+
+def _finish(chunks, nz, switches, intervals, status, message, eng, wall0):
+    if chunks:
+        time = np.concatenate([c[0] for c in chunks])
+        states = np.hstack([c[1] for c in chunks])
+        modes = np.concatenate([np.full(c[0].size, c[2], dtype=int)
+                                for c in chunks])
+        sl = np.concatenate([np.full(c[0].size, c[3], dtype=bool)
+                             for c in chunks])
+    else:
+        time = np.zeros(0)
+        states = np.zeros((nz, 0))
+        modes = np.zeros(0, dtype=int)
+        sl = np.zeros(0, dtype=bool)
+    stats = dict(eng.stats)
+    stats["rhs_evaluations"] = eng.st[1]
+    stats["switches"] = len(switches)
+    stats["wall_time"] = _time.perf_counter() - wall0
+    return HybridTrajectory(time, states, modes, sl, switches, intervals,
+                            status, message, stats)
+
+
+# ---------------------------------------------------------------------------
+# PWA systems
+# ---------------------------------------------------------------------------
+def _pwa_field(A, B, k, u, w, has_u, has_w, w_state):
+    """f(t, x) = A x + B u(t) + k + w(t, x) with the constant parts folded
+    into k."""
+    if not has_u and not has_w:
+        return lambda t, x: A @ x + k
+    if has_u and not has_w:
+        return lambda t, x: A @ x + B @ u(t) + k
+    if not has_u and has_w:
+        if w_state:
+            return lambda t, x: A @ x + k + w(t, x)
+        return lambda t, x: A @ x + k + w(t)
+    if w_state:
+        return lambda t, x: A @ x + B @ u(t) + k + w(t, x)
+    return lambda t, x: A @ x + B @ u(t) + k + w(t)
+
+
+def simulate_pwa(sys, T, x0, inputs=None, disturbance=None, *, squeeze=None,
+                 **opts):
+    """Simulate a PWA system x' = A_i x + B_i u + c_i + w, x in X_i.
+
+    Paper eq. (PWA_concrete), with the lumped affine term split into the
+    constant offset c_i and the disturbance w(t) (or w(t, x)).  Uses only
+    the public attributes ``As, Bs, Cs, offsets, regions, nstates, ninputs,
+    noutputs, name`` of the system (duck typing).
+
+    Parameters
+    ----------
+    sys : PWASystem
+    T : float or array_like
+        Final time, or output times (see `simulate_hybrid`).
+    x0 : array_like, shape (n,)
+    inputs : None, constant, callable f(t) or (timepts, values)
+    disturbance : None, constant, callable f(t) or f(t, x), or samples
+    squeeze : bool, optional
+        Passed to `control.TimeResponseData`.
+    **opts
+        Options of `simulate_hybrid` (``mode0``, ``event_tol``,
+        ``max_switches``, ``sliding``, ``outside``, ``method``, ``rtol``,
+        ``atol``, ``max_step``, ``lean``).
+
+    Returns
+    -------
+    HybridResponse
+
+    Examples
+    --------
+    A 1-D system with two modes (a duck-typed stand-in for PWASystem):
+
+    >>> import numpy as np
+    >>> from types import SimpleNamespace
+    >>> from ctrl_pwa import Polyhedron
+    >>> from ctrl_pwa.hybrid import simulate_pwa
+    >>> sys = SimpleNamespace(
+    ...     As=[np.zeros((1, 1))] * 2, Bs=[np.ones((1, 1))] * 2,
+    ...     Cs=[np.eye(1), 2 * np.eye(1)], offsets=[np.zeros(1)] * 2,
+    ...     regions=[Polyhedron([[-1]], [-1]), Polyhedron([[1]], [1])],
+    ...     nstates=1, ninputs=1, noutputs=1, name="demo")
+    >>> r = simulate_pwa(sys, 2.0, [0.0], inputs=1.0)
+    >>> sw = r.switches[0]
+    >>> round(sw.time, 9), int(r.modes[-1]), round(float(r.outputs[-1]), 9)
+    (1.0, 1, 4.0)
+    """
+    n, m, p = int(sys.nstates), int(sys.ninputs), int(sys.noutputs)
+    name = getattr(sys, "name", None) or "pwa"
+    As = [np.asarray(A, dtype=float) for A in sys.As]
+    Bs = [np.asarray(B, dtype=float).reshape(n, m) for B in sys.Bs]
+    Cs = [np.asarray(C, dtype=float).reshape(p, n) for C in sys.Cs]
+    offsets = getattr(sys, "offsets", None)
+    if offsets is None:
+        offsets = [np.zeros(n)] * len(As)
+    cs = [np.asarray(c, dtype=float).reshape(n) for c in offsets]
+    x0 = np.array(x0, dtype=float)
+    if x0.ndim > 1 and x0.size == n and 1 in x0.shape:
+        x0 = x0.reshape(n)
+    if x0.shape != (n,):
+        raise DimensionError(
+            f"x0 for system '{name}' has shape {x0.shape}, expected ({n},).")
+    if not np.all(np.isfinite(x0)):
+        raise ModelError(f"x0 = {x0.tolist()} contains NaN or inf; give a "
+                         "finite initial state.")
+    bad = sorted(set(opts) - set(_VALID_OPTIONS))
+    if bad:
+        raise SimulationError(
+            f"unknown option(s) {bad}; valid options are "
+            f"{', '.join(_VALID_OPTIONS)}, squeeze.")
+    if "mode_labels" in opts:
+        raise SimulationError("mode_labels is set by simulate_pwa.")
+
+    u = as_signal(inputs, m, "inputs")
+    w = as_signal(disturbance, n, "disturbance", allow_state=True)
+    has_u = m > 0 and not u.is_constant
+    has_w = not w.is_constant
+    uc = u(0.0) if u.is_constant else np.zeros(m)
+    wc = w(0.0) if w.is_constant else np.zeros(n)
+    uf, wf = u.evaluator, w.evaluator
+    fields = []
+    for A, B, c in zip(As, Bs, cs):
+        k = c + (B @ uc if m else 0.0) + wc
+        fields.append(_pwa_field(A, B, k, uf, wf, has_u, has_w,
+                                 w.depends_on_state))
+    bps = np.union1d(u.breakpoints, w.breakpoints)
+    extra = opts.pop("breakpoints", ())
+    bps = np.union1d(bps, np.asarray(extra, dtype=float).reshape(-1))
+    tr = simulate_hybrid(fields, list(sys.regions), T, x0, breakpoints=bps,
+                         **opts)
+
+    N = tr.time.size
+    y = np.zeros((p, N))
+    for q in np.unique(tr.modes):
+        sel = tr.modes == q
+        y[:, sel] = Cs[q] @ tr.states[:, sel]
+    uu = np.zeros((m, N))
+    if m:
+        for kk in range(N):
+            uu[:, kk] = u(tr.time[kk])
+
+    def labels(attr, count):
+        lab = getattr(sys, attr, None)
+        if lab is not None and len(lab) == count:
+            return list(lab)
+        return None
+
+    return HybridResponse(
+        tr.time, y, tr.states, uu, modes=tr.modes, switches=tr.switches,
+        sliding_intervals=tr.sliding_intervals, sliding=tr.sliding,
+        status=tr.status, message=tr.message, stats=tr.stats, trajectory=tr,
+        output_labels=labels("output_labels", p),
+        state_labels=labels("state_labels", n),
+        input_labels=labels("input_labels", m),
+        title=f"Hybrid response of {name}", sysname=name, squeeze=squeeze)
