@@ -92,6 +92,32 @@ def run_case(case, out, lam=None):
                 pairs=asim.pairs)
 
 
+def pwa_figure(out):
+    """A plain PWA trajectory over its partition, with a sliding motion:
+    modes split at x0 = 0 with velocity (-1, 1) on the right and (1, 1) on
+    the left; from (1, 0) the state reaches x0 = 0 at t = 1 and slides."""
+    import control as ct
+    right = cp.Polyhedron([[1.0, 0.0]], [0.0])
+    left = cp.Polyhedron([[-1.0, 0.0]], [0.0])
+    Z = np.zeros((2, 2))
+    modes = [ct.ss(Z, np.zeros((2, 1)), np.eye(2), 0)] * 2
+    sys = cp.PWASystem(modes, [right, left],
+                       offsets=[[-1.0, 1.0], [1.0, 1.0]], name="sliding")
+    resp = sys.simulate(5.0, [1.0, 0.0])
+    fig, ax = plt.subplots(figsize=(5, 5))
+    sys.plot_partition(ax=ax, bounds=((-1.5, 1.5), (-0.5, 5.5)))
+    ax.plot(resp.states[0], resp.states[1], "k-", lw=2, label="x(t)")
+    for t0, t1, *_ in resp.sliding_intervals:
+        ax.annotate(f"sliding from t = {t0:.3f}", (0.0, 1.0), (0.2, 2.0),
+                    arrowprops=dict(arrowstyle="->"))
+    ax.set_title("PWA trajectory with Filippov sliding")
+    ax.legend(loc="lower right")
+    fig.tight_layout()
+    fig.savefig(os.path.join(out, "pwa_sliding.png"), dpi=120)
+    plt.close(fig)
+    return resp
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", default="figures",
@@ -103,6 +129,10 @@ def main(argv=None):
     os.makedirs(args.out, exist_ok=True)
     cases = {"1": [cp.cases.case1], "2": [cp.cases.case2],
              "both": [cp.cases.case1, cp.cases.case2]}[args.case]
+    resp = pwa_figure(args.out)
+    print(f"PWA example: {len(resp.switches)} switch events, sliding "
+          f"intervals {[(round(a, 6), round(b, 6)) for a, b, *_ in resp.sliding_intervals]}, "
+          f"final state {np.round(resp.states[:, -1], 6)}")
     rows = []
     for make in cases:
         case = make()
