@@ -409,8 +409,9 @@ class ApproximateSimulationResponse(ct.TimeResponseData):
     modes : ndarray
         Active pair (i, j) at every sample, shape (N, 2).
     switches : list
-        Switching events of the closed loop (modes are pair indices into
-        ``pairs``; see `pair_switches` for (i, j) labels).
+        Switching events of the closed loop; their ``from_mode`` and
+        ``to_mode`` index ``pairs`` (``resp.pairs[sw.to_mode]`` is the pair
+        (i, j)).
     sliding_intervals : list
     S : ndarray
         sqrt(w_bar' M_bar w_bar) >= ||e|| at every sample.

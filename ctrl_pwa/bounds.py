@@ -5,13 +5,13 @@ the inequality labelled (error_bound) in the proof of Theorem 1
 (S >= ||e||), and eqs. (error_bound), (error_bound_ij) (the precisions of
 Theorems 1 and 2), as corrected by SPEC decision D9.  With a
 `~ctrl_pwa.certificate.Certificate` (Mbar = blkdiag(M, m), lambda) and
-omega_bar = [omega; 1]:
+omega_bar = [omega; 1]::
 
     S(omega_bar) = sqrt(omega_bar' Mbar omega_bar) >= ||e||       (by L1)
     V            = S / kappa                                    (SF_*)
 
 and, along the joint system (eq. (entire_under_In_ij)) in a certified
-cell, for almost every t,
+cell, for almost every t::
 
     S' <= -(lam/2) S + (lam/2) sqrt(m) + d(t),
     d(t) = ||Mbar^½ (B1bar x_2 + B2bar u~_2 + C_c_bar c)||
@@ -329,10 +329,11 @@ def corrected_bound(cert, S, ubar_sup, x2_sup):
 
 
 class TrajectoryBound:
-    """The comparison-lemma bound of D9, evaluated fast inside an ODE.
+    """The comparison-lemma bound of D9, evaluated fast inside an ODE::
 
-    beta' = -(lam/2) beta + (lam/2) sqrt(m)
-            + ||Mbar^½ (B1bar x_2 + B2bar u~_2)|| + g2_p c_sup_p,
+        beta' = -(lam/2) beta + (lam/2) sqrt(m)
+                + ||Mbar^½ (B1bar x_2 + B2bar u~_2)|| + g2_p c_sup_p,
+
     beta(0) = S(0), with the active pair p.  Then ||e(t)|| <= S(t) <=
     beta(t) (D9; refines paper eqs. (error_bound), (error_bound_ij)).
     ``Mbar^½ B1bar`` and ``Mbar^½ B2bar`` are precomputed per pair.

@@ -126,11 +126,11 @@ def case1():
 
     Paper Section IV-A: A_i = [[0, I, 0], [0, 0, I], [0, 0, 0]],
     B_1 = 0.5 B_2 = 2 B_3 = [0; 0; I], C_i = [I 0 0], cone regions
-    p_1 <= -|p_2|, p_2 >= |p_1|, p_1 >= |p_2| on the position p; abstraction
+    ``p_1 <= -|p_2|``, ``p_2 >= |p_1|``, ``p_1 >= |p_2|`` on the position p; abstraction
     x_2' = u_2 with u_2 = -x_2 + u~_2 (L = -I);
     K_1 = 2 K_2 = 0.5 K_3 = -[52 I, 52.3 I, 13 I]; kappa = 8.
 
-    The three cones leave the sector p_2 < -|p_1| uncovered, as in the
+    The three cones leave the sector ``p_2 < -|p_1|`` uncovered, as in the
     paper; the plan stays in the upper half plane.
 
     Returns
@@ -191,10 +191,10 @@ def case2():
 
     Paper Section IV-B: A_i = eta_i1 [[I, I], [0, I]],
     B_i = eta_i2 [0; I], C_i = [I 0], with
-    eta_.1 = eta_.2 = (1, 1, 2, 0.5, 0.5); five strips of the first position
+    ``eta_.1 = eta_.2 = (1, 1, 2, 0.5, 0.5)``; five strips of the first position
     coordinate (-inf, -1.5], [-1.5, -0.5], [-0.5, 0.5], [0.5, 1.5],
     [1.5, inf) (D6); abstraction F_j = eta_j I (eta = 1, 2, 0.5),
-    G_j = H_j = I on p_1 <= -0.5, |p_1| <= 0.5, p_1 >= 0.5, with
+    G_j = H_j = I on ``p_1 <= -0.5``, ``|p_1| <= 0.5``, ``p_1 >= 0.5``, with
     u_2 = -k_j x_2 + u~_2, k = (3, 4, 2.5) so every F_j + G_j L_j = -2 I;
     K_1 = K_2 = 2 K_3 = 0.5 K_4 = 0.5 K_5 = -[50 I, 10 I]; kappa = 12.
 

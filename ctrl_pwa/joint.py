@@ -3,7 +3,7 @@
 Paper eqs. (entire_system), (entire_under_In) and (entire_under_In_ij),
 with the cell bounding of eqs. (entire_system_partition_1) and
 (partition_ij).  The matrices are derived, not copied from the typeset
-blocks (design decision D2): with the interface (In_ij),
+blocks (design decision D2): with the interface (In_ij)::
 
     x~'  = (A_i + B_i K_i) x~ + (B_i R_ij - P G_j)(L_j x_2 + u~_2)
            + Delta_ij x_2 + c_i

@@ -40,6 +40,9 @@ LMI_VERIFY_RTOL = 1e-9
 #: Switching instants are located to within this many seconds.
 EVENT_TOL = 1e-9
 
-#: Default integrator tolerances (users compare trajectories and bounds).
+#: Default relative integrator tolerance (users compare trajectories and
+#: bounds, so the default is well below rtol = 1e-6).
 DEFAULT_RTOL = 1e-8
+
+#: Default absolute integrator tolerance.
 DEFAULT_ATOL = 1e-10
