@@ -981,7 +981,6 @@ def simulate_hybrid(fields, regions, T, x0, *, mode0=None, breakpoints=(),
     eng = _Engine(fields, regions, nz, dict(
         mode_labels=mode_labels, event_tol=float(event_tol), method=base,
         rtol=rtol, atol=atol, max_step=max_step, lean=bool(lean)))
-    lab = eng.lab
 
     eng.bp_set = frozenset(bps.tolist())
     run = _Run(eng, nz, requested, max_switches, sliding, outside)

@@ -155,7 +155,7 @@ def plot_simulation_function(resp, kappa=1.0, ax=None):
     ax.plot(resp.time, resp.error_norm, color="k", lw=1.2,
             label=r"$\|e\| = \|y_1 - y_2\|$")
     ax.plot(resp.time, resp.S, color="tab:blue",
-            label=rf"$\kappa V$ ($= \sqrt{{\bar\omega^T \bar M \bar\omega}}$)")
+            label=r"$\kappa V$ ($= \sqrt{\bar\omega^T \bar M \bar\omega}$)")
     ax.plot(resp.time, resp.S / kappa, color="tab:orange", ls=":",
             label=rf"$V$ with $\kappa = {kappa:g}$")
     _mark_switches(ax, resp)

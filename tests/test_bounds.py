@@ -15,7 +15,7 @@ from ctrl_pwa.bounds import (KINDS, S_value, TrajectoryBound,
                              trajectory_bound_samples, trajectory_rate)
 from ctrl_pwa.certificate import Certificate, certify
 from ctrl_pwa.errors import CertificateError, DimensionError, ModelError
-from ctrl_pwa.joint import JointSystem
+from joint_builders import make_joint
 
 I2 = np.eye(2)
 Z2 = np.zeros((2, 2))
@@ -26,23 +26,6 @@ ATOL_ODE = 1e-12
 # ---------------------------------------------------------------------------
 # local builders (independent of joint.joint_system)
 # ---------------------------------------------------------------------------
-def make_joint(pair, A, B, K, C, F, G, L, P, E, f, c_bound):
-    """JointSystem of D2/D4 with R = pinv(B) P G (D1), Q = 0."""
-    n, m = P.shape
-    R = np.linalg.pinv(B) @ P @ G
-    Delta = A @ P - P @ F
-    BRPG = B @ R - P @ G
-    Ap = np.block([[A + B @ K, np.zeros((n, m))],
-                   [np.zeros((m, n)), F + G @ L]])
-    B1 = np.vstack([BRPG @ L + Delta, np.zeros((m, m))])
-    B2 = np.vstack([BRPG, G])
-    Cp = np.hstack([C, np.zeros((C.shape[0], m))])
-    E = np.asarray(E, float).reshape(-1, n)
-    Ebar = np.hstack([E, E @ P, -np.asarray(f, float).reshape(-1, 1)])
-    return JointSystem(tuple(pair), n, m, Ap, B1, B2, Cp, Ebar, Delta,
-                       float(c_bound))
-
-
 def case1_joint(cell="universe", i=0):
     """A pair of Case 1 (n = 6, m = 2, x_2' = -x_2 + u~_2)."""
     A = np.block([[Z2, I2, Z2], [Z2, Z2, I2], [Z2, Z2, Z2]])

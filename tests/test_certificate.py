@@ -13,6 +13,7 @@ from scipy.linalg import sqrtm
 from ctrl_pwa.certificate import Certificate, certify
 from ctrl_pwa.errors import CertificateError, DimensionError, ModelError
 from ctrl_pwa.joint import JointSystem
+from joint_builders import make_joint
 
 I2 = np.eye(2)
 Z2 = np.zeros((2, 2))
@@ -21,30 +22,6 @@ Z2 = np.zeros((2, 2))
 # ---------------------------------------------------------------------------
 # local builders (independent of joint.joint_system)
 # ---------------------------------------------------------------------------
-def make_joint(pair, A, B, K, C, F, G, L, P, E, f, Ea=None, fa=None,
-               c_bound=0.0):
-    """JointSystem of D2/D4/D5 from raw matrices, with R = pinv(B) P G
-    (D1), Q = 0, E_cj = E_aj pinv(P)."""
-    n, m = P.shape
-    R = np.linalg.pinv(B) @ P @ G
-    Delta = A @ P - P @ F
-    BRPG = B @ R - P @ G
-    Ap = np.block([[A + B @ K, np.zeros((n, m))],
-                   [np.zeros((m, n)), F + G @ L]])
-    B1 = np.vstack([BRPG @ L + Delta, np.zeros((m, m))])
-    B2 = np.vstack([BRPG, G])
-    Cp = np.hstack([C, np.zeros((C.shape[0], m))])
-    E = np.atleast_2d(np.asarray(E, float))
-    rows = [np.hstack([E, E @ P, -np.asarray(f, float).reshape(-1, 1)])]
-    if Ea is not None:
-        Ec = np.atleast_2d(np.asarray(Ea, float)) @ np.linalg.pinv(P)
-        rows.append(np.hstack([Ec, Ec @ P,
-                               -np.asarray(fa, float).reshape(-1, 1)]))
-    Ebar = np.vstack(rows)
-    return JointSystem(tuple(pair), n, m, Ap, B1, B2, Cp, Ebar, Delta,
-                       float(c_bound))
-
-
 def case1_joints(universe=False):
     """Case 1 (SPEC section 6): three cone pairs, n = 6, m = 2."""
     A = np.block([[Z2, I2, Z2], [Z2, Z2, I2], [Z2, Z2, Z2]])
@@ -99,7 +76,7 @@ def case2_joints(pairs=PAIRS2):
         Ea, fa = ABS_STRIPS[j]
         out.append(make_joint((i, j), eta1[i] * J4, eta1[i] * B0, Ks[i], C,
                               eta_abs[j] * I2, I2, -k_abs[j] * I2, P,
-                              _strip(Ec, 4), fc, _strip(Ea, 2), fa,
+                              _strip(Ec, 4), fc, Ea=_strip(Ea, 2), fa=fa,
                               c_bound=0.3))
     return out
 
