@@ -368,8 +368,7 @@ class ApproximateSimulation:
         for p in self.pairs:
             fields.append(self._closed_loop(p, u_sig, w_sig, tb))
             reg = pair_region(self.concrete, self.abstraction, self.P, p,
-                              self.abstraction_switching
-                              ).remove_duplicate_rows()
+                              self.abstraction_switching)
             regions.append(Polyhedron(
                 np.hstack([reg.E, np.zeros((reg.nconstraints, 1))]), reg.f,
                 dim=n + m + 1))

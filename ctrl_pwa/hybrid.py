@@ -798,15 +798,17 @@ class _Engine:
 # public driver
 # ---------------------------------------------------------------------------
 def _check_regions(regions, nq):
+    """Regions as Polyhedra without repeated rows: a facet given twice
+    (e.g. by an intersection of two partitions) is one facet, not a corner,
+    for the crossing and sliding logic."""
     out = []
     for q, r in enumerate(regions):
-        if isinstance(r, Polyhedron):
-            out.append(r)
-        elif isinstance(r, (tuple, list)) and len(r) == 2:
-            out.append(Polyhedron(r[0], r[1]))
-        else:
+        if isinstance(r, (tuple, list)) and len(r) == 2:
+            r = Polyhedron(r[0], r[1])
+        if not isinstance(r, Polyhedron):
             raise ModelError(f"region {q} must be a Polyhedron or a tuple "
                              f"(E, f), got {type(r).__name__}.")
+        out.append(r.remove_duplicate_rows())
     if len(out) != nq:
         raise DimensionError(f"{nq} fields but {len(out)} regions; give one "
                              "region per mode.")

@@ -603,3 +603,17 @@ def test_sliding_reaches_a_corner_and_continues_by_vector_field():
                                                         abs=1e-8)
     np.testing.assert_allclose(tr.final_state, [0.0, 3.0], atol=1e-8)
     assert tr.status == "completed" and tr.final_mode == 2
+
+
+def test_repeated_facet_is_one_facet_for_sliding():
+    """A region that states its boundary twice must still slide there
+    (the repeated row is not a corner)."""
+    right = Polyhedron([[1.0, 0.0], [2.0, 0.0]], [0.0, 0.0])
+    left = Polyhedron([[-1.0, 0.0]], [0.0])
+    fields = [lambda t, z: np.array([-1.0, 1.0]),
+              lambda t, z: np.array([1.0, 1.0])]
+    traj = simulate_hybrid(fields, [right, left], 5.0, [1.0, 0.0])
+    assert traj.status == "completed"
+    assert len(traj.sliding_intervals) == 1
+    assert abs(traj.sliding_intervals[0][0] - 1.0) < 1e-8
+    assert np.allclose(traj.states[:, -1], [0.0, 5.0], atol=1e-6)
