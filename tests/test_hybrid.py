@@ -609,7 +609,7 @@ def test_repeated_facet_is_one_facet_for_sliding():
     """A region that states its boundary twice must still slide there
     (the repeated row is not a corner)."""
     right = Polyhedron([[1.0, 0.0], [2.0, 0.0]], [0.0, 0.0])
-    left = Polyhedron([[-1.0, 0.0]], [0.0])
+    left = Polyhedron([[-1.0, 0.0], [-1.0, 0.0]], [0.0, 0.0])
     fields = [lambda t, z: np.array([-1.0, 1.0]),
               lambda t, z: np.array([1.0, 1.0])]
     traj = simulate_hybrid(fields, [right, left], 5.0, [1.0, 0.0])
