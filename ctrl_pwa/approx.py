@@ -30,12 +30,9 @@ from .joint import joint_system, match_and_pair, pair_region
 from .polyhedron import Polyhedron
 from .pwa import PWASystem
 from .signals import as_signal
+from .tolerances import DISTURBANCE_BOUND_RTOL
 
 __all__ = ["ApproximateSimulation", "ApproximateSimulationResponse"]
-
-#: A disturbance sample may exceed the stated bound by this relative
-#: amount before the response is flagged (the bounds assume ||c|| <= c_bar).
-DISTURBANCE_BOUND_RTOL = 1e-9
 
 _KINDS = ("trajectory", "corrected", "paper")
 

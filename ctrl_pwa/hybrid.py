@@ -90,15 +90,11 @@ from .errors import (DimensionError, ModelError, OutsideDomainError,
 from .polyhedron import Polyhedron
 from .signals import as_signal
 from .tolerances import (CONTAINS_RTOL, DEFAULT_ATOL, DEFAULT_RTOL,
-                         EVENT_TOL)
+                         DIRECTION_RTOL, EVENT_TOL)
 
 __all__ = ["Switch", "HybridTrajectory", "HybridResponse",
            "simulate_hybrid", "simulate_pwa"]
 
-#: A vector field f "points into" a region through an active row e when
-#: ``e . f >= -DIRECTION_RTOL * ||e|| * ||f||`` (relative to ||e|| ||f||).
-#: (New tolerance of this module; to be moved into tolerances.py.)
-DIRECTION_RTOL = 1e-9
 
 _SCIPY_METHODS = {"RK23": RK23, "RK45": RK45, "DOP853": DOP853,
                   "Radau": Radau, "BDF": BDF, "LSODA": LSODA}

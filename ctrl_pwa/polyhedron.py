@@ -11,7 +11,7 @@ import numpy as np
 from scipy.optimize import linprog
 
 from .errors import DimensionError, ModelError, RegionError
-from .tolerances import CONTAINS_RTOL, INTERIOR_RTOL
+from .tolerances import CONTAINS_RTOL, INTERIOR_RTOL, VERTEX_DEDUP_RTOL
 
 __all__ = ["Polyhedron"]
 
@@ -20,9 +20,6 @@ __all__ = ["Polyhedron"]
 #: tolerance).
 _MAX_VERTEX_SUBSETS = 200_000
 
-#: Two vertices are the same point when they differ by at most this much,
-#: relative to max(1, ||vertex||).
-_VERTEX_DEDUP_RTOL = 1e-8
 
 #: Default half-width of the clipping box of `Polyhedron.plot`.
 _PLOT_HALF_WIDTH = 10.0
@@ -637,10 +634,10 @@ class Polyhedron:
 
 
 def _dedup(V):
-    """Remove points closer than _VERTEX_DEDUP_RTOL * max(1, ||v||)."""
+    """Remove points closer than VERTEX_DEDUP_RTOL * max(1, ||v||)."""
     kept = []
     for v in V:
-        tol = _VERTEX_DEDUP_RTOL * max(1.0, float(np.linalg.norm(v)))
+        tol = VERTEX_DEDUP_RTOL * max(1.0, float(np.linalg.norm(v)))
         if not any(np.linalg.norm(v - w) <= tol for w in kept):
             kept.append(v)
     return np.array(kept).reshape(-1, V.shape[1]) if kept \

@@ -9,7 +9,8 @@ of the data they compare (matrix norms, right-hand sides, state norms).
 __all__ = [
     "CONTAINS_RTOL", "INTERIOR_RTOL", "MATCHING_RTOL", "INJECTIVE_RTOL",
     "HURWITZ_MARGIN", "LMI_MARGIN", "LMI_VERIFY_RTOL", "EVENT_TOL",
-    "DEFAULT_RTOL", "DEFAULT_ATOL",
+    "DEFAULT_RTOL", "DEFAULT_ATOL", "DIRECTION_RTOL", "VERTEX_DEDUP_RTOL",
+    "DISTURBANCE_BOUND_RTOL",
 ]
 
 #: Membership x in {E x >= f}: a row may be violated by at most
@@ -46,3 +47,15 @@ DEFAULT_RTOL = 1e-8
 
 #: Default absolute integrator tolerance.
 DEFAULT_ATOL = 1e-10
+
+#: A vector field f "points into" a region through an active row e when
+#: ``e . f >= -DIRECTION_RTOL * ||e|| * ||f||`` (relative to ||e|| ||f||).
+DIRECTION_RTOL = 1e-9
+
+#: Two vertices are the same point when they differ by at most this much,
+#: relative to max(1, ||vertex||).
+VERTEX_DEDUP_RTOL = 1e-8
+
+#: A disturbance sample may exceed the stated bound by this relative amount
+#: before a response is flagged (the bounds assume ||c|| <= c_bar).
+DISTURBANCE_BOUND_RTOL = 1e-9
