@@ -41,7 +41,8 @@ def random_matched_system(seed, affine):
         C = C + (1.0 - C @ P) @ np.linalg.pinv(P)     # C P = H = 1
         modes.append(ct.ss(A, B, C, 0))
     a = rng.normal(size=n)
-    b = 0.3 if affine else 0.0
+    # the affine boundary a.x = b is crossed where x_1 ~ P x_2 has x_2 = 0.3
+    b = 0.3 * float(a @ P[:, 0]) if affine else 0.0
     regions = [cp.Polyhedron([a], [b]), cp.Polyhedron([-a], [-b])]
     bound = 0.2
     concrete = cp.PWASystem(modes, regions, disturbance_bound=bound)
