@@ -213,6 +213,16 @@ class ApproximateSimulation:
         -------
         Certificate
             Already re-verified in numpy; also kept as ``self.certificate``.
+
+        Examples
+        --------
+        >>> import ctrl_pwa as cp
+        >>> case = cp.cases.case1()
+        >>> asim = cp.ApproximateSimulation(case.concrete, case.abstraction,
+        ...                                 K=case.K, L=case.L)
+        >>> cert = asim.certify(lam=1.0)
+        >>> cert.lam, cert.verify().ok, asim.certificate is cert
+        (1.0, True, True)
         """
         joints = [self._joints[p] for p in self.pairs]
         self.certificate = _certify(joints, lam=lam, solver=solver,
@@ -237,6 +247,15 @@ class ApproximateSimulation:
 
         i is the concrete region of x_1; j is the abstraction region of
         pinv(P) x_1 (projected switching, D5) or of x_2 (own switching).
+
+        Examples
+        --------
+        >>> import ctrl_pwa as cp
+        >>> case = cp.cases.case2()
+        >>> asim = cp.ApproximateSimulation(case.concrete, case.abstraction,
+        ...                                 K=case.K, L=case.L)
+        >>> asim.active_pair([1.0, 0, 0, 0], [1.0, 0])
+        (3, 2)
         """
         x1 = np.asarray(x1, dtype=float)
         i = self.concrete.mode(x1)
@@ -258,6 +277,18 @@ class ApproximateSimulation:
 
         Paper eqs. (SF_0), (SF_1), (SF_ij_0), (SF_ij_1), with
         w = [x_1 - P x_2; x_2].  ``kappa * V >= ||y_1 - y_2||``.
+
+        Examples
+        --------
+        >>> import ctrl_pwa as cp
+        >>> case = cp.cases.case1()
+        >>> asim = cp.ApproximateSimulation(case.concrete, case.abstraction,
+        ...                                 K=case.K, L=case.L)
+        >>> cert = asim.certify(lam=1.0)
+        >>> V = asim.simulation_function(case.x1_0, case.x2_0, kappa=8.0)
+        >>> e0 = case.x1_0[:2] - case.x2_0
+        >>> bool(8.0 * V >= (e0 @ e0) ** 0.5)
+        True
         """
         cert = self._cert(certificate)
         pair = self.active_pair(x1, x2)
@@ -272,6 +303,19 @@ class ApproximateSimulation:
         (D9); ``kind="paper"`` is Theorem 1/2's formula (eqs.
         (error_bound), (error_bound_ij)), conservative by about kappa.
         ``ubar_sup`` and ``x2_sup`` bound sup ||u~_2|| and sup ||x_2||.
+
+        Examples
+        --------
+        >>> import ctrl_pwa as cp
+        >>> case = cp.cases.case1()
+        >>> asim = cp.ApproximateSimulation(case.concrete, case.abstraction,
+        ...                                 K=case.K, L=case.L)
+        >>> cert = asim.certify(lam=1.0)
+        >>> ours = asim.precision(case.x1_0, case.x2_0, 3.5, 3.1)
+        >>> paper = asim.precision(case.x1_0, case.x2_0, 3.5, 3.1,
+        ...                        kind="paper", kappa=8.0)
+        >>> bool(ours < paper)
+        True
         """
         if kind not in ("corrected", "paper"):
             raise ModelError(
@@ -349,6 +393,20 @@ class ApproximateSimulation:
         Returns
         -------
         ApproximateSimulationResponse
+
+        Examples
+        --------
+        >>> import ctrl_pwa as cp
+        >>> case = cp.cases.case1()
+        >>> asim = cp.ApproximateSimulation(case.concrete, case.abstraction,
+        ...                                 K=case.K, L=case.L)
+        >>> cert = asim.certify(lam=1.0)
+        >>> resp = asim.simulate(2.0, case.x1_0, case.x2_0, case.ubar,
+        ...                      disturbance=case.disturbance)
+        >>> resp.status, resp.modes[0].tolist()
+        ('completed', [0, 0])
+        >>> bool((resp.error_norm <= resp.bound("trajectory")).all())
+        True
         """
         cert = self._cert(certificate)
         n, m = self.concrete.nstates, self.P.shape[1]
@@ -418,6 +476,19 @@ class ApproximateSimulationResponse(ct.TimeResponseData):
     disturbance_ok : bool
         False when some sample of ||offset_i + w(t)|| exceeded the bound the
         certificate assumes (the bounds are then not guaranteed).
+
+    Examples
+    --------
+    >>> import ctrl_pwa as cp
+    >>> case = cp.cases.case1()
+    >>> asim = cp.ApproximateSimulation(case.concrete, case.abstraction,
+    ...                                 K=case.K, L=case.L)
+    >>> cert = asim.certify(lam=1.0)
+    >>> resp = asim.simulate(1.0, case.x1_0, case.x2_0, case.ubar)
+    >>> resp.x1.shape[0], resp.y1.shape[0], resp.modes.shape[1]
+    (6, 2, 2)
+    >>> bool((resp.error_norm <= resp.S + 1e-12).all())
+    True
     """
 
     def __init__(self, asim, cert, traj, ubar, disturbance):
@@ -494,6 +565,20 @@ class ApproximateSimulationResponse(ct.TimeResponseData):
         Returns
         -------
         ndarray, shape (N,)
+
+        Examples
+        --------
+        >>> import ctrl_pwa as cp
+        >>> case = cp.cases.case1()
+        >>> asim = cp.ApproximateSimulation(case.concrete, case.abstraction,
+        ...                                 K=case.K, L=case.L)
+        >>> cert = asim.certify(lam=1.0)
+        >>> resp = asim.simulate(1.0, case.x1_0, case.x2_0, case.ubar,
+        ...                      disturbance=case.disturbance)
+        >>> b = {k: resp.bound(k, kappa=8.0).max()
+        ...      for k in ("trajectory", "corrected", "paper")}
+        >>> bool(b["trajectory"] <= b["corrected"] <= b["paper"])
+        True
         """
         if kind == "trajectory":
             return self.beta.copy()

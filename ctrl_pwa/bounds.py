@@ -380,17 +380,54 @@ class TrajectoryBound:
             self._data[p] = (F1, F2, g2 * float(J.c_bound))
 
     def beta0(self, S0):
-        """beta(0) = S(0) (a float)."""
+        """beta(0) = S(0) (a float); D9.
+
+        Examples
+        --------
+        >>> import numpy as np, ctrl_pwa as cp
+        >>> case = cp.cases.case1()
+        >>> asim = cp.ApproximateSimulation(case.concrete, case.abstraction,
+        ...                                 K=case.K, L=case.L)
+        >>> tb = cp.TrajectoryBound(asim.certify(lam=1.0))
+        >>> x2, ub = np.array([1.0, 0.0]), np.array([1.0, 0.0])
+        >>> tb.beta0(np.float64(0.5)) == 0.5
+        True
+        """
         return float(S0)
 
     def d(self, pair, x2, ubar):
-        """d_p = ||Mbar^½ (B1bar x_2 + B2bar u~_2)|| + g2_p c_sup_p."""
+        """d_p = ||Mbar^½ (B1bar x_2 + B2bar u~_2)|| + g2_p c_sup_p (D9).
+
+        Examples
+        --------
+        >>> import numpy as np, ctrl_pwa as cp
+        >>> case = cp.cases.case1()
+        >>> asim = cp.ApproximateSimulation(case.concrete, case.abstraction,
+        ...                                 K=case.K, L=case.L)
+        >>> tb = cp.TrajectoryBound(asim.certify(lam=1.0))
+        >>> x2, ub = np.array([1.0, 0.0]), np.array([1.0, 0.0])
+        >>> bool(tb.d((0, 0), x2, ub) > 0)
+        True
+        """
         F1, F2, c = self._data[pair]
         v = F1 @ x2 + F2 @ ubar
         return math.sqrt(float(v @ v)) + c
 
     def rate(self, pair, beta, x2, ubar):
-        """beta' of D9 for the active pair (call it in the ODE rhs)."""
+        """beta' of D9 for the active pair (call it in the ODE rhs):
+        beta' = (lam/2)(sqrt(m) - beta) + d_p.
+
+        Examples
+        --------
+        >>> import numpy as np, ctrl_pwa as cp
+        >>> case = cp.cases.case1()
+        >>> asim = cp.ApproximateSimulation(case.concrete, case.abstraction,
+        ...                                 K=case.K, L=case.L)
+        >>> tb = cp.TrajectoryBound(asim.certify(lam=1.0))
+        >>> x2, ub = np.array([1.0, 0.0]), np.array([1.0, 0.0])
+        >>> bool(np.isclose(tb.rate((0, 0), 0.0, x2, ub), tb.d((0, 0), x2, ub)))
+        True
+        """
         F1, F2, c = self._data[pair]
         v = F1 @ x2 + F2 @ ubar
         return (self.half_lam * (self.sqrt_m - beta)

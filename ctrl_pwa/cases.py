@@ -81,6 +81,13 @@ class PaperCase:
         Final time.
     start, target : tuple
         ``(centre, radius)`` of the start and target discs (output space).
+
+    Examples
+    --------
+    >>> import ctrl_pwa as cp
+    >>> case = cp.cases.case1()
+    >>> case.name, case.T, case.target[1]
+    ('case1', 20.0, 0.3)
     """
 
     name: str

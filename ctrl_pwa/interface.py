@@ -167,7 +167,19 @@ class Interface:
         return pair
 
     def gains(self, pair):
-        """``(K_i, L_j, R_ij, Q_ij)`` of ``pair = (i, j)``."""
+        """``(K_i, L_j, R_ij, Q_ij)`` of ``pair = (i, j)`` (paper eq.
+        (In_ij)).
+
+        Examples
+        --------
+        >>> import ctrl_pwa as cp
+        >>> case = cp.cases.case1()
+        >>> asim = cp.ApproximateSimulation(case.concrete, case.abstraction,
+        ...                                 K=case.K, L=case.L)
+        >>> K, L, R, Q = asim.interface.gains((1, 0))
+        >>> K.shape, L.tolist(), bool(abs(R).max() == 0)
+        ((2, 6), [[-1.0, -0.0], [-0.0, -1.0]], True)
+        """
         i, j = pair = self._check_pair(pair)
         return self.K[i], self.L[j], self.R[pair], self.Q[pair]
 
@@ -187,6 +199,16 @@ class Interface:
         Returns
         -------
         ndarray (p,)
+
+        Examples
+        --------
+        >>> import numpy as np, ctrl_pwa as cp
+        >>> case = cp.cases.case1()
+        >>> asim = cp.ApproximateSimulation(case.concrete, case.abstraction,
+        ...                                 K=case.K, L=case.L)
+        >>> xt = np.array([0.1, 0, 0, 0, 0, 0])      # position error only
+        >>> asim.interface.u((0, 0), xt, [1.0, 2.0], [0.5, 0.5]).round(6)
+        array([-5.2, -0. ])
         """
         K, L, R, Q = self.gains(pair)
         xt = np.asarray(x_tilde, dtype=float).reshape(-1)

@@ -70,6 +70,18 @@ class JointSystem:
         Matching residual A_i P + B_i Q_ij - P F_j.
     c_bound : float
         Bound on ||c_i(t)|| = ||offset_i + w(t)|| (Euclidean, D8).
+
+    Examples
+    --------
+    >>> import ctrl_pwa as cp
+    >>> case = cp.cases.case1()
+    >>> asim = cp.ApproximateSimulation(case.concrete, case.abstraction,
+    ...                                 K=case.K, L=case.L)
+    >>> J = asim.joint(0, 0)
+    >>> J.N, J.Abar.shape, J.is_cone
+    (8, (9, 9), True)
+    >>> bool(abs(J.Delta).max() == 0)        # exact matching
+    True
     """
 
     pair: tuple
