@@ -237,6 +237,14 @@ class ApproximateSimulation:
             self.certify()
         return self.certificate
 
+    def _trajectory_bound(self, cert):
+        """`TrajectoryBound` of ``cert`` (it re-verifies the certificate
+        when built, so it is built once per certificate)."""
+        cached = getattr(self, "_tb", None)
+        if cached is None or cached[0] is not cert:
+            self._tb = (cert, _bounds.TrajectoryBound(cert))
+        return self._tb[1]
+
     def _omega(self, x1, x2):
         x1 = np.asarray(x1, dtype=float)
         x2 = np.asarray(x2, dtype=float)
@@ -415,7 +423,7 @@ class ApproximateSimulation:
         x2_0 = _vector(x2_0, m, "x2_0")
         u_sig = as_signal(ubar, q, "ubar")
         w_sig = as_signal(disturbance, n, "disturbance", allow_state=True)
-        tb = _bounds.TrajectoryBound(cert)
+        tb = self._trajectory_bound(cert)
         pair0 = self.active_pair(x1_0, x2_0)
         S0 = float(_bounds.simulation_function(
             cert, pair0, self._omega(x1_0, x2_0), kappa=1.0))
@@ -503,8 +511,16 @@ class ApproximateSimulationResponse(ct.TimeResponseData):
             Hs = [np.asarray(asim.abstraction.C)]
         else:
             Hs = list(asim.abstraction.Cs)
-        y1 = np.column_stack([Cs[i] @ x1[:, k] for k, (i, _) in enumerate(modes)])
-        y2 = np.column_stack([Hs[j] @ x2[:, k] for k, (_, j) in enumerate(modes)])
+        # Per-pair quantities are evaluated on all samples of a pair at once.
+        groups = {}
+        for k, p in enumerate(traj.modes):
+            groups.setdefault(int(p), []).append(k)
+        groups = {pairs[q]: np.array(idx) for q, idx in groups.items()}
+        y1 = np.empty((Cs[0].shape[0], t.size))
+        y2 = np.empty((Hs[0].shape[0], t.size))
+        for (i, j), idx in groups.items():
+            y1[:, idx] = Cs[i] @ x1[:, idx]
+            y2[:, idx] = Hs[j] @ x2[:, idx]
         u = np.column_stack([ubar(tk) for tk in t])
         super().__init__(
             t, np.vstack([y1, y2]), states=z[:n + m], inputs=u,
@@ -524,10 +540,10 @@ class ApproximateSimulationResponse(ct.TimeResponseData):
         self.sliding = traj.sliding
         self.status = traj.status
         omega = np.vstack([x1 - asim.P @ x2, x2])
-        self.S = np.array([
-            float(_bounds.simulation_function(cert, tuple(p), omega[:, k],
-                                              kappa=1.0))
-            for k, p in enumerate(modes)])
+        self.S = np.empty(t.size)
+        for p, idx in groups.items():
+            self.S[idx] = _bounds.simulation_function(cert, p, omega[:, idx],
+                                                      kappa=1.0)
         self.V = self.S
         self.beta = beta
         self.ubar_sup = float(np.max(np.linalg.norm(u, axis=0))) if u.size else 0.0
@@ -536,7 +552,9 @@ class ApproximateSimulationResponse(ct.TimeResponseData):
         cn = np.array([
             np.linalg.norm(asim.concrete.offsets[i] + disturbance(tk, x1[:, k]))
             for k, (tk, (i, _)) in enumerate(zip(t, modes))])
-        cb = np.array([asim.joint(*p).c_bound for p in modes])
+        cb = np.empty(t.size)
+        for p, idx in groups.items():
+            cb[idx] = asim.joint(*p).c_bound
         self.disturbance_norm = cn
         self.disturbance_ok = bool(np.all(
             cn <= cb * (1 + DISTURBANCE_BOUND_RTOL) + DISTURBANCE_BOUND_RTOL))
