@@ -1,5 +1,5 @@
-"""The simulation-function certificate: LMIs solved with picos, verified in
-numpy.
+"""The simulation-function certificate: LMIs stated in picos (default) or
+cvxpy, solved, and verified in numpy.
 
 Paper eqs. (LMI_M), (LMI_stable) (linear abstraction, Theorem 1) and
 (LMI_Mij), (LMI_stable_ij) (PWA abstraction, Theorem 2), in the form fixed
@@ -22,6 +22,16 @@ omega_bar' Ebar' U_p Ebar omega_bar >= 0 (S-procedure), so (L1) gives
 S(omega_bar) = sqrt(omega_bar' Mbar omega_bar) >= ||C' omega|| = ||e||,
 (L2) gives S > 0 on the cell, and (L3) gives the decay used in D9.
 
+Backends
+--------
+``backend="picos"`` (default; solver "cvxopt") and ``backend="cvxpy"``
+(solver "CLARABEL", or "SCS" if Clarabel is missing) state the same
+problem: the constant matrices, margins and objective scale are computed
+once in numpy (``_ProblemData``), and only the modelling calls differ.
+Either way the returned numbers go through the same `Certificate.verify`.
+`cross_check` (or `Certificate.cross_check`) solves a certificate's
+problem with the other backend and compares the results.
+
 Structures
 ----------
 ``structure="common"`` (default) uses ONE M (and one m) for every pair.
@@ -43,6 +53,7 @@ switching trajectories, so `ctrl_pwa.bounds` refuses such a certificate
 import math
 import numbers
 import time
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -51,10 +62,26 @@ from .errors import CertificateError, DimensionError, ModelError
 from .tolerances import LMI_MARGIN, LMI_VERIFY_RTOL
 
 __all__ = ["Certificate", "VerificationReport", "LMICheck", "LMIMatrices",
-           "certify", "STRUCTURES"]
+           "CrossCheckReport", "certify", "cross_check", "STRUCTURES",
+           "BACKENDS", "CROSS_CHECK_RTOL"]
 
 #: Allowed values of ``structure``.
 STRUCTURES = ("common", "per_pair")
+
+#: Allowed values of ``backend``: the modelling layer that states the LMIs
+#: (picos, default solver "cvxopt"; cvxpy, default solver "CLARABEL" if
+#: installed, else "SCS").
+BACKENDS = ("picos", "cvxpy")
+
+#: `cross_check` agreement tolerance: largest accepted relative difference
+#: ``abs(a - b) / max(abs(a), abs(b))`` between the certify objectives
+#: (the optimal value of the same convex SDP) of the two backends, each
+#: recomputed in numpy from the returned numbers; relative to the
+#: objective itself.  Both default solvers stop at relative gaps of about
+#: 1e-8; the largest difference measured on the test problems (Cases 1
+#: and 2, both structures, 11 random systems) was 1.5e-7, so 1e-5 leaves a
+#: wide margin while still catching a wrongly stated LMI.
+CROSS_CHECK_RTOL = 1e-5
 
 #: Weight of the trace regulariser trace(M)/N in the objective, relative to
 #: the largest weighted D9 gain term w_k^2 ||B_k||^2 (a dimensionless ratio,
@@ -270,6 +297,8 @@ class Certificate:
     structure : str
         "common" or "per_pair".
     solver : str
+        The solver's name, as the backend spells it ("cvxopt" for picos,
+        "CLARABEL" for cvxpy).
     status : str
         The solver's claimed status (informative only; never trusted).
     solve_time : float
@@ -288,6 +317,9 @@ class Certificate:
     bound : float
         The corrected bound sqrt(m) + 2 dbar / lam at (ubar_sup, x2_sup)
         with S(0) = 0, the quantity the objective and the search minimise.
+    backend : str
+        The modelling layer that stated the LMIs ("picos" or "cvxpy", see
+        `BACKENDS`); the numbers were verified in numpy either way.
 
     Examples
     --------
@@ -323,6 +355,7 @@ class Certificate:
     search: list = field(default_factory=list)
     lam_max: object = None
     bound: float = float("nan")
+    backend: str = "picos"
 
     # -- matrices -----------------------------------------------------------
     def _check_pair(self, pair):
@@ -614,10 +647,44 @@ class Certificate:
         rows.append(LMICheck(p, "L3", e, sc, e / sc, e >= -rtol * sc))
         return rows
 
+    def cross_check(self, backend=None, solver=None, rtol=CROSS_CHECK_RTOL):
+        """Re-solve this certificate's problem (paper eqs. (LMI_M),
+        (LMI_stable) or (LMI_Mij), (LMI_stable_ij) at ``self.lam``) with
+        another modelling backend and compare; ``cross_check(self, ...)``.
+
+        Parameters
+        ----------
+        backend : {"picos", "cvxpy"}, optional
+            Default: the backend this certificate did not use.
+        solver : str, optional
+            The checking backend's solver (default: its default).
+        rtol : float
+            Agreement tolerance (`CROSS_CHECK_RTOL`).
+
+        Returns
+        -------
+        CrossCheckReport
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from ctrl_pwa.joint import JointSystem
+        >>> from ctrl_pwa.certificate import certify
+        >>> J = JointSystem((0, 0), 1, 1, np.diag([-2.0, -1.0]),
+        ...                 [[1.0], [0.0]], [[-1.0], [1.0]], [[1.0, 0.0]],
+        ...                 np.array([[1.0, 1, 0]]), np.zeros((1, 1)), 0.1)
+        >>> cert = certify([J], lam=1.0, backend="cvxpy")
+        >>> rep = cert.cross_check()
+        >>> rep.backends, rep.solvers, bool(rep)
+        (('cvxpy', 'picos'), ('CLARABEL', 'cvxopt'), True)
+        """
+        return cross_check(self, backend=backend, solver=solver, rtol=rtol)
+
     def __repr__(self):
         return (f"Certificate(lam={self.lam:.4g}, pairs={len(self.pairs)}, "
                 f"structure={self.structure!r}, m={self.m_max:.3g}, "
-                f"bound={self.bound:.4g}, solver={self.solver!r})")
+                f"bound={self.bound:.4g}, solver={self.solver!r}, "
+                f"backend={self.backend!r})")
 
 
 # ---------------------------------------------------------------------------
@@ -713,60 +780,105 @@ def _terms(J, ubar_sup, x2_sup):
     return out
 
 
-def _solve(joints, lifted, lam, structure, ubar_sup, x2_sup, margin, solver,
-           verbose, relax=False):
-    """Build and solve the LMIs once.  Returns (values, status, seconds)
-    with values = dict(M=, m=, U=, W=) of numpy numbers (or None when the
-    solver returned no primal point)."""
+class _PairLMI:
+    """Backend-independent data of one pair's LMIs: every constant matrix
+    and margin the modelling layer needs, computed once in numpy so that
+    the picos and cvxpy problems are built from the same numbers."""
+
+    __slots__ = ("pair", "tag", "mats", "lifted", "D", "b", "mg", "ID",
+                 "blk", "CtC", "JN", "ee", "terms")
+
+    def __init__(self, J, lam, lifted, margin, ubar_sup, x2_sup, tag):
+        N = J.N
+        self.pair = J.pair
+        self.tag = tag
+        self.mats = _lmi_matrices(J, lam, lifted)
+        self.lifted = bool(lifted)
+        self.D = self.mats.A.shape[0]
+        self.b = self.mats.E.shape[0]
+        if lifted:
+            self.JN = np.hstack([np.eye(N), np.zeros((N, 1))])
+            self.ee = np.zeros((N + 1, N + 1))
+            self.ee[N, N] = 1.0
+            self.blk = np.diag([1.0] * N + [0.0])
+        else:
+            self.JN = self.ee = None
+            self.blk = np.eye(N)
+        self.mg = margin * _scale(J)
+        self.ID = np.eye(self.D)
+        self.CtC = self.mats.C.T @ self.mats.C
+        self.terms = _terms(J, ubar_sup, x2_sup)
+
+
+class _ProblemData:
+    """Everything both backends need to state the LMIs (L1)-(L3) at one
+    lambda (SPEC section 5): the pairs in order, which pairs share M and
+    m, the per-pair constants (`_PairLMI`), the objective scale and, for
+    the relaxed diagnosis problem, the trace cap."""
+
+    def __init__(self, joints, lifted, lam, structure, ubar_sup, x2_sup,
+                 margin, relax):
+        self.pairs = list(joints)
+        self.N = next(iter(joints.values())).N
+        self.lam = lam
+        self.structure = structure
+        self.relax = relax
+        self.common = structure == "common"
+        self.any_lifted = any(lifted.values())
+        self.data = []
+        wscale = 0.0
+        for p in self.pairs:
+            pd = _PairLMI(joints[p], lam, lifted[p], margin, ubar_sup,
+                          x2_sup, f"_{p[0]}_{p[1]}")
+            if not relax:
+                for B, w in pd.terms:
+                    wscale = max(wscale, w ** 2 * _norm2(B) ** 2)
+            self.data.append(pd)
+        self.wscale = wscale if wscale > 0 else 1.0
+        self.nM = 1 if self.common else len(self.pairs)
+        self.cap = _DIAGNOSIS_TRACE_CAP * self.N * max(
+            [1.0] + [_norm2(np.asarray(J.C_prime, float)) ** 2
+                     for J in joints.values()]) * self.nM
+
+
+def _model_picos(d, solver, verbose):
+    """State the problem `d` in picos and solve it.  Returns (handles,
+    status, seconds); handles hold the picos variables."""
     import picos
 
     prob = picos.Problem()
-    pairs = list(joints)
-    N = next(iter(joints.values())).N
+    pairs = d.pairs
+    N = d.N
     Z = picos.Constant
 
-    def newM(tag):
-        Mv = picos.SymmetricVariable(f"M{tag}", N)
-        return Mv
-
     Mvars, mvars = {}, {}
-    if structure == "common":
-        Mc = newM("")
-        mc = picos.RealVariable("m") if any(lifted.values()) else None
+    if d.common:
+        Mc = picos.SymmetricVariable("M", N)
+        mc = picos.RealVariable("m") if d.any_lifted else None
         for p in pairs:
             Mvars[p], mvars[p] = Mc, mc
     else:
-        for p in pairs:
-            tag = f"_{p[0]}_{p[1]}"
-            Mvars[p] = newM(tag)
-            mvars[p] = picos.RealVariable(f"m{tag}") if lifted[p] else None
-    s = picos.RealVariable("s") if relax else None
-    tau = None if relax else picos.RealVariable("tau")
+        for pd in d.data:
+            Mvars[pd.pair] = picos.SymmetricVariable(f"M{pd.tag}", N)
+            mvars[pd.pair] = (picos.RealVariable(f"m{pd.tag}") if pd.lifted
+                              else None)
+    s = picos.RealVariable("s") if d.relax else None
+    tau = None if d.relax else picos.RealVariable("tau")
     UW = {}
-    wscale = 0.0
-    for p in pairs:
-        J = joints[p]
-        tag = f"_{p[0]}_{p[1]}"
-        mats = _lmi_matrices(J, lam, lifted[p])
-        D = mats.A.shape[0]
+    for pd in d.data:
+        p, mats, lam = pd.pair, pd.mats, d.lam
         M, m = Mvars[p], mvars[p]
-        if lifted[p]:
-            JN = Z(np.hstack([np.eye(N), np.zeros((N, 1))]))
-            ee = np.zeros((N + 1, N + 1))
-            ee[N, N] = 1.0
-            Mb = JN.T * M * JN + m * Z(ee)
+        if pd.lifted:
+            JN = Z(pd.JN)
+            Mb = JN.T * M * JN + m * Z(pd.ee)
             lamM = lam * (JN.T * M * JN)
-            blk = np.diag([1.0] * N + [0.0])
         else:
             Mb = M
             lamM = lam * M
-            blk = np.eye(N)
-        mg = margin * _scale(J)
-        ID = np.eye(D)
-        b = mats.E.shape[0]
-        if b:
-            U = picos.SymmetricVariable(f"U{tag}", b)
-            W = picos.SymmetricVariable(f"W{tag}", b)
+        mg, ID, blk = pd.mg, pd.ID, pd.blk
+        if pd.b:
+            U = picos.SymmetricVariable(f"U{pd.tag}", pd.b)
+            W = picos.SymmetricVariable(f"W{pd.tag}", pd.b)
             prob.add_constraint(U >= 0)
             prob.add_constraint(W >= 0)
             E = Z(mats.E)
@@ -774,13 +886,13 @@ def _solve(joints, lifted, lam, structure, ubar_sup, x2_sup, margin, solver,
             EWE = E.T * W * E
         else:
             U = W = None
-            EUE = EWE = Z(np.zeros((D, D)))
+            EUE = EWE = Z(np.zeros((pd.D, pd.D)))
         UW[p] = (U, W)
         A = Z(mats.A)
         L3 = A.T * Mb + Mb * A + EWE + lamM
         # (L1), eqs. (LMI_M)/(LMI_Mij), with a margin
-        prob.add_constraint(Mb - Z(mats.C.T @ mats.C) >> mg * ID)
-        if relax:
+        prob.add_constraint(Mb - Z(pd.CtC) >> mg * ID)
+        if d.relax:
             prob.add_constraint(Mb - EUE + s * Z(ID) >> mg * ID)
             prob.add_constraint(-L3 + s * Z(blk) >> mg * blk)
         else:
@@ -789,32 +901,26 @@ def _solve(joints, lifted, lam, structure, ubar_sup, x2_sup, margin, solver,
             prob.add_constraint(-L3 >> mg * blk)
             # D9 objective terms: w^2 B' M B <= t I  (Mbar^½ Bbar = [M^½B;0])
             ts = []
-            for k, (B, w) in enumerate(_terms(J, ubar_sup, x2_sup)):
-                t = picos.RealVariable(f"t{tag}_{k}")
+            for k, (B, w) in enumerate(pd.terms):
+                t = picos.RealVariable(f"t{pd.tag}_{k}")
                 Bc = Z(B)
                 prob.add_constraint(
                     t * Z(np.eye(B.shape[1])) - (w ** 2) * (Bc.T * M * Bc)
                     >> 0)
                 ts.append(t)
-                wscale = max(wscale, w ** 2 * _norm2(B) ** 2)
             rhs = sum(ts) if ts else 0
             if m is not None:
                 rhs = rhs + (lam / 2.0) ** 2 * m
             prob.add_constraint(tau >= rhs)
-    Mlist = [Mvars[pairs[0]]] if structure == "common" else \
-        [Mvars[p] for p in pairs]
+    Mlist = [Mvars[pairs[0]]] if d.common else [Mvars[p] for p in pairs]
     trM = sum(picos.trace(Mv) for Mv in Mlist)
-    if relax:
-        cap = _DIAGNOSIS_TRACE_CAP * N * max(
-            [1.0] + [_norm2(np.asarray(J.C_prime, float)) ** 2
-                     for J in joints.values()]) * len(Mlist)
-        prob.add_constraint(trM <= cap)
+    if d.relax:
+        prob.add_constraint(trM <= d.cap)
         prob.set_objective("min", s)
     else:
-        wscale = wscale if wscale > 0 else 1.0
         prob.set_objective(
-            "min", (tau + OBJECTIVE_TRACE_WEIGHT * wscale * trM / N)
-            * (1.0 / wscale))
+            "min", (tau + OBJECTIVE_TRACE_WEIGHT * d.wscale * trM / N)
+            * (1.0 / d.wscale))
     t0 = time.perf_counter()
     status = "failed"
     try:
@@ -824,6 +930,117 @@ def _solve(joints, lifted, lam, structure, ubar_sup, x2_sup, margin, solver,
     except Exception as exc:  # noqa: BLE001 - any solver failure
         status = f"error: {type(exc).__name__}: {exc}"
     elapsed = time.perf_counter() - t0
+    return (Mvars, mvars, UW, s), status, elapsed
+
+
+def _model_cvxpy(d, solver, verbose):
+    """State the problem `d` in cvxpy and solve it: the same variables,
+    constraints (in the same order) and objective as `_model_picos`, only
+    the modelling calls differ.  A cvxpy PSD constraint ``X >> Y``
+    constrains the symmetric part of X - Y; every matrix stated here is
+    symmetric by construction, so this is the picos constraint."""
+    import cvxpy as cvx
+
+    pairs = d.pairs
+    N = d.N
+    cons = []
+    Mvars, mvars = {}, {}
+    if d.common:
+        Mc = cvx.Variable((N, N), symmetric=True, name="M")
+        mc = cvx.Variable(name="m") if d.any_lifted else None
+        for p in pairs:
+            Mvars[p], mvars[p] = Mc, mc
+    else:
+        for pd in d.data:
+            Mvars[pd.pair] = cvx.Variable((N, N), symmetric=True,
+                                          name=f"M{pd.tag}")
+            mvars[pd.pair] = (cvx.Variable(name=f"m{pd.tag}") if pd.lifted
+                              else None)
+    s = cvx.Variable(name="s") if d.relax else None
+    tau = None if d.relax else cvx.Variable(name="tau")
+    UW = {}
+    for pd in d.data:
+        p, mats, lam = pd.pair, pd.mats, d.lam
+        M, m = Mvars[p], mvars[p]
+        if pd.lifted:
+            JMJ = pd.JN.T @ M @ pd.JN
+            Mb = JMJ + m * pd.ee
+            lamM = lam * JMJ
+        else:
+            Mb = M
+            lamM = lam * M
+        mg, ID, blk = pd.mg, pd.ID, pd.blk
+        if pd.b:
+            U = cvx.Variable((pd.b, pd.b), symmetric=True, name=f"U{pd.tag}")
+            W = cvx.Variable((pd.b, pd.b), symmetric=True, name=f"W{pd.tag}")
+            cons.append(U >= 0)
+            cons.append(W >= 0)
+            E = mats.E
+            EUE = E.T @ U @ E
+            EWE = E.T @ W @ E
+        else:
+            U = W = None
+            EUE = EWE = np.zeros((pd.D, pd.D))
+        UW[p] = (U, W)
+        A = mats.A
+        L3 = A.T @ Mb + Mb @ A + EWE + lamM
+        # (L1), eqs. (LMI_M)/(LMI_Mij), with a margin
+        cons.append(Mb - pd.CtC >> mg * ID)
+        if d.relax:
+            cons.append(Mb - EUE + s * ID >> mg * ID)
+            cons.append(-L3 + s * blk >> mg * blk)
+        else:
+            # (L2) strict via the margin; (L3) margin on the omega block
+            cons.append(Mb - EUE >> mg * ID)
+            cons.append(-L3 >> mg * blk)
+            # D9 objective terms: w^2 B' M B <= t I
+            ts = []
+            for k, (B, w) in enumerate(pd.terms):
+                t = cvx.Variable(name=f"t{pd.tag}_{k}")
+                cons.append(t * np.eye(B.shape[1])
+                            - (w ** 2) * (B.T @ M @ B) >> 0)
+                ts.append(t)
+            rhs = cvx.sum(cvx.hstack(ts)) if ts else 0.0
+            if m is not None:
+                rhs = rhs + (lam / 2.0) ** 2 * m
+            cons.append(tau >= rhs)
+    Mlist = [Mvars[pairs[0]]] if d.common else [Mvars[p] for p in pairs]
+    trM = sum(cvx.trace(Mv) for Mv in Mlist)
+    if d.relax:
+        cons.append(trM <= d.cap)
+        objective = cvx.Minimize(s)
+    else:
+        objective = cvx.Minimize(
+            (tau + OBJECTIVE_TRACE_WEIGHT * d.wscale * trM / N)
+            * (1.0 / d.wscale))
+    prob = cvx.Problem(objective, cons)
+    t0 = time.perf_counter()
+    status = "failed"
+    try:
+        with warnings.catch_warnings():
+            # "solution may be inaccurate": the numpy verification decides
+            warnings.simplefilter("ignore", UserWarning)
+            prob.solve(solver=solver, verbose=bool(verbose))
+        status = str(prob.status)
+    except Exception as exc:  # noqa: BLE001 - any solver failure
+        status = f"error: {type(exc).__name__}: {exc}"
+    elapsed = time.perf_counter() - t0
+    return (Mvars, mvars, UW, s), status, elapsed
+
+
+_MODELLERS = {"picos": _model_picos, "cvxpy": _model_cvxpy}
+
+
+def _solve(joints, lifted, lam, structure, ubar_sup, x2_sup, margin, solver,
+           verbose, relax=False, backend="picos"):
+    """Build and solve the LMIs once with ``backend``.  Returns (values,
+    status, seconds) with values = dict(M=, m=, U=, W=) of numpy numbers
+    (or None when the solver returned no primal point)."""
+    d = _ProblemData(joints, lifted, lam, structure, ubar_sup, x2_sup,
+                     margin, relax)
+    (Mvars, mvars, UW, s), status, elapsed = _MODELLERS[backend](
+        d, solver, verbose)
+    N = d.N
 
     def val(x, shape):
         v = getattr(x, "value", None) if x is not None else None
@@ -832,7 +1049,7 @@ def _solve(joints, lifted, lam, structure, ubar_sup, x2_sup, margin, solver,
         return np.array(v, dtype=float).reshape(shape)
 
     values = {"M": {}, "m": {}, "U": {}, "W": {}}
-    for p in pairs:
+    for p in d.pairs:
         Mv = val(Mvars[p], (N, N))
         if Mv is None:
             return None, status, elapsed
@@ -856,12 +1073,15 @@ def _solve(joints, lifted, lam, structure, ubar_sup, x2_sup, margin, solver,
             # verification then decides on exactly these numbers
             values[key][p] = np.clip(0.5 * (Xv + Xv.T), 0.0, None)
     if relax:
-        values["s"] = float(val(s, ()))
+        sv = val(s, ())
+        if sv is None:
+            return None, status, elapsed
+        values["s"] = float(sv)
     return values, status, elapsed
 
 
 def _make_cert(joints, lifted, lam, structure, values, status, elapsed,
-               solver, ubar_sup, x2_sup, margin):
+               solver, ubar_sup, x2_sup, margin, backend="picos"):
     pairs = list(joints)
     if structure == "common":
         M0 = values["M"][pairs[0]]
@@ -874,21 +1094,22 @@ def _make_cert(joints, lifted, lam, structure, values, status, elapsed,
         U=dict(values["U"]), W=dict(values["W"]), lifted=dict(lifted),
         structure=structure, solver=solver, status=status,
         solve_time=elapsed, joints=dict(joints), ubar_sup=float(ubar_sup),
-        x2_sup=float(x2_sup), margin=float(margin))
+        x2_sup=float(x2_sup), margin=float(margin), backend=backend)
     return cert
 
 
 def _attempt(joints, lifted, lam, structure, ubar_sup, x2_sup, margin,
-             solver, verbose):
-    """Solve at one lambda and verify.  Returns (cert or None, info) where
-    info is the status / verification report of a failure."""
+             solver, verbose, backend="picos"):
+    """Solve at one lambda with ``backend`` and verify.  Returns (cert or
+    None, info) where info is the status / verification report of a
+    failure.  The same verification decides for every backend."""
     values, status, elapsed = _solve(joints, lifted, lam, structure,
                                      ubar_sup, x2_sup, margin, solver,
-                                     verbose)
+                                     verbose, backend=backend)
     if values is None:
         return None, {"status": status, "report": None}
     cert = _make_cert(joints, lifted, lam, structure, values, status,
-                      elapsed, solver, ubar_sup, x2_sup, margin)
+                      elapsed, solver, ubar_sup, x2_sup, margin, backend)
     report = cert.verify(raise_on_failure=False)
     if not report.ok:
         return None, {"status": status, "report": report}
@@ -896,20 +1117,24 @@ def _attempt(joints, lifted, lam, structure, ubar_sup, x2_sup, margin,
     return cert, {"status": status, "report": report}
 
 
-def _diagnose(joints, lifted, lam, structure, margin, solver, info):
+def _diagnose(joints, lifted, lam, structure, margin, solver, info,
+              backend="picos"):
     """Raise a CertificateError naming the tightest pair at ``lam``."""
     report = info.get("report")
     status = info.get("status")
+    who = "the solver" if backend == "picos" else \
+        f"the solver {solver} via {backend}"
     if report is not None:
         p, lmi, mg = report.worst
         raise CertificateError(
-            f"certify: the solver (status {status!r}) returned numbers that "
+            f"certify: {who} (status {status!r}) returned numbers that "
             f"fail the numpy re-verification at lam={lam:.4g}: pair {p}, "
             f"check {lmi}, margin {mg:.3e}. {_HINT[0].upper()}{_HINT[1:]}, "
             "or use a larger margin.", pair=p, margin=mg)
     # relaxed problem: smallest common violation s of (L2), (L3)
     values, rstatus, _ = _solve(joints, lifted, lam, structure, 1.0, 1.0,
-                                margin, solver, False, relax=True)
+                                margin, solver, False, relax=True,
+                                backend=backend)
     worst_pair, worst = None, None
     if values is not None:
         for p, J in joints.items():
@@ -941,8 +1166,8 @@ def _diagnose(joints, lifted, lam, structure, margin, solver, info):
                  f"{rates[worst_pair]:.4g}; the relaxed problem also failed: "
                  f"{rstatus})")
     raise CertificateError(
-        f"certify: the LMIs (LMI_M), (LMI_stable) are infeasible or the "
-        f"solver failed at lam={lam:.4g} (status {status!r}); {where}. "
+        f"certify: the LMIs (LMI_M), (LMI_stable) are infeasible or "
+        f"{who} failed at lam={lam:.4g} (status {status!r}); {where}. "
         f"{_HINT[0].upper()}{_HINT[1:]}.", pair=worst_pair, margin=worst)
 
 
@@ -964,15 +1189,45 @@ def _check_positive(name, value, allow_zero=True):
     return v
 
 
+def _cvxpy_default_solver():
+    import cvxpy
+
+    return "CLARABEL" if "CLARABEL" in cvxpy.installed_solvers() else "SCS"
+
+
+def _backend_solver(backend, solver):
+    """Check ``backend`` and ``solver``; return them with the backend's
+    default solver filled in."""
+    if backend not in BACKENDS:
+        raise ModelError(f"certify: backend must be one of {BACKENDS}, got "
+                         f"{backend!r}.")
+    if backend == "picos":
+        import picos
+
+        solver = "cvxopt" if solver is None else str(solver)
+        avail = picos.available_solvers()
+    else:
+        import cvxpy
+
+        solver = _cvxpy_default_solver() if solver is None \
+            else str(solver).upper()
+        avail = cvxpy.installed_solvers()
+    if solver not in avail:
+        raise CertificateError(f"certify: solver {solver!r} is not available"
+                               f" to {backend}; available: {avail}.")
+    return backend, solver
+
+
 def certify(joints, lam=None, solver=None, structure="common", ubar_sup=1.0,
             x2_sup=1.0, lam_range=None, margin=LMI_MARGIN, verbose=False,
-            lam_rtol=LAM_SEARCH_RTOL):
+            lam_rtol=LAM_SEARCH_RTOL, backend="picos"):
     """Certify a simulation function for all pairs (SPEC section 5).
 
     Solves paper eqs. (LMI_M) and (LMI_stable) (Theorem 1) or (LMI_Mij)
-    and (LMI_stable_ij) (Theorem 2) with picos for every joint system, then
-    rebuilds the certificate from the returned numbers and re-verifies it
-    in numpy (`Certificate.verify`); the solver's status is never trusted.
+    and (LMI_stable_ij) (Theorem 2) with picos or cvxpy (``backend``) for
+    every joint system, then rebuilds the certificate from the returned
+    numbers and re-verifies it in numpy (`Certificate.verify`); the
+    solver's status is never trusted.
 
     Strictness: (L1) and (L2) are imposed as ``>= margin*scale*I`` and
     (L3) as ``<= -margin*scale*blkdiag(I_N, 0)`` with
@@ -1011,7 +1266,11 @@ def certify(joints, lam=None, solver=None, structure="common", ubar_sup=1.0,
         the corrected bound sqrt(m) + 2 dbar/lam (with S(0) = 0); the best
         *verified* certificate is returned, the log is ``cert.search``.
     solver : str, optional
-        picos solver name (default "cvxopt").
+        Solver name as the backend spells it: for picos (default
+        "cvxopt"), one of ``picos.available_solvers()``; for cvxpy
+        (default "CLARABEL" if installed, else "SCS"; case-insensitive),
+        one of ``cvxpy.installed_solvers()`` that handles semidefinite
+        constraints.
     structure : {"common", "per_pair"}
         One M for all pairs (default; needed by the error bounds along
         switching trajectories) or the paper's M_ij (see module docs).
@@ -1027,6 +1286,10 @@ def certify(joints, lam=None, solver=None, structure="common", ubar_sup=1.0,
         Print the search and the solver output.
     lam_rtol : float
         Relative width at which the search stops (`LAM_SEARCH_RTOL`).
+    backend : {"picos", "cvxpy"}
+        The modelling layer (`BACKENDS`).  Both state the same LMIs,
+        margins and objective; the search and the verification are the
+        same.  Use `cross_check` to compare the two on one problem.
 
     Returns
     -------
@@ -1038,7 +1301,7 @@ def certify(joints, lam=None, solver=None, structure="common", ubar_sup=1.0,
         Infeasible LMIs, solver failure or a failed re-verification; names
         the tightest pair (``.pair``) and its margin (``.margin``).
     ModelError, DimensionError
-        Bad arguments or joint systems.
+        Bad arguments (including an unknown backend) or joint systems.
 
     Examples
     --------
@@ -1056,32 +1319,283 @@ def certify(joints, lam=None, solver=None, structure="common", ubar_sup=1.0,
     ... except Exception as err:
     ...     print(type(err).__name__, err.pair)
     CertificateError (0, 0)
+    >>> other = certify([J], lam=1.0, backend="cvxpy")
+    >>> other.backend, other.solver, other.verify().ok
+    ('cvxpy', 'CLARABEL', True)
+    >>> bool(abs(other.bound - cert.bound) <= 1e-4 * cert.bound)
+    True
     """
-    import picos
-
     joints = _check_joints(joints, structure)
-    solver = "cvxopt" if solver is None else str(solver)
-    avail = picos.available_solvers()
-    if solver not in avail:
-        raise CertificateError(f"certify: solver {solver!r} is not available"
-                               f" to picos; available: {avail}.")
+    backend, solver = _backend_solver(backend, solver)
     ubar_sup = _check_positive("ubar_sup", ubar_sup)
     x2_sup = _check_positive("x2_sup", x2_sup)
     margin = _check_positive("margin", margin)
     lifted = _lifted_flags(joints, structure)
     args = (joints, lifted)
     kw = dict(structure=structure, ubar_sup=ubar_sup, x2_sup=x2_sup,
-              margin=margin, solver=solver, verbose=verbose)
+              margin=margin, solver=solver, verbose=verbose, backend=backend)
 
     if lam is not None:
         lam = _check_positive("lam", lam, allow_zero=False)
         cert, info = _attempt(*args, lam, **kw)
         if cert is None:
-            _diagnose(joints, lifted, lam, structure, margin, solver, info)
+            _diagnose(joints, lifted, lam, structure, margin, solver, info,
+                      backend)
         cert.search = [(lam, cert.bound)]
         return cert
 
     return _search(joints, lifted, lam_range, lam_rtol, kw)
+
+
+def _rdiff(a, b):
+    """Symmetric relative difference |a - b| / max(|a|, |b|) (0 if both
+    are 0, nan if either is missing)."""
+    if a is None or b is None or not (np.isfinite(a) and np.isfinite(b)):
+        return float("nan")
+    den = max(abs(a), abs(b))
+    return 0.0 if den == 0 else abs(a - b) / den
+
+
+def _objective_value(cert):
+    """The certify objective (the convex D9 surrogate, see `certify`)
+    evaluated in numpy at the certificate's numbers: (tau + w trace(M)/N)
+    / wscale with tau = max_p sum_k w_k^2 ||M^½ B_k||^2 + (lam/2)^2 m_p,
+    i.e. the optimal value of the SDP when the numbers are optimal."""
+    wscale, tau = 0.0, 0.0
+    N = None
+    for p in cert.pairs:
+        J = cert.joints[p]
+        N = J.N
+        M = np.asarray(cert.M[p], dtype=float)
+        tp = 0.0
+        for B, w in _terms(J, cert.ubar_sup, cert.x2_sup):
+            tp += w ** 2 * float(np.linalg.eigvalsh(B.T @ M @ B).max())
+            wscale = max(wscale, w ** 2 * _norm2(B) ** 2)
+        if cert.lifted[p]:
+            tp += (cert.lam / 2.0) ** 2 * float(cert.m[p])
+        tau = max(tau, tp)
+    wscale = wscale if wscale > 0 else 1.0
+    Ms = [cert.M[cert.pairs[0]]] if cert.structure == "common" else \
+        [cert.M[p] for p in cert.pairs]
+    trM = sum(float(np.trace(np.asarray(X, dtype=float))) for X in Ms)
+    return (tau + OBJECTIVE_TRACE_WEIGHT * wscale * trM / N) / wscale
+
+
+@dataclass
+class CrossCheckReport:
+    """Outcome of `cross_check`: one certificate problem (paper eqs.
+    (LMI_M)/(LMI_Mij), (LMI_stable)/(LMI_stable_ij) at one lambda) solved
+    by two modelling backends / solvers, each result re-verified in numpy.
+
+    Attributes
+    ----------
+    lam : float
+        The lambda both problems were solved at (the reference's).
+    backends, solvers : tuple of str
+        ``(reference, check)``.
+    certificates : tuple
+        ``(reference Certificate, checking Certificate or None)``; None
+        when the checking backend raised `CertificateError`.
+    reports : tuple
+        The two `VerificationReport` (the second None with the
+        certificate).
+    bounds : tuple of float
+        ``cert.bound`` of each (the corrected D9 bound, nan if missing).
+    objectives : tuple of float
+        The certify objective recomputed in numpy from each certificate's
+        numbers (the optimal value of the same convex SDP, so two correct
+        solvers agree on it up to their tolerances).
+    solve_times : tuple of float
+        Seconds of each successful solve (informative only).
+    rtol : float
+        The agreement tolerance (`CROSS_CHECK_RTOL`).
+    error : str or None
+        The message of the checking backend's `CertificateError`, if any.
+    bound_rdiff, objective_rdiff : float
+        ``abs(a - b) / max(abs(a), abs(b))`` of the bounds and of the
+        objectives (nan if a certificate is missing).
+    verified : tuple of bool
+        Whether each certificate passes `Certificate.verify`.
+    agree : bool
+        Both verified and ``objective_rdiff <= rtol``.  Also the truth
+        value of the report.
+
+    Notes
+    -----
+    Agreement is judged on the objective, not on the bound.  The objective
+    is the optimal value of a convex problem, which is unique, so two
+    correct solvers must agree on it.  The bound is a nonconvex function
+    of the optimal M, and M need not be unique: with
+    ``structure="per_pair"`` the pairs that do not attain the max in the
+    objective are held only by the small trace term.  Both bounds are
+    valid, because each certificate is verified, but they can differ by
+    much more than the solver tolerance (on the paper's Case 2 at lam = 1,
+    1.2e-2 with per-pair M against about 1e-5 with the common M).
+    ``bound_rdiff`` is therefore reported but not judged.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from ctrl_pwa.joint import JointSystem
+    >>> from ctrl_pwa.certificate import certify
+    >>> J = JointSystem((0, 0), 1, 1, np.diag([-2.0, -1.0]), [[1.0], [0.0]],
+    ...                 [[-1.0], [1.0]], [[1.0, 0.0]], np.array([[1.0, 1, 0]]),
+    ...                 np.zeros((1, 1)), 0.1)
+    >>> rep = certify([J], lam=1.0).cross_check()
+    >>> rep.backends, rep.verified, rep.agree
+    (('picos', 'cvxpy'), (True, True), True)
+    """
+
+    lam: float
+    backends: tuple
+    solvers: tuple
+    certificates: tuple
+    reports: tuple
+    bounds: tuple
+    objectives: tuple
+    solve_times: tuple
+    rtol: float
+    error: object = None
+    bound_rdiff: float = field(init=False)
+    objective_rdiff: float = field(init=False)
+    verified: tuple = field(init=False)
+    agree: bool = field(init=False)
+
+    def __post_init__(self):
+        self.bound_rdiff = _rdiff(*self.bounds)
+        self.objective_rdiff = _rdiff(*self.objectives)
+        self.verified = tuple(bool(r is not None and r.ok)
+                              for r in self.reports)
+        self.agree = bool(all(self.verified)
+                          and self.objective_rdiff <= self.rtol)
+
+    def __bool__(self):
+        return self.agree
+
+    def __str__(self):
+        lines = [f"cross-check at lam={self.lam:.6g}"]
+        for k in range(2):
+            be, so = self.backends[k], self.solvers[k]
+            if self.certificates[k] is None:
+                lines.append(f"  {be:>6} ({so}): no certificate")
+                continue
+            lines.append(
+                f"  {be:>6} ({so}): verified "
+                f"{'yes' if self.verified[k] else 'NO'}, bound "
+                f"{self.bounds[k]:.8g}, objective {self.objectives[k]:.8g}, "
+                f"solve {self.solve_times[k]:.3g} s")
+        if self.error is not None:
+            lines.append(f"  error: {self.error}")
+        lines.append(f"  relative difference: objective "
+                     f"{self.objective_rdiff:.2e} (rtol {self.rtol:g}), "
+                     f"bound {self.bound_rdiff:.2e} -> "
+                     f"{'agree' if self.agree else 'DISAGREE'}")
+        return "\n".join(lines)
+
+
+def cross_check(joints_or_cert, lam=None, backend=None, solver=None,
+                rtol=CROSS_CHECK_RTOL, **certify_options):
+    """Solve one certificate problem with a second modelling backend and
+    solver, and compare (paper eqs. (LMI_M)/(LMI_Mij),
+    (LMI_stable)/(LMI_stable_ij); SPEC section 5).
+
+    The reference certificate is re-verified in numpy, the same LMIs are
+    stated again with ``backend`` at the reference's lambda, structure,
+    weights and margin, solved, and verified in numpy too.  Agreement means
+    both certificates verify and their certify objectives (the optimal
+    value of the convex problem, recomputed in numpy) agree within
+    ``rtol``.  The relative difference of the corrected bounds is reported
+    too, but not judged; see `CrossCheckReport`.  A failure of the
+    checking backend is reported (``error``), not raised.
+    ``cert.cross_check()`` is the same as ``cross_check(cert)``.
+
+    Parameters
+    ----------
+    joints_or_cert : Certificate or list of JointSystem
+        A certificate (its lambda and options are used), or joint systems,
+        which are first certified at ``lam`` (None searches it) with the
+        backend that is *not* ``backend`` (picos when ``backend`` is None),
+        its default solver and ``certify_options``.
+    lam : float, optional
+        Only with joint systems; with a certificate it must be None or the
+        certificate's lambda.
+    backend : {"picos", "cvxpy"}, optional
+        The checking backend; default the one the reference did not use.
+    solver : str, optional
+        The checking backend's solver (default: that backend's default).
+    rtol : float
+        Relative agreement tolerance (`CROSS_CHECK_RTOL`).
+    **certify_options
+        Only with joint systems: passed to `certify` for the reference
+        (structure, ubar_sup, x2_sup, margin, lam_range, lam_rtol).
+
+    Returns
+    -------
+    CrossCheckReport
+
+    Raises
+    ------
+    ModelError
+        Bad arguments (unknown backend, lam different from the
+        certificate's, options given with a certificate).
+    CertificateError
+        Unavailable solver, or the reference cannot be certified (joint
+        systems only).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from ctrl_pwa.joint import JointSystem
+    >>> from ctrl_pwa.certificate import cross_check
+    >>> J = JointSystem((0, 0), 1, 1, np.diag([-2.0, -1.0]), [[1.0], [0.0]],
+    ...                 [[-1.0], [1.0]], [[1.0, 0.0]], np.array([[1.0, 1, 0]]),
+    ...                 np.zeros((1, 1)), 0.1)
+    >>> rep = cross_check([J], lam=1.0)
+    >>> rep.agree, rep.backends, bool(rep.objective_rdiff <= rep.rtol)
+    (True, ('picos', 'cvxpy'), True)
+    """
+    if backend is not None and backend not in BACKENDS:
+        raise ModelError(f"cross_check: backend must be one of {BACKENDS}, "
+                         f"got {backend!r}.")
+    if isinstance(joints_or_cert, Certificate):
+        ref = joints_or_cert
+        if certify_options:
+            raise ModelError(
+                "cross_check: with a certificate the options are the "
+                f"certificate's; got {sorted(certify_options)}. Pass the "
+                "joint systems instead, or certify with those options first.")
+        if lam is not None and float(lam) != float(ref.lam):
+            raise ModelError(
+                f"cross_check: lam={lam!r} differs from the certificate's "
+                f"lam={ref.lam!r}; the check re-solves at the certificate's "
+                "lam (pass lam=None).")
+    else:
+        ref_backend = "cvxpy" if backend == "picos" else "picos"
+        ref = certify(joints_or_cert, lam=lam, backend=ref_backend,
+                      **certify_options)
+    if backend is None:
+        backend = BACKENDS[1] if ref.backend == BACKENDS[0] else BACKENDS[0]
+    backend, solver = _backend_solver(backend, solver)
+    ref_report = ref.verify(raise_on_failure=False)
+    try:
+        chk = certify(ref.joints, lam=ref.lam, solver=solver,
+                      structure=ref.structure, ubar_sup=ref.ubar_sup,
+                      x2_sup=ref.x2_sup, margin=ref.margin, backend=backend)
+        chk_report, error = chk.verify(raise_on_failure=False), None
+    except CertificateError as err:
+        chk, chk_report, error = None, None, str(err)
+    certs = (ref, chk)
+    return CrossCheckReport(
+        lam=float(ref.lam), backends=(ref.backend, backend),
+        solvers=(ref.solver, solver), certificates=certs,
+        reports=(ref_report, chk_report),
+        bounds=tuple(float("nan") if c is None else float(c.bound)
+                     for c in certs),
+        objectives=tuple(float("nan") if c is None else _objective_value(c)
+                         for c in certs),
+        solve_times=tuple(float("nan") if c is None else float(c.solve_time)
+                          for c in certs),
+        rtol=float(rtol), error=error)
 
 
 def _search(joints, lifted, lam_range, lam_rtol, kw):
@@ -1142,7 +1656,7 @@ def _search(joints, lifted, lam_range, lam_rtol, kw):
         if not found:
             lam_f, info = last_fail
             _diagnose(joints, lifted, lam_f, kw["structure"], kw["margin"],
-                      kw["solver"], info)
+                      kw["solver"], info, kw["backend"])
         lam_max = lo
     # 2. golden section on (lo_b, lam_max)
     cache = {float(lv): b for lv, b in log}
