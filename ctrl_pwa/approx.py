@@ -202,12 +202,14 @@ class ApproximateSimulation:
         lam : float, optional
             Decay rate lambda; None searches it for the smallest bound.
         solver : str, optional
-            picos solver name (default cvxopt).
+            Solver name for the backend (picos: default cvxopt; cvxpy:
+            Clarabel or SCS).
         ubar_sup, x2_sup : float
             Expected sizes of ||u~_2|| and ||x_2||, used to weight the
             objective (the bound of D9).
         **options
-            Passed to `ctrl_pwa.certify`.
+            Passed to `ctrl_pwa.certify` (e.g. ``backend="cvxpy"``,
+            ``structure``, ``margin``).
 
         Returns
         -------
