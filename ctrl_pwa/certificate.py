@@ -94,6 +94,12 @@ OBJECTIVE_TRACE_WEIGHT = 1e-6
 #: golden-section stage).
 LAM_SEARCH_RTOL = 1e-2
 
+#: Iteration cap of one interior-point solve (a count).  Interior-point
+#: methods converge in tens of iterations; a problem that needs hundreds
+#: is infeasible or ill-posed, and without a cap cvxopt was seen to spend
+#: ~40 s on one infeasible random system before failing.
+SOLVER_MAX_ITERATIONS = 300
+
 #: The relaxed diagnosis problem (run only after a failure) bounds
 #: trace(M) by this multiple of N * max(1, ||C'||^2).
 _DIAGNOSIS_TRACE_CAP = 1e3
@@ -925,7 +931,8 @@ def _model_picos(d, solver, verbose):
     status = "failed"
     try:
         sol = prob.solve(solver=solver, verbosity=1 if verbose else 0,
-                         primals=None, duals=False)
+                         primals=None, duals=False,
+                         max_iterations=SOLVER_MAX_ITERATIONS)
         status = str(sol.claimedStatus)
     except Exception as exc:  # noqa: BLE001 - any solver failure
         status = f"error: {type(exc).__name__}: {exc}"
@@ -1020,7 +1027,10 @@ def _model_cvxpy(d, solver, verbose):
         with warnings.catch_warnings():
             # "solution may be inaccurate": the numpy verification decides
             warnings.simplefilter("ignore", UserWarning)
-            prob.solve(solver=solver, verbose=bool(verbose))
+            caps = {"CLARABEL": {"max_iter": SOLVER_MAX_ITERATIONS},
+                    "SCS": {"max_iters": 100 * SOLVER_MAX_ITERATIONS}}
+            prob.solve(solver=solver, verbose=bool(verbose),
+                       **caps.get(str(solver).upper(), {}))
         status = str(prob.status)
     except Exception as exc:  # noqa: BLE001 - any solver failure
         status = f"error: {type(exc).__name__}: {exc}"
