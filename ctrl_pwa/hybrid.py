@@ -117,7 +117,9 @@ _VALID_OPTIONS = ("mode0", "breakpoints", "event_tol", "max_switches",
 # ---------------------------------------------------------------------------
 @dataclass(frozen=True)
 class Switch:
-    """One discrete transition of a hybrid run.
+    """One discrete transition of a hybrid run: the active mode i of paper
+    eq. (PWA_concrete) (or pair (i, j)) changes, or a sliding motion starts
+    or ends.
 
     Attributes
     ----------

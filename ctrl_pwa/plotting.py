@@ -31,7 +31,8 @@ def _axis(ax):
 
 
 def switch_times(resp):
-    """Times at which the concrete mode i changes along ``resp``.
+    """Times at which the concrete mode i changes along ``resp``: the green
+    dashed lines of the paper's Figs. 3, 4, 6 and 7.
 
     Examples
     --------
