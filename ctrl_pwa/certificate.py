@@ -1678,7 +1678,16 @@ def _search(joints, lifted, lam_range, lam_rtol, kw):
         b = cache[lam]
         return np.inf if b is None else b
 
+    # For a unimodal bound the minimiser lies between the neighbours of the
+    # best point sampled so far, so the bisection's samples narrow the
+    # bracket before the golden section starts.
+    pts = sorted((lv, bv) for lv, bv in cache.items()
+                 if bv is not None and lo_b < lv <= lam_max)
     a, b = lo_b, lam_max
+    if pts:
+        k = min(range(len(pts)), key=lambda q: pts[q][1])
+        a = pts[k - 1][0] if k > 0 else lo_b
+        b = pts[k + 1][0] if k + 1 < len(pts) else lam_max
     c = b - _GOLDEN * (b - a)
     d = a + _GOLDEN * (b - a)
     fc, fd = f(c), f(d)
