@@ -439,8 +439,21 @@ class ApproximateSimulation:
                 dim=n + m + 1))
         z0 = np.concatenate([x1_0, x2_0, [tb.beta0(S0)]])
         breakpoints = np.union1d(u_sig.breakpoints, w_sig.breakpoints)
-        traj = simulate_hybrid(fields, regions, T, z0, breakpoints=breakpoints,
-                               mode_labels=self.pairs, **solver_opts)
+        try:
+            traj = simulate_hybrid(fields, regions, T, z0,
+                                   breakpoints=breakpoints,
+                                   mode_labels=self.pairs, **solver_opts)
+        except OutsideDomainError as err:
+            if err.state is None or err.time is None:
+                raise
+            z = np.asarray(err.state)
+            raise OutsideDomainError(
+                f"the closed loop left every admissible pair at t = "
+                f"{err.time:.6g}: x1 = {np.round(z[:n], 6)}, "
+                f"x2 = {np.round(z[n:n + m], 6)}.  Keep the plan inside the "
+                "partition (x1 follows P x2), or pass outside='stop' to end "
+                "the run there and keep the data.",
+                state=z[:n], time=err.time) from err
         return ApproximateSimulationResponse(self, cert, traj, u_sig, w_sig)
 
 

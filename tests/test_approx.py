@@ -322,3 +322,20 @@ def test_case2_slides_on_strip_boundary(case2):
     assert np.all(2.0 * (p1 + v1) + c[0] > 0)       # strip 3 pushes up
     assert np.all(0.5 * (p1 + v1) + c[0] < 0)       # strip 4 pushes down
     _check_bounds(resp, case.kappa)
+
+
+def test_leaving_the_partition_mid_run(case1):
+    """A plan into the uncovered sector of Case 1 raises with the time and
+    the concrete state, or stops there with outside='stop'."""
+    case, asim = case1
+    down = np.array([0.0, -3.0])
+    with pytest.raises(cp.OutsideDomainError, match="outside='stop'") as info:
+        asim.simulate(10.0, case.x1_0, case.x2_0, down)
+    t_out = info.value.time
+    assert 0 < t_out < 10 and info.value.state.shape == (6,)
+    p = info.value.state[:2]
+    assert abs(p[1] + abs(p[0])) < 1e-6          # on the sector's boundary
+    resp = asim.simulate(10.0, case.x1_0, case.x2_0, down, outside="stop")
+    assert resp.status == "outside"
+    assert resp.time[-1] == pytest.approx(t_out, abs=1e-9)
+    assert np.all(resp.error_norm <= resp.bound("trajectory"))
