@@ -1272,8 +1272,10 @@ def certify(joints, lam=None, solver=None, structure="common", ubar_sup=1.0,
         Decay parameter lambda > 0.  None searches it: the feasibility
         limit lam_max is found by bisection (upper bracket 2 min_p of the
         decay rate -max Re eig(A'_p), expanded if the S-procedure makes it
-        feasible), then a golden-section search on (0, lam_max) minimises
-        the corrected bound sqrt(m) + 2 dbar/lam (with S(0) = 0); the best
+        feasible), then a golden-section search minimises the corrected
+        bound sqrt(m) + 2 dbar/lam (with S(0) = 0) on (0, lam_max), started
+        from the bracket around the best point the bisection sampled
+        (valid for a unimodal bound); the best
         *verified* certificate is returned, the log is ``cert.search``.
     solver : str, optional
         Solver name as the backend spells it: for picos (default
