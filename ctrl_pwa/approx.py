@@ -589,7 +589,9 @@ class ApproximateSimulationResponse(ct.TimeResponseData):
         kind : {"trajectory", "corrected", "paper"}
             "trajectory": the comparison-lemma bound beta(t) of D9;
             "corrected": max(S(0), sqrt(m) + 2 d/lambda) with d from the
-            sup norms of u~_2 and x_2 along this run;
+            sup norms of u~_2 and x_2 along this run (taken over the output
+            samples, so pass a dense ``T`` for fast signals, or use
+            `ApproximateSimulation.precision` with your own sup norms);
             "paper": Theorem 1/2's formula max(S(t), kappa b_p(t))
             (eqs. (error_bound), (error_bound_ij)).
         kappa : float
