@@ -17,6 +17,8 @@ abstraction, a linear `control.StateSpace` Sigma' (eq.
    together with the three bounds of decision D9.
 """
 
+import warnings
+
 import numpy as np
 import control as ct
 
@@ -38,7 +40,7 @@ _KINDS = ("trajectory", "corrected", "paper")
 
 
 def _as_abstraction(abstraction):
-    """Normalise the abstraction into (Fs, Gs, Hs, regions, is_linear)."""
+    """Check the abstraction; return ``(abstraction, is_linear)``."""
     if isinstance(abstraction, PWASystem):
         return abstraction, False
     if isinstance(abstraction, ct.StateSpace):
@@ -574,7 +576,6 @@ class ApproximateSimulationResponse(ct.TimeResponseData):
         self.disturbance_ok = bool(np.all(
             cn <= cb * (1 + DISTURBANCE_BOUND_RTOL) + DISTURBANCE_BOUND_RTOL))
         if not self.disturbance_ok:
-            import warnings
             warnings.warn(PWAWarning(
                 "the disturbance exceeded the bound assumed by the "
                 f"certificate (max ||c|| = {cn.max():.4g} > "
