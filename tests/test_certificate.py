@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from scipy.linalg import sqrtm
 
-from ctrl_pwa.certificate import Certificate, certify
+from ctrl_pwa.certificate import Certificate, certify, cross_check
 from ctrl_pwa.errors import CertificateError, DimensionError, ModelError
 from ctrl_pwa.joint import JointSystem
 from joint_builders import make_joint
@@ -355,7 +355,8 @@ def _random_joints(rng, npairs):
     return out
 
 
-def test_random_systems_sound():
+@pytest.mark.parametrize("backend", ["picos", "cvxpy"])
+def test_random_systems_sound(backend):
     rng = np.random.default_rng(20240601)
     certified = failed = 0
     for trial in range(14):
@@ -367,7 +368,8 @@ def test_random_systems_sound():
         lam = float(rng.uniform(0.1, 3.0)) * rate
         structure = "common" if trial % 3 else "per_pair"
         try:
-            cert = certify(joints, lam=lam, structure=structure)
+            cert = certify(joints, lam=lam, structure=structure,
+                           backend=backend)
         except CertificateError as err:
             failed += 1
             assert err.pair in [J.pair for J in joints]
@@ -377,6 +379,10 @@ def test_random_systems_sound():
         independent_check(cert, joints)
         assert np.isclose(cert.bound, bound_by_hand(cert, joints, 1, 1),
                           rtol=1e-7)
+        if backend == "cvxpy":
+            rep = cross_check(cert)
+            assert rep.backends == ("cvxpy", "picos")
+            assert rep.agree, str(rep)
     assert certified >= 5 and failed >= 1
     assert certified + failed == 14
 

@@ -16,7 +16,7 @@ from ctrl_pwa.certificate import (BACKENDS, CROSS_CHECK_RTOL, LAM_SEARCH_RTOL,
                                   cross_check)
 from ctrl_pwa.errors import CertificateError, ModelError
 from joint_builders import make_joint
-from test_certificate import (_random_joints, bound_by_hand, case1_joints,
+from test_certificate import (bound_by_hand, case1_joints,
                               case2_joints, independent_check, mixed_joints)
 
 #: Agreement of the corrected bound between picos/cvxopt and
@@ -272,34 +272,6 @@ def test_cross_check_reports_a_failing_solver(c1):
     assert rep.verified == (True, False) and not rep.agree
     assert "OSQP" in rep.error and np.isnan(rep.bound_rdiff)
     assert "no certificate" in str(rep)
-
-
-# ---------------------------------------------------------------------------
-# soundness on random systems
-# ---------------------------------------------------------------------------
-def test_random_systems_sound_cvxpy():
-    rng = np.random.default_rng(20240601)
-    certified = failed = 0
-    for trial in range(14):
-        joints = _random_joints(rng, int(rng.integers(2, 4)))
-        rate = min(-np.max(np.linalg.eigvals(J.A_prime).real)
-                   for J in joints)
-        lam = float(rng.uniform(0.1, 3.0)) * rate
-        structure = "common" if trial % 3 else "per_pair"
-        try:
-            cert = certify(joints, lam=lam, structure=structure,
-                           backend="cvxpy")
-        except CertificateError as err:
-            failed += 1
-            assert err.pair in [J.pair for J in joints]
-            continue
-        certified += 1
-        independent_check(cert, joints)
-        rep = cross_check(cert)
-        assert rep.backends == ("cvxpy", "picos")
-        assert rep.agree, str(rep)
-    assert certified >= 5 and failed >= 1
-    assert certified + failed == 14
 
 
 # ---------------------------------------------------------------------------
