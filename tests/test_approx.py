@@ -339,3 +339,21 @@ def test_leaving_the_partition_mid_run(case1):
     assert resp.status == "outside"
     assert resp.time[-1] == pytest.approx(t_out, abs=1e-9)
     assert np.all(resp.error_norm <= resp.bound("trajectory"))
+
+
+def test_non_injective_P_is_refused():
+    case = cp.cases.case1()
+    P = np.zeros((6, 2))
+    P[0, :] = 1.0                                  # rank 1, not injective
+    with pytest.raises(cp.MatchingError, match="injective"):
+        cp.ApproximateSimulation(case.concrete, case.abstraction, P=P,
+                                 K=case.K, L=case.L)
+
+
+def test_nan_in_gain_is_refused():
+    case = cp.cases.case1()
+    K = [k.copy() for k in case.K]
+    K[1][0, 0] = np.nan
+    with pytest.raises(cp.ModelError, match="K of mode 1.*NaN"):
+        cp.ApproximateSimulation(case.concrete, case.abstraction, K=K,
+                                 L=case.L)
