@@ -59,11 +59,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .errors import CertificateError, DimensionError, ModelError
-from .tolerances import LMI_MARGIN, LMI_VERIFY_RTOL
+from .tolerances import (CROSS_CHECK_RTOL, LAM_SEARCH_RTOL, LMI_MARGIN,
+                         LMI_VERIFY_RTOL)
 
 __all__ = ["Certificate", "VerificationReport", "LMICheck", "LMIMatrices",
            "CrossCheckReport", "certify", "cross_check", "STRUCTURES",
-           "BACKENDS", "CROSS_CHECK_RTOL"]
+           "BACKENDS"]
 
 #: Allowed values of ``structure``.
 STRUCTURES = ("common", "per_pair")
@@ -73,15 +74,6 @@ STRUCTURES = ("common", "per_pair")
 #: installed, else "SCS").
 BACKENDS = ("picos", "cvxpy")
 
-#: `cross_check` agreement tolerance: largest accepted relative difference
-#: ``abs(a - b) / max(abs(a), abs(b))`` between the certify objectives
-#: (the optimal value of the same convex SDP) of the two backends, each
-#: recomputed in numpy from the returned numbers; relative to the
-#: objective itself.  Both default solvers stop at relative gaps of about
-#: 1e-8; the largest difference measured on the test problems (Cases 1
-#: and 2, both structures, 11 random systems) was 1.5e-7, so 1e-5 leaves a
-#: wide margin while still catching a wrongly stated LMI.
-CROSS_CHECK_RTOL = 1e-5
 
 #: Weight of the trace regulariser trace(M)/N in the objective, relative to
 #: the largest weighted D9 gain term w_k^2 ||B_k||^2 (a dimensionless ratio,
@@ -89,10 +81,6 @@ CROSS_CHECK_RTOL = 1e-5
 #: directions of M that the bound does not see).
 OBJECTIVE_TRACE_WEIGHT = 1e-6
 
-#: The lambda search stops when its bracket is narrower than this fraction
-#: of the feasibility limit lam_max (both the bisection and the
-#: golden-section stage).
-LAM_SEARCH_RTOL = 1e-2
 
 #: Iteration cap of one interior-point solve (a count).  Interior-point
 #: methods converge in tens of iterations; a problem that needs hundreds

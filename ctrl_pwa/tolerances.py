@@ -10,7 +10,7 @@ __all__ = [
     "CONTAINS_RTOL", "INTERIOR_RTOL", "MATCHING_RTOL", "INJECTIVE_RTOL",
     "HURWITZ_MARGIN", "LMI_MARGIN", "LMI_VERIFY_RTOL", "EVENT_TOL",
     "DEFAULT_RTOL", "DEFAULT_ATOL", "DIRECTION_RTOL", "VERTEX_DEDUP_RTOL",
-    "DISTURBANCE_BOUND_RTOL",
+    "DISTURBANCE_BOUND_RTOL", "CROSS_CHECK_RTOL", "LAM_SEARCH_RTOL",
 ]
 
 #: Membership x in {E x >= f}: a row may be violated by at most
@@ -59,3 +59,18 @@ VERTEX_DEDUP_RTOL = 1e-8
 #: A disturbance sample may exceed the stated bound by this relative amount
 #: before a response is flagged (the bounds assume ||c|| <= c_bar).
 DISTURBANCE_BOUND_RTOL = 1e-9
+
+#: `cross_check` agreement tolerance: largest accepted relative difference
+#: ``abs(a - b) / max(abs(a), abs(b))`` between the certify objectives
+#: (the optimal value of the same convex SDP) of the two backends, each
+#: recomputed in numpy from the returned numbers; relative to the
+#: objective itself.  Both default solvers stop at relative gaps of about
+#: 1e-8; the largest difference measured on the test problems (Cases 1
+#: and 2, both structures, 11 random systems) was 1.5e-7, so 1e-5 leaves a
+#: wide margin while still catching a wrongly stated LMI.
+CROSS_CHECK_RTOL = 1e-5
+
+#: The lambda search stops when its bracket is narrower than this fraction
+#: of the feasibility limit lam_max (both the bisection and the
+#: golden-section stage).
+LAM_SEARCH_RTOL = 1e-2
