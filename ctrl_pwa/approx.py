@@ -24,8 +24,8 @@ import control as ct
 
 from . import bounds as _bounds
 from .certificate import certify as _certify
-from .errors import (DimensionError, MatchingError, ModelError,
-                     OutsideDomainError, PWAWarning)
+from .errors import (CertificateError, DimensionError, MatchingError,
+                     ModelError, OutsideDomainError, PWAWarning)
 from .hybrid import simulate_hybrid
 from .interface import design_interface
 from .joint import joint_system, match_and_pair, pair_region
@@ -139,6 +139,18 @@ class ApproximateSimulation:
                 f"the abstraction has {abstraction.noutputs} outputs and the "
                 f"concrete system {concrete.noutputs}; y_1 and y_2 must have "
                 "the same size to compare them.")
+        if not is_linear:
+            offs = [np.asarray(c, dtype=float) for c in abstraction.offsets]
+            bad = [j for j, c in enumerate(offs) if np.any(c != 0)]
+            if bad or np.any(np.asarray(abstraction.disturbance_bound) != 0):
+                raise ModelError(
+                    "the PWA abstraction has "
+                    + (f"nonzero offsets in modes {bad}" if bad
+                       else "a nonzero disturbance_bound")
+                    + "; the joint system of Theorem 2 assumes an "
+                    "abstraction x2' = F_j x2 + G_j u2 without affine terms "
+                    "or disturbances (it is the plan, not a plant). Remove "
+                    "them, or fold a constant into the plan u~_2.")
         self.concrete = concrete
         self.abstraction = abstraction
         self.is_linear = is_linear
@@ -236,10 +248,33 @@ class ApproximateSimulation:
 
     def _cert(self, certificate=None):
         if certificate is not None:
+            self._check_certificate(certificate)
             return certificate
         if self.certificate is None:
             self.certify()
         return self.certificate
+
+    def _check_certificate(self, cert):
+        """Refuse a certificate that was made for other joint systems: its
+        M_bar says nothing about this closed loop."""
+        pairs = list(getattr(cert, "pairs", []))
+        if pairs != self.pairs:
+            raise CertificateError(
+                f"the certificate covers pairs {pairs}, this approximate "
+                f"simulation has {self.pairs}; certify this object "
+                "(asim.certify()) instead.")
+        for p in pairs:
+            mine, theirs = self._joints[p], cert.joints[p]
+            same = all(
+                np.array_equal(np.asarray(getattr(mine, a)),
+                               np.asarray(getattr(theirs, a)))
+                for a in ("A_prime", "B1", "B2", "C_prime", "Ebar", "Delta"))
+            if not same or mine.c_bound != theirs.c_bound:
+                raise CertificateError(
+                    f"the certificate was made for another joint system at "
+                    f"pair {p} (different gains, matrices, cells or "
+                    "disturbance bound); certify this object "
+                    "(asim.certify()) instead.", pair=p)
 
     def _trajectory_bound(self, cert):
         """`TrajectoryBound` of ``cert`` (it re-verifies the certificate

@@ -216,7 +216,8 @@ def precision(cert, S0, ubar_sup, x2_sup, kind="corrected", kappa=1.0):
         sup_t ||u~_2(t)|| and sup_t ||x_2(t)||.
     kind : {"corrected", "paper"}
     kappa : float
-        Only used by "paper".
+        Only used by "paper"; must be >= 1 (for kappa < 1 the formula
+        is not a proven bound and `ModelError` is raised).
 
     Returns
     -------
@@ -248,6 +249,12 @@ def precision(cert, S0, ubar_sup, x2_sup, kind="corrected", kappa=1.0):
         return cert.corrected_bound(S0, u, x)
     if kind == "paper":
         k = _kappa(kappa)
+        if k < 1.0:
+            raise ModelError(
+                f"kind='paper' needs kappa >= 1, got {k!r}: for kappa < 1 the "
+                "paper's formula is not a proven bound (its derivation "
+                "divides the decay rate by kappa, see the docs' page on the "
+                "paper's bound). Use kind='corrected'.")
         return max(S0, k * max(paper_b(cert, p, u, x) for p in cert.pairs))
     raise ModelError(f"kind must be 'corrected' or 'paper' for an a-priori "
                      f"precision, got {kind!r} (the 'trajectory' bound needs "

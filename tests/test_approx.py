@@ -357,3 +357,42 @@ def test_nan_in_gain_is_refused():
     with pytest.raises(cp.ModelError, match="K of mode 1.*NaN"):
         cp.ApproximateSimulation(case.concrete, case.abstraction, K=K,
                                  L=case.L)
+
+
+def test_foreign_certificate_is_refused(case1):
+    """A certificate made for other gains says nothing about this loop."""
+    case, asim = case1
+    slow = cp.ApproximateSimulation(case.concrete, case.abstraction,
+                                    K=[0.5 * k for k in case.K], L=case.L)
+    with pytest.raises(cp.CertificateError, match="another joint system"):
+        slow.simulate(1.0, case.x1_0, case.x2_0, case.ubar,
+                      certificate=asim.certificate)
+    with pytest.raises(cp.CertificateError):
+        slow.precision(case.x1_0, case.x2_0, 1.0, 1.0,
+                       certificate=asim.certificate)
+    # its own certificate, passed explicitly, is accepted
+    resp = asim.simulate(1.0, case.x1_0, case.x2_0, case.ubar,
+                         certificate=asim.certificate)
+    assert resp.status == "completed"
+
+
+def test_abstraction_with_offsets_is_refused():
+    case = cp.cases.case2()
+    ab = case.abstraction
+    shifted = cp.PWASystem(ab.modes, ab.regions,
+                           offsets=[[0.0, 0.0], [5.0, 0.0], [0.0, 0.0]])
+    with pytest.raises(cp.ModelError, match="offsets in modes \\[1\\]"):
+        cp.ApproximateSimulation(case.concrete, shifted, K=case.K, L=case.L)
+    noisy = cp.PWASystem(ab.modes, ab.regions, disturbance_bound=0.1)
+    with pytest.raises(cp.ModelError, match="disturbance_bound"):
+        cp.ApproximateSimulation(case.concrete, noisy, K=case.K, L=case.L)
+
+
+def test_paper_precision_needs_kappa_at_least_one(case1):
+    case, asim = case1
+    with pytest.raises(cp.ModelError, match="kappa >= 1"):
+        asim.precision(case.x1_0, case.x2_0, 3.5, 3.1, kind="paper",
+                       kappa=0.05)
+    assert asim.precision(case.x1_0, case.x2_0, 3.5, 3.1, kind="paper",
+                          kappa=1.0) >= asim.precision(
+        case.x1_0, case.x2_0, 3.5, 3.1)
