@@ -29,6 +29,7 @@ from .errors import (CertificateError, DimensionError, MatchingError,
 from .hybrid import simulate_hybrid
 from .interface import design_interface
 from .joint import joint_system, match_and_pair, pair_region
+from .matching import _modes
 from .polyhedron import Polyhedron
 from .pwa import PWASystem
 from .signals import as_signal
@@ -153,6 +154,9 @@ class ApproximateSimulation:
                     "them, or fold a constant into the plan u~_2.")
         self.concrete = concrete
         self.abstraction = abstraction
+        # F_j, G_j, H_j as lists for both kinds of abstraction (one mode j = 0
+        # for a StateSpace), as the matching code sees them.
+        self._abs_modes = _modes(abstraction, "abstraction")
         self.is_linear = is_linear
         self.abstraction_switching = ("projected" if is_linear
                                       else abstraction_switching)
@@ -385,10 +389,7 @@ class ApproximateSimulation:
         A, B = self.concrete.As[i], self.concrete.Bs[i]
         off = self.concrete.offsets[i]
         K, L, R, Q = itf.gains(pair)
-        if self.is_linear:
-            F, G = np.asarray(self.abstraction.A), np.asarray(self.abstraction.B)
-        else:
-            F, G = self.abstraction.As[j], self.abstraction.Bs[j]
+        F, G = self._abs_modes.As[j], self._abs_modes.Bs[j]
         A11 = A + B @ K
         A12 = B @ (Q + R @ L - K @ self.P)
         A22 = F + G @ L
@@ -559,10 +560,7 @@ class ApproximateSimulationResponse(ct.TimeResponseData):
         pairs = asim.pairs
         modes = np.array([pairs[k] for k in traj.modes], dtype=int).reshape(-1, 2)
         Cs = asim.concrete.Cs
-        if asim.is_linear:
-            Hs = [np.asarray(asim.abstraction.C)]
-        else:
-            Hs = list(asim.abstraction.Cs)
+        Hs = asim._abs_modes.Cs
         # Per-pair quantities are evaluated on all samples of a pair at once.
         groups = {}
         for k, p in enumerate(traj.modes):
