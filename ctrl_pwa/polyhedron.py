@@ -11,7 +11,7 @@ import numpy as np
 from scipy.optimize import linprog
 
 from .errors import DimensionError, ModelError, RegionError
-from .tolerances import CONTAINS_RTOL, INTERIOR_RTOL, VERTEX_DEDUP_RTOL
+from .config import get_default
 
 __all__ = ["Polyhedron"]
 
@@ -201,11 +201,11 @@ class Polyhedron:
         return np.maximum(np.maximum(1.0, np.abs(self.f)),
                           np.multiply.outer(xn, self._row_norms))
 
-    def contains(self, x, tol=CONTAINS_RTOL):
+    def contains(self, x, tol=None):
         """Whether ``x`` (shape (n,) or (N, n)) satisfies E x >= f.
 
         A row k may be violated by ``tol * max(1, |f_k|, ||E_k|| ||x||)``
-        (a relative tolerance, `ctrl_pwa.tolerances.CONTAINS_RTOL`).  This
+        (a relative tolerance; default ``defaults['polyhedron.contains_rtol']``).  This
         is membership in the region X^i of eq. (PWA_concrete).
 
         Examples
@@ -217,13 +217,14 @@ class Polyhedron:
         >>> X.contains([[0.0], [2.0]]).tolist()
         [False, True]
         """
+        tol = get_default("polyhedron.contains_rtol", tol)
         s = self.slack(x)
         return np.all(s >= -tol * self._scale(x), axis=-1)
 
     def __contains__(self, x):
         return bool(self.contains(x))
 
-    def active(self, x, tol=CONTAINS_RTOL):
+    def active(self, x, tol=None):
         """Boolean mask of the rows that hold with equality at ``x``
         (within the tolerance of `contains`).
 
@@ -234,6 +235,7 @@ class Polyhedron:
         >>> X.active([0.0, 2.0]).tolist()
         [True, False]
         """
+        tol = get_default("polyhedron.contains_rtol", tol)
         s = self.slack(x)
         return np.abs(s) <= tol * self._scale(x)
 
@@ -317,9 +319,9 @@ class Polyhedron:
         center, _ = self.chebyshev_center()
         return center is None
 
-    def has_interior(self, tol=INTERIOR_RTOL):
+    def has_interior(self, tol=None):
         """True when the Chebyshev radius exceeds
-        ``tol * max(1, ||centre||)`` (`~ctrl_pwa.tolerances.INTERIOR_RTOL`).
+        ``tol * max(1, ||centre||)`` (default ``defaults['polyhedron.interior_rtol']``).
 
         The regions of eq. (PWA_concrete) must have interior.
 
@@ -331,6 +333,7 @@ class Polyhedron:
         >>> cp.Polyhedron.box([0, 0], [1, 0]).has_interior()   # a segment
         False
         """
+        tol = get_default("polyhedron.interior_rtol", tol)
         center, r = self.chebyshev_center()
         if center is None:
             return False
@@ -367,7 +370,7 @@ class Polyhedron:
                     return False
         return True
 
-    def remove_duplicate_rows(self, tol=CONTAINS_RTOL):
+    def remove_duplicate_rows(self, tol=None):
         """The same set without repeated constraints.
 
         Rows are compared after scaling each (E_k, f_k) to a unit normal;
@@ -383,6 +386,7 @@ class Polyhedron:
         >>> X.remove_duplicate_rows().nconstraints
         2
         """
+        tol = get_default("polyhedron.contains_rtol", tol)
         keep, seen = [], []
         for k in range(self.nconstraints):
             nrm = self._row_norms[k]
@@ -445,7 +449,7 @@ class Polyhedron:
             raise DimensionError("box has lo > hi in some coordinate.")
         return lo.astype(float), hi.astype(float)
 
-    def vertices(self, box=None, tol=CONTAINS_RTOL):
+    def vertices(self, box=None, tol=None):
         """Vertices of the polyhedron (clipped to ``box`` if given).
 
         Enumerates the n-row subsets of the (normalised) rows of E, solves
@@ -460,7 +464,7 @@ class Polyhedron:
             Clip to {lo <= x <= hi} (scalars or arrays of length n).
             Required when the set is unbounded.
         tol : float
-            Membership tolerance (`~ctrl_pwa.tolerances.CONTAINS_RTOL`).
+            Membership tolerance (default ``defaults['polyhedron.contains_rtol']``).
 
         Returns
         -------
@@ -634,10 +638,10 @@ class Polyhedron:
 
 
 def _dedup(V):
-    """Remove points closer than VERTEX_DEDUP_RTOL * max(1, ||v||)."""
+    """Remove points closer than defaults["polyhedron.vertex_dedup_rtol"] * max(1, ||v||)."""
     kept = []
     for v in V:
-        tol = VERTEX_DEDUP_RTOL * max(1.0, float(np.linalg.norm(v)))
+        tol = get_default("polyhedron.vertex_dedup_rtol") * max(1.0, float(np.linalg.norm(v)))
         if not any(np.linalg.norm(v - w) <= tol for w in kept):
             kept.append(v)
     return np.array(kept).reshape(-1, V.shape[1]) if kept \
