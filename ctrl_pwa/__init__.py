@@ -17,6 +17,7 @@ from .pwa import *  # noqa: F401,F403
 from .matching import *  # noqa: F401,F403
 from .interface import *  # noqa: F401,F403
 from .joint import *  # noqa: F401,F403
+from .matching_search import *  # noqa: F401,F403
 from .certificate import *  # noqa: F401,F403
 from .bounds import *  # noqa: F401,F403
 from .approx import *  # noqa: F401,F403
@@ -25,11 +26,11 @@ from . import cases  # noqa: F401
 
 from . import config as _cfg, errors as _errors, polyhedron as _poly, signals as _sig, \
     hybrid as _hyb, pwa as _pwa, matching as _mat, interface as _itf, \
-    joint as _jnt, certificate as _cert, bounds as _bnd, approx as _apx, \
+    joint as _jnt, matching_search as _msr, certificate as _cert, bounds as _bnd, approx as _apx, \
     plotting as _plt
 
 __all__ = ["tolerances", "cases"]
-for _m in (_cfg, _errors, _poly, _sig, _hyb, _pwa, _mat, _itf, _jnt, _cert, _bnd,
+for _m in (_cfg, _errors, _poly, _sig, _hyb, _pwa, _mat, _itf, _jnt, _msr, _cert, _bnd,
            _apx, _plt):
     __all__ += list(_m.__all__)
 del _m

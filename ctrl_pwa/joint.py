@@ -502,7 +502,8 @@ def admissible_pairs(concrete, abstraction, P, switching="projected",
 
 
 def match_and_pair(concrete, abstraction, P=None, switching="projected",
-                   rtol=MATCHING_RTOL, max_iter=5, tol=INTERIOR_RTOL):
+                   rtol=MATCHING_RTOL, max_iter=5, tol=INTERIOR_RTOL, *,
+                   max_pairings=None):
     """Find P, the admissible pairs and the matching together.
 
     With D5 the admissible pairs depend on P (through E_cj = E_aj pinv(P))
@@ -514,11 +515,36 @@ def match_and_pair(concrete, abstraction, P=None, switching="projected",
        equations C_i P = H_j of all pairs, then alternate
        pairs_k = admissible_pairs(P_k), P_{k+1} = solve_matching(pairs_k)
        until the pairs stop changing (at most ``max_iter`` rounds).
+    3. When that fails (with n > m the output equations leave P free, and
+       the start can lead to wrong pairs), `~ctrl_pwa.find_matching`
+       searches the pairings by branch and bound (decisions page, D5a)
+       and the first consistent solution is used (``sol.meta["method"]``
+       is then ``"search"``).  If none exists, the `MatchingError` says
+       what was tried, whether the search was exhaustive, and which P and
+       pairs came closest (also as ``err.P``, ``err.pairs``,
+       ``err.search``).
 
     For ``switching="own"`` P (and exact Q) come from the projected
     partition as above; Q on the extra "own" pairs is then the
     least-squares solution (``exact=False``), so their residual Delta_ij
     enters the joint B1.
+
+    Parameters
+    ----------
+    concrete : PWASystem (or control.StateSpace)
+    abstraction : control.StateSpace or PWASystem
+    P : array_like (n, m), optional
+        Fix the common map.
+    switching : {"projected", "own"}
+    rtol : float
+        Matching tolerance (`~ctrl_pwa.tolerances.MATCHING_RTOL`).
+    max_iter : int
+        Rounds of the alternation in step 2.
+    tol : float
+        Interior tolerance of `admissible_pairs`.
+    max_pairings : int, keyword-only, optional
+        Budget of the search in step 3 (default
+        `~ctrl_pwa.matching_search.MAX_SEARCH_PAIRINGS`).
 
     Returns
     -------
@@ -549,31 +575,14 @@ def match_and_pair(concrete, abstraction, P=None, switching="projected",
         rep = admissible_pairs(con, abs_, P, "projected", tol)
         sol = solve_matching(con, abs_, P=P, pairs=rep.pairs, rtol=rtol)
     else:
-        Cs = np.vstack([np.kron(np.eye(m), con.Cs[i])
-                        for i in range(con.nmodes) for _ in abs_.Cs])
-        hs = np.concatenate([abs_.Cs[j].reshape(-1, order="F")
-                             for _ in range(con.nmodes)
-                             for j in range(abs_.nmodes)])
-        Pk = np.linalg.lstsq(Cs, hs, rcond=None)[0].reshape(
-            (n, m), order="F")
-        seen = None
-        sol = rep = None
-        for _ in range(max(1, int(max_iter))):
-            rep = admissible_pairs(con, abs_, Pk, "projected", tol)
-            if not rep.pairs:
-                raise MatchingError(
-                    "no admissible pair for the current P; give P or "
-                    "check the regions.")
-            if rep.pairs == seen:
-                break
-            sol = solve_matching(con, abs_, pairs=rep.pairs, rtol=rtol)
-            seen, Pk = rep.pairs, sol.P
-        else:
-            rep = admissible_pairs(con, abs_, Pk, "projected", tol)
-            if rep.pairs != seen:
-                raise MatchingError(
-                    f"the admissible pairs did not settle after {max_iter} "
-                    "rounds of matching; pass P explicitly.")
+        try:
+            sol, rep = _alternate(con, abs_, rtol, max_iter, tol)
+        except MatchingError as err:
+            # the alternation can lock onto wrong pairs when C_i P = H_j
+            # leaves P free (n > m): search the pairings (D5a)
+            from .matching_search import _match_by_search
+            sol, rep = _match_by_search(con, abs_, rtol, tol, max_pairings,
+                                        err, max_iter)
     if switching == "own":
         rep = admissible_pairs(con, abs_, sol.P, "own", tol)
         extra = [pr for pr in rep.pairs if pr not in sol.pairs]
@@ -585,4 +594,36 @@ def match_and_pair(concrete, abstraction, P=None, switching="projected",
             sol = MatchingSolution(P=sol.P, Q=Q, residuals=res,
                                    pairs=list(rep.pairs), exact=False,
                                    meta={"exact_pairs": list(sol.pairs)})
+    return sol, rep
+
+
+def _alternate(con, abs_, rtol, max_iter, tol):
+    """Alternate pairs_k = admissible_pairs(P_k), P_{k+1} = P(pairs_k) from
+    the minimum-norm solution of the output equations of all pairs."""
+    n, m = con.nstates, abs_.nstates
+    Cs = np.vstack([np.kron(np.eye(m), con.Cs[i])
+                    for i in range(con.nmodes) for _ in abs_.Cs])
+    hs = np.concatenate([abs_.Cs[j].reshape(-1, order="F")
+                         for _ in range(con.nmodes)
+                         for j in range(abs_.nmodes)])
+    Pk = np.linalg.lstsq(Cs, hs, rcond=None)[0].reshape(
+        (n, m), order="F")
+    seen = None
+    sol = rep = None
+    for _ in range(max(1, int(max_iter))):
+        rep = admissible_pairs(con, abs_, Pk, "projected", tol)
+        if not rep.pairs:
+            raise MatchingError(
+                "no admissible pair for the current P; give P or "
+                "check the regions.")
+        if rep.pairs == seen:
+            break
+        sol = solve_matching(con, abs_, pairs=rep.pairs, rtol=rtol)
+        seen, Pk = rep.pairs, sol.P
+    else:
+        rep = admissible_pairs(con, abs_, Pk, "projected", tol)
+        if rep.pairs != seen:
+            raise MatchingError(
+                f"the admissible pairs did not settle after {max_iter} "
+                "rounds of matching; pass P explicitly.")
     return sol, rep

@@ -1,0 +1,533 @@
+"""Search for a common P and a consistent pairing (PWA abstractions).
+
+With a PWA abstraction and the projected switching of design decision D5
+(abstraction mode j is active where pinv(P) x_1 lies in its region) the
+admissible pairs depend on P, and P depends on the pairs through the
+matching equations (paper eq. (9), label (approximate_relation_ij))::
+
+    H_j = C_i P,        P F_j = A_i P + B_i Q_ij.
+
+A *pairing* ``sigma`` gives every concrete mode i one abstraction mode
+``sigma(i)``.  A solution is *consistent* when its pairs are exactly the
+admissible pairs of its own P (`~ctrl_pwa.admissible_pairs`) and every
+one of them satisfies the matching equations with that P.
+
+`find_matching` searches the pairings depth first (branch and bound):
+
+1. Q is eliminated: ``A_i P - P F_j`` must lie in range(B_i), i.e.
+   ``N_i^T (A_i P - P F_j) = 0`` with N_i an orthonormal basis of
+   range(B_i)^perp.  Every pair then gives linear rows in vec(P) only.
+2. Concrete modes are assigned one after the other; for each, the
+   abstraction modes are ranked by the relative residual of the stacked
+   least-squares problem of the partial pairing (as in
+   `~ctrl_pwa.solve_matching`).  A partial pairing whose residual exceeds
+   ``rtol`` is discarded: exact solvability is inherited by every
+   sub-pairing, so no solution is lost (up to the tolerance).
+3. Once the partial equations determine P uniquely (their matrix has full
+   column rank), the D5 geometry is checked too: the concrete region X_i
+   must meet the cell {E_aj pinv(P) x_1 >= f_aj} of its partner with
+   non-empty interior, or the pair could never be admissible.
+4. A complete pairing's P is handed to `~ctrl_pwa.admissible_pairs`; the
+   matching is then solved on those pairs with one common P
+   (`~ctrl_pwa.solve_matching`) and the two are alternated until the pairs
+   stop changing.  Consistent results are kept (deduplicated by pairs).
+
+The design is described in the docs, decisions page, "D5a".
+"""
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .config import get_default
+from .errors import MatchingError, PWAError
+from .matching import (MatchingSolution, _check_compatible, _modes,
+                       _pair_residual, _solve_Q, solve_matching)
+from .polyhedron import Polyhedron
+
+__all__ = ["MatchingCandidate", "MatchingSearch", "find_matching",
+           "MAX_SEARCH_PAIRINGS"]
+
+#: Budget of `find_matching`: the largest number of (partial) pairings
+#: whose matching equations are solved before the search stops.  It keeps
+#: the search bounded in time; a search that hits it is reported as
+#: incomplete (``MatchingSearch.complete is False``).
+MAX_SEARCH_PAIRINGS = 20000
+
+#: At most this many alternations admissible_pairs(P) <-> P(pairs) are run
+#: from one complete pairing.
+_ROUNDS = 5
+
+
+@dataclass(frozen=True, eq=False)
+class MatchingCandidate:
+    """One P with its pairs, as found by `find_matching`.
+
+    Attributes
+    ----------
+    P : ndarray (n, m)
+        The common map x_1 ~ P x_2.
+    pairs : list of tuple
+        Pairs ``(i, j)`` (0-based) the residuals refer to.  For a
+        consistent candidate these are the admissible pairs of P (D5).
+    residuals : dict
+        ``(i, j) -> float``, relative residual of the matching equations
+        (paper eq. (9)) for each pair, as in `~ctrl_pwa.solve_matching`.
+    consistent : bool
+        True when every residual is <= rtol, P is injective and ``pairs``
+        equals ``admissible_pairs(P).pairs``.
+    solution : MatchingSolution or None
+        The exact matching (P, Q_ij) on ``pairs`` for a consistent
+        candidate, else None.
+    note : str
+        Why an inconsistent candidate was rejected.
+
+    Examples
+    --------
+    >>> import ctrl_pwa as cp
+    >>> res = cp.find_matching(cp.cases.case2().concrete,
+    ...                        cp.cases.case2().abstraction)
+    >>> cand = res.solutions[0]
+    >>> cand.consistent, cand.max_residual < 1e-12
+    (True, True)
+    """
+
+    P: np.ndarray
+    pairs: list
+    residuals: dict
+    consistent: bool
+    solution: object = None
+    note: str = ""
+
+    @property
+    def max_residual(self):
+        """Largest relative residual over the pairs (inf when none)."""
+        return max(self.residuals.values()) if self.residuals else np.inf
+
+    @property
+    def worst_pair(self):
+        """The pair with the largest residual (None when no pairs)."""
+        if not self.residuals:
+            return None
+        return max(self.residuals, key=self.residuals.get)
+
+
+@dataclass(frozen=True, eq=False)
+class MatchingSearch:
+    """Result of `find_matching`.
+
+    Attributes
+    ----------
+    solutions : list of MatchingCandidate
+        Every consistent (P, pairs) found, best (smallest largest
+        residual) first, one per distinct set of pairs.
+    closest : MatchingCandidate or None
+        When no solution was found: the candidate that came closest (the
+        complete pairing with the smallest residual, or a pairing whose
+        P solved the equations but whose admissible pairs differ).
+    tried : int
+        Number of (partial) pairings whose equations were solved.
+    pairings : int
+        Number of complete pairings whose equations had a solution and
+        were checked against the geometry of D5.
+    complete : bool
+        True when every pairing was either examined or discarded by a
+        sound test (residual above rtol, or a unique P whose cell misses
+        the concrete region).  False when the budget ``max_pairings`` was
+        hit, when ``max_solutions`` stopped the search early, or when a
+        pairing left P undetermined (then only the minimum-norm P of that
+        pairing was tried).
+    rtol : float
+        The residual tolerance used.
+
+    Examples
+    --------
+    >>> import ctrl_pwa as cp
+    >>> c = cp.cases.case2()
+    >>> res = cp.find_matching(c.concrete, c.abstraction)
+    >>> res.solutions[0].pairs, res.complete
+    ([(0, 0), (1, 0), (2, 1), (3, 2), (4, 2)], True)
+    """
+
+    solutions: list
+    closest: object
+    tried: int
+    pairings: int
+    complete: bool
+    rtol: float
+    meta: dict = field(default_factory=dict)
+
+    @property
+    def best(self):
+        """The first (best) solution, or None."""
+        return self.solutions[0] if self.solutions else None
+
+    def __str__(self):
+        head = (f"MatchingSearch: {len(self.solutions)} consistent "
+                f"solution(s); {self.tried} partial pairing(s) solved, "
+                f"{self.pairings} complete pairing(s) checked against D5; "
+                f"search {'complete' if self.complete else 'INCOMPLETE'}")
+        lines = [head]
+        for k, c in enumerate(self.solutions):
+            lines.append(f"  [{k}] pairs {c.pairs}, max residual "
+                         f"{c.max_residual:.3g}")
+        if not self.solutions and self.closest is not None:
+            lines.append(f"  closest: pairs {self.closest.pairs}, max "
+                         f"residual {self.closest.max_residual:.3g}; "
+                         f"{self.closest.note}")
+        return "\n".join(lines)
+
+
+# ---------------------------------------------------------------------------
+# rows of the matching equations with Q eliminated
+# ---------------------------------------------------------------------------
+def _range_complement(B):
+    """Orthonormal basis of range(B)^perp (numpy's default rank rule)."""
+    U, s, _ = np.linalg.svd(B)
+    r = int(np.sum(s > s.max() * max(B.shape) * np.finfo(float).eps)) \
+        if s.size else 0
+    return U[:, r:]
+
+
+def _pair_rows(con, abs_, i, j, N):
+    """Rows (M, h) in vec(P) of the pair (i, j), scaled to unit size."""
+    n, m = con.nstates, abs_.nstates
+    A, C = con.As[i], con.Cs[i]
+    F, H = abs_.As[j], abs_.Cs[j]
+    Im = np.eye(m)
+    M_out = np.kron(Im, C)
+    h_out = H.reshape(-1, order="F")
+    M_dyn = np.kron(Im, N.T) @ (np.kron(Im, A) - np.kron(F.T, np.eye(n)))
+    M = np.vstack([M_out, M_dyn])
+    h = np.concatenate([h_out, np.zeros(M_dyn.shape[0])])
+    s = max(1.0, np.linalg.norm(M, 2), np.linalg.norm(h))
+    return M / s, h / s
+
+
+class _Search:
+    """State of one depth-first search (see the module docstring)."""
+
+    def __init__(self, con, abs_, rtol, tol, injective_rtol, max_pairings,
+                 max_solutions):
+        self.con, self.abs = con, abs_
+        self.rtol, self.tol = rtol, tol
+        self.injective_rtol = injective_rtol
+        self.max_pairings = max_pairings
+        self.max_solutions = max_solutions
+        self.n, self.m = con.nstates, abs_.nstates
+        Ns = [_range_complement(B) for B in con.Bs]
+        self.rows = {(i, j): _pair_rows(con, abs_, i, j, Ns[i])
+                     for i in range(con.nmodes) for j in range(abs_.nmodes)}
+        self.tried = 0
+        self.pairings = 0
+        self.complete = True
+        self.stopped = False
+        self.solutions = {}          # tuple(pairs) -> MatchingCandidate
+        self.rejected = []           # inconsistent complete candidates
+        self.seen_P = []
+        self._cells = {}
+
+    # -- small helpers ------------------------------------------------------
+    def _solve(self, pairs):
+        M = np.vstack([self.rows[pr][0] for pr in pairs])
+        h = np.concatenate([self.rows[pr][1] for pr in pairs])
+        x, _, rank, _ = np.linalg.lstsq(M, h, rcond=None)
+        P = x.reshape((self.n, self.m), order="F")
+        return P, rank == M.shape[1]
+
+    def _residuals(self, P, pairs):
+        out = {}
+        for pr in pairs:
+            Q = _solve_Q(self.con, self.abs, P, pr)
+            out[pr] = _pair_residual(self.con, self.abs, P, Q, pr)[2]
+        return out
+
+    def _meets(self, P, pair):
+        """D5: X_i meets the cell of abstraction mode j with interior."""
+        i, j = pair
+        Xj = self.abs.regions[j]
+        cell = Polyhedron(Xj.E @ np.linalg.pinv(P), Xj.f, dim=self.n)
+        return self.con.regions[i].intersect(cell).has_interior(self.tol)
+
+    # -- the search -----------------------------------------------------------
+    def run(self):
+        self._dfs([], False)
+        return self
+
+    def _dfs(self, chosen, unique):
+        depth = len(chosen)
+        if depth == self.con.nmodes:
+            self._leaf(chosen, unique)
+            return
+        i = depth
+        ranked = []
+        for j in range(self.abs.nmodes):
+            if self.tried >= self.max_pairings:
+                self.complete = False
+                self.stopped = True
+                return
+            self.tried += 1
+            pairs = chosen + [(i, j)]
+            P, uniq = self._solve(pairs)
+            res = self._residuals(P, pairs)
+            r = max(res.values())
+            if not r <= self.rtol:
+                continue
+            if uniq:
+                # P is fixed for every extension: check the D5 geometry of
+                # the pairs not yet checked with a unique P
+                todo = [(i, j)] if unique else pairs
+                if not all(self._meets(P, pr) for pr in todo):
+                    continue
+            ranked.append((r, j, uniq))
+        ranked.sort(key=lambda t: (t[0], t[1]))
+        for r, j, uniq in ranked:
+            if self.stopped:
+                return
+            self._dfs(chosen + [(i, j)], uniq)
+
+    def _leaf(self, sigma, unique):
+        from .joint import admissible_pairs
+        self.pairings += 1
+        P, _ = self._solve(sigma)
+        if not unique:
+            # P is not determined by the equations of sigma: only the
+            # minimum-norm P is tried, which proves nothing about the rest
+            self.complete = False
+        for Pk in self.seen_P:
+            if np.allclose(Pk, P, rtol=self.rtol, atol=self.rtol):
+                return               # same P, same admissible pairs
+        self.seen_P.append(P)
+        last = None
+        for _ in range(_ROUNDS):
+            s = np.linalg.svd(P, compute_uv=False)
+            if s[-1] <= self.injective_rtol * max(s[0], np.finfo(float).tiny):
+                self.rejected.append(MatchingCandidate(
+                    P=P, pairs=list(sigma), residuals=self._residuals(
+                        P, sigma), consistent=False,
+                    note="P is not injective"))
+                return
+            rep = admissible_pairs(self.con, self.abs, P, "projected",
+                                   self.tol)
+            pairs = list(rep.pairs)
+            if not pairs:
+                self.rejected.append(MatchingCandidate(
+                    P=P, pairs=list(sigma), residuals=self._residuals(
+                        P, sigma), consistent=False,
+                    note="no admissible pair for this P"))
+                return
+            if pairs == last:
+                break
+            try:
+                sol = solve_matching(self.con, self.abs, pairs=pairs,
+                                     rtol=self.rtol,
+                                     injective_rtol=self.injective_rtol)
+            except MatchingError:
+                Pl = self._solve(pairs)[0]
+                self.rejected.append(MatchingCandidate(
+                    P=P, pairs=pairs, residuals=self._residuals(P, pairs),
+                    consistent=False,
+                    note=(f"the equations of pairing {sigma} have a "
+                          f"solution, but its admissible pairs {pairs} "
+                          "have no common P (least-squares residual "
+                          f"{max(self._residuals(Pl, pairs).values()):.3g})"
+                          )))
+                return
+            last, P = pairs, sol.P
+        else:
+            rep = admissible_pairs(self.con, self.abs, P, "projected",
+                                   self.tol)
+            if list(rep.pairs) != last:
+                self.rejected.append(MatchingCandidate(
+                    P=P, pairs=list(last), residuals=self._residuals(
+                        P, last), consistent=False,
+                    note=f"the admissible pairs did not settle in {_ROUNDS} "
+                         "rounds"))
+                return
+        key = tuple(last)
+        if key not in self.solutions:
+            self.solutions[key] = MatchingCandidate(
+                P=sol.P, pairs=list(last), residuals=dict(sol.residuals),
+                consistent=True, solution=sol)
+            if (self.max_solutions is not None
+                    and len(self.solutions) >= self.max_solutions):
+                self.stopped = True
+                self.complete = False
+
+    def closest(self):
+        """Closest candidate when no solution was found."""
+        if self.rejected:
+            return min(self.rejected, key=lambda c: c.max_residual)
+        # greedy completion: the smallest residual at every step
+        chosen = []
+        for i in range(self.con.nmodes):
+            best = None
+            for j in range(self.abs.nmodes):
+                P, _ = self._solve(chosen + [(i, j)])
+                r = max(self._residuals(P, chosen + [(i, j)]).values())
+                if best is None or r < best[0]:
+                    best = (r, j)
+            chosen.append((i, best[1]))
+        P, _ = self._solve(chosen)
+        return MatchingCandidate(
+            P=P, pairs=chosen, residuals=self._residuals(P, chosen),
+            consistent=False,
+            note="no pairing solves the matching equations; this one "
+                 "(greedy: smallest residual mode by mode) comes closest")
+
+
+def find_matching(concrete, abstraction, *, rtol=None, tol=None,
+                  injective_rtol=None, max_solutions=None,
+                  max_pairings=None):
+    """Every common P and consistent pairing of a PWA abstraction (D5).
+
+    Searches the pairings ``sigma`` (one abstraction mode per concrete
+    mode) for a common injective P that satisfies the matching equations
+    of paper eq. (9), label (approximate_relation_ij) (eq. (6),
+    (approximate_relation_i), for a linear abstraction)::
+
+        H_j = C_i P,        P F_j = A_i P + B_i Q_ij,
+
+    and whose admissible pairs (D4, D5: abstraction mode j is active where
+    pinv(P) x_1 lies in its region) are the pairs it was solved on.  This
+    is an extension beyond the paper, which leaves the choice of the pairs
+    to the user; the method (branch and bound over the pairings, ranked by
+    residual, pruned by residual and by the D5 geometry) is described in
+    the docs, decisions page, "D5a".
+
+    Parameters
+    ----------
+    concrete : PWASystem
+        Concrete system, modes (A_i, B_i, C_i) on regions X_1^i.
+    abstraction : PWASystem or control.StateSpace
+        Abstraction, modes (F_j, G_j, H_j) on regions X_2^j.
+    rtol : float, optional
+        Largest accepted relative residual of a pair (default
+        ``defaults['matching.rtol']``), as in `~ctrl_pwa.solve_matching`.
+    tol : float, optional
+        Interior tolerance of the admissible-pair test (default
+        ``defaults['polyhedron.interior_rtol']``).
+    injective_rtol : float, optional
+        P is injective when sigma_min > injective_rtol * sigma_max
+        (default ``defaults['matching.injective_rtol']``).
+    max_solutions : int, optional
+        Stop after this many consistent solutions (default: all).
+    max_pairings : int, optional
+        Budget: the largest number of partial pairings whose equations are
+        solved (default `MAX_SEARCH_PAIRINGS`).  It bounds the run time.
+
+    Returns
+    -------
+    MatchingSearch
+        ``solutions`` (every consistent P and pairs found, with residuals
+        and the `~ctrl_pwa.MatchingSolution`), ``closest`` (when none was
+        found), the counts ``tried`` and ``pairings`` and whether the
+        search was ``complete``.
+
+    Raises
+    ------
+    DimensionError
+        The systems do not fit together.
+
+    See Also
+    --------
+    match_and_pair : uses this search when its alternation fails.
+
+    Examples
+    --------
+    Two strips x <= 0 and x >= 0 of a 2-state system whose output is its
+    first state, against a 1-state abstraction on the same strips.  The
+    output equation alone leaves the second row of P free; the dynamics
+    fix it, and the pairs follow the strips:
+
+    >>> import numpy as np, control as ct, ctrl_pwa as cp
+    >>> B = [[0.0], [1.0]]
+    >>> m0 = ct.ss([[-1.0, 0.0], [0.0, -2.0]], B, [[1.0, 0.0]], 0)
+    >>> m1 = ct.ss([[-3.0, 1.0], [0.0, -2.0]], B, [[1.0, 0.0]], 0)
+    >>> left, right = ([[-1.0, 0.0]], [0.0]), ([[1.0, 0.0]], [0.0])
+    >>> conc = cp.PWASystem([m0, m1], [left, right])
+    >>> a0, a1 = ct.ss(-1.0, 1.0, 1.0, 0), ct.ss(-3.0, 1.0, 1.0, 0)
+    >>> absys = cp.PWASystem([a0, a1], [([[-1.0]], [0.0]), ([[1.0]], [0.0])])
+    >>> res = cp.find_matching(conc, absys)
+    >>> [c.pairs for c in res.solutions], res.complete
+    ([[(0, 0), (1, 1)]], True)
+    >>> (np.round(res.best.P.ravel(), 12) + 0.0).tolist()
+    [1.0, 0.0]
+    """
+    con = _modes(concrete, "concrete")
+    abs_ = _modes(abstraction, "abstraction")
+    _check_compatible(con, abs_)
+    rtol = float(get_default("matching.rtol", rtol))
+    tol = float(get_default("polyhedron.interior_rtol", tol))
+    injective_rtol = float(get_default("matching.injective_rtol",
+                                       injective_rtol))
+    budget = MAX_SEARCH_PAIRINGS if max_pairings is None else max_pairings
+    if int(budget) < 1:
+        raise PWAError(f"max_pairings must be >= 1, got {max_pairings!r}.")
+    if max_solutions is not None and int(max_solutions) < 1:
+        raise PWAError(
+            f"max_solutions must be >= 1 or None, got {max_solutions!r}.")
+    s = _Search(con, abs_, rtol, tol, injective_rtol, int(budget),
+                None if max_solutions is None else int(max_solutions)).run()
+    sols = sorted(s.solutions.values(),
+                  key=lambda c: (c.max_residual, c.pairs))
+    return MatchingSearch(solutions=sols,
+                          closest=None if sols else s.closest(),
+                          tried=s.tried, pairings=s.pairings,
+                          complete=s.complete, rtol=rtol)
+
+
+def _fmt_P(P):
+    return np.array2string(np.asarray(P), precision=6, separator=", ",
+                           max_line_width=10 ** 6).replace("\n", "")
+
+
+def _match_by_search(con, abs_, rtol, tol, max_pairings, first_error,
+                     max_iter):
+    """`match_and_pair` after its alternation failed: search the pairings.
+
+    Returns ``(MatchingSolution, PairReport)`` of the best consistent
+    solution, or raises `MatchingError` saying what was tried and which
+    P and pairing came closest.
+    """
+    from .joint import admissible_pairs
+    res = find_matching(con, abs_, rtol=rtol, tol=tol, max_solutions=1,
+                        max_pairings=max_pairings)
+    if res.solutions:
+        best = res.best
+        rep = admissible_pairs(con, abs_, best.P, "projected", tol)
+        sol = best.solution
+        meta = dict(sol.meta)
+        meta.update(method="search", tried=res.tried,
+                    pairings=res.pairings)
+        sol = MatchingSolution(P=sol.P, Q=sol.Q, residuals=sol.residuals,
+                               pairs=sol.pairs, exact=sol.exact, meta=meta)
+        return sol, rep
+    c = res.closest
+    budget = MAX_SEARCH_PAIRINGS if max_pairings is None else max_pairings
+    if res.complete:
+        verdict = ("no pairing that gives every concrete mode a partner "
+                   "has a common P (every one was solved or discarded by a "
+                   "sound test)")
+    else:
+        verdict = (f"the search was NOT exhaustive (budget max_pairings="
+                   f"{budget}, or a pairing left P undetermined), so a "
+                   "common P may still exist")
+    wp = c.worst_pair
+    msg = (
+        f"no common P found for the PWA abstraction (D3, D5). Tried: "
+        f"(1) alternating admissible_pairs(P) and the matching on those "
+        f"pairs for up to {max_iter} rounds from the least-squares solution "
+        f"of C_i P = H_j, which failed with: {first_error} "
+        f"(2) a branch-and-bound search over pairings (one abstraction mode "
+        f"per concrete mode, D5a): {res.tried} partial pairing(s) solved, "
+        f"{res.pairings} complete pairing(s) checked against the D5 "
+        f"geometry; {verdict}. Closest: pairs {c.pairs} with largest "
+        f"relative residual {c.max_residual:.3g} (pair {wp}) > rtol = "
+        f"{rtol:.3g}; {c.note}. Its P = {_fmt_P(c.P)} (full precision in "
+        f"err.P, pairs in err.pairs): pass P= to check it, change F_j/H_j "
+        f"so the pairs match, or use find_matching() to see every "
+        f"candidate.")
+    err = MatchingError(msg, pair=wp, residual=c.max_residual)
+    err.P, err.pairs, err.search = c.P, list(c.pairs), res
+    raise err
