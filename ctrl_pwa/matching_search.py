@@ -254,18 +254,16 @@ class _Search:
         self._dfs([], False)
         return self
 
-    def _dfs(self, chosen, unique):
-        depth = len(chosen)
-        if depth == self.con.nmodes:
-            self._leaf(chosen, unique)
-            return
-        i = depth
+    def _extend(self, chosen, i, unique):
+        """Abstraction modes j for concrete mode i that keep the partial
+        pairing ``chosen + [(i, j)]`` solvable, ranked by residual; None
+        when the budget is exhausted."""
         ranked = []
         for j in range(self.abs.nmodes):
             if self.tried >= self.max_pairings:
                 self.complete = False
                 self.stopped = True
-                return
+                return None
             self.tried += 1
             pairs = chosen + [(i, j)]
             P, uniq = self._solve(pairs)
@@ -281,10 +279,30 @@ class _Search:
                     continue
             ranked.append((r, j, uniq))
         ranked.sort(key=lambda t: (t[0], t[1]))
-        for r, j, uniq in ranked:
+        return ranked
+
+    def _dfs(self, chosen, unique):
+        depth = len(chosen)
+        if depth == self.con.nmodes:
+            self._leaf(chosen, unique)
+            return
+        ranked = self._extend(chosen, depth, unique)
+        for r, j, uniq in ranked or ():
             if self.stopped:
                 return
-            self._dfs(chosen + [(i, j)], uniq)
+            self._dfs(chosen + [(depth, j)], uniq)
+
+    def _largest(self, i, chosen, unique, best):
+        """Largest partial pairing with a common P, modes may be left out
+        (branch and bound on the number of paired modes)."""
+        if self.stopped or len(chosen) + self.con.nmodes - i <= len(best[0]):
+            return
+        if i == self.con.nmodes:
+            best[0] = list(chosen)
+            return
+        for r, j, uniq in self._extend(chosen, i, unique) or ():
+            self._largest(i + 1, chosen + [(i, j)], uniq, best)
+        self._largest(i + 1, chosen, unique, best)
 
     def _leaf(self, sigma, unique):
         from .joint import admissible_pairs
@@ -358,22 +376,38 @@ class _Search:
         """Closest candidate when no solution was found."""
         if self.rejected:
             return min(self.rejected, key=lambda c: c.max_residual)
-        # greedy completion: the smallest residual at every step
-        chosen = []
+        # the largest set of concrete modes with a common P; every other
+        # mode gets the abstraction mode that fits that P best
+        self.stopped = False
+        budget, self.max_pairings = self.max_pairings, self.tried + \
+            self.max_pairings
+        best = [[]]
+        self._largest(0, [], False, best)
+        self.max_pairings = budget
+        matched = best[0]
+        done = {i for i, _ in matched}
+        if matched:
+            P, _ = self._solve(matched)
+        else:
+            P = self._solve([(0, min(
+                range(self.abs.nmodes),
+                key=lambda j: max(self._residuals(
+                    self._solve([(0, j)])[0], [(0, j)]).values())))])[0]
+        pairs = list(matched)
         for i in range(self.con.nmodes):
-            best = None
-            for j in range(self.abs.nmodes):
-                P, _ = self._solve(chosen + [(i, j)])
-                r = max(self._residuals(P, chosen + [(i, j)]).values())
-                if best is None or r < best[0]:
-                    best = (r, j)
-            chosen.append((i, best[1]))
-        P, _ = self._solve(chosen)
+            if i not in done:
+                j = min(range(self.abs.nmodes), key=lambda j: self._residuals(
+                    P, [(i, j)])[(i, j)])
+                pairs.append((i, j))
+        pairs.sort()
+        left = sorted(set(range(self.con.nmodes)) - done)
         return MatchingCandidate(
-            P=P, pairs=chosen, residuals=self._residuals(P, chosen),
+            P=P, pairs=pairs, residuals=self._residuals(P, pairs),
             consistent=False,
-            note="no pairing solves the matching equations; this one "
-                 "(greedy: smallest residual mode by mode) comes closest")
+            note=(f"no pairing solves the matching equations; the P shown "
+                  f"matches concrete modes {sorted(done)} exactly, and "
+                  f"concrete mode(s) {left} fit no abstraction mode with it "
+                  "(each is listed with its best-fitting one)"))
 
 
 def find_matching(concrete, abstraction, *, rtol=None, tol=None,
