@@ -42,7 +42,7 @@ import numpy as np
 from .config import get_default
 from .errors import MatchingError, PWAError
 from .matching import (MatchingSolution, _check_compatible, _modes,
-                       _pair_residual, _solve_Q, solve_matching)
+                       solve_matching)
 from .polyhedron import Polyhedron
 
 __all__ = ["MatchingCandidate", "MatchingSearch", "find_matching",
@@ -52,7 +52,7 @@ __all__ = ["MatchingCandidate", "MatchingSearch", "find_matching",
 #: whose matching equations are solved before the search stops.  It keeps
 #: the search bounded in time; a search that hits it is reported as
 #: incomplete (``MatchingSearch.complete is False``).
-MAX_SEARCH_PAIRINGS = 20000
+MAX_SEARCH_PAIRINGS = 10000
 
 #: At most this many alternations admissible_pairs(P) <-> P(pairs) are run
 #: from one complete pairing.
@@ -126,10 +126,13 @@ class MatchingSearch:
         complete pairing with the smallest residual, or a pairing whose
         P solved the equations but whose admissible pairs differ).
     tried : int
-        Number of (partial) pairings whose equations were solved.
+        Number of (partial) pairings whose equations were solved
+        (including, when no solution was found, the search for
+        ``closest``).
     pairings : int
         Number of complete pairings whose equations had a solution and
-        were checked against the geometry of D5.
+        whose P (distinct from the P of earlier ones) was checked against
+        the geometry of D5.
     complete : bool
         True when every pairing was either examined or discarded by a
         sound test (residual above rtol, or a unique P whose cell misses
@@ -218,6 +221,25 @@ class _Search:
         Ns = [_range_complement(B) for B in con.Bs]
         self.rows = {(i, j): _pair_rows(con, abs_, i, j, Ns[i])
                      for i in range(con.nmodes) for j in range(abs_.nmodes)}
+        # abstraction modes with identical equations (same F_j and H_j)
+        self.groups, self.group_of = [], {}
+        for j in range(abs_.nmodes):
+            for g, grp in enumerate(self.groups):
+                k = grp[0]
+                if (np.array_equal(abs_.As[j], abs_.As[k])
+                        and np.array_equal(abs_.Cs[j], abs_.Cs[k])):
+                    grp.append(j)
+                    self.group_of[j] = g
+                    break
+            else:
+                self.group_of[j] = len(self.groups)
+                self.groups.append([j])
+        # data of the relative residual of solve_matching, computed once
+        self.Bpinv = [np.linalg.pinv(B) for B in con.Bs]
+        self.nA = [np.linalg.norm(A, 2) for A in con.As]
+        self.nB = [np.linalg.norm(B, 2) for B in con.Bs]
+        self.nF = [np.linalg.norm(F, 2) for F in abs_.As]
+        self.nH = [np.linalg.norm(H) for H in abs_.Cs]
         self.tried = 0
         self.pairings = 0
         self.complete = True
@@ -236,10 +258,24 @@ class _Search:
         return P, rank == M.shape[1]
 
     def _residuals(self, P, pairs):
+        """Relative residual of each pair at P, with the least-squares
+        Q = pinv(B_i) (P F_j - A_i P): the measure of `solve_matching`
+        (`matching._pair_residual`), with the norms of the data cached."""
         out = {}
+        nP = np.sqrt(np.sum(P * P))
         for pr in pairs:
-            Q = _solve_Q(self.con, self.abs, P, pr)
-            out[pr] = _pair_residual(self.con, self.abs, P, Q, pr)[2]
+            i, j = pr
+            A, B, C = self.con.As[i], self.con.Bs[i], self.con.Cs[i]
+            F, H = self.abs.As[j], self.abs.Cs[j]
+            PF = P @ F
+            AP = A @ P
+            Q = self.Bpinv[i] @ (PF - AP)
+            D = AP + B @ Q - PF
+            Eo = C @ P - H
+            res = np.sqrt(np.sum(D * D) + np.sum(Eo * Eo))
+            scale = max(1.0, self.nH[j], self.nA[i] * nP,
+                        self.nB[i] * np.sqrt(np.sum(Q * Q)), nP * self.nF[j])
+            out[pr] = float(res / scale)
         return out
 
     def _meets(self, P, pair):
@@ -257,14 +293,20 @@ class _Search:
     def _extend(self, chosen, i, unique):
         """Abstraction modes j for concrete mode i that keep the partial
         pairing ``chosen + [(i, j)]`` solvable, ranked by residual; None
-        when the budget is exhausted."""
+        when the budget is exhausted.
+
+        Abstraction modes with the same (F_j, H_j) give the same equations,
+        hence the same P and the same admissible pairs at the leaves: only
+        one of them (the first that passes the D5 test) is explored.
+        """
         ranked = []
-        for j in range(self.abs.nmodes):
+        for group in self.groups:
             if self.tried >= self.max_pairings:
                 self.complete = False
                 self.stopped = True
                 return None
             self.tried += 1
+            j = group[0]
             pairs = chosen + [(i, j)]
             P, uniq = self._solve(pairs)
             res = self._residuals(P, pairs)
@@ -273,13 +315,22 @@ class _Search:
                 continue
             if uniq:
                 # P is fixed for every extension: check the D5 geometry of
-                # the pairs not yet checked with a unique P
-                todo = [(i, j)] if unique else pairs
-                if not all(self._meets(P, pr) for pr in todo):
+                # the pairs not yet checked with a unique P (a pair passes
+                # when a mode with the same equations passes)
+                todo = chosen if not unique else []
+                if not all(self._meets_any(P, i2, j2) for i2, j2 in todo):
+                    continue
+                j = next((jj for jj in group if self._meets(P, (i, jj))),
+                         None)
+                if j is None:
                     continue
             ranked.append((r, j, uniq))
         ranked.sort(key=lambda t: (t[0], t[1]))
         return ranked
+
+    def _meets_any(self, P, i, j):
+        return any(self._meets(P, (i, jj)) for jj in self.groups[
+            self.group_of[j]])
 
     def _dfs(self, chosen, unique):
         depth = len(chosen)
@@ -306,7 +357,6 @@ class _Search:
 
     def _leaf(self, sigma, unique):
         from .joint import admissible_pairs
-        self.pairings += 1
         P, _ = self._solve(sigma)
         if not unique:
             # P is not determined by the equations of sigma: only the
@@ -316,6 +366,7 @@ class _Search:
             if np.allclose(Pk, P, rtol=self.rtol, atol=self.rtol):
                 return               # same P, same admissible pairs
         self.seen_P.append(P)
+        self.pairings += 1
         last = None
         for _ in range(_ROUNDS):
             s = np.linalg.svd(P, compute_uv=False)
@@ -505,10 +556,10 @@ def find_matching(concrete, abstraction, *, rtol=None, tol=None,
                 None if max_solutions is None else int(max_solutions)).run()
     sols = sorted(s.solutions.values(),
                   key=lambda c: (c.max_residual, c.pairs))
-    return MatchingSearch(solutions=sols,
-                          closest=None if sols else s.closest(),
-                          tried=s.tried, pairings=s.pairings,
-                          complete=s.complete, rtol=rtol)
+    complete = s.complete            # before the search for the closest
+    closest = None if sols else s.closest()
+    return MatchingSearch(solutions=sols, closest=closest, tried=s.tried,
+                          pairings=s.pairings, complete=complete, rtol=rtol)
 
 
 def _fmt_P(P):
