@@ -41,6 +41,7 @@ import numpy as np
 
 from .config import get_default
 from .errors import MatchingError, PWAError
+from .joint import admissible_pairs
 from .matching import (MatchingSolution, _check_compatible, _modes,
                        solve_matching)
 from .polyhedron import Polyhedron
@@ -85,9 +86,8 @@ class MatchingCandidate:
     Examples
     --------
     >>> import ctrl_pwa as cp
-    >>> res = cp.find_matching(cp.cases.case2().concrete,
-    ...                        cp.cases.case2().abstraction)
-    >>> cand = res.solutions[0]
+    >>> c = cp.cases.case2()
+    >>> cand = cp.find_matching(c.concrete, c.abstraction).solutions[0]
     >>> cand.consistent, cand.max_residual < 1e-12
     (True, True)
     """
@@ -101,12 +101,30 @@ class MatchingCandidate:
 
     @property
     def max_residual(self):
-        """Largest relative residual over the pairs (inf when none)."""
+        """Largest relative residual over the pairs (inf when none).
+
+        Examples
+        --------
+        >>> import numpy as np, ctrl_pwa as cp
+        >>> c = cp.MatchingCandidate(P=np.eye(1), pairs=[(0, 0), (1, 0)],
+        ...                          residuals={(0, 0): 0.0, (1, 0): 0.5},
+        ...                          consistent=False)
+        >>> c.max_residual, c.worst_pair
+        (0.5, (1, 0))
+        """
         return max(self.residuals.values()) if self.residuals else np.inf
 
     @property
     def worst_pair(self):
-        """The pair with the largest residual (None when no pairs)."""
+        """The pair with the largest residual (None when no pairs).
+
+        Examples
+        --------
+        >>> import numpy as np, ctrl_pwa as cp
+        >>> cp.MatchingCandidate(P=np.eye(1), pairs=[], residuals={},
+        ...                      consistent=False).worst_pair is None
+        True
+        """
         if not self.residuals:
             return None
         return max(self.residuals, key=self.residuals.get)
@@ -162,7 +180,15 @@ class MatchingSearch:
 
     @property
     def best(self):
-        """The first (best) solution, or None."""
+        """The first (best) solution, or None.
+
+        Examples
+        --------
+        >>> import ctrl_pwa as cp
+        >>> c = cp.cases.case1()
+        >>> cp.find_matching(c.concrete, c.abstraction).best.pairs
+        [(0, 0), (1, 0), (2, 0)]
+        """
         return self.solutions[0] if self.solutions else None
 
     def __str__(self):
@@ -247,7 +273,6 @@ class _Search:
         self.solutions = {}          # tuple(pairs) -> MatchingCandidate
         self.rejected = []           # inconsistent complete candidates
         self.seen_P = []
-        self._cells = {}
 
     # -- small helpers ------------------------------------------------------
     def _solve(self, pairs):
@@ -356,7 +381,6 @@ class _Search:
         self._largest(i + 1, chosen, unique, best)
 
     def _leaf(self, sigma, unique):
-        from .joint import admissible_pairs
         P, _ = self._solve(sigma)
         if not unique:
             # P is not determined by the equations of sigma: only the
@@ -391,16 +415,17 @@ class _Search:
                 sol = solve_matching(self.con, self.abs, pairs=pairs,
                                      rtol=self.rtol,
                                      injective_rtol=self.injective_rtol)
-            except MatchingError:
+            except MatchingError as exc:
                 Pl = self._solve(pairs)[0]
+                why = ("P is not injective" if "injective" in str(exc) else
+                       "least-squares residual "
+                       f"{max(self._residuals(Pl, pairs).values()):.3g}")
                 self.rejected.append(MatchingCandidate(
                     P=P, pairs=pairs, residuals=self._residuals(P, pairs),
                     consistent=False,
                     note=(f"the equations of pairing {sigma} have a "
                           f"solution, but its admissible pairs {pairs} "
-                          "have no common P (least-squares residual "
-                          f"{max(self._residuals(Pl, pairs).values()):.3g})"
-                          )))
+                          f"have no common P ({why})")))
                 return
             last, P = pairs, sol.P
         else:
@@ -575,7 +600,6 @@ def _match_by_search(con, abs_, rtol, tol, max_pairings, first_error,
     solution, or raises `MatchingError` saying what was tried and which
     P and pairing came closest.
     """
-    from .joint import admissible_pairs
     res = find_matching(con, abs_, rtol=rtol, tol=tol, max_solutions=1,
                         max_pairings=max_pairings)
     if res.solutions:
