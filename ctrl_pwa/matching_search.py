@@ -27,9 +27,9 @@ one of them satisfies the matching equations with that P.
    column rank), the D5 geometry is checked too: the concrete region X_i
    must meet the cell {E_aj pinv(P) x_1 >= f_aj} of its partner with
    non-empty interior, or the pair could never be admissible.
-4. A complete pairing's P is handed to `~ctrl_pwa.admissible_pairs`; the
-   matching is then solved on those pairs with one common P
-   (`~ctrl_pwa.solve_matching`) and the two are alternated until the pairs
+4. A complete pairing is solved with one common P
+   (`~ctrl_pwa.solve_matching`), its P handed to
+   `~ctrl_pwa.admissible_pairs`, and the two are alternated until the pairs
    stop changing.  Consistent results are kept (deduplicated by pairs).
 
 The design is described in the docs, decisions page, "D5a".
@@ -391,26 +391,9 @@ class _Search:
                 return               # same P, same admissible pairs
         self.seen_P.append(P)
         self.pairings += 1
-        last = None
+        pairs = list(sigma)
+        src = P                      # the P whose admissible pairs these are
         for _ in range(_ROUNDS):
-            s = np.linalg.svd(P, compute_uv=False)
-            if s[-1] <= self.injective_rtol * max(s[0], np.finfo(float).tiny):
-                self.rejected.append(MatchingCandidate(
-                    P=P, pairs=list(sigma), residuals=self._residuals(
-                        P, sigma), consistent=False,
-                    note="P is not injective"))
-                return
-            rep = admissible_pairs(self.con, self.abs, P, "projected",
-                                   self.tol)
-            pairs = list(rep.pairs)
-            if not pairs:
-                self.rejected.append(MatchingCandidate(
-                    P=P, pairs=list(sigma), residuals=self._residuals(
-                        P, sigma), consistent=False,
-                    note="no admissible pair for this P"))
-                return
-            if pairs == last:
-                break
             try:
                 sol = solve_matching(self.con, self.abs, pairs=pairs,
                                      rtol=self.rtol,
@@ -420,24 +403,32 @@ class _Search:
                 why = ("P is not injective" if "injective" in str(exc) else
                        "least-squares residual "
                        f"{max(self._residuals(Pl, pairs).values()):.3g}")
+                note = (f"the equations of pairing {sigma} have a solution "
+                        f"P (shown), but its admissible pairs {pairs} have no "
+                        f"common P ({why})") if pairs != sigma else why
                 self.rejected.append(MatchingCandidate(
-                    P=P, pairs=pairs, residuals=self._residuals(P, pairs),
-                    consistent=False,
-                    note=(f"the equations of pairing {sigma} have a "
-                          f"solution, but its admissible pairs {pairs} "
-                          f"have no common P ({why})")))
+                    P=src, pairs=pairs, residuals=self._residuals(src, pairs),
+                    consistent=False, note=note))
                 return
-            last, P = pairs, sol.P
-        else:
+            P = sol.P
             rep = admissible_pairs(self.con, self.abs, P, "projected",
                                    self.tol)
-            if list(rep.pairs) != last:
+            if list(rep.pairs) == pairs:
+                break
+            if not rep.pairs:
                 self.rejected.append(MatchingCandidate(
-                    P=P, pairs=list(last), residuals=self._residuals(
-                        P, last), consistent=False,
-                    note=f"the admissible pairs did not settle in {_ROUNDS} "
-                         "rounds"))
+                    P=P, pairs=pairs, residuals=dict(sol.residuals),
+                    consistent=False, note="no admissible pair for this P"))
                 return
+            pairs, src = list(rep.pairs), P
+        else:
+            self.rejected.append(MatchingCandidate(
+                P=P, pairs=pairs, residuals=self._residuals(P, pairs),
+                consistent=False,
+                note=f"the admissible pairs did not settle in {_ROUNDS} "
+                     "rounds"))
+            return
+        last = pairs
         key = tuple(last)
         if key not in self.solutions:
             self.solutions[key] = MatchingCandidate(

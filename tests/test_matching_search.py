@@ -82,11 +82,15 @@ def test_find_matching_reproducer_lists_solutions():
 
 
 @settings(max_examples=30)
-@given(seed=st.integers(0, 2 ** 32 - 1))
-def test_refined_partitions_always_matched(seed):
-    """n in 2..5, m in 1..2, 2-4 abstraction strips, each split 1-2 times,
-    matched by construction with one common P (tests/refined_partitions)."""
-    inst = refined_partition(seed)
+@given(seed=st.integers(0, 2 ** 32 - 1), n=st.integers(2, 5),
+       m=st.integers(1, 2),
+       splits=st.lists(st.integers(1, 2), min_size=2, max_size=4))
+def test_refined_partitions_always_matched(seed, n, m, splits):
+    """n in 2..5, m in 1..2, 2-4 abstraction strips, each split into 1-2
+    concrete strips, matched by construction with one common P
+    (tests/refined_partitions.py); the matrices are drawn from ``seed``."""
+    inst = refined_partition(seed, n=n, m=m, nstrips=len(splits),
+                             splits=splits)
     con, ab = inst["concrete"], inst["abstraction"]
     sol, rep = cp.match_and_pair(con, ab)
     assert sol.pairs == rep.pairs
@@ -173,3 +177,27 @@ def test_own_switching_after_search():
     assert sol.meta["exact_pairs"] == [(0, 0), (1, 1), (2, 2)]
     assert len(sol.pairs) == 9 and not sol.exact
     np.testing.assert_allclose(sol.P, P_TRUE, atol=1e-10)
+
+
+def test_region_straddling_two_cells_is_reported():
+    """Concrete region 0 reaches into abstraction strip 1: with the only P
+    that matches the modes, (0, 1) becomes admissible but cannot be
+    matched, so no consistent solution exists; the error names it."""
+    concrete, abstraction = reproducer()
+    row = np.array(E[1][0])                  # P^T as a row
+    regions = [cp.Polyhedron([-row], [-0.3]),            # P^T x >= -0.3
+               cp.Polyhedron([row, -row], [0.3, -0.5919175162922297]),
+               concrete.regions[2]]
+    conc2 = cp.PWASystem(list(concrete.modes), regions)
+    with pytest.raises(cp.MatchingError) as info:
+        cp.match_and_pair(conc2, abstraction)
+    err = info.value
+    assert err.search.complete and not err.search.solutions
+    assert err.pairs == [(0, 0), (0, 1), (1, 1), (2, 2)]
+    assert err.pair == (0, 1) and err.residual > 1e-3
+    np.testing.assert_allclose(err.P, P_TRUE, atol=1e-10)
+    assert "have no common P" in str(err)
+    # with P given, the same pairs are admissible and (0, 1) fails too
+    with pytest.raises(cp.MatchingError) as info2:
+        cp.match_and_pair(conc2, abstraction, P=P_TRUE)
+    assert info2.value.pair == (0, 1)
