@@ -53,7 +53,8 @@ from refined_partitions import (matching_residuals,  # noqa: E402
                                 refined_partition)
 
 
-def _dyn_start(con, abs_, rtol, rounds=5, tol=1e-7):
+def _dyn_start(con, abs_, rtol, rounds=5, tol=None):
+    tol = cp.get_default("polyhedron.interior_rtol", tol)
     pairs = [(i, j) for i in range(con.nmodes) for j in range(abs_.nmodes)]
     Pk = _lstsq_joint(con, abs_, pairs)[0]
     seen = sol = None
@@ -90,7 +91,9 @@ def run(instances, label):
             t0 = time.perf_counter()
             try:
                 if k == "alternation":
-                    sol, _ = _alternate(cm, am, rtol, 5, 1e-7)
+                    sol, _ = _alternate(
+                        cm, am, rtol, 5,
+                        cp.get_default("polyhedron.interior_rtol"))
                     P, pairs = sol.P, sol.pairs
                 elif k == "dyn-start":
                     sol = _dyn_start(cm, am, rtol)

@@ -47,13 +47,19 @@ from .matching import (MatchingSolution, _check_compatible, _modes,
 from .polyhedron import Polyhedron
 
 __all__ = ["MatchingCandidate", "MatchingSearch", "find_matching",
-           "MAX_SEARCH_PAIRINGS"]
+           "MAX_SEARCH_PAIRINGS", "MAX_SEARCH_CHECKS"]
 
 #: Budget of `find_matching`: the largest number of (partial) pairings
 #: whose matching equations are solved before the search stops.  It keeps
 #: the search bounded in time; a search that hits it is reported as
 #: incomplete (``MatchingSearch.complete is False``).
 MAX_SEARCH_PAIRINGS = 10000
+
+#: Second budget of `find_matching`: at most this many complete pairings
+#: with distinct P are checked against the D5 geometry (each check costs
+#: one interior LP per pair (i, j) and round).  A search that hits it is
+#: reported as incomplete.
+MAX_SEARCH_CHECKS = 200
 
 #: At most this many alternations admissible_pairs(P) <-> P(pairs) are run
 #: from one complete pairing.
@@ -154,8 +160,8 @@ class MatchingSearch:
     complete : bool
         True when every pairing was either examined or discarded by a
         sound test (residual above rtol, or a unique P whose cell misses
-        the concrete region).  False when the budget ``max_pairings`` was
-        hit, when ``max_solutions`` stopped the search early, or when a
+        the concrete region).  False when the budget ``max_pairings`` (or
+        `MAX_SEARCH_CHECKS`) was hit, when ``max_solutions`` stopped the search early, or when a
         pairing left P undetermined (then only the minimum-norm P of that
         pairing was tried).
     rtol : float
@@ -389,6 +395,10 @@ class _Search:
         for Pk in self.seen_P:
             if np.allclose(Pk, P, rtol=self.rtol, atol=self.rtol):
                 return               # same P, same admissible pairs
+        if self.pairings >= MAX_SEARCH_CHECKS:
+            self.complete = False
+            self.stopped = True
+            return
         self.seen_P.append(P)
         self.pairings += 1
         pairs = list(sigma)
@@ -611,7 +621,8 @@ def _match_by_search(con, abs_, rtol, tol, max_pairings, first_error,
                    "sound test)")
     else:
         verdict = (f"the search was NOT exhaustive (budget max_pairings="
-                   f"{budget}, or a pairing left P undetermined), so a "
+                   f"{budget} or MAX_SEARCH_CHECKS={MAX_SEARCH_CHECKS} used "
+                   "up, or a pairing left P undetermined), so a "
                    "common P may still exist")
     wp = c.worst_pair
     msg = (

@@ -55,7 +55,9 @@ def test_reproducer_pairs_without_P():
     concrete, abstraction = reproducer()
     # the alternation alone still fails here (the reason for the search)
     with pytest.raises(cp.MatchingError):
-        _alternate(_modes(concrete), _modes(abstraction), 1e-8, 5, 1e-7)
+        _alternate(_modes(concrete), _modes(abstraction),
+                   cp.get_default("matching.rtol"), 5,
+                   cp.get_default("polyhedron.interior_rtol"))
     asim = cp.ApproximateSimulation(concrete, abstraction)
     assert asim.pairs == [(0, 0), (1, 1), (2, 2)]
     np.testing.assert_allclose(asim.P, P_TRUE, atol=1e-10)
