@@ -481,8 +481,9 @@ class _Search:
         return MatchingCandidate(
             P=P, pairs=pairs, residuals=self._residuals(P, pairs),
             consistent=False,
-            note=(f"no pairing solves the matching equations; the P shown "
-                  f"matches concrete modes {sorted(done)} exactly, and "
+            note=(f"no complete pairing passed the residual and D5 tests; "
+                  f"the P shown matches concrete modes {sorted(done)} "
+                  f"exactly (their regions meet their partners' cells), and "
                   f"concrete mode(s) {left} fit no abstraction mode with it "
                   "(each is listed with its best-fitting one)"))
 
