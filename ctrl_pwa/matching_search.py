@@ -161,9 +161,9 @@ class MatchingSearch:
         True when every pairing was either examined or discarded by a
         sound test (residual above rtol, or a unique P whose cell misses
         the concrete region).  False when the budget ``max_pairings`` (or
-        `MAX_SEARCH_CHECKS`) was hit, when ``max_solutions`` stopped the search early, or when a
-        pairing left P undetermined (then only the minimum-norm P of that
-        pairing was tried).
+        `MAX_SEARCH_CHECKS`) was hit, when ``max_solutions`` stopped the
+        search early, or when a pairing left P undetermined (then only the
+        minimum-norm P of that pairing was tried).
     rtol : float
         The residual tolerance used.
 
