@@ -494,6 +494,49 @@ class ApproximateSimulation:
                 state=z[:n], time=err.time) from err
         return ApproximateSimulationResponse(self, cert, traj, u_sig, w_sig)
 
+    def plan(self, x2_0, target, T, *, obstacles=(), margin="trajectory",
+             steps=None, **options):
+        """Plan u~_2 so that the concrete output provably reaches
+        ``target`` at T and avoids ``obstacles`` (an extension beyond the
+        paper; see `ctrl_pwa.planning.plan` and the docs' page "Planning
+        with a guarantee").
+
+        Parameters
+        ----------
+        x2_0 : array_like
+            Initial abstraction state.
+        target : Polyhedron or (center, radius)
+            Target set in output space.
+        T : float
+            Horizon.
+        obstacles : sequence of Polyhedron or (center, radius)
+        margin : float, "corrected" or "trajectory"
+        steps : int, optional
+            Piecewise-constant intervals (default 100).
+        **options
+            ``x1_0``, ``certificate``, ``bounds``, ``disc_sides``,
+            ``settle``, ``max_iter``, ``nsub``, ``solver``,
+            ``raise_on_failure`` as in `ctrl_pwa.planning.plan`.
+
+        Returns
+        -------
+        Plan
+
+        Examples
+        --------
+        >>> import ctrl_pwa as cp
+        >>> case = cp.cases.case1()
+        >>> asim = cp.ApproximateSimulation(case.concrete, case.abstraction,
+        ...                                 K=case.K, L=case.L)
+        >>> cert = asim.certify()
+        >>> p = asim.plan(case.x2_0, ([3.0, 0.5], 1.0), 20.0, steps=40)
+        >>> p.kind, p.feasible, bool(p.bound[-1] <= p.margin)
+        ('trajectory', True, True)
+        """
+        from .planning import plan as _plan
+        return _plan(self, x2_0, target, T, obstacles=obstacles,
+                     margin=margin, steps=steps, **options)
+
 
 def _vector(x, n, name):
     x = np.asarray(x, dtype=float).reshape(-1)

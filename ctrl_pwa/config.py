@@ -39,6 +39,8 @@ _factory = {
     "hybrid.atol": _tol.DEFAULT_ATOL,
     "hybrid.direction_rtol": _tol.DIRECTION_RTOL,
     "approx.disturbance_bound_rtol": _tol.DISTURBANCE_BOUND_RTOL,
+    "planning.check_rtol": _tol.PLAN_CHECK_RTOL,
+    "planning.margin_growth": _tol.PLAN_MARGIN_GROWTH,
 }
 
 #: The current defaults, keyed ``"module.name"``.  Change them with

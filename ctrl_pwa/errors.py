@@ -10,6 +10,7 @@ __all__ = [
     "PWAError", "ModelError", "DimensionError", "RegionError",
     "OutsideDomainError", "MatchingError", "GainError", "CertificateError",
     "SimulationError", "SignalError",
+    "PlanningError",
     "PWAWarning", "SwitchingLimitWarning", "SlidingWarning",
 ]
 
@@ -96,6 +97,27 @@ class SimulationError(PWAError):
 class SignalError(SimulationError, DimensionError):
     """An input or disturbance signal has the wrong shape or non-finite
     values."""
+
+
+class PlanningError(PWAError):
+    """No guaranteed plan exists for a task, or the planner could not find
+    one (`ctrl_pwa.planning`).
+
+    Attributes
+    ----------
+    reason : str
+        A short code: ``"target_smaller_than_margin"``,
+        ``"blocked_corridor"``, ``"start_in_obstacle"``,
+        ``"infeasible_program"``, ``"not_converged"`` or
+        ``"unsupported"``.
+    margin : float or None
+        The margin (error bound) that made the task impossible.
+    """
+
+    def __init__(self, message, reason=None, margin=None):
+        super().__init__(message)
+        self.reason = reason
+        self.margin = margin
 
 
 class PWAWarning(UserWarning):

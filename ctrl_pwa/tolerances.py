@@ -11,6 +11,7 @@ __all__ = [
     "HURWITZ_MARGIN", "LMI_MARGIN", "LMI_VERIFY_RTOL", "EVENT_TOL",
     "DEFAULT_RTOL", "DEFAULT_ATOL", "DIRECTION_RTOL", "VERTEX_DEDUP_RTOL",
     "DISTURBANCE_BOUND_RTOL", "CROSS_CHECK_RTOL", "LAM_SEARCH_RTOL",
+    "PLAN_CHECK_RTOL", "PLAN_MARGIN_GROWTH",
 ]
 
 #: Membership x in {E x >= f}: a row may be violated by at most
@@ -74,3 +75,16 @@ CROSS_CHECK_RTOL = 1e-5
 #: of the feasibility limit lam_max (both the bisection and the
 #: golden-section stage).
 LAM_SEARCH_RTOL = 1e-2
+
+#: `plan` re-checks the solver's plan in numpy (abstraction run recomputed
+#: from u~_2 by the exact discretisation): a linear constraint of the
+#: program may be violated by at most ``PLAN_CHECK_RTOL * max(1, |f_k|,
+#: ||x||)`` (relative to the constraint's data and the state size) before
+#: the plan is refused.  The guarantee itself is then checked against the
+#: certified bound without any tolerance.
+PLAN_CHECK_RTOL = 1e-6
+
+#: The "trajectory" margin iteration of `plan` sets the next margin to
+#: ``(1 + PLAN_MARGIN_GROWTH)`` times the plan's own bound, relative to
+#: that bound, so the fixed point is reached with a little slack.
+PLAN_MARGIN_GROWTH = 0.02
