@@ -222,6 +222,8 @@ class Plan:
         The initial concrete state the plan assumes (default P x2_0).
     corridor : list of tuple
         The cells (abstraction mode j, free cell c) in the order visited.
+    interval_modes, interval_cells : ndarray, shape (steps,)
+        The abstraction mode j and the free cell of every interval.
     iterations : int
         Plan -> bound -> re-plan rounds.
     cbar : float
@@ -249,6 +251,8 @@ class Plan:
     cbar: float
     T: float
     steps: int
+    interval_modes: np.ndarray = None
+    interval_cells: np.ndarray = None
     target: object = None
     obstacles: tuple = ()
     obstacle_hulls: list = field(default_factory=list)
@@ -1058,6 +1062,12 @@ def plan(asim, x2_0, target, T, *, obstacles=(), margin="trajectory",
         break
 
     certified = bool(ok_guar)
+    if certified and kind == "trajectory":
+        # the check above held against the bound itself: report the
+        # margins the guarantee uses (at least the plan's own bound)
+        dT = max(dT, bT)
+        if obs:
+            dk = np.maximum(dk, bk)
     ub = _PiecewiseConstant(np.arange(N + 1) * h, u)
     yf = np.column_stack([modes[jk[min(q, N - 1)]].H @ xf[:, i]
                           for i, q in enumerate(
@@ -1093,7 +1103,9 @@ def plan(asim, x2_0, target, T, *, obstacles=(), margin="trajectory",
                 kind=kind, guarantee=guarantee, response=resp,
                 feasible=True, certified=certified, bound=beta, S0=S0,
                 x1_0=x1_0, corridor=corridor, iterations=it, cbar=cbar,
-                T=T, steps=N, target=target, obstacles=obstacles,
+                T=T, steps=N, interval_modes=jk.copy(),
+                interval_cells=np.array([path[q][1] for q in assign]),
+                target=target, obstacles=obstacles,
                 obstacle_hulls=hulls, solve_time=_time.perf_counter() - t0)
 
 
@@ -1101,11 +1113,11 @@ def _rest_floor(pdata, center, modes, a, sqrt_m, x2_0):
     """The trajectory bound's limit at rest at the target centre
     (sqrt(m) + d_rest / a), for the error message; None if the centre is
     not an equilibrium output of mode 0."""
-    md = modes[0]
-    for cand in modes:
+    md, jc = modes[0], 0
+    for j, cand in enumerate(modes):
         x = np.linalg.lstsq(cand.H, center, rcond=None)[0]
         if cand.Ex.shape[0] == 0 or np.all(cand.Ex @ x >= cand.fx):
-            md = cand
+            md, jc = cand, j
             break
     try:
         # x = pinv(H) center, u with A x + G u = 0
@@ -1114,5 +1126,5 @@ def _rest_floor(pdata, center, modes, a, sqrt_m, x2_0):
     except np.linalg.LinAlgError:
         return None
     d = max(float(np.linalg.norm(F1 @ x + F2 @ u)) + c
-            for F1, F2, c, _ in pdata.values())
+            for p, (F1, F2, c, _) in pdata.items() if p[1] == jc)
     return sqrt_m + d / a

@@ -64,7 +64,8 @@ class Signal:
         One of ``"zero"``, ``"constant"``, ``"callable"``, ``"samples"``.
     breakpoints : ndarray
         Sorted times where the value may jump (``timepts[1:]`` for samples,
-        empty otherwise).
+        a callable's own ``breakpoints`` attribute if it has one, empty
+        otherwise).
     is_constant : bool
         True for zero and constant signals.
     depends_on_state : bool
@@ -106,6 +107,16 @@ class Signal:
             self._set_constant(np.zeros(size), "zero")
         elif callable(value):
             self._set_callable(value, allow_state)
+            # a callable may declare where it jumps (e.g. a `Plan`'s u~_2)
+            bp = getattr(value, "breakpoints", None)
+            if bp is not None:
+                bp = np.unique(np.asarray(bp, dtype=float).reshape(-1))
+                if not np.all(np.isfinite(bp)):
+                    raise SignalError(
+                        f"signal '{name}': its breakpoints contain NaN or "
+                        "inf.")
+                bp.setflags(write=False)
+                self.breakpoints = bp
         elif isinstance(value, tuple) and len(value) == 2 and \
                 np.ndim(value[0]) >= 1:
             self._set_samples(value[0], value[1])
