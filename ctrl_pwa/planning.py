@@ -371,9 +371,21 @@ def _corridor(modes, adj, cells, x0, target, delta, dT, k):
     if not start:
         return None, None, "start"
 
+    met = {}
+
     def meet(a, b):
-        c, _ = polys[a].intersect(polys[b]).chebyshev_center()
-        return c
+        key = (a, b) if a <= b else (b, a)
+        if key not in met:
+            met[key] = polys[a].intersect(polys[b]).chebyshev_center()[0]
+        return met[key]
+
+    def neighbours(a, b):
+        # change the abstraction region (to an adjacent one) or the outer
+        # facet of one obstacle, one at a time
+        ca, cb = cells[a[1]][4], cells[b[1]][4]
+        if a[0] != b[0]:
+            return adj[a[0]][b[0]] and ca == cb
+        return sum(x != y for x, y in zip(ca, cb)) == 1
 
     goal_pt = {}
     for nd in nodes:
@@ -406,7 +418,7 @@ def _corridor(modes, adj, cells, x0, target, delta, dT, k):
         for other in nodes:
             if other in done or other == nd:
                 continue
-            if other[0] != nd[0] and not adj[nd[0]][other[0]]:
+            if not neighbours(nd, other):
                 continue
             w = meet(nd, other)
             if w is None:
@@ -615,32 +627,62 @@ def _fine(modes, jk, x, u, h, nsub):
             np.concatenate(ks).astype(int))
 
 
-def _beta(data, modes, jk, x, u, h, nsub, S0):
+def _beta(data, modes, jk, x, u, h, nsub, S0, proj=None):
     """Rigorous upper bound of the comparison bound beta of D9 along the
     planned run (module docs and theory page): on each sub-interval the
     plan term is bounded by its value at the left end plus
     ||Mbar^½ B1|| times the motion bound, then the linear ODE is solved
-    exactly.  Returns (times, x2, beta, beta_max per interval)."""
+    exactly.  Returns (times, x2, beta, beta_max per interval).
+
+    ``proj = (rho, growth)`` (PWA abstraction, projected switching): the
+    abstraction mode j of the closed loop is the region of
+    pinv(P) x_1 = x_2 + pinv(P) x~, and ||pinv(P) x~|| <= rho S; so on a
+    sub-interval where beta <= B only the pairs whose region j lies within
+    rho B (+ the motion) of x_2 can be active.  B is guessed, checked
+    (beta cannot reach B on the sub-interval) and enlarged if needed."""
     t, xf, vf, kf = _fine(modes, jk, x, u, h, nsub)
     a, sqrt_m, pair_data, cand = data
     hs = h / nsub
     e = math.exp(-a * hs)
     phi = -math.expm1(-a * hs) / a
     M = t.size
-    dmax = np.zeros(M)
     uf = u[kf]                                           # (M, q)
-    for key, (F1, F2, c, n1) in pair_data.items():
+    psi = np.array([modes[jk[k]].psi_sub for k in kf])
+    vn = np.linalg.norm(vf, axis=0)
+    keys = list(pair_data)
+    D = np.full((len(keys), M), -np.inf)
+    for r, key in enumerate(keys):
+        F1, F2, c, n1 = pair_data[key]
         ok = cand[key][kf]
-        if not ok.any():
-            continue
-        val = np.linalg.norm(F1 @ xf + F2 @ uf.T, axis=0) + c
-        slack = n1 * np.array([modes[jk[k]].psi_sub for k in kf]) \
-            * np.linalg.norm(vf, axis=0)
-        dmax = np.where(ok, np.maximum(dmax, val + slack), dmax)
+        val = np.linalg.norm(F1 @ xf + F2 @ uf.T, axis=0) + c + n1 * psi * vn
+        D[r] = np.where(ok, val, -np.inf)
+    dall = np.maximum(D.max(axis=0), 0.0)
     beta = np.empty(M)
     beta[0] = S0
-    for i in range(M - 1):
-        beta[i + 1] = e * beta[i] + phi * (a * sqrt_m + dmax[i])
+    if proj is None:
+        for i in range(M - 1):
+            beta[i + 1] = e * beta[i] + phi * (a * sqrt_m + dall[i])
+    else:
+        rho, growth = proj
+        # necessary distance from x_2 to each abstraction region j
+        gap = np.array([np.max(md.fx[:, None] - md.Ex @ xf, axis=0)
+                        if md.Ex.shape[0] else np.full(M, -np.inf)
+                        for md in modes])                 # (J, M)
+        jkey = np.array([key[1] for key in keys])
+        reach = psi * vn
+        for i in range(M - 1):
+            B = max(beta[i], 1e-12) * (1.0 + growth)
+            d = dall[i]
+            for _ in range(8):
+                near = gap[:, i] <= rho * B + reach[i]
+                rows = near[jkey]
+                di = max(float(D[rows, i].max()) if rows.any() else 0.0, 0.0)
+                top = max(beta[i], sqrt_m + di / a)
+                if top < B:
+                    d = di
+                    break
+                B = top * (1.0 + growth)
+            beta[i + 1] = e * beta[i] + phi * (a * sqrt_m + d)
     bk = np.maximum(beta[:-1], beta[1:]).reshape(-1, nsub).max(axis=1)
     return t, xf, beta, bk
 
@@ -869,6 +911,17 @@ def plan(asim, x2_0, target, T, *, obstacles=(), margin="trajectory",
     # pairs, the trajectory-bound data, and the candidates per mode j
     pdata, gains = _pair_data(asim, cert)
     own = (not asim.is_linear) and asim.abstraction_switching == "own"
+    proj = None
+    if not asim.is_linear and not own:
+        # ||pinv(P) x~|| <= rho S (S^2 >= omega' M omega)
+        rho = 0.0
+        for p in cert.pairs:
+            Mb = np.asarray(cert.Mbar(p), dtype=float)
+            Nw = asim.concrete.nstates + m
+            Pi = np.hstack([np.linalg.pinv(asim.P), np.zeros((m, m))])
+            rho = max(rho, math.sqrt(max(np.linalg.eigvalsh(
+                Pi @ np.linalg.solve(Mb[:Nw, :Nw], Pi.T)).max(), 0.0)))
+        proj = (rho, get_default("planning.margin_growth"))
     a = 0.5 * float(cert.lam)
     sqrt_m = math.sqrt(cert.m_max)
 
@@ -1034,7 +1087,7 @@ def plan(asim, x2_0, target, T, *, obstacles=(), margin="trajectory",
                 float(prog.delta.value)
         else:
             tf, xf, beta, bk = _beta((a, sqrt_m, pdata, cand), modes, jk, x,
-                                     u, h, nsub, S0)
+                                     u, h, nsub, S0, proj=proj)
             bT = float(beta[-1])
             prog_dk, prog_dT = dk, dT
         ok_prog, ok_guar, gT, gO, where = _check_program(
