@@ -259,6 +259,98 @@ class Plan:
     solve_time: float = 0.0
     reason: str = None
 
+    def plot(self, ax=None, response=None, bounds=None, partition=None,
+             dims=(0, 1)):
+        """Draw the task and the plan in output space, like the paper's
+        Figs. 2 and 5: the target (gold) and the target shrunk by
+        ``margin`` (dashed), the obstacles (red) and the obstacles grown by
+        the largest ``obstacle_margin`` (dashed), the planned abstraction
+        output y_2 and, if given, the concrete output y_1 of a closed-loop
+        ``response``.
+
+        Parameters
+        ----------
+        ax : matplotlib Axes, optional
+        response : ApproximateSimulationResponse, optional
+            A simulation of the plan; its y_1 and y_2 are drawn.
+        bounds : ((xlo, xhi), (ylo, yhi)), optional
+            Window.
+        partition : PWASystem, optional
+            Drawn underneath (e.g. ``asim.concrete``, whose regions live on
+            the output coordinates in the paper's cases).
+        dims : (int, int)
+
+        Returns
+        -------
+        matplotlib Axes
+
+        Examples
+        --------
+        >>> import matplotlib; matplotlib.use("Agg")
+        >>> import matplotlib.pyplot as plt, ctrl_pwa as cp
+        >>> case = cp.cases.case1()
+        >>> asim = cp.ApproximateSimulation(case.concrete, case.abstraction,
+        ...                                 K=case.K, L=case.L)
+        >>> cert = asim.certify(lam=1.9)
+        >>> p = asim.plan(case.x2_0, ([3.0, 0.5], 1.0), 20.0, steps=40,
+        ...               obstacles=[([0.0, 1.5], 0.4)])
+        >>> fig, ax = plt.subplots()
+        >>> ax = p.plot(ax=ax, bounds=case.bounds)
+        >>> "planned $y_2$" in [ln.get_label() for ln in ax.lines]
+        True
+        >>> plt.close(fig)
+        """
+        import matplotlib.pyplot as plt
+        import matplotlib.patches as mpatches
+        if ax is None:
+            ax = plt.gca()
+        d = list(dims)
+        if bounds is None:
+            y = self.response.outputs[d]
+            bounds = ((y[0].min() - 1.0, y[0].max() + 1.0),
+                      (y[1].min() - 1.0, y[1].max() + 1.0))
+        if partition is not None:
+            partition.plot_partition(ax=ax, dims=dims, bounds=bounds)
+        lo = np.array([bounds[0][0], bounds[1][0]]) - 1.0
+        hi = np.array([bounds[0][1], bounds[1][1]]) + 1.0
+        grow = float(np.max(self.obstacle_margin)) if \
+            self.obstacle_margin.size else 0.0
+
+        def draw(obj, grow_by, **kw):
+            if isinstance(obj, _Disc):
+                r = obj.radius + grow_by
+                if r > 0:
+                    ax.add_patch(mpatches.Circle(obj.center[d], r, **kw))
+            else:
+                E, f = _normalised(obj.E, obj.f)
+                Polyhedron(E, f - grow_by).plot(ax=ax, dims=(0, 1),
+                                                box=(lo, hi), **kw)
+
+        tgt = self.target
+        draw(tgt, 0.0, color="gold", alpha=0.5, label="target")
+        draw(tgt, -self.margin, fill=False, edgecolor="darkgoldenrod",
+             linestyle="--", lw=1.2,
+             label=f"target shrunk by {self.margin:.3g}")
+        for q, o in enumerate(self.obstacles):
+            ob = o if isinstance(o, Polyhedron) else _Disc(
+                np.asarray(o[0], float), float(o[1]))
+            draw(ob, 0.0, facecolor="tab:red", alpha=0.6, edgecolor="k",
+                 label="obstacle" if q == 0 else None)
+            draw(ob, grow, fill=False, edgecolor="tab:red", linestyle="--",
+                 lw=1.2, label=(f"grown by {grow:.3g}" if q == 0 else None))
+        if response is not None:
+            ax.plot(response.y2[d[0]], response.y2[d[1]], color="tab:orange",
+                    lw=1.0, alpha=0.7, label="abstraction $y_2$ (closed loop)")
+            ax.plot(response.y1[d[0]], response.y1[d[1]], color="tab:blue",
+                    lw=1.2, ls="--", label="concrete $y_1$")
+        y = self.response.outputs
+        ax.plot(y[d[0]], y[d[1]], color="k", lw=1.8, label="planned $y_2$")
+        ax.set_xlim(bounds[0])
+        ax.set_ylim(bounds[1])
+        ax.set_aspect("equal", adjustable="box")
+        ax.legend(loc="best", fontsize="small")
+        return ax
+
     def __repr__(self):
         return (f"Plan(kind={self.kind!r}, margin={self.margin:.4g}, "
                 f"feasible={self.feasible}, certified={self.certified}, "
@@ -934,9 +1026,8 @@ def plan(asim, x2_0, target, T, *, obstacles=(), margin="trajectory",
     for o in obs:
         if isinstance(o, _Disc):
             pts += [o.center - o.radius, o.center + o.radius]
-        else:
-            c, r = o.chebyshev_center()
-            pts += [c - min(r, 1e3), c + min(r, 1e3)]
+        elif o.is_bounded():
+            pts += list(o.vertices())
     box = _workspace(bounds, pts, k)
     cells = _cells(hulls, box)
     if len(cells) > 4096:

@@ -14,9 +14,14 @@ writes three figures:
 * ``caseN_simulation_function.png``: ||e|| and the simulation function with
   the paper's kappa (Figs. 3 and 6);
 * ``caseN_bound.png``: the paper's bound and ours on the same axes
-  (Figs. 4 and 7).
+  (Figs. 4 and 7);
+* ``caseN_planned.png``: a planned run with a guarantee
+  (`ApproximateSimulation.plan`): the task drawn like Figs. 2 and 5 with
+  the target shrunk and the obstacles grown by the certified margin, and
+  the concrete output under the paper's disturbance.
 
-It ends with a table of lambda, the bounds, max ||e|| and their ratios.
+It ends with a table of lambda, the bounds, max ||e|| and their ratios,
+and the planned runs with their guarantees and checks.
 """
 
 import argparse
@@ -89,7 +94,77 @@ def run_case(case, out, lam=None):
                 holds=holds, t_setup=t_setup, t_cert=t_cert, t_sim=t_sim,
                 verified=report.ok, switches=nsw,
                 sliding=len(resp.sliding_intervals), status=resp.status,
-                pairs=asim.pairs)
+                pairs=asim.pairs, asim=asim)
+
+
+# Planned tasks (guaranteed planning, docs: "Planning with a guarantee").
+# Case 1 adds one obstacle in the middle region and the sector the paper's
+# partition leaves uncovered (p2 <= -|p1|; y_1 must not enter it either).
+PLAN_TASKS = {
+    "case1": dict(obstacles=[((0.0, 1.5), 0.4),
+                             cp.Polyhedron([[-1.0, -1.0], [1.0, -1.0]],
+                                           [0.0, 0.0])],
+                  fallback_radius=0.8),
+    "case2": dict(obstacles=[], fallback_radius=2.5),
+}
+
+
+def planned_case(case, asim, out):
+    """Plan the case's task with a guarantee, simulate the plan under the
+    paper's disturbance and check the concrete output meets the task;
+    draw it like the paper's outputs figure (target shrunk and obstacles
+    grown by the margin)."""
+    task = PLAN_TASKS[case.name]
+    obstacles = task["obstacles"]
+    centre, radius = case.target
+    lines = []
+    t0 = time.perf_counter()
+    try:
+        plan = asim.plan(case.x2_0, (centre, radius), case.T,
+                         obstacles=obstacles, x1_0=case.x1_0)
+    except cp.PlanningError as err:
+        lines.append(f"  paper target radius {radius:g}: no guaranteed plan "
+                     f"({err.reason}): {err}")
+        radius = task["fallback_radius"]
+        plan = asim.plan(case.x2_0, (centre, radius), case.T,
+                         obstacles=obstacles, x1_0=case.x1_0)
+    t_plan = time.perf_counter() - t0
+    resp = asim.simulate(case.T, plan.x1_0, case.x2_0, plan.ubar,
+                         disturbance=case.disturbance)
+    # the task, checked on the concrete output at every sample
+    in_target = float(np.linalg.norm(resp.y1[:, -1] - centre)) <= radius
+    clear = True
+    for ob in obstacles:
+        if isinstance(ob, cp.Polyhedron):
+            # interior: every constraint strictly satisfied
+            clear &= not bool(np.any(np.min(ob.slack(resp.y1.T), axis=1)
+                                     > 0))
+        else:
+            c, r = np.asarray(ob[0], float), float(ob[1])
+            clear &= bool(np.all(np.linalg.norm(resp.y1 - c[:, None],
+                                                axis=0) > r))
+    fig, ax = plt.subplots(figsize=(7, 5))
+    plan.plot(ax=ax, response=resp, bounds=case.bounds,
+              partition=asim.concrete)
+    ax.set_title(f"{case.name}: planned run (margin {plan.kind}, "
+                 f"target radius {radius:g})")
+    fig.tight_layout()
+    fig.savefig(os.path.join(out, f"{case.name}_planned.png"), dpi=120)
+    plt.close(fig)
+    lines.append(f"  planned target radius {radius:g}, margin at T "
+                 f"{plan.margin:.4f}, largest obstacle margin "
+                 f"{(plan.obstacle_margin.max() if obstacles else 0):.4f}, "
+                 f"{plan.iterations} rounds, {t_plan:.2f} s; corridor "
+                 f"{plan.corridor}")
+    lines.append(f"  guarantee: {plan.guarantee}")
+    lines.append(f"  check under the paper's disturbance: y_1(T) in target "
+                 f"{in_target} (|y_1(T) - centre| = "
+                 f"{np.linalg.norm(resp.y1[:, -1] - centre):.4f}), clear of "
+                 f"obstacles {clear}, max |e| {resp.error_norm.max():.4f}; "
+                 "the worst-disturbance check (falsification) is not run "
+                 "here yet.")
+    return dict(ok=bool(in_target and clear and plan.certified),
+                lines=lines)
 
 
 def pwa_figure(out):
@@ -159,9 +234,21 @@ def main(argv=None):
         ok = all(r["holds"].values())
         print(f"{r['case']}: ||e(t)|| <= bound(t) at every sample for every "
               f"kind: {ok} {r['holds']}")
+    print()
+    planned = []
+    for make, r in zip(cases, rows):
+        case = make()
+        res = planned_case(case, r["asim"], args.out)
+        planned.append(res)
+        print(f"{case.name}: planned run with a guarantee, task met: "
+              f"{res['ok']}")
+        for line in res["lines"]:
+            print(line)
     print(f"figures written to {os.path.abspath(args.out)}")
     if not all(all(r["holds"].values()) and r["verified"] for r in rows):
         raise SystemExit("a bound failed or a certificate did not verify")
+    if not all(p["ok"] for p in planned):
+        raise SystemExit("a planned run did not meet its task")
 
 
 if __name__ == "__main__":
