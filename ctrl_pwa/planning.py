@@ -370,7 +370,7 @@ def _workspace(bounds, points, k):
     else:
         P = np.array(points)
         lo, hi = P.min(axis=0), P.max(axis=0)
-        pad = np.maximum(1.0, 0.5 * (hi - lo))
+        pad = max(1.0, 0.5 * float(np.max(hi - lo)))
         lo, hi = lo - pad, hi + pad
     E = np.vstack([np.eye(k), -np.eye(k)])
     return E, np.concatenate([lo, -hi]), (lo, hi)
