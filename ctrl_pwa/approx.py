@@ -528,7 +528,7 @@ class ApproximateSimulation:
         >>> case = cp.cases.case1()
         >>> asim = cp.ApproximateSimulation(case.concrete, case.abstraction,
         ...                                 K=case.K, L=case.L)
-        >>> cert = asim.certify()
+        >>> cert = asim.certify(lam=1.9)
         >>> p = asim.plan(case.x2_0, ([3.0, 0.5], 1.0), 20.0, steps=40)
         >>> p.kind, p.feasible, bool(p.bound[-1] <= p.margin)
         ('trajectory', True, True)

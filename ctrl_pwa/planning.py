@@ -929,7 +929,7 @@ def plan(asim, x2_0, target, T, *, obstacles=(), margin="trajectory",
     >>> case = cp.cases.case1()
     >>> asim = cp.ApproximateSimulation(case.concrete, case.abstraction,
     ...                                 K=case.K, L=case.L)
-    >>> cert = asim.certify()
+    >>> cert = asim.certify(lam=1.9)
     >>> p = cp.plan(asim, case.x2_0, ([3.0, 0.5], 1.0), 20.0, steps=40)
     >>> p.feasible, p.certified, bool(p.bound[-1] <= p.margin < 1.0)
     (True, True, True)
@@ -1206,6 +1206,12 @@ def plan(asim, x2_0, target, T, *, obstacles=(), margin="trajectory",
         break
 
     certified = bool(ok_guar)
+    if not certified and kind == "corrected":
+        return _fail(
+            "the corrected margin recomputed in numpy from the plan's sups "
+            f"({dT:.6g}) does not fit the program's constraints (solver "
+            "accuracy); try another solver.", "infeasible_program", dT,
+            raise_on_failure, ctx)
     if certified and kind == "trajectory":
         # the check above held against the bound itself: report the
         # margins the guarantee uses (at least the plan's own bound)
