@@ -19,7 +19,8 @@ It prints
     is done before the timings.
 (b) the smallest target radius that `plan` certifies on each paper case
     with the paper's gains (bisection on the radius, target centre and
-    start as in the paper's set-up; radius resolution 0.005).
+    start as in the paper's set-up; radius resolution 0.005), for the
+    lambda-searched certificate and, on Case 1, for a few fixed lambdas.
 """
 
 import argparse
@@ -129,6 +130,13 @@ def main(argv=None):
     r1 = smallest_radius(asim, case, steps, hi=0.8)
     print(f"case1: smallest certified target radius {r1:.3f} (paper: 0.3; "
           f"{time.perf_counter() - t0:.1f} s)")
+    # the certificate matters: the lambda search minimises the corrected
+    # bound for the main job's weights, not the floor at the target
+    for lam in (1.8, 1.9, 1.95):
+        asim.certify(lam=lam)
+        r = smallest_radius(asim, case, steps, hi=0.8)
+        print(f"case1: lambda = {lam}: smallest certified target radius "
+              f"{r:.3f}")
     case2 = cp.cases.case2()
     asim2 = cp.ApproximateSimulation(case2.concrete, case2.abstraction,
                                      K=case2.K, L=case2.L)
