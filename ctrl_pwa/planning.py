@@ -53,6 +53,12 @@ __all__ = ["Plan", "plan"]
 
 _MARGIN_KINDS = ("trajectory", "corrected")
 
+#: Objective weights of the convex program (not tolerances): a tiny input
+#: energy term that makes the optimum unique, and, for "corrected", the
+#: weight of the bound's plan terms next to the margin being minimised.
+_EFFORT_WEIGHT = 1e-6
+_TIE_BREAK = 1e-3
+
 
 # ---------------------------------------------------------------------------
 # Task sets
@@ -117,8 +123,8 @@ def _obstacle_hull(obs, sides, what):
 # Abstraction data
 # ---------------------------------------------------------------------------
 def _E_int(a, h):
-    """int_0^h e^{a t} dt."""
-    if abs(a * h) < 1e-12:
+    """int_0^h e^{a t} dt (expm1 keeps it accurate for small a h)."""
+    if a == 0.0:
         return h
     return math.expm1(a * h) / a
 
@@ -555,7 +561,9 @@ def _allocate(path, pts, N, settle):
             f"the corridor has {L} cells but the plan only {N} steps; give "
             f"steps >= {2 * L}.", reason="infeasible_program")
     lengths = np.array([np.linalg.norm(pts[i + 1] - pts[i])
-                        for i in range(L)]) + 1e-9
+                        for i in range(L)])
+    if lengths.sum() <= 0:
+        lengths = np.ones(L)
     n_settle = int(round(settle * N))
     n_move = max(N - n_settle, L)
     share = lengths / lengths.sum() * (n_move - L)
@@ -652,7 +660,7 @@ class _Program:
         for key, (F1, F2, idx) in pairs_k.items():
             cons.append(cvx.norm(F1 @ X[:, idx] + F2 @ U[:, idx], axis=0)
                         <= t[idx])
-        obj = weights @ t + 1e-6 * h * cvx.sum_squares(U)
+        obj = weights @ t + _EFFORT_WEIGHT * h * cvx.sum_squares(U)
         if peak_weight:
             # the obstacle margins follow the peak of the bound: keep the
             # largest plan term small too (beta ~ d / (lam/2))
@@ -665,7 +673,7 @@ class _Program:
                 cons.append(self.delta >= sqrt_m + 2.0 / lam
                             * (g1 * self.Ubar + g2c + g3 * self.Xbar))
             cons.append(self.delta >= S0)
-            obj = self.delta + 1e-3 * obj
+            obj = self.delta + _TIE_BREAK * obj
         self.problem = cvx.Problem(cvx.Minimize(obj), cons)
         self.jk, self.ck = jk, ck
 
@@ -763,7 +771,7 @@ def _beta(data, modes, jk, x, u, h, nsub, S0, proj=None):
         jkey = np.array([key[1] for key in keys])
         reach = psi * vn
         for i in range(M - 1):
-            B = max(beta[i], 1e-12) * (1.0 + growth)
+            B = beta[i] * (1.0 + growth)
             d = dall[i]
             for _ in range(8):
                 near = gap[:, i] <= rho * B + reach[i]
@@ -936,7 +944,6 @@ def plan(asim, x2_0, target, T, *, obstacles=(), margin="trajectory",
     """
     t0 = _time.perf_counter()
     from .approx import _vector  # local: approx imports this module
-    cert = asim._cert(certificate)
     modes_ab = asim._abs_modes
     k = modes_ab.Cs[0].shape[0]
     m = asim.P.shape[1]
@@ -967,12 +974,6 @@ def plan(asim, x2_0, target, T, *, obstacles=(), margin="trajectory",
     growth = get_default("planning.margin_growth")
     solver = "CLARABEL" if solver is None else solver
 
-    pair0 = asim.active_pair(x1_0, x2_0)
-    S0 = float(_bounds.storage(cert, pair0, asim._omega(x1_0, x2_0)))
-    cbar = max(float(cert.joints[p].c_bound) for p in cert.pairs)
-    ctx = dict(N=N, kind=kind, S0=S0, x1_0=x1_0, cbar=cbar, T=T,
-               target=target, obstacles=obstacles, t0=t0)
-
     # abstraction modes with their closed-loop fields
     h = T / N
     modes = []
@@ -983,10 +984,9 @@ def plan(asim, x2_0, target, T, *, obstacles=(), margin="trajectory",
         modes.append(_Mode(A, G, H, region, h, nsub))
     if not asim.is_linear and asim.abstraction_switching == "projected":
         ref = modes[0]
-        same = all(np.allclose(md.A, ref.A, rtol=1e-12, atol=1e-12)
-                   and np.allclose(md.G, ref.G, rtol=1e-12, atol=1e-12)
-                   and np.allclose(md.H, ref.H, rtol=1e-12, atol=1e-12)
-                   for md in modes)
+        # exactly equal: only then is the planned run the closed-loop run
+        same = all(np.array_equal(md.A, ref.A) and np.array_equal(md.G, ref.G)
+                   and np.array_equal(md.H, ref.H) for md in modes)
         if not same:
             return _fail(
                 "with projected switching (decision D5) the abstraction's "
@@ -997,7 +997,18 @@ def plan(asim, x2_0, target, T, *, obstacles=(), margin="trajectory",
                 "F_j + G_j L_j is the same (as the paper does in Case 2), "
                 "or build the ApproximateSimulation with "
                 "abstraction_switching='own'.", "unsupported", None,
-                raise_on_failure, ctx)
+                raise_on_failure, dict(N=N, kind=kind, S0=float("nan"),
+                                       x1_0=x1_0, cbar=float("nan"), T=T,
+                                       target=target, obstacles=obstacles,
+                                       t0=t0))
+    cert = asim._cert(certificate)
+
+    pair0 = asim.active_pair(x1_0, x2_0)
+    S0 = float(_bounds.storage(cert, pair0, asim._omega(x1_0, x2_0)))
+    cbar = max(float(cert.joints[p].c_bound) for p in cert.pairs)
+    ctx = dict(N=N, kind=kind, S0=S0, x1_0=x1_0, cbar=cbar, T=T,
+               target=target, obstacles=obstacles, t0=t0)
+
     adj = _region_adjacency(modes)
 
     # pairs, the trajectory-bound data, and the candidates per mode j
@@ -1011,8 +1022,12 @@ def plan(asim, x2_0, target, T, *, obstacles=(), margin="trajectory",
             Mb = np.asarray(cert.Mbar(p), dtype=float)
             Nw = asim.concrete.nstates + m
             Pi = np.hstack([np.linalg.pinv(asim.P), np.zeros((m, m))])
-            rho = max(rho, math.sqrt(max(np.linalg.eigvalsh(
-                Pi @ np.linalg.solve(Mb[:Nw, :Nw], Pi.T)).max(), 0.0)))
+            try:
+                Z = Pi @ np.linalg.solve(Mb[:Nw, :Nw], Pi.T)
+                rho = max(rho, math.sqrt(max(float(
+                    np.linalg.eigvalsh(0.5 * (Z + Z.T)).max()), 0.0)))
+            except np.linalg.LinAlgError:
+                rho = np.inf                # then every pair is a candidate
         proj = (rho, get_default("planning.margin_growth"))
     a = 0.5 * float(cert.lam)
     sqrt_m = math.sqrt(cert.m_max)

@@ -265,3 +265,18 @@ def test_bad_arguments(case1):
         asim.plan(case.x2_0, ([0.0, 0.0, 0.0], 1.0), case.T)
     with pytest.raises(cp.ModelError):
         asim.plan(case.x2_0, (case.target[0], -1.0), case.T)
+
+
+def test_projected_switching_with_different_fields_is_refused():
+    # L_j = -3 I gives F_j + G_j L_j = (eta_j - 3) I, different per mode:
+    # with projected switching the abstraction's run is not known in
+    # advance, so no plan can be guaranteed (no certificate is needed to
+    # see it)
+    case = cp.cases.case2()
+    asim = cp.ApproximateSimulation(case.concrete, case.abstraction,
+                                    K=case.K, L=[-3.0 * np.eye(2)] * 3)
+    with pytest.raises(cp.PlanningError) as err:
+        asim.plan(case.x2_0, (case.target[0], 2.5), case.T, steps=20)
+    assert err.value.reason == "unsupported"
+    assert "abstraction_switching='own'" in str(err.value)
+    assert asim.certificate is None
