@@ -130,6 +130,12 @@ def main(argv=None):
     r1 = smallest_radius(asim, case, steps, hi=0.8)
     print(f"case1: smallest certified target radius {r1:.3f} (paper: 0.3; "
           f"{time.perf_counter() - t0:.1f} s)")
+    i = case.concrete.mode(np.concatenate([case.target[0], np.zeros(4)]))
+    A, B, C = case.concrete.As[i], case.concrete.Bs[i], case.concrete.Cs[i]
+    push = case.disturbance_bound * np.linalg.norm(
+        C @ np.linalg.inv(A + B @ asim.K[i]), 2)
+    print(f"case1: lower bound for any guarantee (steady state of the "
+          f"worst constant push): {push:.3f}")
     # the certificate matters: the lambda search minimises the corrected
     # bound for the main job's weights, not the floor at the target
     for lam in (1.8, 1.9, 1.95):
