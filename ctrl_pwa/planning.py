@@ -189,7 +189,9 @@ class _PiecewiseConstant:
 
 @dataclass
 class Plan:
-    """Result of `plan` / `ApproximateSimulation.plan`.
+    """Result of `plan` / `ApproximateSimulation.plan`: a plan u~_2 and
+    what it guarantees (an extension beyond the paper; see the docs' page
+    "Planning with a guarantee").
 
     Attributes
     ----------
