@@ -604,8 +604,11 @@ class _Program:
             self.delta = cvx.Variable(nonneg=True)
             self.Ubar = cvx.Variable(nonneg=True)
             self.Xbar = cvx.Variable(nonneg=True)
-            dk_all = self.delta
-            dT = self.delta
+            # a relative reserve so that the numpy re-check of the
+            # guarantee (no tolerance) passes despite the solver's accuracy
+            g_, sqrt_m_, lam_, S0_, rtol_ = corr
+            dk_all = self.delta * (1.0 + rtol_) + rtol_
+            dT = dk_all
         else:
             dT = self.dT
         for j in np.unique(jk):
@@ -668,7 +671,7 @@ class _Program:
             # largest plan term small too (beta ~ d / (lam/2))
             obj = obj + peak_weight * cvx.max(t)
         if self.corrected:
-            g, sqrt_m, lam, S0 = corr
+            g, sqrt_m, lam, S0, _ = corr
             cons.append(cvx.norm(U, axis=0) <= self.Ubar)
             cons.append(cvx.norm(X[:, N]) <= self.Xbar)
             for g1, g2c, g3 in g:
@@ -1155,7 +1158,7 @@ def plan(asim, x2_0, target, T, *, obstacles=(), margin="trajectory",
             weights = (np.exp(-a * (T - tk)) * (-math.expm1(-a * h)) / a
                        + h / T)
             corr = ([gains[p] for p in cert.pairs], sqrt_m,
-                    float(cert.lam), S0)
+                    float(cert.lam), S0, rtol)
             programs[key] = (_Program(modes, cells, path, assign, x2_0,
                                       target, pairs_k, weights, kind, corr,
                                       h, peak_weight=(1.0 / a if obs
@@ -1191,8 +1194,8 @@ def plan(asim, x2_0, target, T, *, obstacles=(), margin="trajectory",
             tf, xf, _, _ = _fine(modes, jk, x, u, h, nsub)
             beta = np.full(tf.size, delta)
             bk, bT = np.full(N, delta), delta
-            prog_dk, prog_dT = np.full(N, float(prog.delta.value)), \
-                float(prog.delta.value)
+            d_eff = float(prog.delta.value) * (1.0 + rtol) + rtol
+            prog_dk, prog_dT = np.full(N, d_eff), d_eff
         else:
             tf, xf, beta, bk = _beta((a, sqrt_m, pdata, cand), modes, jk, x,
                                      u, h, nsub, S0, proj=proj)
