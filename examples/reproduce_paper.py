@@ -143,9 +143,12 @@ def planned_case(case, asim, out):
             c, r = np.asarray(ob[0], float), float(ob[1])
             clear &= bool(np.all(np.linalg.norm(resp.y1 - c[:, None],
                                                 axis=0) > r))
+    # the paper's window, enlarged to the planned path if it leaves it
+    y = np.hstack([plan.response.outputs, resp.y1])
+    window = tuple((min(lo, float(v.min()) - 0.3), max(hi, float(v.max()) + 0.3))
+                   for (lo, hi), v in zip(case.bounds, y))
     fig, ax = plt.subplots(figsize=(7, 5))
-    plan.plot(ax=ax, response=resp, bounds=case.bounds,
-              partition=asim.concrete)
+    plan.plot(ax=ax, response=resp, bounds=window, partition=asim.concrete)
     ax.set_title(f"{case.name}: planned run (margin {plan.kind}, "
                  f"target radius {radius:g})")
     fig.tight_layout()
