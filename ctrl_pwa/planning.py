@@ -1082,6 +1082,7 @@ def plan(asim, x2_0, target, T, *, obstacles=(), margin="trajectory",
     it = 0
     retry_max = False
     last_path = None
+    allocs = []
     while True:
         it += 1
         ctx["it"] = it
@@ -1132,7 +1133,11 @@ def plan(asim, x2_0, target, T, *, obstacles=(), margin="trajectory",
                 + " leads from the start to the target. Shrink or move "
                 "the obstacles, or tighten the certificate.",
                 "blocked_corridor", dsearch, raise_on_failure, ctx)
-        assign = _allocate(path, wps, N, settle)
+        # keep the time allocation of a corridor once made: the program is
+        # then only re-solved with new margins (cvxpy Parameters)
+        if path not in [q for q, _ in allocs]:
+            allocs.append((path, _allocate(path, wps, N, settle)))
+        assign = next(al for q, al in allocs if q == path)
         jk = np.array([path[q][0] for q in assign])
         key = (tuple(path), tuple(assign))
         if key not in programs:
