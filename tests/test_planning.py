@@ -280,3 +280,17 @@ def test_projected_switching_with_different_fields_is_refused():
     assert err.value.reason == "unsupported"
     assert "abstraction_switching='own'" in str(err.value)
     assert asim.certificate is None
+
+
+def test_polyhedral_target(case1):
+    case, asim, _, _ = case1
+    box = cp.Polyhedron.box([2.0, -0.5], [4.0, 1.5])
+    p = asim.plan(case.x2_0, box, case.T, x1_0=case.x1_0, steps=40)
+    t, x, k = _fine_run(asim, p, factor=100)
+    # the end of the fine run is inside the box shrunk by the margin
+    yT = x[:, -1]
+    assert min(yT[0] - 2.0, 4.0 - yT[0], yT[1] + 0.5, 1.5 - yT[1]) \
+        >= p.margin - 1e-9
+    resp = asim.simulate(case.T, p.x1_0, case.x2_0, p.ubar,
+                         disturbance=case.disturbance)
+    assert box.contains(resp.y1[:, -1])
