@@ -975,6 +975,15 @@ def plan(asim, x2_0, target, T, *, obstacles=(), margin="trajectory",
         if not (np.isfinite(fixed) and fixed >= 0):
             raise ModelError(f"a numeric margin must be finite and >= 0, "
                              f"got {margin!r}.")
+    for name, val, ok in (("settle", settle, 0 <= settle < 1),
+                          ("nsub", nsub, int(nsub) >= 1),
+                          ("disc_sides", disc_sides, int(disc_sides) >= 3),
+                          ("max_iter", max_iter, int(max_iter) >= 1)):
+        if not ok:
+            raise ModelError(f"{name}={val!r} is out of range (settle in "
+                             "[0, 1), nsub >= 1, disc_sides >= 3, "
+                             "max_iter >= 1).")
+    nsub = int(nsub)
     rtol = get_default("planning.check_rtol")
     growth = get_default("planning.margin_growth")
     solver = "CLARABEL" if solver is None else solver
@@ -1055,11 +1064,10 @@ def plan(asim, x2_0, target, T, *, obstacles=(), margin="trajectory",
             f"{len(cells)} free cells ({len(obs)} obstacles); use fewer "
             "obstacles or smaller disc_sides.")
 
-    # margins
+    # margins: fixed, or grown from zero ("trajectory"); "corrected" makes
+    # the margin a variable of the program
     if kind == "number":
         dk, dT = np.full(N, fixed), fixed
-    elif kind == "trajectory":
-        dk, dT = np.zeros(N), 0.0
     else:
         dk, dT = np.zeros(N), 0.0
 
