@@ -21,18 +21,35 @@ from .matching_search import *  # noqa: F401,F403
 from .certificate import *  # noqa: F401,F403
 from .bounds import *  # noqa: F401,F403
 from .approx import *  # noqa: F401,F403
+from .planning import *  # noqa: F401,F403
 from .plotting import *  # noqa: F401,F403
 from . import cases  # noqa: F401
 
-from . import config as _cfg, errors as _errors, polyhedron as _poly, signals as _sig, \
-    hybrid as _hyb, pwa as _pwa, matching as _mat, interface as _itf, \
-    joint as _jnt, matching_search as _msr, certificate as _cert, bounds as _bnd, approx as _apx, \
-    plotting as _plt
+import sys as _sys
+
+# Every module whose names are re-exported above, one per line (keeps
+# merges of new modules trivial).
+_PUBLIC_MODULES = (
+    "config",
+    "errors",
+    "polyhedron",
+    "signals",
+    "hybrid",
+    "pwa",
+    "matching",
+    "interface",
+    "joint",
+    "matching_search",
+    "certificate",
+    "bounds",
+    "approx",
+    "planning",
+    "plotting",
+)
 
 __all__ = ["tolerances", "cases"]
-for _m in (_cfg, _errors, _poly, _sig, _hyb, _pwa, _mat, _itf, _jnt, _msr, _cert, _bnd,
-           _apx, _plt):
-    __all__ += list(_m.__all__)
-del _m
+for _name in _PUBLIC_MODULES:
+    __all__ += list(_sys.modules[__name__ + "." + _name].__all__)
+del _name, _sys
 
 __version__ = "0.1.0"
