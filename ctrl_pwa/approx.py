@@ -23,7 +23,7 @@ import numpy as np
 import control as ct
 
 from . import bounds as _bounds
-from .certificate import certify as _certify
+from .lambda_search import certify as _certify
 from .errors import (CertificateError, DimensionError, MatchingError,
                      ModelError, OutsideDomainError, PWAWarning)
 from .hybrid import simulate_hybrid

@@ -34,6 +34,7 @@ _factory = {
     "certificate.verify_rtol": _tol.LMI_VERIFY_RTOL,
     "certificate.cross_check_rtol": _tol.CROSS_CHECK_RTOL,
     "certificate.lam_search_rtol": _tol.LAM_SEARCH_RTOL,
+    "certificate.lam_search_floor": _tol.LAM_SEARCH_FLOOR,
     "hybrid.event_tol": _tol.EVENT_TOL,
     "hybrid.rtol": _tol.DEFAULT_RTOL,
     "hybrid.atol": _tol.DEFAULT_ATOL,

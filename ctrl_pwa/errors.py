@@ -6,8 +6,11 @@ code written against python-control.  Messages name the offending mode,
 region or pair and say what to change.
 """
 
+import functools
+import inspect
+
 __all__ = [
-    "PWAError", "ModelError", "DimensionError", "RegionError",
+    "PWAError", "PWATypeError", "ModelError", "DimensionError", "RegionError",
     "OutsideDomainError", "MatchingError", "GainError", "CertificateError",
     "SimulationError", "SignalError",
     "PWAWarning", "SwitchingLimitWarning", "SlidingWarning",
@@ -16,6 +19,11 @@ __all__ = [
 
 class PWAError(ValueError):
     """Base class of every error raised by ctrl_pwa."""
+
+
+class PWATypeError(PWAError, TypeError):
+    """An argument of the wrong type, or an unknown keyword.  Also a
+    `TypeError`, so ``except TypeError`` keeps working."""
 
 
 class ModelError(PWAError):
@@ -108,3 +116,23 @@ class SwitchingLimitWarning(PWAWarning):
 
 class SlidingWarning(PWAWarning):
     """A sliding motion stopped or could not be continued."""
+
+
+def reject_unknown_keywords(func):
+    """Decorator: a call with an unknown keyword (or the wrong number of
+    arguments) raises `PWATypeError` naming the function and its valid
+    keywords, instead of Python's bare `TypeError`.  The signature seen by
+    `inspect.signature` and the docs is the function's own."""
+    sig = inspect.signature(func)
+
+    @functools.wraps(func)
+    def wrapper(*args, **kwargs):
+        try:
+            sig.bind(*args, **kwargs)
+        except TypeError as err:
+            raise PWATypeError(
+                f"{func.__name__}: {err}; valid keywords: "
+                f"{', '.join(sig.parameters)}.") from None
+        return func(*args, **kwargs)
+
+    return wrapper

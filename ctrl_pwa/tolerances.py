@@ -11,6 +11,7 @@ __all__ = [
     "HURWITZ_MARGIN", "LMI_MARGIN", "LMI_VERIFY_RTOL", "EVENT_TOL",
     "DEFAULT_RTOL", "DEFAULT_ATOL", "DIRECTION_RTOL", "VERTEX_DEDUP_RTOL",
     "DISTURBANCE_BOUND_RTOL", "CROSS_CHECK_RTOL", "LAM_SEARCH_RTOL",
+    "LAM_SEARCH_FLOOR",
 ]
 
 #: Membership x in {E x >= f}: a row may be violated by at most
@@ -74,3 +75,7 @@ CROSS_CHECK_RTOL = 1e-5
 #: of the feasibility limit lam_max (both the bisection and the
 #: golden-section stage).
 LAM_SEARCH_RTOL = 1e-2
+
+#: The bisection for the feasibility limit gives up (no feasible lambda)
+#: once its upper end is below this fraction of the initial upper bracket.
+LAM_SEARCH_FLOOR = 1e-6

@@ -11,9 +11,11 @@ picos/cvxopt certificate of the same problem.
 import numpy as np
 import pytest
 
-from ctrl_pwa.certificate import (BACKENDS, CROSS_CHECK_RTOL, LAM_SEARCH_RTOL,
-                                  Certificate, CrossCheckReport, certify,
-                                  cross_check)
+from ctrl_pwa.backend_check import CrossCheckReport, cross_check
+from ctrl_pwa.certificate import Certificate
+from ctrl_pwa.lambda_search import certify
+from ctrl_pwa.lmi import BACKENDS
+from ctrl_pwa.tolerances import CROSS_CHECK_RTOL, LAM_SEARCH_RTOL
 from ctrl_pwa.errors import CertificateError, ModelError
 from joint_builders import make_joint
 from test_certificate import (bound_by_hand, case1_joints,

@@ -1,0 +1,388 @@
+"""`certify`: the lambda search and the failure diagnosis, UNTRUSTED.
+
+`certify` checks its arguments, solves the LMIs of `ctrl_pwa.lmi` at one
+lambda or searches lambda (bisection for the feasibility limit, then a
+golden-section search on the corrected D9 bound), and explains a failure
+(`_diagnose`: the tightest pair, from the numpy verification of the best
+or of a relaxed solution).  Every certificate it returns passed
+`~ctrl_pwa.certificate.Certificate.verify` (the trusted numpy check in
+`ctrl_pwa.certificate`); the search only decides which verified
+certificate is returned.
+"""
+
+import math
+
+import numpy as np
+
+from .certificate import _HINT, STRUCTURES
+from .config import get_default
+from .errors import (CertificateError, DimensionError, ModelError,
+                     reject_unknown_keywords)
+from .lmi import _attempt, _backend_solver, _make_cert, _solve
+
+__all__ = ["certify"]
+
+_GOLDEN = (math.sqrt(5.0) - 1.0) / 2.0
+
+
+def _check_joints(joints, structure):
+    if isinstance(joints, dict):
+        joints = list(joints.values())
+    try:
+        joints = list(joints)
+    except TypeError:
+        raise ModelError("certify: joints must be a list of JointSystem "
+                         f"objects, got {type(joints).__name__}.") from None
+    if not joints:
+        raise ModelError("certify: no joint systems given (no admissible "
+                         "pairs?); check the cells of the pairs.")
+    out = {}
+    for J in joints:
+        try:
+            p = tuple(int(k) for k in J.pair)
+            N = int(J.N)
+        except (AttributeError, TypeError, ValueError):
+            raise ModelError("certify: every element of joints must be a "
+                             "JointSystem (with .pair, .A_prime, .B1, .B2, "
+                             f".C_prime, .Ebar, .c_bound); got "
+                             f"{type(J).__name__}.") from None
+        if p in out:
+            raise ModelError(f"certify: pair {p} appears twice in joints.")
+        shapes = {"A_prime": ((N, N), J.A_prime), "B1": ((N, None), J.B1),
+                  "B2": ((N, None), J.B2), "C_prime": ((None, N), J.C_prime),
+                  "Ebar": ((None, N + 1), J.Ebar)}
+        for name, (shape, val) in shapes.items():
+            arr = np.asarray(val, dtype=float)
+            if arr.ndim != 2 or any(s is not None and s != a
+                                    for s, a in zip(shape, arr.shape)):
+                raise DimensionError(
+                    f"certify: pair {p}: {name} has shape {arr.shape}, "
+                    f"expected {tuple('*' if s is None else s for s in shape)}"
+                    f" (N = n + m = {N}).")
+            if not np.all(np.isfinite(arr)):
+                raise ModelError(f"certify: pair {p}: {name} contains NaN "
+                                 "or inf.")
+        cb = float(J.c_bound)
+        if not (np.isfinite(cb) and cb >= 0):
+            raise ModelError(f"certify: pair {p}: c_bound must be a finite "
+                             f"number >= 0, got {J.c_bound!r}.")
+        out[p] = J
+    Ns = {J.N for J in out.values()}
+    if len(Ns) > 1:
+        raise DimensionError(f"certify: the pairs have different joint "
+                             f"dimensions N = n + m: {sorted(Ns)}.")
+    if structure not in STRUCTURES:
+        raise ModelError(f"certify: structure must be one of {STRUCTURES}, "
+                         f"got {structure!r}.")
+    return out
+
+
+def _lifted_flags(joints, structure):
+    if structure == "common":
+        anyaff = any(not J.is_cone for J in joints.values())
+        return {p: anyaff for p in joints}
+    return {p: not J.is_cone for p, J in joints.items()}
+
+
+def _diagnose(joints, lifted, lam, structure, margin, solver, info,
+              backend="picos"):
+    """Raise a CertificateError naming the tightest pair at ``lam``.
+
+    After a failed verification the report names it.  After a solver
+    failure a relaxed problem (the smallest common violation s of (L2),
+    (L3)) is solved, its numbers are wrapped in a `Certificate` and the
+    pair with the smallest L2/L3 margin of `Certificate.verify` is named.
+    """
+    report = info.get("report")
+    status = info.get("status")
+    who = "the solver" if backend == "picos" else \
+        f"the solver {solver} via {backend}"
+    if report is not None:
+        p, lmi, mg = report.worst
+        raise CertificateError(
+            f"certify: {who} (status {status!r}) returned numbers that "
+            f"fail the numpy re-verification at lam={lam:.4g}: pair {p}, "
+            f"check {lmi}, margin {mg:.3e}. {_HINT[0].upper()}{_HINT[1:]}, "
+            "or use a larger margin.", pair=p, margin=mg)
+    values, rstatus, _ = _solve(joints, lifted, lam, structure, 1.0, 1.0,
+                                margin, solver, False, relax=True,
+                                backend=backend)
+    worst_pair, worst, rows = None, None, []
+    if values is not None:
+        relaxed = _make_cert(joints, lifted, lam, structure, values, rstatus,
+                             0.0, solver, 1.0, 1.0, margin, backend)
+        rows = [r for r in relaxed.verify(raise_on_failure=False).rows
+                if r.lmi in ("L2", "L3")]
+    if rows:
+        r = min(rows, key=lambda r: r.margin)
+        worst_pair, worst = r.pair, r.margin
+        label = "L3 (LMI_stable)" if r.lmi == "L3" else "L2 (LMI_M)"
+        where = (f"tightest pair {worst_pair}: {label} relative margin "
+                 f"{worst:.3e} at the least-violating point")
+    else:
+        # fall back: the pair with the slowest closed loop
+        rates = {p: _decay(J) for p, J in joints.items()}
+        worst_pair = min(rates, key=rates.get)
+        where = (f"tightest pair {worst_pair} (slowest decay rate "
+                 f"{rates[worst_pair]:.4g}; the relaxed problem also failed: "
+                 f"{rstatus})")
+    raise CertificateError(
+        f"certify: the LMIs (LMI_M), (LMI_stable) are infeasible or "
+        f"{who} failed at lam={lam:.4g} (status {status!r}); {where}. "
+        f"{_HINT[0].upper()}{_HINT[1:]}.", pair=worst_pair, margin=worst)
+
+
+def _decay(J):
+    """Decay rate -max Re eig(A') of a pair."""
+    return -float(np.max(np.linalg.eigvals(np.asarray(J.A_prime,
+                                                      float)).real))
+
+
+def _check_positive(name, value, allow_zero=True):
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ModelError(f"certify: {name} must be a number, got "
+                         f"{value!r}.") from None
+    if not np.isfinite(v) or v < 0 or (v == 0 and not allow_zero):
+        raise ModelError(f"certify: {name} must be finite and "
+                         f"{'>= 0' if allow_zero else '> 0'}, got {value!r}.")
+    return v
+
+
+@reject_unknown_keywords
+def certify(joints, lam=None, solver=None, structure="common", ubar_sup=1.0,
+            x2_sup=1.0, lam_range=None, margin=None, verbose=False,
+            lam_rtol=None, backend="picos"):
+    """Certify a simulation function for all pairs (paper Theorems 1, 2).
+
+    Solves paper eqs. (LMI_M) and (LMI_stable) (Theorem 1) or (LMI_Mij)
+    and (LMI_stable_ij) (Theorem 2) with picos or cvxpy (``backend``) for
+    every joint system, then rebuilds the certificate from the returned
+    numbers and re-verifies it in numpy (`Certificate.verify`); the
+    solver's status is never trusted.
+
+    Strictness: (L1) and (L2) are imposed as ``>= margin*scale*I`` and
+    (L3) as ``<= -margin*scale*blkdiag(I_N, 0)`` with
+    scale = max(1, ||A'_p||, ||C'_p||^2).  The last diagonal entry of
+    (L3) on a lifted pair is f' W f (f the affine column of Ebar), which
+    can only be <= 0, so (L3) carries no margin there: W may use the
+    affine rows only through products of slacks of opposite sign (e.g. the
+    two faces of a strip away from the origin), which is exactly the
+    S-procedure information the affine rows carry.
+
+    Objective (D9, not trace(M)): the corrected bound is
+    sqrt(m) + (2/lam) max_p sum_k w_k g_pk with g_pk = ||M^½ B_k||,
+    (B_k, w_k) in {(B'_2, ubar_sup), (C_c, c_bound_p), (B'_1, x2_sup)}.
+    The g_pk are square roots of convex functions, so the bound itself is
+    not convex in M.  With epigraph variables w_k^2 B_k' M B_k <= t_pk I
+    (so w_k g_pk <= sqrt(t_pk)) and Cauchy-Schwarz over the four terms,
+    bound <= 2 sqrt(m + (4/lam^2) sum_k t_pk), so we minimise
+    tau >= sum_k t_pk + (lam/2)^2 m over all pairs: a convex (SDP)
+    surrogate of the bound in the same units as its square.  It is scaled
+    by the largest w_k^2 ||B_k||^2, and a trace(M)/N term with relative
+    weight `OBJECTIVE_TRACE_WEIGHT` fixes directions of M that no gain
+    sees.  (On the paper's Case 1 a majorise-minimise refinement of the
+    exact sum of square roots improved the bound by < 0.01 %, so it is not
+    done.)  The reported ``cert.bound`` is recomputed in numpy from the
+    verified M.
+
+    Parameters
+    ----------
+    joints : list of JointSystem
+        One per admissible pair (a dict pair -> JointSystem also works).
+    lam : float, optional
+        Decay parameter lambda > 0.  None searches it: the feasibility
+        limit lam_max is found by bisection (upper bracket 2 min_p of the
+        decay rate -max Re eig(A'_p), expanded if the S-procedure makes it
+        feasible), then a golden-section search minimises the corrected
+        bound sqrt(m) + 2 dbar/lam (with S(0) = 0) on (0, lam_max), started
+        from the bracket around the best point the bisection sampled
+        (valid for a unimodal bound); the best
+        *verified* certificate is returned, the log is ``cert.search``.
+    solver : str, optional
+        Solver name as the backend spells it: for picos (default
+        "cvxopt"), one of ``picos.available_solvers()``; for cvxpy
+        (default "CLARABEL" if installed, else "SCS"; case-insensitive),
+        one of ``cvxpy.installed_solvers()`` that handles semidefinite
+        constraints.
+    structure : {"common", "per_pair"}
+        One M for all pairs (default; needed by the error bounds along
+        switching trajectories) or the paper's M_ij (see module docs).
+    ubar_sup, x2_sup : float
+        Expected sup ||u~_2|| and sup ||x_2||, the weights of the
+        objective (c_sup_p is ``J_p.c_bound``).
+    lam_range : (float, float), optional
+        Restrict the search to [lo, hi] (hi is then the upper bracket).
+    margin : float, optional
+        Strictness margin, relative to the scale above; default
+        ``defaults["certificate.lmi_margin"]``
+        (`~ctrl_pwa.tolerances.LMI_MARGIN`), read at call time.
+    verbose : bool
+        Print the search and the solver output.
+    lam_rtol : float, optional
+        Relative width at which the search stops; default
+        ``defaults["certificate.lam_search_rtol"]``
+        (`~ctrl_pwa.tolerances.LAM_SEARCH_RTOL`).
+    backend : {"picos", "cvxpy"}
+        The modelling layer (`BACKENDS`).  Both state the same LMIs,
+        margins and objective; the search and the verification are the
+        same.  Use `cross_check` to compare the two on one problem.
+
+    Returns
+    -------
+    Certificate
+
+    Raises
+    ------
+    CertificateError
+        Infeasible LMIs, solver failure or a failed re-verification; names
+        the tightest pair (``.pair``) and its margin (``.margin``).
+    ModelError, DimensionError
+        Bad arguments (including an unknown backend) or joint systems.
+    PWATypeError
+        An unknown keyword, or a wrong number of arguments.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from ctrl_pwa.joint import JointSystem
+    >>> from ctrl_pwa.certificate import certify
+    >>> J = JointSystem((0, 0), 1, 1, np.diag([-2.0, -1.0]), [[1.0], [0.0]],
+    ...                 [[-1.0], [1.0]], [[1.0, 0.0]], np.array([[1.0, 1, 0]]),
+    ...                 np.zeros((1, 1)), 0.1)
+    >>> cert = certify([J], lam=1.0)
+    >>> cert.lam, cert.verify().ok, cert.m[(0, 0)]
+    (1.0, True, 0.0)
+    >>> try:
+    ...     certify([J], lam=2.5)         # faster than the x_2 decay allows
+    ... except Exception as err:
+    ...     print(type(err).__name__, err.pair)
+    CertificateError (0, 0)
+    >>> other = certify([J], lam=1.0, backend="cvxpy")
+    >>> other.backend, other.solver, other.verify().ok
+    ('cvxpy', 'CLARABEL', True)
+    >>> bool(abs(other.bound - cert.bound) <= 1e-4 * cert.bound)
+    True
+    """
+    joints = _check_joints(joints, structure)
+    backend, solver = _backend_solver(backend, solver)
+    ubar_sup = _check_positive("ubar_sup", ubar_sup)
+    x2_sup = _check_positive("x2_sup", x2_sup)
+    margin = _check_positive(
+        "margin", get_default("certificate.lmi_margin", margin))
+    lam_rtol = get_default("certificate.lam_search_rtol", lam_rtol)
+    lifted = _lifted_flags(joints, structure)
+    args = (joints, lifted)
+    kw = dict(structure=structure, ubar_sup=ubar_sup, x2_sup=x2_sup,
+              margin=margin, solver=solver, verbose=verbose, backend=backend)
+
+    if lam is not None:
+        lam = _check_positive("lam", lam, allow_zero=False)
+        cert, info = _attempt(*args, lam, **kw)
+        if cert is None:
+            _diagnose(joints, lifted, lam, structure, margin, solver, info,
+                      backend)
+        cert.search = [(lam, cert.bound)]
+        return cert
+
+    return _search(joints, lifted, lam_range, lam_rtol, kw)
+
+
+def _search(joints, lifted, lam_range, lam_rtol, kw):
+    verbose = kw["verbose"]
+    log = []
+    best = [None]
+    last_fail = [None, None]
+
+    def evaluate(lam):
+        cert, info = _attempt(joints, lifted, lam, **kw)
+        log.append((float(lam), None if cert is None else cert.bound))
+        if verbose:
+            print(f"certify: lam={lam:.6g} -> "
+                  f"{'infeasible' if cert is None else cert.bound}")
+        if cert is None:
+            last_fail[0], last_fail[1] = lam, info
+            return None
+        if best[0] is None or cert.bound < best[0].bound:
+            best[0] = cert
+        return cert
+
+    if lam_range is not None:
+        try:
+            lo_b, hi_b = (float(v) for v in lam_range)
+        except (TypeError, ValueError):
+            raise ModelError("certify: lam_range must be (lo, hi), got "
+                             f"{lam_range!r}.") from None
+        if not (np.isfinite(hi_b) and 0 <= lo_b < hi_b):
+            raise ModelError("certify: lam_range must satisfy 0 <= lo < hi "
+                             f"< inf, got {lam_range!r}.")
+        expand = False
+    else:
+        rate = min(_decay(J) for J in joints.values())
+        lo_b, hi_b = 0.0, (2.0 * rate if rate > 0 else 1.0)
+        expand = True
+    # 1. feasibility limit
+    floor = get_default("certificate.lam_search_floor")
+    lo, hi = lo_b, hi_b
+    top = evaluate(hi)
+    if top is not None:
+        lam_max = hi
+        for _ in range(3 if expand else 0):   # S-procedure may allow more
+            if evaluate(2.0 * lam_max) is None:
+                break
+            lam_max *= 2.0
+        hi = lam_max
+    else:
+        found = False
+        for _ in range(60):
+            mid = 0.5 * (lo + hi)
+            if evaluate(mid) is not None:
+                lo, found = mid, True
+            else:
+                hi = mid
+            if found and hi - lo <= lam_rtol * hi:
+                break
+            if not found and hi <= floor * hi_b:
+                break
+        if not found:
+            lam_f, info = last_fail
+            _diagnose(joints, lifted, lam_f, kw["structure"], kw["margin"],
+                      kw["solver"], info, kw["backend"])
+        lam_max = lo
+    # 2. golden section on (lo_b, lam_max)
+    cache = {float(lv): b for lv, b in log}
+
+    def f(lam):
+        if lam not in cache:
+            c = evaluate(lam)
+            cache[lam] = None if c is None else c.bound
+        b = cache[lam]
+        return np.inf if b is None else b
+
+    # For a unimodal bound the minimiser lies between the neighbours of the
+    # best point sampled so far, so the bisection's samples narrow the
+    # bracket before the golden section starts.
+    pts = sorted((lv, bv) for lv, bv in cache.items()
+                 if bv is not None and lo_b < lv <= lam_max)
+    a, b = lo_b, lam_max
+    if pts:
+        k = min(range(len(pts)), key=lambda q: pts[q][1])
+        a = pts[k - 1][0] if k > 0 else lo_b
+        b = pts[k + 1][0] if k + 1 < len(pts) else lam_max
+    c = b - _GOLDEN * (b - a)
+    d = a + _GOLDEN * (b - a)
+    fc, fd = f(c), f(d)
+    while b - a > lam_rtol * lam_max:
+        if fc <= fd:
+            b, d, fd = d, c, fc
+            c = b - _GOLDEN * (b - a)
+            fc = f(c)
+        else:
+            a, c, fc = c, d, fd
+            d = a + _GOLDEN * (b - a)
+            fd = f(d)
+    cert = best[0]
+    cert.search = log
+    cert.lam_max = float(lam_max)
+    return cert

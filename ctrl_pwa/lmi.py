@@ -1,0 +1,434 @@
+"""Stating and solving the certificate LMIs: UNTRUSTED solver-side code.
+
+Nothing here needs to be right for a certificate to be sound: every
+solver answer is turned into a `~ctrl_pwa.certificate.Certificate` and
+accepted only if `~ctrl_pwa.certificate.Certificate.verify` (numpy, in
+`ctrl_pwa.certificate`) passes.  A mistake here costs a certificate (an
+infeasible problem or a failed verification), never soundness.
+
+The problem (paper eqs. (LMI_M), (LMI_stable), (LMI_Mij),
+(LMI_stable_ij), with the margins and the D9 objective documented in
+`~ctrl_pwa.lambda_search.certify`) is stated ONCE, in `_state`, through a
+small backend adapter with the operations it needs: a symmetric or scalar
+variable, a constant, the congruence T' X T, the Lyapunov term
+A' X + X A, a PSD or elementwise constraint, the trace, and solve.
+`_Picos` (default solver "cvxopt") and `_Cvxpy` (solver "CLARABEL", or
+"SCS" if Clarabel is missing) implement it; the constant matrices and
+margins are computed once in numpy (`_ProblemData`), so both backends
+solve literally the same problem.
+"""
+
+import time
+import warnings
+
+import numpy as np
+
+from .certificate import Certificate, _maxabs, _norm2, lmi_matrices
+from .errors import CertificateError, ModelError
+
+__all__ = ["BACKENDS"]
+
+#: Allowed values of ``backend``: the modelling layer that states the LMIs
+#: (picos, default solver "cvxopt"; cvxpy, default solver "CLARABEL" if
+#: installed, else "SCS").
+BACKENDS = ("picos", "cvxpy")
+
+#: Weight of the trace regulariser trace(M)/N in the objective, relative to
+#: the largest weighted D9 gain term w_k^2 ||B_k||^2 (a dimensionless ratio,
+#: small enough not to move the optimum of the bound; it only fixes the
+#: directions of M that the bound does not see).
+OBJECTIVE_TRACE_WEIGHT = 1e-6
+
+#: Iteration cap of one interior-point solve (a count).  Interior-point
+#: methods converge in tens of iterations; a problem that needs hundreds
+#: is infeasible or ill-posed, and without a cap cvxopt was seen to spend
+#: ~40 s on one infeasible random system before failing.
+SOLVER_MAX_ITERATIONS = 300
+
+#: The relaxed diagnosis problem (run only after a failure) bounds
+#: trace(M) by this multiple of N * max(1, ||C'||^2).
+_DIAGNOSIS_TRACE_CAP = 1e3
+
+
+# ---------------------------------------------------------------------------
+# the numbers both backends use
+# ---------------------------------------------------------------------------
+def _scale(J):
+    """Problem scale of a pair for the strictness margins."""
+    return max(1.0, _norm2(np.asarray(J.A_prime, float)),
+               _norm2(np.asarray(J.C_prime, float)) ** 2)
+
+
+def _terms(J, ubar_sup, x2_sup):
+    """(B, weight) of the three D9 gain terms with nonzero weight."""
+    out = []
+    for B, w in ((np.asarray(J.B2, float), ubar_sup), (J.C_c, J.c_bound),
+                 (np.asarray(J.B1, float), x2_sup)):
+        w = float(w)
+        if w > 0 and B.size and _maxabs(B) > 0:
+            out.append((B, w))
+    return out
+
+
+class _PairLMI:
+    """Backend-independent data of one pair's LMIs: every constant matrix
+    and margin the modelling layer needs, computed once in numpy so that
+    the picos and cvxpy problems are built from the same numbers."""
+
+    __slots__ = ("pair", "tag", "mats", "lifted", "D", "b", "mg", "ID",
+                 "blk", "CtC", "JN", "ee", "terms")
+
+    def __init__(self, J, lam, lifted, margin, ubar_sup, x2_sup, tag):
+        N = J.N
+        self.pair = J.pair
+        self.tag = tag
+        self.mats = lmi_matrices(J, lam, lifted)
+        self.lifted = bool(lifted)
+        self.D = self.mats.A.shape[0]
+        self.b = self.mats.E.shape[0]
+        if lifted:
+            self.JN = np.hstack([np.eye(N), np.zeros((N, 1))])
+            self.ee = np.zeros((N + 1, N + 1))
+            self.ee[N, N] = 1.0
+            self.blk = np.diag([1.0] * N + [0.0])
+        else:
+            self.JN = self.ee = None
+            self.blk = np.eye(N)
+        self.mg = margin * _scale(J)
+        self.ID = np.eye(self.D)
+        self.CtC = self.mats.C.T @ self.mats.C
+        self.terms = _terms(J, ubar_sup, x2_sup)
+
+
+class _ProblemData:
+    """Everything a backend needs to state the LMIs (L1)-(L3) at one
+    lambda: the pairs in order, which pairs share M and m, the per-pair
+    constants (`_PairLMI`), the objective scale and, for the relaxed
+    diagnosis problem, the trace cap."""
+
+    def __init__(self, joints, lifted, lam, structure, ubar_sup, x2_sup,
+                 margin, relax):
+        self.pairs = list(joints)
+        self.N = next(iter(joints.values())).N
+        self.lam = lam
+        self.structure = structure
+        self.relax = relax
+        self.common = structure == "common"
+        self.any_lifted = any(lifted.values())
+        self.data = []
+        wscale = 0.0
+        for p in self.pairs:
+            pd = _PairLMI(joints[p], lam, lifted[p], margin, ubar_sup,
+                          x2_sup, f"_{p[0]}_{p[1]}")
+            if not relax:
+                for B, w in pd.terms:
+                    wscale = max(wscale, w ** 2 * _norm2(B) ** 2)
+            self.data.append(pd)
+        self.wscale = wscale if wscale > 0 else 1.0
+        self.nM = 1 if self.common else len(self.pairs)
+        self.cap = _DIAGNOSIS_TRACE_CAP * self.N * max(
+            [1.0] + [_norm2(np.asarray(J.C_prime, float)) ** 2
+                     for J in joints.values()]) * self.nM
+
+
+# ---------------------------------------------------------------------------
+# the backend adapters: the only code that differs between picos and cvxpy
+# ---------------------------------------------------------------------------
+class _Picos:
+    """picos: ``*`` is the matrix product, constants are wrapped."""
+
+    def __init__(self):
+        import picos
+
+        self.pc = picos
+        self.prob = picos.Problem()
+
+    def symmetric(self, name, n):
+        return self.pc.SymmetricVariable(name, n)
+
+    def scalar(self, name):
+        return self.pc.RealVariable(name)
+
+    def const(self, X):
+        return self.pc.Constant(X)
+
+    def congruence(self, T, X):
+        """T' X T for a constant T."""
+        T = self.pc.Constant(T)
+        return T.T * X * T
+
+    def lyapunov(self, A, X):
+        """A' X + X A for a constant A."""
+        A = self.pc.Constant(A)
+        return A.T * X + X * A
+
+    def psd(self, lhs, rhs):
+        self.prob.add_constraint(lhs >> rhs)
+
+    def nonneg(self, X):
+        self.prob.add_constraint(X >= 0)
+
+    def less(self, a, b):
+        self.prob.add_constraint(a <= b)
+
+    def trace(self, X):
+        return self.pc.trace(X)
+
+    def solve(self, objective, solver, verbose):
+        self.prob.set_objective("min", objective)
+        sol = self.prob.solve(solver=solver, verbosity=1 if verbose else 0,
+                              primals=None, duals=False,
+                              max_iterations=SOLVER_MAX_ITERATIONS)
+        return str(sol.claimedStatus)
+
+
+class _Cvxpy:
+    """cvxpy: ``@`` is the matrix product, constants stay numpy.  A cvxpy
+    PSD constraint ``X >> Y`` constrains the symmetric part of X - Y;
+    every matrix `_state` builds is symmetric by construction, so this is
+    the picos constraint."""
+
+    def __init__(self):
+        import cvxpy
+
+        self.cp = cvxpy
+        self.cons = []
+
+    def symmetric(self, name, n):
+        return self.cp.Variable((n, n), symmetric=True, name=name)
+
+    def scalar(self, name):
+        return self.cp.Variable(name=name)
+
+    def const(self, X):
+        return np.asarray(X, dtype=float)
+
+    def congruence(self, T, X):
+        return T.T @ X @ T
+
+    def lyapunov(self, A, X):
+        return A.T @ X + X @ A
+
+    def psd(self, lhs, rhs):
+        self.cons.append(lhs >> rhs)
+
+    def nonneg(self, X):
+        self.cons.append(X >= 0)
+
+    def less(self, a, b):
+        self.cons.append(a <= b)
+
+    def trace(self, X):
+        return self.cp.trace(X)
+
+    def solve(self, objective, solver, verbose):
+        prob = self.cp.Problem(self.cp.Minimize(objective), self.cons)
+        with warnings.catch_warnings():
+            # "solution may be inaccurate": the numpy verification decides
+            warnings.simplefilter("ignore", UserWarning)
+            caps = {"CLARABEL": {"max_iter": SOLVER_MAX_ITERATIONS},
+                    "SCS": {"max_iters": 100 * SOLVER_MAX_ITERATIONS}}
+            prob.solve(solver=solver, verbose=bool(verbose),
+                       **caps.get(str(solver).upper(), {}))
+        return str(prob.status)
+
+
+_ADAPTERS = {"picos": _Picos, "cvxpy": _Cvxpy}
+
+
+# ---------------------------------------------------------------------------
+# the problem, stated once
+# ---------------------------------------------------------------------------
+def _state(d, be):
+    """State the LMIs (L1)-(L3) of `d` (eqs. (LMI_M)/(LMI_Mij),
+    (LMI_stable)/(LMI_stable_ij)) and the objective in backend ``be``.
+    Returns ((Mvars, mvars, UW, s), objective)."""
+    pairs, N, lam = d.pairs, d.N, d.lam
+    Mvars, mvars = {}, {}
+    if d.common:
+        Mc = be.symmetric("M", N)
+        mc = be.scalar("m") if d.any_lifted else None
+        for p in pairs:
+            Mvars[p], mvars[p] = Mc, mc
+    else:
+        for pd in d.data:
+            Mvars[pd.pair] = be.symmetric(f"M{pd.tag}", N)
+            mvars[pd.pair] = be.scalar(f"m{pd.tag}") if pd.lifted else None
+    s = be.scalar("s") if d.relax else None
+    tau = None if d.relax else be.scalar("tau")
+    UW = {}
+    for pd in d.data:
+        p, mats = pd.pair, pd.mats
+        M, m = Mvars[p], mvars[p]
+        if pd.lifted:
+            JMJ = be.congruence(pd.JN, M)
+            Mb = JMJ + m * be.const(pd.ee)
+            lamM = lam * JMJ
+        else:
+            Mb = M
+            lamM = lam * M
+        mg, ID, blk = pd.mg, pd.ID, pd.blk
+        if pd.b:
+            U = be.symmetric(f"U{pd.tag}", pd.b)
+            W = be.symmetric(f"W{pd.tag}", pd.b)
+            be.nonneg(U)
+            be.nonneg(W)
+            EUE = be.congruence(mats.E, U)
+            EWE = be.congruence(mats.E, W)
+        else:
+            U = W = None
+            EUE = EWE = be.const(np.zeros((pd.D, pd.D)))
+        UW[p] = (U, W)
+        L3 = be.lyapunov(mats.A, Mb) + EWE + lamM
+        # (L1), eqs. (LMI_M)/(LMI_Mij), with a margin
+        be.psd(Mb - be.const(pd.CtC), mg * ID)
+        if d.relax:
+            be.psd(Mb - EUE + s * be.const(ID), mg * ID)
+            be.psd(-L3 + s * be.const(blk), mg * blk)
+            continue
+        # (L2) strict via the margin; (L3) margin on the omega block
+        be.psd(Mb - EUE, mg * ID)
+        be.psd(-L3, mg * blk)
+        # D9 objective terms: w^2 B' M B <= t I  (Mbar^1/2 Bbar = [M^1/2 B; 0])
+        rhs = 0
+        for k, (B, w) in enumerate(pd.terms):
+            t = be.scalar(f"t{pd.tag}_{k}")
+            be.psd(t * be.const(np.eye(B.shape[1]))
+                   - (w ** 2) * be.congruence(B, M), 0)
+            rhs = rhs + t
+        if m is not None:
+            rhs = rhs + (lam / 2.0) ** 2 * m
+        be.less(rhs, tau)
+    Mlist = [Mvars[pairs[0]]] if d.common else [Mvars[p] for p in pairs]
+    trM = sum(be.trace(Mv) for Mv in Mlist)
+    if d.relax:
+        be.less(trM, d.cap)
+        objective = s
+    else:
+        objective = ((tau + OBJECTIVE_TRACE_WEIGHT * d.wscale * trM / N)
+                     * (1.0 / d.wscale))
+    return (Mvars, mvars, UW, s), objective
+
+
+def _solve(joints, lifted, lam, structure, ubar_sup, x2_sup, margin, solver,
+           verbose, relax=False, backend="picos"):
+    """Build and solve the LMIs once with ``backend``.  Returns (values,
+    status, seconds) with values = dict(M=, m=, U=, W=) of numpy numbers
+    (or None when the solver returned no primal point)."""
+    d = _ProblemData(joints, lifted, lam, structure, ubar_sup, x2_sup,
+                     margin, relax)
+    be = _ADAPTERS[backend]()
+    (Mvars, mvars, UW, s), objective = _state(d, be)
+    t0 = time.perf_counter()
+    try:
+        status = be.solve(objective, solver, verbose)
+    except Exception as exc:  # noqa: BLE001 - any solver failure
+        status = f"error: {type(exc).__name__}: {exc}"
+    elapsed = time.perf_counter() - t0
+    N = d.N
+
+    def val(x, shape):
+        v = getattr(x, "value", None) if x is not None else None
+        if v is None:
+            return None
+        return np.array(v, dtype=float).reshape(shape)
+
+    values = {"M": {}, "m": {}, "U": {}, "W": {}}
+    for p in d.pairs:
+        Mv = val(Mvars[p], (N, N))
+        if Mv is None:
+            return None, status, elapsed
+        values["M"][p] = 0.5 * (Mv + Mv.T)
+        if mvars[p] is not None:
+            mv = val(mvars[p], ())
+            if mv is None:
+                return None, status, elapsed
+            values["m"][p] = float(mv)
+        else:
+            values["m"][p] = 0.0
+        b = np.asarray(joints[p].Ebar).shape[0]
+        for key, X in zip("UW", UW[p]):
+            if X is None:
+                values[key][p] = np.zeros((0, 0))
+                continue
+            Xv = val(X, (b, b))
+            if Xv is None:
+                return None, status, elapsed
+            # symmetrise and project onto the nonnegative orthant; the
+            # verification then decides on exactly these numbers
+            values[key][p] = np.clip(0.5 * (Xv + Xv.T), 0.0, None)
+    if relax:
+        sv = val(s, ())
+        if sv is None:
+            return None, status, elapsed
+        values["s"] = float(sv)
+    return values, status, elapsed
+
+
+def _make_cert(joints, lifted, lam, structure, values, status, elapsed,
+               solver, ubar_sup, x2_sup, margin, backend="picos"):
+    """Wrap solver numbers in an (unverified) `Certificate`."""
+    pairs = list(joints)
+    if structure == "common":
+        M0 = values["M"][pairs[0]]
+        Ms = {p: M0 for p in pairs}
+    else:
+        Ms = dict(values["M"])
+    return Certificate(
+        lam=float(lam), pairs=pairs, M=Ms,
+        m={p: (values["m"][p] if lifted[p] else 0.0) for p in pairs},
+        U=dict(values["U"]), W=dict(values["W"]), lifted=dict(lifted),
+        structure=structure, solver=solver, status=status,
+        solve_time=elapsed, joints=dict(joints), ubar_sup=float(ubar_sup),
+        x2_sup=float(x2_sup), margin=float(margin), backend=backend)
+
+
+def _attempt(joints, lifted, lam, structure, ubar_sup, x2_sup, margin,
+             solver, verbose, backend="picos"):
+    """Solve at one lambda with ``backend`` and verify.  Returns (cert or
+    None, info) where info is the status / verification report of a
+    failure.  The same verification decides for every backend."""
+    values, status, elapsed = _solve(joints, lifted, lam, structure,
+                                     ubar_sup, x2_sup, margin, solver,
+                                     verbose, backend=backend)
+    if values is None:
+        return None, {"status": status, "report": None}
+    cert = _make_cert(joints, lifted, lam, structure, values, status,
+                      elapsed, solver, ubar_sup, x2_sup, margin, backend)
+    report = cert.verify(raise_on_failure=False)
+    if not report.ok:
+        return None, {"status": status, "report": report}
+    cert.bound = cert.corrected_bound(0.0, ubar_sup, x2_sup)
+    return cert, {"status": status, "report": report}
+
+
+# ---------------------------------------------------------------------------
+# backend and solver names
+# ---------------------------------------------------------------------------
+def _cvxpy_default_solver():
+    import cvxpy
+
+    return "CLARABEL" if "CLARABEL" in cvxpy.installed_solvers() else "SCS"
+
+
+def _backend_solver(backend, solver):
+    """Check ``backend`` and ``solver``; return them with the backend's
+    default solver filled in."""
+    if backend not in BACKENDS:
+        raise ModelError(f"certify: backend must be one of {BACKENDS}, got "
+                         f"{backend!r}.")
+    if backend == "picos":
+        import picos
+
+        solver = "cvxopt" if solver is None else str(solver)
+        avail = picos.available_solvers()
+    else:
+        import cvxpy
+
+        solver = _cvxpy_default_solver() if solver is None \
+            else str(solver).upper()
+        avail = cvxpy.installed_solvers()
+    if solver not in avail:
+        raise CertificateError(f"certify: solver {solver!r} is not available"
+                               f" to {backend}; available: {avail}.")
+    return backend, solver
