@@ -23,17 +23,17 @@ import numpy as np
 import control as ct
 
 from . import bounds as _bounds
-from .lambda_search import certify as _certify
+from .config import get_default
 from .errors import (CertificateError, DimensionError, MatchingError,
                      ModelError, OutsideDomainError, PWAWarning)
 from .hybrid import simulate_hybrid
 from .interface import design_interface
+from .lambda_search import certify as _certify
 from .joint import joint_system, match_and_pair, pair_region
 from .matching import _modes
 from .polyhedron import Polyhedron
 from .pwa import PWASystem
 from .signals import as_signal
-from .tolerances import DISTURBANCE_BOUND_RTOL
 
 __all__ = ["ApproximateSimulation", "ApproximateSimulationResponse"]
 
@@ -606,8 +606,8 @@ class ApproximateSimulationResponse(ct.TimeResponseData):
         for p, idx in groups.items():
             cb[idx] = asim.joint(*p).c_bound
         self.disturbance_norm = cn
-        self.disturbance_ok = bool(np.all(
-            cn <= cb * (1 + DISTURBANCE_BOUND_RTOL) + DISTURBANCE_BOUND_RTOL))
+        rtol = get_default("approx.disturbance_bound_rtol")
+        self.disturbance_ok = bool(np.all(cn <= cb * (1 + rtol) + rtol))
         if not self.disturbance_ok:
             warnings.warn(PWAWarning(
                 "the disturbance exceeded the bound assumed by the "

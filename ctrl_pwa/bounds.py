@@ -471,9 +471,15 @@ def trajectory_rate(cert, pair, beta, x2, ubar):
         np.asarray(ubar, dtype=float))
 
 
+#: Below this x, `_psi` uses its Taylor series (the closed form loses
+#: digits to cancellation there; the series' truncation error is ~x^3/30).
+#: A switch point of the evaluation, not a tolerance of any check.
+_PSI_SERIES_BELOW = 1e-3
+
+
 def _psi(x):
     """(1 - e^{-x}(1 + x)) / x^2, accurate for small x."""
-    if x < 1e-3:
+    if x < _PSI_SERIES_BELOW:
         return 0.5 - x / 3.0 + x * x / 8.0
     return (-math.expm1(-x) - x * math.exp(-x)) / (x * x)
 

@@ -22,19 +22,27 @@ from dataclasses import dataclass, field
 import numpy as np
 import control as ct
 
-from .errors import DimensionError, GainError, ModelError
+from .config import get_default
+from .errors import DimensionError, GainError, ModelError, PWATypeError
 from .matching import MatchingSolution, _modes
-from .tolerances import HURWITZ_MARGIN
 
 __all__ = ["Interface", "design_interface", "is_hurwitz"]
 
 
-def is_hurwitz(A, margin=HURWITZ_MARGIN):
+def is_hurwitz(A, margin=None):
     """Whether every eigenvalue of ``A`` has real part below
-    ``-margin * max(1, ||A||_2)`` (`~ctrl_pwa.tolerances.HURWITZ_MARGIN`).
+    ``-margin * max(1, ||A||_2)``.
 
     This is the stability requirement on A_i + B_i K_i and F_j + G_j L_j
     stated with paper eqs. (In) and (abstraction_ioft).
+
+    Parameters
+    ----------
+    A : array_like (n, n)
+        The matrix.
+    margin : float, optional
+        Relative margin; default ``defaults["interface.hurwitz_margin"]``
+        (`~ctrl_pwa.tolerances.HURWITZ_MARGIN`), read at call time.
 
     Examples
     --------
@@ -45,6 +53,7 @@ def is_hurwitz(A, margin=HURWITZ_MARGIN):
     A = np.atleast_2d(np.array(A, dtype=float))
     if A.size == 0:
         return True
+    margin = get_default("interface.hurwitz_margin", margin)
     ev = np.linalg.eigvals(A)
     return bool(ev.real.max() < -margin * max(1.0, np.linalg.norm(A, 2)))
 
@@ -54,8 +63,13 @@ def _worst_eig(A):
     return ev[np.argmax(ev.real)]
 
 
+#: An eigenvalue is printed as real when |Im z| is below this fraction of
+#: max(1, |z|) (display only; no decision depends on it).
+_PRINT_REAL_RTOL = 1e-14
+
+
 def _fmt_eig(z):
-    if abs(z.imag) < 1e-14 * max(1.0, abs(z)):
+    if abs(z.imag) < _PRINT_REAL_RTOL * max(1.0, abs(z)):
         return f"{z.real:.6g}"
     return f"{z.real:.6g}{z.imag:+.6g}j"
 
@@ -219,7 +233,7 @@ class Interface:
 
 def design_interface(concrete, abstraction, matching, K=None, L=None,
                      R=None, poles=None, lqr_weights=None,
-                     margin=HURWITZ_MARGIN):
+                     margin=None):
     """Design the interface of paper eqs. (In) / (In_ij).
 
     Parameters
@@ -249,8 +263,9 @@ def design_interface(concrete, abstraction, matching, K=None, L=None,
         one n-vector per mode.
     lqr_weights : (Qw, Rw), optional
         LQR weights for K (defaults identity).
-    margin : float
-        Hurwitz margin (`~ctrl_pwa.tolerances.HURWITZ_MARGIN`).
+    margin : float, optional
+        Hurwitz margin; default ``defaults["interface.hurwitz_margin"]``
+        (`~ctrl_pwa.tolerances.HURWITZ_MARGIN`), read at call time.
 
     Returns
     -------
@@ -264,6 +279,8 @@ def design_interface(concrete, abstraction, matching, K=None, L=None,
         (lqr/place failure), or ``K="place"`` without ``poles``.
     DimensionError
         A gain has the wrong shape.
+    PWATypeError
+        ``matching`` is not a `~ctrl_pwa.matching.MatchingSolution`.
 
     Examples
     --------
@@ -284,8 +301,9 @@ def design_interface(concrete, abstraction, matching, K=None, L=None,
     con = _modes(concrete, "concrete")
     abs_ = _modes(abstraction, "abstraction")
     if not isinstance(matching, MatchingSolution):
-        raise TypeError("matching must be a MatchingSolution from "
-                        "solve_matching().")
+        raise PWATypeError("matching must be a MatchingSolution from "
+                           "solve_matching(), got "
+                           f"{type(matching).__name__}.")
     n, p, m = con.nstates, con.ninputs, abs_.nstates
     q = abs_.ninputs
     P = np.asarray(matching.P, dtype=float)
@@ -312,7 +330,8 @@ def design_interface(concrete, abstraction, matching, K=None, L=None,
                         f"abstraction mode j = {j} (paper {j + 1})")
               for j in range(abs_.nmodes)]
     elif isinstance(L, str):
-        raise ValueError(f"L must be None, 'lqr' or matrices, got {L!r}.")
+        raise GainError(f"L must be None, 'lqr' or matrices (one L_j per "
+                        f"abstraction mode), got {L!r}.")
     else:
         Ls = _per_mode(L, abs_.nmodes, (q, m), "L")
     for j, Lj in enumerate(Ls):
@@ -368,8 +387,9 @@ def _design_K(con, K, poles, lqr_weights):
                 for i in range(s)]
     if isinstance(K, str):
         if K != "place":
-            raise ValueError(
-                f"K must be None, 'lqr', 'place' or matrices, got {K!r}.")
+            raise GainError(
+                f"K must be None, 'lqr', 'place' or matrices (one K_i per "
+                f"concrete mode), got {K!r}.")
         if poles is None:
             raise GainError(
                 "K='place' needs poles=[...]: n closed-loop poles (used for "

@@ -25,12 +25,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .errors import DimensionError, MatchingError
+from .config import get_default
+from .errors import DimensionError, MatchingError, ModelError, PWATypeError
 from .interface import Interface
 from .matching import (MatchingSolution, _check_compatible, _check_pairs,
                        _modes, solve_matching)
 from .polyhedron import Polyhedron
-from .tolerances import INTERIOR_RTOL, MATCHING_RTOL
 
 __all__ = ["JointSystem", "joint_system", "pair_region", "abstraction_cells",
            "PairReport", "admissible_pairs", "match_and_pair"]
@@ -153,7 +153,7 @@ class JointSystem:
 # ---------------------------------------------------------------------------
 def _check_switching(switching):
     if switching not in _SWITCHING:
-        raise ValueError(
+        raise ModelError(
             f"switching must be 'projected' (D5: abstraction mode j is the "
             f"one whose region contains pinv(P) x_1) or 'own' (it switches "
             f"on its own state x_2), got {switching!r}.")
@@ -287,8 +287,9 @@ def joint_system(concrete, abstraction, interface, pair,
     abs_ = _modes(abstraction, "abstraction")
     _check_compatible(con, abs_)
     if not isinstance(interface, Interface):
-        raise TypeError("interface must be an Interface from "
-                        "design_interface().")
+        raise PWATypeError("interface must be an Interface from "
+                           "design_interface(), got "
+                           f"{type(interface).__name__}.")
     (i, j), = _check_pairs([pair], con, abs_)
     n, m = con.nstates, abs_.nstates
     P = _as_P(interface.P, n, m)
@@ -414,6 +415,7 @@ def _classify(X, tol):
     center, r = X.chebyshev_center()
     if center is None or (r < 0 and not X.contains(center)):
         return "cell is empty"
+    tol = get_default("polyhedron.interior_rtol", tol)
     if r > tol * max(1.0, float(np.linalg.norm(center))):
         return None
     return ("cell is lower-dimensional (Chebyshev radius 0): regions only "
@@ -421,7 +423,7 @@ def _classify(X, tol):
 
 
 def admissible_pairs(concrete, abstraction, P, switching="projected",
-                     tol=INTERIOR_RTOL):
+                     tol=None):
     """Admissible pairs (i, j): joint cells with non-empty interior (D4).
 
     The joint cell of paper eq. (partition_ij) is
@@ -444,8 +446,9 @@ def admissible_pairs(concrete, abstraction, P, switching="projected",
     abstraction : control.StateSpace or PWASystem
     P : array_like (n, m)
     switching : {"projected", "own"}
-    tol : float
-        `~ctrl_pwa.tolerances.INTERIOR_RTOL`.
+    tol : float, optional
+        Interior tolerance; default ``defaults["polyhedron.interior_rtol"]``
+        (`~ctrl_pwa.tolerances.INTERIOR_RTOL`), read at call time.
 
     Returns
     -------
@@ -502,7 +505,7 @@ def admissible_pairs(concrete, abstraction, P, switching="projected",
 
 
 def match_and_pair(concrete, abstraction, P=None, switching="projected",
-                   rtol=MATCHING_RTOL, max_iter=5, tol=INTERIOR_RTOL):
+                   rtol=None, max_iter=5, tol=None):
     """Find P, the admissible pairs and the matching together.
 
     With D5 the admissible pairs depend on P (through E_cj = E_aj pinv(P))

@@ -22,9 +22,9 @@ from dataclasses import dataclass, field
 import numpy as np
 import control as ct
 
-from .errors import DimensionError, MatchingError, ModelError
+from .config import get_default
+from .errors import DimensionError, MatchingError, ModelError, PWATypeError
 from .polyhedron import Polyhedron
-from .tolerances import INJECTIVE_RTOL, MATCHING_RTOL
 
 __all__ = ["MatchingSolution", "solve_matching", "matching_residual"]
 
@@ -103,7 +103,7 @@ def _modes(sys, what="system"):
         db = np.zeros(len(As)) if db is None else np.broadcast_to(
             np.asarray(db, dtype=float), (len(As),)).copy()
         return _Modes(As, Bs, Cs, regions, offsets, db, False)
-    raise TypeError(
+    raise PWATypeError(
         f"{what} must be a control.StateSpace or a PWASystem, got "
         f"{type(sys).__name__}.")
 
@@ -249,8 +249,7 @@ class MatchingSolution:
 
 
 def solve_matching(concrete, abstraction, P=None, pairs=None,
-                   rtol=MATCHING_RTOL, *, exact=True,
-                   injective_rtol=INJECTIVE_RTOL):
+                   rtol=None, *, exact=True, injective_rtol=None):
     """Solve the matching equations with one common P (paper eqs.
     (approximate_relation_i), (approximate_relation_ij); D3).
 
@@ -279,16 +278,19 @@ def solve_matching(concrete, abstraction, P=None, pairs=None,
         Pairs to match (0-based).  Default: every ``(i, j)`` (for a linear
         abstraction every ``(i, 0)``).  For a PWA abstraction pass the
         admissible pairs.
-    rtol : float
-        Largest accepted relative residual
-        (`~ctrl_pwa.tolerances.MATCHING_RTOL`).
+    rtol : float, optional
+        Largest accepted relative residual; default
+        ``defaults["matching.rtol"]`` (`~ctrl_pwa.tolerances.MATCHING_RTOL`),
+        read at call time.
     exact : bool, keyword-only
         With ``exact=False`` the least-squares solution is returned without
         checking the residuals (used with ``switching="own"``, where
         mismatched pairs keep their residual Delta_ij in the joint B1).
         P must still be injective.
-    injective_rtol : float, keyword-only
-        P is injective when sigma_min > injective_rtol * sigma_max.
+    injective_rtol : float, keyword-only, optional
+        P is injective when sigma_min > injective_rtol * sigma_max; default
+        ``defaults["matching.injective_rtol"]``
+        (`~ctrl_pwa.tolerances.INJECTIVE_RTOL`).
 
     Returns
     -------
@@ -317,6 +319,8 @@ def solve_matching(concrete, abstraction, P=None, pairs=None,
     >>> round(float(abs(sol.Q[0, 0]).max()), 10)
     0.0
     """
+    rtol = get_default("matching.rtol", rtol)
+    injective_rtol = get_default("matching.injective_rtol", injective_rtol)
     con = _modes(concrete, "concrete")
     abs_ = _modes(abstraction, "abstraction")
     _check_compatible(con, abs_)

@@ -287,7 +287,7 @@ class Polyhedron:
         if res.status != 0:
             raise RegionError(f"Chebyshev LP failed: {res.message}")
         x, r = res.x[:n], float(res.x[-1])
-        if r >= cap * (1 - 1e-12):
+        if r >= cap * (1 - get_default("polyhedron.radius_cap_rtol")):
             # Test whether the radius is really unbounded.
             res2 = linprog(c, A_ub=A_ub, b_ub=b_ub,
                            bounds=[(None, None)] * n + [(None, None)],
@@ -356,7 +356,8 @@ class Polyhedron:
         n = self.dim
         if self.nconstraints < n + 1:
             return False
-        En = self.E / np.maximum(self._row_norms, 1e-300)[:, None]
+        En = self.E / np.maximum(self._row_norms,
+                                 np.finfo(float).tiny)[:, None]
         for k in range(n):
             for sign in (1.0, -1.0):
                 c = np.zeros(n)
@@ -366,7 +367,7 @@ class Polyhedron:
                 if res.status != 0:
                     raise RegionError(
                         f"boundedness LP failed: {res.message}")
-                if -res.fun > 1e-9:
+                if -res.fun > get_default("polyhedron.recession_tol"):
                     return False
         return True
 
@@ -512,6 +513,7 @@ class Polyhedron:
             V = _halfspace_vertices(E, f, center)
         else:
             V = []
+            rank_rtol = get_default("polyhedron.vertex_rank_rtol")
             combos = itertools.combinations(range(b), n)
             while True:
                 idx = np.array(list(itertools.islice(combos, 20000)),
@@ -521,7 +523,7 @@ class Polyhedron:
                 M = E[idx]                      # (K, n, n)
                 rhs = f[idx]                    # (K, n)
                 sv = np.linalg.svd(M, compute_uv=False)
-                ok = sv[:, -1] > 1e-10 * sv[:, 0]
+                ok = sv[:, -1] > rank_rtol * sv[:, 0]
                 if not np.any(ok):
                     continue
                 sol = np.linalg.solve(M[ok], rhs[ok][..., None])[..., 0]

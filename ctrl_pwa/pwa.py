@@ -18,8 +18,8 @@ import control as ct
 
 from .errors import (DimensionError, ModelError, OutsideDomainError,
                      PWAError, RegionError)
+from .config import get_default
 from .polyhedron import Polyhedron
-from .tolerances import CONTAINS_RTOL, INTERIOR_RTOL
 
 __all__ = ["PWASystem", "PartitionReport"]
 
@@ -27,12 +27,13 @@ __all__ = ["PWASystem", "PartitionReport"]
 # ---------------------------------------------------------------------------
 # partition helpers (shared by the constructor and PWASystem.check)
 # ---------------------------------------------------------------------------
-def _interior_witness(P, tol=INTERIOR_RTOL):
+def _interior_witness(P, tol=None):
     """Chebyshev centre of ``P`` if it has a non-empty interior, else None.
 
     Returns ``(center, radius)``; ``center`` is None when the interior is
     empty (radius below ``tol * max(1, ||centre||)``).
     """
+    tol = get_default("polyhedron.interior_rtol", tol)
     center, r = P.chebyshev_center()
     if center is None:
         return None, r
@@ -41,7 +42,7 @@ def _interior_witness(P, tol=INTERIOR_RTOL):
     return None, r
 
 
-def _find_empty(regions, tol=INTERIOR_RTOL):
+def _find_empty(regions, tol=None):
     """Indices (and radii) of the regions without interior."""
     out = []
     for k, R in enumerate(regions):
@@ -51,7 +52,7 @@ def _find_empty(regions, tol=INTERIOR_RTOL):
     return out
 
 
-def _find_overlaps(regions, tol=INTERIOR_RTOL):
+def _find_overlaps(regions, tol=None):
     """Pairs (i, j, witness), i < j, whose intersection has interior."""
     out = []
     for i in range(len(regions)):
@@ -62,7 +63,7 @@ def _find_overlaps(regions, tol=INTERIOR_RTOL):
     return out
 
 
-def _difference(P, Q, tol=INTERIOR_RTOL):
+def _difference(P, Q, tol=None):
     """Pieces (closed polyhedra with interior) covering P minus Q.
 
     With Q = {E x >= f} of rows k = 0..b-1, the k-th piece is
@@ -82,7 +83,7 @@ def _difference(P, Q, tol=INTERIOR_RTOL):
     return pieces
 
 
-def _find_gaps(domain, regions, tol=INTERIOR_RTOL):
+def _find_gaps(domain, regions, tol=None):
     """Witness points of the parts of ``domain`` covered by no region.
 
     Exact recursive polyhedral set difference ``domain - R_0 - R_1 - ...``,
@@ -155,6 +156,11 @@ class PartitionReport:
         return "\n".join(lines)
 
 
+#: A polygon is degenerate (its label goes to the vertex mean) when its
+#: area is below this fraction of max(1, max |vertex|)^2 (plotting only).
+_DEGENERATE_AREA_RTOL = 1e-12
+
+
 def _centroid(xy):
     """Area centroid of a polygon (vertex mean when degenerate)."""
     x, y = xy[:, 0], xy[:, 1]
@@ -162,7 +168,7 @@ def _centroid(xy):
     cross = x * yn - xn * y
     area = cross.sum() / 2.0
     scale = max(1.0, float(np.max(np.abs(xy)))) ** 2
-    if abs(area) <= 1e-12 * scale:
+    if abs(area) <= _DEGENERATE_AREA_RTOL * scale:
         return xy.mean(axis=0)
     return (np.sum((x + xn) * cross) / (6 * area),
             np.sum((y + yn) * cross) / (6 * area))
@@ -499,7 +505,7 @@ class PWASystem(ct.NonlinearIOSystem):
                 f"{self.nstates} states.")
         return x
 
-    def modes_of(self, x, tol=CONTAINS_RTOL):
+    def modes_of(self, x, tol=None):
         """All regions containing ``x`` (several on shared boundaries).
 
         Membership as in `Polyhedron.contains` (regions of eq.
@@ -517,7 +523,7 @@ class PWASystem(ct.NonlinearIOSystem):
         return [k for k, R in enumerate(self._regions)
                 if bool(R.contains(x, tol))]
 
-    def mode(self, x, tol=CONTAINS_RTOL):
+    def mode(self, x, tol=None):
         """Index of the first region of eq. (PWA_concrete) containing ``x``.
 
         On a boundary shared by several regions the lowest index is
@@ -527,8 +533,9 @@ class PWASystem(ct.NonlinearIOSystem):
         Parameters
         ----------
         x : array_like (nstates,)
-        tol : float
-            Relative membership tolerance (`Polyhedron.contains`).
+        tol : float, optional
+            Relative membership tolerance (`Polyhedron.contains`); default
+            ``defaults["polyhedron.contains_rtol"]``, read at call time.
 
         Raises
         ------
@@ -591,7 +598,7 @@ class PWASystem(ct.NonlinearIOSystem):
         return self._Cs[i] @ x
 
     # -- partition check ---------------------------------------------------
-    def check(self, domain=None, tol=INTERIOR_RTOL):
+    def check(self, domain=None, tol=None):
         """Check the partition: empty regions, overlaps and gaps.
 
         The regions X^i of eq. (PWA_concrete) should be full-dimensional,
@@ -605,8 +612,9 @@ class PWASystem(ct.NonlinearIOSystem):
         domain : Polyhedron or (E, f), optional
             Set that the regions should cover (e.g. ``Polyhedron.universe(n)``
             or a box).  None skips the gap check.
-        tol : float
-            Interior tolerance (`~ctrl_pwa.tolerances.INTERIOR_RTOL`).
+        tol : float, optional
+            Interior tolerance; default ``defaults["polyhedron.interior_rtol"]``
+            (`~ctrl_pwa.tolerances.INTERIOR_RTOL`), read at call time.
 
         Returns
         -------

@@ -1,9 +1,12 @@
 """Named numerical tolerances of ctrl_pwa.
 
 Every tolerance used by the library is defined here, with what it is
-relative to.  Functions take them as keyword defaults so that a user can
-override any of them per call.  Relative tolerances are scaled by the size
-of the data they compare (matrix norms, right-hand sides, state norms).
+relative to.  These are the FACTORY values: the library reads the current
+values at call time from `ctrl_pwa.defaults` (keys ``"module.name"``, see
+`ctrl_pwa.config`), so change them with `ctrl_pwa.set_defaults`, or pass
+a tolerance keyword per call.  Assigning to a name here changes nothing.
+Relative tolerances are scaled by the size of the data they compare
+(matrix norms, right-hand sides, state norms).
 """
 
 __all__ = [
@@ -11,7 +14,8 @@ __all__ = [
     "HURWITZ_MARGIN", "LMI_MARGIN", "LMI_VERIFY_RTOL", "EVENT_TOL",
     "DEFAULT_RTOL", "DEFAULT_ATOL", "DIRECTION_RTOL", "VERTEX_DEDUP_RTOL",
     "DISTURBANCE_BOUND_RTOL", "CROSS_CHECK_RTOL", "LAM_SEARCH_RTOL",
-    "LAM_SEARCH_FLOOR",
+    "LAM_SEARCH_FLOOR", "RADIUS_CAP_RTOL", "RECESSION_TOL",
+    "VERTEX_RANK_RTOL",
 ]
 
 #: Membership x in {E x >= f}: a row may be violated by at most
@@ -79,3 +83,16 @@ LAM_SEARCH_RTOL = 1e-2
 #: The bisection for the feasibility limit gives up (no feasible lambda)
 #: once its upper end is below this fraction of the initial upper bracket.
 LAM_SEARCH_FLOOR = 1e-6
+
+#: `Polyhedron.chebyshev_center` solves with a radius cap; a radius within
+#: this fraction of the cap is re-checked without it (relative to the cap).
+RADIUS_CAP_RTOL = 1e-12
+
+#: `Polyhedron.is_bounded`: the set is unbounded when some recession
+#: direction d in the unit box (E d >= 0, rows normalised) has a coordinate
+#: larger than this (absolute: d lives in [-1, 1]^n).
+RECESSION_TOL = 1e-9
+
+#: `Polyhedron.vertices`: n active rows define a vertex when their smallest
+#: singular value exceeds this fraction of the largest (rows normalised).
+VERTEX_RANK_RTOL = 1e-10

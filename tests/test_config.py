@@ -57,3 +57,60 @@ def test_bad_defaults_are_refused_and_change_nothing(module, kw):
 def test_get_default_unknown_key():
     with pytest.raises(cp.DefaultsError, match="unknown default"):
         cp.get_default("polyhedron.nope")
+
+
+def test_matching_rtol_is_read_at_call_time():
+    """A given P off by 5e-8 (relative residual of H = C P, eq. (10))
+    fails at the factory rtol 1e-8 and passes once rtol is 1e-6."""
+    import control as ct
+
+    conc = ct.ss([[0.0]], [[1.0]], [[1.0]], [[0.0]])
+    absys = ct.ss([[0.0]], [[1.0]], [[1.0]], [[0.0]])
+    P = [[1.0 + 1e-7]]
+    with pytest.raises(cp.MatchingError) as err:
+        cp.solve_matching(conc, absys, P=P)
+    assert err.value.pair == (0, 0)
+    assert 1e-8 < err.value.residual < 1e-6
+    cp.set_defaults("matching", rtol=1e-6)
+    sol = cp.solve_matching(conc, absys, P=P)
+    assert sol.max_residual == pytest.approx(err.value.residual)
+
+
+def test_hurwitz_margin_is_read_at_call_time():
+    A = [[-1e-10]]                       # stable, but inside the margin
+    assert not cp.is_hurwitz(A)
+    cp.set_defaults("interface", hurwitz_margin=1e-11)
+    assert cp.is_hurwitz(A)
+    assert not cp.is_hurwitz(A, margin=1e-9)     # per call wins
+
+
+def test_verify_rtol_is_read_at_call_time():
+    """Raise W until (L3) is violated by about 1e-8 (relative): the
+    verification fails at the factory rtol 1e-9 and passes at 1e-6."""
+    import numpy as np
+
+    from ctrl_pwa.joint import JointSystem
+
+    J = JointSystem((0, 0), 1, 1, np.diag([-2.0, -1.0]),
+                    np.array([[1.0], [0.0]]), np.array([[-1.0], [1.0]]),
+                    np.array([[1.0, 0.0]]), np.array([[1.0, 1, 0]]),
+                    np.zeros((1, 1)), 0.1)
+    cert = cp.certify([J], lam=1.0)
+    M, W0 = cert.M[(0, 0)], cert.W[(0, 0)].copy()
+    E = np.array([[1.0, 1.0]])
+    A = np.diag([-2.0, -1.0])
+    X = A.T @ M + M @ A + E.T @ W0 @ E + 1.0 * M      # (L3), lam = 1
+    # lambda_max(X + delta E'E) is increasing in delta: bisect for +1e-8
+    target = 1e-8 * np.linalg.norm(A.T @ M + M @ A, 2)   # ~1e-8 relative
+    lo, hi = 0.0, 1.0
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        if np.linalg.eigvalsh(X + mid * E.T @ E).max() < target:
+            lo = mid
+        else:
+            hi = mid
+    cert.W[(0, 0)] = W0 + hi
+    assert not cert.verify(raise_on_failure=False).ok
+    assert cert.verify(rtol=1e-6, raise_on_failure=False).ok
+    cp.set_defaults("certificate", verify_rtol=1e-6)
+    assert cert.verify(raise_on_failure=False).ok
