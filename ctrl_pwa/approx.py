@@ -193,6 +193,13 @@ class ApproximateSimulation:
     def joint(self, i, j=0):
         """The joint system of pair ``(i, j)`` (eq. (entire_under_In_ij)).
 
+        Parameters
+        ----------
+        i : int
+            Concrete mode (0-based).
+        j : int
+            Abstraction mode (0-based; 0 for a linear abstraction).
+
         Examples
         --------
         >>> import ctrl_pwa as cp
@@ -296,8 +303,17 @@ class ApproximateSimulation:
     def active_pair(self, x1, x2):
         """The pair (i, j) active at (x_1, x_2).
 
+        The pair of eq. (partition_ij) whose cell holds the state.
+
         i is the concrete region of x_1; j is the abstraction region of
         pinv(P) x_1 (projected switching, D5) or of x_2 (own switching).
+
+        Parameters
+        ----------
+        x1 : array_like (n,)
+            Concrete state.
+        x2 : array_like (m,)
+            Abstraction state.
 
         Examples
         --------
@@ -329,6 +345,17 @@ class ApproximateSimulation:
         Paper eqs. (SF_0), (SF_1), (SF_ij_0), (SF_ij_1), with
         w = [x_1 - P x_2; x_2].  ``kappa * V >= ||y_1 - y_2||``.
 
+        Parameters
+        ----------
+        x1 : array_like (n,) or (n, T)
+            Concrete state(s).
+        x2 : array_like (m,) or (m, T)
+            Abstraction state(s).
+        kappa : float
+            The paper's kappa (V = S / kappa).
+        certificate : Certificate, optional
+            Default: the one of `certify`.
+
         Examples
         --------
         >>> import ctrl_pwa as cp
@@ -354,6 +381,23 @@ class ApproximateSimulation:
         (D9); ``kind="paper"`` is Theorem 1/2's formula (eqs.
         (error_bound), (error_bound_ij)), conservative by about kappa.
         ``ubar_sup`` and ``x2_sup`` bound sup ||u~_2|| and sup ||x_2||.
+
+        Parameters
+        ----------
+        x1_0 : array_like (n,)
+            Initial concrete state.
+        x2_0 : array_like (m,)
+            Initial abstraction state.
+        ubar_sup : float
+            Bound on sup ||u~_2|| (the plan).
+        x2_sup : float
+            Bound on sup ||x_2|| (the abstraction state).
+        kind : {'corrected', 'paper'}
+            Which bound (see above).
+        kappa : float
+            The paper's kappa (only the paper's formula uses it).
+        certificate : Certificate, optional
+            Default: the one of `certify`.
 
         Examples
         --------
@@ -510,6 +554,19 @@ class ApproximateSimulationResponse(ct.TimeResponseData):
 
     ``outputs`` stacks [y_1; y_2], ``states`` stacks [x_1; x_2] and
     ``inputs`` is the plan u~_2.
+
+    Parameters
+    ----------
+    asim : ApproximateSimulation
+        The set-up that was simulated.
+    cert : Certificate
+        The certificate the bounds use.
+    traj : HybridResponse
+        The closed-loop trajectory of z = [x_1; x_2; beta].
+    ubar : callable
+        The plan u~_2(t).
+    disturbance : callable
+        The disturbance w(t, x_1).
 
     Attributes
     ----------

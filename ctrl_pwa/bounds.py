@@ -174,6 +174,17 @@ def paper_b(cert, pair, ubar_sup, x2_sup):
     (error_bound), (error_bound_ij): 2 (g1 ubar_sup + g2 c_sup_p + g3
     x2_sup) / lam (+ sqrt(m_p) when the pair is lifted).
 
+    Parameters
+    ----------
+    cert : Certificate
+        A verified certificate.
+    pair : tuple (i, j)
+        A certified pair (0-based mode indices).
+    ubar_sup : float
+        Bound on sup ||u~_2|| (the plan).
+    x2_sup : float
+        Bound on sup ||x_2|| (the abstraction state).
+
     Examples
     --------
     >>> import numpy as np
@@ -313,6 +324,17 @@ def corrected_bound(cert, S, ubar_sup, x2_sup):
     (error_bound_ij)) as a constant time series (uses S[0]):
     ``np.full(len(S), precision(cert, S[0], ubar_sup, x2_sup))``.
 
+    Parameters
+    ----------
+    cert : Certificate
+        A verified certificate.
+    S : array_like (T,)
+        The simulation function along a trajectory; only S[0] is used.
+    ubar_sup : float
+        Bound on sup ||u~_2|| (the plan).
+    x2_sup : float
+        Bound on sup ||x_2|| (the abstraction state).
+
     Examples
     --------
     >>> import numpy as np
@@ -389,6 +411,11 @@ class TrajectoryBound:
     def beta0(self, S0):
         """beta(0) = S(0) (a float); D9.
 
+        Parameters
+        ----------
+        S0 : float
+            S at the initial state.
+
         Examples
         --------
         >>> import numpy as np, ctrl_pwa as cp
@@ -404,6 +431,15 @@ class TrajectoryBound:
 
     def d(self, pair, x2, ubar):
         """d_p = ||Mbar^½ (B1bar x_2 + B2bar u~_2)|| + g2_p c_sup_p (D9).
+
+        Parameters
+        ----------
+        pair : tuple (i, j)
+            A certified pair (0-based mode indices).
+        x2 : array_like (m,)
+            Abstraction state x_2.
+        ubar : array_like (q,)
+            Plan input u~_2.
 
         Examples
         --------
@@ -423,6 +459,17 @@ class TrajectoryBound:
     def rate(self, pair, beta, x2, ubar):
         """beta' of D9 for the active pair (call it in the ODE rhs):
         beta' = (lam/2)(sqrt(m) - beta) + d_p.
+
+        Parameters
+        ----------
+        pair : tuple (i, j)
+            A certified pair (0-based mode indices).
+        beta : float
+            Current value of the comparison bound beta.
+        x2 : array_like (m,)
+            Abstraction state x_2.
+        ubar : array_like (q,)
+            Plan input u~_2.
 
         Examples
         --------
@@ -450,6 +497,19 @@ def trajectory_rate(cert, pair, beta, x2, ubar):
     inequality of the proof of Theorem 1; functional form of
     `TrajectoryBound.rate`; builds the cache each call, so use
     `TrajectoryBound` inside an ODE).
+
+    Parameters
+    ----------
+    cert : Certificate
+        A verified certificate.
+    pair : tuple (i, j)
+        A certified pair (0-based mode indices).
+    beta : float
+        Current value of the comparison bound beta.
+    x2 : array_like (m,)
+        Abstraction state x_2.
+    ubar : array_like (q,)
+        Plan input u~_2.
 
     Examples
     --------

@@ -210,7 +210,16 @@ class VerificationReport:
         return [r for r in self.rows if not r.ok]
 
     def margins(self, lmi):
-        """Dict pair -> margin of one check, e.g. ``margins("L3")``."""
+        """Dict pair -> margin of one check, e.g. ``margins("L3")``.
+
+        The margins of the LMIs of eqs. (LMI_M), (LMI_stable).
+
+
+        Parameters
+        ----------
+        lmi : str
+            The check, e.g. 'L1', 'L2' or 'L3' (see `LMICheck`).
+        """
         return {r.pair: r.margin for r in self.rows if r.lmi == lmi}
 
     def __bool__(self):
@@ -351,6 +360,11 @@ class Certificate:
         """Mbar = blkdiag(M, m), (N+1, N+1), or M (N, N) on a reduced cone
         pair (D7; paper eqs. (SF_0), (SF_1)).
 
+        Parameters
+        ----------
+        pair : tuple (i, j)
+            A certified pair (0-based mode indices).
+
         Examples
         --------
         >>> import numpy as np
@@ -376,6 +390,11 @@ class Certificate:
         certificate uses (`LMIMatrices`), for independent checks of
         eqs. (LMI_M), (LMI_stable).
 
+        Parameters
+        ----------
+        pair : tuple (i, j)
+            A certified pair (0-based mode indices).
+
         Examples
         --------
         >>> import numpy as np
@@ -397,6 +416,11 @@ class Certificate:
         are zero, Mbar^(1/2) times any of them is [M^(1/2) B; 0], so m
         never enters the gains.
 
+        Parameters
+        ----------
+        pair : tuple (i, j)
+            A certified pair (0-based mode indices).
+
         Examples
         --------
         >>> import numpy as np
@@ -415,6 +439,11 @@ class Certificate:
         """(g1, g2, g3) = (||Mbar^½ B2bar||, ||Mbar^½ C_c_bar||,
         ||Mbar^½ B1bar||), spectral norms (D9; the paper's gamma_1..3
         times lambda/2, proof of Theorem 1).
+
+        Parameters
+        ----------
+        pair : tuple (i, j)
+            A certified pair (0-based mode indices).
 
         Examples
         --------
@@ -447,6 +476,15 @@ class Certificate:
         (D9; the sup of the disturbance term in the proof of Theorem 1),
         with c_sup_p = ``J_p.c_bound``; only ``pair`` if given.
 
+        Parameters
+        ----------
+        ubar_sup : float
+            Bound on sup ||u~_2|| (the plan).
+        x2_sup : float
+            Bound on sup ||x_2|| (the abstraction state).
+        pair : tuple (i, j), optional
+            Only this pair (default: the max over all pairs).
+
         Examples
         --------
         >>> import numpy as np
@@ -474,6 +512,15 @@ class Certificate:
         """The corrected a-priori precision of D9 (replacing eq.
         (error_bound) of Theorem 1),
         max(S0, sqrt(m) + 2 dbar / lam) (defaults: the certify weights).
+
+        Parameters
+        ----------
+        S0 : float
+            S at the initial state (0 for the a-priori bound).
+        ubar_sup : float, optional
+            Bound on sup ||u~_2||; default the certify weight.
+        x2_sup : float, optional
+            Bound on sup ||x_2||; default the certify weight.
 
         Examples
         --------

@@ -151,6 +151,8 @@ class Interface:
         One gain per abstraction mode; F_j + G_j L_j is Hurwitz.
     pairs : list of tuple
         The pairs (i, j) the interface is defined on, 0-based.
+    meta : dict
+        How the gains were obtained (``K_method``, ...).
 
     Examples
     --------
@@ -183,6 +185,11 @@ class Interface:
     def gains(self, pair):
         """``(K_i, L_j, R_ij, Q_ij)`` of ``pair = (i, j)`` (paper eq.
         (In_ij)).
+
+        Parameters
+        ----------
+        pair : tuple (i, j)
+            Concrete mode i and abstraction mode j (0-based).
 
         Examples
         --------

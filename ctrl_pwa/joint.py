@@ -70,6 +70,8 @@ class JointSystem:
         Matching residual A_i P + B_i Q_ij - P F_j.
     c_bound : float
         Bound on ||c_i(t)|| = ||offset_i + w(t)|| (Euclidean, D8).
+    meta : dict
+        Extra information from the builder (see `joint_system`).
 
     Examples
     --------
@@ -335,6 +337,19 @@ def pair_region(concrete, abstraction, P, pair, switching="projected"):
       ``E_cj = E_aj pinv(P)``, ``f_cj = f_aj`` (no x_2 columns);
     * ``"own"``: ``{E_i x_1 >= f_i, E_aj x_2 >= f_aj}``.
 
+    Parameters
+    ----------
+    concrete : PWASystem or control.StateSpace
+        The concrete system (regions X_1^i).
+    abstraction : control.StateSpace or PWASystem
+        The abstraction (regions X_2^j).
+    P : array_like (n, m)
+        The common map of the matching.
+    pair : tuple (i, j)
+        The pair (0-based).
+    switching : {'projected', 'own'}
+        How the abstraction switches (D5).
+
     Returns
     -------
     Polyhedron
@@ -522,6 +537,24 @@ def match_and_pair(concrete, abstraction, P=None, switching="projected",
     partition as above; Q on the extra "own" pairs is then the
     least-squares solution (``exact=False``), so their residual Delta_ij
     enters the joint B1.
+
+    Parameters
+    ----------
+    concrete : PWASystem or control.StateSpace
+        The concrete system.
+    abstraction : control.StateSpace or PWASystem
+        The abstraction.
+    P : array_like (n, m), optional
+        Fix the common map; None solves for it.
+    switching : {'projected', 'own'}
+        How the abstraction switches (D5).
+    rtol : float, optional
+        Matching tolerance; default ``defaults['matching.rtol']``.
+    max_iter : int
+        Most rounds of the pairs/P alternation.
+    tol : float, optional
+        Interior tolerance of the cells; default
+        ``defaults['polyhedron.interior_rtol']``.
 
     Returns
     -------

@@ -52,7 +52,7 @@ def _check_joints(joints, structure):
                   "B2": ((N, None), J.B2), "C_prime": ((None, N), J.C_prime),
                   "Ebar": ((None, N + 1), J.Ebar)}
         for name, (shape, val) in shapes.items():
-            arr = np.asarray(val, dtype=float)
+            arr = _real_array(f"certify: pair {p}: {name}", val)
             if arr.ndim != 2 or any(s is not None and s != a
                                     for s, a in zip(shape, arr.shape)):
                 raise DimensionError(
@@ -75,6 +75,21 @@ def _check_joints(joints, structure):
         raise ModelError(f"certify: structure must be one of {STRUCTURES}, "
                          f"got {structure!r}.")
     return out
+
+
+def _real_array(what, value):
+    """``value`` as a float array; complex or non-numeric data raise
+    ModelError naming ``what`` (numpy would drop an imaginary part with
+    only a ComplexWarning)."""
+    raw = np.asarray(value)
+    if np.iscomplexobj(raw):
+        raise ModelError(f"{what} is complex; the LMIs need real matrices "
+                         "(give the real form of the system).")
+    try:
+        return raw.astype(float)
+    except (TypeError, ValueError):
+        raise ModelError(f"{what} is not numeric (dtype {raw.dtype}).") \
+            from None
 
 
 def _lifted_flags(joints, structure):

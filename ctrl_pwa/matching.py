@@ -224,6 +224,8 @@ class MatchingSolution:
         The pairs that were solved, 0-based.
     exact : bool
         Whether every residual was checked against ``rtol``.
+    meta : dict
+        Extra information (free-form).
 
     Examples
     --------

@@ -34,6 +34,11 @@ def switch_times(resp):
     """Times at which the concrete mode i changes along ``resp``: the green
     dashed lines of the paper's Figs. 3, 4, 6 and 7.
 
+    Parameters
+    ----------
+    resp : ApproximateSimulationResponse or HybridResponse
+        A response with a concrete mode per sample.
+
     Examples
     --------
     >>> import numpy as np
@@ -130,6 +135,15 @@ def plot_simulation_function(resp, kappa=1.0, ax=None):
     ||e|| for any kappa) and V itself for the given kappa (the paper's
     curve).
 
+    Parameters
+    ----------
+    resp : ApproximateSimulationResponse
+        The response to draw.
+    kappa : float
+        The kappa of V = S / kappa.
+    ax : matplotlib axis, optional
+        Where to draw (default: a new figure).
+
     Returns
     -------
     matplotlib axis
@@ -169,6 +183,19 @@ def plot_simulation_function(resp, kappa=1.0, ax=None):
 def plot_bounds(resp, kappa=1.0, ax=None,
                 kinds=("paper", "corrected", "trajectory"), log=True):
     """Error bounds of several kinds with ||e(t)|| (paper Figs. 4 and 7).
+
+    Parameters
+    ----------
+    resp : ApproximateSimulationResponse
+        The response to draw.
+    kappa : float
+        The kappa of the paper's formula.
+    ax : matplotlib axis, optional
+        Where to draw (default: a new figure).
+    kinds : tuple of str
+        Bound kinds to draw ('paper', 'corrected', 'trajectory').
+    log : bool
+        Logarithmic y axis.
 
     Returns
     -------

@@ -10,7 +10,7 @@ import math
 import numpy as np
 from scipy.optimize import linprog
 
-from .errors import DimensionError, ModelError, RegionError
+from .errors import DimensionError, ModelError, PWATypeError, RegionError
 from .config import get_default
 
 __all__ = ["Polyhedron"]
@@ -25,8 +25,26 @@ _MAX_VERTEX_SUBSETS = 200_000
 _PLOT_HALF_WIDTH = 10.0
 
 
+def _as_real(name, value):
+    """``value`` as a float array; complex, ragged or non-numeric data
+    raise ModelError naming ``name``."""
+    try:
+        raw = np.array(value)
+    except ValueError:
+        raise DimensionError(f"{name} is ragged (rows of different "
+                             "lengths); give a rectangular array.") from None
+    if np.iscomplexobj(raw):
+        raise ModelError(f"{name} is complex; a region E x >= f needs real "
+                         "E and f.")
+    try:
+        return raw.astype(float)
+    except (TypeError, ValueError):
+        raise ModelError(f"{name} is not numeric (dtype {raw.dtype}); give "
+                         "real numbers.") from None
+
+
 def _as_finite(name, value, ndim):
-    arr = np.array(value, dtype=float)
+    arr = _as_real(name, value)
     if ndim == 2 and arr.ndim == 1:
         arr = arr.reshape(1, -1)
     if ndim == 1:
@@ -75,7 +93,7 @@ class Polyhedron:
     """
 
     def __init__(self, E, f, dim=None):
-        E = np.array(E, dtype=float)
+        E = _as_real("E", E)
         if E.size == 0:
             if dim is None:
                 if E.ndim == 2:
@@ -85,7 +103,8 @@ class Polyhedron:
                         "Polyhedron with no constraints needs dim=n.")
             E = np.zeros((0, int(dim)))
         E = _as_finite("E", E, 2)
-        f = _as_finite("f", f, 1) if np.size(f) else np.zeros(0)
+        f = _as_real("f", f)
+        f = _as_finite("f", f, 1) if f.size else np.zeros(0)
         if f.shape[0] != E.shape[0]:
             raise DimensionError(
                 f"E has {E.shape[0]} rows but f has {f.shape[0]} entries; "
@@ -140,6 +159,13 @@ class Polyhedron:
     def universe(cls, dim):
         """The whole space R^dim (a polyhedron with no constraints).
 
+        A region X^i of eq. (PWA_concrete) that covers the whole space.
+
+        Parameters
+        ----------
+        dim : int
+            Dimension n of the space.
+
         Examples
         --------
         >>> import ctrl_pwa as cp
@@ -153,8 +179,18 @@ class Polyhedron:
     def box(cls, lo, hi):
         """The box {lo <= x <= hi} (rows [I; -I], right-hand side [lo; -hi]).
 
+        A helper to state regions of eq. (PWA_concrete) and domains for
+        `PWASystem.check`.
+
         ``lo`` and ``hi`` are arrays of length n, or scalars with ``hi``
         or ``lo`` an array fixing n.
+
+        Parameters
+        ----------
+        lo : array_like (n,) or float
+            Lower corner.
+        hi : array_like (n,) or float
+            Upper corner.
 
         Examples
         --------
@@ -177,6 +213,14 @@ class Polyhedron:
     # -- membership -------------------------------------------------------
     def slack(self, x):
         """Constraint values E x - f (>= 0 inside), shape (b,) or (N, b).
+
+        The slacks of the region inequalities E x >= f of eq.
+        (PWA_concrete).
+
+        Parameters
+        ----------
+        x : array_like (n,) or (N, n)
+            A point, or N points as rows.
 
         Examples
         --------
@@ -208,6 +252,14 @@ class Polyhedron:
         (a relative tolerance; default ``defaults['polyhedron.contains_rtol']``).  This
         is membership in the region X^i of eq. (PWA_concrete).
 
+        Parameters
+        ----------
+        x : array_like (n,) or (N, n)
+            A point, or N points as rows.
+        tol : float, optional
+            Relative membership tolerance; default
+            ``defaults['polyhedron.contains_rtol']``, read at call time.
+
         Examples
         --------
         >>> import ctrl_pwa as cp
@@ -228,6 +280,17 @@ class Polyhedron:
         """Boolean mask of the rows that hold with equality at ``x``
         (within the tolerance of `contains`).
 
+        The facets of a region X^i of eq. (PWA_concrete) that a trajectory
+        touches.
+
+        Parameters
+        ----------
+        x : array_like (n,) or (N, n)
+            A point, or N points as rows.
+        tol : float, optional
+            Relative membership tolerance; default
+            ``defaults['polyhedron.contains_rtol']``, read at call time.
+
         Examples
         --------
         >>> import ctrl_pwa as cp
@@ -242,6 +305,9 @@ class Polyhedron:
     # -- LP based queries -------------------------------------------------
     def chebyshev_center(self, max_radius=None):
         """Centre and radius of the largest inscribed Euclidean ball.
+
+        Used to decide whether a region of eq. (PWA_concrete) or a cell of
+        eq. (partition_ij) has an interior.
 
         Solves the LP  max r  s.t.  E_k x - ||E_k|| r >= f_k  with
         `scipy.optimize.linprog`.
@@ -308,6 +374,9 @@ class Polyhedron:
     def is_empty(self):
         """True when no x satisfies E x >= f (LP feasibility).
 
+        Regions of eq. (PWA_concrete) and cells of eq. (partition_ij) must
+        not be empty.
+
         Examples
         --------
         >>> import ctrl_pwa as cp
@@ -324,6 +393,12 @@ class Polyhedron:
         ``tol * max(1, ||centre||)`` (default ``defaults['polyhedron.interior_rtol']``).
 
         The regions of eq. (PWA_concrete) must have interior.
+
+        Parameters
+        ----------
+        tol : float, optional
+            Relative interior tolerance; default
+            ``defaults['polyhedron.interior_rtol']``, read at call time.
 
         Examples
         --------
@@ -342,6 +417,8 @@ class Polyhedron:
     def is_bounded(self):
         """True when the set is bounded (its recession cone {d : E d >= 0}
         is {0}); an empty set is bounded.
+
+        An extension beyond the paper, used for plotting and vertices.
 
         Examples
         --------
@@ -374,11 +451,19 @@ class Polyhedron:
     def remove_duplicate_rows(self, tol=None):
         """The same set without repeated constraints.
 
+        Used on the pair regions of eq. (partition_ij).
+
         Rows are compared after scaling each (E_k, f_k) to a unit normal;
         two rows that agree within ``tol`` describe the same half-space
         and only the first is kept.  Intersections such as a pair's region
         {E_i x >= f_i} with {E_cj x >= f_cj} repeat the shared facets; the
         hybrid simulator sees one facet instead of a false corner.
+
+        Parameters
+        ----------
+        tol : float, optional
+            Relative row tolerance; default
+            ``defaults['polyhedron.contains_rtol']``, read at call time.
 
         Examples
         --------
@@ -405,6 +490,13 @@ class Polyhedron:
     def intersect(self, other):
         """Intersection with another `Polyhedron` (rows stacked).
 
+        Used to form the cells of eq. (partition_ij).
+
+        Parameters
+        ----------
+        other : Polyhedron
+            A polyhedron in the same dimension.
+
         Examples
         --------
         >>> import ctrl_pwa as cp
@@ -414,7 +506,9 @@ class Polyhedron:
         (2, True, False)
         """
         if not isinstance(other, Polyhedron):
-            raise TypeError("intersect expects a Polyhedron")
+            raise PWATypeError(
+                f"intersect expects a Polyhedron, got {type(other).__name__}; "
+                "build one with Polyhedron(E, f) (E x >= f).")
         if other.dim != self.dim:
             raise DimensionError(
                 f"cannot intersect polyhedra in R^{self.dim} and "
@@ -556,6 +650,9 @@ class Polyhedron:
 
     def plot(self, ax=None, dims=(0, 1), box=None, **kwargs):
         """Draw the projection of the set on the coordinates ``dims``.
+
+        An extension beyond the paper (drawing the regions of eq.
+        (PWA_concrete), as in the paper's figures).
 
         Unbounded sets are first clipped to ``box``.  The vertices of the
         clipped set are projected on ``dims`` and their convex hull is drawn

@@ -451,6 +451,11 @@ class PWASystem(ct.NonlinearIOSystem):
     def A(self, i):
         """State matrix A_i of mode ``i`` (paper eq. (PWA_concrete)).
 
+        Parameters
+        ----------
+        i : int
+            Mode index (0-based).
+
         Examples
         --------
         >>> import control as ct, ctrl_pwa as cp
@@ -465,6 +470,11 @@ class PWASystem(ct.NonlinearIOSystem):
     def B(self, i):
         """Input matrix B_i of mode ``i`` (paper eq. (PWA_concrete)).
 
+        Parameters
+        ----------
+        i : int
+            Mode index (0-based).
+
         Examples
         --------
         >>> import control as ct, ctrl_pwa as cp
@@ -478,6 +488,11 @@ class PWASystem(ct.NonlinearIOSystem):
 
     def C(self, i):
         """Output matrix C_i of mode ``i`` (paper eq. (PWA_concrete)).
+
+        Parameters
+        ----------
+        i : int
+            Mode index (0-based).
 
         Examples
         --------
@@ -510,6 +525,14 @@ class PWASystem(ct.NonlinearIOSystem):
 
         Membership as in `Polyhedron.contains` (regions of eq.
         (PWA_concrete)).
+
+        Parameters
+        ----------
+        x : array_like (nstates,)
+            The state.
+        tol : float, optional
+            Relative membership tolerance (`Polyhedron.contains`); default
+            ``defaults['polyhedron.contains_rtol']``, read at call time.
 
         Examples
         --------
