@@ -3,8 +3,8 @@
 Paper eqs. (SF_0), (SF_1), (SF_ij_0), (SF_ij_1) (the simulation function),
 the inequality labelled (error_bound) in the proof of Theorem 1
 (S >= ||e||), and eqs. (error_bound), (error_bound_ij) (the precisions of
-Theorems 1 and 2), as corrected by SPEC decision D9.  With a
-`~ctrl_pwa.certificate.Certificate` (Mbar = blkdiag(M, m), lambda) and
+Theorems 1 and 2), as corrected by decision D9 (docs/decisions.md).
+With a `~ctrl_pwa.certificate.Certificate` (Mbar = blkdiag(M, m), lambda) and
 omega_bar = [omega; 1]::
 
     S(omega_bar) = sqrt(omega_bar' Mbar omega_bar) >= ||e||       (by L1)
@@ -402,7 +402,7 @@ class TrajectoryBound:
         self._data = {}
         for p in cert.pairs:
             J = cert.joints[p]
-            R = cert.Mhalf(p)
+            R = cert._factor(p)          # R' R = M (Mhalf, or balanced)
             F1 = R @ np.asarray(J.B1, dtype=float)
             F2 = R @ np.asarray(J.B2, dtype=float)
             g2 = float(np.linalg.norm(R @ J.C_c, 2))
@@ -418,14 +418,23 @@ class TrajectoryBound:
 
         Examples
         --------
-        >>> import numpy as np, ctrl_pwa as cp
-        >>> case = cp.cases.case1()
-        >>> asim = cp.ApproximateSimulation(case.concrete, case.abstraction,
-        ...                                 K=case.K, L=case.L)
-        >>> tb = cp.TrajectoryBound(asim.certify(lam=1.0))
-        >>> x2, ub = np.array([1.0, 0.0]), np.array([1.0, 0.0])
-        >>> tb.beta0(np.float64(0.5)) == 0.5
-        True
+        The comparison bound starts at the simulation function of the
+        initial state, S(omega_0) = sqrt(omega_0' M omega_0):
+
+        >>> import numpy as np
+        >>> from ctrl_pwa.certificate import Certificate
+        >>> from ctrl_pwa.joint import JointSystem
+        >>> from ctrl_pwa.bounds import TrajectoryBound, storage
+        >>> J = JointSystem((0, 0), 1, 1, -np.eye(2), [[1.0], [0.0]],
+        ...                 [[0.0], [1.0]], [[1.0, 0.0]], np.zeros((0, 3)),
+        ...                 np.zeros((1, 1)), 0.5)
+        >>> c = Certificate(2.0, [(0, 0)], {(0, 0): np.diag([4.0, 1.0])},
+        ...                 {(0, 0): 0.0}, {}, {}, {(0, 0): False}, "common",
+        ...                 "cvxopt", "optimal", 0.0, {(0, 0): J})
+        >>> tb = TrajectoryBound(c, check=False)
+        >>> b0 = tb.beta0(storage(c, (0, 0), np.array([1.0, 3.0])))
+        >>> b0, type(b0).__name__                 # sqrt(4 + 9)
+        (3.605551275463989, 'float')
         """
         return float(S0)
 

@@ -308,6 +308,12 @@ class Certificate:
     backend : str
         The modelling layer that stated the LMIs ("picos" or "cvxpy", see
         `BACKENDS`); the numbers were verified in numpy either way.
+    balance : ndarray (N,) or None
+        The diagonal balancing T of the joint state (omega = T omega_s)
+        in which the LMIs were solved, or None (solved as stated).  M is
+        stored in the original coordinates; `verify` checks the original
+        LMIs after the congruence by T (see there).  An extension beyond
+        the paper (issue 8: badly scaled coordinates).
 
     Examples
     --------
@@ -345,6 +351,7 @@ class Certificate:
     lam_max: object = None
     bound: float = float("nan")
     backend: str = "picos"
+    balance: object = None
 
     # -- matrices -----------------------------------------------------------
     def _check_pair(self, pair):
@@ -435,6 +442,18 @@ class Certificate:
         pair = self._check_pair(pair)
         return _sym_sqrt(np.asarray(self.M[pair], dtype=float))
 
+    def _factor(self, pair):
+        """A factor R with R' R = M: `Mhalf` when the certificate was
+        solved as stated, Mhalf(T M T) T^-1 when it was balanced (the
+        symmetric root of the badly scaled M itself is inaccurate; any
+        factor gives the same norms ||R v|| = sqrt(v' M v))."""
+        if self.balance is None:
+            return self.Mhalf(pair)
+        pair = self._check_pair(pair)
+        T = np.asarray(self.balance, dtype=float)
+        Ms = np.asarray(self.M[pair], dtype=float) * T[:, None] * T[None, :]
+        return _sym_sqrt(Ms) / T[None, :]
+
     def gains(self, pair):
         """(g1, g2, g3) = (||Mbar^½ B2bar||, ||Mbar^½ C_c_bar||,
         ||Mbar^½ B1bar||), spectral norms (D9; the paper's gamma_1..3
@@ -461,7 +480,7 @@ class Certificate:
         """
         pair = self._check_pair(pair)
         J = self.joints[pair]
-        R = self.Mhalf(pair)
+        R = self._factor(pair)
         return (_norm2(R @ np.asarray(J.B2, float)),
                 _norm2(R @ J.C_c),
                 _norm2(R @ np.asarray(J.B1, float)))
@@ -553,6 +572,14 @@ class Certificate:
         ``structure="common"`` all pairs share M and m.  ``scale`` is
         max(1, the norms of the terms).
 
+        With a ``balance`` T (positive, finite, checked) every matrix X of
+        (L1)-(L3) is checked as Tb X Tb, Tb = T or blkdiag(T, 1): a
+        congruence by a nonsingular diagonal matrix keeps the signs of the
+        eigenvalues (Sylvester's law of inertia), so this is the same
+        inequality, evaluated where the eigenvalues are well conditioned
+        whatever the units of the states.  The entries of T are powers of
+        two, so Tb X Tb is formed without rounding.
+
         Parameters
         ----------
         rtol : float, optional
@@ -586,6 +613,16 @@ class Certificate:
                   and self.lam > 0)
         rows.append(LMICheck(None, "lam", float(self.lam), 1.0,
                              float(self.lam), bool(lam_ok)))
+        if self.balance is not None:
+            T = np.asarray(self.balance, dtype=float)
+            N = next(iter(self.joints.values())).N if self.joints else 0
+            bal_ok = bool(T.shape == (N,) and np.all(np.isfinite(T))
+                          and np.all(T > 0))
+            rows.append(LMICheck(None, "balance", float(np.min(T)) if T.size
+                                 else np.nan, 1.0, 0.0 if bal_ok else -np.inf,
+                                 bal_ok))
+            if not bal_ok:
+                return self._report(rows, rtol, raise_on_failure)
         ref = None
         for p in self.pairs:
             rows.extend(self._verify_pair(p, rtol))
@@ -601,6 +638,10 @@ class Certificate:
                             and (cur[1] == ref[1] or not cur[2]))
                     rows.append(LMICheck(p, "common", 0.0 if same else -1.0,
                                          1.0, 0.0 if same else -1.0, same))
+        return self._report(rows, rtol, raise_on_failure)
+
+    @staticmethod
+    def _report(rows, rtol, raise_on_failure):
         report = VerificationReport(rows, rtol)
         if raise_on_failure and not report.ok:
             p, lmi, mg = report.worst
@@ -651,6 +692,11 @@ class Certificate:
         mats = lmi_matrices(J, float(self.lam), lifted)
         Mb = self.Mbar(p)
         Mb = 0.5 * (Mb + Mb.T)
+        if self.balance is not None:            # congruence by Tb
+            T = np.asarray(self.balance, dtype=float)
+            tb = np.append(T, 1.0) if lifted else T
+            mats = _balanced(mats, T)
+            Mb = Mb * tb[:, None] * tb[None, :]
         U = 0.5 * (U + U.T)
         W = 0.5 * (W + W.T)
         # (L1)
@@ -764,6 +810,17 @@ def lmi_matrices(J, lam, lifted):
         E = np.asarray(J.Ebar, dtype=float)[:, :N]
         Lam = lam * np.eye(N)
     return LMIMatrices(A, C, E, Lam, bool(lifted))
+
+
+def _balanced(mats, T):
+    """The LMI matrices of the balanced problem: Tb^-1 A Tb, C Tb, E Tb
+    with Tb = T (reduced) or blkdiag(T, 1) (lifted); Lam is diagonal and
+    unchanged.  (L1)-(L3) of the balanced problem are the congruences by
+    Tb of the original ones."""
+    tb = np.append(T, 1.0) if mats.lifted else T
+    return LMIMatrices(mats.A / tb[:, None] * tb[None, :],
+                       mats.C * tb[None, :], mats.E * tb[None, :],
+                       mats.Lam, mats.lifted)
 
 
 # ---------------------------------------------------------------------------

@@ -18,7 +18,8 @@ from .certificate import _HINT, STRUCTURES
 from .config import get_default
 from .errors import (CertificateError, DimensionError, ModelError,
                      reject_unknown_keywords)
-from .lmi import _attempt, _backend_solver, _make_cert, _solve
+from .lmi import (SOLVER_ERROR, _attempt, _backend_solver, _balance,
+                  _make_cert, _solve)
 
 __all__ = ["certify"]
 
@@ -99,33 +100,69 @@ def _lifted_flags(joints, structure):
     return {p: not J.is_cone for p, J in joints.items()}
 
 
+def _spread(joints, balance):
+    """How badly scaled the (balanced) data are: the ratio of the largest
+    to the smallest nonzero |entry| of A'_p, B_p and C'_p over all pairs,
+    after the balancing omega = T omega_s when there is one."""
+    T = np.ones(next(iter(joints.values())).N) if balance is None \
+        else np.asarray(balance, dtype=float)
+    vals = []
+    for J in joints.values():
+        for X in (np.asarray(J.A_prime, float) / T[:, None] * T[None, :],
+                  np.asarray(J.C_prime, float) * T[None, :],
+                  np.asarray(J.B1, float) / T[:, None],
+                  np.asarray(J.B2, float) / T[:, None]):
+            a = np.abs(X[X != 0])
+            if a.size:
+                vals += [a.min(), a.max()]
+    return max(vals) / min(vals) if vals else 1.0
+
+
+def _hint(joints, status, balance):
+    """What to change.  An infeasible problem (certified by the solver)
+    gets the lambda / gains hint; a numerical failure of badly scaled data
+    (entries spread by more than ``defaults["certificate.scaling_spread"]``
+    even after the balancing) gets the units hint instead."""
+    infeasible = "infeasible" in str(status).lower()
+    spread = _spread(joints, balance)
+    if not infeasible and spread > get_default("certificate.scaling_spread"):
+        return (f"The solver failed numerically and the data are badly "
+                f"scaled: the entries of A', B and C' span a factor "
+                f"{spread:.1e}{' after balancing the joint state' if balance is not None else ''}. "
+                "Give the states in comparable units (or rescale them), "
+                "then certify again")
+    return _HINT[0].upper() + _HINT[1:]
+
+
 def _diagnose(joints, lifted, lam, structure, margin, solver, info,
-              backend="picos"):
+              backend="picos", balance=None):
     """Raise a CertificateError naming the tightest pair at ``lam``.
 
     After a failed verification the report names it.  After a solver
     failure a relaxed problem (the smallest common violation s of (L2),
     (L3)) is solved, its numbers are wrapped in a `Certificate` and the
     pair with the smallest L2/L3 margin of `Certificate.verify` is named.
+    The hint depends on the cause (`_hint`).
     """
     report = info.get("report")
     status = info.get("status")
     who = "the solver" if backend == "picos" else \
         f"the solver {solver} via {backend}"
+    hint = _hint(joints, status, balance)
     if report is not None:
         p, lmi, mg = report.worst
         raise CertificateError(
             f"certify: {who} (status {status!r}) returned numbers that "
             f"fail the numpy re-verification at lam={lam:.4g}: pair {p}, "
-            f"check {lmi}, margin {mg:.3e}. {_HINT[0].upper()}{_HINT[1:]}, "
-            "or use a larger margin.", pair=p, margin=mg)
+            f"check {lmi}, margin {mg:.3e}. {hint}, or use a larger "
+            "margin.", pair=p, margin=mg)
     values, rstatus, _ = _solve(joints, lifted, lam, structure, 1.0, 1.0,
                                 margin, solver, False, relax=True,
-                                backend=backend)
+                                backend=backend, balance=balance)
     worst_pair, worst, rows = None, None, []
     if values is not None:
         relaxed = _make_cert(joints, lifted, lam, structure, values, rstatus,
-                             0.0, solver, 1.0, 1.0, margin, backend)
+                             0.0, solver, 1.0, 1.0, margin, backend, balance)
         rows = [r for r in relaxed.verify(raise_on_failure=False).rows
                 if r.lmi in ("L2", "L3")]
     if rows:
@@ -144,7 +181,7 @@ def _diagnose(joints, lifted, lam, structure, margin, solver, info,
     raise CertificateError(
         f"certify: the LMIs (LMI_M), (LMI_stable) are infeasible or "
         f"{who} failed at lam={lam:.4g} (status {status!r}); {where}. "
-        f"{_HINT[0].upper()}{_HINT[1:]}.", pair=worst_pair, margin=worst)
+        f"{hint}.", pair=worst_pair, margin=worst)
 
 
 def _decay(J):
@@ -290,14 +327,15 @@ def certify(joints, lam=None, solver=None, structure="common", ubar_sup=1.0,
     lifted = _lifted_flags(joints, structure)
     args = (joints, lifted)
     kw = dict(structure=structure, ubar_sup=ubar_sup, x2_sup=x2_sup,
-              margin=margin, solver=solver, verbose=verbose, backend=backend)
+              margin=margin, solver=solver, verbose=verbose, backend=backend,
+              balance=_balance(joints))
 
     if lam is not None:
         lam = _check_positive("lam", lam, allow_zero=False)
         cert, info = _attempt(*args, lam, **kw)
         if cert is None:
             _diagnose(joints, lifted, lam, structure, margin, solver, info,
-                      backend)
+                      backend, kw["balance"])
         cert.search = [(lam, cert.bound)]
         return cert
 
@@ -363,7 +401,7 @@ def _search(joints, lifted, lam_range, lam_rtol, kw):
         if not found:
             lam_f, info = last_fail
             _diagnose(joints, lifted, lam_f, kw["structure"], kw["margin"],
-                      kw["solver"], info, kw["backend"])
+                      kw["solver"], info, kw["backend"], kw["balance"])
         lam_max = lo
     # 2. golden section on (lo_b, lam_max)
     cache = {float(lv): b for lv, b in log}

@@ -23,7 +23,9 @@ import warnings
 
 import numpy as np
 
-from .certificate import Certificate, _maxabs, _norm2, lmi_matrices
+from .certificate import (Certificate, _balanced, _maxabs, _norm2,
+                          lmi_matrices)
+from .config import get_default
 from .errors import CertificateError, ModelError
 
 __all__ = ["BACKENDS"]
@@ -53,21 +55,91 @@ _DIAGNOSIS_TRACE_CAP = 1e3
 # ---------------------------------------------------------------------------
 # the numbers both backends use
 # ---------------------------------------------------------------------------
-def _scale(J):
-    """Problem scale of a pair for the strictness margins."""
-    return max(1.0, _norm2(np.asarray(J.A_prime, float)),
-               _norm2(np.asarray(J.C_prime, float)) ** 2)
+def _scale(J, T=None):
+    """Problem scale of a pair for the strictness margins (of the balanced
+    problem when ``T`` is given)."""
+    A = np.asarray(J.A_prime, float)
+    C = np.asarray(J.C_prime, float)
+    if T is not None:
+        A, C = A / T[:, None] * T[None, :], C * T[None, :]
+    return max(1.0, _norm2(A), _norm2(C) ** 2)
 
 
-def _terms(J, ubar_sup, x2_sup):
-    """(B, weight) of the three D9 gain terms with nonzero weight."""
+def _terms(J, ubar_sup, x2_sup, T=None):
+    """(B, weight) of the three D9 gain terms with nonzero weight (rows
+    divided by ``T`` when given: B_s = T^-1 B)."""
     out = []
     for B, w in ((np.asarray(J.B2, float), ubar_sup), (J.C_c, J.c_bound),
                  (np.asarray(J.B1, float), x2_sup)):
         w = float(w)
         if w > 0 and B.size and _maxabs(B) > 0:
-            out.append((B, w))
+            out.append((B if T is None else B / T[:, None], w))
     return out
+
+
+# ---------------------------------------------------------------------------
+# balancing (issue 8, defect 7): a diagonal similarity on the joint state
+# ---------------------------------------------------------------------------
+def _balance(joints):
+    """Diagonal balancing T (N,) of the joint state, omega = T omega_s, or
+    None when the problem is well scaled.
+
+    log2 T solves, in the least-squares sense, "every nonzero entry of the
+    balanced data has magnitude 1": T^-1 A'_p T (off-diagonal), C'_p T,
+    T^-1 B1_p, T^-1 B2_p, and equal magnitudes along each row of
+    Ebar_p blkdiag(T, 1) (a row's overall scale is absorbed by U_p, W_p).
+    C_c = [I; 0] is left out: the disturbance ball ||c|| <= c_bound is
+    stated in the user's units, so it does not move with them.  If the states are given in other
+    units, x_1 -> S x_1, every equation shifts by log2 S, so the balanced
+    problem is the same (up to rounding T to powers of two).  Powers of two
+    make every balanced matrix, and the certificate's M = T^-1 M_s T^-1,
+    an exact rescaling.  T is used only when it spreads by more than
+    ``defaults["certificate.balance_min_spread"]``, so that a well-scaled
+    problem is solved exactly as stated.
+    """
+    N = next(iter(joints.values())).N
+    rows, rhs = [], []
+    zero = get_default("certificate.balance_zero_rtol")
+
+    def nonzero(X):
+        """Indices of the entries that are not rounding noise (relative
+        to the largest entry of X)."""
+        X = np.abs(X)
+        return np.nonzero(X > zero * X.max()) if X.size else ((), ())
+
+    def eq(coefs, value):
+        r = np.zeros(N)
+        for k, c in coefs:
+            r[k] += c
+        rows.append(r)
+        rhs.append(value)
+
+    for J in joints.values():
+        A = np.asarray(J.A_prime, float)
+        for i, j in zip(*nonzero(A)):
+            if i != j:                 # (T^-1 A T)_ij = A_ij t_j / t_i
+                eq([(j, 1.0), (i, -1.0)], -np.log2(abs(A[i, j])))
+        C = np.asarray(J.C_prime, float)
+        for r, j in zip(*nonzero(C)):
+            eq([(j, 1.0)], -np.log2(abs(C[r, j])))
+        for B in (np.asarray(J.B1, float), np.asarray(J.B2, float)):
+            for i, k in zip(*nonzero(B)):
+                eq([(i, 1.0)], np.log2(abs(B[i, k])))
+        E = np.asarray(J.Ebar, float)[:, :N]
+        for r in range(E.shape[0]):
+            nz = nonzero(E[r])[0]
+            for a, b in zip(nz[:-1], nz[1:]):
+                eq([(a, 1.0), (b, -1.0)],
+                   np.log2(abs(E[r, b])) - np.log2(abs(E[r, a])))
+    if not rows:
+        return None
+    t = np.linalg.lstsq(np.array(rows), np.array(rhs), rcond=None)[0]
+    if not np.all(np.isfinite(t)):
+        return None
+    T = np.exp2(np.round(t))
+    if T.max() / T.min() <= get_default("certificate.balance_min_spread"):
+        return None
+    return T
 
 
 class _PairLMI:
@@ -78,11 +150,14 @@ class _PairLMI:
     __slots__ = ("pair", "tag", "mats", "lifted", "D", "b", "mg", "ID",
                  "blk", "CtC", "JN", "ee", "terms")
 
-    def __init__(self, J, lam, lifted, margin, ubar_sup, x2_sup, tag):
+    def __init__(self, J, lam, lifted, margin, ubar_sup, x2_sup, tag,
+                 T=None):
         N = J.N
         self.pair = J.pair
         self.tag = tag
         self.mats = lmi_matrices(J, lam, lifted)
+        if T is not None:
+            self.mats = _balanced(self.mats, T)
         self.lifted = bool(lifted)
         self.D = self.mats.A.shape[0]
         self.b = self.mats.E.shape[0]
@@ -94,10 +169,10 @@ class _PairLMI:
         else:
             self.JN = self.ee = None
             self.blk = np.eye(N)
-        self.mg = margin * _scale(J)
+        self.mg = margin * _scale(J, T)
         self.ID = np.eye(self.D)
         self.CtC = self.mats.C.T @ self.mats.C
-        self.terms = _terms(J, ubar_sup, x2_sup)
+        self.terms = _terms(J, ubar_sup, x2_sup, T)
 
 
 class _ProblemData:
@@ -107,7 +182,7 @@ class _ProblemData:
     diagnosis problem, the trace cap."""
 
     def __init__(self, joints, lifted, lam, structure, ubar_sup, x2_sup,
-                 margin, relax):
+                 margin, relax, T=None):
         self.pairs = list(joints)
         self.N = next(iter(joints.values())).N
         self.lam = lam
@@ -119,7 +194,7 @@ class _ProblemData:
         wscale = 0.0
         for p in self.pairs:
             pd = _PairLMI(joints[p], lam, lifted[p], margin, ubar_sup,
-                          x2_sup, f"_{p[0]}_{p[1]}")
+                          x2_sup, f"_{p[0]}_{p[1]}", T)
             if not relax:
                 for B, w in pd.terms:
                     wscale = max(wscale, w ** 2 * _norm2(B) ** 2)
@@ -127,8 +202,7 @@ class _ProblemData:
         self.wscale = wscale if wscale > 0 else 1.0
         self.nM = 1 if self.common else len(self.pairs)
         self.cap = _DIAGNOSIS_TRACE_CAP * self.N * max(
-            [1.0] + [_norm2(np.asarray(J.C_prime, float)) ** 2
-                     for J in joints.values()]) * self.nM
+            [1.0] + [_norm2(pd.mats.C) ** 2 for pd in self.data]) * self.nM
 
 
 # ---------------------------------------------------------------------------
@@ -310,20 +384,29 @@ def _state(d, be):
     return (Mvars, mvars, UW, s), objective
 
 
+#: Prefix of the status of a solve that raised; the solver's own message
+#: is not passed on (it names the solver's internals, not the problem).
+SOLVER_ERROR = "solver error"
+
+
 def _solve(joints, lifted, lam, structure, ubar_sup, x2_sup, margin, solver,
-           verbose, relax=False, backend="picos"):
-    """Build and solve the LMIs once with ``backend``.  Returns (values,
-    status, seconds) with values = dict(M=, m=, U=, W=) of numpy numbers
-    (or None when the solver returned no primal point)."""
+           verbose, relax=False, backend="picos", balance=None):
+    """Build and solve the LMIs once with ``backend`` (in the balanced
+    coordinates omega = T omega_s when ``balance`` is T).  Returns
+    (values, status, seconds) with values = dict(M=, m=, U=, W=) of numpy
+    numbers in the ORIGINAL coordinates, M = T^-1 M_s T^-1 (or None when
+    the solver returned no primal point)."""
     d = _ProblemData(joints, lifted, lam, structure, ubar_sup, x2_sup,
-                     margin, relax)
+                     margin, relax, balance)
     be = _ADAPTERS[backend]()
     (Mvars, mvars, UW, s), objective = _state(d, be)
     t0 = time.perf_counter()
     try:
         status = be.solve(objective, solver, verbose)
     except Exception as exc:  # noqa: BLE001 - any solver failure
-        status = f"error: {type(exc).__name__}: {exc}"
+        status = SOLVER_ERROR
+        if verbose:
+            print(f"certify: {backend}/{solver} raised {exc!r}")
     elapsed = time.perf_counter() - t0
     N = d.N
 
@@ -339,6 +422,9 @@ def _solve(joints, lifted, lam, structure, ubar_sup, x2_sup, margin, solver,
         if Mv is None:
             return None, status, elapsed
         values["M"][p] = 0.5 * (Mv + Mv.T)
+        if balance is not None:        # undo omega = T omega_s (exact)
+            values["M"][p] = values["M"][p] / balance[:, None] \
+                / balance[None, :]
         if mvars[p] is not None:
             mv = val(mvars[p], ())
             if mv is None:
@@ -366,7 +452,8 @@ def _solve(joints, lifted, lam, structure, ubar_sup, x2_sup, margin, solver,
 
 
 def _make_cert(joints, lifted, lam, structure, values, status, elapsed,
-               solver, ubar_sup, x2_sup, margin, backend="picos"):
+               solver, ubar_sup, x2_sup, margin, backend="picos",
+               balance=None):
     """Wrap solver numbers in an (unverified) `Certificate`."""
     pairs = list(joints)
     if structure == "common":
@@ -380,21 +467,24 @@ def _make_cert(joints, lifted, lam, structure, values, status, elapsed,
         U=dict(values["U"]), W=dict(values["W"]), lifted=dict(lifted),
         structure=structure, solver=solver, status=status,
         solve_time=elapsed, joints=dict(joints), ubar_sup=float(ubar_sup),
-        x2_sup=float(x2_sup), margin=float(margin), backend=backend)
+        x2_sup=float(x2_sup), margin=float(margin), backend=backend,
+        balance=None if balance is None else np.array(balance, dtype=float))
 
 
 def _attempt(joints, lifted, lam, structure, ubar_sup, x2_sup, margin,
-             solver, verbose, backend="picos"):
+             solver, verbose, backend="picos", balance=None):
     """Solve at one lambda with ``backend`` and verify.  Returns (cert or
     None, info) where info is the status / verification report of a
     failure.  The same verification decides for every backend."""
     values, status, elapsed = _solve(joints, lifted, lam, structure,
                                      ubar_sup, x2_sup, margin, solver,
-                                     verbose, backend=backend)
+                                     verbose, backend=backend,
+                                     balance=balance)
     if values is None:
         return None, {"status": status, "report": None}
     cert = _make_cert(joints, lifted, lam, structure, values, status,
-                      elapsed, solver, ubar_sup, x2_sup, margin, backend)
+                      elapsed, solver, ubar_sup, x2_sup, margin, backend,
+                      balance)
     report = cert.verify(raise_on_failure=False)
     if not report.ok:
         return None, {"status": status, "report": report}

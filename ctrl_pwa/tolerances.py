@@ -15,7 +15,8 @@ __all__ = [
     "DEFAULT_RTOL", "DEFAULT_ATOL", "DIRECTION_RTOL", "VERTEX_DEDUP_RTOL",
     "DISTURBANCE_BOUND_RTOL", "CROSS_CHECK_RTOL", "LAM_SEARCH_RTOL",
     "LAM_SEARCH_FLOOR", "RADIUS_CAP_RTOL", "RECESSION_TOL",
-    "VERTEX_RANK_RTOL",
+    "VERTEX_RANK_RTOL", "BALANCE_MIN_SPREAD", "BALANCE_ZERO_RTOL",
+    "SCALING_SPREAD",
 ]
 
 #: Membership x in {E x >= f}: a row may be violated by at most
@@ -96,3 +97,18 @@ RECESSION_TOL = 1e-9
 #: `Polyhedron.vertices`: n active rows define a vertex when their smallest
 #: singular value exceeds this fraction of the largest (rows normalised).
 VERTEX_RANK_RTOL = 1e-10
+
+#: `certify` balances the joint state (a diagonal similarity by powers of
+#: two, undone in the certificate) when the balancing factors spread by
+#: more than this ratio; a better-scaled problem is solved as stated.
+BALANCE_MIN_SPREAD = 1024.0
+
+#: The balancing ignores entries below this fraction of the largest entry
+#: of their matrix (rounding noise such as B R - P G ~ 1e-17; relative to
+#: that matrix's largest |entry|).
+BALANCE_ZERO_RTOL = 1e-14
+
+#: A solver failure is blamed on the units of the states (instead of lambda
+#: or the gains) when the entries of A', B and C' still span more than this
+#: ratio (largest / smallest nonzero magnitude) after balancing.
+SCALING_SPREAD = 1e8

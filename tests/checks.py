@@ -1,0 +1,101 @@
+"""The independent certificate check shared by the tests.
+
+`independent_check` re-derives the LMIs (L1)-(L3) of paper eqs. (LMI_M),
+(LMI_stable), (LMI_Mij), (LMI_stable_ij) from the raw joint matrices
+(A', C', Ebar, not ctrl_pwa's `lmi_matrices`) and checks the
+certificate's numbers with eigenvalues computed here, not by
+`Certificate.verify`.
+
+A certificate of a badly scaled problem (issue 8, defect 7) has an M whose
+entries span many orders of magnitude; there a strict inequality X > 0 can
+be below the resolution of the eigenvalues of X itself.  Each LMI then
+passes if it holds for X or for the congruent D X D with the Jacobi
+scaling D = diag(X_kk)^(-1/2) (same inertia, Sylvester's law; computed
+here, independently of the certificate's own balancing).
+
+U, W >= 0 is not asserted: certify projects them onto the nonnegative
+orthant, so it cannot fail for its certificates; that `verify` rejects a
+negative entry is tested by tampering (test_certificate.py).
+"""
+
+import numpy as np
+
+
+def _jacobi(X):
+    d = np.diag(X)
+    if np.any(d <= 0):
+        return None
+    s = 1.0 / np.sqrt(d)
+    return X * s[:, None] * s[None, :]
+
+
+def _eig_min(X, scaled):
+    X = 0.5 * (X + X.T)
+    if scaled:
+        X = _jacobi(X)
+        if X is None:
+            return -np.inf
+    return float(np.linalg.eigvalsh(X).min())
+
+
+def _holds(X, tol, scale, strict=False):
+    """X >= -tol * scale (or X > 0 when strict), for X or D X D."""
+    for scaled in (False, True):
+        e = _eig_min(X, scaled)
+        sc = 1.0 if scaled else scale(X)
+        if (e > 0) if strict else (e >= -tol * sc):
+            return True
+    return False
+
+
+#: How the tolerance of (L1), (L3) is scaled: by the term itself
+#: (max(1, max|X|)), by M (max(1, max|M|)) or not at all.
+SCALES = ("term", "M", "none")
+
+
+def independent_check(cert, joints, tol=1e-9, scale="term"):
+    """Assert (L1)-(L3) and the structure (symmetry, m, common M) of
+    ``cert`` for ``joints`` (a list or dict of JointSystem)."""
+    joints = list(joints.values()) if isinstance(joints, dict) \
+        else list(joints)
+    jd = {J.pair: J for J in joints}
+    assert set(cert.pairs) == set(jd)
+    lifted_any = any(not J.is_cone for J in joints)
+    for p in cert.pairs:
+        J = jd[p]
+        N = J.N
+        M = np.asarray(cert.M[p])
+        assert np.array_equal(M, M.T)
+        lifted = (lifted_any if cert.structure == "common"
+                  else not J.is_cone)
+        if lifted:
+            Mb = np.zeros((N + 1, N + 1))
+            Mb[:N, :N] = M
+            Mb[N, N] = cert.m[p]
+            A = np.zeros((N + 1, N + 1))
+            A[:N, :N] = J.A_prime
+            C = np.hstack([J.C_prime, np.zeros((J.C_prime.shape[0], 1))])
+            E = J.Ebar
+            lamb = np.diag([cert.lam] * N + [0.0])
+            assert cert.m[p] > 0
+        else:
+            Mb, A, C, E = M, J.A_prime, J.C_prime, J.Ebar[:, :N]
+            lamb = cert.lam * np.eye(N)
+            assert cert.m[p] == 0.0
+        assert np.array_equal(cert.Mbar(p), Mb)
+        U, W = np.asarray(cert.U[p]), np.asarray(cert.W[p])
+        assert U.shape == W.shape == (E.shape[0], E.shape[0])
+        assert np.array_equal(U, U.T) and np.array_equal(W, W.T)
+        sc = {"term": lambda X: max(1.0, np.abs(X).max()),
+              "M": lambda X: max(1.0, np.abs(Mb).max()),
+              "none": lambda X: 1.0}[scale]
+        X1 = Mb - C.T @ C
+        X2 = Mb - E.T @ U @ E
+        X3 = A.T @ Mb + Mb @ A + E.T @ W @ E + lamb @ Mb
+        assert _holds(X1, tol, sc), (p, "L1")
+        assert _holds(X2, tol, sc, strict=True), (p, "L2")
+        assert _holds(-X3, tol, sc), (p, "L3")
+    if cert.structure == "common":
+        Ms = [np.asarray(cert.M[p]) for p in cert.pairs]
+        assert all(np.array_equal(Ms[0], X) for X in Ms)
+        assert len({cert.m[p] for p in cert.pairs}) == 1

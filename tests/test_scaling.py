@@ -1,0 +1,117 @@
+"""Badly scaled coordinates (issue 8, defect 7): the same system in other
+units certifies with the same bound.
+
+`certify` balances the joint state by a diagonal similarity of powers of
+two (``ctrl_pwa.lmi._balance``), solves there, and stores M in the
+original coordinates; `Certificate.verify` checks the original LMIs
+through the congruence by the balancing (Sylvester's law of inertia).
+"""
+
+import control as ct
+import numpy as np
+import pytest
+
+import ctrl_pwa as cp
+from checks import independent_check
+
+#: x_1 -> S x_1: positions in m, velocities in mm/s, accelerations in
+#: um/s^2 (the reproducer of issue 8, defect 7).
+SCALE = np.diag([1.0, 1.0, 1e3, 1e3, 1e6, 1e6])
+
+#: The bound in both units agrees to this relative tolerance.  The two
+#: problems are the same up to the strictness margins (1e-7) and the trace
+#: regulariser (1e-6), which are relative to differently scaled data, and
+#: the solvers' stopping tolerances; measured: 3.8e-5 on Case 1.
+SAME_BOUND_RTOL = 1e-3
+
+
+def _case1_in_units(S):
+    """Paper Case 1 with x_1 -> S x_1, and no disturbance: the
+    disturbance ball ||c|| <= c_bar is stated in the user's units, so with
+    c_bar > 0 the two systems would differ (a ball is not an ellipsoid)."""
+    case = cp.cases.case1()
+    conc = case.concrete
+    Si = np.linalg.inv(S)
+    modes = [ct.ss(S @ conc.A(i) @ Si, S @ conc.B(i), conc.C(i) @ Si, 0)
+             for i in range(conc.nmodes)]
+    regions = [cp.Polyhedron(R.E @ Si, R.f) for R in conc.regions]
+    scaled = cp.PWASystem(modes, regions, disturbance_bound=0.0)
+    return cp.ApproximateSimulation(scaled, case.abstraction,
+                                    K=[K @ Si for K in case.K], L=case.L)
+
+
+@pytest.fixture(scope="module")
+def both():
+    orig = _case1_in_units(np.eye(6))
+    scaled = _case1_in_units(SCALE)
+    return orig, orig.certify(lam=1.0), scaled, scaled.certify(lam=1.0)
+
+
+def test_other_units_certify_with_the_same_bound(both):
+    orig, c0, scaled, c1 = both
+    assert c0.balance is None                 # well scaled: solved as stated
+    assert c1.balance is not None
+    assert c1.verify().ok
+    assert c1.bound == pytest.approx(c0.bound, rel=SAME_BOUND_RTOL)
+    # the certificate holds M in the user's coordinates: M_user = S^-T M S^-1
+    # on the x_1 block, up to the solvers' differences
+    n = 6
+    Mu = c1.M[c1.pairs[0]][:n, :n]
+    Mo = c0.M[c0.pairs[0]][:n, :n]
+    Si = np.linalg.inv(SCALE)
+    back = SCALE.T @ Mu @ SCALE                  # to the original units
+    assert np.linalg.norm(back - Mo) <= 1e-2 * np.linalg.norm(Mo)
+    assert np.abs(Mu).max() / np.abs(Mu[Mu != 0]).min() > 1e10
+    del Si
+
+
+def test_balanced_certificate_passes_an_independent_check(both):
+    _, _, scaled, c1 = both
+    joints = {p: scaled.joint(*p) for p in c1.pairs}
+    independent_check(c1, joints)
+
+
+def test_simulation_function_is_the_same_in_both_units(both):
+    """S = sqrt(omega' M omega) at corresponding states agrees (the
+    certificates are two solutions of the same problem)."""
+    orig, c0, scaled, c1 = both
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        x1 = rng.normal(size=6)
+        x2 = rng.normal(size=2)
+        x1[:2] = np.abs(x1[:2]) + 0.1            # in region 2 or 3
+        s0 = orig.simulation_function(x1, x2, certificate=c0)
+        s1 = scaled.simulation_function(SCALE @ x1, x2, certificate=c1)
+        assert s1 == pytest.approx(s0, rel=1e-2)
+
+
+def test_tampered_balance_is_refused(both):
+    _, _, _, c1 = both
+    saved = c1.balance
+    try:
+        c1.balance = -saved
+        rep = c1.verify(raise_on_failure=False)
+        assert not rep.ok and rep.worst[1] == "balance"
+        c1.balance = saved[:-1]
+        assert not c1.verify(raise_on_failure=False).ok
+    finally:
+        c1.balance = saved
+    assert c1.verify().ok
+
+
+def test_without_balancing_the_hint_names_the_units():
+    """With the balancing switched off the solver fails numerically; the
+    error says the data are badly scaled, does not suggest a smaller lam,
+    and does not pass on the solver's own message."""
+    scaled = _case1_in_units(SCALE)
+    cp.set_defaults("certificate", balance_min_spread=float("inf"))
+    try:
+        with pytest.raises(cp.CertificateError) as err:
+            scaled.certify(lam=1.0)
+    finally:
+        cp.reset_defaults()
+    msg = str(err.value)
+    assert "badly scaled" in msg and "units" in msg
+    assert "smaller lam" not in msg
+    assert "domain error" not in msg and "ValueError" not in msg
+    assert err.value.pair in scaled.pairs
