@@ -11,6 +11,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 import ctrl_pwa as cp
+from checks import independent_check
 
 KINDS = ("trajectory", "corrected", "paper")
 
@@ -122,19 +123,8 @@ def test_case1_certificate_verified_independently(case1):
     _, asim = case1
     cert = asim.certificate
     assert cert.verify().ok
-    for p in asim.pairs:
-        J = asim.joint(*p)
-        M = cert.Mbar(p)
-        cone = M.shape[0] == J.N          # no affine row/column (D7)
-        Ab = J.A_prime if cone else J.Abar
-        Cb = J.C_prime if cone else J.Cbar
-        Eb = J.Ebar[:, :-1] if cone else J.Ebar
-        lamb = np.diag([cert.lam] * J.N + [0.0] * (M.shape[0] - J.N))
-        assert np.linalg.eigvalsh(M - Cb.T @ Cb).min() >= -1e-9
-        assert np.linalg.eigvalsh(M - Eb.T @ cert.U[p] @ Eb).min() > 0
-        L3 = Ab.T @ M + M @ Ab + Eb.T @ cert.W[p] @ Eb + lamb @ M
-        assert np.linalg.eigvalsh(L3).max() <= 1e-9 * max(1, np.abs(L3).max())
-        assert cert.U[p].min() >= 0 and cert.W[p].min() >= 0
+    independent_check(cert, [asim.joint(*p) for p in asim.pairs], tol=1e-9,
+                      scale="none")
 
 
 def test_case1_paper_disturbance(case1):

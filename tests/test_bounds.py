@@ -9,13 +9,14 @@ import pytest
 from scipy.integrate import solve_ivp
 from scipy.linalg import sqrtm
 
-from ctrl_pwa.bounds import (KINDS, S_value, TrajectoryBound,
+from ctrl_pwa.bounds import (KINDS, TrajectoryBound,
                              corrected_bound, paper_b, paper_bound,
                              precision, simulation_function, storage,
                              trajectory_bound_samples, trajectory_rate)
 from ctrl_pwa.certificate import Certificate, certify
 from ctrl_pwa.errors import CertificateError, DimensionError, ModelError
-from joint_builders import make_joint
+from ctrl_pwa import cases
+from joint_builders import make_joint, paper_joints
 
 I2 = np.eye(2)
 Z2 = np.zeros((2, 2))
@@ -27,31 +28,22 @@ ATOL_ODE = 1e-12
 # local builders (independent of joint.joint_system)
 # ---------------------------------------------------------------------------
 def case1_joint(cell="universe", i=0):
-    """A pair of Case 1 (n = 6, m = 2, x_2' = -x_2 + u~_2)."""
-    A = np.block([[Z2, I2, Z2], [Z2, Z2, I2], [Z2, Z2, Z2]])
-    B0 = np.vstack([Z2, Z2, I2])
-    Bs = [B0, 2 * B0, 0.5 * B0]
-    K1 = -np.hstack([52 * I2, 52.3 * I2, 13 * I2])
-    Ks = [K1, K1 / 2, 2 * K1]
-    E1 = np.array([[-1.0, 1.0], [-1.0, -1.0]])
-    cones = [E1, np.array([[-1.0, 1.0], [1.0, 1.0]]), -E1]
-    E = (np.zeros((0, 6)) if cell == "universe"
-         else np.hstack([cones[i], np.zeros((2, 4))]))
-    return make_joint((i, 0), A, Bs[i], Ks[i], np.hstack([I2, Z2, Z2]),
-                      Z2, I2, -I2, np.vstack([I2, Z2, Z2]), E,
-                      np.zeros(E.shape[0]), 0.15 * np.sqrt(6))
+    """A pair of Case 1 (`ctrl_pwa.cases.case1`; n = 6, m = 2,
+    x_2' = -x_2 + u~_2) on its cone, or on the whole space."""
+    cells = ({(i, 0): (np.zeros((0, 6)), np.zeros(0))}
+             if cell == "universe" else None)
+    return paper_joints(cases.case1(), np.vstack([I2, Z2, Z2]), [(i, 0)],
+                        cells)[0]
 
 
 def affine_joint(half_width=100.0):
-    """Case 2's mode 3 by abstraction mode 2 (n = 4, m = 2,
-    x_2' = -2 x_2 + u~_2) on a wide affine strip |x1_0| <= half_width."""
-    J4 = np.block([[I2, I2], [Z2, I2]])
-    K = -np.hstack([25 * I2, 5 * I2])
+    """Case 2's mode 3 by abstraction mode 2 (`ctrl_pwa.cases.case2`;
+    n = 4, m = 2, x_2' = -2 x_2 + u~_2) on a wide affine strip
+    |x1_0| <= half_width (no abstraction rows)."""
     E = np.array([[1.0, 0, 0, 0], [-1.0, 0, 0, 0]])
-    return make_joint((2, 1), 2 * J4, 2 * np.vstack([Z2, I2]), K,
-                      np.hstack([I2, Z2]), 2 * I2, I2, -4 * I2,
-                      np.vstack([I2, Z2]), E, [-half_width, -half_width],
-                      0.3)
+    return paper_joints(cases.case2(), np.vstack([I2, Z2]), [(2, 1)],
+                        {(2, 1): (E, [-half_width, -half_width])},
+                        abstraction_rows=False)[0]
 
 
 U_AMP = 1.5       # ||u~_2(t)|| = U_AMP
@@ -94,9 +86,8 @@ def test_S_dominates_error(which, request):
         S = storage(cert, J.pair, W)
         e = np.linalg.norm(J.C_prime @ W, axis=0)
         assert np.all(e <= S * (1 + 1e-9) + 1e-12)
-        # vectorised == per column, alias, kappa
+        # vectorised == per column, kappa
         assert np.isclose(storage(cert, J.pair, W[:, 7]), S[7], rtol=1e-12)
-        assert np.array_equal(S_value(cert, J.pair, W), S)
         assert np.allclose(simulation_function(cert, J.pair, W, kappa=8),
                            S / 8)
         # by hand with Mbar and omega_bar

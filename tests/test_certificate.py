@@ -12,8 +12,10 @@ from scipy.linalg import sqrtm
 
 from ctrl_pwa.certificate import Certificate, certify, cross_check
 from ctrl_pwa.errors import CertificateError, DimensionError, ModelError
+from ctrl_pwa import cases
 from ctrl_pwa.joint import JointSystem
-from joint_builders import make_joint
+from checks import independent_check
+from joint_builders import make_joint, paper_joints
 
 I2 = np.eye(2)
 Z2 = np.zeros((2, 2))
@@ -23,62 +25,24 @@ Z2 = np.zeros((2, 2))
 # local builders (independent of joint.joint_system)
 # ---------------------------------------------------------------------------
 def case1_joints(universe=False):
-    """Case 1 (SPEC section 6): three cone pairs, n = 6, m = 2."""
-    A = np.block([[Z2, I2, Z2], [Z2, Z2, I2], [Z2, Z2, Z2]])
-    B0 = np.vstack([Z2, Z2, I2])
-    Bs = [B0, 2 * B0, 0.5 * B0]
-    K1 = -np.hstack([52 * I2, 52.3 * I2, 13 * I2])
-    Ks = [K1, K1 / 2, 2 * K1]
-    C = np.hstack([I2, Z2, Z2])
+    """Case 1 (`ctrl_pwa.cases.case1`): three cone pairs, n = 6, m = 2;
+    ``universe`` gives one pair on the whole space."""
+    case = cases.case1()
     P = np.vstack([I2, Z2, Z2])
-    E1 = np.array([[-1.0, 1.0], [-1.0, -1.0]])
-    cones = [E1, np.array([[-1.0, 1.0], [1.0, 1.0]]), -E1]
-    out = []
-    for i in range(3):
-        E = np.hstack([cones[i], np.zeros((2, 4))])
-        if universe:
-            E = np.zeros((0, 6))
-        out.append(make_joint((i, 0), A, Bs[i], Ks[i], C, Z2, I2, -I2, P,
-                              E, np.zeros(E.shape[0]),
-                              c_bound=0.15 * np.sqrt(6)))
-        if universe:
-            break
-    return out
+    if universe:
+        return paper_joints(case, P, [(0, 0)],
+                            cells={(0, 0): (np.zeros((0, 6)), np.zeros(0))})
+    return paper_joints(case, P)
 
 
-STRIPS = [([-1.0], [1.5]), ([1.0, -1.0], [-1.5, 0.5]),
-          ([1.0, -1.0], [-0.5, -0.5]), ([1.0, -1.0], [0.5, -1.5]),
-          ([1.0], [1.5])]
-ABS_STRIPS = [([-1.0], [0.5]), ([1.0, -1.0], [-0.5, -0.5]), ([1.0], [0.5])]
+#: The admissible pairs of Case 2 (D4, D5).
 PAIRS2 = [(0, 0), (1, 0), (2, 1), (3, 2), (4, 2)]
 
 
-def _strip(coefs, n):
-    E = np.zeros((len(coefs), n))
-    E[:, 0] = coefs
-    return E
-
-
 def case2_joints(pairs=PAIRS2):
-    """Case 2 (SPEC section 6, D6): strips, all cells affine, n = 4,
-    m = 2."""
-    eta1 = [1.0, 1.0, 2.0, 0.5, 0.5]
-    eta_abs, k_abs = [1.0, 2.0, 0.5], [3.0, 4.0, 2.5]
-    J4 = np.block([[I2, I2], [Z2, I2]])
-    B0 = np.vstack([Z2, I2])
-    K1 = -np.hstack([50 * I2, 10 * I2])
-    Ks = [K1, K1, K1 / 2, 2 * K1, 2 * K1]
-    C = np.hstack([I2, Z2])
-    P = np.vstack([I2, Z2])
-    out = []
-    for i, j in pairs:
-        Ec, fc = STRIPS[i]
-        Ea, fa = ABS_STRIPS[j]
-        out.append(make_joint((i, j), eta1[i] * J4, eta1[i] * B0, Ks[i], C,
-                              eta_abs[j] * I2, I2, -k_abs[j] * I2, P,
-                              _strip(Ec, 4), fc, Ea=_strip(Ea, 2), fa=fa,
-                              c_bound=0.3))
-    return out
+    """Case 2 (`ctrl_pwa.cases.case2`, D6): strips, all cells affine,
+    n = 4, m = 2."""
+    return paper_joints(cases.case2(), np.vstack([I2, Z2]), pairs)
 
 
 def mixed_joints():
@@ -96,54 +60,6 @@ def mixed_joints():
     aff = make_joint((1, 0), A, B, K, C, F, G, L, P,
                      [[-1.0, 0.0], [1.0, 0.0]], [-1.0, -3.0], c_bound=0.1)
     return [cone, aff]
-
-
-# ---------------------------------------------------------------------------
-# independent check (eigenvalues computed here, not by verify())
-# ---------------------------------------------------------------------------
-def independent_check(cert, joints, tol=1e-9):
-    """Assert (L1)-(L3), U, W >= 0 and the structure, from the raw joint
-    matrices and the certificate's numbers."""
-    jd = {J.pair: J for J in joints}
-    assert set(cert.pairs) == set(jd)
-    lifted_any = any(not J.is_cone for J in joints)
-    for p in cert.pairs:
-        J = jd[p]
-        N = J.N
-        M = np.asarray(cert.M[p])
-        assert np.array_equal(M, M.T)
-        lifted = (lifted_any if cert.structure == "common"
-                  else not J.is_cone)
-        if lifted:
-            Mb = np.zeros((N + 1, N + 1))
-            Mb[:N, :N] = M
-            Mb[N, N] = cert.m[p]
-            A = np.zeros((N + 1, N + 1))
-            A[:N, :N] = J.A_prime
-            C = np.hstack([J.C_prime, np.zeros((J.C_prime.shape[0], 1))])
-            E = J.Ebar
-            lamb = np.diag([cert.lam] * N + [0.0])
-            assert cert.m[p] > 0
-        else:
-            Mb, A, C, E = M, J.A_prime, J.C_prime, J.Ebar[:, :N]
-            lamb = cert.lam * np.eye(N)
-            assert cert.m[p] == 0.0
-        assert np.allclose(cert.Mbar(p), Mb, rtol=0, atol=0)
-        U, W = np.asarray(cert.U[p]), np.asarray(cert.W[p])
-        assert U.shape == W.shape == (E.shape[0], E.shape[0])
-        assert np.array_equal(U, U.T) and np.array_equal(W, W.T)
-        assert (U.size == 0 or U.min() >= 0) and (W.size == 0 or W.min() >= 0)
-        X1 = Mb - C.T @ C
-        X2 = Mb - E.T @ U @ E
-        X3 = A.T @ Mb + Mb @ A + E.T @ W @ E + lamb @ Mb
-        assert np.linalg.eigvalsh(X1).min() >= -tol * max(1, np.abs(X1).max())
-        assert np.linalg.eigvalsh(X2).min() > 0
-        X3 = 0.5 * (X3 + X3.T)
-        assert np.linalg.eigvalsh(X3).max() <= tol * max(1, np.abs(X3).max())
-    if cert.structure == "common":
-        Ms = [np.asarray(cert.M[p]) for p in cert.pairs]
-        assert all(np.array_equal(Ms[0], X) for X in Ms)
-        assert len({cert.m[p] for p in cert.pairs}) == 1
 
 
 def bound_by_hand(cert, joints, ubar_sup, x2_sup):

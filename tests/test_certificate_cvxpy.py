@@ -4,7 +4,7 @@ the same LMIs (L1)-(L3) of SPEC section 5 (paper eqs. (LMI_M),
 layer and solved by a second solver (Clarabel), then re-verified in numpy.
 
 Every certificate is re-checked with eigenvalues computed in the test
-(`independent_check` of tests/test_certificate.py), and compared with the
+(`independent_check` of tests/checks.py), and compared with the
 picos/cvxopt certificate of the same problem.
 """
 
@@ -18,8 +18,9 @@ from ctrl_pwa.lmi import BACKENDS
 from ctrl_pwa.tolerances import CROSS_CHECK_RTOL, LAM_SEARCH_RTOL
 from ctrl_pwa.errors import CertificateError, ModelError
 from joint_builders import make_joint
+from checks import independent_check
 from test_certificate import (bound_by_hand, case1_joints,
-                              case2_joints, independent_check, mixed_joints)
+                              case2_joints, mixed_joints)
 
 #: Agreement of the corrected bound between picos/cvxopt and
 #: cvxpy/Clarabel on Cases 1 and 2 with the common M, relative to the bound.

@@ -13,6 +13,7 @@ import pytest
 import control as ct
 
 import ctrl_pwa as cp
+from checks import independent_check
 
 SEEDS = range(8)
 KINDS = ("trajectory", "corrected", "paper")
@@ -51,24 +52,6 @@ def random_matched_system(seed, affine):
     return concrete, abstraction, L, P, bound, rng
 
 
-def independent_check(asim, cert):
-    for p in asim.pairs:
-        J = asim.joint(*p)
-        M = cert.Mbar(p)
-        cone = M.shape[0] == J.N
-        Ab = J.A_prime if cone else J.Abar
-        Cb = J.C_prime if cone else J.Cbar
-        Eb = J.Ebar[:, :-1] if cone else J.Ebar
-        lam = np.diag([cert.lam] * J.N + [0.0] * (M.shape[0] - J.N))
-        scale = max(1.0, np.abs(M).max())
-        assert np.allclose(M, M.T)
-        assert np.linalg.eigvalsh(M - Cb.T @ Cb).min() >= -INDEPENDENT_RTOL * scale
-        assert np.linalg.eigvalsh(M - Eb.T @ cert.U[p] @ Eb).min() > 0
-        L3 = Ab.T @ M + M @ Ab + Eb.T @ cert.W[p] @ Eb + lam @ M
-        assert np.linalg.eigvalsh(L3).max() <= INDEPENDENT_RTOL * scale
-        assert cert.U[p].min() >= 0 and cert.W[p].min() >= 0
-
-
 @pytest.mark.parametrize("affine", [False, True])
 def test_random_systems_are_sound(affine):
     certified = switched = 0
@@ -85,7 +68,8 @@ def test_random_systems_are_sound(affine):
         except cp.CertificateError as err:
             assert err.pair in asim.pairs
             continue
-        independent_check(asim, cert)
+        independent_check(cert, [asim.joint(*p) for p in asim.pairs],
+                          tol=INDEPENDENT_RTOL, scale="M")
         certified += 1
         x2_0 = np.array([rng.uniform(-1, 1)])
         x1_0 = P @ x2_0 + 0.1 * rng.normal(size=3)
