@@ -3,7 +3,8 @@
 `case1` is "PWA by linear" (Section IV-A), `case2` is "PWA by PWA"
 (Section IV-B).  The paper gives the models and gains but no plan and no
 initial states; the plans here start in the first region and end in a
-target disc in the last one, crossing every region (SPEC section 6).
+target disc in the last one, crossing every region (see the tutorials
+docs/tutorials/case1.md and case2.md).
 Parameters follow the paper; the case-2 regions are read as E x >= f with
 the listed f (design decision D6, see the docs' "Design decisions" page).
 

@@ -136,3 +136,24 @@ def reject_unknown_keywords(func):
         return func(*args, **kwargs)
 
     return wrapper
+
+
+def real_array(what, value, need="real numbers"):
+    """``value`` as a float array.  Complex data raise `ModelError` (numpy
+    would drop the imaginary part with only a ComplexWarning), ragged
+    nesting raises `DimensionError`, anything non-numeric `ModelError`;
+    the message names ``what`` and says it needs ``need``."""
+    import numpy as np
+
+    try:
+        raw = np.array(value)
+    except ValueError:
+        raise DimensionError(f"{what} is ragged (rows of different "
+                             "lengths); give a rectangular array.") from None
+    if np.iscomplexobj(raw):
+        raise ModelError(f"{what} is complex; {need} are needed.")
+    try:
+        return raw.astype(float)
+    except (TypeError, ValueError):
+        raise ModelError(f"{what} is not numeric (dtype {raw.dtype}); "
+                         f"give {need}.") from None

@@ -17,7 +17,7 @@ import numpy as np
 from .certificate import _HINT, STRUCTURES
 from .config import get_default
 from .errors import (CertificateError, DimensionError, ModelError,
-                     reject_unknown_keywords)
+                     real_array, reject_unknown_keywords)
 from .lmi import (SOLVER_ERROR, _attempt, _backend_solver, _balance,
                   _make_cert, _solve)
 
@@ -53,7 +53,8 @@ def _check_joints(joints, structure):
                   "B2": ((N, None), J.B2), "C_prime": ((None, N), J.C_prime),
                   "Ebar": ((None, N + 1), J.Ebar)}
         for name, (shape, val) in shapes.items():
-            arr = _real_array(f"certify: pair {p}: {name}", val)
+            arr = real_array(f"certify: pair {p}: {name}", val,
+                             "real matrices (the real form of the system)")
             if arr.ndim != 2 or any(s is not None and s != a
                                     for s, a in zip(shape, arr.shape)):
                 raise DimensionError(
@@ -76,21 +77,6 @@ def _check_joints(joints, structure):
         raise ModelError(f"certify: structure must be one of {STRUCTURES}, "
                          f"got {structure!r}.")
     return out
-
-
-def _real_array(what, value):
-    """``value`` as a float array; complex or non-numeric data raise
-    ModelError naming ``what`` (numpy would drop an imaginary part with
-    only a ComplexWarning)."""
-    raw = np.asarray(value)
-    if np.iscomplexobj(raw):
-        raise ModelError(f"{what} is complex; the LMIs need real matrices "
-                         "(give the real form of the system).")
-    try:
-        return raw.astype(float)
-    except (TypeError, ValueError):
-        raise ModelError(f"{what} is not numeric (dtype {raw.dtype}).") \
-            from None
 
 
 def _lifted_flags(joints, structure):
@@ -126,9 +112,10 @@ def _hint(joints, status, balance):
     infeasible = "infeasible" in str(status).lower()
     spread = _spread(joints, balance)
     if not infeasible and spread > get_default("certificate.scaling_spread"):
+        after = "" if balance is None else " after balancing the joint state"
         return (f"The solver failed numerically and the data are badly "
                 f"scaled: the entries of A', B and C' span a factor "
-                f"{spread:.1e}{' after balancing the joint state' if balance is not None else ''}. "
+                f"{spread:.1e}{after}. "
                 "Give the states in comparable units (or rescale them), "
                 "then certify again")
     return _HINT[0].upper() + _HINT[1:]

@@ -89,8 +89,9 @@ def _balance(joints):
     T^-1 B1_p, T^-1 B2_p, and equal magnitudes along each row of
     Ebar_p blkdiag(T, 1) (a row's overall scale is absorbed by U_p, W_p).
     C_c = [I; 0] is left out: the disturbance ball ||c|| <= c_bound is
-    stated in the user's units, so it does not move with them.  If the states are given in other
-    units, x_1 -> S x_1, every equation shifts by log2 S, so the balanced
+    stated in the user's units, so it does not move with them.  If the
+    states are given in other units, x_1 -> S x_1, every equation shifts
+    by log2 S, so the balanced
     problem is the same (up to rounding T to powers of two).  Powers of two
     make every balanced matrix, and the certificate's M = T^-1 M_s T^-1,
     an exact rescaling.  T is used only when it spreads by more than

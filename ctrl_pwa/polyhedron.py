@@ -10,7 +10,8 @@ import math
 import numpy as np
 from scipy.optimize import linprog
 
-from .errors import DimensionError, ModelError, PWATypeError, RegionError
+from .errors import (DimensionError, ModelError, PWATypeError, RegionError,
+                     real_array)
 from .config import get_default
 
 __all__ = ["Polyhedron"]
@@ -26,21 +27,7 @@ _PLOT_HALF_WIDTH = 10.0
 
 
 def _as_real(name, value):
-    """``value`` as a float array; complex, ragged or non-numeric data
-    raise ModelError naming ``name``."""
-    try:
-        raw = np.array(value)
-    except ValueError:
-        raise DimensionError(f"{name} is ragged (rows of different "
-                             "lengths); give a rectangular array.") from None
-    if np.iscomplexobj(raw):
-        raise ModelError(f"{name} is complex; a region E x >= f needs real "
-                         "E and f.")
-    try:
-        return raw.astype(float)
-    except (TypeError, ValueError):
-        raise ModelError(f"{name} is not numeric (dtype {raw.dtype}); give "
-                         "real numbers.") from None
+    return real_array(name, value, "real E and f (E x >= f)")
 
 
 def _as_finite(name, value, ndim):

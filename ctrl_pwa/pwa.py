@@ -6,8 +6,8 @@ A `PWASystem` is the concrete system of the paper, eq. (PWA_concrete):
 
 for modes i = 0, ..., nmodes - 1 (the paper counts from 1).  The affine term
 is split into a constant ``offsets[i]`` and an additive disturbance w(t)
-whose Euclidean norm is bounded by ``disturbance_bound[i]`` (SPEC D8), so
-that the paper's c_i(t) is ``offsets[i] + w(t)``.  It also serves as the
+whose Euclidean norm is bounded by ``disturbance_bound[i]`` (D8,
+docs/decisions.md), so that the paper's c_i(t) is ``offsets[i] + w(t)``.  It also serves as the
 PWA abstraction of eq. (PWA_abstraction).
 """
 
@@ -186,7 +186,8 @@ class PWASystem(ct.NonlinearIOSystem):
     dx/dt = A_i x + B_i u + c_i, y = C_i x while x is in the region
     X^i = {x : E_i x >= f_i}.  ``c_i`` is the constant ``offsets[i]``; the
     additive disturbance w(t) with ||w(t)|| <= ``disturbance_bound[i]``
-    (Euclidean, SPEC D8) is given to `simulate` separately.
+    (Euclidean, D8 in docs/decisions.md) is given to `simulate`
+    separately.
 
     It is a `control.NonlinearIOSystem`, so
     ``control.input_output_response(sys, T, U, X0)`` works: the right-hand

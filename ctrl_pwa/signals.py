@@ -300,7 +300,8 @@ class Signal:
         """Largest Euclidean norm of the signal over sample times.
 
         This is the sup norm ``||s||_inf = sup_t ||s(t)||_2`` of the paper's
-        bounds (SPEC D8, used in eq. (precision)), estimated from samples.
+        bounds (D8 in docs/decisions.md, used in eq. (precision)),
+        estimated from samples.
         For piecewise-constant samples the exact value over
         ``[min(times), max(times)]`` is returned (every held value inside
         that interval is included).

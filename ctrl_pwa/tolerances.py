@@ -105,7 +105,7 @@ BALANCE_MIN_SPREAD = 1024.0
 
 #: The balancing ignores entries below this fraction of the largest entry
 #: of their matrix (rounding noise such as B R - P G ~ 1e-17; relative to
-#: that matrix's largest |entry|).
+#: that matrix's largest absolute entry).
 BALANCE_ZERO_RTOL = 1e-14
 
 #: A solver failure is blamed on the units of the states (instead of lambda

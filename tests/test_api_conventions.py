@@ -163,8 +163,9 @@ KWARG_TESTS = {
     "ctrl_pwa.hybrid.simulate_pwa": (
         lambda: cp.simulate_pwa(_pwa(), 1.0, [0.5], bogus=1), cp.PWAError),
     "ctrl_pwa.hybrid.simulate_hybrid": (
-        lambda: cp.simulate_hybrid([lambda t, x: -x], [cp.Polyhedron.universe(1)],
-                                   1.0, [1.0], bogus=1), cp.PWAError),
+        lambda: cp.simulate_hybrid([lambda t, x: -x],
+                                   [cp.Polyhedron.universe(1)], 1.0, [1.0],
+                                   bogus=1), cp.PWAError),
     "ctrl_pwa.hybrid.HybridResponse": (
         lambda: cp.HybridResponse([0.0], [[0.0]], [[0.0]], [[0.0]],
                                   modes=[0], bogus=1), TypeError),

@@ -1,4 +1,4 @@
-"""Tests of ctrl_pwa.certificate: the LMIs (L1)-(L3) of SPEC section 5
+"""Tests of ctrl_pwa.certificate: the LMIs (L1)-(L3) of docs/theory.md
 (paper eqs. (LMI_M), (LMI_stable), (LMI_Mij), (LMI_stable_ij)).
 
 Joint systems are built here directly from matrices (D2, D4, D5), so the

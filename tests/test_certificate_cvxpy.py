@@ -1,5 +1,5 @@
 """Tests of the cvxpy backend of ctrl_pwa.certificate and of cross_check:
-the same LMIs (L1)-(L3) of SPEC section 5 (paper eqs. (LMI_M),
+the same LMIs (L1)-(L3) of docs/theory.md (paper eqs. (LMI_M),
 (LMI_stable), (LMI_Mij), (LMI_stable_ij)) stated in a second modelling
 layer and solved by a second solver (Clarabel), then re-verified in numpy.
 
