@@ -18,8 +18,8 @@ from .certificate import _HINT, STRUCTURES
 from .config import get_default
 from .errors import (CertificateError, DimensionError, ModelError,
                      real_array, reject_unknown_keywords)
-from .lmi import (SOLVER_ERROR, _attempt, _backend_solver, _balance,
-                  _make_cert, _solve)
+from .lmi import (_attempt, _backend_solver, _balance,
+                  _make_cert, _significant, _solve)
 
 __all__ = ["certify"]
 
@@ -88,7 +88,8 @@ def _lifted_flags(joints, structure):
 
 def _spread(joints, balance):
     """How badly scaled the (balanced) data are: the ratio of the largest
-    to the smallest nonzero |entry| of A'_p, B_p and C'_p over all pairs,
+    to the smallest significant |entry| (not rounding noise, see
+    `ctrl_pwa.lmi._significant`) of A'_p, B_p and C'_p over all pairs,
     after the balancing omega = T omega_s when there is one."""
     T = np.ones(next(iter(joints.values())).N) if balance is None \
         else np.asarray(balance, dtype=float)
@@ -98,7 +99,7 @@ def _spread(joints, balance):
                   np.asarray(J.C_prime, float) * T[None, :],
                   np.asarray(J.B1, float) / T[:, None],
                   np.asarray(J.B2, float) / T[:, None]):
-            a = np.abs(X[X != 0])
+            a = np.abs(X[_significant(X)])
             if a.size:
                 vals += [a.min(), a.max()]
     return max(vals) / min(vals) if vals else 1.0
@@ -225,6 +226,13 @@ def certify(joints, lam=None, solver=None, structure="common", ubar_sup=1.0,
     exact sum of square roots improved the bound by < 0.01 %, so it is not
     done.)  The reported ``cert.bound`` is recomputed in numpy from the
     verified M.
+
+    Units (an extension beyond the paper): when the joint state is badly
+    scaled (states in very different units), the LMIs are solved after a
+    diagonal similarity omega = T omega_s by powers of two
+    (``ctrl_pwa.lmi._balance``); M is returned in the original
+    coordinates and ``cert.balance`` records T, so the same system in
+    other units certifies with the same bound.
 
     Parameters
     ----------

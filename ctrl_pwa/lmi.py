@@ -80,6 +80,16 @@ def _terms(J, ubar_sup, x2_sup, T=None):
 # ---------------------------------------------------------------------------
 # balancing (issue 8, defect 7): a diagonal similarity on the joint state
 # ---------------------------------------------------------------------------
+def _significant(X):
+    """Indices of the entries of X that are not rounding noise: larger
+    than ``defaults["certificate.balance_zero_rtol"]`` times max |X|."""
+    X = np.abs(np.asarray(X, dtype=float))
+    if not X.size:
+        return tuple(() for _ in range(X.ndim))
+    return np.nonzero(X > get_default("certificate.balance_zero_rtol")
+                      * X.max())
+
+
 def _balance(joints):
     """Diagonal balancing T (N,) of the joint state, omega = T omega_s, or
     None when the problem is well scaled.
@@ -100,13 +110,7 @@ def _balance(joints):
     """
     N = next(iter(joints.values())).N
     rows, rhs = [], []
-    zero = get_default("certificate.balance_zero_rtol")
-
-    def nonzero(X):
-        """Indices of the entries that are not rounding noise (relative
-        to the largest entry of X)."""
-        X = np.abs(X)
-        return np.nonzero(X > zero * X.max()) if X.size else ((), ())
+    nonzero = _significant
 
     def eq(coefs, value):
         r = np.zeros(N)

@@ -58,11 +58,9 @@ def test_other_units_certify_with_the_same_bound(both):
     n = 6
     Mu = c1.M[c1.pairs[0]][:n, :n]
     Mo = c0.M[c0.pairs[0]][:n, :n]
-    Si = np.linalg.inv(SCALE)
     back = SCALE.T @ Mu @ SCALE                  # to the original units
     assert np.linalg.norm(back - Mo) <= 1e-2 * np.linalg.norm(Mo)
     assert np.abs(Mu).max() / np.abs(Mu[Mu != 0]).min() > 1e10
-    del Si
 
 
 def test_balanced_certificate_passes_an_independent_check(both):
