@@ -19,6 +19,9 @@ from .interface import *  # noqa: F401,F403
 from .joint import *  # noqa: F401,F403
 from .matching_search import *  # noqa: F401,F403
 from .certificate import *  # noqa: F401,F403
+from .lmi import *  # noqa: F401,F403
+from .lambda_search import *  # noqa: F401,F403
+from .backend_check import *  # noqa: F401,F403
 from .bounds import *  # noqa: F401,F403
 from .approx import *  # noqa: F401,F403
 from .planning import *  # noqa: F401,F403
@@ -41,6 +44,9 @@ _PUBLIC_MODULES = (
     "joint",
     "matching_search",
     "certificate",
+    "lmi",
+    "lambda_search",
+    "backend_check",
     "bounds",
     "approx",
     "planning",

@@ -3,8 +3,8 @@
 Paper eqs. (SF_0), (SF_1), (SF_ij_0), (SF_ij_1) (the simulation function),
 the inequality labelled (error_bound) in the proof of Theorem 1
 (S >= ||e||), and eqs. (error_bound), (error_bound_ij) (the precisions of
-Theorems 1 and 2), as corrected by SPEC decision D9.  With a
-`~ctrl_pwa.certificate.Certificate` (Mbar = blkdiag(M, m), lambda) and
+Theorems 1 and 2), as corrected by decision D9 (docs/decisions.md).
+With a `~ctrl_pwa.certificate.Certificate` (Mbar = blkdiag(M, m), lambda) and
 omega_bar = [omega; 1]::
 
     S(omega_bar) = sqrt(omega_bar' Mbar omega_bar) >= ||e||       (by L1)
@@ -174,6 +174,17 @@ def paper_b(cert, pair, ubar_sup, x2_sup):
     (error_bound), (error_bound_ij): 2 (g1 ubar_sup + g2 c_sup_p + g3
     x2_sup) / lam (+ sqrt(m_p) when the pair is lifted).
 
+    Parameters
+    ----------
+    cert : Certificate
+        A verified certificate.
+    pair : tuple (i, j)
+        A certified pair (0-based mode indices).
+    ubar_sup : float
+        Bound on sup ||u~_2|| (the plan).
+    x2_sup : float
+        Bound on sup ||x_2|| (the abstraction state).
+
     Examples
     --------
     >>> import numpy as np
@@ -313,6 +324,17 @@ def corrected_bound(cert, S, ubar_sup, x2_sup):
     (error_bound_ij)) as a constant time series (uses S[0]):
     ``np.full(len(S), precision(cert, S[0], ubar_sup, x2_sup))``.
 
+    Parameters
+    ----------
+    cert : Certificate
+        A verified certificate.
+    S : array_like (T,)
+        The simulation function along a trajectory; only S[0] is used.
+    ubar_sup : float
+        Bound on sup ||u~_2|| (the plan).
+    x2_sup : float
+        Bound on sup ||x_2|| (the abstraction state).
+
     Examples
     --------
     >>> import numpy as np
@@ -380,7 +402,7 @@ class TrajectoryBound:
         self._data = {}
         for p in cert.pairs:
             J = cert.joints[p]
-            R = cert.Mhalf(p)
+            R = cert._factor(p)          # R' R = M (Mhalf, or balanced)
             F1 = R @ np.asarray(J.B1, dtype=float)
             F2 = R @ np.asarray(J.B2, dtype=float)
             g2 = float(np.linalg.norm(R @ J.C_c, 2))
@@ -389,21 +411,44 @@ class TrajectoryBound:
     def beta0(self, S0):
         """beta(0) = S(0) (a float); D9.
 
+        Parameters
+        ----------
+        S0 : float
+            S at the initial state.
+
         Examples
         --------
-        >>> import numpy as np, ctrl_pwa as cp
-        >>> case = cp.cases.case1()
-        >>> asim = cp.ApproximateSimulation(case.concrete, case.abstraction,
-        ...                                 K=case.K, L=case.L)
-        >>> tb = cp.TrajectoryBound(asim.certify(lam=1.0))
-        >>> x2, ub = np.array([1.0, 0.0]), np.array([1.0, 0.0])
-        >>> tb.beta0(np.float64(0.5)) == 0.5
-        True
+        The comparison bound starts at the simulation function of the
+        initial state, S(omega_0) = sqrt(omega_0' M omega_0):
+
+        >>> import numpy as np
+        >>> from ctrl_pwa.certificate import Certificate
+        >>> from ctrl_pwa.joint import JointSystem
+        >>> from ctrl_pwa.bounds import TrajectoryBound, storage
+        >>> J = JointSystem((0, 0), 1, 1, -np.eye(2), [[1.0], [0.0]],
+        ...                 [[0.0], [1.0]], [[1.0, 0.0]], np.zeros((0, 3)),
+        ...                 np.zeros((1, 1)), 0.5)
+        >>> c = Certificate(2.0, [(0, 0)], {(0, 0): np.diag([4.0, 1.0])},
+        ...                 {(0, 0): 0.0}, {}, {}, {(0, 0): False}, "common",
+        ...                 "cvxopt", "optimal", 0.0, {(0, 0): J})
+        >>> tb = TrajectoryBound(c, check=False)
+        >>> b0 = tb.beta0(storage(c, (0, 0), np.array([1.0, 3.0])))
+        >>> b0, type(b0).__name__                 # sqrt(4 + 9)
+        (3.605551275463989, 'float')
         """
         return float(S0)
 
     def d(self, pair, x2, ubar):
         """d_p = ||Mbar^½ (B1bar x_2 + B2bar u~_2)|| + g2_p c_sup_p (D9).
+
+        Parameters
+        ----------
+        pair : tuple (i, j)
+            A certified pair (0-based mode indices).
+        x2 : array_like (m,)
+            Abstraction state x_2.
+        ubar : array_like (q,)
+            Plan input u~_2.
 
         Examples
         --------
@@ -423,6 +468,17 @@ class TrajectoryBound:
     def rate(self, pair, beta, x2, ubar):
         """beta' of D9 for the active pair (call it in the ODE rhs):
         beta' = (lam/2)(sqrt(m) - beta) + d_p.
+
+        Parameters
+        ----------
+        pair : tuple (i, j)
+            A certified pair (0-based mode indices).
+        beta : float
+            Current value of the comparison bound beta.
+        x2 : array_like (m,)
+            Abstraction state x_2.
+        ubar : array_like (q,)
+            Plan input u~_2.
 
         Examples
         --------
@@ -451,6 +507,19 @@ def trajectory_rate(cert, pair, beta, x2, ubar):
     `TrajectoryBound.rate`; builds the cache each call, so use
     `TrajectoryBound` inside an ODE).
 
+    Parameters
+    ----------
+    cert : Certificate
+        A verified certificate.
+    pair : tuple (i, j)
+        A certified pair (0-based mode indices).
+    beta : float
+        Current value of the comparison bound beta.
+    x2 : array_like (m,)
+        Abstraction state x_2.
+    ubar : array_like (q,)
+        Plan input u~_2.
+
     Examples
     --------
     >>> import numpy as np
@@ -471,9 +540,15 @@ def trajectory_rate(cert, pair, beta, x2, ubar):
         np.asarray(ubar, dtype=float))
 
 
+#: Below this x, `_psi` uses its Taylor series (the closed form loses
+#: digits to cancellation there; the series' truncation error is ~x^3/30).
+#: A switch point of the evaluation, not a tolerance of any check.
+_PSI_SERIES_BELOW = 1e-3
+
+
 def _psi(x):
     """(1 - e^{-x}(1 + x)) / x^2, accurate for small x."""
-    if x < 1e-3:
+    if x < _PSI_SERIES_BELOW:
         return 0.5 - x / 3.0 + x * x / 8.0
     return (-math.expm1(-x) - x * math.exp(-x)) / (x * x)
 

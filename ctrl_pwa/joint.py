@@ -25,12 +25,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .errors import DimensionError, MatchingError
+from .config import get_default
+from .errors import DimensionError, MatchingError, ModelError, PWATypeError
 from .interface import Interface
 from .matching import (MatchingSolution, _check_compatible, _check_pairs,
                        _modes, solve_matching)
 from .polyhedron import Polyhedron
-from .tolerances import INTERIOR_RTOL, MATCHING_RTOL
 
 __all__ = ["JointSystem", "joint_system", "pair_region", "abstraction_cells",
            "PairReport", "admissible_pairs", "match_and_pair"]
@@ -70,6 +70,8 @@ class JointSystem:
         Matching residual A_i P + B_i Q_ij - P F_j.
     c_bound : float
         Bound on ||c_i(t)|| = ||offset_i + w(t)|| (Euclidean, D8).
+    meta : dict
+        Extra information from the builder (see `joint_system`).
 
     Examples
     --------
@@ -153,7 +155,7 @@ class JointSystem:
 # ---------------------------------------------------------------------------
 def _check_switching(switching):
     if switching not in _SWITCHING:
-        raise ValueError(
+        raise ModelError(
             f"switching must be 'projected' (D5: abstraction mode j is the "
             f"one whose region contains pinv(P) x_1) or 'own' (it switches "
             f"on its own state x_2), got {switching!r}.")
@@ -287,8 +289,9 @@ def joint_system(concrete, abstraction, interface, pair,
     abs_ = _modes(abstraction, "abstraction")
     _check_compatible(con, abs_)
     if not isinstance(interface, Interface):
-        raise TypeError("interface must be an Interface from "
-                        "design_interface().")
+        raise PWATypeError("interface must be an Interface from "
+                           "design_interface(), got "
+                           f"{type(interface).__name__}.")
     (i, j), = _check_pairs([pair], con, abs_)
     n, m = con.nstates, abs_.nstates
     P = _as_P(interface.P, n, m)
@@ -333,6 +336,19 @@ def pair_region(concrete, abstraction, P, pair, switching="projected"):
     * ``"projected"`` (D5): ``{E_i x_1 >= f_i, E_cj x_1 >= f_cj}`` with
       ``E_cj = E_aj pinv(P)``, ``f_cj = f_aj`` (no x_2 columns);
     * ``"own"``: ``{E_i x_1 >= f_i, E_aj x_2 >= f_aj}``.
+
+    Parameters
+    ----------
+    concrete : PWASystem or control.StateSpace
+        The concrete system (regions X_1^i).
+    abstraction : control.StateSpace or PWASystem
+        The abstraction (regions X_2^j).
+    P : array_like (n, m)
+        The common map of the matching.
+    pair : tuple (i, j)
+        The pair (0-based).
+    switching : {'projected', 'own'}
+        How the abstraction switches (D5).
 
     Returns
     -------
@@ -414,6 +430,7 @@ def _classify(X, tol):
     center, r = X.chebyshev_center()
     if center is None or (r < 0 and not X.contains(center)):
         return "cell is empty"
+    tol = get_default("polyhedron.interior_rtol", tol)
     if r > tol * max(1.0, float(np.linalg.norm(center))):
         return None
     return ("cell is lower-dimensional (Chebyshev radius 0): regions only "
@@ -421,7 +438,7 @@ def _classify(X, tol):
 
 
 def admissible_pairs(concrete, abstraction, P, switching="projected",
-                     tol=INTERIOR_RTOL):
+                     tol=None):
     """Admissible pairs (i, j): joint cells with non-empty interior (D4).
 
     The joint cell of paper eq. (partition_ij) is
@@ -444,8 +461,9 @@ def admissible_pairs(concrete, abstraction, P, switching="projected",
     abstraction : control.StateSpace or PWASystem
     P : array_like (n, m)
     switching : {"projected", "own"}
-    tol : float
-        `~ctrl_pwa.tolerances.INTERIOR_RTOL`.
+    tol : float, optional
+        Interior tolerance; default ``defaults["polyhedron.interior_rtol"]``
+        (`~ctrl_pwa.tolerances.INTERIOR_RTOL`), read at call time.
 
     Returns
     -------
@@ -502,8 +520,7 @@ def admissible_pairs(concrete, abstraction, P, switching="projected",
 
 
 def match_and_pair(concrete, abstraction, P=None, switching="projected",
-                   rtol=MATCHING_RTOL, max_iter=5, tol=INTERIOR_RTOL, *,
-                   max_pairings=None):
+                   rtol=None, max_iter=5, tol=None, *, max_pairings=None):
     """Find P, the admissible pairs and the matching together.
 
     With D5 the admissible pairs depend on P (through E_cj = E_aj pinv(P))
@@ -531,17 +548,21 @@ def match_and_pair(concrete, abstraction, P=None, switching="projected",
 
     Parameters
     ----------
-    concrete : PWASystem (or control.StateSpace)
+    concrete : PWASystem or control.StateSpace
+        The concrete system.
     abstraction : control.StateSpace or PWASystem
+        The abstraction.
     P : array_like (n, m), optional
-        Fix the common map.
-    switching : {"projected", "own"}
-    rtol : float
-        Matching tolerance (`~ctrl_pwa.tolerances.MATCHING_RTOL`).
+        Fix the common map; None solves for it.
+    switching : {'projected', 'own'}
+        How the abstraction switches (D5).
+    rtol : float, optional
+        Matching tolerance; default ``defaults['matching.rtol']``.
     max_iter : int
-        Rounds of the alternation in step 2.
-    tol : float
-        Interior tolerance of `admissible_pairs`.
+        Most rounds of the pairs/P alternation.
+    tol : float, optional
+        Interior tolerance of the cells; default
+        ``defaults['polyhedron.interior_rtol']``.
     max_pairings : int, keyword-only, optional
         Budget of the search in step 3 (default
         `~ctrl_pwa.matching_search.MAX_SEARCH_PAIRINGS`).

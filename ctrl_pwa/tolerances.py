@@ -1,9 +1,12 @@
 """Named numerical tolerances of ctrl_pwa.
 
 Every tolerance used by the library is defined here, with what it is
-relative to.  Functions take them as keyword defaults so that a user can
-override any of them per call.  Relative tolerances are scaled by the size
-of the data they compare (matrix norms, right-hand sides, state norms).
+relative to.  These are the FACTORY values: the library reads the current
+values at call time from `ctrl_pwa.defaults` (keys ``"module.name"``, see
+`ctrl_pwa.config`), so change them with `ctrl_pwa.set_defaults`, or pass
+a tolerance keyword per call.  Assigning to a name here changes nothing.
+Relative tolerances are scaled by the size of the data they compare
+(matrix norms, right-hand sides, state norms).
 """
 
 __all__ = [
@@ -12,6 +15,9 @@ __all__ = [
     "DEFAULT_RTOL", "DEFAULT_ATOL", "DIRECTION_RTOL", "VERTEX_DEDUP_RTOL",
     "DISTURBANCE_BOUND_RTOL", "CROSS_CHECK_RTOL", "LAM_SEARCH_RTOL",
     "PLAN_CHECK_RTOL", "PLAN_MARGIN_GROWTH",
+    "LAM_SEARCH_FLOOR", "RADIUS_CAP_RTOL", "RECESSION_TOL",
+    "VERTEX_RANK_RTOL", "BALANCE_MIN_SPREAD", "BALANCE_ZERO_RTOL",
+    "SCALING_SPREAD",
 ]
 
 #: Membership x in {E x >= f}: a row may be violated by at most
@@ -88,3 +94,28 @@ PLAN_CHECK_RTOL = 1e-6
 #: ``(1 + PLAN_MARGIN_GROWTH)`` times the plan's own bound, relative to
 #: that bound, so the fixed point is reached with a little slack.
 PLAN_MARGIN_GROWTH = 0.02
+#: The bisection for the feasibility limit gives up (no feasible lambda)
+#: once its upper end is below this fraction of the initial upper bracket.
+LAM_SEARCH_FLOOR = 1e-6
+#: `Polyhedron.chebyshev_center` solves with a radius cap; a radius within
+#: this fraction of the cap is re-checked without it (relative to the cap).
+RADIUS_CAP_RTOL = 1e-12
+#: `Polyhedron.is_bounded`: the set is unbounded when some recession
+#: direction d in the unit box (E d >= 0, rows normalised) has a coordinate
+#: larger than this (absolute: d lives in [-1, 1]^n).
+RECESSION_TOL = 1e-9
+#: `Polyhedron.vertices`: n active rows define a vertex when their smallest
+#: singular value exceeds this fraction of the largest (rows normalised).
+VERTEX_RANK_RTOL = 1e-10
+#: `certify` balances the joint state (a diagonal similarity by powers of
+#: two, undone in the certificate) when the balancing factors spread by
+#: more than this ratio; a better-scaled problem is solved as stated.
+BALANCE_MIN_SPREAD = 1024.0
+#: The balancing ignores entries below this fraction of the largest entry
+#: of their matrix (rounding noise such as B R - P G ~ 1e-17; relative to
+#: that matrix's largest absolute entry).
+BALANCE_ZERO_RTOL = 1e-14
+#: A solver failure is blamed on the units of the states (instead of lambda
+#: or the gains) when the entries of A', B and C' still span more than this
+#: ratio (largest / smallest nonzero magnitude) after balancing.
+SCALING_SPREAD = 1e8

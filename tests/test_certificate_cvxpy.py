@@ -1,23 +1,26 @@
 """Tests of the cvxpy backend of ctrl_pwa.certificate and of cross_check:
-the same LMIs (L1)-(L3) of SPEC section 5 (paper eqs. (LMI_M),
+the same LMIs (L1)-(L3) of docs/theory.md (paper eqs. (LMI_M),
 (LMI_stable), (LMI_Mij), (LMI_stable_ij)) stated in a second modelling
 layer and solved by a second solver (Clarabel), then re-verified in numpy.
 
 Every certificate is re-checked with eigenvalues computed in the test
-(`independent_check` of tests/test_certificate.py), and compared with the
+(`independent_check` of tests/checks.py), and compared with the
 picos/cvxopt certificate of the same problem.
 """
 
 import numpy as np
 import pytest
 
-from ctrl_pwa.certificate import (BACKENDS, CROSS_CHECK_RTOL, LAM_SEARCH_RTOL,
-                                  Certificate, CrossCheckReport, certify,
-                                  cross_check)
+from ctrl_pwa.backend_check import CrossCheckReport, cross_check
+from ctrl_pwa.certificate import Certificate
+from ctrl_pwa.lambda_search import certify
+from ctrl_pwa.lmi import BACKENDS
+from ctrl_pwa.tolerances import CROSS_CHECK_RTOL, LAM_SEARCH_RTOL
 from ctrl_pwa.errors import CertificateError, ModelError
 from joint_builders import make_joint
+from checks import independent_check
 from test_certificate import (bound_by_hand, case1_joints,
-                              case2_joints, independent_check, mixed_joints)
+                              case2_joints, mixed_joints)
 
 #: Agreement of the corrected bound between picos/cvxopt and
 #: cvxpy/Clarabel on Cases 1 and 2 with the common M, relative to the bound.
