@@ -108,3 +108,23 @@ class SwitchingLimitWarning(PWAWarning):
 
 class SlidingWarning(PWAWarning):
     """A sliding motion stopped or could not be continued."""
+
+
+class LinearizationError(ModelError):
+    """A nonlinear model cannot be turned into a PWA model on the given
+    grid: non-finite values of f, a Jacobian of the wrong shape, or an
+    error bound asked for over an unbounded cell.
+
+    Attributes
+    ----------
+    cell : tuple or None
+        Grid index of the offending cell (one entry per gridded
+        coordinate), or None when the problem is not tied to a cell.
+    """
+
+    def __init__(self, message, cell=None):
+        super().__init__(message)
+        self.cell = cell
+
+
+__all__ += ["LinearizationError"]

@@ -74,3 +74,11 @@ CROSS_CHECK_RTOL = 1e-5
 #: of the feasibility limit lam_max (both the bisection and the
 #: golden-section stage).
 LAM_SEARCH_RTOL = 1e-2
+
+#: `pwa_from_nonlinear` with a `control.NonlinearIOSystem`: its output map
+#: must be y = C_i x on every cell.  At each linearisation point the
+#: direct feedthrough ||dh/du|| and the affine part ||h(x, u) - C_i x|| may
+#: be at most this fraction of max(1, ||h(x, u)||, ||dh/dx|| ||x||).
+OUTPUT_LINEAR_RTOL = 1e-8
+
+__all__ += ["OUTPUT_LINEAR_RTOL"]

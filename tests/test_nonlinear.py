@@ -1,0 +1,241 @@
+"""Tests of ctrl_pwa.nonlinear: a PWA model from f(x, u) on a box grid,
+with its linearisation-error bound (docs: theory page, "From a nonlinear
+model")."""
+
+import itertools
+
+import numpy as np
+import pytest
+import control as ct
+
+import ctrl_pwa as cp
+from ctrl_pwa import LinearizationError, OutsideDomainError, PWAError
+
+
+# ---------------------------------------------------------------------------
+# an f that is affine on every cell: the model must be exact
+# ---------------------------------------------------------------------------
+E0 = np.array([-2.0, 0.0, 2.0])          # kink of |x0| at 0
+E1 = np.array([-1.0, 0.0, 1.0])          # kink of max(x1, 0) at 0
+
+
+def affine_pieces(x, u):
+    """f = [|x0| + x1 + u0, -3 x0 + max(x1, 0) + 2 u0 - 1]."""
+    return np.array([abs(x[0]) + x[1] + u[0],
+                     -3.0 * x[0] + max(x[1], 0.0) + 2.0 * u[0] - 1.0])
+
+
+def expected_piece(s0, s1):
+    """Matrices of the piece with sign(x0) = s0, [x1 > 0] = s1, by hand."""
+    A = np.array([[s0, 1.0], [-3.0, s1]])
+    B = np.array([[1.0], [2.0]])
+    c = np.array([0.0, -1.0])
+    return A, B, c
+
+
+@pytest.mark.parametrize("how", ["sampled", "rigorous"])
+def test_affine_per_cell_is_exact(how):
+    kw = dict(hessian_bound=0.0) if how == "rigorous" else dict(samples=32)
+    sys = cp.pwa_from_nonlinear(affine_pieces, [E0, E1],
+                                u_range=([-1.0], [1.0]), bounded=True, **kw)
+    assert isinstance(sys, cp.PWASystem) and sys.nmodes == 4
+    rep = sys.linearization
+    assert rep.method == how
+    for cell in itertools.product(range(2), range(2)):
+        i = rep.mode_of_cell(cell)
+        assert rep[i].cell == cell
+        A, B, c = expected_piece(-1.0 if cell[0] == 0 else 1.0,
+                                 0.0 if cell[1] == 0 else 1.0)
+        np.testing.assert_allclose(sys.A(i), A, rtol=0, atol=1e-10)
+        np.testing.assert_allclose(sys.B(i), B, rtol=0, atol=1e-10)
+        np.testing.assert_allclose(sys.offsets[i], c, rtol=0, atol=1e-10)
+        # error bound zero up to rounding; the PWA model is f itself
+        assert rep[i].error_bound <= 1e-9
+        x = rep[i].x_point + 0.3 * (rep[i].box_upper[:2] - rep[i].x_point)
+        u = np.array([0.7])
+        np.testing.assert_allclose(
+            sys.A(i) @ x + sys.B(i) @ u + sys.offsets[i],
+            affine_pieces(x, u), atol=1e-9)
+    if how == "rigorous":
+        assert np.all(rep.error_bounds == 0.0)
+
+
+def test_affine_unbounded_cells_exact_with_zero_hessian():
+    sys = cp.pwa_from_nonlinear(affine_pieces, [E0, E1], u_range=None,
+                                ninputs=1, bounded=False, hessian_bound=0.0)
+    # outer cells extend to infinity, and the mode there is still exact
+    i = sys.mode([-50.0, 30.0])
+    A, B, c = expected_piece(-1.0, 1.0)
+    np.testing.assert_allclose(sys.A(i), A, atol=1e-10)
+    np.testing.assert_allclose(sys.offsets[i], c, atol=1e-10)
+    assert sys.linearization[i].error_bound == 0.0
+    assert np.isinf(sys.linearization[i].lower[0])
+
+
+# ---------------------------------------------------------------------------
+# f(x) = x^2: rigorous bound against a dense evaluation; sampled estimate
+# ---------------------------------------------------------------------------
+def square(x, u):
+    return np.array([x[0] ** 2 + u[0]])
+
+
+def dense_error(sys, i, k=2001):
+    """Largest |f - linear model| of mode i on a dense grid of its box."""
+    c = sys.linearization[i]
+    xs = np.linspace(c.box_lower[0], c.box_upper[0], k)
+    us = np.linspace(c.box_lower[1], c.box_upper[1], 5)
+    X, U = np.meshgrid(xs, us)
+    lin = sys.A(i)[0, 0] * X + sys.B(i)[0, 0] * U + sys.offsets[i][0]
+    return float(np.max(np.abs(X ** 2 + U - lin)))
+
+
+def test_square_rigorous_bound_covers_dense_error():
+    edges = [np.array([-2.0, -1.2, -0.3, 0.0, 0.5, 1.7, 3.0])]
+    sys = cp.pwa_from_nonlinear(square, edges, u_range=([-0.5], [0.5]),
+                                bounded=True, hessian_bound=2.0)
+    rep = sys.linearization
+    assert rep.method == "rigorous" and not rep.is_estimate
+    for i in range(sys.nmodes):
+        true = dense_error(sys, i)
+        # exact value: (h / 2)^2 for a cell of width h
+        h = np.diff(edges[0])[i]
+        assert true == pytest.approx((h / 2) ** 2, rel=1e-6)
+        assert rep[i].error_bound >= true
+        assert rep[i].method == "rigorous"
+        assert sys.disturbance_bound[i] == rep[i].error_bound
+
+
+def test_square_sampled_estimate_is_labelled():
+    edges = [np.linspace(-1.0, 2.0, 7)]
+    sys = cp.pwa_from_nonlinear(square, edges, u_range=([-0.5], [0.5]),
+                                bounded=True, samples=40, safety=1.5,
+                                disturbance_bound=0.01)
+    rep = sys.linearization
+    assert rep.method == "sampled" and rep.is_estimate
+    assert "ESTIMATE" in str(rep)
+    for i, c in enumerate(rep):
+        assert c.method == "sampled" and c.is_estimate
+        assert c.samples == 40 + 4            # Halton points + corners
+        assert c.error_bound == pytest.approx(1.5 * c.sampled_max)
+        # the corners are sampled, and for x^2 the worst error is at them
+        assert c.sampled_max == pytest.approx(dense_error(sys, i), rel=1e-9)
+        assert sys.disturbance_bound[i] == pytest.approx(c.error_bound + 0.01)
+
+
+def test_nonlinear_iosystem_like_linearize():
+    def upd(t, x, u, params):
+        return [x[1], -params["g"] * np.sin(x[0]) + u[0]]
+
+    nl = ct.nlsys(upd, None, states=2, inputs=1, params={"g": 9.81},
+                  name="pend")
+    edges = [np.linspace(-1.0, 1.0, 5)]
+    box = dict(u_range=([-1.0], [1.0]), x_range=([-1.0, -1.0], [1.0, 1.0]),
+               hessian_bound=9.81)
+    sys = cp.pwa_from_nonlinear(nl, edges, **box)
+    assert sys.name == "pend_pwa" and sys.noutputs == 2
+    for i, c in enumerate(sys.linearization):
+        exact = np.array([[0.0, 1.0], [-9.81 * np.cos(c.x_point[0]), 0.0]])
+        np.testing.assert_allclose(sys.A(i), exact, atol=1e-9)
+        np.testing.assert_allclose(sys.B(i), [[0.0], [1.0]], atol=1e-9)
+        # control.linearize (one-sided differences, step 1e-6) agrees to
+        # its own accuracy
+        lin = ct.linearize(nl, c.x_point, c.u_point)
+        np.testing.assert_allclose(sys.A(i), lin.A, atol=1e-5)
+        np.testing.assert_allclose(sys.C(i), np.eye(2), atol=1e-12)
+
+
+def test_user_jacobian_used_and_grid_regions():
+    calls = []
+
+    def jac(x, u):
+        calls.append(x.copy())
+        return np.array([[2 * x[0]]]), np.array([[1.0]])
+
+    sys = cp.pwa_from_nonlinear(square, [np.linspace(0, 1, 4)],
+                                u_range=([0.0], [1.0]), bounded=True,
+                                jacobian=jac, hessian_bound=2.0)
+    assert len(calls) == 3
+    assert sys.linearization[0].jacobian_error == 0.0
+    np.testing.assert_allclose(sys.A(1), [[1.0]])       # 2 * centre 0.5
+    # the grid's regions pass the general partition check
+    rep = sys.check(domain=cp.Polyhedron([[1.0], [-1.0]], [0.0, -1.0]))
+    assert rep.ok, str(rep)
+    assert sys.mode([0.5]) == 1 and sys.mode([1 / 3]) == 0
+
+
+# ---------------------------------------------------------------------------
+# bad input: typed errors that name the cell
+# ---------------------------------------------------------------------------
+def test_jacobian_of_wrong_shape_names_cell():
+    def jac(x, u):
+        return np.eye(2), np.ones((1, 1))
+
+    with pytest.raises(LinearizationError, match=r"cell \(0,\)") as err:
+        cp.pwa_from_nonlinear(square, [[0.0, 1.0, 2.0]],
+                              u_range=([0.0], [1.0]), bounded=True,
+                              jacobian=jac, hessian_bound=2.0)
+    assert err.value.cell == (0,) and isinstance(err.value, PWAError)
+
+
+def test_nan_from_f_names_cell():
+    def f(x, u):          # undefined for x0 < 0
+        return np.array([np.sqrt(x[0]) + u[0]])
+
+    with np.errstate(invalid="ignore"):
+        with pytest.raises(LinearizationError, match=r"cell \(0,\)") as err:
+            cp.pwa_from_nonlinear(f, [[-1.0, 0.5, 1.0]],
+                                  u_range=([0.0], [1.0]), bounded=True,
+                                  samples=8)
+    assert err.value.cell == (0,)
+    assert "NaN" in str(err.value)
+
+
+def test_nan_inside_cell_only_found_by_sampling():
+    def f(x, u):          # NaN only near the right end of cell 1
+        return np.array([np.log(1.9 - x[0]) + u[0]])
+
+    with np.errstate(invalid="ignore", divide="ignore"):
+        with pytest.raises(LinearizationError, match=r"cell \(1,\)"):
+            cp.pwa_from_nonlinear(f, [[0.0, 1.0, 2.0]],
+                                  u_range=([0.0], [1.0]), bounded=True,
+                                  samples=16)
+
+
+def test_unbounded_cell_needs_finite_box():
+    with pytest.raises(LinearizationError, match="bounded=True") as err:
+        cp.pwa_from_nonlinear(square, [[0.0, 1.0, 2.0]],
+                              u_range=([0.0], [1.0]), samples=8)
+    assert err.value.cell == (0,)
+    with pytest.raises(LinearizationError, match="input 0"):
+        cp.pwa_from_nonlinear(square, [[0.0, 1.0, 2.0]], ninputs=1,
+                              bounded=True, hessian_bound=2.0)
+    # a finite x_range clips the outer cells instead
+    sys = cp.pwa_from_nonlinear(square, [[0.0, 1.0, 2.0]],
+                                u_range=([0.0], [1.0]),
+                                x_range=([-1.0], [3.0]), hessian_bound=2.0)
+    assert sys.linearization[0].box_lower[0] == -1.0
+    assert np.isinf(sys.linearization[0].lower[0])
+
+
+def test_grid_that_does_not_cover_the_start():
+    sys = cp.pwa_from_nonlinear(square, [np.linspace(0.0, 1.0, 5)],
+                                u_range=([0.0], [1.0]), bounded=True,
+                                hessian_bound=2.0)
+    with pytest.raises(OutsideDomainError, match=r"nearest cell is \(3,\)"):
+        sys.mode([1.5])
+    with pytest.raises(OutsideDomainError, match="outside the edges"):
+        sys.simulate(1.0, [-0.5])
+
+
+def test_bad_edges_and_sizes():
+    with pytest.raises(cp.ModelError, match="strictly increasing"):
+        cp.pwa_from_nonlinear(square, [[0.0, 1.0, 1.0]],
+                              u_range=([0.0], [1.0]), bounded=True,
+                              hessian_bound=2.0)
+    with pytest.raises(cp.DimensionError, match="number of inputs"):
+        cp.pwa_from_nonlinear(square, [[0.0, 1.0]], bounded=True,
+                              hessian_bound=2.0)
+    with pytest.raises(LinearizationError, match="returned 2 values"):
+        cp.pwa_from_nonlinear(lambda x, u: np.zeros(2), [[0.0, 1.0]],
+                              u_range=([0.0], [1.0]), bounded=True,
+                              hessian_bound=0.0)
