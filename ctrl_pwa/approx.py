@@ -92,6 +92,15 @@ class ApproximateSimulation:
         "own": the abstraction switches on its own state x_2; pairs that
         cannot be matched exactly then carry their matching residual in
         the joint system, which enlarges the bound instead of breaking it.
+    compensate_offsets : bool
+        True (default; an extension beyond the paper, derived on the
+        theory page): the interface adds u_c,i = -pinv(B_i) offset_i, which
+        cancels the part of the known offset that the input can reach.
+        Only (I - B_i pinv(B_i)) offset_i + w then enters the joint system,
+        so c_bound_i = ||(I - B_i pinv(B_i)) offset_i|| +
+        disturbance_bound_i.  False: the paper's interface, c_bound_i =
+        ||offset_i|| + disturbance_bound_i.  Both are the same when the
+        offsets are zero (the paper's cases).
 
     Attributes
     ----------
@@ -107,6 +116,9 @@ class ApproximateSimulation:
     pair_report : PairReport
         Pruned pairs and why.
     interface : Interface
+    u_offset : list of ndarray
+        Per concrete mode, the offset compensation u_c,i added to the
+        interface input (zeros with ``compensate_offsets=False``).
     certificate : Certificate or None
         Set by `certify`.
 
@@ -124,7 +136,7 @@ class ApproximateSimulation:
 
     def __init__(self, concrete, abstraction, P=None, K=None, L=None, R=None,
                  poles=None, lqr_weights=None,
-                 abstraction_switching="projected"):
+                 abstraction_switching="projected", compensate_offsets=True):
         if not isinstance(concrete, PWASystem):
             raise ModelError(
                 "concrete must be a PWASystem, got "
@@ -169,10 +181,20 @@ class ApproximateSimulation:
         self.R = self.interface.R
         self.K = self.interface.K
         self.L = self.interface.L
+        self.compensate_offsets = bool(compensate_offsets)
         self._joints = {
             p: joint_system(concrete, abstraction, self.interface, p,
-                            switching=self.abstraction_switching)
+                            switching=self.abstraction_switching,
+                            compensate_offsets=self.compensate_offsets)
             for p in self.pairs}
+        # u_c,i = -pinv(B_i) offset_i and the residual (I - B_i B_i^+) c_i
+        self.u_offset, self._residual_offsets = [], []
+        for i in range(concrete.nmodes):
+            B, c = concrete.Bs[i], np.asarray(concrete.offsets[i], float)
+            uc = (-np.linalg.pinv(B) @ c if self.compensate_offsets
+                  else np.zeros(B.shape[1]))
+            self.u_offset.append(uc)
+            self._residual_offsets.append(c + B @ uc)
         self.certificate = None
 
     # -- construction helpers -------------------------------------------
@@ -387,7 +409,8 @@ class ApproximateSimulation:
         itf = self.interface
         n, m = self.concrete.nstates, self.P.shape[1]
         A, B = self.concrete.As[i], self.concrete.Bs[i]
-        off = self.concrete.offsets[i]
+        # offset_i + B_i u_c,i: (I - B_i pinv(B_i)) offset_i when compensated
+        off = self._residual_offsets[i]
         K, L, R, Q = itf.gains(pair)
         F, G = self._abs_modes.As[j], self._abs_modes.Bs[j]
         A11 = A + B @ K
@@ -408,7 +431,7 @@ class ApproximateSimulation:
         return field
 
     def simulate(self, T, x1_0, x2_0, ubar, disturbance=None,
-                 certificate=None, **solver_opts):
+                 certificate=None, plant=None, **solver_opts):
         """Simulate the hierarchical closed loop (paper Fig. 1).
 
         The concrete system runs under the interface (eq. (In_ij)), the
@@ -429,10 +452,24 @@ class ApproximateSimulation:
             piecewise-constant samples.
         disturbance : callable, array_like or (timepts, values), optional
             The additive term w(t) (or w(t, x_1)) on the concrete state.
-            The bounds assume ||offset_i + w|| <= the concrete system's
-            bound; the response flags samples where that fails.
+            The bounds assume ||offset_i + B_i u_c,i + w|| <= c_bound_i
+            (``||offset_i + w||`` without offset compensation); the
+            response flags samples where that fails.
         certificate : Certificate, optional
             Defaults to ``self.certificate`` (certified on first use).
+        plant : callable or control.NonlinearIOSystem, optional
+            Run the loop with this plant in place of the PWA model (an
+            extension beyond the paper): x_1' = plant(x_1, u_1) + w, with
+            the interface input u_1 of the active pair.  A
+            NonlinearIOSystem is evaluated as ``plant._rhs(t, x, u)``.  The
+            interface still switches on the PWA regions with the same
+            event location, and the bounds are the usual ones: they hold
+            when the plant's deviation from the active mode,
+            ``plant(x_1, u_1) - (A_i x_1 + B_i u_1 + offset_i)``, plus w
+            stays within the certified c_bound (for a model from
+            `pwa_from_nonlinear`: inside each cell's error box).  The
+            response measures that deviation at every sample
+            (``disturbance_norm``, ``disturbance_ok``).
         **solver_opts
             ``event_tol``, ``max_switches``, ``sliding``, ``outside``,
             ``method``, ``rtol``, ``atol``, ``max_step`` as in
@@ -467,9 +504,12 @@ class ApproximateSimulation:
         pair0 = self.active_pair(x1_0, x2_0)
         S0 = float(_bounds.simulation_function(
             cert, pair0, self._omega(x1_0, x2_0), kappa=1.0))
+        fplant = self._plant(plant)
         fields, regions = [], []
         for p in self.pairs:
-            fields.append(self._closed_loop(p, u_sig, w_sig, tb))
+            fields.append(self._closed_loop(p, u_sig, w_sig, tb)
+                          if fplant is None else
+                          self._plant_loop(p, u_sig, w_sig, tb, fplant))
             reg = pair_region(self.concrete, self.abstraction, self.P, p,
                               self.abstraction_switching)
             regions.append(Polyhedron(
@@ -492,7 +532,93 @@ class ApproximateSimulation:
                 "partition (x1 follows P x2), or pass outside='stop' to end "
                 "the run there and keep the data.",
                 state=z[:n], time=err.time) from err
-        return ApproximateSimulationResponse(self, cert, traj, u_sig, w_sig)
+        return ApproximateSimulationResponse(self, cert, traj, u_sig, w_sig,
+                                             plant=fplant)
+
+    # -- the interface input and a nonlinear plant ----------------------------
+    def interface_input(self, x1, x2, ubar, pair=None):
+        """The concrete input u_1 the interface applies (paper eq.
+        (In_ij), plus the offset compensation u_c,i of the theory page).
+
+        u_1 = R_ij u~_2 + (Q_ij + R_ij L_j) x_2 + K_i (x_1 - P x_2) + u_c,i
+        with u_c,i = -pinv(B_i) offset_i (zero with
+        ``compensate_offsets=False``).
+
+        Parameters
+        ----------
+        x1, x2, ubar : array_like
+            Concrete state, abstraction state, plan u~_2.
+        pair : tuple, optional
+            The active pair; default `active_pair` (x1, x2).
+
+        Returns
+        -------
+        ndarray (p,)
+
+        Examples
+        --------
+        >>> import numpy as np, control as ct, ctrl_pwa as cp
+        >>> m = ct.ss([[0.0]], [[2.0]], [[1.0]], 0)
+        >>> sys = cp.PWASystem([m], [cp.Polyhedron.universe(1)],
+        ...                    offsets=[[3.0]])
+        >>> asim = cp.ApproximateSimulation(sys, ct.ss(0, 1, 1, 0),
+        ...                                 K=[[-1.0]], L=[[-1.0]])
+        >>> asim.u_offset[0].tolist()                # -pinv(B) c = -1.5
+        [-1.5]
+        >>> asim.interface_input([0.0], [0.0], [0.0]).tolist()
+        [-1.5]
+        """
+        x1 = _vector(x1, self.concrete.nstates, "x1")
+        x2 = _vector(x2, self.P.shape[1], "x2")
+        pair = self.active_pair(x1, x2) if pair is None else tuple(pair)
+        u = self.interface.u(pair, x1 - self.P @ x2, x2, ubar)
+        return u + self.u_offset[pair[0]]
+
+    def _plant(self, plant):
+        """A plant as ``f(t, x, u)``, checked on the sizes, or None."""
+        if plant is None:
+            return None
+        n, p = self.concrete.nstates, self.concrete.ninputs
+        if isinstance(plant, ct.InputOutputSystem):
+            if plant.nstates != n or plant.ninputs != p:
+                raise DimensionError(
+                    f"the plant {plant.name} has {plant.nstates} states and "
+                    f"{plant.ninputs} inputs; the concrete PWA model has {n} "
+                    f"and {p}.")
+
+            def fp(t, x, u):
+                return np.asarray(plant._rhs(t, x, u), dtype=float).reshape(-1)
+        elif callable(plant):
+            def fp(t, x, u):
+                return np.asarray(plant(x, u), dtype=float).reshape(-1)
+        else:
+            raise ModelError(
+                "plant must be a callable f(x, u) or a "
+                f"control.NonlinearIOSystem, got {type(plant).__name__}.")
+        return fp
+
+    def _plant_loop(self, pair, ubar, dist, tb, fplant):
+        """Vector field of z = [x_1; x_2; beta] with a nonlinear plant."""
+        i, j = pair
+        n, m = self.concrete.nstates, self.P.shape[1]
+        K, L, R, Q = self.interface.gains(pair)
+        F, G = self._abs_modes.As[j], self._abs_modes.Bs[j]
+        K2 = Q + R @ L - K @ self.P
+        A22 = F + G @ L
+        uc = self.u_offset[i]
+        rate = tb.rate
+
+        def field(t, z):
+            x1, x2, beta = z[:n], z[n:n + m], z[n + m]
+            u = ubar(t)
+            u1 = R @ u + K2 @ x2 + K @ x1 + uc
+            dz = np.empty(n + m + 1)
+            dz[:n] = fplant(t, x1, u1) + dist(t, x1)
+            dz[n:n + m] = A22 @ x2 + G @ u
+            dz[n + m] = rate(pair, beta, x2, u)
+            return dz
+
+        return field
 
 
 def _vector(x, n, name):
@@ -534,9 +660,16 @@ class ApproximateSimulationResponse(ct.TimeResponseData):
         S with kappa = 1 (use ``S / kappa`` for another kappa).
     beta : ndarray
         The comparison bound of D9 (``bound("trajectory")``).
+    u1 : ndarray
+        The concrete input of the interface (with the offset
+        compensation), shape (p, N).
+    disturbance_norm : ndarray
+        ||c(t)|| at every sample: ||offset_i + B_i u_c,i + w(t)||, or with
+        a ``plant``, ||plant(x_1, u_1) + w - A_i x_1 - B_i (u_1 - u_c,i)||
+        (what the plant does beyond the active mode's linear part).
     disturbance_ok : bool
-        False when some sample of ||offset_i + w(t)|| exceeded the bound the
-        certificate assumes (the bounds are then not guaranteed).
+        False when some sample of ``disturbance_norm`` exceeded the bound
+        the certificate assumes (the bounds are then not guaranteed).
 
     Examples
     --------
@@ -552,7 +685,7 @@ class ApproximateSimulationResponse(ct.TimeResponseData):
     True
     """
 
-    def __init__(self, asim, cert, traj, ubar, disturbance):
+    def __init__(self, asim, cert, traj, ubar, disturbance, plant=None):
         n, m = asim.concrete.nstates, asim.P.shape[1]
         z = traj.states
         x1, x2, beta = z[:n], z[n:n + m], z[n + m]
@@ -598,10 +731,29 @@ class ApproximateSimulationResponse(ct.TimeResponseData):
         self.beta = beta
         self.ubar_sup = float(np.max(np.linalg.norm(u, axis=0))) if u.size else 0.0
         self.x2_sup = float(np.max(np.linalg.norm(x2, axis=0)))
-        # Hypothesis of the bounds: ||offset_i + w|| <= c_bound of the pair.
-        cn = np.array([
-            np.linalg.norm(asim.concrete.offsets[i] + disturbance(tk, x1[:, k]))
-            for k, (tk, (i, _)) in enumerate(zip(t, modes))])
+        # The concrete input u_1 of the interface at every sample.
+        u1 = np.empty((asim.concrete.ninputs, t.size))
+        for (i, j), idx in groups.items():
+            K, L, R, Q = asim.interface.gains((i, j))
+            u1[:, idx] = (R @ u[:, idx] + (Q + R @ L - K @ asim.P) @ x2[:, idx]
+                          + K @ x1[:, idx] + asim.u_offset[i][:, None])
+        self.u1 = u1
+        self.plant = plant
+        # Hypothesis of the bounds: ||offset_i + B_i u_c,i + w|| <= c_bound
+        # of the pair (offset_i + w without offset compensation).  With a
+        # plant the constant part is what the plant does beyond the mode's
+        # linear part: plant(x1, u1) - A_i x1 - B_i u1 + B_i u_c,i.
+        As, Bs = asim.concrete.As, asim.concrete.Bs
+        cvec = np.empty((asim.concrete.nstates, t.size))
+        for k, (tk, (i, _)) in enumerate(zip(t, modes)):
+            w = disturbance(tk, x1[:, k])
+            if plant is None:
+                cvec[:, k] = asim._residual_offsets[i] + w
+            else:
+                cvec[:, k] = (plant(tk, x1[:, k], u1[:, k]) + w
+                              - As[i] @ x1[:, k] - Bs[i] @ u1[:, k]
+                              + Bs[i] @ asim.u_offset[i])
+        cn = np.linalg.norm(cvec, axis=0)
         cb = np.empty(t.size)
         for p, idx in groups.items():
             cb[idx] = asim.joint(*p).c_bound
@@ -613,7 +765,12 @@ class ApproximateSimulationResponse(ct.TimeResponseData):
                 "the disturbance exceeded the bound assumed by the "
                 f"certificate (max ||c|| = {cn.max():.4g} > "
                 f"{cb.max():.4g}); the error bounds are not guaranteed. "
-                "Raise disturbance_bound in the PWASystem."), stacklevel=3)
+                + ("Raise disturbance_bound in the PWASystem." if plant is None
+                   else "The plant differs from its PWA model by more than "
+                   "the model's bound: keep the state and the input inside "
+                   "the cells' error boxes, refine the grid, or raise the "
+                   "bound (a sampled estimate may be too small).")),
+                stacklevel=3)
 
     def bound(self, kind="trajectory", kappa=1.0):
         """Error bound at every sample: ``||e(t)|| <= bound(t)``.

@@ -227,7 +227,7 @@ def _ebar_rows(con, abs_, P, pair, switching):
 
 
 def joint_system(concrete, abstraction, interface, pair,
-                 switching="projected"):
+                 switching="projected", compensate_offsets=False):
     """Joint system of the pair (i, j) under the interface (paper eqs.
     (entire_under_In), (entire_under_In_ij); cell bounding (partition_ij)).
 
@@ -258,12 +258,22 @@ def joint_system(concrete, abstraction, interface, pair,
     pair : tuple (i, j)
         0-based concrete and abstraction mode.
     switching : {"projected", "own"}
+    compensate_offsets : bool
+        True when the interface also applies u_c,i = -pinv(B_i) offset_i
+        (`ApproximateSimulation`'s default; an extension beyond the paper,
+        see the theory page).  The matrices are unchanged and the affine
+        input becomes (I - B_i pinv(B_i)) offset_i + w, so
+        ``c_bound = ||(I - B_i pinv(B_i)) offset_i|| +
+        disturbance_bound_i``.  False (default here): the paper's
+        ``c_bound = ||offset_i|| + disturbance_bound_i``.
 
     Returns
     -------
     JointSystem
-        ``c_bound = ||offset_i|| + disturbance_bound_i``;
-        ``meta`` holds ``switching``, ``E_c``, ``f_c`` (abstraction rows in
+        ``c_bound`` as above;
+        ``meta`` holds ``switching``, ``u_offset`` (u_c,i, zeros when not
+        compensated), ``residual_offset`` (the constant part of c that
+        remains), ``E_c``, ``f_c`` (abstraction rows in
         x_1-space, empty for "own"), ``matching_residual`` (relative
         ||Delta_ij||) and ``x1_region`` (the pair's set in x_1-space for
         "projected").
@@ -307,11 +317,18 @@ def joint_system(concrete, abstraction, interface, pair,
     # e = C_i x1 - H_j x2 = C_i x~ + (C_i P - H_j) x2
     C_prime = np.hstack([C, C @ P - abs_.Cs[j]])
     Ebar, Ec, fc = _ebar_rows(con, abs_, P, (i, j), switching)
-    c_bound = float(np.linalg.norm(con.offsets[i]) + con.dbound[i])
+    off = np.asarray(con.offsets[i], dtype=float)
+    u_offset = np.zeros(B.shape[1])
+    if compensate_offsets:
+        u_offset = -np.linalg.pinv(B) @ off
+        off = off + B @ u_offset          # (I - B_i pinv(B_i)) offset_i
+    c_bound = float(np.linalg.norm(off) + con.dbound[i])
     scale = max(1.0, np.linalg.norm(A, 2) * np.linalg.norm(P),
                 np.linalg.norm(P) * np.linalg.norm(F, 2))
     meta = {
         "switching": switching,
+        "u_offset": u_offset,
+        "residual_offset": off,
         "E_c": Ec,
         "f_c": fc,
         "matching_residual": float(np.linalg.norm(Delta) / scale),
