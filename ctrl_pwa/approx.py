@@ -33,6 +33,7 @@ from .matching import _modes
 from .polyhedron import Polyhedron
 from .pwa import PWASystem
 from .signals import as_signal
+from .config import get_default
 from .tolerances import DISTURBANCE_BOUND_RTOL
 
 __all__ = ["ApproximateSimulation", "ApproximateSimulationResponse"]
@@ -233,7 +234,7 @@ class ApproximateSimulation:
                 f"{self.pairs}.", pair=(i, j)) from None
 
     def certify(self, lam=None, solver=None, ubar_sup=1.0, x2_sup=1.0,
-                **options):
+                s_procedure=True, **options):
         """Certify a simulation function with the LMIs (eqs. (LMI_M),
         (LMI_stable), (LMI_Mij), (LMI_stable_ij)).
 
@@ -247,6 +248,16 @@ class ApproximateSimulation:
         ubar_sup, x2_sup : float
             Expected sizes of ||u~_2|| and ||x_2||, used to weight the
             objective (the bound of D9).
+        s_procedure : bool
+            True (default): the LMIs use each pair's cell through the
+            S-procedure multipliers U_p, W_p.  False (an extension for
+            many similar modes, see the theory page): U_p = W_p = 0, so
+            the LMIs must hold on the whole space, not only on the cell.
+            That is more demanding but sound on every cell, and pairs with
+            the same joint matrices (A', B'_1, B'_2, C') then share one
+            LMI: only the distinct ones are solved (with the largest
+            c_bound of each group), and the certificate for all pairs is
+            re-verified in numpy as usual.
         **options
             Passed to `ctrl_pwa.certify` (e.g. ``backend="cvxpy"``,
             ``structure``, ``margin``).
@@ -267,10 +278,60 @@ class ApproximateSimulation:
         (1.0, True, True)
         """
         joints = [self._joints[p] for p in self.pairs]
+        if not s_procedure:
+            self.certificate = self._certify_global(
+                joints, lam=lam, solver=solver, ubar_sup=ubar_sup,
+                x2_sup=x2_sup, **options)
+            return self.certificate
         self.certificate = _certify(joints, lam=lam, solver=solver,
                                     ubar_sup=ubar_sup, x2_sup=x2_sup,
                                     **options)
         return self.certificate
+
+    def _certify_global(self, joints, **kw):
+        """Certificate with U_p = W_p = 0 (LMIs on the whole space): solve
+        one LMI per group of identical joint matrices, then state it for
+        every pair and re-verify all of them in numpy."""
+        from dataclasses import replace
+        from .certificate import Certificate
+        if kw.get("structure", "common") != "common":
+            raise ModelError("s_procedure=False needs structure='common'.")
+        rtol = get_default("approx.joint_group_rtol",
+                           kw.pop("group_rtol", None))
+        names = ("A_prime", "B1", "B2", "C_prime")
+        groups = []                     # [(reference matrices, members)]
+        for J in joints:
+            mats = [np.asarray(getattr(J, a), dtype=float) for a in names]
+            for ref, members in groups:
+                if all(X.shape == Y.shape and np.max(
+                        np.abs(X - Y), initial=0.0) <= rtol * max(
+                        1.0, np.max(np.abs(Y), initial=0.0))
+                       for X, Y in zip(mats, ref)):
+                    members.append(J)
+                    break
+            else:
+                groups.append((mats, [J]))
+        reps = []
+        for k, (_, members) in enumerate(groups):
+            J0 = max(members, key=lambda J: J.c_bound)
+            reps.append(replace(J0, pair=(k, 0),
+                                Ebar=np.zeros((0, J0.N + 1))))
+        sub = _certify(reps, **kw)
+        M = np.asarray(sub.M[reps[0].pair], dtype=float)
+        pairs = [J.pair for J in joints]
+        zeros = {J.pair: np.zeros((J.Ebar.shape[0],) * 2) for J in joints}
+        cert = Certificate(
+            lam=sub.lam, pairs=pairs, M={p: M for p in pairs},
+            m={p: 0.0 for p in pairs}, U=zeros, W=dict(zeros),
+            lifted={p: False for p in pairs}, structure="common",
+            solver=sub.solver, status=sub.status, solve_time=sub.solve_time,
+            joints={J.pair: J for J in joints}, ubar_sup=sub.ubar_sup,
+            x2_sup=sub.x2_sup, margin=sub.margin, search=list(sub.search),
+            lam_max=sub.lam_max, backend=sub.backend)
+        cert.verify()                   # raises CertificateError on failure
+        cert.bound = cert.corrected_bound()
+        cert.meta_groups = len(reps)
+        return cert
 
     def _cert(self, certificate=None):
         if certificate is not None:
@@ -670,6 +731,10 @@ class ApproximateSimulationResponse(ct.TimeResponseData):
     disturbance_ok : bool
         False when some sample of ``disturbance_norm`` exceeded the bound
         the certificate assumes (the bounds are then not guaranteed).
+    in_error_box : ndarray of bool or None
+        For a concrete model from `pwa_from_nonlinear`: whether (x_1, u_1)
+        lay in the active cell's error box (where its linearisation bound
+        holds) at every sample; None otherwise.
 
     Examples
     --------
@@ -754,6 +819,14 @@ class ApproximateSimulationResponse(ct.TimeResponseData):
                               - As[i] @ x1[:, k] - Bs[i] @ u1[:, k]
                               + Bs[i] @ asim.u_offset[i])
         cn = np.linalg.norm(cvec, axis=0)
+        # For a model from pwa_from_nonlinear: did (x_1, u_1) stay in the
+        # box of the active cell, where its linearisation bound holds?
+        lin = getattr(asim.concrete, "linearization", None)
+        self.in_error_box = None
+        if lin is not None:
+            self.in_error_box = np.array([
+                lin[i].contains(x1[:, k], u1[:, k])
+                for k, (i, _) in enumerate(modes)], dtype=bool)
         cb = np.empty(t.size)
         for p, idx in groups.items():
             cb[idx] = asim.joint(*p).c_bound

@@ -26,7 +26,9 @@ import numpy as np
 from .polyhedron import Polyhedron
 from .pwa import PWASystem
 
-__all__ = ["PaperCase", "case1", "case2", "paper_disturbance"]
+__all__ = ["PaperCase", "case1", "case2", "paper_disturbance",
+           "ARM_PARAMETERS", "arm_mass", "arm_gravity", "arm_dynamics",
+           "ArmCase", "two_link_arm"]
 
 
 def paper_disturbance(n):
@@ -260,3 +262,263 @@ def case2():
         disturbance_bound=dbound, ubar=ubar,
         x1_0=x1_0, x2_0=x2_0, T=14.0, start=(start, 0.3),
         target=(target, 0.3), bounds=((-3.5, 3.5), (-1.5, 2.0)))
+
+
+# ---------------------------------------------------------------------------
+# beyond the paper: a nonlinear plant (docs: tutorial "A two-link arm")
+# ---------------------------------------------------------------------------
+#: Parameters of the planar two-link arm of `two_link_arm`: point masses
+#: [kg] at the ends of links of length [m], gravity [m/s^2], and the
+#: inertia of each joint's motor [kg m^2] (it adds to the diagonal of M).
+ARM_PARAMETERS = dict(m1=1.0, m2=1.0, l1=0.5, l2=0.5, g=9.81, jm=0.05)
+
+
+def arm_mass(q2, m1=1.0, m2=1.0, l1=0.5, l2=0.5, g=None, jm=0.05):
+    """Inertia matrix M(q) of the two-link arm (depends on q2 only),
+    shape (2, 2) + shape(q2).
+
+    Examples
+    --------
+    >>> import ctrl_pwa as cp
+    >>> cp.cases.arm_mass(0.0).tolist()      # arm stretched out
+    [[1.3, 0.5], [0.5, 0.3]]
+    """
+    c2 = np.cos(q2)
+    a = m2 * l1 * l2 * c2
+    m11 = (m1 + m2) * l1 ** 2 + m2 * l2 ** 2 + 2 * a + jm
+    m12 = m2 * l2 ** 2 + a
+    m22 = m2 * l2 ** 2 + jm + 0 * c2
+    return np.array([[m11, m12], [m12, m22]])
+
+
+def arm_gravity(q1, q2, m1=1.0, m2=1.0, l1=0.5, l2=0.5, g=9.81, jm=None):
+    """Gravity torques g(q) of the two-link arm (angles from the
+    horizontal, q2 relative to link 1).
+
+    Examples
+    --------
+    >>> import numpy as np, ctrl_pwa as cp
+    >>> np.round(cp.cases.arm_gravity(0.0, 0.0), 4).tolist()
+    [14.715, 4.905]
+    """
+    c1, c12 = np.cos(q1), np.cos(q1 + q2)
+    return np.array([(m1 + m2) * g * l1 * c1 + m2 * g * l2 * c12,
+                     m2 * g * l2 * c12])
+
+
+def arm_dynamics(x, u, m1=1.0, m2=1.0, l1=0.5, l2=0.5, g=9.81, jm=0.05):
+    """dx/dt of a fully actuated planar two-link arm in a vertical plane.
+
+    x = (q1, q2, q1', q2'), u = joint torques (2,).  M(q) q'' + C(q, q') q'
+    + g(q) = u with point masses at the link ends and a motor inertia jm
+    at each joint (`ARM_PARAMETERS`).  Works on single
+    points and on columns (x of shape (4, K), u of shape (2, K)).
+
+    Examples
+    --------
+    >>> import numpy as np, ctrl_pwa as cp
+    >>> x = np.array([0.3, 1.0, 0.0, 0.0])
+    >>> hold = cp.cases.arm_gravity(0.3, 1.0)       # torque that holds it
+    >>> np.abs(cp.cases.arm_dynamics(x, hold)).max() < 1e-12
+    True
+    """
+    x = np.asarray(x, dtype=float)
+    u = np.asarray(u, dtype=float)
+    q1, q2, v1, v2 = x[0], x[1], x[2], x[3]
+    M = arm_mass(q2, m1, m2, l1, l2, jm=jm)
+    h = m2 * l1 * l2 * np.sin(q2)
+    rhs1 = u[0] + h * (2 * v1 * v2 + v2 ** 2)
+    rhs2 = u[1] - h * v1 ** 2
+    gq = arm_gravity(q1, q2, m1, m2, l1, l2, g)
+    rhs1, rhs2 = rhs1 - gq[0], rhs2 - gq[1]
+    det = M[0, 0] * M[1, 1] - M[0, 1] ** 2
+    a1 = (M[1, 1] * rhs1 - M[0, 1] * rhs2) / det
+    a2 = (M[0, 0] * rhs2 - M[0, 1] * rhs1) / det
+    return np.array([v1, v2, a1, a2])
+
+
+@dataclass
+class ArmCase:
+    """The two-link arm of `two_link_arm`, ready to certify and simulate.
+
+    Attributes
+    ----------
+    plant : callable
+        The true nonlinear f(x, u) (`arm_dynamics`).
+    concrete : GriddedPWASystem
+        Its PWA model from `~ctrl_pwa.pwa_from_nonlinear`.
+    abstraction : control.StateSpace
+        Joint-space double integrator x_2 = (q_ref, q_ref'), y_2 = q_ref.
+    P : ndarray (4, 4)
+        Identity: x~ = x_1 - x_2 is the full tracking error.
+    K : list of ndarray
+        Computed-torque gains per mode: A_i + B_i K_i = [[0, I], [-kp I,
+        -kd I]] in every mode.
+    L : ndarray (2, 4)
+        [-kp2 I, -kd2 I].
+    ubar : callable
+        The plan u~_2(t) that makes x_2 follow ``path`` exactly.
+    path : callable
+        q_ref(t): a quintic blend from ``q_start`` to ``q_end``.
+    x1_0, x2_0 : ndarray
+    T : float
+    lam : float
+        A decay rate that certifies (the closed loops decay at kd/2 and
+        kd2/2).
+    disturbance_bound : float
+        The external disturbance bound (on top of the linearisation
+        error).
+    ubar_sup, x2_sup : float
+        sup ||u~_2|| and sup ||x_2|| of the plan (for the certificate's
+        objective and the a-priori precision).
+    build_time : float
+        Seconds `pwa_from_nonlinear` took.
+
+    Examples
+    --------
+    >>> import ctrl_pwa as cp
+    >>> arm = cp.cases.two_link_arm(cells=4)
+    >>> arm.concrete.nmodes, arm.concrete.linearization.method
+    (16, 'sampled')
+    """
+
+    plant: object
+    concrete: object
+    abstraction: object
+    P: np.ndarray
+    K: list
+    L: np.ndarray
+    ubar: object
+    path: object
+    x1_0: np.ndarray
+    x2_0: np.ndarray
+    T: float
+    lam: float
+    disturbance_bound: float
+    ubar_sup: float
+    x2_sup: float
+    build_time: float = 0.0
+    q_start: np.ndarray = None
+    q_end: np.ndarray = None
+
+
+def _quintic(r):
+    r = min(max(r, 0.0), 1.0)
+    return (r ** 3 * (10 - 15 * r + 6 * r * r),
+            30 * r ** 2 * (1 - r) ** 2,
+            60 * r * (1 - r) * (1 - 2 * r))
+
+
+def two_link_arm(cells=10, *, q1_range=(-1.0, 1.0), q2_range=(0.6, 2.2),
+                 vmax=0.8, torque_margin=1.5, disturbance_bound=0.05,
+                 samples=128, safety=2.0, hessian_bound=None, kp=100.0,
+                 kd=20.0, kp2=16.0, kd2=8.0, q_start=(-0.75, 0.85),
+                 q_end=(0.75, 2.05), T_move=5.0, T=7.0):
+    """A planar two-link arm with gravity (n = 4, fully actuated) as a PWA
+    system gridded over the joint angles, with a joint-space double
+    integrator as the abstraction (an example beyond the paper; see the
+    tutorial "A two-link arm").
+
+    The arm's PWA model comes from `~ctrl_pwa.pwa_from_nonlinear` on a
+    ``cells`` x ``cells`` grid of (q1, q2), joint rates in [-vmax, vmax]
+    and, per cell, torques within ``torque_margin`` of the range of
+    torques that hold the arm still at the cell's corners.  The abstraction
+    x_2 = (q_ref, q_ref'), x_2' = [[0, I], [0, 0]] x_2 + [0; I] u_2 fits
+    the matching equations with P = I: A_i P + B_i Q_i = F needs
+    Q_i = -B_i^+ A_i [only the acceleration rows], and R_i = B_i^+ P G
+    gives B_i R_i = P G, so the plan enters the error dynamics not at all.
+
+    Parameters
+    ----------
+    cells : int or (int, int)
+        Cells along q1 and q2 (10 gives 100 modes, 30 gives 900).
+    q1_range, q2_range : (float, float)
+        The gridded joint ranges [rad] (the elbow stays bent, q2 > 0).
+    vmax, torque_margin : float
+        Joint-rate range [rad/s] and torque margin around the holding
+        torques [N m] over which the linearisation error is bounded.
+    disturbance_bound : float
+        External disturbance bound [rad/s^2], added to each cell's
+        linearisation bound.
+    samples, safety, hessian_bound
+        Passed to `~ctrl_pwa.pwa_from_nonlinear`.
+    kp, kd : float
+        Computed-torque gains of the interface.
+    kp2, kd2 : float
+        Abstraction gains, L = [-kp2 I, -kd2 I].
+    q_start, q_end : (float, float)
+        Ends of the joint-space path.
+    T_move, T : float
+        Duration of the move and of the run [s].
+
+    Returns
+    -------
+    ArmCase
+
+    Examples
+    --------
+    >>> import numpy as np, ctrl_pwa as cp
+    >>> arm = cp.cases.two_link_arm(cells=3)
+    >>> arm.concrete.nmodes, arm.concrete.grid_shape
+    (9, (3, 3))
+    >>> np.round(arm.path(arm.T), 6).tolist()
+    [0.75, 2.05]
+    """
+    import time as _time
+    from .nonlinear import pwa_from_nonlinear
+    c1, c2 = (cells, cells) if np.ndim(cells) == 0 else cells
+    edges = [np.linspace(q1_range[0], q1_range[1], int(c1) + 1),
+             np.linspace(q2_range[0], q2_range[1], int(c2) + 1)]
+
+    half = [0.5 * (e[1] - e[0]) for e in edges]
+
+    def u_range(x):
+        hold = np.array([arm_gravity(x[0] + a * half[0], x[1] + b * half[1])
+                         for a in (-1, 1) for b in (-1, 1)])
+        return hold.min(axis=0) - torque_margin, \
+            hold.max(axis=0) + torque_margin
+
+    t0 = _time.perf_counter()
+    conc = pwa_from_nonlinear(
+        arm_dynamics, edges, coords=(0, 1), u_range=u_range, ninputs=2,
+        x_range=([-np.inf, -np.inf, -vmax, -vmax],
+                 [np.inf, np.inf, vmax, vmax]),
+        bounded=True, samples=samples, safety=safety,
+        hessian_bound=hessian_bound, disturbance_bound=disturbance_bound,
+        C=np.hstack([np.eye(2), np.zeros((2, 2))]), vectorized=True,
+        name=f"arm{int(c1)}x{int(c2)}")
+    build = _time.perf_counter() - t0
+    Z, I = np.zeros((2, 2)), np.eye(2)
+    absys = ct.ss(np.block([[Z, I], [Z, Z]]), np.vstack([Z, I]),
+                  np.hstack([I, Z]), Z, name="joint_integrator")
+    Ks = []
+    for i in range(conc.nmodes):
+        A, B = conc.A(i), conc.B(i)
+        Mi = np.linalg.inv(B[2:])                  # B_i = [0; M_i^-1]
+        Ks.append(Mi @ (np.hstack([-kp * I, -kd * I]) - A[2:]))
+    L = np.hstack([-kp2 * I, -kd2 * I])
+    qa, qb = np.asarray(q_start, float), np.asarray(q_end, float)
+
+    def path(t):
+        return qa + (qb - qa) * _quintic(t / T_move)[0]
+
+    def ubar(t):
+        s, ds, dds = _quintic(t / T_move)
+        q = qa + (qb - qa) * s
+        dq = (qb - qa) * ds / T_move
+        ddq = (qb - qa) * dds / T_move ** 2
+        return kp2 * q + kd2 * dq + ddq
+
+    ts = np.linspace(0.0, T, 601)
+    ub = np.array([ubar(t) for t in ts])
+    xs = np.array([np.concatenate([path(t), (qb - qa) * _quintic(
+        t / T_move)[1] / T_move]) for t in ts])
+    x0 = np.concatenate([qa, [0.0, 0.0]])
+    return ArmCase(plant=arm_dynamics, concrete=conc, abstraction=absys,
+                   P=np.eye(4), K=Ks, L=L, ubar=ubar, path=path,
+                   x1_0=x0.copy(), x2_0=x0.copy(), T=float(T),
+                   lam=min(kd, kd2) / 2.0,
+                   disturbance_bound=float(disturbance_bound),
+                   ubar_sup=float(np.linalg.norm(ub, axis=1).max()),
+                   x2_sup=float(np.linalg.norm(xs, axis=1).max()),
+                   build_time=build, q_start=qa, q_end=qb)

@@ -40,6 +40,7 @@ _factory = {
     "hybrid.direction_rtol": _tol.DIRECTION_RTOL,
     "approx.disturbance_bound_rtol": _tol.DISTURBANCE_BOUND_RTOL,
     "nonlinear.output_rtol": _tol.OUTPUT_LINEAR_RTOL,
+    "approx.joint_group_rtol": _tol.JOINT_GROUP_RTOL,
 }
 
 #: The current defaults, keyed ``"module.name"``.  Change them with

@@ -168,7 +168,8 @@ class Linearization:
         Whether the outermost cells end at the outermost edges.
     method : {"rigorous", "sampled"}
     u_range, x_range : (ndarray, ndarray)
-        The input range and the state range used for the error boxes.
+        The input range (or the callable giving it per cell) and the state
+        range used for the error boxes.
     disturbance_bound : float
         The external disturbance bound added to every error bound.
 
@@ -620,10 +621,13 @@ def pwa_from_nonlinear(f, edges, *, coords=None, u_range=None,
     coords : sequence of int, optional
         The state coordinates that ``edges`` grid (default: the first
         ``len(edges)``).
-    u_range : (lower, upper), optional
+    u_range : (lower, upper) or callable, optional
         Input range (arrays of length p); its centre is the input
         linearisation point (0 where unbounded).  The error bound holds
-        for inputs in this range.
+        for inputs in this range.  A callable ``u_range(x_i) -> (lower,
+        upper)`` gives a range per cell from the cell's state point x_i
+        (e.g. centred on the torque that holds a robot still there; then
+        give ``ninputs``).
     jacobian : callable, optional
         ``jacobian(x, u) -> (A, B)`` with shapes (n, n), (n, p).  Default:
         `scipy.differentiate.jacobian` of f (central differences of
@@ -729,7 +733,7 @@ def pwa_from_nonlinear(f, edges, *, coords=None, u_range=None,
     if n is None:
         n = len(edges) if coords is None else max(coords) + 1
     p = ninputs if ninputs is not None else p_sys
-    if p is None and u_range is not None:
+    if p is None and u_range is not None and not callable(u_range):
         p = np.size(u_range[0])
     if p is None:
         raise DimensionError(
@@ -740,7 +744,10 @@ def pwa_from_nonlinear(f, edges, *, coords=None, u_range=None,
         tuple(int(c) for c in coords)
     _check_edges(edges, coords, n)
     xlo, xhi = _range(x_range, n, "x_range")
-    ulo, uhi = _range(u_range, p, "u_range")
+    if callable(u_range):
+        ulo, uhi = np.full(p, np.nan), np.full(p, np.nan)   # per cell
+    else:
+        ulo, uhi = _range(u_range, p, "u_range")
     d = n + p
     # -- error method -----------------------------------------------------
     if hessian_bound is not None:
@@ -769,7 +776,6 @@ def pwa_from_nonlinear(f, edges, *, coords=None, u_range=None,
     blo = np.empty((len(cells), d))
     bhi = np.empty((len(cells), d))
     pts = np.empty((len(cells), d))
-    u0 = _centre(ulo, uhi, 0.0)
     for k, cell in enumerate(cells):
         lo, hi = xlo.copy(), xhi.copy()
         clo, chi = _cell_bounds(edges, cell, bounded)
@@ -786,9 +792,17 @@ def pwa_from_nonlinear(f, edges, *, coords=None, u_range=None,
                     "edges.", cell=cell)
             fallback[c] = 0.5 * (max(flo[dd], lo[c]) + min(fhi[dd], hi[c]))
         blo[k, :n], bhi[k, :n] = lo, hi
-        blo[k, n:], bhi[k, n:] = ulo, uhi
         pts[k, :n] = _centre(lo, hi, fallback)
-        pts[k, n:] = u0
+        if callable(u_range):
+            try:
+                clo_u, chi_u = _range(u_range(pts[k, :n].copy()), p,
+                                      f"u_range(x) of cell {cell}")
+            except ModelError as err:
+                raise LinearizationError(str(err), cell=cell) from None
+        else:
+            clo_u, chi_u = ulo, uhi
+        blo[k, n:], bhi[k, n:] = clo_u, chi_u
+        pts[k, n:] = _centre(clo_u, chi_u, 0.0)
     # -- values and Jacobians at the points -------------------------------
     f0 = np.empty((len(cells), n))
     for k, cell in enumerate(cells):
@@ -862,7 +876,8 @@ def pwa_from_nonlinear(f, edges, *, coords=None, u_range=None,
              for k in range(len(cells))]
     report = Linearization(cells=reports, edges=edges, coords=coords,
                            shape=shape, bounded=bool(bounded), method=method,
-                           u_range=(ulo, uhi), x_range=(xlo, xhi),
+                           u_range=u_range if callable(u_range)
+                           else (ulo, uhi), x_range=(xlo, xhi),
                            disturbance_bound=dist)
     dbound = np.array([r.error_bound for r in reports]) + dist
     return GriddedPWASystem(modes, edges, coords, bounded=bounded,

@@ -82,3 +82,11 @@ LAM_SEARCH_RTOL = 1e-2
 OUTPUT_LINEAR_RTOL = 1e-8
 
 __all__ += ["OUTPUT_LINEAR_RTOL"]
+
+#: ``ApproximateSimulation.certify(s_procedure=False)`` solves one LMI for
+#: joint systems whose matrices (A', B'_1, B'_2, C') agree to within this
+#: fraction of max(1, largest entry); the certificate is then re-verified
+#: on every pair, so this only decides how much work is shared.
+JOINT_GROUP_RTOL = 1e-10
+
+__all__ += ["JOINT_GROUP_RTOL"]

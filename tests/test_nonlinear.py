@@ -239,3 +239,71 @@ def test_bad_edges_and_sizes():
         cp.pwa_from_nonlinear(lambda x, u: np.zeros(2), [[0.0, 1.0]],
                               u_range=([0.0], [1.0]), bounded=True,
                               hessian_bound=0.0)
+
+
+# ---------------------------------------------------------------------------
+# the two-link arm at 10 x 10 cells, run with the true nonlinear plant
+# ---------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def arm():
+    arm = cp.cases.two_link_arm(cells=10)
+    asim = cp.ApproximateSimulation(arm.concrete, arm.abstraction, P=arm.P,
+                                    K=arm.K, L=arm.L)
+    asim.certify(lam=arm.lam, ubar_sup=arm.ubar_sup, x2_sup=arm.x2_sup,
+                 s_procedure=False)
+    return arm, asim
+
+
+def test_arm_model_and_matching(arm):
+    arm, asim = arm
+    assert arm.concrete.nmodes == 100 and len(asim.pairs) == 100
+    assert arm.concrete.linearization.method == "sampled"
+    for p in asim.pairs[::17]:
+        J = asim.joint(*p)
+        # B_i R_i = P G and Delta = 0: the plan does not drive the error
+        assert np.abs(J.B1).max() <= 1e-12
+        assert np.abs(J.B2[:4]).max() <= 1e-12
+        # gravity is in range(B_i): only the linearisation bound is left
+        assert J.c_bound == pytest.approx(
+            arm.concrete.disturbance_bound[p[0]], rel=1e-12)
+    # one LMI for all pairs, re-verified on every pair
+    cert = asim.certificate
+    assert cert.meta_groups == 1 and cert.verify().ok
+
+
+def _sign_switching_accel(bound, T):
+    times = np.arange(0.0, T, 0.4)
+    rng = np.random.default_rng(11)
+    vals = np.zeros((times.size, 4))
+    vals[:, 2:] = rng.choice([-1.0, 1.0], size=(times.size, 2)) * \
+        bound / np.sqrt(2)
+    return times, vals
+
+
+@pytest.mark.parametrize("adversary", ["sign", "push"])
+def test_arm_nonlinear_plant_run_within_every_bound(arm, adversary):
+    arm, asim = arm
+    d = arm.disturbance_bound
+    w = (_sign_switching_accel(d, arm.T) if adversary == "sign"
+         else [0.0, 0.0, -d, 0.0])
+    resp = asim.simulate(arm.T, arm.x1_0, arm.x2_0, arm.ubar,
+                         disturbance=w, plant=arm.plant)
+    assert resp.status == "completed"
+    assert len(set(resp.modes[:, 0].tolist())) >= 10     # many cells
+    # the plant's deviation from its PWA model, measured at the samples,
+    # stays below the certified c_bound, inside the cells' error boxes
+    assert resp.disturbance_ok and resp.in_error_box.all()
+    # the samples' c really is the plant's: recompute one independently
+    k = resp.time.size // 3
+    i = resp.modes[k, 0]
+    x1, u1 = resp.x1[:, k], resp.u1[:, k]
+    wk = cp.as_signal(w, 4, "w")(resp.time[k])
+    c_hand = cp.cases.arm_dynamics(x1, u1) + wk - arm.concrete.A(i) @ x1 \
+        - arm.concrete.B(i) @ (u1 - asim.u_offset[i])
+    assert resp.disturbance_norm[k] == pytest.approx(np.linalg.norm(c_hand))
+    for kind in ("trajectory", "corrected", "paper"):
+        assert np.all(resp.error_norm <= resp.bound(kind, kappa=1.0)), kind
+    # the arm follows the path: the error is the tracking error in q
+    np.testing.assert_allclose(resp.y2[:, -1], arm.path(arm.T), atol=1e-9)
+    np.testing.assert_allclose(resp.error, resp.x1[:2] - resp.x2[:2],
+                               atol=1e-12)
