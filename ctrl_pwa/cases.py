@@ -1,4 +1,5 @@
-"""The paper's two simulation cases (Section IV), ready to use.
+"""The paper's two simulation cases (Section IV), ready to use, and a
+nonlinear two-link arm (`two_link_arm`, beyond the paper).
 
 `case1` is "PWA by linear" (Section IV-A), `case2` is "PWA by PWA"
 (Section IV-B).  The paper gives the models and gains but no plan and no
@@ -319,7 +320,7 @@ def arm_dynamics(x, u, m1=1.0, m2=1.0, l1=0.5, l2=0.5, g=9.81, jm=0.05):
     >>> import numpy as np, ctrl_pwa as cp
     >>> x = np.array([0.3, 1.0, 0.0, 0.0])
     >>> hold = cp.cases.arm_gravity(0.3, 1.0)       # torque that holds it
-    >>> np.abs(cp.cases.arm_dynamics(x, hold)).max() < 1e-12
+    >>> bool(np.abs(cp.cases.arm_dynamics(x, hold)).max() < 1e-12)
     True
     """
     x = np.asarray(x, dtype=float)
