@@ -183,8 +183,11 @@ class ApproximateSimulation:
         self.K = self.interface.K
         self.L = self.interface.L
         self.compensate_offsets = bool(compensate_offsets)
+        # normalise the modes once: the builders would redo it per pair
+        self._con_modes = _modes(concrete, "concrete")
         self._joints = {
-            p: joint_system(concrete, abstraction, self.interface, p,
+            p: joint_system(self._con_modes, self._abs_modes,
+                            self.interface, p,
                             switching=self.abstraction_switching,
                             compensate_offsets=self.compensate_offsets)
             for p in self.pairs}
@@ -398,7 +401,7 @@ class ApproximateSimulation:
         for p in self.pairs:
             if p[0] != i:
                 continue
-            region = pair_region(self.concrete, self.abstraction, self.P, p,
+            region = pair_region(self._con_modes, self._abs_modes, self.P, p,
                                  self.abstraction_switching)
             if region.contains(np.concatenate([x1, x2])):
                 return p
@@ -571,7 +574,7 @@ class ApproximateSimulation:
             fields.append(self._closed_loop(p, u_sig, w_sig, tb)
                           if fplant is None else
                           self._plant_loop(p, u_sig, w_sig, tb, fplant))
-            reg = pair_region(self.concrete, self.abstraction, self.P, p,
+            reg = pair_region(self._con_modes, self._abs_modes, self.P, p,
                               self.abstraction_switching)
             regions.append(Polyhedron(
                 np.hstack([reg.E, np.zeros((reg.nconstraints, 1))]), reg.f,
