@@ -695,7 +695,7 @@ def pwa_from_nonlinear(f, edges, *, coords=None, u_range=None,
     Examples
     --------
     A pendulum, gridded over the angle in 6 cells, with a rigorous bound
-    from |d^2 (sin x)| <= 1:
+    from the bound 1 on the second derivative of sin:
 
     >>> import numpy as np, ctrl_pwa as cp
     >>> def pendulum(x, u):
