@@ -307,3 +307,54 @@ def test_arm_nonlinear_plant_run_within_every_bound(arm, adversary):
     np.testing.assert_allclose(resp.y2[:, -1], arm.path(arm.T), atol=1e-9)
     np.testing.assert_allclose(resp.error, resp.x1[:2] - resp.x2[:2],
                                atol=1e-12)
+
+
+def test_hessian_bound_callable_gets_the_box():
+    boxes = []
+
+    def H(lo, hi):
+        boxes.append((lo.copy(), hi.copy()))
+        return 2.0
+
+    edges = [np.array([0.0, 1.0, 3.0])]
+    a = cp.pwa_from_nonlinear(square, edges, u_range=([-1.0], [1.0]),
+                              bounded=True, hessian_bound=H)
+    b = cp.pwa_from_nonlinear(square, edges, u_range=([-1.0], [1.0]),
+                              bounded=True, hessian_bound=2.0)
+    np.testing.assert_array_equal(a.linearization.error_bounds,
+                                  b.linearization.error_bounds)
+    np.testing.assert_allclose(boxes[1][0], [1.0, -1.0])
+    np.testing.assert_allclose(boxes[1][1], [3.0, 1.0])
+    # r^2 = 1^2 + 1^2 on the second cell: 0.5 * 2 * 2 plus ||dJ|| r
+    assert b.linearization[1].error_bound == pytest.approx(2.0, rel=1e-6)
+
+
+def test_nonlinear_iosystem_output_map():
+    def upd(t, x, u, params):
+        return [x[1], -np.sin(x[0]) + u[0]]
+
+    box = dict(u_range=([-1.0], [1.0]), x_range=([-1.0, -1.0], [1.0, 1.0]),
+               hessian_bound=1.0)
+    lin = ct.nlsys(upd, lambda t, x, u, params: [2.0 * x[0]], states=2,
+                   inputs=1, outputs=1, name="p")
+    sys = cp.pwa_from_nonlinear(lin, [[-1.0, 0.0, 1.0]], **box)
+    for i in range(sys.nmodes):
+        np.testing.assert_allclose(sys.C(i), [[2.0, 0.0]], atol=1e-12)
+    bent = ct.nlsys(upd, lambda t, x, u, params: [x[0] + u[0]], states=2,
+                    inputs=1, outputs=1, name="q")
+    with pytest.raises(LinearizationError, match=r"not y = C x .*cell \(0,\)"):
+        cp.pwa_from_nonlinear(bent, [[-1.0, 0.0, 1.0]], **box)
+
+
+def test_arm_plant_as_nonlinear_iosystem(arm):
+    arm, asim = arm
+    nl = ct.nlsys(lambda t, x, u, params: cp.cases.arm_dynamics(x, u),
+                  None, states=4, inputs=2, name="arm")
+    a = asim.simulate(1.5, arm.x1_0, arm.x2_0, arm.ubar, plant=nl)
+    b = asim.simulate(1.5, arm.x1_0, arm.x2_0, arm.ubar, plant=arm.plant)
+    np.testing.assert_array_equal(a.time, b.time)
+    np.testing.assert_allclose(a.x1, b.x1, rtol=0, atol=1e-12)
+    with pytest.raises(cp.DimensionError, match="3 states"):
+        asim.simulate(1.0, arm.x1_0, arm.x2_0, arm.ubar,
+                      plant=ct.nlsys(lambda t, x, u, p: x, None, states=3,
+                                     inputs=2))
