@@ -358,3 +358,11 @@ def test_arm_plant_as_nonlinear_iosystem(arm):
         asim.simulate(1.0, arm.x1_0, arm.x2_0, arm.ubar,
                       plant=ct.nlsys(lambda t, x, u, p: x, None, states=3,
                                      inputs=2))
+
+
+def test_arm_start_outside_the_grid_names_the_cell(arm):
+    arm, asim = arm
+    x0 = np.array([1.3, 1.0, 0.0, 0.0])            # q1 beyond the edges
+    with pytest.raises(OutsideDomainError,
+                       match=r"x\[0\] = 1.3 is outside .*nearest cell is \(9, 2\)"):
+        asim.simulate(1.0, x0, x0, arm.ubar, plant=arm.plant)
