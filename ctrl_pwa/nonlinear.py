@@ -21,14 +21,14 @@ are the grid's boxes) with a ``linearization`` report.
 """
 
 import itertools
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
 import control as ct
 
 from .config import get_default
-from .errors import DimensionError, LinearizationError, ModelError
+from .errors import (DimensionError, LinearizationError, ModelError,
+                     OutsideDomainError)
 from .polyhedron import Polyhedron
 from .pwa import PWASystem
 
@@ -419,7 +419,6 @@ class GriddedPWASystem(PWASystem):
         cell = tuple(near)
         k = int(np.ravel_multi_index(cell, self._shape))
         when = "" if time is None else f" at t={time:.6g}"
-        from .errors import OutsideDomainError
         return OutsideDomainError(
             f"state {_fmt(x)}{when} lies outside the grid of {self.name}: "
             + "; ".join(what) + f". The nearest cell is {cell} (mode {k}). "

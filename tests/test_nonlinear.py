@@ -363,6 +363,6 @@ def test_arm_plant_as_nonlinear_iosystem(arm):
 def test_arm_start_outside_the_grid_names_the_cell(arm):
     arm, asim = arm
     x0 = np.array([1.3, 1.0, 0.0, 0.0])            # q1 beyond the edges
-    with pytest.raises(OutsideDomainError,
-                       match=r"x\[0\] = 1.3 is outside .*nearest cell is \(9, 2\)"):
+    with pytest.raises(OutsideDomainError, match=r"x\[0\] = 1.3 is outside "
+                       r".*nearest cell is \(9, 2\)"):
         asim.simulate(1.0, x0, x0, arm.ubar, plant=arm.plant)
