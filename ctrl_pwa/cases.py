@@ -414,7 +414,8 @@ def two_link_arm(cells=10, *, q1_range=(-1.0, 1.0), q2_range=(0.6, 2.2),
                  vmax=0.8, torque_margin=1.5, disturbance_bound=0.05,
                  samples=128, safety=2.0, hessian_bound=None, kp=100.0,
                  kd=20.0, kp2=16.0, kd2=8.0, q_start=(-0.75, 0.85),
-                 q_end=(0.75, 2.05), T_move=5.0, T=7.0):
+                 q_end=(0.75, 2.05), T_move=5.0, T=7.0,
+                 velocity_scale=1.0):
     """A planar two-link arm with gravity (n = 4, fully actuated) as a PWA
     system gridded over the joint angles, with a joint-space double
     integrator as the abstraction (an example beyond the paper; see the
@@ -451,6 +452,15 @@ def two_link_arm(cells=10, *, q1_range=(-1.0, 1.0), q2_range=(0.6, 2.2),
         Ends of the joint-space path.
     T_move, T : float
         Duration of the move and of the run [s].
+    velocity_scale : float
+        omega > 0: model the arm in the coordinates (q, q'/omega) (and the
+        abstraction in (q_ref, q_ref'/omega)).  The trajectories and the
+        error e = q - q_ref are the same, but the linearisation error and
+        the disturbance, which act on q'' only, shrink by omega in these
+        coordinates, while the bounds (which let c push in any direction)
+        stay as they are; omega ~ sqrt(kp) balances the closed loop.  The
+        ``plant``, states and ``disturbance_bound`` of the result are in
+        the scaled coordinates.
 
     Returns
     -------
@@ -479,25 +489,38 @@ def two_link_arm(cells=10, *, q1_range=(-1.0, 1.0), q2_range=(0.6, 2.2),
         return hold.min(axis=0) - torque_margin, \
             hold.max(axis=0) + torque_margin
 
+    om = float(velocity_scale)
+    if not (np.isfinite(om) and om > 0):
+        raise ValueError(f"velocity_scale must be > 0, got {velocity_scale!r}")
+    if om == 1.0:
+        plant = arm_dynamics
+    else:
+        def plant(x, u):
+            """The arm in the coordinates (q, q'/omega)."""
+            x = np.asarray(x, dtype=float)
+            xv = np.concatenate([x[:2], om * x[2:]])
+            f = arm_dynamics(xv, u)
+            return np.concatenate([f[:2], f[2:] / om])
     t0 = _time.perf_counter()
     conc = pwa_from_nonlinear(
-        arm_dynamics, edges, coords=(0, 1), u_range=u_range, ninputs=2,
-        x_range=([-np.inf, -np.inf, -vmax, -vmax],
-                 [np.inf, np.inf, vmax, vmax]),
+        plant, edges, coords=(0, 1), u_range=u_range, ninputs=2,
+        x_range=([-np.inf, -np.inf, -vmax / om, -vmax / om],
+                 [np.inf, np.inf, vmax / om, vmax / om]),
         bounded=True, samples=samples, safety=safety,
-        hessian_bound=hessian_bound, disturbance_bound=disturbance_bound,
+        hessian_bound=hessian_bound,
+        disturbance_bound=disturbance_bound / om,
         C=np.hstack([np.eye(2), np.zeros((2, 2))]), vectorized=True,
         name=f"arm{int(c1)}x{int(c2)}")
     build = _time.perf_counter() - t0
     Z, I = np.zeros((2, 2)), np.eye(2)
-    absys = ct.ss(np.block([[Z, I], [Z, Z]]), np.vstack([Z, I]),
+    absys = ct.ss(np.block([[Z, om * I], [Z, Z]]), np.vstack([Z, I / om]),
                   np.hstack([I, Z]), Z, name="joint_integrator")
     Ks = []
     for i in range(conc.nmodes):
         A, B = conc.A(i), conc.B(i)
-        Mi = np.linalg.inv(B[2:])                  # B_i = [0; M_i^-1]
-        Ks.append(Mi @ (np.hstack([-kp * I, -kd * I]) - A[2:]))
-    L = np.hstack([-kp2 * I, -kd2 * I])
+        Mi = np.linalg.inv(B[2:])          # B_i = [0; M_i^-1 / omega]
+        Ks.append(Mi @ (np.hstack([-kp / om * I, -kd * I]) - A[2:]))
+    L = np.hstack([-kp2 * I, -kd2 * om * I])
     qa, qb = np.asarray(q_start, float), np.asarray(q_end, float)
 
     def path(t):
@@ -513,13 +536,13 @@ def two_link_arm(cells=10, *, q1_range=(-1.0, 1.0), q2_range=(0.6, 2.2),
     ts = np.linspace(0.0, T, 601)
     ub = np.array([ubar(t) for t in ts])
     xs = np.array([np.concatenate([path(t), (qb - qa) * _quintic(
-        t / T_move)[1] / T_move]) for t in ts])
+        t / T_move)[1] / T_move / om]) for t in ts])
     x0 = np.concatenate([qa, [0.0, 0.0]])
-    return ArmCase(plant=arm_dynamics, concrete=conc, abstraction=absys,
+    return ArmCase(plant=plant, concrete=conc, abstraction=absys,
                    P=np.eye(4), K=Ks, L=L, ubar=ubar, path=path,
                    x1_0=x0.copy(), x2_0=x0.copy(), T=float(T),
                    lam=min(kd, kd2) / 2.0,
-                   disturbance_bound=float(disturbance_bound),
+                   disturbance_bound=float(disturbance_bound) / om,
                    ubar_sup=float(np.linalg.norm(ub, axis=1).max()),
                    x2_sup=float(np.linalg.norm(xs, axis=1).max()),
                    build_time=build, q_start=qa, q_end=qb)

@@ -1,7 +1,8 @@
 """A planar two-link arm with gravity: from its nonlinear model to a
 certified hierarchical controller, at two grid sizes.
 
-    python examples/two_link_arm.py --out figures --cells 10 30
+    python examples/two_link_arm.py --out figures --cells 10 30 \
+        --velocity-scale 1 10
 
 For each grid (cells x cells over the joint angles) it builds the PWA
 model with `ctrl_pwa.pwa_from_nonlinear`, the approximate simulation by a
@@ -9,7 +10,10 @@ joint-space double integrator, certifies it, tracks a joint-space path
 with the TRUE nonlinear arm under a sign-switching disturbance of the
 stated size, and prints the number of modes, the largest linearisation
 bound, the construction and certification times, and max ||e|| against
-each bound.  Figures: ||e|| with the bounds, and the arm's motion.
+each bound.  Each grid is run in the arm's own coordinates (q, q') and
+in balanced ones (q, q'/omega), omega = 10 (``--velocity-scale``): the
+same motion, with bounds that are about ten times tighter.  Figures:
+||e|| with the bounds, and the arm's motion.
 """
 
 import argparse
@@ -33,9 +37,9 @@ def disturbance(bound, T, seed=5):
     return times, vals
 
 
-def run(cells, s_procedure=False):
+def run(cells, s_procedure=False, om=1.0):
     t0 = time.perf_counter()
-    arm = cp.cases.two_link_arm(cells=cells)
+    arm = cp.cases.two_link_arm(cells=cells, velocity_scale=om)
     t_model = time.perf_counter() - t0
     t0 = time.perf_counter()
     asim = cp.ApproximateSimulation(arm.concrete, arm.abstraction, P=arm.P,
@@ -51,7 +55,7 @@ def run(cells, s_procedure=False):
                                                  arm.T),
                          plant=arm.plant)
     t_sim = time.perf_counter() - t0
-    row = dict(cells=cells, modes=arm.concrete.nmodes,
+    row = dict(cells=cells, om=om, modes=arm.concrete.nmodes,
                max_lin=arm.concrete.linearization.max_error_bound,
                t_model=t_model, t_asim=t_asim, t_cert=t_cert, t_sim=t_sim,
                max_e=float(resp.error_norm.max()),
@@ -68,9 +72,10 @@ def run(cells, s_procedure=False):
 
 
 def report(row):
-    print(f"--- {row['cells']} x {row['cells']} grid: {row['modes']} modes")
+    print(f"--- {row['cells']} x {row['cells']} grid: {row['modes']} modes, "
+          f"velocity scale {row['om']:g}")
     print(f"  max linearisation bound (sampled estimate, safety 2): "
-          f"{row['max_lin']:.4g} rad/s^2")
+          f"{row['max_lin']:.4g} (rad/s^2 / velocity scale)")
     print(f"  construct: model {row['t_model']:.2f} s, approximate "
           f"simulation {row['t_asim']:.2f} s; certify {row['t_cert']:.2f} s "
           f"({row['groups']} distinct LMI); simulate {row['t_sim']:.2f} s")
@@ -84,7 +89,7 @@ def report(row):
               f"  holds at every sample: {row['holds'][k]}")
 
 
-def plot(arm, resp, out):
+def plot(arm, resp, out, om):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -98,7 +103,7 @@ def plot(arm, resp, out):
     n = arm.concrete.nmodes
     ax.set_title(f"two-link arm, {n} modes: tracking error and bounds")
     fig.tight_layout()
-    fig.savefig(os.path.join(out, f"arm_{n}_error.png"), dpi=120)
+    fig.savefig(os.path.join(out, f"arm_{n}_scale{om:g}_error.png"), dpi=120)
     plt.close(fig)
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 4.5))
     arm.concrete.plot_partition(ax=a1, labels=False, facecolor="none")
@@ -118,7 +123,8 @@ def plot(arm, resp, out):
     a2.set_aspect("equal")
     a2.set_title("arm poses along the run (dark: start)")
     fig.tight_layout()
-    fig.savefig(os.path.join(out, f"arm_{n}_motion.png"), dpi=120)
+    fig.savefig(os.path.join(out, f"arm_{n}_scale{om:g}_motion.png"),
+                dpi=120)
     plt.close(fig)
 
 
@@ -126,14 +132,18 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="figures")
     ap.add_argument("--cells", type=int, nargs="+", default=[10, 30])
+    ap.add_argument("--velocity-scale", type=float, nargs="+",
+                    default=[1.0, 10.0])
     ap.add_argument("--s-procedure", action="store_true",
                     help="certify with the S-procedure (much slower)")
     args = ap.parse_args()
     os.makedirs(args.out, exist_ok=True)
     for c in args.cells:
-        arm, asim, resp, row = run(c, s_procedure=args.s_procedure)
-        report(row)
-        plot(arm, resp, args.out)
+        for om in args.velocity_scale:
+            arm, asim, resp, row = run(c, s_procedure=args.s_procedure,
+                                       om=om)
+            report(row)
+            plot(arm, resp, args.out, om)
 
 
 if __name__ == "__main__":

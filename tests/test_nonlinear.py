@@ -366,3 +366,42 @@ def test_arm_start_outside_the_grid_names_the_cell(arm):
     with pytest.raises(OutsideDomainError, match=r"x\[0\] = 1.3 is outside "
                        r".*nearest cell is \(9, 2\)"):
         asim.simulate(1.0, x0, x0, arm.ubar, plant=arm.plant)
+
+
+def test_arm_in_balanced_coordinates_same_motion_tighter_bounds(arm):
+    arm, asim = arm
+    om = 10.0
+    sc = cp.cases.two_link_arm(cells=10, velocity_scale=om)
+    assert sc.disturbance_bound == pytest.approx(arm.disturbance_bound / om)
+    # the error bound of the scaled model is the original one over omega
+    np.testing.assert_allclose(sc.concrete.linearization.error_bounds,
+                               arm.concrete.linearization.error_bounds / om,
+                               rtol=1e-9)
+    a2 = cp.ApproximateSimulation(sc.concrete, sc.abstraction, P=sc.P,
+                                  K=sc.K, L=sc.L)
+    a2.certify(lam=sc.lam, ubar_sup=sc.ubar_sup, x2_sup=sc.x2_sup,
+               s_procedure=False)
+    w = _sign_switching_accel(arm.disturbance_bound, arm.T)
+    ws = (w[0], w[1] / om)                       # the same push, scaled
+    grid = np.linspace(0.0, arm.T, 141)
+    r1 = asim.simulate(grid, arm.x1_0, arm.x2_0, arm.ubar, disturbance=w,
+                       plant=arm.plant)
+    r2 = a2.simulate(grid, sc.x1_0, sc.x2_0, sc.ubar, disturbance=ws,
+                     plant=sc.plant)
+    assert r2.disturbance_ok and r2.in_error_box.all()
+
+    def at(r, X):        # the samples at the requested times
+        t, k = np.unique(r.time, return_index=True)
+        keep = np.isin(t, grid)
+        assert keep.sum() == grid.size
+        return X[:, k[keep]]
+
+    # the same arm motion: joint angles agree, rates agree after scaling
+    np.testing.assert_allclose(at(r2, r2.x1[:2]), at(r1, r1.x1[:2]),
+                               atol=1e-6)
+    np.testing.assert_allclose(at(r2, om * r2.x1[2:]), at(r1, r1.x1[2:]),
+                               atol=1e-5)
+    for kind in ("trajectory", "corrected", "paper"):
+        b2 = r2.bound(kind, kappa=1.0)
+        assert np.all(r2.error_norm <= b2), kind
+        assert b2.max() < 0.2 * r1.bound(kind, kappa=1.0).max(), kind
