@@ -25,6 +25,7 @@ from .backend_check import *  # noqa: F401,F403
 from .bounds import *  # noqa: F401,F403
 from .approx import *  # noqa: F401,F403
 from .planning import *  # noqa: F401,F403
+from .nonlinear import *  # noqa: F401,F403
 from .plotting import *  # noqa: F401,F403
 from . import cases  # noqa: F401
 
@@ -50,6 +51,7 @@ _PUBLIC_MODULES = (
     "bounds",
     "approx",
     "planning",
+    "nonlinear",
     "plotting",
 )
 

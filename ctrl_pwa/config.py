@@ -48,6 +48,8 @@ _factory = {
     "approx.disturbance_bound_rtol": _tol.DISTURBANCE_BOUND_RTOL,
     "planning.check_rtol": _tol.PLAN_CHECK_RTOL,
     "planning.margin_growth": _tol.PLAN_MARGIN_GROWTH,
+    "nonlinear.output_rtol": _tol.OUTPUT_LINEAR_RTOL,
+    "approx.joint_group_rtol": _tol.JOINT_GROUP_RTOL,
 }
 
 #: The current defaults, keyed ``"module.name"``.  Change them with

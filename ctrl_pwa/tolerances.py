@@ -119,3 +119,17 @@ BALANCE_ZERO_RTOL = 1e-14
 #: or the gains) when the entries of A', B and C' still span more than this
 #: ratio (largest / smallest nonzero magnitude) after balancing.
 SCALING_SPREAD = 1e8
+
+#: `pwa_from_nonlinear` with a `control.NonlinearIOSystem`: its output map
+#: must be y = C_i x on every cell.  At each linearisation point the
+#: direct feedthrough ||dh/du|| and the affine part ||h(x, u) - C_i x|| may
+#: be at most this fraction of max(1, ||h(x, u)||, ||dh/dx|| ||x||).
+OUTPUT_LINEAR_RTOL = 1e-8
+__all__ += ["OUTPUT_LINEAR_RTOL"]
+
+#: ``ApproximateSimulation.certify(s_procedure=False)`` solves one LMI for
+#: joint systems whose matrices (A', B'_1, B'_2, C') agree to within this
+#: fraction of max(1, largest entry); the certificate is then re-verified
+#: on every pair, so this only decides how much work is shared.
+JOINT_GROUP_RTOL = 1e-10
+__all__ += ["JOINT_GROUP_RTOL"]
