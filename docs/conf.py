@@ -34,7 +34,15 @@ extensions = [
     "sphinx.ext.viewcode",
     "numpydoc",
     "myst_nb",
+    # MathJax 3 served from _static/mathjax instead of a CDN, so formulas
+    # render without network (checked in a headless browser by
+    # .ci/check_docs_offline.py).
+    "sphinx-mathjax-offline",
+    # the example gallery: one card per tutorial, thumbnail = the first
+    # figure the executed notebook produced (docs/_ext/gallery.py)
+    "gallery",
 ]
+sys.path.insert(0, str(Path(__file__).resolve().parent / "_ext"))
 
 source_suffix = {".rst": "restructuredtext", ".md": "myst-nb"}
 root_doc = "index"
@@ -44,17 +52,25 @@ templates_path = []
 html_static_path = ["_static"]
 html_css_files = ["custom.css"]
 
-# -- theme: the standard alabaster theme (no extra dependency) -------------
-html_theme = "alabaster"
+# -- theme: pydata-sphinx-theme (python-control's and scipy's family) -----
+html_theme = "pydata_sphinx_theme"
 html_title = f"ctrl_pwa {release}"
 html_theme_options = {
-    "description": "Hierarchical control of PWA systems by robust "
-                   "approximate simulation, on top of python-control",
-    "fixed_sidebar": True,
-    "page_width": "1100px",
-    "sidebar_width": "230px",
+    "navigation_with_keys": False,
+    "show_toc_level": 2,
+    "navbar_align": "left",
+    "icon_links": [],
+    "footer_start": ["copyright"],
+    "footer_end": ["sphinx-version"],
 }
-html_sidebars = {"**": ["about.html", "navigation.html", "searchbox.html"]}
+html_context = {"default_mode": "light"}
+
+# -- offline: no resource may come from the network -------------------------
+# sphinx-mathjax-offline sets this too; repeated here so the page works
+# even if the extension's order changes.
+mathjax_path = "mathjax/tex-chtml.js"
+# myst-nb would add require.js and the widget manager from CDNs.
+nb_ipywidgets_js = {}
 
 # -- autodoc / numpydoc ----------------------------------------------------
 autodoc_default_options = {
