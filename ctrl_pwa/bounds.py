@@ -246,7 +246,7 @@ def precision(cert, S0, ubar_sup, x2_sup, kind="corrected", kappa=1.0):
     x = _nonneg("x2_sup", x2_sup)
     if kind == "corrected":
         _require_common(cert, "the corrected precision")
-        return cert.corrected_bound(S0, u, x)
+        return cert.precision(S0, u, x)
     if kind == "paper":
         k = _kappa(kappa)
         if k < 1.0:

@@ -485,6 +485,32 @@ class Certificate:
         return out
 
     def corrected_bound(self, S0=0.0, ubar_sup=None, x2_sup=None):
+        """Deprecated alias of `precision` (a number; "bound" names a
+        series over time, see `ctrl_pwa.bounds.corrected_bound`).
+
+        Examples
+        --------
+        >>> import warnings
+        >>> import numpy as np
+        >>> from ctrl_pwa.joint import JointSystem
+        >>> from ctrl_pwa.certificate import certify
+        >>> J = JointSystem((0, 0), 1, 1, np.diag([-2.0, -1.0]),
+        ...                 [[1.0], [0.0]], [[-1.0], [1.0]], [[1.0, 0.0]],
+        ...                 np.array([[1.0, 1, 0]]), np.zeros((1, 1)), 0.1)
+        >>> cert = certify([J], lam=1.0)
+        >>> with warnings.catch_warnings(record=True) as w:
+        ...     warnings.simplefilter("always")
+        ...     value = cert.corrected_bound()
+        >>> value == cert.precision(), w[0].category.__name__
+        (True, 'DeprecationWarning')
+        """
+        warnings.warn("Certificate.corrected_bound is deprecated and will be "
+                      "removed in ctrl_pwa 0.3; use Certificate.precision "
+                      "(same arguments, same number).", DeprecationWarning,
+                      stacklevel=2)
+        return self.precision(S0, ubar_sup, x2_sup)
+
+    def precision(self, S0=0.0, ubar_sup=None, x2_sup=None):
         """The corrected a-priori precision of D9 (replacing eq.
         (error_bound) of Theorem 1),
         max(S0, sqrt(m) + 2 dbar / lam) (defaults: the certify weights).
@@ -498,7 +524,7 @@ class Certificate:
         ...                 [[1.0], [0.0]], [[-1.0], [1.0]], [[1.0, 0.0]],
         ...                 np.array([[1.0, 1, 0]]), np.zeros((1, 1)), 0.1)
         >>> cert = certify([J], lam=1.0)
-        >>> bool(np.isclose(cert.corrected_bound(), cert.bound))
+        >>> bool(np.isclose(cert.precision(), cert.bound))
         True
         """
         u = self.ubar_sup if ubar_sup is None else ubar_sup
@@ -1111,7 +1137,7 @@ def _attempt(joints, lifted, lam, structure, ubar_sup, x2_sup, margin,
     report = cert.verify(raise_on_failure=False)
     if not report.ok:
         return None, {"status": status, "report": report}
-    cert.bound = cert.corrected_bound(0.0, ubar_sup, x2_sup)
+    cert.bound = cert.precision(0.0, ubar_sup, x2_sup)
     return cert, {"status": status, "report": report}
 
 

@@ -11,6 +11,7 @@ __all__ = [
     "HURWITZ_MARGIN", "LMI_MARGIN", "LMI_VERIFY_RTOL", "EVENT_TOL",
     "DEFAULT_RTOL", "DEFAULT_ATOL", "DIRECTION_RTOL", "VERTEX_DEDUP_RTOL",
     "DISTURBANCE_BOUND_RTOL", "CROSS_CHECK_RTOL", "LAM_SEARCH_RTOL",
+    "REBUILD_RTOL",
 ]
 
 #: Membership x in {E x >= f}: a row may be violated by at most
@@ -74,3 +75,10 @@ CROSS_CHECK_RTOL = 1e-5
 #: of the feasibility limit lam_max (both the bisection and the
 #: golden-section stage).
 LAM_SEARCH_RTOL = 1e-2
+
+#: `load` accepts a rebuilt joint system (A', B1, B2, C', Ebar, Delta) that
+#: differs from the saved one by at most this much, relative to
+#: max(1, largest entry of the saved matrix).  Rebuilding from the saved P
+#: and gains is bit-exact with the same library versions; the slack is for
+#: other BLAS/LAPACK builds.
+REBUILD_RTOL = 1e-9

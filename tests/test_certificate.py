@@ -200,9 +200,9 @@ def test_case1_bound_matches_hand_computation(c1):
     joints, cert = c1
     assert np.isclose(cert.bound, bound_by_hand(cert, joints, 1.0, 1.0),
                       rtol=1e-8)
-    assert np.isclose(cert.corrected_bound(), cert.bound)
+    assert np.isclose(cert.precision(), cert.bound)
     # S(0) dominates when large
-    assert cert.corrected_bound(S0=1e3) == 1e3
+    assert cert.precision(S0=1e3) == 1e3
 
 
 def test_case1_report_table_and_margins(c1):
@@ -224,10 +224,10 @@ def test_case1_objective_weights_matter():
     joints = case1_joints()
     a = certify(joints, lam=1.0, ubar_sup=10.0, x2_sup=0.1)
     b = certify(joints, lam=1.0, ubar_sup=0.1, x2_sup=10.0)
-    assert a.corrected_bound(0, 10.0, 0.1) <= \
-        b.corrected_bound(0, 10.0, 0.1) * (1 + 1e-6)
-    assert b.corrected_bound(0, 0.1, 10.0) <= \
-        a.corrected_bound(0, 0.1, 10.0) * (1 + 1e-6)
+    assert a.precision(0, 10.0, 0.1) <= \
+        b.precision(0, 10.0, 0.1) * (1 + 1e-6)
+    assert b.precision(0, 0.1, 10.0) <= \
+        a.precision(0, 0.1, 10.0) * (1 + 1e-6)
     assert a.gains((0, 0))[0] <= b.gains((0, 0))[0] * (1 + 1e-6)
     assert np.isclose(a.bound, bound_by_hand(a, joints, 10.0, 0.1))
 
