@@ -451,7 +451,7 @@ class ApproximateSimulation:
         >>> cert = asim.certify(lam=1.0)
         >>> resp = asim.simulate(2.0, case.x1_0, case.x2_0, case.ubar,
         ...                      disturbance=case.disturbance)
-        >>> resp.status, resp.modes[0].tolist()
+        >>> resp.status, resp.active_pairs[0].tolist()
         ('completed', [0, 0])
         >>> bool((resp.error_norm <= resp.bound("trajectory")).all())
         True
@@ -521,8 +521,11 @@ class ApproximateSimulationResponse(ct.TimeResponseData):
         e = y_1 - y_2, shape (k, N).
     error_norm : ndarray
         ||e(t)||, shape (N,).
-    modes : ndarray
-        Active pair (i, j) at every sample, shape (N, 2).
+    active_pairs : ndarray
+        Active pair (i, j) at every sample, shape (N, 2) (``modes`` is a
+        deprecated alias).
+    pairs : list of tuple
+        The admissible pairs (as `ApproximateSimulation.pairs`).
     switches : list
         Switching events of the closed loop; their ``from_mode`` and
         ``to_mode`` index ``pairs`` (``resp.pairs[sw.to_mode]`` is the pair
@@ -546,7 +549,7 @@ class ApproximateSimulationResponse(ct.TimeResponseData):
     ...                                 K=case.K, L=case.L)
     >>> cert = asim.certify(lam=1.0)
     >>> resp = asim.simulate(1.0, case.x1_0, case.x2_0, case.ubar)
-    >>> resp.x1.shape[0], resp.y1.shape[0], resp.modes.shape[1]
+    >>> resp.x1.shape[0], resp.y1.shape[0], resp.active_pairs.shape[1]
     (6, 2, 2)
     >>> bool((resp.error_norm <= resp.S + 1e-12).all())
     True
@@ -583,7 +586,7 @@ class ApproximateSimulationResponse(ct.TimeResponseData):
         self.x1, self.x2, self.y1, self.y2 = x1, x2, y1, y2
         self.error = y1 - y2
         self.error_norm = np.linalg.norm(self.error, axis=0)
-        self.modes = modes
+        self.active_pairs = modes
         self.pairs = pairs
         self.switches = traj.switches
         self.sliding_intervals = traj.sliding_intervals
@@ -658,6 +661,35 @@ class ApproximateSimulationResponse(ct.TimeResponseData):
             return np.full(self.time.shape, float(delta))
         if kind == "paper":
             return np.asarray(_bounds.paper_bound(
-                cert, self.S, [tuple(p) for p in self.modes], self.ubar_sup,
+                cert, self.S, [tuple(p) for p in self.active_pairs], self.ubar_sup,
                 self.x2_sup, kappa))
         raise ModelError(f"kind must be one of {_KINDS}, got {kind!r}.")
+
+    # -- python-control conventions (docs: "Coming from python-control") --
+    @property
+    def modes(self):
+        """Deprecated name of `active_pairs` (removed in ctrl_pwa 0.3)."""
+        warnings.warn("ApproximateSimulationResponse.modes is deprecated; "
+                      "use .active_pairs (same (N, 2) array of pairs).",
+                      DeprecationWarning, stacklevel=2)
+        return self.active_pairs
+
+    def to_pandas(self, kappa=1.0):
+        """Table of the run: time, plan, outputs, states, pair, error norm,
+        S and the three bounds (`ctrl_pwa.tables.to_pandas`; ``kappa`` is
+        used by ``bound_paper``).
+
+        Examples
+        --------
+        >>> import ctrl_pwa as cp
+        >>> case = cp.cases.case1()
+        >>> asim = cp.ApproximateSimulation(case.concrete, case.abstraction,
+        ...                                 K=case.K, L=case.L)
+        >>> cert = asim.certify(lam=1.0)
+        >>> df = asim.simulate(0.5, case.x1_0, case.x2_0,
+        ...                    case.ubar).to_pandas(kappa=case.kappa)
+        >>> df.columns[-6:].tolist()
+        ['error_norm', 'S', 'bound_trajectory', 'bound_corrected', 'bound_paper', 'disturbance_norm']
+        """
+        from .tables import to_pandas
+        return to_pandas(self, kappa=kappa)

@@ -246,6 +246,20 @@ class VerificationReport:
                      f"margin {mg:.3e}")
         return "\n".join(lines)
 
+    def to_pandas(self):
+        """One row per check: ``pair``, ``check``, ``value``, ``scale``,
+        ``margin``, ``ok`` (`ctrl_pwa.tables.to_pandas`).
+
+        Examples
+        --------
+        >>> from ctrl_pwa.certificate import LMICheck, VerificationReport
+        >>> VerificationReport([LMICheck((0, 0), "L3", 0.1, 1.0, 0.1, True)],
+        ...                    1e-9).to_pandas()["margin"].tolist()
+        [0.1]
+        """
+        from .tables import to_pandas
+        return to_pandas(self)
+
 
 def _sym_sqrt(X):
     """Symmetric PSD square root (negative eigenvalues clipped to 0)."""

@@ -221,7 +221,8 @@ class HybridResponse(ct.TimeResponseData):
 
     Attributes
     ----------
-    modes : ndarray of int, shape (N,)
+    active_modes : ndarray of int, shape (N,)
+        The mode active at each sample (``modes`` is a deprecated alias).
     sliding : ndarray of bool, shape (N,)
     switches : list of Switch
     sliding_intervals : list of tuple
@@ -253,13 +254,64 @@ class HybridResponse(ct.TimeResponseData):
         super().__init__(time, outputs, states, inputs, message=message,
                          **kwargs)
         self.modes = np.asarray(modes, dtype=int)
-        self.sliding = (np.zeros(self.modes.shape, dtype=bool)
+        self.sliding = (np.zeros(self._active_modes.shape, dtype=bool)
                         if sliding is None else np.asarray(sliding, bool))
         self.switches = list(switches)
         self.sliding_intervals = list(sliding_intervals)
         self.status = status
         self.stats = dict(stats or {})
         self.trajectory = trajectory
+
+    # -- python-control conventions (docs: "Coming from python-control") --
+    @property
+    def active_modes(self):
+        """Index of the mode active at each sample, shape (N,), 0-based."""
+        return self._active_modes
+
+    @property
+    def modes(self):
+        """Deprecated name of `active_modes` (removed in ctrl_pwa 0.3)."""
+        warnings.warn("HybridResponse.modes is deprecated; use "
+                      "HybridResponse.active_modes (same array).",
+                      DeprecationWarning, stacklevel=2)
+        return self._active_modes
+
+    @modes.setter
+    def modes(self, value):
+        self._active_modes = value
+
+    def to_pandas(self):
+        """Table of the run: python-control's columns plus ``mode`` and
+        ``sliding`` (`ctrl_pwa.tables.to_pandas`).
+
+        Examples
+        --------
+        >>> import control as ct, ctrl_pwa as cp
+        >>> m = ct.ss([[-1.0]], [[1.0]], [[1.0]], [[0.0]])
+        >>> r = cp.PWASystem([m], [cp.Polyhedron.universe(1)]).simulate(
+        ...     [0.0, 1.0], [1.0])
+        >>> r.to_pandas().columns.tolist()
+        ['time', 'u[0]', 'y[0]', 'x[0]', 'mode', 'sliding']
+        """
+        from .tables import to_pandas
+        return to_pandas(self)
+
+    def plot(self, ax=None, **kwargs):
+        """Outputs over time with the active mode shaded
+        (`ctrl_pwa.plotting.plot_hybrid_response`); a `control.ControlPlot`.
+
+        Examples
+        --------
+        >>> import matplotlib; matplotlib.use("Agg")
+        >>> import control as ct, ctrl_pwa as cp
+        >>> m = ct.ss([[0.0]], [[1.0]], [[1.0]], [[0.0]])
+        >>> sys = cp.PWASystem([m, m], [([[-1.0]], [0.0]), ([[1.0]], [0.0])])
+        >>> cplt = sys.simulate(2.0, [-1.0], inputs=1.0).plot()
+        >>> isinstance(cplt, ct.ControlPlot)
+        True
+        """
+        from .plotting import plot_hybrid_response
+        return plot_hybrid_response(self, ax=ax, **kwargs)
 
 
 # ---------------------------------------------------------------------------
@@ -1501,7 +1553,7 @@ def simulate_pwa(sys, T, x0, inputs=None, disturbance=None, *, squeeze=None,
     ...     nstates=1, ninputs=1, noutputs=1, name="demo")
     >>> r = simulate_pwa(sys, 2.0, [0.0], inputs=1.0)
     >>> sw = r.switches[0]
-    >>> round(sw.time, 9), int(r.modes[-1]), round(float(r.outputs[-1]), 9)
+    >>> round(sw.time, 9), int(r.active_modes[-1]), round(float(r.outputs[-1]), 9)
     (1.0, 1, 4.0)
     """
     n, m, p = int(sys.nstates), int(sys.ninputs), int(sys.noutputs)

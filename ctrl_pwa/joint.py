@@ -408,6 +408,22 @@ class PairReport:
                          f"{why}")
         return "\n".join(lines)
 
+    def to_pandas(self):
+        """One row per pair (i, j) considered: ``mode_i``, ``mode_j``,
+        ``admissible``, ``reason`` (`ctrl_pwa.tables.to_pandas`).
+
+        Examples
+        --------
+        >>> import control as ct
+        >>> from ctrl_pwa import admissible_pairs
+        >>> conc = ct.ss([[0, 1], [0, 0]], [[0], [1]], [[1, 0]], 0)
+        >>> rep = admissible_pairs(conc, ct.ss(0, 1, 1, 0), [[1], [0]])
+        >>> rep.to_pandas().values.tolist()
+        [[0, 0, True, '']]
+        """
+        from .tables import to_pandas
+        return to_pandas(self)
+
 
 def _classify(X, tol):
     """None when X has interior, else the reason it has none."""

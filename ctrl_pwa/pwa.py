@@ -154,6 +154,22 @@ class PartitionReport:
                          f"{np.array2string(np.asarray(w), precision=4)}")
         return "\n".join(lines)
 
+    def to_pandas(self):
+        """One row per problem: ``problem`` ("empty", "overlap", "gap"),
+        ``region``, ``other_region``, ``witness``
+        (`ctrl_pwa.tables.to_pandas`).
+
+        Examples
+        --------
+        >>> import control as ct, ctrl_pwa as cp
+        >>> m = ct.ss([[-1.0]], [[1.0]], [[1.0]], [[0.0]])
+        >>> sys = cp.PWASystem([m, m], [([[-1.0]], [1.0]), ([[1.0]], [2.0])])
+        >>> sys.check().to_pandas().shape        # no domain: no gaps
+        (0, 4)
+        """
+        from .tables import to_pandas
+        return to_pandas(self)
+
 
 def _centroid(xy):
     """Area centroid of a polygon (vertex mean when degenerate)."""
@@ -640,7 +656,7 @@ class PWASystem(ct.NonlinearIOSystem):
 
     # -- plotting -----------------------------------------------------------
     def plot_partition(self, ax=None, dims=(0, 1), bounds=None, labels=True,
-                       **kwargs):
+                       index_base=1, **kwargs):
         """Draw the regions X^i of eq. (PWA_concrete) projected on ``dims``.
 
         Parameters
@@ -657,13 +673,17 @@ class PWASystem(ct.NonlinearIOSystem):
             length n is passed to `Polyhedron.plot` as ``box``.  Default:
             the default box of `Polyhedron.plot`.
         labels : bool
-            Write the region index at the centroid of its clipped drawing.
+            Write the region number at the centroid of its clipped drawing.
+        index_base : {1, 0}
+            Region numbers 1-based as in the paper (default; region
+            ``regions[0]`` is labelled "1") or 0-based as in the code.
         **kwargs
             Passed to `Polyhedron.plot` (matplotlib Polygon).
 
         Returns
         -------
-        matplotlib Axes
+        control.ControlPlot
+            ``cplt.axes[0, 0]`` is the axes drawn on.
 
         Examples
         --------
@@ -673,11 +693,15 @@ class PWASystem(ct.NonlinearIOSystem):
         >>> m = ct.ss([[-1.0]], [[1.0]], [[1.0]], [[0.0]])
         >>> sys = cp.PWASystem([m, m], [([[-1.0]], [0.0]), ([[1.0]], [0.0])])
         >>> fig, ax = plt.subplots()
-        >>> ax = sys.plot_partition(ax=ax, bounds=((-2, 2), (-1, 1)))
+        >>> cplt = sys.plot_partition(ax=ax, bounds=((-2, 2), (-1, 1)))
         >>> len(ax.patches), [t.get_text() for t in ax.texts]
-        (2, ['0', '1'])
+        (2, ['1', '2'])
+        >>> isinstance(cplt, ct.ControlPlot), cplt.axes[0, 0] is ax
+        (True, True)
         """
         import matplotlib.pyplot as plt
+        from .plotting import _index_base, control_plot
+        base = _index_base(index_base)
         if ax is None:
             ax = plt.gca()
         n = self.nstates
@@ -710,9 +734,9 @@ class PWASystem(ct.NonlinearIOSystem):
                 if len(xy) > 1 and np.allclose(xy[0], xy[-1]):
                     xy = xy[:-1]
                 cx, cy = _centroid(xy)
-                ax.text(cx, cy, str(k), ha="center", va="center",
+                ax.text(cx, cy, str(k + base), ha="center", va="center",
                         transform=artist.get_transform())
-        return ax
+        return control_plot(ax, [])
 
     # -- simulation ---------------------------------------------------------
     def simulate(self, T, x0, inputs=None, disturbance=None, **solver_opts):

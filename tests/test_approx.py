@@ -142,9 +142,9 @@ def test_case1_paper_disturbance(case1):
     resp = asim.simulate(case.T, case.x1_0, case.x2_0, case.ubar,
                          disturbance=case.disturbance)
     _check_bounds(resp, case.kappa)
-    visited = set(resp.modes[:, 0].tolist())
+    visited = set(resp.active_pairs[:, 0].tolist())
     assert visited == {0, 1, 2}                         # crosses every region
-    assert resp.modes[0, 0] == 0 and resp.modes[-1, 0] == 2
+    assert resp.active_pairs[0, 0] == 0 and resp.active_pairs[-1, 0] == 2
     centre, radius = case.target
     assert np.linalg.norm(resp.y2[:, -1] - centre) <= radius
     # the paper's bound is the most conservative, ours the tightest
@@ -206,8 +206,8 @@ def test_case2_paper_disturbance(case2):
     resp = asim.simulate(case.T, case.x1_0, case.x2_0, case.ubar,
                          disturbance=case.disturbance)
     _check_bounds(resp, case.kappa)
-    assert set(resp.modes[:, 0].tolist()) == {0, 1, 2, 3, 4}
-    assert set(map(tuple, resp.modes.tolist())) <= set(asim.pairs)
+    assert set(resp.active_pairs[:, 0].tolist()) == {0, 1, 2, 3, 4}
+    assert set(map(tuple, resp.active_pairs.tolist())) <= set(asim.pairs)
 
 
 @pytest.mark.parametrize("adversary", ["sign", "worst"])
@@ -254,7 +254,7 @@ def test_case2_own_switching_is_sound():
               _sign_switching(n, case.disturbance_bound, 0.9, case.T)):
         resp = asim.simulate(case.T, case.x1_0, case.x2_0, case.ubar,
                              disturbance=w)
-        visited = set(map(tuple, resp.modes.tolist()))
+        visited = set(map(tuple, resp.active_pairs.tolist()))
         assert visited & set(mismatched)      # it does use mismatched pairs
         _check_bounds(resp, case.kappa)
 

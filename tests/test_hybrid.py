@@ -114,7 +114,7 @@ def test_time_array_output_is_requested_times_plus_switch_pairs(lean):
     expected = np.sort(np.concatenate([T, [ts, ts]]))
     np.testing.assert_allclose(r.time, expected, atol=1e-12)
     k = np.flatnonzero(r.time == ts)
-    assert k.size == 2 and r.modes[k[0]] == 0 and r.modes[k[1]] == 1
+    assert k.size == 2 and r.active_modes[k[0]] == 0 and r.active_modes[k[1]] == 1
     # the solution at the requested times is the exact one
     x1 = np.maximum(T - 0.55, 0.0)
     sel = np.isin(r.time, T)
@@ -128,7 +128,7 @@ def test_float_T_switch_instant_appears_twice():
                         Polyhedron([[1.0, 0.0]], [0.55])])
     r = sys.simulate(2.0, [0.0, 0.0])
     k = np.flatnonzero(np.isclose(r.time, r.switches[0].time, atol=0))
-    assert k.size == 2 and list(r.modes[k]) == [0, 1]
+    assert k.size == 2 and list(r.active_modes[k]) == [0, 1]
     assert np.all(np.diff(r.time) >= 0)
     assert r.time[0] == 0.0 and r.time[-1] == 2.0
 
@@ -149,7 +149,7 @@ def test_filippov_sliding_on_a_facet():
     # samples after t = 1 are flagged sliding and carry the mode slid from
     after = r.time > 1.0 + 1e-9
     assert np.all(r.sliding[after]) and not np.any(r.sliding[r.time < 1.0])
-    assert np.all(r.modes[after] == 0)
+    assert np.all(r.active_modes[after] == 0)
     np.testing.assert_allclose(r.states[0, after], 0.0, atol=1e-12)
 
 
@@ -430,7 +430,7 @@ def test_next_mode_chosen_by_vector_field_not_index():
     sw = r.switches[0]
     assert (sw.from_mode, sw.to_mode) == (2, 1)
     assert abs(sw.time - 1.0) < 1e-9
-    assert not np.any(r.modes == 0)
+    assert not np.any(r.active_modes == 0)
     np.testing.assert_allclose(r.states[:, -1], [2.0, 2.5], atol=1e-9)
 
 
@@ -509,10 +509,10 @@ def test_hybrid_response_is_time_response_data():
     r = sys.simulate(2.0, [0.0, 0.0])
     assert isinstance(r, HybridResponse)
     assert isinstance(r, ct.TimeResponseData)
-    assert len(r.modes) == len(r.time) == r.states.shape[1]
+    assert len(r.active_modes) == len(r.time) == r.states.shape[1]
     assert r.outputs.shape == (len(r.time),)       # SISO squeeze
     for i in (0, 1):
-        sel = r.modes == i
+        sel = r.active_modes == i
         np.testing.assert_allclose(r.y[:, sel], C[i] @ r.x[:, sel])
     assert r.inputs.shape == (len(r.time),)
     assert r.status == "completed" and r.success

@@ -406,9 +406,9 @@ def test_plot_partition_2d_and_1d():
     fig, ax = plt.subplots()
     sys = cp.PWASystem([case2_mode()] * 5, case2_strips())
     out = sys.plot_partition(ax=ax, bounds=((-3, 3), (-2, 2)))
-    assert out is ax
+    assert isinstance(out, ct.ControlPlot) and out.axes[0, 0] is ax
     assert len(ax.patches) == 5
-    assert [t.get_text() for t in ax.texts] == ["0", "1", "2", "3", "4"]
+    assert [t.get_text() for t in ax.texts] == ["1", "2", "3", "4", "5"]
     xs = [float(t.get_position()[0]) for t in ax.texts]
     np.testing.assert_allclose(xs, [-2.25, -1, 0, 1, 2.25], atol=1e-9)
     plt.close(fig)

@@ -99,7 +99,7 @@ def test_random_systems_are_sound(affine):
         assert resp.disturbance_ok
         for kind in KINDS:
             assert np.all(resp.error_norm <= resp.bound(kind)), (seed, kind)
-        switched += len(set(resp.modes[:, 0].tolist())) > 1
+        switched += len(set(resp.active_pairs[:, 0].tolist())) > 1
     # the test must have exercised the pipeline, not skipped every seed,
     # and some runs must have switched modes
     assert certified >= 5
