@@ -92,6 +92,11 @@ class ApproximateSimulation:
         "own": the abstraction switches on its own state x_2; pairs that
         cannot be matched exactly then carry their matching residual in
         the joint system, which enlarges the bound instead of breaking it.
+    gain_convention : {"paper", "python-control"}
+        Sign of the given ``K`` and ``L``: the paper's u = K x (default) or
+        python-control's u = -K x (pass `control.lqr`'s gain as it is);
+        see `design_interface`.  ``self.K`` and ``self.L`` always hold the
+        paper's sign.
 
     Attributes
     ----------
@@ -124,7 +129,7 @@ class ApproximateSimulation:
 
     def __init__(self, concrete, abstraction, P=None, K=None, L=None, R=None,
                  poles=None, lqr_weights=None,
-                 abstraction_switching="projected"):
+                 abstraction_switching="projected", gain_convention="paper"):
         if not isinstance(concrete, PWASystem):
             raise ModelError(
                 "concrete must be a PWASystem, got "
@@ -164,7 +169,7 @@ class ApproximateSimulation:
         self.P = self.matching.P
         self.interface = design_interface(
             concrete, abstraction, self.matching, K=K, L=L, R=R, poles=poles,
-            lqr_weights=lqr_weights)
+            lqr_weights=lqr_weights, gain_convention=gain_convention)
         self.Q = self.interface.Q
         self.R = self.interface.R
         self.K = self.interface.K
@@ -408,7 +413,7 @@ class ApproximateSimulation:
         return field
 
     def simulate(self, T, x1_0, x2_0, ubar, disturbance=None,
-                 certificate=None, **solver_opts):
+                 certificate=None, input_hold="linear", **solver_opts):
         """Simulate the hierarchical closed loop (paper Fig. 1).
 
         The concrete system runs under the interface (eq. (In_ij)), the
@@ -425,14 +430,16 @@ class ApproximateSimulation:
         x1_0, x2_0 : array_like
             Initial concrete and abstraction states.
         ubar : callable, array_like or (timepts, values)
-            The plan u~_2(t): a callable f(t), a constant, or
-            piecewise-constant samples.
+            The plan u~_2(t): a callable f(t), a constant, or samples.
         disturbance : callable, array_like or (timepts, values), optional
             The additive term w(t) (or w(t, x_1)) on the concrete state.
             The bounds assume ||offset_i + w|| <= the concrete system's
             bound; the response flags samples where that fails.
         certificate : Certificate, optional
             Defaults to ``self.certificate`` (certified on first use).
+        input_hold : {"linear", "zoh"}
+            Interpolation of sampled ``ubar`` and ``disturbance``: linear,
+            as python-control (default), or piecewise constant.
         **solver_opts
             ``event_tol``, ``max_switches``, ``sliding``, ``outside``,
             ``method``, ``rtol``, ``atol``, ``max_step`` as in
@@ -461,8 +468,9 @@ class ApproximateSimulation:
         q = (self.abstraction.ninputs)
         x1_0 = _vector(x1_0, n, "x1_0")
         x2_0 = _vector(x2_0, m, "x2_0")
-        u_sig = as_signal(ubar, q, "ubar")
-        w_sig = as_signal(disturbance, n, "disturbance", allow_state=True)
+        u_sig = as_signal(ubar, q, "ubar", hold=input_hold)
+        w_sig = as_signal(disturbance, n, "disturbance", allow_state=True,
+                          hold=input_hold)
         tb = self._trajectory_bound(cert)
         pair0 = self.active_pair(x1_0, x2_0)
         S0 = float(_bounds.simulation_function(

@@ -26,7 +26,11 @@ from .errors import DimensionError, GainError, ModelError
 from .matching import MatchingSolution, _modes
 from .tolerances import HURWITZ_MARGIN
 
-__all__ = ["Interface", "design_interface", "is_hurwitz"]
+__all__ = ["Interface", "design_interface", "is_hurwitz",
+           "GAIN_CONVENTIONS"]
+
+#: Signs of given gains: the paper's u = K x and python-control's u = -K x.
+GAIN_CONVENTIONS = ("paper", "python-control")
 
 
 def is_hurwitz(A, margin=HURWITZ_MARGIN):
@@ -219,7 +223,7 @@ class Interface:
 
 def design_interface(concrete, abstraction, matching, K=None, L=None,
                      R=None, poles=None, lqr_weights=None,
-                     margin=HURWITZ_MARGIN):
+                     margin=HURWITZ_MARGIN, gain_convention="paper"):
     """Design the interface of paper eqs. (In) / (In_ij).
 
     Parameters
@@ -251,6 +255,14 @@ def design_interface(concrete, abstraction, matching, K=None, L=None,
         LQR weights for K (defaults identity).
     margin : float
         Hurwitz margin (`~ctrl_pwa.tolerances.HURWITZ_MARGIN`).
+    gain_convention : {"paper", "python-control"}
+        Sign of the given matrices ``K`` and ``L``.  "paper" (default):
+        u = K x as in eqs. (In_ij) and (abstraction_ioft).
+        "python-control": u = -K x, the sign of `control.lqr` and
+        `control.place`, so their gains can be passed as they are; they
+        are negated before use.  Designed gains (None, "lqr", "place")
+        and R are not affected, and the returned `Interface` always holds
+        the paper's sign.
 
     Returns
     -------
@@ -260,8 +272,11 @@ def design_interface(concrete, abstraction, matching, K=None, L=None,
     ------
     GainError
         A closed loop A_i + B_i K_i or F_j + G_j L_j is not Hurwitz (the
-        mode and its worst eigenvalue are named), a gain cannot be designed
-        (lqr/place failure), or ``K="place"`` without ``poles``.
+        mode and its worst eigenvalue are named; when the negated gain
+        would be stabilising, the message says to pass ``-K`` or
+        ``gain_convention="python-control"``), a gain cannot be designed
+        (lqr/place failure), ``K="place"`` without ``poles``, or an unknown
+        ``gain_convention``.
     DimensionError
         A gain has the wrong shape.
 
@@ -280,6 +295,14 @@ def design_interface(concrete, abstraction, matching, K=None, L=None,
     (0.0, [[-1.0]])
     >>> is_hurwitz(conc.A + conc.B @ itf.K[0])
     True
+
+    ``control.lqr``'s gain (for u = -K x) as it is:
+
+    >>> Klqr, _, _ = ct.lqr(conc, np.eye(3), np.eye(1))
+    >>> itf2 = design_interface(conc, absys, solve_matching(conc, absys),
+    ...                         K=Klqr, gain_convention="python-control")
+    >>> bool(np.allclose(itf2.K[0], -Klqr))
+    True
     """
     con = _modes(concrete, "concrete")
     abs_ = _modes(abstraction, "abstraction")
@@ -293,9 +316,17 @@ def design_interface(concrete, abstraction, matching, K=None, L=None,
         raise DimensionError(
             f"matching.P has shape {P.shape}, expected ({n}, {m}).")
     pairs = list(matching.pairs)
+    if gain_convention not in GAIN_CONVENTIONS:
+        raise GainError(
+            f"gain_convention must be 'paper' (u = K x) or "
+            f"'python-control' (u = -K x, as control.lqr returns), got "
+            f"{gain_convention!r}.")
+    flip = gain_convention == "python-control"
 
     # -- K per concrete mode ---------------------------------------------
     Ks = _design_K(con, K, poles, lqr_weights)
+    if flip and not (K is None or isinstance(K, str)):
+        Ks = [-Ki for Ki in Ks]
     for i, Ki in enumerate(Ks):
         Acl = con.As[i] + con.Bs[i] @ Ki
         if not is_hurwitz(Acl, margin):
@@ -303,8 +334,11 @@ def design_interface(concrete, abstraction, matching, K=None, L=None,
             raise GainError(
                 f"A_i + B_i K_i is not Hurwitz for concrete mode i = {i} "
                 f"(paper mode {i + 1}): eigenvalue {_fmt_eig(z)} has the "
-                "largest real part.  Use K='place' with poles=[...] in the "
-                "open left half-plane, or an LQR gain (K=None).")
+                "largest real part.  "
+                + (_sign_hint("K", gain_convention)
+                   if is_hurwitz(con.As[i] - con.Bs[i] @ Ki, margin) else
+                   "Use K='place' with poles=[...] in the open left "
+                   "half-plane, or an LQR gain (K=None)."))
 
     # -- L per abstraction mode ------------------------------------------
     if L is None or (isinstance(L, str) and L == "lqr"):
@@ -315,6 +349,8 @@ def design_interface(concrete, abstraction, matching, K=None, L=None,
         raise ValueError(f"L must be None, 'lqr' or matrices, got {L!r}.")
     else:
         Ls = _per_mode(L, abs_.nmodes, (q, m), "L")
+        if flip:
+            Ls = [-Lj for Lj in Ls]
     for j, Lj in enumerate(Ls):
         Fcl = abs_.As[j] + abs_.Bs[j] @ Lj
         if not is_hurwitz(Fcl, margin):
@@ -322,8 +358,11 @@ def design_interface(concrete, abstraction, matching, K=None, L=None,
             raise GainError(
                 f"F_j + G_j L_j is not Hurwitz for abstraction mode j = {j} "
                 f"(paper mode {j + 1}): eigenvalue {_fmt_eig(z)} has the "
-                "largest real part.  Choose L_j with F_j + G_j L_j stable "
-                "(e.g. L_j = -k I with k large enough), or L=None for LQR.")
+                "largest real part.  "
+                + (_sign_hint("L", gain_convention)
+                   if is_hurwitz(abs_.As[j] - abs_.Bs[j] @ Lj, margin) else
+                   "Choose L_j with F_j + G_j L_j stable (e.g. L_j = -k I "
+                   "with k large enough), or L=None for LQR."))
 
     # -- R per pair (D1) --------------------------------------------------
     Rs = {}
@@ -351,6 +390,21 @@ def design_interface(concrete, abstraction, matching, K=None, L=None,
     meta = {"K_method": K if isinstance(K, str) or K is None else "given",
             "residuals": dict(matching.residuals)}
     return Interface(P=P, Q=Q, R=Rs, K=Ks, L=Ls, pairs=pairs, meta=meta)
+
+
+def _sign_hint(name, convention):
+    """What to say when the negated gain would have been stabilising."""
+    if convention == "paper":
+        return (f"{name} has the opposite sign: with {name} negated the "
+                "closed loop is stable.  ctrl_pwa uses the paper's sign "
+                f"u = {name} x by default, while control.lqr and "
+                f"control.place return {name} for u = -{name} x; pass "
+                f"-{name}, or keep {name} and add "
+                "gain_convention='python-control'.")
+    return (f"{name} has the opposite sign for gain_convention="
+            f"'python-control' (u = -{name} x): with {name} negated the "
+            f"closed loop is stable.  Pass -{name}, or use "
+            "gain_convention='paper' (u = K x).")
 
 
 def _design_K(con, K, poles, lqr_weights):

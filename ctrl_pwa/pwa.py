@@ -17,7 +17,7 @@ import numpy as np
 import control as ct
 
 from .errors import (DimensionError, ModelError, OutsideDomainError,
-                     PWAError, RegionError)
+                     PWAError, RegionError, SimulationError)
 from .polyhedron import Polyhedron
 from .tolerances import CONTAINS_RTOL, INTERIOR_RTOL
 
@@ -739,7 +739,9 @@ class PWASystem(ct.NonlinearIOSystem):
         return control_plot(ax, [])
 
     # -- simulation ---------------------------------------------------------
-    def simulate(self, T, x0, inputs=None, disturbance=None, **solver_opts):
+    def simulate(self, T=None, x0=None, inputs=None, disturbance=None, *,
+                 timepts=None, initial_state=None, X0=None, U=None,
+                 params=None, input_hold="linear", **solver_opts):
         """Event-based hybrid simulation of eq. (PWA_concrete).
 
         dx/dt = A_i x + B_i u(t) + c_i + w(t, x) while x is in X^i, with
@@ -750,16 +752,39 @@ class PWASystem(ct.NonlinearIOSystem):
         region index, unlike `mode`).  Delegates to
         `ctrl_pwa.hybrid.simulate_pwa`.
 
+        The keywords of `control.input_output_response` work with the same
+        meanings (``timepts``/``T``, ``inputs``/``U``,
+        ``initial_state``/``X0``, ``params``), so
+        ``sys.simulate(timepts=t, inputs=u, initial_state=x0)`` is the
+        event-based counterpart of ``ct.input_output_response(sys, t, u,
+        x0)``; see the docs page "Coming from python-control".
+
         Parameters
         ----------
-        T : float or array_like
-            Final time (start at 0), or output times (``T[0]`` .. ``T[-1]``).
-        x0 : array_like (nstates,)
-            Initial state (must lie in some region).
-        inputs : None, scalar, array, callable f(t) or (timepts, values)
-            Input u (zeros by default; samples are held piecewise constant).
+        T, timepts : float or array_like
+            Final time (start at 0), or output times (``T[0]`` ..
+            ``T[-1]``).  Give one of the two.
+        x0, initial_state, X0 : array_like (nstates,), optional
+            Initial state (must lie in some region); default 0, as in
+            python-control.  Give at most one of the three.
+        inputs, U : None, scalar, array, callable f(t) or (times, values)
+            Input u (zeros by default).  As in python-control, an array of
+            shape ``(ninputs, len(timepts))`` (or ``(len(timepts),)`` for
+            one input) holds samples of u at ``timepts``; a vector of
+            ``ninputs`` entries is a constant input.
         disturbance : None, array, callable f(t) or f(t, x), or samples
             Additive disturbance w in the state equation.
+        params : dict, optional
+            Parameter values of the update function, as in python-control.
+            The dynamics of a PWASystem have no parameters, so only None
+            or ``{}`` is accepted (python-control would silently ignore
+            unknown names).
+        input_hold : {"linear", "zoh"}
+            How samples are interpolated: linearly, as python-control does
+            (default), or held piecewise constant (``"zoh"``, the behaviour
+            of ctrl_pwa 0.1.0).  Applies to sampled inputs and
+            disturbances; every sample time ends an integration segment
+            in both cases.
         **solver_opts
             ``event_tol`` (switching-time accuracy, default
             `~ctrl_pwa.tolerances.EVENT_TOL`), ``max_switches`` (default
@@ -773,14 +798,21 @@ class PWASystem(ct.NonlinearIOSystem):
         Returns
         -------
         HybridResponse
-            A `control.TimeResponseData` with extra ``modes``, ``switches``,
-            ``sliding_intervals``, ``sliding`` and ``status``.
+            A `control.TimeResponseData` with extra ``active_modes``,
+            ``switches``, ``sliding_intervals``, ``sliding`` and
+            ``status``.
+
+        Raises
+        ------
+        SimulationError
+            A name and its alias both given, no time given, or ``params``
+            that the system does not have.
 
         Examples
         --------
         A 1-D system driven from x = -1 across x = 0 by a constant input:
 
-        >>> import control as ct, ctrl_pwa as cp
+        >>> import numpy as np, control as ct, ctrl_pwa as cp
         >>> m0 = ct.ss([[0.0]], [[1.0]], [[1.0]], [[0.0]])
         >>> m1 = ct.ss([[0.0]], [[2.0]], [[1.0]], [[0.0]])
         >>> sys = cp.PWASystem([m0, m1], [([[-1.0]], [0.0]), ([[1.0]], [0.0])])
@@ -791,8 +823,61 @@ class PWASystem(ct.NonlinearIOSystem):
         1.0
         >>> round(float(resp.states[0, -1]), 6)
         2.0
+
+        python-control's names, and a ramp u = t sampled at ``timepts``
+        (interpolated linearly, as `control.input_output_response` does)
+        on x' = u:
+
+        >>> one = cp.PWASystem([m0], [cp.Polyhedron.universe(1)])
+        >>> t = np.linspace(0.0, 2.0, 5)
+        >>> r = one.simulate(timepts=t, U=t, X0=[-1.0])
+        >>> io = ct.input_output_response(one, t, t, [-1.0])
+        >>> round(float(r.states[0, -1]), 6), round(float(io.states[0, -1]), 6)
+        (1.0, 1.0)
+        >>> z = one.simulate(timepts=t, U=t, X0=[-1.0], input_hold="zoh")
+        >>> round(float(z.states[0, -1]), 6)
+        0.5
         """
         from .hybrid import simulate_pwa
+        from .signals import HOLDS, Signal, as_signal
+        T = _one_of("the time", T=T, timepts=timepts)
+        if T is None:
+            raise SimulationError(
+                "simulate() needs the time: a final time or output times, "
+                "as T (positional) or timepts=.")
+        x0 = _one_of("the initial state", x0=x0, initial_state=initial_state,
+                     X0=X0)
+        if x0 is None:
+            x0 = np.zeros(self.nstates)          # python-control's default
+        inputs = _one_of("the input", inputs=inputs, U=U)
+        if params is not None:
+            extra = sorted(set(dict(params)) - set(self.params))
+            if extra:
+                raise SimulationError(
+                    f"params {extra} are not parameters of PWASystem "
+                    f"'{self.name}': its dynamics A_i x + B_i u + c_i have "
+                    "none.  Change the modes or the offsets instead.")
+        if input_hold not in HOLDS:
+            raise SimulationError(
+                f"input_hold must be 'linear' (python-control's "
+                f"interpolation) or 'zoh' (piecewise constant), got "
+                f"{input_hold!r}.")
+        tarr = np.asarray(T, dtype=float)
+        if isinstance(inputs, (list, np.ndarray)) and tarr.ndim == 1 and \
+                tarr.size >= 2:
+            arr = np.asarray(inputs, dtype=float)
+            N, m = tarr.size, self.ninputs
+            if arr.shape == (m, N) or (m == 1 and arr.shape == (N,)):
+                # python-control's layout: u sampled at timepts
+                inputs = Signal((tarr, arr.reshape(m, N).T), m, "inputs",
+                                hold=input_hold)
+        # (times, values) samples: Signal's own default is "linear"
+        if _is_samples(inputs) and input_hold != "linear":
+            inputs = as_signal(inputs, self.ninputs, "inputs",
+                               hold=input_hold)
+        if _is_samples(disturbance) and input_hold != "linear":
+            disturbance = as_signal(disturbance, self.nstates, "disturbance",
+                                    allow_state=True, hold=input_hold)
         return simulate_pwa(self, T, x0, inputs=inputs,
                             disturbance=disturbance, **solver_opts)
 
@@ -813,3 +898,19 @@ class PWASystem(ct.NonlinearIOSystem):
                 f"||c|| = {np.linalg.norm(self._offsets[k]):.3g}, "
                 f"||w|| <= {self._dbound[k]:.3g}")
         return "\n".join(lines)
+
+
+def _one_of(what, **named):
+    """The one value given among a name and its aliases (None if none)."""
+    given = {k: v for k, v in named.items() if v is not None}
+    if len(given) > 1:
+        raise SimulationError(
+            f"{what} was given as {' and '.join(given)}; these are aliases "
+            "(python-control's names), give only one.")
+    return next(iter(given.values()), None)
+
+
+def _is_samples(value):
+    """A ``(times, values)`` pair, as `ctrl_pwa.signals.Signal` reads it."""
+    return isinstance(value, tuple) and len(value) == 2 and \
+        np.ndim(value[0]) >= 1

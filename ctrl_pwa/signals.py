@@ -4,15 +4,20 @@ The plan ubar_2(t) and the disturbance c_i(t) of the paper (the lumped
 affine term of eq. (PWA_concrete)) enter the right-hand side of every mode.
 `as_signal` turns the forms a user may give -- nothing, a constant, a
 callable ``f(t)`` (a disturbance also ``f(t, x)``), or samples
-``(timepts, values)`` held piecewise constant -- into one `Signal` object
-whose ``__call__`` is cheap enough for an ODE right-hand side and checks the
-shape and finiteness of what it returns.
+``(timepts, values)`` -- into one `Signal` object whose ``__call__`` is
+cheap enough for an ODE right-hand side and checks the shape and finiteness
+of what it returns.
 
-Piecewise-constant samples follow the zero-order-hold convention: the value
-on ``[t_k, t_{k+1})`` is ``values[k]``; before ``t_0`` it is ``values[0]``
-and after the last sample time it is ``values[-1]``.  The times where the
-value may jump, ``timepts[1:]``, are the signal's `Signal.breakpoints`; the
-hybrid simulator ends an integration segment at each of them.
+Samples are interpolated as python-control's `input_output_response`
+interpolates its inputs (``hold="linear"``, the default): linearly between
+``t_k`` and ``t_{k+1}``, with the same formula, so both give the same
+values.  ``hold="zoh"`` holds them piecewise constant instead (zero-order
+hold): the value on ``[t_k, t_{k+1})`` is ``values[k]``.  In both cases the
+value before ``t_0`` is ``values[0]`` and after the last sample time
+``values[-1]`` (python-control extrapolates linearly there).  The sample
+times where the value (zoh) or its slope (linear) may jump are the
+signal's `Signal.breakpoints`; the hybrid simulator ends an integration
+segment at each of them.
 """
 
 import bisect
@@ -22,7 +27,11 @@ import numpy as np
 
 from .errors import SignalError
 
-__all__ = ["Signal", "as_signal"]
+__all__ = ["Signal", "as_signal", "HOLDS"]
+
+#: Interpolations of sampled signals: python-control's linear
+#: interpolation (the default) and the zero-order hold.
+HOLDS = ("linear", "zoh")
 
 
 def _shape_msg(name, got, size):
@@ -43,11 +52,11 @@ class Signal:
         ``size`` entries (constant); a callable ``f(t)`` -- or ``f(t, x)``
         when ``allow_state`` is True and it takes two required positional
         arguments (parameters with defaults do not count);
-        or a tuple ``(timepts, values)`` of samples held piecewise constant,
-        with ``values`` of shape ``(len(timepts), size)``, ``(size,
-        len(timepts))`` or ``(len(timepts),)`` when ``size == 1``.  When
-        ``len(timepts) == size`` the first layout (one row per time) is
-        assumed.  A tuple of two scalars is a constant 2-vector, not
+        or a tuple ``(timepts, values)`` of samples (interpolated as
+        ``hold`` says), with ``values`` of shape ``(len(timepts), size)``,
+        ``(size, len(timepts))`` or ``(len(timepts),)`` when ``size == 1``.
+        When ``len(timepts) == size`` the first layout (one row per time)
+        is assumed.  A tuple of two scalars is a constant 2-vector, not
         samples.
     size : int
         Number of entries of the signal.
@@ -55,6 +64,9 @@ class Signal:
         Name used in error messages (e.g. ``"inputs"``, ``"disturbance"``).
     allow_state : bool, optional
         Accept callables ``f(t, x)`` that depend on the state.
+    hold : {"linear", "zoh"}, optional
+        Interpolation of samples: linear between sample times, as
+        python-control (default), or held piecewise constant.
 
     Attributes
     ----------
@@ -63,8 +75,10 @@ class Signal:
     kind : str
         One of ``"zero"``, ``"constant"``, ``"callable"``, ``"samples"``.
     breakpoints : ndarray
-        Sorted times where the value may jump (``timepts[1:]`` for samples,
-        empty otherwise).
+        Sorted times where the value (zoh: ``timepts[1:]``) or its slope
+        (linear: ``timepts``) may jump; empty for other signals.
+    hold : str
+        ``"linear"`` or ``"zoh"`` (meaningful for samples only).
     is_constant : bool
         True for zero and constant signals.
     depends_on_state : bool
@@ -74,22 +88,32 @@ class Signal:
     --------
     >>> import numpy as np
     >>> from ctrl_pwa.signals import Signal
-    >>> s = Signal(([0.0, 1.0, 2.0], [[1.0], [2.0], [3.0]]), 1, "u")
-    >>> float(s(-1.0)[0]), float(s(0.5)[0]), float(s(1.0)[0]), float(s(9.0)[0])
-    (1.0, 1.0, 2.0, 3.0)
-    >>> s.breakpoints
-    array([1., 2.])
+    >>> s = Signal(([0.0, 1.0, 2.0], [[1.0], [2.0], [4.0]]), 1, "u")
+    >>> [float(s(t)[0]) for t in (-1.0, 0.5, 1.0, 1.5, 9.0)]
+    [1.0, 1.5, 2.0, 3.0, 4.0]
+    >>> z = Signal(([0.0, 1.0, 2.0], [[1.0], [2.0], [4.0]]), 1, "u",
+    ...            hold="zoh")
+    >>> [float(z(t)[0]) for t in (-1.0, 0.5, 1.0, 1.5, 9.0)]
+    [1.0, 1.0, 2.0, 2.0, 4.0]
+    >>> z.breakpoints, s.breakpoints
+    (array([1., 2.]), array([0., 1., 2.]))
     """
 
     __slots__ = ("size", "name", "kind", "breakpoints", "is_constant",
                  "depends_on_state", "_fn", "_const", "_times", "_rows",
-                 "_user", "_shape")
+                 "_user", "_shape", "hold")
 
     def __init__(self, value=None, size=1, name="signal", *,
-                 allow_state=False):
+                 allow_state=False, hold="linear"):
         size = int(size)
         if size < 0:
             raise SignalError(f"signal '{name}' needs size >= 0, got {size}.")
+        if hold not in HOLDS:
+            raise SignalError(
+                f"signal '{name}': hold must be 'linear' (python-control's "
+                f"interpolation) or 'zoh' (piecewise constant), got "
+                f"{hold!r}.")
+        self.hold = hold
         self.size = size
         self.name = str(name)
         self.breakpoints = np.zeros(0)
@@ -253,7 +277,9 @@ class Signal:
         self.kind = "samples"
         self._times = tp
         self._rows = vals
-        bp = tp[1:].copy()
+        # zoh: the value jumps at t_1..t_N; linear: the slope changes at
+        # every sample time (t_0 too, where holding values[0] ends)
+        bp = (tp[1:] if self.hold == "zoh" else tp).copy()
         bp.setflags(write=False)
         self.breakpoints = bp
         times = tp.tolist()
@@ -261,13 +287,25 @@ class Signal:
         last = len(rows) - 1
         bisect_right = bisect.bisect_right
 
-        def fn(t, x=None):
-            k = bisect_right(times, t) - 1
-            if k < 0:
-                k = 0
-            elif k > last:
-                k = last
-            return rows[k]
+        if self.hold == "zoh":
+            def fn(t, x=None):
+                k = bisect_right(times, t) - 1
+                if k < 0:
+                    k = 0
+                elif k > last:
+                    k = last
+                return rows[k]
+        else:
+            def fn(t, x=None):
+                # python-control's formula (input_output_response's ufun):
+                # u_k (1 - a) + u_{k+1} a with a = (t - t_k) / (t_{k+1} - t_k)
+                k = bisect_right(times, t) - 1
+                if k < 0:
+                    return rows[0]
+                if k >= last:
+                    return rows[last]
+                a = (t - times[k]) / (times[k + 1] - times[k])
+                return rows[k] * (1.0 - a) + rows[k + 1] * a
         self._fn = fn
 
     # -- evaluation --------------------------------------------------------
@@ -301,9 +339,10 @@ class Signal:
 
         This is the sup norm ``||s||_inf = sup_t ||s(t)||_2`` of the paper's
         bounds (SPEC D8, used in eq. (precision)), estimated from samples.
-        For piecewise-constant samples the exact value over
-        ``[min(times), max(times)]`` is returned (every held value inside
-        that interval is included).
+        For samples the exact value over ``[min(times), max(times)]`` is
+        returned: every held value inside that interval (zoh), or every
+        sample inside it and the interpolated values at its ends (linear;
+        the norm of a piecewise-linear signal is largest at a kink).
 
         Parameters
         ----------
@@ -319,9 +358,13 @@ class Signal:
         Examples
         --------
         >>> from ctrl_pwa.signals import as_signal
-        >>> s = as_signal(([0.0, 1.0, 2.0], [0.0, 5.0, 1.0]), 1, "u")
+        >>> s = as_signal(([0.0, 1.0, 2.0], [0.0, 5.0, 1.0]), 1, "u",
+        ...               hold="zoh")
         >>> s.sup_norm([0.0, 0.5, 1.5])      # includes the value on [1, 2)
         5.0
+        >>> lin = as_signal(([0.0, 1.0, 2.0], [0.0, 5.0, 1.0]), 1, "u")
+        >>> lin.sup_norm([0.0, 0.5]), lin.sup_norm([0.0, 1.5])
+        (2.5, 5.0)
         >>> round(as_signal([3.0, 4.0], 2, "c").sup_norm([0.0]), 6)
         5.0
         """
@@ -332,6 +375,13 @@ class Signal:
             return 0.0
         if self.is_constant:
             return float(np.linalg.norm(self._const))
+        if self.kind == "samples" and self.hold == "linear":
+            a, b = float(tt.min()), float(tt.max())
+            tp = self._times
+            inside = self._rows[(tp >= a) & (tp <= b)]
+            ends = np.array([self._fn(a), self._fn(b)])
+            return float(np.max(np.linalg.norm(
+                np.vstack([inside, ends]), axis=1)))
         if self.kind == "samples":
             a, b = float(tt.min()), float(tt.max())
             tp = self._times
@@ -358,7 +408,7 @@ class Signal:
     def __repr__(self):
         extra = ""
         if self.kind == "samples":
-            extra = f", {len(self._times)} samples"
+            extra = f", {len(self._times)} samples, hold={self.hold!r}"
         if self.depends_on_state:
             extra += ", state-dependent"
         return f"Signal('{self.name}', size={self.size}, {self.kind}{extra})"
@@ -383,7 +433,7 @@ def _arity(func):
     return npos, nreq, varargs
 
 
-def as_signal(value, size, name, *, allow_state=False):
+def as_signal(value, size, name, *, allow_state=False, hold="linear"):
     """Convert an input or disturbance specification to a `Signal`.
 
     This is how the plan ubar_2(t) and the disturbance c_i(t) of the paper
@@ -399,6 +449,9 @@ def as_signal(value, size, name, *, allow_state=False):
         Name used in error messages.
     allow_state : bool, optional
         Accept callables ``f(t, x)`` (only for disturbances).
+    hold : {"linear", "zoh"}, optional
+        Interpolation of samples (see `Signal`); a given `Signal` keeps
+        its own.
 
     Returns
     -------
@@ -439,4 +492,4 @@ def as_signal(value, size, name, *, allow_state=False):
                 f"signal '{name}' depends on the state, which is allowed "
                 "only for the disturbance.")
         return value
-    return Signal(value, size, name, allow_state=allow_state)
+    return Signal(value, size, name, allow_state=allow_state, hold=hold)

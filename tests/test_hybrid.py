@@ -378,7 +378,7 @@ def test_constant_input():
 @pytest.mark.parametrize("T", [4.0, np.linspace(0.0, 4.0, 9)])
 def test_piecewise_constant_input_and_breakpoints(T):
     u = ([0.0, 1.0, 2.5], [1.0, -2.0, 3.0])
-    r = integrator().simulate(T, [0.0], inputs=u)
+    r = integrator().simulate(T, [0.0], inputs=u, input_hold="zoh")
     # exact integral: 1*1 + (-2)*1.5 + 3*1.5
     assert r.states[0, -1] == pytest.approx(2.5, abs=1e-10)
     assert r.stats["segments"] == 3          # each breakpoint ends one
@@ -407,7 +407,7 @@ def test_state_dependent_disturbance():
 def test_disturbance_samples_add_breakpoints():
     sys = integrator()
     r = sys.simulate(2.0, [0.0], inputs=1.0,
-                     disturbance=([0.0, 0.5], [0.0, 1.0]))
+                     disturbance=([0.0, 0.5], [0.0, 1.0]), input_hold="zoh")
     assert np.any(r.time == 0.5)
     assert r.states[0, -1] == pytest.approx(2.0 + 1.5, abs=1e-10)
 

@@ -124,8 +124,8 @@ def test_optional_second_argument_is_time_only_without_allow_state():
 # -- samples -----------------------------------------------------------------
 def test_samples_zero_order_hold():
     s = as_signal(([0.0, 1.0, 3.0], [[1.0, 10.0], [2.0, 20.0],
-                                     [3.0, 30.0]]), 2, "u")
-    assert s.kind == "samples"
+                                     [3.0, 30.0]]), 2, "u", hold="zoh")
+    assert s.kind == "samples" and s.hold == "zoh"
     np.testing.assert_array_equal(s(-5.0), [1.0, 10.0])    # before t0
     np.testing.assert_array_equal(s(0.0), [1.0, 10.0])
     np.testing.assert_array_equal(s(0.999), [1.0, 10.0])
@@ -138,12 +138,14 @@ def test_samples_zero_order_hold():
 
 def test_samples_layouts():
     tp = [0.0, 1.0, 2.0]
-    a = as_signal((tp, np.array([[1.0, 2.0, 3.0], [4.0, 5.0, 6.0]])), 2, "u")
+    a = as_signal((tp, np.array([[1.0, 2.0, 3.0], [4.0, 5.0, 6.0]])), 2, "u",
+                  hold="zoh")
     np.testing.assert_array_equal(a(1.5), [2.0, 5.0])      # (size, N)
-    b = as_signal((tp, [7.0, 8.0, 9.0]), 1, "u")            # (N,)
+    b = as_signal((tp, [7.0, 8.0, 9.0]), 1, "u", hold="zoh")  # (N,)
     np.testing.assert_array_equal(b(2.5), [9.0])
     # N == size: one row per time
-    c = as_signal(([0.0, 1.0], [[1.0, 2.0], [3.0, 4.0]]), 2, "u")
+    c = as_signal(([0.0, 1.0], [[1.0, 2.0], [3.0, 4.0]]), 2, "u",
+                  hold="zoh")
     np.testing.assert_array_equal(c(0.5), [1.0, 2.0])
     np.testing.assert_array_equal(c(1.5), [3.0, 4.0])
     times, vals = c.samples
@@ -175,7 +177,7 @@ def test_samples_errors():
 def test_samples_property_value_is_last_sample_at_or_before_t(times, t):
     tp = np.sort(np.array(times))
     vals = np.arange(tp.size, dtype=float) * 1.5 - 2.0
-    s = as_signal((tp, vals), 1, "u")
+    s = as_signal((tp, vals), 1, "u", hold="zoh")
     k = np.searchsorted(tp, t, side="right") - 1
     k = min(max(k, 0), tp.size - 1)
     assert float(s(t)[0]) == vals[k]
@@ -193,7 +195,8 @@ def test_as_signal_passes_signal_through_and_checks_size():
 
 
 def test_sup_norm_samples_include_values_inside_interval():
-    s = as_signal(([0.0, 1.0, 2.0, 3.0], [0.0, 5.0, -7.0, 1.0]), 1, "u")
+    s = as_signal(([0.0, 1.0, 2.0, 3.0], [0.0, 5.0, -7.0, 1.0]), 1, "u",
+                  hold="zoh")
     # sample times avoid [1, 2) and [2, 3) entirely but the interval covers
     # them: the exact sup over [0.5, 3.5] is 7
     assert s.sup_norm([0.5, 3.5]) == 7.0
@@ -228,3 +231,32 @@ def test_defaulted_second_parameter_is_not_the_state():
     state = as_signal(lambda t, x: x, 2, "disturbance", allow_state=True)
     assert state.depends_on_state
     assert np.allclose(state(0.0, np.array([1.0, 2.0])), [1.0, 2.0])
+
+
+# -- linear interpolation (python-control's, the default) --------------------
+def test_linear_samples_match_python_control_formula():
+    tp = np.array([0.0, 0.4, 1.0, 2.5])
+    vals = np.array([[1.0, -1.0], [3.0, 0.5], [-2.0, 2.0], [0.0, 4.0]])
+    s = as_signal((tp, vals), 2, "u")
+    assert s.hold == "linear"
+    np.testing.assert_array_equal(s.breakpoints, tp)
+    for t in np.linspace(0.0, 2.5, 37):
+        # independent: numpy's interp per component
+        expect = [np.interp(t, tp, vals[:, k]) for k in range(2)]
+        np.testing.assert_allclose(s(t), expect, rtol=0, atol=1e-15)
+    np.testing.assert_array_equal(s(-3.0), vals[0])       # held before t0
+    np.testing.assert_array_equal(s(9.0), vals[-1])       # ... and after
+
+
+def test_linear_sup_norm_is_exact_on_the_interval():
+    s = as_signal(([0.0, 1.0, 2.0, 3.0], [0.0, 5.0, -7.0, 1.0]), 1, "u")
+    assert s.sup_norm([0.0, 0.5]) == 2.5            # end value, not a sample
+    assert s.sup_norm([0.5, 3.5]) == 7.0            # the sample inside
+    fine = np.linspace(0.2, 1.7, 30001)
+    assert s.sup_norm([0.2, 1.7]) == pytest.approx(
+        max(abs(float(s(t)[0])) for t in fine), abs=1e-3)
+
+
+def test_hold_is_checked():
+    with pytest.raises(SignalError, match="'linear'.*'zoh'"):
+        as_signal(([0.0, 1.0], [1.0, 2.0]), 1, "u", hold="foh")
