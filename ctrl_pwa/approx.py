@@ -17,6 +17,7 @@ abstraction, a linear `control.StateSpace` Sigma' (eq.
    together with the three bounds of decision D9.
 """
 
+import logging
 import warnings
 
 import numpy as np
@@ -36,6 +37,8 @@ from .signals import as_signal
 from .tolerances import DISTURBANCE_BOUND_RTOL
 
 __all__ = ["ApproximateSimulation", "ApproximateSimulationResponse"]
+
+_log = logging.getLogger(__name__)
 
 _KINDS = ("trajectory", "corrected", "paper")
 
@@ -500,7 +503,12 @@ class ApproximateSimulation:
                 "partition (x1 follows P x2), or pass outside='stop' to end "
                 "the run there and keep the data.",
                 state=z[:n], time=err.time) from err
-        return ApproximateSimulationResponse(self, cert, traj, u_sig, w_sig)
+        resp = ApproximateSimulationResponse(self, cert, traj, u_sig, w_sig)
+        _log.info("closed loop of %s simulated to t = %.6g: %s, %d switches, "
+                  "max ||e|| = %.4g", self.concrete.name,
+                  float(resp.time[-1]), resp.status, len(resp.switches),
+                  float(resp.error_norm.max()))
+        return resp
 
 
 def _vector(x, n, name):

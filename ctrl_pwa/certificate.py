@@ -58,6 +58,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import progress as _progress
 from .errors import CertificateError, DimensionError, ModelError
 from .tolerances import (CROSS_CHECK_RTOL, LAM_SEARCH_RTOL, LMI_MARGIN,
                          LMI_VERIFY_RTOL)
@@ -1323,7 +1324,9 @@ def certify(joints, lam=None, solver=None, structure="common", ubar_sup=1.0,
         Strictness margin (`~ctrl_pwa.tolerances.LMI_MARGIN`), relative to
         the scale above.
     verbose : bool
-        Print the search and the solver output.
+        Show the search's log lines (logger ``"ctrl_pwa.certificate"``) on
+        standard error, and the solver's own output.  A progress bar
+        appears anyway where a person is watching (`set_progress`).
     lam_rtol : float
         Relative width at which the search stops (`LAM_SEARCH_RTOL`).
     backend : {"picos", "cvxpy"}
@@ -1384,7 +1387,9 @@ def certify(joints, lam=None, solver=None, structure="common", ubar_sup=1.0,
         cert.search = [(lam, cert.bound)]
         return cert
 
-    return _search(joints, lifted, lam_range, lam_rtol, kw)
+    with _progress.task("lambda search", __name__, verbose=verbose,
+                        unit="solve"):
+        return _search(joints, lifted, lam_range, lam_rtol, kw)
 
 
 def _rdiff(a, b):
@@ -1647,9 +1652,10 @@ def _search(joints, lifted, lam_range, lam_rtol, kw):
     def evaluate(lam):
         cert, info = _attempt(joints, lifted, lam, **kw)
         log.append((float(lam), None if cert is None else cert.bound))
-        if verbose:
-            print(f"certify: lam={lam:.6g} -> "
-                  f"{'infeasible' if cert is None else cert.bound}")
+        _progress.step(__name__, "lambda search: lam=%.6g -> %s", lam,
+                       "infeasible" if cert is None else f"{cert.bound:.6g}",
+                       lam=f"{lam:.4g}", bound="infeasible" if cert is None
+                       else f"{cert.bound:.4g}")
         if cert is None:
             last_fail[0], last_fail[1] = lam, info
             return None

@@ -11,6 +11,7 @@ that the paper's c_i(t) is ``offsets[i] + w(t)``.  It also serves as the
 PWA abstraction of eq. (PWA_abstraction).
 """
 
+import logging
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -22,6 +23,8 @@ from .polyhedron import Polyhedron
 from .tolerances import CONTAINS_RTOL, INTERIOR_RTOL
 
 __all__ = ["PWASystem", "PartitionReport"]
+
+_log = logging.getLogger(__name__)
 
 
 # ---------------------------------------------------------------------------
@@ -878,8 +881,12 @@ class PWASystem(ct.NonlinearIOSystem):
         if _is_samples(disturbance) and input_hold != "linear":
             disturbance = as_signal(disturbance, self.nstates, "disturbance",
                                     allow_state=True, hold=input_hold)
-        return simulate_pwa(self, T, x0, inputs=inputs,
+        resp = simulate_pwa(self, T, x0, inputs=inputs,
                             disturbance=disturbance, **solver_opts)
+        _log.info("simulated %s to t = %.6g: %s, %d switches, %s segments",
+                  self.name, float(resp.time[-1]), resp.status,
+                  len(resp.switches), resp.stats.get("segments", "?"))
+        return resp
 
     # -- printing -----------------------------------------------------------
     def __repr__(self):
