@@ -883,9 +883,11 @@ class PWASystem(ct.NonlinearIOSystem):
                                     allow_state=True, hold=input_hold)
         resp = simulate_pwa(self, T, x0, inputs=inputs,
                             disturbance=disturbance, **solver_opts)
-        _log.info("simulated %s to t = %.6g: %s, %d switches, %s segments",
-                  self.name, float(resp.time[-1]), resp.status,
-                  len(resp.switches), resp.stats.get("segments", "?"))
+        if _log.isEnabledFor(logging.INFO) and hasattr(resp, "stats"):
+            _log.info("simulated %s to t = %.6g: %s, %d switches, %s "
+                      "segments", self.name, float(resp.time[-1]),
+                      resp.status, len(resp.switches),
+                      resp.stats.get("segments", "?"))
         return resp
 
     # -- printing -----------------------------------------------------------

@@ -64,6 +64,10 @@ html_theme_options = {
     "footer_end": ["sphinx-version"],
 }
 html_context = {"default_mode": "light"}
+# top-level pages have no section navigation: give their width to the text
+html_sidebars = {page: [] for page in (
+    "index", "install", "quickstart", "from_python_control", "gallery",
+    "solvers", "limitations", "decisions")}
 
 # -- offline: no resource may come from the network -------------------------
 # sphinx-mathjax-offline sets this too; repeated here so the page works
