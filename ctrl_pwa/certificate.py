@@ -1385,6 +1385,9 @@ def certify(joints, lam=None, solver=None, structure="common", ubar_sup=1.0,
             _diagnose(joints, lifted, lam, structure, margin, solver, info,
                       backend)
         cert.search = [(lam, cert.bound)]
+        _progress.step(__name__, "certified lam=%.6g: bound %.6g, %d pairs, "
+                       "%.3g s", lam, cert.bound, len(cert.pairs),
+                       cert.solve_time)
         return cert
 
     with _progress.task("lambda search", __name__, verbose=verbose,

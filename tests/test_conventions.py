@@ -177,3 +177,23 @@ def test_corrected_bound_names():
     expect = max(0.2, np.sqrt(cert.m_max) + 2 * dbar / cert.lam)
     assert old == new == scalar == pytest.approx(expect, rel=1e-12)
     np.testing.assert_array_equal(series, np.full(3, new))
+
+
+def test_approx_simulate_interpolates_sampled_plan_linearly():
+    case = cp.cases.case1()
+    asim = cp.ApproximateSimulation(case.concrete, case.abstraction,
+                                    K=case.K, L=case.L)
+    asim.certify(lam=1.0)
+    tp = np.linspace(0.0, 1.0, 6)
+    vals = np.array([case.ubar(t) for t in tp])        # (6, 2)
+
+    def interp(t):                                     # independent: numpy
+        return np.array([np.interp(t, tp, vals[:, k]) for k in range(2)])
+
+    t = np.linspace(0.0, 1.0, 11)
+    lin = asim.simulate(t, case.x1_0, case.x2_0, (tp, vals), **TIGHT)
+    ref = asim.simulate(t, case.x1_0, case.x2_0, interp, **TIGHT)
+    zoh = asim.simulate(t, case.x1_0, case.x2_0, (tp, vals),
+                        input_hold="zoh", **TIGHT)
+    np.testing.assert_allclose(lin.states, ref.states, rtol=0, atol=1e-8)
+    assert np.max(np.abs(zoh.states - ref.states)) > 1e-3
