@@ -341,23 +341,29 @@ def plot_hybrid_response(resp, ax=None, outputs=None, shade=True,
     lines = []
     for k in idx:
         lines += ax.plot(t, y[k], label=labels[k])
+    spans, slide = {}, []
     if shade and t.size:
         q = np.asarray(resp.active_modes, dtype=int)
         colors = mode_colors(int(q.max()) + 1)
-        start, seen = 0, set()
+        start = 0
         for k in range(1, t.size + 1):
             if k == t.size or q[k] != q[start]:
                 mode = int(q[start])
-                ax.axvspan(t[start], t[k - 1] if k == t.size else t[k],
-                           color=colors[mode], alpha=0.5, lw=0,
-                           label=None if mode in seen
-                           else f"mode {mode + base}")
-                seen.add(mode)
+                span = ax.axvspan(t[start], t[k - 1] if k == t.size else t[k],
+                                  color=colors[mode], alpha=0.5, lw=0,
+                                  label=None if mode in spans
+                                  else f"mode {mode + base}")
+                spans.setdefault(mode, span)
                 start = k
         for k, iv in enumerate(getattr(resp, "sliding_intervals", [])):
-            ax.axvspan(iv[0], iv[1], fill=False, hatch="//", lw=0,
-                       label="sliding" if k == 0 else None)
+            slide.append(ax.axvspan(iv[0], iv[1], fill=False, hatch="//",
+                                    lw=0, label="sliding" if k == 0
+                                    else None))
     ax.set_xlabel("time")
     ax.set_ylabel("output")
-    leg = ax.legend(loc="best", fontsize="small") if legend else None
+    leg = None
+    if legend:
+        # outputs, then the modes in their numbering order
+        handles = lines + [spans[m] for m in sorted(spans)] + slide[:1]
+        leg = ax.legend(handles=handles, loc="best", fontsize="small")
     return control_plot(ax, lines, leg)

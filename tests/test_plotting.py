@@ -72,3 +72,15 @@ def test_response_plots_return_controlplot_on_given_axes():
     with pytest.warns(DeprecationWarning, match="axes\\[0, 0\\]"):
         assert outs[2].get_yscale() == "log"
     plt.close(fig)
+
+
+def test_hybrid_plot_legend_lists_modes_in_order():
+    sys = strips()
+    r = sys.simulate(2.0, [1.5], inputs=-1.0)    # visits modes 2, 1, 0
+    fig, ax = plt.subplots()
+    cplt = r.plot(ax=ax, index_base=0)
+    labels = [t.get_text() for t in cplt.legend.get_texts()]
+    assert labels == ["y[0]", "mode 0", "mode 1", "mode 2"]
+    assert [p.get_label() for p in ax.patches] == ["mode 2", "mode 1",
+                                                   "mode 0"]
+    plt.close(fig)
