@@ -313,6 +313,9 @@ def corrected_bound(cert, S, ubar_sup, x2_sup):
     (error_bound_ij)) as a constant time series (uses S[0]):
     ``np.full(len(S), precision(cert, S[0], ubar_sup, x2_sup))``.
 
+    Like every ``*_bound`` it is a series over the samples of a run; the
+    number itself is `precision` (or `Certificate.precision`).
+
     Examples
     --------
     >>> import numpy as np
