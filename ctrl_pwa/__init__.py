@@ -27,6 +27,9 @@ from .approx import *  # noqa: F401,F403
 from .planning import *  # noqa: F401,F403
 from .nonlinear import *  # noqa: F401,F403
 from .plotting import *  # noqa: F401,F403
+from .saving import *  # noqa: F401,F403
+from .tables import *  # noqa: F401,F403
+from .progress import *  # noqa: F401,F403
 from . import cases  # noqa: F401
 
 import sys as _sys
@@ -53,6 +56,9 @@ _PUBLIC_MODULES = (
     "planning",
     "nonlinear",
     "plotting",
+    "saving",
+    "tables",
+    "progress",
 )
 
 __all__ = ["tolerances", "cases"]

@@ -17,6 +17,7 @@ abstraction, a linear `control.StateSpace` Sigma' (eq.
    together with the three bounds of decision D9.
 """
 
+import logging
 import warnings
 
 import numpy as np
@@ -36,6 +37,8 @@ from .pwa import PWASystem
 from .signals import as_signal
 
 __all__ = ["ApproximateSimulation", "ApproximateSimulationResponse"]
+
+_log = logging.getLogger(__name__)
 
 _KINDS = ("trajectory", "corrected", "paper")
 
@@ -101,6 +104,11 @@ class ApproximateSimulation:
         disturbance_bound_i.  False: the paper's interface, c_bound_i =
         ||offset_i|| + disturbance_bound_i.  Both are the same when the
         offsets are zero (the paper's cases).
+    gain_convention : {"paper", "python-control"}
+        Sign of the given ``K`` and ``L``: the paper's u = K x (default) or
+        python-control's u = -K x (pass `control.lqr`'s gain as it is);
+        see `design_interface`.  ``self.K`` and ``self.L`` always hold the
+        paper's sign.
 
     Attributes
     ----------
@@ -136,7 +144,8 @@ class ApproximateSimulation:
 
     def __init__(self, concrete, abstraction, P=None, K=None, L=None, R=None,
                  poles=None, lqr_weights=None,
-                 abstraction_switching="projected", compensate_offsets=True):
+                 abstraction_switching="projected", compensate_offsets=True,
+                 gain_convention="paper"):
         if not isinstance(concrete, PWASystem):
             raise ModelError(
                 "concrete must be a PWASystem, got "
@@ -176,7 +185,7 @@ class ApproximateSimulation:
         self.P = self.matching.P
         self.interface = design_interface(
             concrete, abstraction, self.matching, K=K, L=L, R=R, poles=poles,
-            lqr_weights=lqr_weights)
+            lqr_weights=lqr_weights, gain_convention=gain_convention)
         self.Q = self.interface.Q
         self.R = self.interface.R
         self.K = self.interface.K
@@ -538,7 +547,8 @@ class ApproximateSimulation:
         return field
 
     def simulate(self, T, x1_0, x2_0, ubar, disturbance=None,
-                 certificate=None, plant=None, **solver_opts):
+                 certificate=None, plant=None, input_hold="linear",
+                 **solver_opts):
         """Simulate the hierarchical closed loop (paper Fig. 1).
 
         The concrete system runs under the interface (eq. (In_ij)), the
@@ -555,8 +565,7 @@ class ApproximateSimulation:
         x1_0, x2_0 : array_like
             Initial concrete and abstraction states.
         ubar : callable, array_like or (timepts, values)
-            The plan u~_2(t): a callable f(t), a constant, or
-            piecewise-constant samples.
+            The plan u~_2(t): a callable f(t), a constant, or samples.
         disturbance : callable, array_like or (timepts, values), optional
             The additive term w(t) (or w(t, x_1)) on the concrete state.
             The bounds assume ||offset_i + B_i u_c,i + w|| <= c_bound_i
@@ -577,6 +586,9 @@ class ApproximateSimulation:
             `pwa_from_nonlinear`: inside each cell's error box).  The
             response measures that deviation at every sample
             (``disturbance_norm``, ``disturbance_ok``).
+        input_hold : {"linear", "zoh"}
+            Interpolation of sampled ``ubar`` and ``disturbance``: linear,
+            as python-control (default), or piecewise constant.
         **solver_opts
             ``event_tol``, ``max_switches``, ``sliding``, ``outside``,
             ``method``, ``rtol``, ``atol``, ``max_step`` as in
@@ -595,7 +607,7 @@ class ApproximateSimulation:
         >>> cert = asim.certify(lam=1.0)
         >>> resp = asim.simulate(2.0, case.x1_0, case.x2_0, case.ubar,
         ...                      disturbance=case.disturbance)
-        >>> resp.status, resp.modes[0].tolist()
+        >>> resp.status, resp.active_pairs[0].tolist()
         ('completed', [0, 0])
         >>> bool((resp.error_norm <= resp.bound("trajectory")).all())
         True
@@ -605,8 +617,9 @@ class ApproximateSimulation:
         q = (self.abstraction.ninputs)
         x1_0 = _vector(x1_0, n, "x1_0")
         x2_0 = _vector(x2_0, m, "x2_0")
-        u_sig = as_signal(ubar, q, "ubar")
-        w_sig = as_signal(disturbance, n, "disturbance", allow_state=True)
+        u_sig = as_signal(ubar, q, "ubar", hold=input_hold)
+        w_sig = as_signal(disturbance, n, "disturbance", allow_state=True,
+                          hold=input_hold)
         tb = self._trajectory_bound(cert)
         pair0 = self.active_pair(x1_0, x2_0)
         S0 = float(_bounds.simulation_function(
@@ -639,8 +652,13 @@ class ApproximateSimulation:
                 "partition (x1 follows P x2), or pass outside='stop' to end "
                 "the run there and keep the data.",
                 state=z[:n], time=err.time) from err
-        return ApproximateSimulationResponse(self, cert, traj, u_sig, w_sig,
+        resp = ApproximateSimulationResponse(self, cert, traj, u_sig, w_sig,
                                              plant=fplant)
+        _log.info("closed loop of %s simulated to t = %.6g: %s, %d switches, "
+                  "max ||e|| = %.4g", self.concrete.name,
+                  float(resp.time[-1]), resp.status, len(resp.switches),
+                  float(resp.error_norm.max()))
+        return resp
 
     # -- the interface input and a nonlinear plant ----------------------------
     def interface_input(self, x1, x2, ubar, pair=None):
@@ -810,8 +828,11 @@ class ApproximateSimulationResponse(ct.TimeResponseData):
         e = y_1 - y_2, shape (k, N).
     error_norm : ndarray
         ||e(t)||, shape (N,).
-    modes : ndarray
-        Active pair (i, j) at every sample, shape (N, 2).
+    active_pairs : ndarray
+        Active pair (i, j) at every sample, shape (N, 2) (``modes`` is a
+        deprecated alias).
+    pairs : list of tuple
+        The admissible pairs (as `ApproximateSimulation.pairs`).
     switches : list
         Switching events of the closed loop; their ``from_mode`` and
         ``to_mode`` index ``pairs`` (``resp.pairs[sw.to_mode]`` is the pair
@@ -846,7 +867,7 @@ class ApproximateSimulationResponse(ct.TimeResponseData):
     ...                                 K=case.K, L=case.L)
     >>> cert = asim.certify(lam=1.0)
     >>> resp = asim.simulate(1.0, case.x1_0, case.x2_0, case.ubar)
-    >>> resp.x1.shape[0], resp.y1.shape[0], resp.modes.shape[1]
+    >>> resp.x1.shape[0], resp.y1.shape[0], resp.active_pairs.shape[1]
     (6, 2, 2)
     >>> bool((resp.error_norm <= resp.S + 1e-12).all())
     True
@@ -883,7 +904,7 @@ class ApproximateSimulationResponse(ct.TimeResponseData):
         self.x1, self.x2, self.y1, self.y2 = x1, x2, y1, y2
         self.error = y1 - y2
         self.error_norm = np.linalg.norm(self.error, axis=0)
-        self.modes = modes
+        self.active_pairs = modes
         self.pairs = pairs
         self.switches = traj.switches
         self.sliding_intervals = traj.sliding_intervals
@@ -990,6 +1011,35 @@ class ApproximateSimulationResponse(ct.TimeResponseData):
             return np.full(self.time.shape, float(delta))
         if kind == "paper":
             return np.asarray(_bounds.paper_bound(
-                cert, self.S, [tuple(p) for p in self.modes], self.ubar_sup,
+                cert, self.S, [tuple(p) for p in self.active_pairs], self.ubar_sup,
                 self.x2_sup, kappa))
         raise ModelError(f"kind must be one of {_KINDS}, got {kind!r}.")
+
+    # -- python-control conventions (docs: "Coming from python-control") --
+    @property
+    def modes(self):
+        """Deprecated name of `active_pairs` (removed in ctrl_pwa 0.3)."""
+        warnings.warn("ApproximateSimulationResponse.modes is deprecated; "
+                      "use .active_pairs (same (N, 2) array of pairs).",
+                      DeprecationWarning, stacklevel=2)
+        return self.active_pairs
+
+    def to_pandas(self, kappa=1.0):
+        """Table of the run: time, plan, outputs, states, pair, error norm,
+        S and the three bounds (`ctrl_pwa.tables.to_pandas`; ``kappa`` is
+        used by ``bound_paper``).
+
+        Examples
+        --------
+        >>> import ctrl_pwa as cp
+        >>> case = cp.cases.case1()
+        >>> asim = cp.ApproximateSimulation(case.concrete, case.abstraction,
+        ...                                 K=case.K, L=case.L)
+        >>> cert = asim.certify(lam=1.0)
+        >>> df = asim.simulate(0.5, case.x1_0, case.x2_0,
+        ...                    case.ubar).to_pandas(kappa=case.kappa)
+        >>> df.columns[-6:].tolist()
+        ['error_norm', 'S', 'bound_trajectory', 'bound_corrected', 'bound_paper', 'disturbance_norm']
+        """
+        from .tables import to_pandas
+        return to_pandas(self, kappa=kappa)

@@ -257,7 +257,7 @@ def precision(cert, S0, ubar_sup, x2_sup, kind="corrected", kappa=1.0):
     x = _nonneg("x2_sup", x2_sup)
     if kind == "corrected":
         _require_common(cert, "the corrected precision")
-        return cert.corrected_bound(S0, u, x)
+        return cert.precision(S0, u, x)
     if kind == "paper":
         k = _kappa(kappa)
         if k < 1.0:
@@ -334,6 +334,8 @@ def corrected_bound(cert, S, ubar_sup, x2_sup):
         Bound on sup ||u~_2|| (the plan).
     x2_sup : float
         Bound on sup ||x_2|| (the abstraction state).
+    Like every ``*_bound`` it is a series over the samples of a run; the
+    number itself is `precision` (or `Certificate.precision`).
 
     Examples
     --------

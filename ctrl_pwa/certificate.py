@@ -66,6 +66,7 @@ switching trajectories, so `ctrl_pwa.bounds` refuses such a certificate
 import importlib
 import math
 import numbers
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -238,6 +239,28 @@ class VerificationReport:
                      f"(rtol={self.rtol:g}); worst: pair {p}, {lmi}, "
                      f"margin {mg:.3e}")
         return "\n".join(lines)
+
+    def to_pandas(self):
+        """One row per check: ``pair``, ``check``, ``value``, ``scale``,
+        ``margin``, ``ok`` (`ctrl_pwa.tables.to_pandas`).
+
+        Returns
+        -------
+        pandas.DataFrame
+
+        Notes
+        -----
+        The rows are the checks of (L1)-(L3) of Theorems 1 and 2.
+
+        Examples
+        --------
+        >>> from ctrl_pwa.certificate import LMICheck, VerificationReport
+        >>> VerificationReport([LMICheck((0, 0), "L3", 0.1, 1.0, 0.1, True)],
+        ...                    1e-9).to_pandas()["margin"].tolist()
+        [0.1]
+        """
+        from .tables import to_pandas
+        return to_pandas(self)
 
 
 def _sym_sqrt(X):
@@ -528,6 +551,37 @@ class Certificate:
         return out
 
     def corrected_bound(self, S0=0.0, ubar_sup=None, x2_sup=None):
+        """Deprecated alias of `precision` (a number; "bound" names a
+        series over time, see `ctrl_pwa.bounds.corrected_bound`).
+
+        Parameters
+        ----------
+        S0, ubar_sup, x2_sup : float, optional
+            As for `precision`.
+
+        Examples
+        --------
+        >>> import warnings
+        >>> import numpy as np
+        >>> from ctrl_pwa.joint import JointSystem
+        >>> from ctrl_pwa.certificate import certify
+        >>> J = JointSystem((0, 0), 1, 1, np.diag([-2.0, -1.0]),
+        ...                 [[1.0], [0.0]], [[-1.0], [1.0]], [[1.0, 0.0]],
+        ...                 np.array([[1.0, 1, 0]]), np.zeros((1, 1)), 0.1)
+        >>> cert = certify([J], lam=1.0)
+        >>> with warnings.catch_warnings(record=True) as w:
+        ...     warnings.simplefilter("always")
+        ...     value = cert.corrected_bound()
+        >>> value == cert.precision(), w[0].category.__name__
+        (True, 'DeprecationWarning')
+        """
+        warnings.warn("Certificate.corrected_bound is deprecated and will be "
+                      "removed in ctrl_pwa 0.3; use Certificate.precision "
+                      "(same arguments, same number).", DeprecationWarning,
+                      stacklevel=2)
+        return self.precision(S0, ubar_sup, x2_sup)
+
+    def precision(self, S0=0.0, ubar_sup=None, x2_sup=None):
         """The corrected a-priori precision of D9 (replacing eq.
         (error_bound) of Theorem 1),
         max(S0, sqrt(m) + 2 dbar / lam) (defaults: the certify weights).
@@ -550,7 +604,7 @@ class Certificate:
         ...                 [[1.0], [0.0]], [[-1.0], [1.0]], [[1.0, 0.0]],
         ...                 np.array([[1.0, 1, 0]]), np.zeros((1, 1)), 0.1)
         >>> cert = certify([J], lam=1.0)
-        >>> bool(np.isclose(cert.corrected_bound(), cert.bound))
+        >>> bool(np.isclose(cert.precision(), cert.bound))
         True
         """
         u = self.ubar_sup if ubar_sup is None else ubar_sup

@@ -50,6 +50,7 @@ _factory = {
     "planning.margin_growth": _tol.PLAN_MARGIN_GROWTH,
     "nonlinear.output_rtol": _tol.OUTPUT_LINEAR_RTOL,
     "approx.joint_group_rtol": _tol.JOINT_GROUP_RTOL,
+    "saving.rebuild_rtol": _tol.REBUILD_RTOL,
 }
 
 #: The current defaults, keyed ``"module.name"``.  Change them with

@@ -14,6 +14,8 @@ import math
 
 import numpy as np
 
+from . import progress as _progress
+
 from .certificate import _HINT, STRUCTURES
 from .config import get_default
 from .errors import (CertificateError, DimensionError, ModelError,
@@ -266,7 +268,9 @@ def certify(joints, lam=None, solver=None, structure="common", ubar_sup=1.0,
         ``defaults["certificate.lmi_margin"]``
         (`~ctrl_pwa.tolerances.LMI_MARGIN`), read at call time.
     verbose : bool
-        Print the search and the solver output.
+        Show the search's log lines (logger ``"ctrl_pwa.lambda_search"``)
+        on standard error, and the solver's own output.  A progress bar
+        appears anyway where a person is watching (`set_progress`).
     lam_rtol : float, optional
         Relative width at which the search stops; default
         ``defaults["certificate.lam_search_rtol"]``
@@ -332,13 +336,17 @@ def certify(joints, lam=None, solver=None, structure="common", ubar_sup=1.0,
             _diagnose(joints, lifted, lam, structure, margin, solver, info,
                       backend, kw["balance"])
         cert.search = [(lam, cert.bound)]
+        _progress.step(__name__, "certified lam=%.6g: bound %.6g, %d pairs, "
+                       "%.3g s", lam, cert.bound, len(cert.pairs),
+                       cert.solve_time)
         return cert
 
-    return _search(joints, lifted, lam_range, lam_rtol, kw)
+    with _progress.task("lambda search", __name__, verbose=verbose,
+                        unit="solve"):
+        return _search(joints, lifted, lam_range, lam_rtol, kw)
 
 
 def _search(joints, lifted, lam_range, lam_rtol, kw):
-    verbose = kw["verbose"]
     log = []
     best = [None]
     last_fail = [None, None]
@@ -346,9 +354,10 @@ def _search(joints, lifted, lam_range, lam_rtol, kw):
     def evaluate(lam):
         cert, info = _attempt(joints, lifted, lam, **kw)
         log.append((float(lam), None if cert is None else cert.bound))
-        if verbose:
-            print(f"certify: lam={lam:.6g} -> "
-                  f"{'infeasible' if cert is None else cert.bound}")
+        _progress.step(__name__, "lambda search: lam=%.6g -> %s", lam,
+                       "infeasible" if cert is None else f"{cert.bound:.6g}",
+                       lam=f"{lam:.4g}", bound="infeasible" if cert is None
+                       else f"{cert.bound:.4g}")
         if cert is None:
             last_fail[0], last_fail[1] = lam, info
             return None

@@ -18,6 +18,7 @@ margins are computed once in numpy (`_ProblemData`), so both backends
 solve literally the same problem.
 """
 
+import logging
 import time
 import warnings
 
@@ -27,6 +28,8 @@ from .certificate import (Certificate, _balanced, _maxabs, _norm2,
                           lmi_matrices)
 from .config import get_default
 from .errors import CertificateError, ModelError
+
+_log = logging.getLogger(__name__)
 
 __all__ = ["BACKENDS"]
 
@@ -410,8 +413,7 @@ def _solve(joints, lifted, lam, structure, ubar_sup, x2_sup, margin, solver,
         status = be.solve(objective, solver, verbose)
     except Exception as exc:  # noqa: BLE001 - any solver failure
         status = SOLVER_ERROR
-        if verbose:
-            print(f"certify: {backend}/{solver} raised {exc!r}")
+        _log.info("certify: %s/%s raised %r", backend, solver, exc)
     elapsed = time.perf_counter() - t0
     N = d.N
 
@@ -493,7 +495,7 @@ def _attempt(joints, lifted, lam, structure, ubar_sup, x2_sup, margin,
     report = cert.verify(raise_on_failure=False)
     if not report.ok:
         return None, {"status": status, "report": report}
-    cert.bound = cert.corrected_bound(0.0, ubar_sup, x2_sup)
+    cert.bound = cert.precision(0.0, ubar_sup, x2_sup)
     return cert, {"status": status, "report": report}
 
 

@@ -18,6 +18,7 @@ __all__ = [
     "LAM_SEARCH_FLOOR", "RADIUS_CAP_RTOL", "RECESSION_TOL",
     "VERTEX_RANK_RTOL", "BALANCE_MIN_SPREAD", "BALANCE_ZERO_RTOL",
     "SCALING_SPREAD",
+    "REBUILD_RTOL",
 ]
 
 #: Membership x in {E x >= f}: a row may be violated by at most
@@ -133,3 +134,9 @@ __all__ += ["OUTPUT_LINEAR_RTOL"]
 #: on every pair, so this only decides how much work is shared.
 JOINT_GROUP_RTOL = 1e-10
 __all__ += ["JOINT_GROUP_RTOL"]
+#: `load` accepts a rebuilt joint system (A', B1, B2, C', Ebar, Delta) that
+#: differs from the saved one by at most this much, relative to
+#: max(1, largest entry of the saved matrix).  Rebuilding from the saved P
+#: and gains is bit-exact with the same library versions; the slack is for
+#: other BLAS/LAPACK builds.
+REBUILD_RTOL = 1e-9
