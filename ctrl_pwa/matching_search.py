@@ -602,6 +602,8 @@ def _match_by_search(con, abs_, rtol, tol, max_pairings, first_error,
     solution, or raises `MatchingError` saying what was tried and which
     P and pairing came closest.
     """
+    rtol = float(get_default("matching.rtol", rtol))
+    tol = float(get_default("polyhedron.interior_rtol", tol))
     res = find_matching(con, abs_, rtol=rtol, tol=tol, max_solutions=1,
                         max_pairings=max_pairings)
     if res.solutions:

@@ -26,9 +26,9 @@ def _restore():
 
 
 def test_search_logs_every_solve(caplog):
-    with caplog.at_level(logging.INFO, logger="ctrl_pwa.certificate"):
+    with caplog.at_level(logging.INFO, logger="ctrl_pwa.lambda_search"):
         cert = certify([joint()])
-    lines = [r for r in caplog.records if r.name == "ctrl_pwa.certificate"
+    lines = [r for r in caplog.records if r.name == "ctrl_pwa.lambda_search"
              and "lambda search" in r.getMessage()]
     assert len(lines) == len(cert.search) >= 3     # one per LMI solve
     assert f"lam={cert.search[0][0]:.6g}" in lines[0].getMessage()
@@ -72,7 +72,7 @@ def test_verbose_shows_log_lines_without_logging_setup(monkeypatch):
     monkeypatch.setattr(sys, "stderr", err)
     cert = certify([joint()], verbose=True)
     shown = [ln for ln in err.getvalue().splitlines()
-             if ln.startswith("ctrl_pwa.certificate: lambda search")]
+             if ln.startswith("ctrl_pwa.lambda_search: lambda search")]
     assert len(shown) == len(cert.search)
     # the temporary handler is gone afterwards
     err.truncate(0)
