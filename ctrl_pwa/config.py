@@ -38,6 +38,9 @@ _factory = {
     "hybrid.rtol": _tol.DEFAULT_RTOL,
     "hybrid.atol": _tol.DEFAULT_ATOL,
     "hybrid.direction_rtol": _tol.DIRECTION_RTOL,
+    "hybrid.event_margin_rtol": _tol.EVENT_MARGIN_RTOL,
+    "hybrid.parallel_rtol": _tol.PARALLEL_RTOL,
+    "hybrid.facet_nudge_rtol": _tol.FACET_NUDGE_RTOL,
     "approx.disturbance_bound_rtol": _tol.DISTURBANCE_BOUND_RTOL,
 }
 

@@ -11,6 +11,7 @@ __all__ = [
     "OutsideDomainError", "MatchingError", "GainError", "CertificateError",
     "SimulationError", "SignalError",
     "PWAWarning", "SwitchingLimitWarning", "SlidingWarning",
+    "ChatteringWarning", "StiffnessWarning",
 ]
 
 
@@ -108,3 +109,14 @@ class SwitchingLimitWarning(PWAWarning):
 
 class SlidingWarning(PWAWarning):
     """A sliding motion stopped or could not be continued."""
+
+
+class ChatteringWarning(SwitchingLimitWarning):
+    """A simulation stopped because the right-hand side chatters inside one
+    integrator call (a discontinuity of the field inside a region, e.g. a
+    state-dependent disturbance with sign(); status ``"chattering"``)."""
+
+
+class StiffnessWarning(PWAWarning):
+    """An explicit integrator ran at its stability limit: the mode is stiff;
+    an implicit method (``method="Radau"`` or ``"LSODA"``) is much faster."""

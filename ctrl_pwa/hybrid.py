@@ -85,12 +85,12 @@ from scipy.integrate import (BDF, DOP853, LSODA, RK23, RK45, OdeSolver,
                              Radau, solve_ivp)
 from scipy.optimize import brentq
 
-from .errors import (DimensionError, ModelError, OutsideDomainError,
-                     SimulationError, SlidingWarning, SwitchingLimitWarning)
+from .config import get_default
+from .errors import (ChatteringWarning, DimensionError, ModelError,
+                     OutsideDomainError, SimulationError, SlidingWarning,
+                     StiffnessWarning, SwitchingLimitWarning)
 from .polyhedron import Polyhedron
-from .signals import as_signal
-from .tolerances import (CONTAINS_RTOL, DEFAULT_ATOL, DEFAULT_RTOL,
-                         DIRECTION_RTOL, EVENT_TOL)
+from .signals import _real_array, as_signal
 
 __all__ = ["Switch", "HybridTrajectory", "HybridResponse",
            "simulate_hybrid", "simulate_pwa"]
@@ -100,12 +100,42 @@ _SCIPY_METHODS = {"RK23": RK23, "RK45": RK45, "DOP853": DOP853,
                   "Radau": Radau, "BDF": BDF, "LSODA": LSODA}
 _RK_METHODS = (RK23, RK45, DOP853)     # explicit Runge-Kutta with FSAL f
 
-#: Start value of a row event that begins on its boundary, relative to
-#: max(1, |f_k|, ||E_k|| ||z||) (internal; far below CONTAINS_RTOL).
-_EVENT_MARGIN = 1e-12
-
 #: At most this many Newton corrections per located crossing.
 _MAX_REFINE = 8
+
+#: The grazing check subdivides a suspect step into this many sub-steps,
+#: recursively, until a sub-step is shorter than ``event_tol``.
+_GRAZING_SPLIT = 16
+
+#: Chattering inside one integrator call: the field reversed its direction
+#: (f_k . f_{k-1} < 0 between accepted steps) this many times, in more
+#: than half of the accepted steps since the first reversal.
+_CHATTER_FLIPS = 200
+
+#: Budget of right-hand-side evaluations of one integrator call; a call
+#: that exceeds it stops the run (status ``"chattering"``) whatever the
+#: method, so that no simulation can run forever.
+_RHS_BUDGET = 2_000_000
+
+#: An explicit Runge-Kutta call whose accepted steps have h * L >=
+#: _STIFF_HL (L: local Lipschitz estimate ||f_k - f_{k-1}|| / ||z_k -
+#: z_{k-1}||, i.e. at the stability limit) for this many steps in a row
+#: warns that the mode is stiff.
+_STIFF_STEPS = 500
+_STIFF_HL = 1.0
+
+#: Tangential contact: the side is decided by probe integrations of
+#: length event_tol * _PROBE_GROWTH**k, k = 1.._PROBE_TRIES, until a row's
+#: slack changes by more than the rounding noise.
+_PROBE_GROWTH = 10.0
+_PROBE_TRIES = 12
+
+#: Rounding noise of a row slack E_k z - f_k, in units of eps times
+#: |f_k| + ||E_k|| ||z||.
+_NOISE_EPS = 64.0
+
+_EPS = float(np.finfo(float).eps)
+_TINY = float(np.finfo(float).tiny)
 
 _VALID_OPTIONS = ("mode0", "breakpoints", "event_tol", "max_switches",
                   "sliding", "outside", "method", "rtol", "atol", "max_step",
@@ -267,6 +297,22 @@ class HybridResponse(ct.TimeResponseData):
 # ---------------------------------------------------------------------------
 _LEAN_CLASSES = {}
 
+#: Accepted steps of one integrator call before the chattering and
+#: stiffness watch starts (short segments cost nothing extra).
+_WATCH_AFTER = 100
+
+
+class _Runaway(Exception):
+    """Raised from inside an integrator call that cannot end in bounded
+    time: the field chatters (``kind="chattering"``) or the call exceeded
+    the rhs budget (``kind="budget"``).  Carries the solver's last accepted
+    point."""
+
+    def __init__(self, kind, t, y, h, nfev, flips=0):
+        super().__init__(kind)
+        self.kind, self.t, self.y = kind, float(t), np.array(y, dtype=float)
+        self.h, self.nfev, self.flips = float(h), int(nfev), int(flips)
+
 
 def _lean_method(base):
     """OdeSolver subclass of ``base`` that integrates ``lean_fun`` (the
@@ -276,6 +322,14 @@ def _lean_method(base):
     the caller can read ``nfev`` afterwards; Runge-Kutta solvers also keep
     ``_rec``, the derivative f(t_k, y_k) at every accepted step (their FSAL
     value, no extra evaluation), used by the grazing check.
+
+    Every call is watched so that it ends in bounded time: more than
+    ``_RHS_BUDGET`` evaluations raise `_Runaway` ("budget"); for Runge-Kutta
+    solvers, after ``_WATCH_AFTER`` accepted steps, a field that keeps
+    reversing its direction between accepted steps (a discontinuity of the
+    rhs inside the region that the step size collapses onto) raises
+    `_Runaway` ("chattering"), and ``_STIFF_STEPS`` steps in a row at the
+    explicit stability limit set ``_stiff`` (the caller warns).
     """
     cls = _LEAN_CLASSES.get(base)
     if cls is None:
@@ -287,16 +341,54 @@ def _lean_method(base):
                           t0, y0, t_bound, **kw)
             self._rec = [self.f.copy()] if (is_rk and lean_sink is not None) \
                 else None
+            self._nacc = 0
+            self._flips = 0
+            self._since = 0
+            self._stiff_run = 0
+            self._stiff = False
+            self._fprev = None
             if lean_sink is not None:
                 lean_sink.append(self)
-        body = {"__init__": __init__, "__doc__": base.__doc__}
-        if is_rk:
-            def _step_impl(self):
-                out = base._step_impl(self)
-                if self._rec is not None and out[0]:
+
+        def _watch(self):
+            """Chattering / stiffness watch of one accepted RK step."""
+            f, fp = self.f, self._fprev
+            self._fprev = f.copy()
+            if fp is None:
+                return
+            h = self.t - self.t_old
+            if float(f @ fp) < 0.0:
+                self._flips += 1
+            if self._flips:
+                self._since += 1
+                if self._flips >= _CHATTER_FLIPS:
+                    if 2 * self._flips > self._since:
+                        raise _Runaway("chattering", self.t, self.y, h,
+                                       self.nfev, self._flips)
+                    self._flips = self._since = 0
+            dy = float(np.linalg.norm(self.y - self.y_old))
+            if dy > 0.0 and abs(h) * float(np.linalg.norm(f - fp)) >= \
+                    _STIFF_HL * dy:
+                self._stiff_run += 1
+                if self._stiff_run >= _STIFF_STEPS:
+                    self._stiff = True
+            else:
+                self._stiff_run = 0
+
+        def _step_impl(self):
+            out = base._step_impl(self)
+            if out[0]:
+                if self._rec is not None:
                     self._rec.append(self.f.copy())
-                return out
-            body["_step_impl"] = _step_impl
+                self._nacc += 1
+                if is_rk and self._nacc > _WATCH_AFTER:
+                    self._watch()
+            if self.nfev > _RHS_BUDGET:
+                raise _Runaway("budget", self.t, self.y,
+                               self.t - (self.t_old or self.t), self.nfev)
+            return out
+        body = {"__init__": __init__, "__doc__": base.__doc__,
+                "_step_impl": _step_impl, "_watch": _watch}
         cls = type("Lean" + base.__name__, (base,), body)
         _LEAN_CLASSES[base] = cls
     return cls
@@ -363,8 +455,15 @@ class _Engine:
         self.ivp_opts = dict(rtol=opts["rtol"], atol=opts["atol"],
                              max_step=opts["max_step"])
         self.lean = opts["lean"]
-        self.method_arg = (_lean_method(self.base_method) if self.lean
-                           else self.base_method)
+        self.method_arg = _lean_method(self.base_method)
+        # tolerances, read once per run (SPEC: resolved at call time)
+        self.contains_rtol = get_default("polyhedron.contains_rtol")
+        self.gap_rtol = get_default("polyhedron.interior_rtol")
+        self.direction_rtol = get_default("hybrid.direction_rtol")
+        self.margin_rtol = get_default("hybrid.event_margin_rtol")
+        self.parallel_rtol = get_default("hybrid.parallel_rtol")
+        self.nudge_rtol = get_default("hybrid.facet_nudge_rtol")
+        self.stiff_warned = False
         # stacked rows of all regions
         Es = [r.E for r in regions]
         fs = [r.f for r in regions]
@@ -410,19 +509,33 @@ class _Engine:
         return np.asarray(out, dtype=float)
 
     def membership(self, z):
-        """(slack, tol scale, per-region containment)"""
+        """(slack, tol scale, per-region containment)
+
+        Containment is `Polyhedron.contains` (``polyhedron.contains_rtol``).
+        A point in no region by that test lies in a gap of the partition;
+        a gap that `PWASystem.check` does not report (half-width at most
+        ``polyhedron.interior_rtol * max(1, ||z||)``, the Chebyshev-radius
+        test of check) is bridged: the regions within that distance
+        contain the point (one tolerance policy for check and simulate)."""
         s = self.E @ z - self.f
-        scale = CONTAINS_RTOL * np.maximum(self.absf,
-                                           self.rn * np.linalg.norm(z))
+        zn = float(np.linalg.norm(z))
+        scale = self.contains_rtol * np.maximum(self.absf, self.rn * zn)
         bad = s < -scale
         nbad = np.bincount(self.owner[bad], minlength=self.nq)
-        return s, scale, nbad == 0
+        inside = nbad == 0
+        if not inside.any():
+            gap = self.gap_rtol * max(1.0, zn) * self.rn
+            scale = np.maximum(scale, gap)
+            bad = s < -scale
+            nbad = np.bincount(self.owner[bad], minlength=self.nq)
+            inside = nbad == 0
+        return s, scale, inside
 
     def rate(self, q, t, z, s, scale):
         """(min entry rate over active rows, field value, tolerance)."""
         fq = self.field(q, t, z)
         rows = self.rows_of[q]
-        tol = DIRECTION_RTOL * float(np.linalg.norm(fq))
+        tol = self.direction_rtol * float(np.linalg.norm(fq))
         if rows.size == 0:
             return math.inf, fq, tol
         act = rows[np.abs(s[rows]) <= scale[rows]]
@@ -490,14 +603,14 @@ class _Engine:
                 # active row (that would be sliding on a corner)
                 al = sb / (sb - sa)
                 fs = fb + al * (fa - fb)
-                tols = DIRECTION_RTOL * max(float(np.linalg.norm(fa)),
-                                            float(np.linalg.norm(fb)))
+                tols = self.direction_rtol * max(float(np.linalg.norm(fa)),
+                                                 float(np.linalg.norm(fb)))
                 ok = True
                 for r in np.concatenate([self.rows_of[a], self.rows_of[b]]):
                     if r == k or abs(s[r]) > scale[r]:
                         continue
                     er = self.E[r] / self.rn_safe[r]
-                    if abs(abs(float(er @ n)) - 1.0) < 1e-9:
+                    if abs(abs(float(er @ n)) - 1.0) < self.parallel_rtol:
                         continue     # the facet itself
                     if float(er @ fs) < -tols:
                         ok = False
@@ -605,8 +718,9 @@ class _Engine:
             er = self.E[r] / self.rn_safe[r]
             fr = self.f[r] / self.rn_safe[r]
             cos = float(er @ nn)
-            if (abs(abs(cos) - 1.0) < 1e-9
-                    and abs(fr - cos * c) <= 1e-9 * max(1.0, abs(c))):
+            ptol = self.parallel_rtol
+            if (abs(abs(cos) - 1.0) < ptol
+                    and abs(fr - cos * c) <= ptol * max(1.0, abs(c))):
                 continue     # the same hyperplane as the facet
             rows.append(r)
         rows = np.array(rows, dtype=int)
@@ -621,7 +735,8 @@ class _Engine:
         """Shift the row events of a segment starting at z: a row whose
         slack at z is below ``margin`` gets the event ``slack + off`` with
         ``off = margin - slack``, so that the event starts at the small
-        positive value ``margin`` (``_EVENT_MARGIN`` times the row scale,
+        positive value ``margin`` (``hybrid.event_margin_rtol`` times the
+        row scale,
         far above rounding noise and far below the containment tolerance).
         Otherwise a row that starts at (or rounding-wise just below) zero
         and stays there (a field tangent to the facet) would trigger
@@ -629,7 +744,7 @@ class _Engine:
         negative and decreases would never trigger."""
         if len(rows):
             s = self.E[rows] @ z - self.f[rows]
-            margin = _EVENT_MARGIN * np.maximum(
+            margin = self.margin_rtol * np.maximum(
                 self.absf[rows], self.rn[rows] * np.linalg.norm(z))
             for o, v, mg in zip(offs, s, margin):
                 o[0] = (mg - v) if v < mg else 0.0
@@ -643,14 +758,13 @@ class _Engine:
         kw = dict(events=events, method=self.method_arg, **self.ivp_opts)
         if max_step is not None:
             kw["max_step"] = min(kw["max_step"], max_step)
-        sink = None
+        sink = kw["lean_sink"] = []
         if self.lean:
             # the raw field needs no time clamp unless the segment ends at a
             # breakpoint; its evaluations are counted by the solver (nfev)
             raw = sysobj._raw
             kw["lean_fun"] = raw if (raw is not None and
                                      tc not in self.bp_set) else rhs
-            sink = kw["lean_sink"] = []
         self.stats["integrator_calls"] += 1
         try:
             resp = ct.input_output_response(
@@ -666,8 +780,17 @@ class _Engine:
         self.last_solver = sink[-1] if sink else None
         if sink:
             solver = sink[-1]
-            if kw["lean_fun"] is not rhs:
+            if self.lean and kw["lean_fun"] is not rhs:
                 self.st[1] += solver.nfev
+            if solver._stiff and not self.stiff_warned:
+                self.stiff_warned = True
+                _warn(StiffnessWarning(
+                    f"{sysobj.name}: the step size of "
+                    f"{self.base_method.__name__} stayed at its stability "
+                    f"limit for {_STIFF_STEPS} steps in a row on "
+                    f"[{t:.6g}, {float(ts[-1]):.6g}] ({solver.nfev} field "
+                    "evaluations): the mode looks stiff; pass an implicit "
+                    "method, method='Radau' or method='LSODA'."))
             rec = solver._rec
             if rec is not None and len(rec) >= ts.size - 1 and teval is None:
                 # derivative at every natural sample (the last one may be a
@@ -704,8 +827,8 @@ class _Engine:
         g0, g1 = G[:, :-1], G[:, 1:]
         d0, d1 = D[:, :-1] * h, D[:, 1:] * h
         zn = np.linalg.norm(zs[:, idx[:-1]], axis=0)
-        tol = CONTAINS_RTOL * np.maximum(self.absf[rows][:, None],
-                                         self.rn[rows][:, None] * zn)
+        tol = self.contains_rtol * np.maximum(self.absf[rows][:, None],
+                                              self.rn[rows][:, None] * zn)
         # quick bound: the Hermite cubic differs from the chord by at most
         # max(|d0 - dg|, |d1 - dg|) / 4 (dg = g1 - g0)
         dg = g1 - g0
@@ -721,7 +844,8 @@ class _Engine:
         with np.errstate(divide="ignore", invalid="ignore"):
             disc = np.maximum(b * b - 3.0 * a * c, 0.0)
             sq = np.sqrt(disc)
-            lin = np.abs(a) <= 1e-14 * (np.abs(b) + np.abs(c) + 1e-300)
+            lin = np.abs(a) <= _NOISE_EPS * _EPS * (np.abs(b) + np.abs(c)
+                                                    + _TINY)
             roots = [np.where(lin, -c / (2.0 * b), (-b + sq) / (3.0 * a)),
                      np.where(lin, np.nan, (-b - sq) / (3.0 * a))]
             for s in roots:
@@ -814,9 +938,9 @@ def _check_regions(regions, nq):
 
 
 def simulate_hybrid(fields, regions, T, x0, *, mode0=None, breakpoints=(),
-                    event_tol=EVENT_TOL, max_switches=1000,
+                    event_tol=None, max_switches=1000,
                     sliding="filippov", outside="raise", method="RK45",
-                    rtol=DEFAULT_RTOL, atol=DEFAULT_ATOL, max_step=np.inf,
+                    rtol=None, atol=None, max_step=np.inf,
                     mode_labels=None, lean=True, check_grazing=True,
                     **unknown):
     """Simulate a switched system z' = f_q(t, z), q active while z in X_q.
@@ -930,7 +1054,7 @@ def simulate_hybrid(fields, regions, T, x0, *, mode0=None, breakpoints=(),
         if len(mode_labels) != nq:
             raise DimensionError(f"{len(mode_labels)} mode_labels for {nq} "
                                  "modes.")
-    z0 = np.array(x0, dtype=float)
+    z0 = _real_array(x0, "x0", SimulationError)
     if z0.ndim > 1 and z0.size == nz and 1 in z0.shape:
         z0 = z0.reshape(nz)
     if z0.shape != (nz,):
@@ -939,7 +1063,11 @@ def simulate_hybrid(fields, regions, T, x0, *, mode0=None, breakpoints=(),
         raise ModelError(f"x0 = {z0.tolist()} contains NaN or inf.")
 
     # time grid
-    Tarr = np.array(T, dtype=float)
+    Tarr = _real_array(T, "T", SimulationError)
+    if Tarr.ndim > 1:
+        raise SimulationError(
+            f"T has shape {Tarr.shape}; give a final time or a 1-D array of "
+            "output times.")
     if Tarr.ndim == 0:
         t0, tf = 0.0, float(Tarr)
         if not (np.isfinite(tf) and tf > 0):
@@ -964,16 +1092,28 @@ def simulate_hybrid(fields, regions, T, x0, *, mode0=None, breakpoints=(),
         raise SimulationError(f"outside={outside!r}; valid: 'raise', "
                               "'stop'.")
     base = _resolve_method(method)
-    if not (np.all(np.asarray(rtol) > 0) and np.all(np.asarray(atol) > 0)):
-        raise SimulationError("rtol and atol must be positive.")
-    if not max_step > 0:
-        raise SimulationError("max_step must be positive.")
-    if not event_tol > 0:
-        raise SimulationError("event_tol must be positive.")
+    event_tol = get_default("hybrid.event_tol", event_tol)
+    rtol = get_default("hybrid.rtol", rtol)
+    atol = get_default("hybrid.atol", atol)
+    for nm, v in (("rtol", rtol), ("atol", atol), ("max_step", max_step),
+                  ("event_tol", event_tol)):
+        arr = _real_array(v, nm, SimulationError)
+        if arr.size == 0 or not np.all(arr > 0) or np.any(np.isnan(arr)) \
+                or (nm != "max_step" and not np.all(np.isfinite(arr))):
+            raise SimulationError(f"{nm}={v!r} must be positive (and finite"
+                                  f"{', or inf' if nm == 'max_step' else ''}"
+                                  ").")
+        if nm in ("max_step", "event_tol") and arr.ndim:
+            raise SimulationError(f"{nm}={v!r} must be a number.")
+    event_tol, max_step = float(event_tol), float(max_step)
+    if isinstance(max_switches, (bool, np.bool_)) or not isinstance(
+            max_switches, (int, np.integer, float, np.floating)) or \
+            not float(max_switches).is_integer() or max_switches < 0:
+        raise SimulationError(
+            f"max_switches={max_switches!r} must be a whole number >= 0.")
     max_switches = int(max_switches)
-    if max_switches < 0:
-        raise SimulationError("max_switches must be >= 0.")
-    bps = np.unique(np.array(breakpoints, dtype=float).reshape(-1))
+    bps = np.unique(_real_array(breakpoints, "breakpoints",
+                                SimulationError).reshape(-1))
     if not np.all(np.isfinite(bps)):
         raise SimulationError("breakpoints must be finite times.")
     bps = bps[(bps > t0) & (bps < tf)]
@@ -1139,8 +1279,8 @@ class _Run:
         self.t, self.z = t0, z0.copy()
         self.check_start = False
         if mode0 is not None:
-            if not (isinstance(mode0, (int, np.integer))
-                    and 0 <= mode0 < nq):
+            if isinstance(mode0, (bool, np.bool_)) or not (
+                    isinstance(mode0, (int, np.integer)) and 0 <= mode0 < nq):
                 raise SimulationError(f"mode0={mode0!r} is not a mode index "
                                       f"in 0..{nq - 1}.")
             mode0 = int(mode0)
@@ -1361,9 +1501,9 @@ class _Run:
         a, b, k = cur[1], cur[2], cur[3]
         n = eng.E[k] / eng.rn_safe[k]
         va, vb = eng.field(a, t, z), eng.field(b, t, z)
-        if float(n @ va) >= -DIRECTION_RTOL * np.linalg.norm(va):
+        if float(n @ va) >= -eng.direction_rtol * np.linalg.norm(va):
             return ("m", a)
-        if float(n @ vb) <= DIRECTION_RTOL * np.linalg.norm(vb):
+        if float(n @ vb) <= eng.direction_rtol * np.linalg.norm(vb):
             return ("m", b)
         return None
 
@@ -1396,7 +1536,7 @@ def _on_event(eng, events, rows, t, z):
     if not len(rows):
         return False
     g = np.array([ev(t, z) for ev in events])
-    scale = CONTAINS_RTOL * np.maximum(
+    scale = eng.contains_rtol * np.maximum(
         eng.absf[rows], eng.rn[rows] * np.linalg.norm(z))
     return bool(np.any(g <= scale))
 
@@ -1406,7 +1546,7 @@ def _which_slide_event(eng, events, rows, n, a, b, t, z):
     va = eng.fields[a](t, z)
     vb = eng.fields[b](t, z)
     nn = float(np.linalg.norm(n))
-    vs = max(float(np.linalg.norm(va)), float(np.linalg.norm(vb)), 1e-300)
+    vs = max(float(np.linalg.norm(va)), float(np.linalg.norm(vb)), _TINY)
     cand = [(abs(float(n @ va)) / (nn * vs), "a", -1),
             (abs(float(n @ vb)) / (nn * vs), "b", -1)]
     if len(rows):
@@ -1506,14 +1646,18 @@ def simulate_pwa(sys, T, x0, inputs=None, disturbance=None, *, squeeze=None,
     """
     n, m, p = int(sys.nstates), int(sys.ninputs), int(sys.noutputs)
     name = getattr(sys, "name", None) or "pwa"
-    As = [np.asarray(A, dtype=float) for A in sys.As]
-    Bs = [np.asarray(B, dtype=float).reshape(n, m) for B in sys.Bs]
-    Cs = [np.asarray(C, dtype=float).reshape(p, n) for C in sys.Cs]
+    As = [_real_array(A, f"A of mode {q}", ModelError)
+          for q, A in enumerate(sys.As)]
+    Bs = [_real_array(B, f"B of mode {q}", ModelError).reshape(n, m)
+          for q, B in enumerate(sys.Bs)]
+    Cs = [_real_array(C, f"C of mode {q}", ModelError).reshape(p, n)
+          for q, C in enumerate(sys.Cs)]
     offsets = getattr(sys, "offsets", None)
     if offsets is None:
         offsets = [np.zeros(n)] * len(As)
-    cs = [np.asarray(c, dtype=float).reshape(n) for c in offsets]
-    x0 = np.array(x0, dtype=float)
+    cs = [_real_array(c, f"offset of mode {q}", ModelError).reshape(n)
+          for q, c in enumerate(offsets)]
+    x0 = _real_array(x0, "x0", SimulationError)
     if x0.ndim > 1 and x0.size == n and 1 in x0.shape:
         x0 = x0.reshape(n)
     if x0.shape != (n,):
@@ -1544,7 +1688,8 @@ def simulate_pwa(sys, T, x0, inputs=None, disturbance=None, *, squeeze=None,
                                  w.depends_on_state))
     bps = np.union1d(u.breakpoints, w.breakpoints)
     extra = opts.pop("breakpoints", ())
-    bps = np.union1d(bps, np.asarray(extra, dtype=float).reshape(-1))
+    bps = np.union1d(bps, _real_array(extra, "breakpoints",
+                                      SimulationError).reshape(-1))
     tr = simulate_hybrid(fields, list(sys.regions), T, x0, breakpoints=bps,
                          **opts)
 

@@ -12,6 +12,7 @@ from scipy.optimize import linprog
 
 from .errors import DimensionError, ModelError, RegionError
 from .config import get_default
+from .signals import _real_array
 
 __all__ = ["Polyhedron"]
 
@@ -26,7 +27,7 @@ _PLOT_HALF_WIDTH = 10.0
 
 
 def _as_finite(name, value, ndim):
-    arr = np.array(value, dtype=float)
+    arr = _real_array(value, name, ModelError)
     if ndim == 2 and arr.ndim == 1:
         arr = arr.reshape(1, -1)
     if ndim == 1:
@@ -75,7 +76,7 @@ class Polyhedron:
     """
 
     def __init__(self, E, f, dim=None):
-        E = np.array(E, dtype=float)
+        E = _real_array(E, "E", ModelError)
         if E.size == 0:
             if dim is None:
                 if E.ndim == 2:

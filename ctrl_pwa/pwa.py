@@ -19,6 +19,7 @@ import control as ct
 from .errors import (DimensionError, ModelError, OutsideDomainError,
                      PWAError, RegionError)
 from .polyhedron import Polyhedron
+from .signals import _real_array
 from .tolerances import CONTAINS_RTOL, INTERIOR_RTOL
 
 __all__ = ["PWASystem", "PartitionReport"]
@@ -281,7 +282,8 @@ class PWASystem(ct.NonlinearIOSystem):
                     f"mode {k} is discrete-time (dt={m.dt}); give "
                     "continuous-time StateSpace (dt=0).")
             for nm in "ABCD":
-                M = np.asarray(getattr(m, nm), dtype=float)
+                M = _real_array(getattr(m, nm), f"mode {k}: {nm}",
+                                ModelError)
                 if not np.all(np.isfinite(M)):
                     raise ModelError(
                         f"mode {k}: {nm} contains NaN/inf; give finite "
@@ -362,8 +364,8 @@ class PWASystem(ct.NonlinearIOSystem):
                     f"one vector of length {n} per mode.")
             out = []
             for k, c in enumerate(offsets):
-                c = np.array(c, dtype=float).reshape(-1) \
-                    if np.size(c) == n else np.array(c, dtype=float)
+                c = _real_array(c, f"offset {k} (mode {k})", ModelError)
+                c = c.reshape(-1) if c.size == n else c
                 if c.shape != (n,):
                     raise DimensionError(
                         f"offset {k} (mode {k}) has shape {c.shape}; give a "

@@ -29,6 +29,31 @@ def _shape_msg(name, got, size):
     return (f"signal '{name}' has shape {got}, expected ({size},)")
 
 
+def _real_array(value, what, error=SignalError):
+    """``value`` as a float ndarray, refusing what a float conversion would
+    silently damage: complex entries with a non-zero imaginary part (numpy
+    would drop it with only a ComplexWarning) and non-numeric data.
+    ``what`` names the value in the message; ``error`` is the PWAError
+    subclass raised."""
+    try:
+        arr = np.asarray(value)
+    except (TypeError, ValueError) as exc:
+        raise error(f"{what} is not a numeric array ({exc}); give real "
+                    "numbers.") from None
+    if np.iscomplexobj(arr):
+        if np.any(arr.imag != 0):
+            bad = complex(arr.reshape(-1)[np.flatnonzero(arr.imag)[0]])
+            raise error(f"{what} has complex entries (e.g. {bad}); "
+                        "ctrl_pwa works with real systems and signals, give "
+                        "real numbers.")
+        arr = arr.real
+    try:
+        return np.array(arr, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise error(f"{what} is not a numeric array ({exc}); give real "
+                    "numbers.") from None
+
+
 class Signal:
     """A vector signal s(t) or s(t, x) of fixed size.
 
@@ -115,13 +140,11 @@ class Signal:
     # -- construction helpers ----------------------------------------------
     def _as_vector(self, value):
         try:
-            arr = np.array(value, dtype=float)
-        except (TypeError, ValueError) as exc:
+            arr = _real_array(value, f"signal '{self.name}'")
+        except SignalError as exc:
             raise SignalError(
-                f"signal '{self.name}' could not be converted to a float "
-                f"array ({exc}); give None, a number, a vector of "
-                f"{self.size} entries, a callable or (timepts, values)."
-            ) from None
+                f"{exc} Give None, a number, a vector of {self.size} "
+                "entries, a callable or (timepts, values).") from None
         if arr.ndim == 0:
             arr = np.full(self.size, float(arr))
         elif arr.size == self.size and arr.ndim <= 2 and \
@@ -176,7 +199,7 @@ class Signal:
                 out = func(t, x)
                 if out.__class__ is np.ndarray and out.shape == shape:
                     s = sum(out.tolist())
-                    if s - s == 0.0:
+                    if s.__class__ is float and s - s == 0.0:
                         return out
                 return check(out, t)
         else:
@@ -184,20 +207,15 @@ class Signal:
                 out = func(t)
                 if out.__class__ is np.ndarray and out.shape == shape:
                     s = sum(out.tolist())
-                    if s - s == 0.0:
+                    if s.__class__ is float and s - s == 0.0:
                         return out
                 return check(out, t)
         self._fn = fn
 
     def _check_output(self, out, t):
         """Slow path of a callable's output: reshape or raise."""
-        try:
-            arr = np.asarray(out, dtype=float)
-        except (TypeError, ValueError):
-            raise SignalError(
-                f"signal '{self.name}' returned {out!r} at t={t!r}, which is "
-                f"not a numeric array; expected shape ({self.size},)."
-            ) from None
+        arr = _real_array(out, f"signal '{self.name}' returned {out!r} at "
+                          f"t={t!r}, which")
         if arr.shape != self._shape:
             if (arr.ndim == 0 and self.size == 1) or (
                     arr.size == self.size and arr.ndim == 2
@@ -216,13 +234,8 @@ class Signal:
 
     def _set_samples(self, timepts, values):
         name, size = self.name, self.size
-        try:
-            tp = np.array(timepts, dtype=float).reshape(-1)
-            vals = np.array(values, dtype=float)
-        except (TypeError, ValueError) as exc:
-            raise SignalError(
-                f"signal '{name}': samples (timepts, values) are not numeric "
-                f"({exc}).") from None
+        tp = _real_array(timepts, f"signal '{name}': timepts").reshape(-1)
+        vals = _real_array(values, f"signal '{name}': sample values")
         npts = tp.shape[0]
         if npts == 0:
             raise SignalError(f"signal '{name}': timepts is empty; give at "

@@ -11,6 +11,7 @@ __all__ = [
     "HURWITZ_MARGIN", "LMI_MARGIN", "LMI_VERIFY_RTOL", "EVENT_TOL",
     "DEFAULT_RTOL", "DEFAULT_ATOL", "DIRECTION_RTOL", "VERTEX_DEDUP_RTOL",
     "DISTURBANCE_BOUND_RTOL", "CROSS_CHECK_RTOL", "LAM_SEARCH_RTOL",
+    "EVENT_MARGIN_RTOL", "PARALLEL_RTOL", "FACET_NUDGE_RTOL",
 ]
 
 #: Membership x in {E x >= f}: a row may be violated by at most
@@ -74,3 +75,19 @@ CROSS_CHECK_RTOL = 1e-5
 #: of the feasibility limit lam_max (both the bisection and the
 #: golden-section stage).
 LAM_SEARCH_RTOL = 1e-2
+
+#: Row events of a segment that starts on (or rounding-wise just outside)
+#: a facet are shifted so that they start at this small positive slack,
+#: relative to max(1, |f_k|, ||E_k|| ||z||); far below CONTAINS_RTOL, far
+#: above rounding noise.
+EVENT_MARGIN_RTOL = 1e-12
+
+#: Two region rows are the same hyperplane when their unit normals agree
+#: to this much (|1 - |cos|| below it) and so do their normalised
+#: right-hand sides, relative to max(1, |f|).
+PARALLEL_RTOL = 1e-9
+
+#: One-sided limits at a facet (Filippov semantics): a mode's field and
+#: state-dependent inputs are evaluated at the point moved into the mode's
+#: region by this distance, relative to max(1, ||z||).
+FACET_NUDGE_RTOL = 1e-10
