@@ -107,21 +107,36 @@ _MAX_REFINE = 8
 #: recursively, until a sub-step is shorter than ``event_tol``.
 _GRAZING_SPLIT = 16
 
-#: Chattering inside one integrator call: the field reversed its direction
-#: (f_k . f_{k-1} < 0 between accepted steps) this many times, in more
-#: than half of the accepted steps since the first reversal.
-_CHATTER_FLIPS = 200
+#: Chattering inside one integrator call, judged on windows of
+#: _CHATTER_WINDOW accepted steps: the field recorded at the steps claims
+#: a motion I = sum h (f_k + f_{k-1}) / 2 of length S = sum h (||f_k|| +
+#: ||f_{k-1}||) / 2 well above the integrator's error tolerance
+#: (S > _CHATTER_MOTION * ||atol + rtol |z|||), but the state moved by D
+#: with ||D - I|| > _CHATTER_RATIO * S (for a smooth, even a stiff, field
+#: D = I up to the trapezoidal and integration errors): the field jumps
+#: where the state hovers -- or the mode is stiff (the recorded field is
+#: the error amplified by the large eigenvalue).  A suspect window is then
+#: decided by a jump test: bisect the segment between the two stage states
+#: of the last step whose fields differ most, _JUMP_BISECTIONS times,
+#: keeping the half whose fields differ more; a discontinuity keeps at
+#: least half of the difference at every halving (more than
+#: _JUMP_KEEP of it at the end), a Lipschitz field loses half of it.
+_CHATTER_WINDOW = 200
+_CHATTER_RATIO = 0.5
+_CHATTER_MOTION = 100.0
+_JUMP_BISECTIONS = 20
+_JUMP_KEEP = 0.25
 
 #: Budget of right-hand-side evaluations of one integrator call; a call
 #: that exceeds it stops the run (status ``"chattering"``) whatever the
 #: method, so that no simulation can run forever.
 _RHS_BUDGET = 2_000_000
 
-#: An explicit Runge-Kutta call whose accepted steps have h * L >=
-#: _STIFF_HL (L: local Lipschitz estimate ||f_k - f_{k-1}|| / ||z_k -
-#: z_{k-1}||, i.e. at the stability limit) for this many steps in a row
-#: warns that the mode is stiff.
-_STIFF_STEPS = 500
+#: An explicit Runge-Kutta call in which more than half of the accepted
+#: steps of a window of _CHATTER_WINDOW steps have h * L >= _STIFF_HL (L:
+#: local Lipschitz estimate ||f_k - f_{k-1}|| / ||z_k - z_{k-1}||: the
+#: step size sits at the explicit stability limit, not at the accuracy
+#: limit, where h * L << 1) warns that the mode is stiff.
 _STIFF_HL = 1.0
 
 #: Tangential contact: the side is decided by probe integrations of
@@ -198,8 +213,9 @@ class HybridTrajectory:
     sliding_intervals : list of tuple
         ``(t_start, t_end, mode_a, mode_b)``.
     status : str
-        ``"completed"``, ``"max_switches"``, ``"outside"`` or
-        ``"sliding_stop"``.
+        ``"completed"``, ``"max_switches"``, ``"outside"``,
+        ``"sliding_stop"`` or ``"chattering"`` (the right-hand side
+        chatters inside one integrator call, see `ChatteringWarning`).
     message : str
     stats : dict
         ``segments``, ``rhs_evaluations``, ``switches``, ``stalls`` (events
@@ -336,16 +352,18 @@ def _lean_method(base):
         is_rk = issubclass(base, _RK_METHODS)
 
         def __init__(self, fun, t0, y0, t_bound, lean_fun=None,
-                     lean_sink=None, **kw):
+                     lean_sink=None, lean_stiff=None, **kw):
             base.__init__(self, fun if lean_fun is None else lean_fun,
                           t0, y0, t_bound, **kw)
             self._rec = [self.f.copy()] if (is_rk and lean_sink is not None) \
                 else None
             self._nacc = 0
-            self._flips = 0
-            self._since = 0
-            self._stiff_run = 0
-            self._stiff = False
+            self._win = 0
+            self._wy = None
+            self._wint = 0.0
+            self._wabs = 0.0
+            self._nstiff = 0
+            self._stiff = lean_stiff
             self._fprev = None
             if lean_sink is not None:
                 lean_sink.append(self)
@@ -357,23 +375,55 @@ def _lean_method(base):
             if fp is None:
                 return
             h = self.t - self.t_old
-            if float(f @ fp) < 0.0:
-                self._flips += 1
-            if self._flips:
-                self._since += 1
-                if self._flips >= _CHATTER_FLIPS:
-                    if 2 * self._flips > self._since:
-                        raise _Runaway("chattering", self.t, self.y, h,
-                                       self.nfev, self._flips)
-                    self._flips = self._since = 0
-            dy = float(np.linalg.norm(self.y - self.y_old))
+            ddz = self.y - self.y_old
+            nf = float(np.linalg.norm(f))
+            if self._wy is None:
+                self._wy = self.y_old.copy()
+            self._wint = self._wint + (0.5 * h) * (f + fp)
+            self._wabs += 0.5 * abs(h) * (nf + float(np.linalg.norm(fp)))
+            self._win += 1
+            dy = float(np.linalg.norm(ddz))
             if dy > 0.0 and abs(h) * float(np.linalg.norm(f - fp)) >= \
                     _STIFF_HL * dy:
-                self._stiff_run += 1
-                if self._stiff_run >= _STIFF_STEPS:
-                    self._stiff = True
-            else:
-                self._stiff_run = 0
+                self._nstiff += 1
+            if self._win >= _CHATTER_WINDOW:
+                if self._stiff is not None and \
+                        2 * self._nstiff > self._win:
+                    self._stiff(self.t, h, self.nfev)
+                    self._stiff = None
+                tol = float(np.linalg.norm(self.atol
+                                           + self.rtol * np.abs(self.y)))
+                miss = float(np.linalg.norm(self.y - self._wy - self._wint))
+                if self._wabs > _CHATTER_MOTION * tol and \
+                        miss > _CHATTER_RATIO * self._wabs and \
+                        self._jump(h):
+                    raise _Runaway("chattering", self.t, self.y, h,
+                                   self.nfev, self._win)
+                self._win, self._wy, self._nstiff = 0, None, 0
+                self._wint, self._wabs = 0.0, 0.0
+
+        def _jump(self, h):
+            """Does the field jump between the stage states of the last
+            step (see _JUMP_BISECTIONS)?"""
+            ns = self.n_stages
+            K = self.K[:ns + 1]
+            ys = [self.y_old + h * (self.A[i, :i] @ K[:i])
+                  for i in range(ns)] + [self.y]
+            diff = [(float(np.linalg.norm(K[i] - K[j])), i, j)
+                    for i in range(ns + 1) for j in range(i)]
+            d0, i, j = max(diff)
+            if d0 == 0.0:
+                return False
+            t = self.t
+            a, b, fa, fb = ys[i], ys[j], K[i], K[j]
+            for _ in range(_JUMP_BISECTIONS):
+                m = 0.5 * (a + b)
+                fm = np.asarray(self.fun(t, m), dtype=float)
+                if np.linalg.norm(fm - fa) >= np.linalg.norm(fb - fm):
+                    b, fb = m, fm
+                else:
+                    a, fa = m, fm
+            return float(np.linalg.norm(fb - fa)) > _JUMP_KEEP * d0
 
         def _step_impl(self):
             out = base._step_impl(self)
@@ -388,7 +438,7 @@ def _lean_method(base):
                                self.t - (self.t_old or self.t), self.nfev)
             return out
         body = {"__init__": __init__, "__doc__": base.__doc__,
-                "_step_impl": _step_impl, "_watch": _watch}
+                "_step_impl": _step_impl, "_watch": _watch, "_jump": _jump}
         cls = type("Lean" + base.__name__, (base,), body)
         _LEAN_CLASSES[base] = cls
     return cls
@@ -759,6 +809,21 @@ class _Engine:
         if max_step is not None:
             kw["max_step"] = min(kw["max_step"], max_step)
         sink = kw["lean_sink"] = []
+        if not self.stiff_warned:
+            name = sysobj.name
+
+            def stiff(ts, h, nfev):
+                if self.stiff_warned:
+                    return
+                self.stiff_warned = True
+                _warn(StiffnessWarning(
+                    f"{name}: the step size of {self.base_method.__name__} "
+                    f"sits at its stability limit (about {h:.2g} s at "
+                    f"t={ts:.6g}, {nfev} field evaluations in this "
+                    "segment): the mode looks stiff and an explicit method "
+                    "is slow; pass an implicit method, method='Radau' or "
+                    "method='LSODA'."))
+            kw["lean_stiff"] = stiff
         if self.lean:
             # the raw field needs no time clamp unless the segment ends at a
             # breakpoint; its evaluations are counted by the solver (nfev)
@@ -782,15 +847,6 @@ class _Engine:
             solver = sink[-1]
             if self.lean and kw["lean_fun"] is not rhs:
                 self.st[1] += solver.nfev
-            if solver._stiff and not self.stiff_warned:
-                self.stiff_warned = True
-                _warn(StiffnessWarning(
-                    f"{sysobj.name}: the step size of "
-                    f"{self.base_method.__name__} stayed at its stability "
-                    f"limit for {_STIFF_STEPS} steps in a row on "
-                    f"[{t:.6g}, {float(ts[-1]):.6g}] ({solver.nfev} field "
-                    "evaluations): the mode looks stiff; pass an implicit "
-                    "method, method='Radau' or method='LSODA'."))
             rec = solver._rec
             if rec is not None and len(rec) >= ts.size - 1 and teval is None:
                 # derivative at every natural sample (the last one may be a
@@ -1312,6 +1368,41 @@ class _Run:
         running, self.z = self.apply(d, t0, z0)
 
     def loop(self, tf, bp_list):
+        """Integrate segment after segment up to ``tf``; a segment whose
+        integrator call cannot end in bounded time (`_Runaway`) stops the
+        run with status ``"chattering"``."""
+        try:
+            self._loop(tf, bp_list)
+        except _Runaway as ex:
+            eng = self.eng
+            self.t, self.z = ex.t, ex.y
+            if self.last_time() is None or ex.t >= self.last_time():
+                self.point(ex.t, ex.y, self.mode(), self.is_sliding())
+            where = (f"sliding between modes {eng.lab(self.cur[1])} and "
+                     f"{eng.lab(self.cur[2])}" if self.is_sliding() else
+                     f"mode {eng.lab(self.mode())}")
+            if ex.kind == "chattering":
+                msg = (f"the right-hand side of {where} chatters at "
+                       f"t={ex.t:.6g}, state {np.round(ex.y, 9).tolist()}: "
+                       f"over {ex.flips} accepted steps of about "
+                       f"{ex.h:.2g} s the state did not move along the "
+                       "field, which jumps where the state hovers (a "
+                       "discontinuity "
+                       "of the field inside the region, e.g. a "
+                       "state-dependent disturbance or input with sign()); "
+                       "stopped.  Put the discontinuity on a region "
+                       "boundary (the run then slides on it, Filippov) or "
+                       "smooth it.")
+            else:
+                msg = (f"one integrator call of {where} used more than "
+                       f"{_RHS_BUDGET} field evaluations (stopped at "
+                       f"t={ex.t:.6g}, step {ex.h:.2g} s): the step size "
+                       "collapsed (chattering of the right-hand side, or a "
+                       "stiff mode: try method='Radau' or 'LSODA').")
+            _warn(ChatteringWarning(msg))
+            self.stop("chattering", ex.t, ex.y, msg)
+
+    def _loop(self, tf, bp_list):
         eng = self.eng
         requested = self.requested
         bp_i = 0
