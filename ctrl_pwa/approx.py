@@ -26,7 +26,7 @@ from . import bounds as _bounds
 from .certificate import certify as _certify
 from .errors import (CertificateError, DimensionError, MatchingError,
                      ModelError, OutsideDomainError, PWAWarning)
-from .hybrid import simulate_hybrid
+from .hybrid import one_sided, simulate_hybrid
 from .interface import design_interface
 from .joint import joint_system, match_and_pair, pair_region
 from .matching import _modes
@@ -395,6 +395,12 @@ class ApproximateSimulation:
         A22 = F + G @ L
         B1u = B @ R
         rate = tb.rate
+        if dist.depends_on_state:
+            # Filippov: w(t, x_1) as seen from inside the concrete region
+            inside, dist_raw = one_sided(self.concrete.regions[i]), dist
+
+            def dist(t, x1):
+                return dist_raw(t, inside(x1))
 
         def field(t, z):
             x1, x2, beta = z[:n], z[n:n + m], z[n + m]

@@ -93,7 +93,7 @@ from .polyhedron import Polyhedron
 from .signals import _real_array, as_signal
 
 __all__ = ["Switch", "HybridTrajectory", "HybridResponse",
-           "simulate_hybrid", "simulate_pwa"]
+           "simulate_hybrid", "simulate_pwa", "one_sided"]
 
 
 _SCIPY_METHODS = {"RK23": RK23, "RK45": RK45, "DOP853": DOP853,
@@ -744,8 +744,14 @@ class _Engine:
             vb = np.asarray(fb(t, z))
             sa = n @ va
             sb = n @ vb
+            # Filippov weight; outside [0, 1] the slide is over (the exit
+            # events fire) and the weight is clipped, never extrapolated
             den = sb - sa
-            al = sb / den if den > 0.0 else 0.5
+            al = sb / den if den > 0.0 else (1.0 if sa >= 0.0 else 0.0)
+            if al < 0.0:
+                al = 0.0
+            elif al > 1.0:
+                al = 1.0
             return vb + al * (va - vb)
         sysobj = _SegmentSystem(rhs, self.nz, f"hybrid_slide_{a}_{b}")
         sysobj._raw = None
@@ -1460,16 +1466,26 @@ class _Run:
                     t_end, z_end = found
                 elif not hit:
                     self.emit(ts[1:-1], zs[:, 1:-1], q, sl)
-                elif cur[0] == "m" and _on_event(eng, events, rows, t_end,
-                                                 z_end):
-                    # the last requested sample is the crossing itself
-                    self.emit(ts[1:-1], zs[:, 1:-1], q, sl)
                 else:
-                    self.emit(ts[1:], zs[:, 1:], q, sl)
+                    # scipy stopped at a terminal event but returned only
+                    # the requested samples before it: the event point
+                    # comes from the solver's last step (never from the
+                    # segment's start sample, which may itself lie on
+                    # another facet of the region)
                     ev_pt = eng.event_in_last_step(events)
                     if ev_pt is not None and ev_pt[0] >= t_end:
+                        if ev_pt[0] == t_end and ts.size > 1:
+                            # the last requested sample is the crossing
+                            self.emit(ts[1:-1], zs[:, 1:-1], q, sl)
+                        else:
+                            self.emit(ts[1:], zs[:, 1:], q, sl)
                         t_end, z_end = ev_pt
+                    elif ts.size > 1 and cur[0] == "m" and _on_event(
+                            eng, events, rows, t_end, z_end):
+                        # the last requested sample is the crossing itself
+                        self.emit(ts[1:-1], zs[:, 1:-1], q, sl)
                     else:
+                        self.emit(ts[1:], zs[:, 1:], q, sl)
                         # no solver at hand (lean=False): a second short
                         # call from the last sample returns the event last
                         eng.set_offsets(rows, offs, z_end)
@@ -1673,9 +1689,77 @@ def _finish(chunks, nz, switches, intervals, status, message, eng, wall0):
 # ---------------------------------------------------------------------------
 # PWA systems
 # ---------------------------------------------------------------------------
-def _pwa_field(A, B, k, u, w, has_u, has_w, w_state):
+def one_sided(region, rtol=None):
+    """The map x -> x_q under which a state-dependent signal is evaluated
+    for the mode of ``region`` (Filippov's one-sided limits).
+
+    A state-dependent disturbance w(t, x) may jump on a facet of the
+    partition (e.g. ``sign`` of a boundary distance).  Filippov's solution
+    uses, for each mode, the field *as seen from inside its region*: its
+    one-sided limit on the facet, and its continuation across it (where the
+    integrator's stages overshoot the facet before the crossing is
+    located).  So w is evaluated at ``x`` while ``x`` lies in the region by
+    more than a tiny distance ``d = rtol * max(1, ||x||)``, and otherwise at
+    ``x`` moved (minimum-norm correction) so that every row closer than
+    ``d`` to its boundary has slack ``d``.  This is an extension beyond the
+    paper (which assumes w(t) only); see the simulation-semantics section
+    of docs/decisions.md.
+
+    Parameters
+    ----------
+    region : Polyhedron
+    rtol : float, optional
+        Nudge distance relative to max(1, ||x||); default
+        ``hybrid.facet_nudge_rtol``.
+
+    Returns
+    -------
+    callable
+        ``inside(x) -> ndarray``; returns ``x`` itself in the interior.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from ctrl_pwa import Polyhedron
+    >>> from ctrl_pwa.hybrid import one_sided
+    >>> inside = one_sided(Polyhedron([[1.0]], [0.5]))        # x >= 0.5
+    >>> w = lambda x: -np.sign(x[0] - 0.5)
+    >>> float(w(inside(np.array([0.5])))), float(w(inside(np.array([0.4]))))
+    (-1.0, -1.0)
+    >>> inside(np.array([2.0]))
+    array([2.])
+    """
+    rtol = get_default("hybrid.facet_nudge_rtol", rtol)
+    rn = np.linalg.norm(region.E, axis=1)
+    keep = rn > 0
+    E = region.E[keep] / rn[keep, None]
+    f = region.f[keep] / rn[keep]
+    if E.shape[0] == 0:
+        return lambda x: x
+
+    def inside(x):
+        s = E @ x - f
+        d = rtol * max(1.0, float(np.linalg.norm(x)))
+        act = s < d
+        if not act.any():
+            return x
+        Ea = E[act]
+        if Ea.shape[0] == 1:
+            return x + Ea[0] * (d - s[act][0])
+        corr = np.linalg.lstsq(Ea, d - s[act], rcond=None)[0]
+        return x + corr
+    return inside
+
+
+def _pwa_field(A, B, k, u, w, has_u, has_w, w_state, inside=None):
     """f(t, x) = A x + B u(t) + k + w(t, x) with the constant parts folded
-    into k."""
+    into k; a state-dependent w is evaluated at ``inside(x)`` (the
+    one-sided limit of the mode, see `one_sided`)."""
+    if w_state and has_w and inside is not None:
+        w_raw = w
+
+        def w(t, x):
+            return w_raw(t, inside(x))
     if not has_u and not has_w:
         return lambda t, x: A @ x + k
     if has_u and not has_w:
@@ -1773,10 +1857,12 @@ def simulate_pwa(sys, T, x0, inputs=None, disturbance=None, *, squeeze=None,
     wc = w(0.0) if w.is_constant else np.zeros(n)
     uf, wf = u.evaluator, w.evaluator
     fields = []
-    for A, B, c in zip(As, Bs, cs):
+    for A, B, c, reg in zip(As, Bs, cs, sys.regions):
         k = c + (B @ uc if m else 0.0) + wc
+        inside = (one_sided(_check_regions([reg], 1)[0])
+                  if has_w and w.depends_on_state else None)
         fields.append(_pwa_field(A, B, k, uf, wf, has_u, has_w,
-                                 w.depends_on_state))
+                                 w.depends_on_state, inside))
     bps = np.union1d(u.breakpoints, w.breakpoints)
     extra = opts.pop("breakpoints", ())
     bps = np.union1d(bps, _real_array(extra, "breakpoints",
