@@ -514,6 +514,7 @@ class _Engine:
         self.parallel_rtol = get_default("hybrid.parallel_rtol")
         self.nudge_rtol = get_default("hybrid.facet_nudge_rtol")
         self.stiff_warned = False
+        self.tf = np.inf          # end of the run (probe horizon)
         # stacked rows of all regions
         Es = [r.E for r in regions]
         fs = [r.f for r in regions]
@@ -613,10 +614,22 @@ class _Engine:
                 valid.append((r, q, tol))
         if valid:
             rmax = max(v[0] for v in valid)
-            for r, q, tol in valid:
-                if q == prefer and r >= rmax - tol:
+            order = sorted(valid, key=lambda v: (
+                not (v[1] == prefer and v[0] >= rmax - v[2]), -v[0], v[1]))
+            fallback = None
+            for r, q, tol in order:
+                if r > tol:
+                    return ("m", q)      # enters through every active row
+                # tangent to an active row: the side is decided by
+                # higher-order information (a short probe integration)
+                side = self.probe(q, t, z, s, scale)
+                if side > 0:
                     return ("m", q)
-            return ("m", min(q for r, q, tol in valid if r == rmax))
+                if side == 0 and fallback is None:
+                    fallback = q
+            if fallback is not None:
+                return ("m", fallback)
+            return ("m", order[0][1])
         # no field points into its region: sliding on one facet?
         order = ([prefer] if prefer in info else []) + \
             [q for q in cands if q != prefer]
@@ -674,6 +687,46 @@ class _Engine:
         # stuck: best effort, the least outward field
         stuck = max(cands, key=lambda q: (info[q][0], q != prefer, -q))
         return ("stuck", stuck)
+
+    def probe(self, q, t, z, s, scale):
+        """Side of a tangential contact: integrate mode q from (t, z) over
+        event_tol * _PROBE_GROWTH**k (k = 1, 2, ...) until the slack of an
+        active row with zero entry rate changes by more than its noise
+        (rounding, and rtol times the motion).  Returns +1 (the trajectory
+        stays in the region), -1 (it leaves) or 0 (undecided: tangent up
+        to the horizon)."""
+        fq = self.field(q, t, z)
+        rows = self.rows_of[q]
+        act = rows[np.abs(s[rows]) <= scale[rows]]
+        tol = self.direction_rtol * float(np.linalg.norm(fq))
+        tang = act[np.abs(self.E[act] @ fq) / self.rn_safe[act] <= tol]
+        if tang.size == 0:
+            return 1
+        horizon = self.tf - t
+        if not horizon > 0:
+            return 0
+        Et, ft = self.E[tang], self.f[tang]
+        g0 = Et @ z - ft
+        rtol = float(np.max(self.ivp_opts["rtol"]))
+        for k in range(1, _PROBE_TRIES + 1):
+            h = min(self.event_tol * _PROBE_GROWTH ** k, horizon)
+            self.stats["refinement_steps"] += 1
+            sol = solve_ivp(self.fields[q], (t, t + h), z,
+                            method=self.base_method, **self.ivp_opts)
+            if not sol.success:
+                return 0
+            zh = sol.y[:, -1]
+            dg = Et @ zh - ft - g0
+            noise = (_NOISE_EPS * _EPS * (np.abs(ft) + self.rn[tang] * max(
+                float(np.linalg.norm(z)), float(np.linalg.norm(zh))))
+                + rtol * self.rn[tang] * float(np.linalg.norm(zh - z)))
+            if np.any(dg < -noise):
+                return -1
+            if np.any(dg > noise):
+                return 1
+            if h >= horizon:
+                break
+        return 0
 
     def outward_rows(self, q, t, z):
         """True when the field of mode q points out of its region at z."""
@@ -1185,6 +1238,7 @@ def simulate_hybrid(fields, regions, T, x0, *, mode0=None, breakpoints=(),
         rtol=rtol, atol=atol, max_step=max_step, lean=bool(lean)))
 
     eng.bp_set = frozenset(bps.tolist())
+    eng.tf = tf
     run = _Run(eng, nz, requested, max_switches, sliding, outside)
     run.check_grazing = bool(check_grazing)
     run.start(t0, z0, mode0)
@@ -1507,7 +1561,9 @@ class _Run:
             if cur[0] == "m":
                 g = np.array([ev(t_end, z_end) for ev in events])
                 row = int(rows[int(np.argmin(g / eng.rn_safe[rows]))])
-                t_end, z_end = eng.refine(rhs, row, t_end, z_end, tstart, t1)
+                # never step back before output already written
+                tlo = max(tstart, self.last_time())
+                t_end, z_end = eng.refine(rhs, row, t_end, z_end, tlo, t1)
                 self.point(t_end, z_end, q, False)
                 t, z = t_end, z_end
                 d = eng.decide(t, z, prefer=q)
@@ -1527,8 +1583,8 @@ class _Run:
                 which, row = _which_slide_event(eng, events, rows, n_k, a, b,
                                                 t_end, z_end)
                 if which == "row":
-                    t_end, z_end = eng.refine(rhs, row, t_end, z_end, tstart,
-                                              t1)
+                    tlo = max(tstart, self.last_time())
+                    t_end, z_end = eng.refine(rhs, row, t_end, z_end, tlo, t1)
                 z_end = _project(z_end, eng.E[k], eng.f[k])
                 self.point(t_end, z_end, a, True)
                 t, z = t_end, z_end
@@ -1565,9 +1621,9 @@ class _Run:
                  keep=False):
         """Look for crossings that the integrator stepped over (a row that
         dips below zero and comes back inside one step) and re-integrate
-        that step with small steps.  Returns the truncated samples (and,
-        with ``keep``, the crossing (t, z) found, samples kept up to the
-        step start)."""
+        that step with small steps, recursively (`_hidden`).  Returns the
+        truncated samples (and, with ``keep``, the crossing (t, z) found,
+        samples kept up to the step start)."""
         eng = self.eng
         # natural samples: the last one may be a terminal event (skip the
         # interval ending there); requested samples (keep=True) are all
@@ -1579,13 +1635,11 @@ class _Run:
             k = eng.find_dip(rhs, rows, ts[:n], zs[:, :n], start, rec)
             if k is None:
                 break
-            eng.stats["grazing_checks"] += 1
             ta, tb = float(ts[k]), float(ts[k + 1])
-            eng.set_offsets(rows, offs, zs[:, k])
-            t2, z2 = eng.integrate(sysobj, rhs, events, ta, zs[:, k].copy(),
-                                   tb, None, clamp=t1,
-                                   max_step=(tb - ta) / 16.0)
-            if t2[-1] < tb:                   # the hidden crossing
+            hid = self._hidden(sysobj, rhs, events, rows, offs, ta,
+                               zs[:, k], tb, t1)
+            if hid is not None:               # the hidden crossing
+                t2, z2 = hid
                 if keep:
                     return ts[:k + 1], zs[:, :k + 1], (float(t2[-1]),
                                                        z2[:, -1].copy())
@@ -1596,6 +1650,35 @@ class _Run:
         if keep:
             return ts, zs, None
         return ts, zs
+
+    def _hidden(self, sysobj, rhs, events, rows, offs, ta, za, tb, t1):
+        """Re-integrate the suspect step [ta, tb] with sub-steps of at most
+        (tb - ta) / _GRAZING_SPLIT and check the sub-steps again the same
+        way, recursively, down to sub-steps of ``event_tol``.  Returns the
+        samples (t2, z2) from ta to the hidden crossing (the last sample),
+        or None when the row stays in the region."""
+        eng = self.eng
+        eng.stats["grazing_checks"] += 1
+        eng.set_offsets(rows, offs, za)
+        hmax = (tb - ta) / _GRAZING_SPLIT
+        t2, z2 = eng.integrate(sysobj, rhs, events, ta, za.copy(), tb, None,
+                               clamp=t1, max_step=hmax)
+        if t2[-1] < tb:
+            return t2, z2
+        if hmax <= eng.event_tol:
+            return None
+        rec = eng.last_rec
+        start = 0
+        while True:
+            k = eng.find_dip(rhs, rows, t2, z2, start, rec)
+            if k is None:
+                return None
+            sub = self._hidden(sysobj, rhs, events, rows, offs,
+                               float(t2[k]), z2[:, k], float(t2[k + 1]), t1)
+            if sub is not None:
+                return (np.concatenate([t2[:k + 1], sub[0][1:]]),
+                        np.hstack([z2[:, :k + 1], sub[1][:, 1:]]))
+            start = k + 1
 
     def _start_check(self, t, z):
         """At t0 (given mode0) or a breakpoint: does the current dynamics
