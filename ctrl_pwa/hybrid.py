@@ -559,28 +559,25 @@ class _Engine:
             self.checked[q] = True
         return np.asarray(out, dtype=float)
 
-    def membership(self, z):
+    def membership(self, z, bridge=False):
         """(slack, tol scale, per-region containment)
 
-        Containment is `Polyhedron.contains` (``polyhedron.contains_rtol``).
-        A point in no region by that test lies in a gap of the partition;
-        a gap that `PWASystem.check` does not report (half-width at most
-        ``polyhedron.interior_rtol * max(1, ||z||)``, the Chebyshev-radius
-        test of check) is bridged: the regions within that distance
-        contain the point (one tolerance policy for check and simulate)."""
+        ``scale`` is the containment tolerance of `Polyhedron.contains`
+        (``polyhedron.contains_rtol``), and rows within it of their
+        boundary are the active rows.  With ``bridge`` a region also
+        contains z when no row is violated by more than the gap tolerance
+        of `PWASystem.check` (``polyhedron.interior_rtol * max(1, ||z||)``,
+        its Chebyshev-radius test): a gap that check does not report is
+        bridged, so that check and simulate apply one tolerance policy."""
         s = self.E @ z - self.f
         zn = float(np.linalg.norm(z))
         scale = self.contains_rtol * np.maximum(self.absf, self.rn * zn)
-        bad = s < -scale
+        lim = scale
+        if bridge:
+            lim = np.maximum(scale, self.gap_rtol * max(1.0, zn) * self.rn)
+        bad = s < -lim
         nbad = np.bincount(self.owner[bad], minlength=self.nq)
-        inside = nbad == 0
-        if not inside.any():
-            gap = self.gap_rtol * max(1.0, zn) * self.rn
-            scale = np.maximum(scale, gap)
-            bad = s < -scale
-            nbad = np.bincount(self.owner[bad], minlength=self.nq)
-            inside = nbad == 0
-        return s, scale, inside
+        return s, scale, nbad == 0
 
     def rate(self, q, t, z, s, scale):
         """(min entry rate over active rows, field value, tolerance)."""
@@ -600,8 +597,16 @@ class _Engine:
 
         Returns ``("m", q)``, ``("s", a, b, row)``, ``("stuck", q)`` (no
         field points in, no sliding; best effort) or ``("outside",)``.
+        Where the state would leave every region, a gap narrower than the
+        tolerance of `PWASystem.check` is bridged (see `membership`).
         """
-        s, scale, inside = self.membership(z)
+        d = self._decide(t, z, prefer, False)
+        if d[0] == "outside":
+            d = self._decide(t, z, prefer, True)
+        return d
+
+    def _decide(self, t, z, prefer, bridge):
+        s, scale, inside = self.membership(z, bridge)
         cands = [int(q) for q in np.flatnonzero(inside)]
         if not cands:
             return ("outside",)

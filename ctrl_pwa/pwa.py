@@ -18,6 +18,7 @@ import control as ct
 
 from .errors import (DimensionError, ModelError, OutsideDomainError,
                      PWAError, RegionError)
+from .config import get_default
 from .polyhedron import Polyhedron
 from .signals import _real_array
 from .tolerances import CONTAINS_RTOL, INTERIOR_RTOL
@@ -524,7 +525,10 @@ class PWASystem(ct.NonlinearIOSystem):
 
         On a boundary shared by several regions the lowest index is
         returned; the hybrid simulator (`simulate`) instead chooses the next
-        mode by the direction of the vector field.
+        mode by the direction of the vector field.  A point in no region
+        but in a gap that `check` does not report (closer to a region than
+        ``polyhedron.interior_rtol * max(1, ||x||)``) belongs to the
+        nearest such region, as in `simulate`: one tolerance policy.
 
         Parameters
         ----------
@@ -556,6 +560,16 @@ class PWASystem(ct.NonlinearIOSystem):
         for k, R in enumerate(self._regions):
             if R.contains(x, tol):
                 return k
+        gap = get_default("polyhedron.interior_rtol") * max(
+            1.0, float(np.linalg.norm(x)))
+        best = None
+        for k, R in enumerate(self._regions):
+            rn = np.where(R._row_norms > 0, R._row_norms, 1.0)
+            viol = float(np.max(-R.slack(x) / rn, initial=0.0))
+            if viol <= gap and (best is None or viol < best[0]):
+                best = (viol, k)
+        if best is not None:
+            return best[1]
         raise self._outside_error(x)
 
     def _outside_error(self, x, time=None):
@@ -593,7 +607,7 @@ class PWASystem(ct.NonlinearIOSystem):
         return self._Cs[i] @ x
 
     # -- partition check ---------------------------------------------------
-    def check(self, domain=None, tol=INTERIOR_RTOL):
+    def check(self, domain=None, tol=None):
         """Check the partition: empty regions, overlaps and gaps.
 
         The regions X^i of eq. (PWA_concrete) should be full-dimensional,
@@ -607,8 +621,12 @@ class PWASystem(ct.NonlinearIOSystem):
         domain : Polyhedron or (E, f), optional
             Set that the regions should cover (e.g. ``Polyhedron.universe(n)``
             or a box).  None skips the gap check.
-        tol : float
-            Interior tolerance (`~ctrl_pwa.tolerances.INTERIOR_RTOL`).
+        tol : float, optional
+            Interior tolerance; default ``polyhedron.interior_rtol``
+            (`~ctrl_pwa.tolerances.INTERIOR_RTOL`).  Gaps narrower than
+            that are not reported, and `simulate` and `mode` bridge them
+            (one tolerance policy, see the simulation semantics in
+            docs/decisions.md).
 
         Returns
         -------
@@ -625,6 +643,7 @@ class PWASystem(ct.NonlinearIOSystem):
         >>> print(rep)
         PartitionReport: ok (no empty regions, no overlaps covering the domain)
         """
+        tol = get_default("polyhedron.interior_rtol", tol)
         regions = self._regions
         empty = [k for k, _ in _find_empty(regions, tol)]
         overlaps = _find_overlaps(regions, tol)
