@@ -25,8 +25,10 @@ How a run proceeds (SPEC section 4)
   trajectories give huge steps).  After each mode segment the cubic Hermite
   interpolant of every row between samples (with the field at the samples,
   which explicit Runge-Kutta solvers provide for free) is checked; a step
-  where a row may dip below zero is re-integrated with small steps
-  (``check_grazing``).
+  where a row may dip below zero is re-integrated with sub-steps of 1/16,
+  which are checked again the same way, recursively, down to
+  ``event_tol`` (``check_grazing``).  The Newton refinement never steps
+  back before output already written.
 * Breakpoints (jump times of piecewise-constant inputs) end a segment too.
   Inside a segment ending at a breakpoint the fields are evaluated with
   ``t`` clamped to just below it, so no stage sees the value after the jump.
@@ -42,9 +44,26 @@ How a run proceeds (SPEC section 4)
   (a corner: the mode is chosen again, or the run stops with a
   `SlidingWarning`); the state is projected back onto the facet at the end
   of every sliding segment.  With ``sliding="stop"`` the run ends.
+* A field tangent to a facet at a decision point is decided by a short
+  probe integration (higher-order information: the side the trajectory
+  curves into), not by the zero first-order rate.
+* Mode ``q``'s field on a facet is its one-sided limit from inside region
+  ``q``: `simulate_pwa` (and the closed loop of `ApproximateSimulation`)
+  evaluate a state-dependent disturbance at the state nudged into the
+  region (`one_sided`).  The Filippov weight is in [0, 1] at the start of
+  a slide, watched by the exit events at every step, and clipped, never
+  extrapolated, inside a step.
 * ``max_switches`` bounds the number of switches plus events without a
   switch (zero-length segments, boundary touches), so chattering and Zeno
-  behaviour end with a `SwitchingLimitWarning` instead of a hang.
+  behaviour end with a `SwitchingLimitWarning` instead of a hang.  A field
+  that chatters *inside* one integrator call (a discontinuity inside a
+  region) is detected by the integrator subclass and ends the run with
+  status ``"chattering"`` and a `ChatteringWarning`; so does a call that
+  exceeds a budget of field evaluations.  An explicit method at its
+  stability limit warns (`StiffnessWarning`) to use an implicit one.
+* Tolerances are read at call time from `ctrl_pwa.defaults`
+  (``hybrid.*``, ``polyhedron.contains_rtol``); a gap narrower than the
+  ``polyhedron.interior_rtol`` test of `PWASystem.check` is bridged.
 * A crossing after which no region contains the state, or only the region
   being left, leaves the domain: `OutsideDomainError`, or with
   ``outside="stop"`` the run ends there and keeps its data.
@@ -56,16 +75,18 @@ array ``T`` it holds exactly the requested times plus the switching
 instants: each segment is run with ``evaluation_times = [t_start,
 requested times inside, t_end]``; scipy stops at the terminal event but then
 does not return the event point, so it is recovered from the solver's
-interpolant of the last step (same ``brentq`` root finding as scipy); with
-``lean=False`` a second short call with ``evaluation_times=None`` from the
-last returned sample produces it instead.  In both cases every switching
-instant appears twice, before (old mode) and after (new mode) the switch.
+interpolant of the last step (same ``brentq`` root finding as scipy), for
+``lean=True`` and ``lean=False`` alike (a second short call with
+``evaluation_times=None`` from the last returned sample is the fallback
+when no solver step is at hand).  Every switching instant appears twice,
+before (old mode) and after (new mode) the switch.
 
 Speed
 -----
 By default (``lean=True``) the segment system's own right-hand side is
 handed to the integrator through a thin `scipy.integrate.OdeSolver`
-subclass passed as ``method``, so python-control's input interpolation
+subclass passed as ``method`` (with ``lean=False`` the same subclass
+integrates python-control's wrapper; it also runs the chattering watch), so python-control's input interpolation
 (empty here: the segment systems have no inputs) is not evaluated at every
 right-hand-side call; `control.input_output_response` still runs the
 segment, builds the response and evaluates the outputs.  ``lean=False``
@@ -1086,14 +1107,16 @@ def simulate_hybrid(fields, regions, T, x0, *, mode0=None, breakpoints=(),
         Times where the fields may jump (piecewise-constant inputs); each
         ends a segment.
     event_tol : float, optional
-        Switching instants are located to within this many seconds.
+        Switching instants are located to within this many seconds;
+        default ``hybrid.event_tol`` of `ctrl_pwa.defaults`.
     max_switches : int, optional
         Bound on switches plus events without a switch; reaching it stops
         the run (status ``"max_switches"``, `SwitchingLimitWarning`).
     sliding : {"filippov", "stop"}
     outside : {"raise", "stop"}
     method, rtol, atol, max_step
-        Passed to `scipy.integrate.solve_ivp`.
+        Passed to `scipy.integrate.solve_ivp`; ``rtol``/``atol`` default
+        to ``hybrid.rtol``/``hybrid.atol`` of `ctrl_pwa.defaults`.
     mode_labels : sequence, optional
         Names of the modes used in messages (e.g. pairs (i, j)).
     lean : bool, optional
@@ -1130,8 +1153,23 @@ def simulate_hybrid(fields, regions, T, x0, *, mode0=None, breakpoints=(),
         ``x0`` lies in no region, or (``outside="raise"``) the trajectory
         leaves every region.
     SimulationError
-        Unknown options or option values, a field of the wrong shape,
-        integrator failure (the message names the mode and the interval).
+        Unknown options or option values (complex, NaN, a fractional
+        ``max_switches``, a 2-D ``T``, a boolean ``mode0``), a field of the
+        wrong shape, integrator failure (the message names the mode and
+        the interval).
+
+    Warns
+    -----
+    SwitchingLimitWarning
+        ``max_switches`` reached (status ``"max_switches"``).
+    ChatteringWarning
+        The right-hand side chatters inside one integrator call, or a call
+        exceeded the budget of field evaluations (status
+        ``"chattering"``).
+    StiffnessWarning
+        An explicit method sits at its stability limit.
+    SlidingWarning
+        A sliding motion reached a corner (status ``"sliding_stop"``).
 
     Examples
     --------
@@ -1545,7 +1583,7 @@ class _Run:
                         self.emit(ts[1:-1], zs[:, 1:-1], q, sl)
                     else:
                         self.emit(ts[1:], zs[:, 1:], q, sl)
-                        # no solver at hand (lean=False): a second short
+                        # no solver step at hand: a second short
                         # call from the last sample returns the event last
                         eng.set_offsets(rows, offs, z_end)
                         ts2, zs2 = eng.integrate(sysobj, rhs, events, t_end,

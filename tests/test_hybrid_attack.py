@@ -397,3 +397,18 @@ def test_switch_times_do_not_depend_on_T(widths, speeds, rates, grid):
                                atol=EVENT_TOL, rtol=0)
     # the requested times are all in the output, each once or twice
     assert np.all(np.isin(Tarr, tr.time))
+
+
+def test_hybrid_tolerances_are_read_at_call_time():
+    sys = drift(1, [[0.0]], [Polyhedron.universe(1)])
+
+    def run():
+        return sys.simulate(2.0, [1.0], disturbance=lambda t, x: -x)
+    tight = abs(run().states[0, -1] - np.exp(-2.0))
+    try:
+        cp.set_defaults("hybrid", rtol=1e-3, atol=1e-3)
+        loose = abs(run().states[0, -1] - np.exp(-2.0))
+    finally:
+        cp.reset_defaults()
+    assert tight < 1e-8 < loose
+    assert abs(run().states[0, -1] - np.exp(-2.0)) == tight
