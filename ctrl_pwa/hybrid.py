@@ -335,8 +335,14 @@ class HybridResponse(ct.TimeResponseData):
 _LEAN_CLASSES = {}
 
 #: Accepted steps of one integrator call before the chattering and
-#: stiffness watch starts (short segments cost nothing extra).
+#: stiffness watch starts (short segments cost nothing extra).  From then
+#: on every window of _CHATTER_WINDOW accepted steps is gated by its
+#: rejection rate (field evaluations beyond n_stages per accepted step);
+#: only after a window with more than _WATCH_REJECT rejected steps per
+#: accepted step (chattering and stiffness make the error control reject
+#: often, smooth problems rarely) is each step examined (`_watch`).
 _WATCH_AFTER = 100
+_WATCH_REJECT = 0.05
 
 
 class _Runaway(Exception):
@@ -379,6 +385,8 @@ def _lean_method(base):
             self._rec = [self.f.copy()] if (is_rk and lean_sink is not None) \
                 else None
             self._nacc = 0
+            self._detail = False
+            self._gate = 0
             self._win = 0
             self._wy = None
             self._wint = 0.0
@@ -453,7 +461,14 @@ def _lean_method(base):
                     self._rec.append(self.f.copy())
                 self._nacc += 1
                 if is_rk and self._nacc > _WATCH_AFTER:
-                    self._watch()
+                    if self._detail:
+                        self._watch()
+                    elif (self._nacc - _WATCH_AFTER) % _CHATTER_WINDOW == 1:
+                        if self._gate and (self.nfev - self._gate) > \
+                                (1.0 + _WATCH_REJECT) * self.n_stages * \
+                                _CHATTER_WINDOW:
+                            self._detail = True
+                        self._gate = self.nfev
             if self.nfev > _RHS_BUDGET:
                 raise _Runaway("budget", self.t, self.y,
                                self.t - (self.t_old or self.t), self.nfev)
@@ -738,7 +753,8 @@ class _Engine:
             h = min(self.event_tol * _PROBE_GROWTH ** k, horizon)
             self.stats["refinement_steps"] += 1
             sol = solve_ivp(self.fields[q], (t, t + h), z,
-                            method=self.base_method, **self.ivp_opts)
+                            method=self.method_arg, lean_sink=[],
+                            **self.ivp_opts)
             if not sol.success:
                 return 0
             zh = sol.y[:, -1]
@@ -1030,8 +1046,8 @@ class _Engine:
     def step(self, rhs, t, z, tn):
         """Tiny corrective integration from t to tn (either direction)."""
         self.stats["refinement_steps"] += 1
-        sol = solve_ivp(rhs, (t, tn), z, method=self.base_method,
-                        **self.ivp_opts)
+        sol = solve_ivp(rhs, (t, tn), z, method=self.method_arg,
+                        lean_sink=[], **self.ivp_opts)
         if not sol.success:
             raise SimulationError(f"event refinement failed near t={t:.6g}: "
                                   f"{sol.message}")
