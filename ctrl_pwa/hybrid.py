@@ -151,7 +151,7 @@ _JUMP_KEEP = 0.25
 #: Budget of right-hand-side evaluations of one integrator call; a call
 #: that exceeds it stops the run (status ``"chattering"``) whatever the
 #: method, so that no simulation can run forever.
-_RHS_BUDGET = 2_000_000
+_RHS_BUDGET = 1_000_000
 
 #: An explicit Runge-Kutta call in which more than half of the accepted
 #: steps of a window of _CHATTER_WINDOW steps have h * L >= _STIFF_HL (L:
@@ -936,11 +936,19 @@ class _Engine:
             resp = ct.input_output_response(
                 sysobj, np.array([t, t1]), 0, z, evaluation_times=teval,
                 solve_ivp_kwargs=kw)
+        except _Runaway as ex:
+            if self.lean and kw["lean_fun"] is not rhs:
+                self.st[1] += ex.nfev
+            raise
         except RuntimeError as exc:
             raise SimulationError(
                 f"integration failed on [{t:.6g}, {t1:.6g}] "
-                f"({sysobj.name}): {exc}; try method='LSODA' or 'Radau', "
-                "a smaller max_step or looser rtol/atol.") from exc
+                f"({sysobj.name}): {exc}; the step size collapsed: the "
+                "field may be discontinuous inside the region (e.g. a "
+                "state-dependent disturbance with sign(); put the "
+                "discontinuity on a region boundary), or the mode is stiff "
+                "(try method='LSODA' or 'Radau'), or try a smaller max_step "
+                "or looser rtol/atol.") from exc
         ts, zs = resp.t, resp.x
         self.last_rec = None
         self.last_solver = sink[-1] if sink else None

@@ -208,7 +208,7 @@ def test_defect5_chattering_rhs_stops_in_bounded_time(lean):
     assert r.states[0, -1] == pytest.approx(0.5, abs=1e-6)
     assert 1 / 6 - 1e-6 < r.time[-1] < 2.0
     assert monotone(r.time)
-    assert r.stats["rhs_evaluations"] < 10 ** 6
+    assert 0 < r.stats["rhs_evaluations"] < 10 ** 6
 
 
 def test_defect5_attracting_discontinuity_on_a_facet_slides():
