@@ -85,12 +85,12 @@ Speed
 -----
 By default (``lean=True``) the segment system's own right-hand side is
 handed to the integrator through a thin `scipy.integrate.OdeSolver`
-subclass passed as ``method`` (with ``lean=False`` the same subclass
-integrates python-control's wrapper; it also runs the chattering watch), so python-control's input interpolation
+subclass passed as ``method``, so python-control's input interpolation
 (empty here: the segment systems have no inputs) is not evaluated at every
 right-hand-side call; `control.input_output_response` still runs the
 segment, builds the response and evaluates the outputs.  ``lean=False``
-uses python-control's own wrapper; both integrate the same function.
+uses python-control's own wrapper (integrated by the same subclass, which
+also runs the chattering watch); both integrate the same function.
 """
 
 import math
