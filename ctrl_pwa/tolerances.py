@@ -78,13 +78,13 @@ LAM_SEARCH_RTOL = 1e-2
 
 #: Row events of a segment that starts on (or rounding-wise just outside)
 #: a facet are shifted so that they start at this small positive slack,
-#: relative to max(1, |f_k|, ||E_k|| ||z||); far below CONTAINS_RTOL, far
-#: above rounding noise.
+#: relative to ``max(1, |f_k|, ||E_k|| ||z||)``; far below CONTAINS_RTOL,
+#: far above rounding noise.
 EVENT_MARGIN_RTOL = 1e-12
 
 #: Two region rows are the same hyperplane when their unit normals agree
-#: to this much (|1 - |cos|| below it) and so do their normalised
-#: right-hand sides, relative to max(1, |f|).
+#: to this much (``1 - abs(cos)`` below it) and so do their normalised
+#: right-hand sides, relative to ``max(1, abs(f))``.
 PARALLEL_RTOL = 1e-9
 
 #: One-sided limits at a facet (Filippov semantics): a mode's field and
