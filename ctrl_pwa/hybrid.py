@@ -131,7 +131,7 @@ _GRAZING_SPLIT = 16
 #: Chattering inside one integrator call, judged on windows of
 #: _CHATTER_WINDOW accepted steps: the field recorded at the steps claims
 #: a motion I = sum h (f_k + f_{k-1}) / 2 of length S = sum h (||f_k|| +
-#: ||f_{k-1}||) / 2 well above the integrator's error tolerance
+#: ||f_{k-1}||) / 2 above the integrator's error tolerance
 #: (S > _CHATTER_MOTION * ||atol + rtol |z|||), but the state moved by D
 #: with ||D - I|| > _CHATTER_RATIO * S (for a smooth, even a stiff, field
 #: D = I up to the trapezoidal and integration errors): the field jumps
@@ -144,7 +144,7 @@ _GRAZING_SPLIT = 16
 #: _JUMP_KEEP of it at the end), a Lipschitz field loses half of it.
 _CHATTER_WINDOW = 200
 _CHATTER_RATIO = 0.5
-_CHATTER_MOTION = 100.0
+_CHATTER_MOTION = 1.0
 _JUMP_BISECTIONS = 20
 _JUMP_KEEP = 0.25
 
@@ -344,6 +344,11 @@ _LEAN_CLASSES = {}
 _WATCH_AFTER = 100
 _WATCH_REJECT = 0.05
 
+#: Gate of the watch for methods without stages at hand (LSODA, Radau,
+#: BDF): a window of _CHATTER_WINDOW accepted steps that advanced by less
+#: than this fraction of the call's time span (a collapsed step size).
+_COLLAPSE_RTOL = 1e-6
+
 
 class _Runaway(Exception):
     """Raised from inside an integrator call that cannot end in bounded
@@ -386,8 +391,16 @@ def _lean_method(base):
                 else None
             self._nacc = 0
             self._detail = False
-            self._gate = 0
+            self._gate = None
+            self._span = abs(t_bound - t0)
             self._win = 0
+            self._jpair = (0.0,)
+            self._yprev = self._tprev = None
+            # the integrator's error tolerances (LSODA keeps them inside)
+            self._rtol = np.asarray(getattr(self, "rtol", kw.get("rtol")),
+                                    dtype=float)
+            self._atol = np.asarray(getattr(self, "atol", kw.get("atol")),
+                                    dtype=float)
             self._wy = None
             self._wint = 0.0
             self._wabs = 0.0
@@ -398,30 +411,37 @@ def _lean_method(base):
                 lean_sink.append(self)
 
         def _watch(self):
-            """Chattering / stiffness watch of one accepted RK step."""
-            f, fp = self.f, self._fprev
-            self._fprev = f.copy()
+            """Chattering / stiffness watch of one accepted step."""
+            if is_rk:
+                f = self.f
+            else:       # one extra evaluation per step, in detail mode only
+                f = np.asarray(self.fun(self.t, self.y), dtype=float)
+            fp, yp, tp = self._fprev, self._yprev, self._tprev
+            self._fprev, self._yprev, self._tprev = (f.copy(), self.y.copy(),
+                                                     self.t)
             if fp is None:
                 return
-            h = self.t - self.t_old
-            ddz = self.y - self.y_old
-            nf = float(np.linalg.norm(f))
+            h = self.t - tp
+            ddz = self.y - yp
             if self._wy is None:
-                self._wy = self.y_old.copy()
+                self._wy = yp
             self._wint = self._wint + (0.5 * h) * (f + fp)
-            self._wabs += 0.5 * abs(h) * (nf + float(np.linalg.norm(fp)))
+            self._wabs += 0.5 * abs(h) * (float(np.linalg.norm(f))
+                                          + float(np.linalg.norm(fp)))
             self._win += 1
+            df = float(np.linalg.norm(f - fp))
+            if df > self._jpair[0]:
+                self._jpair = (df, yp, self.y.copy(), fp, f.copy())
             dy = float(np.linalg.norm(ddz))
-            if dy > 0.0 and abs(h) * float(np.linalg.norm(f - fp)) >= \
-                    _STIFF_HL * dy:
+            if dy > 0.0 and abs(h) * df >= _STIFF_HL * dy:
                 self._nstiff += 1
             if self._win >= _CHATTER_WINDOW:
-                if self._stiff is not None and \
+                if is_rk and self._stiff is not None and \
                         2 * self._nstiff > self._win:
                     self._stiff(self.t, h, self.nfev)
                     self._stiff = None
-                tol = float(np.linalg.norm(self.atol
-                                           + self.rtol * np.abs(self.y)))
+                tol = float(np.linalg.norm(self._atol
+                                           + self._rtol * np.abs(self.y)))
                 miss = float(np.linalg.norm(self.y - self._wy - self._wint))
                 if self._wabs > _CHATTER_MOTION * tol and \
                         miss > _CHATTER_RATIO * self._wabs and \
@@ -430,29 +450,42 @@ def _lean_method(base):
                                    self.nfev, self._win)
                 self._win, self._wy, self._nstiff = 0, None, 0
                 self._wint, self._wabs = 0.0, 0.0
+                self._jpair = (0.0,)
 
         def _jump(self, h):
-            """Does the field jump between the stage states of the last
-            step (see _JUMP_BISECTIONS)?"""
-            ns = self.n_stages
-            K = self.K[:ns + 1]
-            ys = [self.y_old + h * (self.A[i, :i] @ K[:i])
-                  for i in range(ns)] + [self.y]
-            diff = [(float(np.linalg.norm(K[i] - K[j])), i, j)
-                    for i in range(ns + 1) for j in range(i)]
-            d0, i, j = max(diff)
-            if d0 == 0.0:
-                return False
+            """Does the field jump between the two accepted states of the
+            window whose fields differ most, or (Runge-Kutta) between the
+            stage states of the last step (see _JUMP_BISECTIONS)?"""
+            pairs = []
+            if len(self._jpair) > 1:
+                d0, a, b, fa, fb = self._jpair
+                pairs.append((d0, a, b, fa, fb))
+            if is_rk:
+                ns = self.n_stages
+                K = self.K[:ns + 1]
+                ys = [self.y_old + h * (self.A[i, :i] @ K[:i])
+                      for i in range(ns)] + [self.y]
+                d0, i, j = max((float(np.linalg.norm(K[i] - K[j])), i, j)
+                               for i in range(ns + 1) for j in range(i))
+                pairs.append((d0, ys[i], ys[j], K[i], K[j]))
             t = self.t
-            a, b, fa, fb = ys[i], ys[j], K[i], K[j]
-            for _ in range(_JUMP_BISECTIONS):
-                m = 0.5 * (a + b)
-                fm = np.asarray(self.fun(t, m), dtype=float)
-                if np.linalg.norm(fm - fa) >= np.linalg.norm(fb - fm):
-                    b, fb = m, fm
-                else:
-                    a, fa = m, fm
-            return float(np.linalg.norm(fb - fa)) > _JUMP_KEEP * d0
+            for d0, a, b, fa, fb in pairs:
+                # at one time, so that only the state dependence is probed
+                fa = np.asarray(self.fun(t, a), dtype=float)
+                fb = np.asarray(self.fun(t, b), dtype=float)
+                d0 = float(np.linalg.norm(fb - fa))
+                if d0 == 0.0:
+                    continue
+                for _ in range(_JUMP_BISECTIONS):
+                    m = 0.5 * (a + b)
+                    fm = np.asarray(self.fun(t, m), dtype=float)
+                    if np.linalg.norm(fm - fa) >= np.linalg.norm(fb - fm):
+                        b, fb = m, fm
+                    else:
+                        a, fa = m, fm
+                if float(np.linalg.norm(fb - fa)) > _JUMP_KEEP * d0:
+                    return True
+            return False
 
         def _step_impl(self):
             out = base._step_impl(self)
@@ -460,21 +493,31 @@ def _lean_method(base):
                 if self._rec is not None:
                     self._rec.append(self.f.copy())
                 self._nacc += 1
-                if is_rk and self._nacc > _WATCH_AFTER:
+                if self._nacc > _WATCH_AFTER:
                     if self._detail:
                         self._watch()
                     elif (self._nacc - _WATCH_AFTER) % _CHATTER_WINDOW == 1:
-                        if self._gate and (self.nfev - self._gate) > \
-                                (1.0 + _WATCH_REJECT) * self.n_stages * \
-                                _CHATTER_WINDOW:
-                            self._detail = True
-                        self._gate = self.nfev
+                        self._detail = self._suspect()
+                        self._gate = (self.nfev, self.t)
             if self.nfev > _RHS_BUDGET:
                 raise _Runaway("budget", self.t, self.y,
                                self.t - (self.t_old or self.t), self.nfev)
             return out
+
+        def _suspect(self):
+            """Gate of the watch, once per window: Runge-Kutta steps are
+            rejected often, or (other methods) the window advanced by less
+            than _COLLAPSE_RTOL of the call's time span."""
+            if self._gate is None:
+                return False
+            nfev0, t0 = self._gate
+            if is_rk:
+                return (self.nfev - nfev0) > (1.0 + _WATCH_REJECT) * \
+                    self.n_stages * _CHATTER_WINDOW
+            return abs(self.t - t0) < _COLLAPSE_RTOL * self._span
         body = {"__init__": __init__, "__doc__": base.__doc__,
-                "_step_impl": _step_impl, "_watch": _watch, "_jump": _jump}
+                "_step_impl": _step_impl, "_watch": _watch, "_jump": _jump,
+                "_suspect": _suspect}
         cls = type("Lean" + base.__name__, (base,), body)
         _LEAN_CLASSES[base] = cls
     return cls

@@ -195,11 +195,13 @@ def test_defect4_crossing_at_an_inflection_point():
 # ---------------------------------------------------------------------------
 # defect 5: a discontinuity of the rhs inside one region (a hang before)
 # ---------------------------------------------------------------------------
-@pytest.mark.parametrize("lean", [True, False])
-def test_defect5_chattering_rhs_stops_in_bounded_time(lean):
+@pytest.mark.parametrize("lean, method", [(True, "RK45"), (False, "RK45"),
+                                          (True, "DOP853"),
+                                          (True, "LSODA")])
+def test_defect5_chattering_rhs_stops_in_bounded_time(lean, method):
     sys = drift(1, [[0.0]], [Polyhedron.universe(1)])
     with pytest.warns(ChatteringWarning, match="chatters"):
-        r = sys.simulate(2.0, [0.0], lean=lean,
+        r = sys.simulate(2.0, [0.0], lean=lean, method=method,
                          disturbance=lambda t, x: np.array(
                              [1.0 - 2.0 * np.sign(x[0] - 0.5)]))
     assert r.status == "chattering" and not r.success
@@ -313,10 +315,12 @@ def test_defect8_stiff_mode_under_rk45_warns_to_use_an_implicit_method():
     # a stiff mode is not chattering: the run completes, accurately
     assert r.status == "completed"
     assert r.states[0, -1] == pytest.approx(np.cos(0.003), abs=1e-7)
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")
-        r2 = sys.simulate(0.003, [1.0], inputs=u, method="Radau")
-    assert r2.states[0, -1] == pytest.approx(np.cos(0.003), abs=1e-7)
+    for method in ("Radau", "LSODA"):
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            r2 = sys.simulate(0.003, [1.0], inputs=u, method=method)
+        assert r2.status == "completed"
+        assert r2.states[0, -1] == pytest.approx(np.cos(0.003), abs=1e-7)
 
 
 # ---------------------------------------------------------------------------
