@@ -15,6 +15,7 @@ __all__ = [
     "SimulationError", "SignalError",
     "PlanningError",
     "PWAWarning", "SwitchingLimitWarning", "SlidingWarning",
+    "ChatteringWarning", "StiffnessWarning",
 ]
 
 
@@ -179,17 +180,34 @@ def real_array(what, value, need="real numbers"):
     except (TypeError, ValueError):
         raise ModelError(f"{what} is not numeric (dtype {raw.dtype}); "
                          f"give {need}.") from None
+
+
 class LinearizationError(ModelError):
     """A nonlinear model cannot be turned into a PWA model on the given
     grid: non-finite values of f, a Jacobian of the wrong shape, or an
     error bound asked for over an unbounded cell.
+
     Attributes
     ----------
     cell : tuple or None
         Grid index of the offending cell (one entry per gridded
         coordinate), or None when the problem is not tied to a cell.
     """
+
     def __init__(self, message, cell=None):
         super().__init__(message)
         self.cell = cell
+
+
 __all__ += ["LinearizationError"]
+
+
+class ChatteringWarning(SwitchingLimitWarning):
+    """A simulation stopped because the right-hand side chatters inside one
+    integrator call (a discontinuity of the field inside a region, e.g. a
+    state-dependent disturbance with sign(); status ``"chattering"``)."""
+
+
+class StiffnessWarning(PWAWarning):
+    """An explicit integrator ran at its stability limit: the mode is stiff;
+    an implicit method (``method="Radau"`` or ``"LSODA"``) is much faster."""

@@ -25,8 +25,10 @@ How a run proceeds (SPEC section 4)
   trajectories give huge steps).  After each mode segment the cubic Hermite
   interpolant of every row between samples (with the field at the samples,
   which explicit Runge-Kutta solvers provide for free) is checked; a step
-  where a row may dip below zero is re-integrated with small steps
-  (``check_grazing``).
+  where a row may dip below zero is re-integrated with sub-steps of 1/16,
+  which are checked again the same way, recursively, down to
+  ``event_tol`` (``check_grazing``).  The Newton refinement never steps
+  back before output already written.
 * Breakpoints (jump times of piecewise-constant inputs) end a segment too.
   Inside a segment ending at a breakpoint the fields are evaluated with
   ``t`` clamped to just below it, so no stage sees the value after the jump.
@@ -42,9 +44,26 @@ How a run proceeds (SPEC section 4)
   (a corner: the mode is chosen again, or the run stops with a
   `SlidingWarning`); the state is projected back onto the facet at the end
   of every sliding segment.  With ``sliding="stop"`` the run ends.
+* A field tangent to a facet at a decision point is decided by a short
+  probe integration (higher-order information: the side the trajectory
+  curves into), not by the zero first-order rate.
+* Mode ``q``'s field on a facet is its one-sided limit from inside region
+  ``q``: `simulate_pwa` (and the closed loop of `ApproximateSimulation`)
+  evaluate a state-dependent disturbance at the state nudged into the
+  region (`one_sided`).  The Filippov weight is in [0, 1] at the start of
+  a slide, watched by the exit events at every step, and clipped, never
+  extrapolated, inside a step.
 * ``max_switches`` bounds the number of switches plus events without a
   switch (zero-length segments, boundary touches), so chattering and Zeno
-  behaviour end with a `SwitchingLimitWarning` instead of a hang.
+  behaviour end with a `SwitchingLimitWarning` instead of a hang.  A field
+  that chatters *inside* one integrator call (a discontinuity inside a
+  region) is detected by the integrator subclass and ends the run with
+  status ``"chattering"`` and a `ChatteringWarning`; so does a call that
+  exceeds a budget of field evaluations.  An explicit method at its
+  stability limit warns (`StiffnessWarning`) to use an implicit one.
+* Tolerances are read at call time from `ctrl_pwa.defaults`
+  (``hybrid.*``, ``polyhedron.contains_rtol``); a gap narrower than the
+  ``polyhedron.interior_rtol`` test of `PWASystem.check` is bridged.
 * A crossing after which no region contains the state, or only the region
   being left, leaves the domain: `OutsideDomainError`, or with
   ``outside="stop"`` the run ends there and keeps its data.
@@ -56,10 +75,11 @@ array ``T`` it holds exactly the requested times plus the switching
 instants: each segment is run with ``evaluation_times = [t_start,
 requested times inside, t_end]``; scipy stops at the terminal event but then
 does not return the event point, so it is recovered from the solver's
-interpolant of the last step (same ``brentq`` root finding as scipy); with
-``lean=False`` a second short call with ``evaluation_times=None`` from the
-last returned sample produces it instead.  In both cases every switching
-instant appears twice, before (old mode) and after (new mode) the switch.
+interpolant of the last step (same ``brentq`` root finding as scipy), for
+``lean=True`` and ``lean=False`` alike (a second short call with
+``evaluation_times=None`` from the last returned sample is the fallback
+when no solver step is at hand).  Every switching instant appears twice,
+before (old mode) and after (new mode) the switch.
 
 Speed
 -----
@@ -69,7 +89,8 @@ subclass passed as ``method``, so python-control's input interpolation
 (empty here: the segment systems have no inputs) is not evaluated at every
 right-hand-side call; `control.input_output_response` still runs the
 segment, builds the response and evaluates the outputs.  ``lean=False``
-uses python-control's own wrapper; both integrate the same function.
+uses python-control's own wrapper (integrated by the same subclass, which
+also runs the chattering watch); both integrate the same function.
 """
 
 import math
@@ -85,27 +106,72 @@ from scipy.integrate import (BDF, DOP853, LSODA, RK23, RK45, OdeSolver,
                              Radau, solve_ivp)
 from scipy.optimize import brentq
 
-from .errors import (DimensionError, ModelError, OutsideDomainError,
-                     SimulationError, SlidingWarning, SwitchingLimitWarning)
+from .config import get_default
+from .errors import (ChatteringWarning, DimensionError, ModelError,
+                     OutsideDomainError, SimulationError, SlidingWarning,
+                     StiffnessWarning, SwitchingLimitWarning)
 from .polyhedron import Polyhedron
-from .signals import as_signal
-from .tolerances import (CONTAINS_RTOL, DEFAULT_ATOL, DEFAULT_RTOL,
-                         DIRECTION_RTOL, EVENT_TOL)
+from .signals import _real_array, as_signal
 
 __all__ = ["Switch", "HybridTrajectory", "HybridResponse",
-           "simulate_hybrid", "simulate_pwa"]
+           "simulate_hybrid", "simulate_pwa", "one_sided"]
 
 
 _SCIPY_METHODS = {"RK23": RK23, "RK45": RK45, "DOP853": DOP853,
                   "Radau": Radau, "BDF": BDF, "LSODA": LSODA}
 _RK_METHODS = (RK23, RK45, DOP853)     # explicit Runge-Kutta with FSAL f
 
-#: Start value of a row event that begins on its boundary, relative to
-#: max(1, |f_k|, ||E_k|| ||z||) (internal; far below CONTAINS_RTOL).
-_EVENT_MARGIN = 1e-12
-
 #: At most this many Newton corrections per located crossing.
 _MAX_REFINE = 8
+
+#: The grazing check subdivides a suspect step into this many sub-steps,
+#: recursively, until a sub-step is shorter than ``event_tol``.
+_GRAZING_SPLIT = 16
+
+#: Chattering inside one integrator call, judged on windows of
+#: _CHATTER_WINDOW accepted steps: the field recorded at the steps claims
+#: a motion I = sum h (f_k + f_{k-1}) / 2 of length S = sum h (||f_k|| +
+#: ||f_{k-1}||) / 2 above the integrator's error tolerance
+#: (S > _CHATTER_MOTION * ||atol + rtol |z|||), but the state moved by D
+#: with ||D - I|| > _CHATTER_RATIO * S (for a smooth, even a stiff, field
+#: D = I up to the trapezoidal and integration errors): the field jumps
+#: where the state hovers -- or the mode is stiff (the recorded field is
+#: the error amplified by the large eigenvalue).  A suspect window is then
+#: decided by a jump test: bisect the segment between the two stage states
+#: of the last step whose fields differ most, _JUMP_BISECTIONS times,
+#: keeping the half whose fields differ more; a discontinuity keeps at
+#: least half of the difference at every halving (more than
+#: _JUMP_KEEP of it at the end), a Lipschitz field loses half of it.
+_CHATTER_WINDOW = 200
+_CHATTER_RATIO = 0.5
+_CHATTER_MOTION = 1.0
+_JUMP_BISECTIONS = 20
+_JUMP_KEEP = 0.25
+
+#: Budget of right-hand-side evaluations of one integrator call; a call
+#: that exceeds it stops the run (status ``"chattering"``) whatever the
+#: method, so that no simulation can run forever.
+_RHS_BUDGET = 1_000_000
+
+#: An explicit Runge-Kutta call in which more than half of the accepted
+#: steps of a window of _CHATTER_WINDOW steps have h * L >= _STIFF_HL (L:
+#: local Lipschitz estimate ||f_k - f_{k-1}|| / ||z_k - z_{k-1}||: the
+#: step size sits at the explicit stability limit, not at the accuracy
+#: limit, where h * L << 1) warns that the mode is stiff.
+_STIFF_HL = 1.0
+
+#: Tangential contact: the side is decided by probe integrations of
+#: length event_tol * _PROBE_GROWTH**k, k = 1.._PROBE_TRIES, until a row's
+#: slack changes by more than the rounding noise.
+_PROBE_GROWTH = 10.0
+_PROBE_TRIES = 12
+
+#: Rounding noise of a row slack E_k z - f_k, in units of eps times
+#: |f_k| + ||E_k|| ||z||.
+_NOISE_EPS = 64.0
+
+_EPS = float(np.finfo(float).eps)
+_TINY = float(np.finfo(float).tiny)
 
 _VALID_OPTIONS = ("mode0", "breakpoints", "event_tol", "max_switches",
                   "sliding", "outside", "method", "rtol", "atol", "max_step",
@@ -168,8 +234,9 @@ class HybridTrajectory:
     sliding_intervals : list of tuple
         ``(t_start, t_end, mode_a, mode_b)``.
     status : str
-        ``"completed"``, ``"max_switches"``, ``"outside"`` or
-        ``"sliding_stop"``.
+        ``"completed"``, ``"max_switches"``, ``"outside"``,
+        ``"sliding_stop"`` or ``"chattering"`` (the right-hand side
+        chatters inside one integrator call, see `ChatteringWarning`).
     message : str
     stats : dict
         ``segments``, ``rhs_evaluations``, ``switches``, ``stalls`` (events
@@ -319,6 +386,33 @@ class HybridResponse(ct.TimeResponseData):
 # ---------------------------------------------------------------------------
 _LEAN_CLASSES = {}
 
+#: Accepted steps of one integrator call before the chattering and
+#: stiffness watch starts (short segments cost nothing extra).  From then
+#: on every window of _CHATTER_WINDOW accepted steps is gated by its
+#: rejection rate (field evaluations beyond n_stages per accepted step);
+#: only after a window with more than _WATCH_REJECT rejected steps per
+#: accepted step (chattering and stiffness make the error control reject
+#: often, smooth problems rarely) is each step examined (`_watch`).
+_WATCH_AFTER = 100
+_WATCH_REJECT = 0.05
+
+#: Gate of the watch for methods without stages at hand (LSODA, Radau,
+#: BDF): a window of _CHATTER_WINDOW accepted steps that advanced by less
+#: than this fraction of the call's time span (a collapsed step size).
+_COLLAPSE_RTOL = 1e-6
+
+
+class _Runaway(Exception):
+    """Raised from inside an integrator call that cannot end in bounded
+    time: the field chatters (``kind="chattering"``) or the call exceeded
+    the rhs budget (``kind="budget"``).  Carries the solver's last accepted
+    point."""
+
+    def __init__(self, kind, t, y, h, nfev, flips=0):
+        super().__init__(kind)
+        self.kind, self.t, self.y = kind, float(t), np.array(y, dtype=float)
+        self.h, self.nfev, self.flips = float(h), int(nfev), int(flips)
+
 
 def _lean_method(base):
     """OdeSolver subclass of ``base`` that integrates ``lean_fun`` (the
@@ -328,27 +422,154 @@ def _lean_method(base):
     the caller can read ``nfev`` afterwards; Runge-Kutta solvers also keep
     ``_rec``, the derivative f(t_k, y_k) at every accepted step (their FSAL
     value, no extra evaluation), used by the grazing check.
+
+    Every call is watched so that it ends in bounded time: more than
+    ``_RHS_BUDGET`` evaluations raise `_Runaway` ("budget"); for Runge-Kutta
+    solvers, after ``_WATCH_AFTER`` accepted steps, a field that keeps
+    reversing its direction between accepted steps (a discontinuity of the
+    rhs inside the region that the step size collapses onto) raises
+    `_Runaway` ("chattering"), and ``_STIFF_STEPS`` steps in a row at the
+    explicit stability limit set ``_stiff`` (the caller warns).
     """
     cls = _LEAN_CLASSES.get(base)
     if cls is None:
         is_rk = issubclass(base, _RK_METHODS)
 
         def __init__(self, fun, t0, y0, t_bound, lean_fun=None,
-                     lean_sink=None, **kw):
+                     lean_sink=None, lean_stiff=None, **kw):
             base.__init__(self, fun if lean_fun is None else lean_fun,
                           t0, y0, t_bound, **kw)
             self._rec = [self.f.copy()] if (is_rk and lean_sink is not None) \
                 else None
+            self._nacc = 0
+            self._detail = False
+            self._gate = None
+            self._span = abs(t_bound - t0)
+            self._win = 0
+            self._jpair = (0.0,)
+            self._yprev = self._tprev = None
+            # the integrator's error tolerances (LSODA keeps them inside)
+            self._rtol = np.asarray(getattr(self, "rtol", kw.get("rtol")),
+                                    dtype=float)
+            self._atol = np.asarray(getattr(self, "atol", kw.get("atol")),
+                                    dtype=float)
+            self._wy = None
+            self._wint = 0.0
+            self._wabs = 0.0
+            self._nstiff = 0
+            self._stiff = lean_stiff
+            self._fprev = None
             if lean_sink is not None:
                 lean_sink.append(self)
-        body = {"__init__": __init__, "__doc__": base.__doc__}
-        if is_rk:
-            def _step_impl(self):
-                out = base._step_impl(self)
-                if self._rec is not None and out[0]:
+
+        def _watch(self):
+            """Chattering / stiffness watch of one accepted step."""
+            if is_rk:
+                f = self.f
+            else:       # one extra evaluation per step, in detail mode only
+                f = np.asarray(self.fun(self.t, self.y), dtype=float)
+            fp, yp, tp = self._fprev, self._yprev, self._tprev
+            self._fprev, self._yprev, self._tprev = (f.copy(), self.y.copy(),
+                                                     self.t)
+            if fp is None:
+                return
+            h = self.t - tp
+            ddz = self.y - yp
+            if self._wy is None:
+                self._wy = yp
+            self._wint = self._wint + (0.5 * h) * (f + fp)
+            self._wabs += 0.5 * abs(h) * (float(np.linalg.norm(f))
+                                          + float(np.linalg.norm(fp)))
+            self._win += 1
+            df = float(np.linalg.norm(f - fp))
+            if df > self._jpair[0]:
+                self._jpair = (df, yp, self.y.copy(), fp, f.copy())
+            dy = float(np.linalg.norm(ddz))
+            if dy > 0.0 and abs(h) * df >= _STIFF_HL * dy:
+                self._nstiff += 1
+            if self._win >= _CHATTER_WINDOW:
+                if is_rk and self._stiff is not None and \
+                        2 * self._nstiff > self._win:
+                    self._stiff(self.t, h, self.nfev)
+                    self._stiff = None
+                tol = float(np.linalg.norm(self._atol
+                                           + self._rtol * np.abs(self.y)))
+                miss = float(np.linalg.norm(self.y - self._wy - self._wint))
+                if self._wabs > _CHATTER_MOTION * tol and \
+                        miss > _CHATTER_RATIO * self._wabs and \
+                        self._jump(h):
+                    raise _Runaway("chattering", self.t, self.y, h,
+                                   self.nfev, self._win)
+                self._win, self._wy, self._nstiff = 0, None, 0
+                self._wint, self._wabs = 0.0, 0.0
+                self._jpair = (0.0,)
+
+        def _jump(self, h):
+            """Does the field jump between the two accepted states of the
+            window whose fields differ most, or (Runge-Kutta) between the
+            stage states of the last step (see _JUMP_BISECTIONS)?"""
+            pairs = []
+            if len(self._jpair) > 1:
+                d0, a, b, fa, fb = self._jpair
+                pairs.append((d0, a, b, fa, fb))
+            if is_rk:
+                ns = self.n_stages
+                K = self.K[:ns + 1]
+                ys = [self.y_old + h * (self.A[i, :i] @ K[:i])
+                      for i in range(ns)] + [self.y]
+                d0, i, j = max((float(np.linalg.norm(K[i] - K[j])), i, j)
+                               for i in range(ns + 1) for j in range(i))
+                pairs.append((d0, ys[i], ys[j], K[i], K[j]))
+            t = self.t
+            for d0, a, b, fa, fb in pairs:
+                # at one time, so that only the state dependence is probed
+                fa = np.asarray(self.fun(t, a), dtype=float)
+                fb = np.asarray(self.fun(t, b), dtype=float)
+                d0 = float(np.linalg.norm(fb - fa))
+                if d0 == 0.0:
+                    continue
+                for _ in range(_JUMP_BISECTIONS):
+                    m = 0.5 * (a + b)
+                    fm = np.asarray(self.fun(t, m), dtype=float)
+                    if np.linalg.norm(fm - fa) >= np.linalg.norm(fb - fm):
+                        b, fb = m, fm
+                    else:
+                        a, fa = m, fm
+                if float(np.linalg.norm(fb - fa)) > _JUMP_KEEP * d0:
+                    return True
+            return False
+
+        def _step_impl(self):
+            out = base._step_impl(self)
+            if out[0]:
+                if self._rec is not None:
                     self._rec.append(self.f.copy())
-                return out
-            body["_step_impl"] = _step_impl
+                self._nacc += 1
+                if self._nacc > _WATCH_AFTER:
+                    if self._detail:
+                        self._watch()
+                    elif (self._nacc - _WATCH_AFTER) % _CHATTER_WINDOW == 1:
+                        self._detail = self._suspect()
+                        self._gate = (self.nfev, self.t)
+            if self.nfev > _RHS_BUDGET:
+                raise _Runaway("budget", self.t, self.y,
+                               self.t - (self.t_old or self.t), self.nfev)
+            return out
+
+        def _suspect(self):
+            """Gate of the watch, once per window: Runge-Kutta steps are
+            rejected often, or (other methods) the window advanced by less
+            than _COLLAPSE_RTOL of the call's time span."""
+            if self._gate is None:
+                return False
+            nfev0, t0 = self._gate
+            if is_rk:
+                return (self.nfev - nfev0) > (1.0 + _WATCH_REJECT) * \
+                    self.n_stages * _CHATTER_WINDOW
+            return abs(self.t - t0) < _COLLAPSE_RTOL * self._span
+        body = {"__init__": __init__, "__doc__": base.__doc__,
+                "_step_impl": _step_impl, "_watch": _watch, "_jump": _jump,
+                "_suspect": _suspect}
         cls = type("Lean" + base.__name__, (base,), body)
         _LEAN_CLASSES[base] = cls
     return cls
@@ -415,8 +636,16 @@ class _Engine:
         self.ivp_opts = dict(rtol=opts["rtol"], atol=opts["atol"],
                              max_step=opts["max_step"])
         self.lean = opts["lean"]
-        self.method_arg = (_lean_method(self.base_method) if self.lean
-                           else self.base_method)
+        self.method_arg = _lean_method(self.base_method)
+        # tolerances, read once per run (SPEC: resolved at call time)
+        self.contains_rtol = get_default("polyhedron.contains_rtol")
+        self.gap_rtol = get_default("polyhedron.interior_rtol")
+        self.direction_rtol = get_default("hybrid.direction_rtol")
+        self.margin_rtol = get_default("hybrid.event_margin_rtol")
+        self.parallel_rtol = get_default("hybrid.parallel_rtol")
+        self.nudge_rtol = get_default("hybrid.facet_nudge_rtol")
+        self.stiff_warned = False
+        self.tf = np.inf          # end of the run (probe horizon)
         # stacked rows of all regions
         Es = [r.E for r in regions]
         fs = [r.f for r in regions]
@@ -461,12 +690,23 @@ class _Engine:
             self.checked[q] = True
         return np.asarray(out, dtype=float)
 
-    def membership(self, z):
-        """(slack, tol scale, per-region containment)"""
+    def membership(self, z, bridge=False):
+        """(slack, tol scale, per-region containment)
+
+        ``scale`` is the containment tolerance of `Polyhedron.contains`
+        (``polyhedron.contains_rtol``), and rows within it of their
+        boundary are the active rows.  With ``bridge`` a region also
+        contains z when no row is violated by more than the gap tolerance
+        of `PWASystem.check` (``polyhedron.interior_rtol * max(1, ||z||)``,
+        its Chebyshev-radius test): a gap that check does not report is
+        bridged, so that check and simulate apply one tolerance policy."""
         s = self.E @ z - self.f
-        scale = CONTAINS_RTOL * np.maximum(self.absf,
-                                           self.rn * np.linalg.norm(z))
-        bad = s < -scale
+        zn = float(np.linalg.norm(z))
+        scale = self.contains_rtol * np.maximum(self.absf, self.rn * zn)
+        lim = scale
+        if bridge:
+            lim = np.maximum(scale, self.gap_rtol * max(1.0, zn) * self.rn)
+        bad = s < -lim
         nbad = np.bincount(self.owner[bad], minlength=self.nq)
         return s, scale, nbad == 0
 
@@ -474,7 +714,7 @@ class _Engine:
         """(min entry rate over active rows, field value, tolerance)."""
         fq = self.field(q, t, z)
         rows = self.rows_of[q]
-        tol = DIRECTION_RTOL * float(np.linalg.norm(fq))
+        tol = self.direction_rtol * float(np.linalg.norm(fq))
         if rows.size == 0:
             return math.inf, fq, tol
         act = rows[np.abs(s[rows]) <= scale[rows]]
@@ -488,8 +728,16 @@ class _Engine:
 
         Returns ``("m", q)``, ``("s", a, b, row)``, ``("stuck", q)`` (no
         field points in, no sliding; best effort) or ``("outside",)``.
+        Where the state would leave every region, a gap narrower than the
+        tolerance of `PWASystem.check` is bridged (see `membership`).
         """
-        s, scale, inside = self.membership(z)
+        d = self._decide(t, z, prefer, False)
+        if d[0] == "outside":
+            d = self._decide(t, z, prefer, True)
+        return d
+
+    def _decide(self, t, z, prefer, bridge):
+        s, scale, inside = self.membership(z, bridge)
         cands = [int(q) for q in np.flatnonzero(inside)]
         if not cands:
             return ("outside",)
@@ -502,10 +750,22 @@ class _Engine:
                 valid.append((r, q, tol))
         if valid:
             rmax = max(v[0] for v in valid)
-            for r, q, tol in valid:
-                if q == prefer and r >= rmax - tol:
+            order = sorted(valid, key=lambda v: (
+                not (v[1] == prefer and v[0] >= rmax - v[2]), -v[0], v[1]))
+            fallback = None
+            for r, q, tol in order:
+                if r > tol:
+                    return ("m", q)      # enters through every active row
+                # tangent to an active row: the side is decided by
+                # higher-order information (a short probe integration)
+                side = self.probe(q, t, z, s, scale)
+                if side > 0:
                     return ("m", q)
-            return ("m", min(q for r, q, tol in valid if r == rmax))
+                if side == 0 and fallback is None:
+                    fallback = q
+            if fallback is not None:
+                return ("m", fallback)
+            return ("m", order[0][1])
         # no field points into its region: sliding on one facet?
         order = ([prefer] if prefer in info else []) + \
             [q for q in cands if q != prefer]
@@ -542,14 +802,14 @@ class _Engine:
                 # active row (that would be sliding on a corner)
                 al = sb / (sb - sa)
                 fs = fb + al * (fa - fb)
-                tols = DIRECTION_RTOL * max(float(np.linalg.norm(fa)),
-                                            float(np.linalg.norm(fb)))
+                tols = self.direction_rtol * max(float(np.linalg.norm(fa)),
+                                                 float(np.linalg.norm(fb)))
                 ok = True
                 for r in np.concatenate([self.rows_of[a], self.rows_of[b]]):
                     if r == k or abs(s[r]) > scale[r]:
                         continue
                     er = self.E[r] / self.rn_safe[r]
-                    if abs(abs(float(er @ n)) - 1.0) < 1e-9:
+                    if abs(abs(float(er @ n)) - 1.0) < self.parallel_rtol:
                         continue     # the facet itself
                     if float(er @ fs) < -tols:
                         ok = False
@@ -563,6 +823,47 @@ class _Engine:
         # stuck: best effort, the least outward field
         stuck = max(cands, key=lambda q: (info[q][0], q != prefer, -q))
         return ("stuck", stuck)
+
+    def probe(self, q, t, z, s, scale):
+        """Side of a tangential contact: integrate mode q from (t, z) over
+        event_tol * _PROBE_GROWTH**k (k = 1, 2, ...) until the slack of an
+        active row with zero entry rate changes by more than its noise
+        (rounding, and rtol times the motion).  Returns +1 (the trajectory
+        stays in the region), -1 (it leaves) or 0 (undecided: tangent up
+        to the horizon)."""
+        fq = self.field(q, t, z)
+        rows = self.rows_of[q]
+        act = rows[np.abs(s[rows]) <= scale[rows]]
+        tol = self.direction_rtol * float(np.linalg.norm(fq))
+        tang = act[np.abs(self.E[act] @ fq) / self.rn_safe[act] <= tol]
+        if tang.size == 0:
+            return 1
+        horizon = self.tf - t
+        if not horizon > 0:
+            return 0
+        Et, ft = self.E[tang], self.f[tang]
+        g0 = Et @ z - ft
+        rtol = float(np.max(self.ivp_opts["rtol"]))
+        for k in range(1, _PROBE_TRIES + 1):
+            h = min(self.event_tol * _PROBE_GROWTH ** k, horizon)
+            self.stats["refinement_steps"] += 1
+            sol = solve_ivp(self.fields[q], (t, t + h), z,
+                            method=self.method_arg, lean_sink=[],
+                            **self.ivp_opts)
+            if not sol.success:
+                return 0
+            zh = sol.y[:, -1]
+            dg = Et @ zh - ft - g0
+            noise = (_NOISE_EPS * _EPS * (np.abs(ft) + self.rn[tang] * max(
+                float(np.linalg.norm(z)), float(np.linalg.norm(zh))))
+                + rtol * self.rn[tang] * float(np.linalg.norm(zh - z)))
+            if np.any(dg < -noise):
+                return -1
+            if np.any(dg > noise):
+                return 1
+            if h >= horizon:
+                break
+        return 0
 
     def outward_rows(self, q, t, z):
         """True when the field of mode q points out of its region at z."""
@@ -633,8 +934,14 @@ class _Engine:
             vb = np.asarray(fb(t, z))
             sa = n @ va
             sb = n @ vb
+            # Filippov weight; outside [0, 1] the slide is over (the exit
+            # events fire) and the weight is clipped, never extrapolated
             den = sb - sa
-            al = sb / den if den > 0.0 else 0.5
+            al = sb / den if den > 0.0 else (1.0 if sa >= 0.0 else 0.0)
+            if al < 0.0:
+                al = 0.0
+            elif al > 1.0:
+                al = 1.0
             return vb + al * (va - vb)
         sysobj = _SegmentSystem(rhs, self.nz, f"hybrid_slide_{a}_{b}")
         sysobj._raw = None
@@ -657,8 +964,9 @@ class _Engine:
             er = self.E[r] / self.rn_safe[r]
             fr = self.f[r] / self.rn_safe[r]
             cos = float(er @ nn)
-            if (abs(abs(cos) - 1.0) < 1e-9
-                    and abs(fr - cos * c) <= 1e-9 * max(1.0, abs(c))):
+            ptol = self.parallel_rtol
+            if (abs(abs(cos) - 1.0) < ptol
+                    and abs(fr - cos * c) <= ptol * max(1.0, abs(c))):
                 continue     # the same hyperplane as the facet
             rows.append(r)
         rows = np.array(rows, dtype=int)
@@ -673,7 +981,8 @@ class _Engine:
         """Shift the row events of a segment starting at z: a row whose
         slack at z is below ``margin`` gets the event ``slack + off`` with
         ``off = margin - slack``, so that the event starts at the small
-        positive value ``margin`` (``_EVENT_MARGIN`` times the row scale,
+        positive value ``margin`` (``hybrid.event_margin_rtol`` times the
+        row scale,
         far above rounding noise and far below the containment tolerance).
         Otherwise a row that starts at (or rounding-wise just below) zero
         and stays there (a field tangent to the facet) would trigger
@@ -681,7 +990,7 @@ class _Engine:
         negative and decreases would never trigger."""
         if len(rows):
             s = self.E[rows] @ z - self.f[rows]
-            margin = _EVENT_MARGIN * np.maximum(
+            margin = self.margin_rtol * np.maximum(
                 self.absf[rows], self.rn[rows] * np.linalg.norm(z))
             for o, v, mg in zip(offs, s, margin):
                 o[0] = (mg - v) if v < mg else 0.0
@@ -695,30 +1004,52 @@ class _Engine:
         kw = dict(events=events, method=self.method_arg, **self.ivp_opts)
         if max_step is not None:
             kw["max_step"] = min(kw["max_step"], max_step)
-        sink = None
+        sink = kw["lean_sink"] = []
+        if not self.stiff_warned:
+            name = sysobj.name
+
+            def stiff(ts, h, nfev):
+                if self.stiff_warned:
+                    return
+                self.stiff_warned = True
+                _warn(StiffnessWarning(
+                    f"{name}: the step size of {self.base_method.__name__} "
+                    f"sits at its stability limit (about {h:.2g} s at "
+                    f"t={ts:.6g}, {nfev} field evaluations in this "
+                    "segment): the mode looks stiff and an explicit method "
+                    "is slow; pass an implicit method, method='Radau' or "
+                    "method='LSODA'."))
+            kw["lean_stiff"] = stiff
         if self.lean:
             # the raw field needs no time clamp unless the segment ends at a
             # breakpoint; its evaluations are counted by the solver (nfev)
             raw = sysobj._raw
             kw["lean_fun"] = raw if (raw is not None and
                                      tc not in self.bp_set) else rhs
-            sink = kw["lean_sink"] = []
         self.stats["integrator_calls"] += 1
         try:
             resp = ct.input_output_response(
                 sysobj, np.array([t, t1]), 0, z, evaluation_times=teval,
                 solve_ivp_kwargs=kw)
+        except _Runaway as ex:
+            if self.lean and kw["lean_fun"] is not rhs:
+                self.st[1] += ex.nfev
+            raise
         except RuntimeError as exc:
             raise SimulationError(
                 f"integration failed on [{t:.6g}, {t1:.6g}] "
-                f"({sysobj.name}): {exc}; try method='LSODA' or 'Radau', "
-                "a smaller max_step or looser rtol/atol.") from exc
+                f"({sysobj.name}): {exc}; the step size collapsed: the "
+                "field may be discontinuous inside the region (e.g. a "
+                "state-dependent disturbance with sign(); put the "
+                "discontinuity on a region boundary), or the mode is stiff "
+                "(try method='LSODA' or 'Radau'), or try a smaller max_step "
+                "or looser rtol/atol.") from exc
         ts, zs = resp.t, resp.x
         self.last_rec = None
         self.last_solver = sink[-1] if sink else None
         if sink:
             solver = sink[-1]
-            if kw["lean_fun"] is not rhs:
+            if self.lean and kw["lean_fun"] is not rhs:
                 self.st[1] += solver.nfev
             rec = solver._rec
             if rec is not None and len(rec) >= ts.size - 1 and teval is None:
@@ -756,8 +1087,8 @@ class _Engine:
         g0, g1 = G[:, :-1], G[:, 1:]
         d0, d1 = D[:, :-1] * h, D[:, 1:] * h
         zn = np.linalg.norm(zs[:, idx[:-1]], axis=0)
-        tol = CONTAINS_RTOL * np.maximum(self.absf[rows][:, None],
-                                         self.rn[rows][:, None] * zn)
+        tol = self.contains_rtol * np.maximum(self.absf[rows][:, None],
+                                              self.rn[rows][:, None] * zn)
         # quick bound: the Hermite cubic differs from the chord by at most
         # max(|d0 - dg|, |d1 - dg|) / 4 (dg = g1 - g0)
         dg = g1 - g0
@@ -773,7 +1104,8 @@ class _Engine:
         with np.errstate(divide="ignore", invalid="ignore"):
             disc = np.maximum(b * b - 3.0 * a * c, 0.0)
             sq = np.sqrt(disc)
-            lin = np.abs(a) <= 1e-14 * (np.abs(b) + np.abs(c) + 1e-300)
+            lin = np.abs(a) <= _NOISE_EPS * _EPS * (np.abs(b) + np.abs(c)
+                                                    + _TINY)
             roots = [np.where(lin, -c / (2.0 * b), (-b + sq) / (3.0 * a)),
                      np.where(lin, np.nan, (-b - sq) / (3.0 * a))]
             for s in roots:
@@ -817,8 +1149,8 @@ class _Engine:
     def step(self, rhs, t, z, tn):
         """Tiny corrective integration from t to tn (either direction)."""
         self.stats["refinement_steps"] += 1
-        sol = solve_ivp(rhs, (t, tn), z, method=self.base_method,
-                        **self.ivp_opts)
+        sol = solve_ivp(rhs, (t, tn), z, method=self.method_arg,
+                        lean_sink=[], **self.ivp_opts)
         if not sol.success:
             raise SimulationError(f"event refinement failed near t={t:.6g}: "
                                   f"{sol.message}")
@@ -866,9 +1198,9 @@ def _check_regions(regions, nq):
 
 
 def simulate_hybrid(fields, regions, T, x0, *, mode0=None, breakpoints=(),
-                    event_tol=EVENT_TOL, max_switches=1000,
+                    event_tol=None, max_switches=1000,
                     sliding="filippov", outside="raise", method="RK45",
-                    rtol=DEFAULT_RTOL, atol=DEFAULT_ATOL, max_step=np.inf,
+                    rtol=None, atol=None, max_step=np.inf,
                     mode_labels=None, lean=True, check_grazing=True,
                     **unknown):
     """Simulate a switched system z' = f_q(t, z), q active while z in X_q.
@@ -894,14 +1226,16 @@ def simulate_hybrid(fields, regions, T, x0, *, mode0=None, breakpoints=(),
         Times where the fields may jump (piecewise-constant inputs); each
         ends a segment.
     event_tol : float, optional
-        Switching instants are located to within this many seconds.
+        Switching instants are located to within this many seconds;
+        default ``hybrid.event_tol`` of `ctrl_pwa.defaults`.
     max_switches : int, optional
         Bound on switches plus events without a switch; reaching it stops
         the run (status ``"max_switches"``, `SwitchingLimitWarning`).
     sliding : {"filippov", "stop"}
     outside : {"raise", "stop"}
     method, rtol, atol, max_step
-        Passed to `scipy.integrate.solve_ivp`.
+        Passed to `scipy.integrate.solve_ivp`; ``rtol``/``atol`` default
+        to ``hybrid.rtol``/``hybrid.atol`` of `ctrl_pwa.defaults`.
     mode_labels : sequence, optional
         Names of the modes used in messages (e.g. pairs (i, j)).
     lean : bool, optional
@@ -938,8 +1272,23 @@ def simulate_hybrid(fields, regions, T, x0, *, mode0=None, breakpoints=(),
         ``x0`` lies in no region, or (``outside="raise"``) the trajectory
         leaves every region.
     SimulationError
-        Unknown options or option values, a field of the wrong shape,
-        integrator failure (the message names the mode and the interval).
+        Unknown options or option values (complex, NaN, a fractional
+        ``max_switches``, a 2-D ``T``, a boolean ``mode0``), a field of the
+        wrong shape, integrator failure (the message names the mode and
+        the interval).
+
+    Warns
+    -----
+    SwitchingLimitWarning
+        ``max_switches`` reached (status ``"max_switches"``).
+    ChatteringWarning
+        The right-hand side chatters inside one integrator call, or a call
+        exceeded the budget of field evaluations (status
+        ``"chattering"``).
+    StiffnessWarning
+        An explicit method sits at its stability limit.
+    SlidingWarning
+        A sliding motion reached a corner (status ``"sliding_stop"``).
 
     Examples
     --------
@@ -982,7 +1331,7 @@ def simulate_hybrid(fields, regions, T, x0, *, mode0=None, breakpoints=(),
         if len(mode_labels) != nq:
             raise DimensionError(f"{len(mode_labels)} mode_labels for {nq} "
                                  "modes.")
-    z0 = np.array(x0, dtype=float)
+    z0 = _real_array(x0, "x0", SimulationError)
     if z0.ndim > 1 and z0.size == nz and 1 in z0.shape:
         z0 = z0.reshape(nz)
     if z0.shape != (nz,):
@@ -991,7 +1340,11 @@ def simulate_hybrid(fields, regions, T, x0, *, mode0=None, breakpoints=(),
         raise ModelError(f"x0 = {z0.tolist()} contains NaN or inf.")
 
     # time grid
-    Tarr = np.array(T, dtype=float)
+    Tarr = _real_array(T, "T", SimulationError)
+    if Tarr.ndim > 1:
+        raise SimulationError(
+            f"T has shape {Tarr.shape}; give a final time or a 1-D array of "
+            "output times.")
     if Tarr.ndim == 0:
         t0, tf = 0.0, float(Tarr)
         if not (np.isfinite(tf) and tf > 0):
@@ -1016,16 +1369,28 @@ def simulate_hybrid(fields, regions, T, x0, *, mode0=None, breakpoints=(),
         raise SimulationError(f"outside={outside!r}; valid: 'raise', "
                               "'stop'.")
     base = _resolve_method(method)
-    if not (np.all(np.asarray(rtol) > 0) and np.all(np.asarray(atol) > 0)):
-        raise SimulationError("rtol and atol must be positive.")
-    if not max_step > 0:
-        raise SimulationError("max_step must be positive.")
-    if not event_tol > 0:
-        raise SimulationError("event_tol must be positive.")
+    event_tol = get_default("hybrid.event_tol", event_tol)
+    rtol = get_default("hybrid.rtol", rtol)
+    atol = get_default("hybrid.atol", atol)
+    for nm, v in (("rtol", rtol), ("atol", atol), ("max_step", max_step),
+                  ("event_tol", event_tol)):
+        arr = _real_array(v, nm, SimulationError)
+        if arr.size == 0 or not np.all(arr > 0) or np.any(np.isnan(arr)) \
+                or (nm != "max_step" and not np.all(np.isfinite(arr))):
+            raise SimulationError(f"{nm}={v!r} must be positive (and finite"
+                                  f"{', or inf' if nm == 'max_step' else ''}"
+                                  ").")
+        if nm in ("max_step", "event_tol") and arr.ndim:
+            raise SimulationError(f"{nm}={v!r} must be a number.")
+    event_tol, max_step = float(event_tol), float(max_step)
+    if isinstance(max_switches, (bool, np.bool_)) or not isinstance(
+            max_switches, (int, np.integer, float, np.floating)) or \
+            not float(max_switches).is_integer() or max_switches < 0:
+        raise SimulationError(
+            f"max_switches={max_switches!r} must be a whole number >= 0.")
     max_switches = int(max_switches)
-    if max_switches < 0:
-        raise SimulationError("max_switches must be >= 0.")
-    bps = np.unique(np.array(breakpoints, dtype=float).reshape(-1))
+    bps = np.unique(_real_array(breakpoints, "breakpoints",
+                                SimulationError).reshape(-1))
     if not np.all(np.isfinite(bps)):
         raise SimulationError("breakpoints must be finite times.")
     bps = bps[(bps > t0) & (bps < tf)]
@@ -1035,6 +1400,7 @@ def simulate_hybrid(fields, regions, T, x0, *, mode0=None, breakpoints=(),
         rtol=rtol, atol=atol, max_step=max_step, lean=bool(lean)))
 
     eng.bp_set = frozenset(bps.tolist())
+    eng.tf = tf
     run = _Run(eng, nz, requested, max_switches, sliding, outside)
     run.check_grazing = bool(check_grazing)
     run.start(t0, z0, mode0)
@@ -1191,8 +1557,8 @@ class _Run:
         self.t, self.z = t0, z0.copy()
         self.check_start = False
         if mode0 is not None:
-            if not (isinstance(mode0, (int, np.integer))
-                    and 0 <= mode0 < nq):
+            if isinstance(mode0, (bool, np.bool_)) or not (
+                    isinstance(mode0, (int, np.integer)) and 0 <= mode0 < nq):
                 raise SimulationError(f"mode0={mode0!r} is not a mode index "
                                       f"in 0..{nq - 1}.")
             mode0 = int(mode0)
@@ -1224,6 +1590,41 @@ class _Run:
         running, self.z = self.apply(d, t0, z0)
 
     def loop(self, tf, bp_list):
+        """Integrate segment after segment up to ``tf``; a segment whose
+        integrator call cannot end in bounded time (`_Runaway`) stops the
+        run with status ``"chattering"``."""
+        try:
+            self._loop(tf, bp_list)
+        except _Runaway as ex:
+            eng = self.eng
+            self.t, self.z = ex.t, ex.y
+            if self.last_time() is None or ex.t >= self.last_time():
+                self.point(ex.t, ex.y, self.mode(), self.is_sliding())
+            where = (f"sliding between modes {eng.lab(self.cur[1])} and "
+                     f"{eng.lab(self.cur[2])}" if self.is_sliding() else
+                     f"mode {eng.lab(self.mode())}")
+            if ex.kind == "chattering":
+                msg = (f"the right-hand side of {where} chatters at "
+                       f"t={ex.t:.6g}, state {np.round(ex.y, 9).tolist()}: "
+                       f"over {ex.flips} accepted steps of about "
+                       f"{ex.h:.2g} s the state did not move along the "
+                       "field, which jumps where the state hovers (a "
+                       "discontinuity "
+                       "of the field inside the region, e.g. a "
+                       "state-dependent disturbance or input with sign()); "
+                       "stopped.  Put the discontinuity on a region "
+                       "boundary (the run then slides on it, Filippov) or "
+                       "smooth it.")
+            else:
+                msg = (f"one integrator call of {where} used more than "
+                       f"{_RHS_BUDGET} field evaluations (stopped at "
+                       f"t={ex.t:.6g}, step {ex.h:.2g} s): the step size "
+                       "collapsed (chattering of the right-hand side, or a "
+                       "stiff mode: try method='Radau' or 'LSODA').")
+            _warn(ChatteringWarning(msg))
+            self.stop("chattering", ex.t, ex.y, msg)
+
+    def _loop(self, tf, bp_list):
         eng = self.eng
         requested = self.requested
         bp_i = 0
@@ -1281,17 +1682,27 @@ class _Run:
                     t_end, z_end = found
                 elif not hit:
                     self.emit(ts[1:-1], zs[:, 1:-1], q, sl)
-                elif cur[0] == "m" and _on_event(eng, events, rows, t_end,
-                                                 z_end):
-                    # the last requested sample is the crossing itself
-                    self.emit(ts[1:-1], zs[:, 1:-1], q, sl)
                 else:
-                    self.emit(ts[1:], zs[:, 1:], q, sl)
+                    # scipy stopped at a terminal event but returned only
+                    # the requested samples before it: the event point
+                    # comes from the solver's last step (never from the
+                    # segment's start sample, which may itself lie on
+                    # another facet of the region)
                     ev_pt = eng.event_in_last_step(events)
                     if ev_pt is not None and ev_pt[0] >= t_end:
+                        if ev_pt[0] == t_end and ts.size > 1:
+                            # the last requested sample is the crossing
+                            self.emit(ts[1:-1], zs[:, 1:-1], q, sl)
+                        else:
+                            self.emit(ts[1:], zs[:, 1:], q, sl)
                         t_end, z_end = ev_pt
+                    elif ts.size > 1 and cur[0] == "m" and _on_event(
+                            eng, events, rows, t_end, z_end):
+                        # the last requested sample is the crossing itself
+                        self.emit(ts[1:-1], zs[:, 1:-1], q, sl)
                     else:
-                        # no solver at hand (lean=False): a second short
+                        self.emit(ts[1:], zs[:, 1:], q, sl)
+                        # no solver step at hand: a second short
                         # call from the last sample returns the event last
                         eng.set_offsets(rows, offs, z_end)
                         ts2, zs2 = eng.integrate(sysobj, rhs, events, t_end,
@@ -1312,7 +1723,9 @@ class _Run:
             if cur[0] == "m":
                 g = np.array([ev(t_end, z_end) for ev in events])
                 row = int(rows[int(np.argmin(g / eng.rn_safe[rows]))])
-                t_end, z_end = eng.refine(rhs, row, t_end, z_end, tstart, t1)
+                # never step back before output already written
+                tlo = max(tstart, self.last_time())
+                t_end, z_end = eng.refine(rhs, row, t_end, z_end, tlo, t1)
                 self.point(t_end, z_end, q, False)
                 t, z = t_end, z_end
                 d = eng.decide(t, z, prefer=q)
@@ -1332,8 +1745,8 @@ class _Run:
                 which, row = _which_slide_event(eng, events, rows, n_k, a, b,
                                                 t_end, z_end)
                 if which == "row":
-                    t_end, z_end = eng.refine(rhs, row, t_end, z_end, tstart,
-                                              t1)
+                    tlo = max(tstart, self.last_time())
+                    t_end, z_end = eng.refine(rhs, row, t_end, z_end, tlo, t1)
                 z_end = _project(z_end, eng.E[k], eng.f[k])
                 self.point(t_end, z_end, a, True)
                 t, z = t_end, z_end
@@ -1370,9 +1783,9 @@ class _Run:
                  keep=False):
         """Look for crossings that the integrator stepped over (a row that
         dips below zero and comes back inside one step) and re-integrate
-        that step with small steps.  Returns the truncated samples (and,
-        with ``keep``, the crossing (t, z) found, samples kept up to the
-        step start)."""
+        that step with small steps, recursively (`_hidden`).  Returns the
+        truncated samples (and, with ``keep``, the crossing (t, z) found,
+        samples kept up to the step start)."""
         eng = self.eng
         # natural samples: the last one may be a terminal event (skip the
         # interval ending there); requested samples (keep=True) are all
@@ -1384,13 +1797,11 @@ class _Run:
             k = eng.find_dip(rhs, rows, ts[:n], zs[:, :n], start, rec)
             if k is None:
                 break
-            eng.stats["grazing_checks"] += 1
             ta, tb = float(ts[k]), float(ts[k + 1])
-            eng.set_offsets(rows, offs, zs[:, k])
-            t2, z2 = eng.integrate(sysobj, rhs, events, ta, zs[:, k].copy(),
-                                   tb, None, clamp=t1,
-                                   max_step=(tb - ta) / 16.0)
-            if t2[-1] < tb:                   # the hidden crossing
+            hid = self._hidden(sysobj, rhs, events, rows, offs, ta,
+                               zs[:, k], tb, t1)
+            if hid is not None:               # the hidden crossing
+                t2, z2 = hid
                 if keep:
                     return ts[:k + 1], zs[:, :k + 1], (float(t2[-1]),
                                                        z2[:, -1].copy())
@@ -1401,6 +1812,35 @@ class _Run:
         if keep:
             return ts, zs, None
         return ts, zs
+
+    def _hidden(self, sysobj, rhs, events, rows, offs, ta, za, tb, t1):
+        """Re-integrate the suspect step [ta, tb] with sub-steps of at most
+        (tb - ta) / _GRAZING_SPLIT and check the sub-steps again the same
+        way, recursively, down to sub-steps of ``event_tol``.  Returns the
+        samples (t2, z2) from ta to the hidden crossing (the last sample),
+        or None when the row stays in the region."""
+        eng = self.eng
+        eng.stats["grazing_checks"] += 1
+        eng.set_offsets(rows, offs, za)
+        hmax = (tb - ta) / _GRAZING_SPLIT
+        t2, z2 = eng.integrate(sysobj, rhs, events, ta, za.copy(), tb, None,
+                               clamp=t1, max_step=hmax)
+        if t2[-1] < tb:
+            return t2, z2
+        if hmax <= eng.event_tol:
+            return None
+        rec = eng.last_rec
+        start = 0
+        while True:
+            k = eng.find_dip(rhs, rows, t2, z2, start, rec)
+            if k is None:
+                return None
+            sub = self._hidden(sysobj, rhs, events, rows, offs,
+                               float(t2[k]), z2[:, k], float(t2[k + 1]), t1)
+            if sub is not None:
+                return (np.concatenate([t2[:k + 1], sub[0][1:]]),
+                        np.hstack([z2[:, :k + 1], sub[1][:, 1:]]))
+            start = k + 1
 
     def _start_check(self, t, z):
         """At t0 (given mode0) or a breakpoint: does the current dynamics
@@ -1413,9 +1853,9 @@ class _Run:
         a, b, k = cur[1], cur[2], cur[3]
         n = eng.E[k] / eng.rn_safe[k]
         va, vb = eng.field(a, t, z), eng.field(b, t, z)
-        if float(n @ va) >= -DIRECTION_RTOL * np.linalg.norm(va):
+        if float(n @ va) >= -eng.direction_rtol * np.linalg.norm(va):
             return ("m", a)
-        if float(n @ vb) <= DIRECTION_RTOL * np.linalg.norm(vb):
+        if float(n @ vb) <= eng.direction_rtol * np.linalg.norm(vb):
             return ("m", b)
         return None
 
@@ -1448,7 +1888,7 @@ def _on_event(eng, events, rows, t, z):
     if not len(rows):
         return False
     g = np.array([ev(t, z) for ev in events])
-    scale = CONTAINS_RTOL * np.maximum(
+    scale = eng.contains_rtol * np.maximum(
         eng.absf[rows], eng.rn[rows] * np.linalg.norm(z))
     return bool(np.any(g <= scale))
 
@@ -1458,7 +1898,7 @@ def _which_slide_event(eng, events, rows, n, a, b, t, z):
     va = eng.fields[a](t, z)
     vb = eng.fields[b](t, z)
     nn = float(np.linalg.norm(n))
-    vs = max(float(np.linalg.norm(va)), float(np.linalg.norm(vb)), 1e-300)
+    vs = max(float(np.linalg.norm(va)), float(np.linalg.norm(vb)), _TINY)
     cand = [(abs(float(n @ va)) / (nn * vs), "a", -1),
             (abs(float(n @ vb)) / (nn * vs), "b", -1)]
     if len(rows):
@@ -1494,9 +1934,77 @@ def _finish(chunks, nz, switches, intervals, status, message, eng, wall0):
 # ---------------------------------------------------------------------------
 # PWA systems
 # ---------------------------------------------------------------------------
-def _pwa_field(A, B, k, u, w, has_u, has_w, w_state):
+def one_sided(region, rtol=None):
+    """The map x -> x_q under which a state-dependent signal is evaluated
+    for the mode of ``region`` (Filippov's one-sided limits).
+
+    A state-dependent disturbance w(t, x) may jump on a facet of the
+    partition (e.g. ``sign`` of a boundary distance).  Filippov's solution
+    uses, for each mode, the field *as seen from inside its region*: its
+    one-sided limit on the facet, and its continuation across it (where the
+    integrator's stages overshoot the facet before the crossing is
+    located).  So w is evaluated at ``x`` while ``x`` lies in the region by
+    more than a tiny distance ``d = rtol * max(1, ||x||)``, and otherwise at
+    ``x`` moved (minimum-norm correction) so that every row closer than
+    ``d`` to its boundary has slack ``d``.  This is an extension beyond the
+    paper (which assumes w(t) only); see the simulation-semantics section
+    of docs/decisions.md.
+
+    Parameters
+    ----------
+    region : Polyhedron
+    rtol : float, optional
+        Nudge distance relative to max(1, ||x||); default
+        ``hybrid.facet_nudge_rtol``.
+
+    Returns
+    -------
+    callable
+        ``inside(x) -> ndarray``; returns ``x`` itself in the interior.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from ctrl_pwa import Polyhedron
+    >>> from ctrl_pwa.hybrid import one_sided
+    >>> inside = one_sided(Polyhedron([[1.0]], [0.5]))        # x >= 0.5
+    >>> w = lambda x: -np.sign(x[0] - 0.5)
+    >>> float(w(inside(np.array([0.5])))), float(w(inside(np.array([0.4]))))
+    (-1.0, -1.0)
+    >>> inside(np.array([2.0]))
+    array([2.])
+    """
+    rtol = get_default("hybrid.facet_nudge_rtol", rtol)
+    rn = np.linalg.norm(region.E, axis=1)
+    keep = rn > 0
+    E = region.E[keep] / rn[keep, None]
+    f = region.f[keep] / rn[keep]
+    if E.shape[0] == 0:
+        return lambda x: x
+
+    def inside(x):
+        s = E @ x - f
+        d = rtol * max(1.0, float(np.linalg.norm(x)))
+        act = s < d
+        if not act.any():
+            return x
+        Ea = E[act]
+        if Ea.shape[0] == 1:
+            return x + Ea[0] * (d - s[act][0])
+        corr = np.linalg.lstsq(Ea, d - s[act], rcond=None)[0]
+        return x + corr
+    return inside
+
+
+def _pwa_field(A, B, k, u, w, has_u, has_w, w_state, inside=None):
     """f(t, x) = A x + B u(t) + k + w(t, x) with the constant parts folded
-    into k."""
+    into k; a state-dependent w is evaluated at ``inside(x)`` (the
+    one-sided limit of the mode, see `one_sided`)."""
+    if w_state and has_w and inside is not None:
+        w_raw = w
+
+        def w(t, x):
+            return w_raw(t, inside(x))
     if not has_u and not has_w:
         return lambda t, x: A @ x + k
     if has_u and not has_w:
@@ -1558,14 +2066,18 @@ def simulate_pwa(sys, T, x0, inputs=None, disturbance=None, *, squeeze=None,
     """
     n, m, p = int(sys.nstates), int(sys.ninputs), int(sys.noutputs)
     name = getattr(sys, "name", None) or "pwa"
-    As = [np.asarray(A, dtype=float) for A in sys.As]
-    Bs = [np.asarray(B, dtype=float).reshape(n, m) for B in sys.Bs]
-    Cs = [np.asarray(C, dtype=float).reshape(p, n) for C in sys.Cs]
+    As = [_real_array(A, f"A of mode {q}", ModelError)
+          for q, A in enumerate(sys.As)]
+    Bs = [_real_array(B, f"B of mode {q}", ModelError).reshape(n, m)
+          for q, B in enumerate(sys.Bs)]
+    Cs = [_real_array(C, f"C of mode {q}", ModelError).reshape(p, n)
+          for q, C in enumerate(sys.Cs)]
     offsets = getattr(sys, "offsets", None)
     if offsets is None:
         offsets = [np.zeros(n)] * len(As)
-    cs = [np.asarray(c, dtype=float).reshape(n) for c in offsets]
-    x0 = np.array(x0, dtype=float)
+    cs = [_real_array(c, f"offset of mode {q}", ModelError).reshape(n)
+          for q, c in enumerate(offsets)]
+    x0 = _real_array(x0, "x0", SimulationError)
     if x0.ndim > 1 and x0.size == n and 1 in x0.shape:
         x0 = x0.reshape(n)
     if x0.shape != (n,):
@@ -1590,13 +2102,16 @@ def simulate_pwa(sys, T, x0, inputs=None, disturbance=None, *, squeeze=None,
     wc = w(0.0) if w.is_constant else np.zeros(n)
     uf, wf = u.evaluator, w.evaluator
     fields = []
-    for A, B, c in zip(As, Bs, cs):
+    for A, B, c, reg in zip(As, Bs, cs, sys.regions):
         k = c + (B @ uc if m else 0.0) + wc
+        inside = (one_sided(_check_regions([reg], 1)[0])
+                  if has_w and w.depends_on_state else None)
         fields.append(_pwa_field(A, B, k, uf, wf, has_u, has_w,
-                                 w.depends_on_state))
+                                 w.depends_on_state, inside))
     bps = np.union1d(u.breakpoints, w.breakpoints)
     extra = opts.pop("breakpoints", ())
-    bps = np.union1d(bps, np.asarray(extra, dtype=float).reshape(-1))
+    bps = np.union1d(bps, _real_array(extra, "breakpoints",
+                                      SimulationError).reshape(-1))
     tr = simulate_hybrid(fields, list(sys.regions), T, x0, breakpoints=bps,
                          **opts)
 

@@ -21,6 +21,7 @@ from .errors import (DimensionError, ModelError, OutsideDomainError,
                      PWAError, RegionError, SimulationError)
 from .config import get_default
 from .polyhedron import Polyhedron
+from .signals import _real_array
 
 __all__ = ["PWASystem", "PartitionReport"]
 
@@ -307,7 +308,8 @@ class PWASystem(ct.NonlinearIOSystem):
                     f"mode {k} is discrete-time (dt={m.dt}); give "
                     "continuous-time StateSpace (dt=0).")
             for nm in "ABCD":
-                M = np.asarray(getattr(m, nm), dtype=float)
+                M = _real_array(getattr(m, nm), f"mode {k}: {nm}",
+                                ModelError)
                 if not np.all(np.isfinite(M)):
                     raise ModelError(
                         f"mode {k}: {nm} contains NaN/inf; give finite "
@@ -388,8 +390,8 @@ class PWASystem(ct.NonlinearIOSystem):
                     f"one vector of length {n} per mode.")
             out = []
             for k, c in enumerate(offsets):
-                c = np.array(c, dtype=float).reshape(-1) \
-                    if np.size(c) == n else np.array(c, dtype=float)
+                c = _real_array(c, f"offset {k} (mode {k})", ModelError)
+                c = c.reshape(-1) if c.size == n else c
                 if c.shape != (n,):
                     raise DimensionError(
                         f"offset {k} (mode {k}) has shape {c.shape}; give a "
@@ -571,7 +573,10 @@ class PWASystem(ct.NonlinearIOSystem):
 
         On a boundary shared by several regions the lowest index is
         returned; the hybrid simulator (`simulate`) instead chooses the next
-        mode by the direction of the vector field.
+        mode by the direction of the vector field.  A point in no region
+        but in a gap that `check` does not report (closer to a region than
+        ``polyhedron.interior_rtol * max(1, ||x||)``) belongs to the
+        nearest such region, as in `simulate`: one tolerance policy.
 
         Parameters
         ----------
@@ -604,6 +609,16 @@ class PWASystem(ct.NonlinearIOSystem):
         for k, R in enumerate(self._regions):
             if R.contains(x, tol):
                 return k
+        gap = get_default("polyhedron.interior_rtol") * max(
+            1.0, float(np.linalg.norm(x)))
+        best = None
+        for k, R in enumerate(self._regions):
+            rn = np.where(R._row_norms > 0, R._row_norms, 1.0)
+            viol = float(np.max(-R.slack(x) / rn, initial=0.0))
+            if viol <= gap and (best is None or viol < best[0]):
+                best = (viol, k)
+        if best is not None:
+            return best[1]
         raise self._outside_error(x)
 
     def _outside_error(self, x, time=None):
@@ -657,7 +672,10 @@ class PWASystem(ct.NonlinearIOSystem):
             or a box).  None skips the gap check.
         tol : float, optional
             Interior tolerance; default ``defaults["polyhedron.interior_rtol"]``
-            (`~ctrl_pwa.tolerances.INTERIOR_RTOL`), read at call time.
+            (`~ctrl_pwa.tolerances.INTERIOR_RTOL`).  Gaps narrower than
+            that are not reported, and `simulate` and `mode` bridge them
+            (one tolerance policy, see the simulation semantics in
+            docs/decisions.md).
 
         Returns
         -------
@@ -674,6 +692,7 @@ class PWASystem(ct.NonlinearIOSystem):
         >>> print(rep)
         PartitionReport: ok (no empty regions, no overlaps covering the domain)
         """
+        tol = get_default("polyhedron.interior_rtol", tol)
         regions = self._regions
         empty = [k for k, _ in _find_empty(regions, tol)]
         overlaps = _find_overlaps(regions, tol)

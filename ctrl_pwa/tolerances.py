@@ -19,6 +19,8 @@ __all__ = [
     "VERTEX_RANK_RTOL", "BALANCE_MIN_SPREAD", "BALANCE_ZERO_RTOL",
     "SCALING_SPREAD",
     "REBUILD_RTOL",
+    "EVENT_MARGIN_RTOL", "PARALLEL_RTOL", "FACET_NUDGE_RTOL",
+    "OUTPUT_LINEAR_RTOL", "JOINT_GROUP_RTOL",
 ]
 
 #: Membership x in {E x >= f}: a row may be violated by at most
@@ -95,27 +97,34 @@ PLAN_CHECK_RTOL = 1e-6
 #: ``(1 + PLAN_MARGIN_GROWTH)`` times the plan's own bound, relative to
 #: that bound, so the fixed point is reached with a little slack.
 PLAN_MARGIN_GROWTH = 0.02
+
 #: The bisection for the feasibility limit gives up (no feasible lambda)
 #: once its upper end is below this fraction of the initial upper bracket.
 LAM_SEARCH_FLOOR = 1e-6
+
 #: `Polyhedron.chebyshev_center` solves with a radius cap; a radius within
 #: this fraction of the cap is re-checked without it (relative to the cap).
 RADIUS_CAP_RTOL = 1e-12
+
 #: `Polyhedron.is_bounded`: the set is unbounded when some recession
 #: direction d in the unit box (E d >= 0, rows normalised) has a coordinate
 #: larger than this (absolute: d lives in [-1, 1]^n).
 RECESSION_TOL = 1e-9
+
 #: `Polyhedron.vertices`: n active rows define a vertex when their smallest
 #: singular value exceeds this fraction of the largest (rows normalised).
 VERTEX_RANK_RTOL = 1e-10
+
 #: `certify` balances the joint state (a diagonal similarity by powers of
 #: two, undone in the certificate) when the balancing factors spread by
 #: more than this ratio; a better-scaled problem is solved as stated.
 BALANCE_MIN_SPREAD = 1024.0
+
 #: The balancing ignores entries below this fraction of the largest entry
 #: of their matrix (rounding noise such as B R - P G ~ 1e-17; relative to
 #: that matrix's largest absolute entry).
 BALANCE_ZERO_RTOL = 1e-14
+
 #: A solver failure is blamed on the units of the states (instead of lambda
 #: or the gains) when the entries of A', B and C' still span more than this
 #: ratio (largest / smallest nonzero magnitude) after balancing.
@@ -126,17 +135,32 @@ SCALING_SPREAD = 1e8
 #: direct feedthrough ||dh/du|| and the affine part ||h(x, u) - C_i x|| may
 #: be at most this fraction of max(1, ||h(x, u)||, ||dh/dx|| ||x||).
 OUTPUT_LINEAR_RTOL = 1e-8
-__all__ += ["OUTPUT_LINEAR_RTOL"]
 
 #: ``ApproximateSimulation.certify(s_procedure=False)`` solves one LMI for
 #: joint systems whose matrices (A', B'_1, B'_2, C') agree to within this
 #: fraction of max(1, largest entry); the certificate is then re-verified
 #: on every pair, so this only decides how much work is shared.
 JOINT_GROUP_RTOL = 1e-10
-__all__ += ["JOINT_GROUP_RTOL"]
+
 #: `load` accepts a rebuilt joint system (A', B1, B2, C', Ebar, Delta) that
 #: differs from the saved one by at most this much, relative to
 #: max(1, largest entry of the saved matrix).  Rebuilding from the saved P
 #: and gains is bit-exact with the same library versions; the slack is for
 #: other BLAS/LAPACK builds.
 REBUILD_RTOL = 1e-9
+
+#: Row events of a segment that starts on (or rounding-wise just outside)
+#: a facet are shifted so that they start at this small positive slack,
+#: relative to ``max(1, |f_k|, ||E_k|| ||z||)``; far below CONTAINS_RTOL,
+#: far above rounding noise.
+EVENT_MARGIN_RTOL = 1e-12
+
+#: Two region rows are the same hyperplane when their unit normals agree
+#: to this much (``1 - abs(cos)`` below it) and so do their normalised
+#: right-hand sides, relative to ``max(1, abs(f))``.
+PARALLEL_RTOL = 1e-9
+
+#: One-sided limits at a facet (Filippov semantics): a mode's field and
+#: state-dependent inputs are evaluated at the point moved into the mode's
+#: region by this distance, relative to max(1, ||z||).
+FACET_NUDGE_RTOL = 1e-10
