@@ -494,6 +494,51 @@ class ApproximateSimulation:
                 state=z[:n], time=err.time) from err
         return ApproximateSimulationResponse(self, cert, traj, u_sig, w_sig)
 
+    def falsify(self, T, x1_0, x2_0, ubar, *, method="adjoint", n_starts=4,
+                n_jobs=None, backend=None, seed=None, **options):
+        """Search for the disturbance ||w(t)|| <= cbar that makes
+        max ||e(t)|| largest along this run, and measure the bounds against
+        it (an extension beyond the paper; see `ctrl_pwa.falsify` and the
+        docs page "Tightness of the bounds").
+
+        Parameters
+        ----------
+        T, x1_0, x2_0, ubar
+            As in `simulate` (T a final time).
+        method : {"adjoint", "random"}
+        n_starts : int
+        n_jobs : int, optional
+            joblib workers over the starts.
+        backend : None, str or dask.distributed.Client, optional
+            "dask" (with ``client=``), a Client, an address, or a joblib
+            backend.
+        seed : int, optional
+        **options
+            ``max_iter``, ``budget``, ``client``, ``kappa``, ``n_grid``,
+            ``n_pieces``, ``progress``, ``certificate``, ``settle_rtol``
+            and solver options of `simulate`.
+
+        Returns
+        -------
+        FalsificationResult
+
+        Examples
+        --------
+        >>> import ctrl_pwa as cp
+        >>> case = cp.cases.case1()
+        >>> asim = cp.ApproximateSimulation(case.concrete, case.abstraction,
+        ...                                 K=case.K, L=case.L)
+        >>> cert = asim.certify(lam=1.0)
+        >>> res = asim.falsify(2.0, case.x1_0, case.x2_0, case.ubar,
+        ...                    n_starts=1, max_iter=2)
+        >>> all(res.holds.values()), bool(res.tightness >= 1.0)
+        (True, True)
+        """
+        from .falsification import falsify as _falsify
+        return _falsify(self, T, x1_0, x2_0, ubar, method=method,
+                        n_starts=n_starts, n_jobs=n_jobs, backend=backend,
+                        seed=seed, **options)
+
 
 def _vector(x, n, name):
     x = np.asarray(x, dtype=float).reshape(-1)

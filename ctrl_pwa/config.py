@@ -39,6 +39,7 @@ _factory = {
     "hybrid.atol": _tol.DEFAULT_ATOL,
     "hybrid.direction_rtol": _tol.DIRECTION_RTOL,
     "approx.disturbance_bound_rtol": _tol.DISTURBANCE_BOUND_RTOL,
+    "falsification.settle_rtol": _tol.FALSIFY_SETTLE_RTOL,
 }
 
 #: The current defaults, keyed ``"module.name"``.  Change them with

@@ -74,3 +74,9 @@ CROSS_CHECK_RTOL = 1e-5
 #: of the feasibility limit lam_max (both the bisection and the
 #: golden-section stage).
 LAM_SEARCH_RTOL = 1e-2
+
+#: An adjoint start of `ctrl_pwa.falsify` has settled when max ||e|| changed
+#: by less than this fraction of itself between two simulations (and the
+#: sequence of pairs is the same); relative to max ||e||.
+FALSIFY_SETTLE_RTOL = 1e-6
+__all__ += ["FALSIFY_SETTLE_RTOL"]
