@@ -116,20 +116,25 @@ class GridDisturbance:
             np.diff(self.times), (self._t1 - self._t0) / (G - 1),
             rtol=1e-12, atol=0.0)
         self._h = (self._t1 - self._t0) / (G - 1) if G > 1 else 1.0
+        self._inv_h = 1.0 / self._h if self._h > 0 else 0.0
+        self._last = max(G - 2, 0)
+        self._tl = self.times.tolist()
+        self._nl = self._norms.tolist()
+        self._diff = np.diff(self.values, axis=0) if G > 1 else self.values
 
     def _index(self, t):
         if self._uniform:
-            k = int((t - self._t0) / self._h)
-            G = self.times.size
-            k = min(max(k, 0), G - 2)
+            k = int((t - self._t0) * self._inv_h)
+            if k > self._last:
+                k = self._last
             # guard against rounding at the nodes
-            if t < self.times[k]:
-                k = max(k - 1, 0)
-            elif k + 1 < G - 1 and t >= self.times[k + 1]:
+            if t < self._tl[k]:
+                k -= 1
+            elif k < self._last and t >= self._tl[k + 1]:
                 k += 1
-            return k
-        return int(np.clip(np.searchsorted(self.times, t, side="right") - 1,
-                           0, self.times.size - 2))
+            return max(k, 0)
+        k = int(np.searchsorted(self.times, t, side="right")) - 1
+        return min(max(k, 0), self._last)
 
     def __call__(self, t, x=None):
         if self.times.size == 1 or t <= self._t0:
@@ -139,12 +144,12 @@ class GridDisturbance:
         k = self._index(t)
         if self.kind == "hold":
             return self.values[k].copy()
-        t0, t1 = self.times[k], self.times[k + 1]
+        t0, t1 = self._tl[k], self._tl[k + 1]
         a = (t - t0) / (t1 - t0)
-        v = (1.0 - a) * self.values[k] + a * self.values[k + 1]
+        v = self.values[k] + a * self._diff[k]
         nv = math.sqrt(float(v @ v))
-        target = (1.0 - a) * self._norms[k] + a * self._norms[k + 1]
-        target = min(target, max(self._norms[k], self._norms[k + 1]))
+        n0, n1 = self._nl[k], self._nl[k + 1]
+        target = n0 + a * (n1 - n0)
         if nv > 0.0 and target > 0.0:
             v = v * (target / nv)
         return v
