@@ -73,10 +73,11 @@ class ApproximateSimulation:
     P : array_like, optional
         Fix the map x_1 ~ P x_2.  By default P is solved from the matching
         equations, jointly over all admissible pairs (D3).
-    K : None, "place", array_like or list, optional
+    K : None, "place", "lmi", array_like or list, optional
         Interface gains K_i.  None: an LQR gain per mode
-        (K_i = -K_lqr); "place": pole placement with ``poles``; a matrix
-        for all modes or a list per mode.
+        (K_i = -K_lqr); "place": pole placement with ``poles``; "lmi":
+        co-designed with a common M under ``||K_i|| <= gain_bound``
+        (`ctrl_pwa.codesign`); a matrix for all modes or a list per mode.
     L : None, array_like or list, optional
         Abstraction input transformation L_j (eq. (abstraction_ioft));
         None gives an LQR gain for (F_j, G_j).
@@ -92,6 +93,10 @@ class ApproximateSimulation:
         "own": the abstraction switches on its own state x_2; pairs that
         cannot be matched exactly then carry their matching residual in
         the joint system, which enlarges the bound instead of breaking it.
+    gain_bound : float or sequence, optional
+        For ``K="lmi"``: spectral-norm limit on each K_i.
+    codesign : dict, optional
+        For ``K="lmi"``: keywords of `ctrl_pwa.codesign.synthesize_gains`.
 
     Attributes
     ----------
@@ -124,7 +129,8 @@ class ApproximateSimulation:
 
     def __init__(self, concrete, abstraction, P=None, K=None, L=None, R=None,
                  poles=None, lqr_weights=None,
-                 abstraction_switching="projected"):
+                 abstraction_switching="projected", gain_bound=None,
+                 codesign=None):
         if not isinstance(concrete, PWASystem):
             raise ModelError(
                 "concrete must be a PWASystem, got "
@@ -164,7 +170,8 @@ class ApproximateSimulation:
         self.P = self.matching.P
         self.interface = design_interface(
             concrete, abstraction, self.matching, K=K, L=L, R=R, poles=poles,
-            lqr_weights=lqr_weights)
+            lqr_weights=lqr_weights, gain_bound=gain_bound,
+            codesign=codesign)
         self.Q = self.interface.Q
         self.R = self.interface.R
         self.K = self.interface.K

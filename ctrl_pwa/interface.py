@@ -219,7 +219,7 @@ class Interface:
 
 def design_interface(concrete, abstraction, matching, K=None, L=None,
                      R=None, poles=None, lqr_weights=None,
-                     margin=HURWITZ_MARGIN):
+                     margin=HURWITZ_MARGIN, gain_bound=None, codesign=None):
     """Design the interface of paper eqs. (In) / (In_ij).
 
     Parameters
@@ -230,8 +230,11 @@ def design_interface(concrete, abstraction, matching, K=None, L=None,
         Modes (F_j, G_j, H_j); a StateSpace is the single mode j = 0.
     matching : MatchingSolution
         From `~ctrl_pwa.solve_matching`; gives P, Q_ij and the pairs.
-    K : None, "lqr", "place", array_like or list, optional
-        Concrete feedback, one K_i (p, n) per mode.  ``None``/"lqr":
+    K : None, "lqr", "place", "lmi", array_like or list, optional
+        Concrete feedback, one K_i (p, n) per mode.  ``"lmi"``: gains
+        co-designed with a common M to make the D9 bound small under
+        ``||K_i|| <= gain_bound`` (`ctrl_pwa.codesign.synthesize_gains`;
+        certify them afterwards as usual).  ``None``/"lqr":
         ``K_i = -control.lqr(A_i, B_i, Qw, Rw)[0]`` with identity weights
         or ``lqr_weights=(Qw, Rw)``.  ``"place"``:
         ``K_i = -control.place(A_i, B_i, poles)``.  A single matrix is used
@@ -251,6 +254,11 @@ def design_interface(concrete, abstraction, matching, K=None, L=None,
         LQR weights for K (defaults identity).
     margin : float
         Hurwitz margin (`~ctrl_pwa.tolerances.HURWITZ_MARGIN`).
+    gain_bound : float or sequence, optional
+        For ``K="lmi"``: spectral-norm limit on each K_i.
+    codesign : dict, optional
+        For ``K="lmi"``: keywords of `~ctrl_pwa.codesign.synthesize_gains`
+        (``lam``, ``ubar_sup``, ``x2_sup``, ``route``, ...).
 
     Returns
     -------
@@ -294,8 +302,9 @@ def design_interface(concrete, abstraction, matching, K=None, L=None,
             f"matching.P has shape {P.shape}, expected ({n}, {m}).")
     pairs = list(matching.pairs)
 
-    # -- K per concrete mode ---------------------------------------------
-    Ks = _design_K(con, K, poles, lqr_weights)
+    # -- K per concrete mode (K="lmi": after L and R, see below) ----------
+    lmi = isinstance(K, str) and K == "lmi"
+    Ks = [] if lmi else _design_K(con, K, poles, lqr_weights)
     for i, Ki in enumerate(Ks):
         Acl = con.As[i] + con.Bs[i] @ Ki
         if not is_hurwitz(Acl, margin):
@@ -350,6 +359,17 @@ def design_interface(concrete, abstraction, matching, K=None, L=None,
     Q = {pr: np.asarray(matching.Q[pr], dtype=float) for pr in pairs}
     meta = {"K_method": K if isinstance(K, str) or K is None else "given",
             "residuals": dict(matching.residuals)}
+    if lmi:
+        from .codesign import synthesize_gains
+        design = synthesize_gains(concrete, abstraction, P, Q, Rs, Ls, pairs,
+                                  gain_bound=gain_bound, **(codesign or {}))
+        Ks = design.K
+        meta["codesign"] = design
+        for i, Ki in enumerate(Ks):
+            if not is_hurwitz(con.As[i] + con.Bs[i] @ Ki, margin):
+                raise GainError(
+                    f"the co-designed K_i does not stabilise concrete mode "
+                    f"i = {i} (paper {i + 1}); raise gain_bound.")
     return Interface(P=P, Q=Q, R=Rs, K=Ks, L=Ls, pairs=pairs, meta=meta)
 
 

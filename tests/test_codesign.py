@@ -1,0 +1,50 @@
+"""Gain co-design (`K="lmi"`, `ctrl_pwa.codesign`): the gains respect the
+limit, the usual certificate of them passes an independent eigenvalue
+check, and the bound is no larger than with LQR gains of the same size."""
+
+import numpy as np
+import pytest
+
+import ctrl_pwa as cp
+from test_random_systems import independent_check
+from test_falsification import one_mode_case
+
+
+def test_codesign_beats_lqr_gains_of_the_same_norm():
+    case = cp.cases.case2()
+    lqr = cp.ApproximateSimulation(case.concrete, case.abstraction, L=case.L)
+    c_lqr = lqr.certify(lam=1.0)
+    independent_check(lqr, c_lqr)
+    limit = [np.linalg.norm(K, 2) for K in lqr.K]
+    asim = cp.ApproximateSimulation(case.concrete, case.abstraction,
+                                    K="lmi", L=case.L, gain_bound=limit,
+                                    codesign=dict(lam=1.0, refine=1))
+    for K, g in zip(asim.K, limit):
+        assert np.linalg.norm(K, 2) <= g * (1 + 1e-9)
+        # an independent stability check of every closed loop
+    for i, K in enumerate(asim.K):
+        A, B = case.concrete.As[i], case.concrete.Bs[i]
+        assert np.linalg.eigvals(A + B @ K).real.max() < 0
+    cert = asim.certify(lam=1.0)
+    independent_check(asim, cert)
+    assert cert.bound <= c_lqr.bound
+    design = asim.interface.meta["codesign"]
+    assert design.route == "convex" and design.lam == 1.0
+
+
+def test_codesign_routes_and_errors():
+    asim0, _, _ = one_mode_case()
+    conc, absys = asim0.concrete, asim0.abstraction
+    I = np.eye(2)
+    for route in ("lqr", "alternating"):
+        asim = cp.ApproximateSimulation(conc, absys, K="lmi", L=-I,
+                                        gain_bound=5.0,
+                                        codesign=dict(route=route, lam=0.5))
+        assert max(np.linalg.norm(K, 2) for K in asim.K) <= 5.0 * (1 + 1e-9)
+        cert = asim.certify(lam=0.5)
+        independent_check(asim, cert)
+    with pytest.raises(cp.GainError, match="gain_bound"):
+        cp.ApproximateSimulation(conc, absys, K="lmi", L=-I)
+    with pytest.raises(cp.PWAError, match="route"):
+        cp.ApproximateSimulation(conc, absys, K="lmi", L=-I, gain_bound=5.0,
+                                 codesign=dict(route="magic"))
