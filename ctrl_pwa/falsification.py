@@ -371,7 +371,8 @@ def _adjoint_start(asim, cert, job, solver_opts):
         val = float(en[k])
         values.append(val)
         if best is None or val > best[0]:
-            best = (val, W, t_star, z.copy())
+            best = (val, W, t_star, z.copy(),
+                    resp if job.get("keep_response") else None)
         seq, sw = _pair_sequence(resp)
         new_t = float(resp.time[k])
         ek = resp.error[:, k]
@@ -717,6 +718,9 @@ def falsify(asim, T, x1_0, x2_0, ubar, *, method="adjoint", n_starts=4,
                      max_iter=max_iter, rtol=settle_rtol,
                      settle_tol=settle)
                 for ts, z in starts]
+        serial = (n_jobs in (None, 1) and backend in (None, "sequential"))
+        for job in jobs:
+            job["keep_response"] = serial
         outs = _map(_adjoint_start, asim, cert, jobs, solver_opts,
                     desc="falsify (adjoint)", **common)
         vals = [float(en0[k0])] + [v for o in outs for v in o["values"]]
@@ -726,7 +730,9 @@ def falsify(asim, T, x1_0, x2_0, ubar, *, method="adjoint", n_starts=4,
         kb = int(np.argmax([b[0] for b in bests]))
         w = GridDisturbance(grid, bests[kb][1], "linear")
         en_all = None
-    resp = _run(asim, cert, dict(base, w=w), solver_opts)
+        resp = bests[kb][4]
+    if method == "random" or resp is None:
+        resp = _run(asim, cert, dict(base, w=w), solver_opts)
     mb, holds = _summarise(resp, kappa)
     emax = float(np.max(resp.error_norm))
     k = int(np.argmax(resp.error_norm))

@@ -16,7 +16,9 @@ writes three figures:
 * ``caseN_bound.png``: the paper's bound and ours on the same axes
   (Figs. 4 and 7).
 
-It ends with a table of lambda, the bounds, max ||e|| and their ratios.
+It ends with a table of lambda, the bounds, max ||e|| and their ratios,
+and the tightness of the trajectory bound against the worst disturbance
+found by `ApproximateSimulation.falsify` (a bounded adjoint search).
 """
 
 import argparse
@@ -52,6 +54,12 @@ def run_case(case, out, lam=None):
     resp = asim.simulate(case.T, case.x1_0, case.x2_0, case.ubar,
                          disturbance=case.disturbance)
     t_sim = time.perf_counter() - t0
+    # Tightness against the worst disturbance found (a bounded budget: the
+    # adjoint search from the largest undisturbed error, two iterations).
+    t0 = time.perf_counter()
+    fal = asim.falsify(case.T, case.x1_0, case.x2_0, case.ubar, n_starts=1,
+                       max_iter=2, seed=0, kappa=case.kappa)
+    t_fal = time.perf_counter() - t0
 
     name = case.name
     fig, ax = plt.subplots(figsize=(7, 5))
@@ -85,7 +93,10 @@ def run_case(case, out, lam=None):
                                <= resp.bound(kind, kappa=case.kappa)))
              for kind in bounds}
     nsw = sum(1 for s in resp.switches if s.kind == "crossing")
+    holds["falsified"] = all(fal.holds.values())
     return dict(case=name, lam=cert.lam, emax=emax, bounds=bounds,
+                worst=fal.max_error, worst_traj=fal.max_bound["trajectory"],
+                t_fal=t_fal, n_fal=fal.n_simulations,
                 holds=holds, t_setup=t_setup, t_cert=t_cert, t_sim=t_sim,
                 verified=report.ok, switches=nsw,
                 sliding=len(resp.sliding_intervals), status=resp.status,
@@ -144,7 +155,8 @@ def main(argv=None):
 
     head = (f"{'case':6} {'lambda':>7} {'max|e|':>9} {'trajectory':>11} "
             f"{'corrected':>10} {'paper':>9} {'traj/e':>7} {'corr/e':>7} "
-            f"{'paper/e':>8} {'certify s':>9} {'sim s':>6}")
+            f"{'paper/e':>8} {'worst|e|':>9} {'traj/worst':>10} "
+            f"{'certify s':>9} {'sim s':>6}")
     print()
     print(head)
     print("-" * len(head))
@@ -153,7 +165,16 @@ def main(argv=None):
         print(f"{r['case']:6} {r['lam']:7.3f} {e:9.4f} {b['trajectory']:11.4f} "
               f"{b['corrected']:10.4f} {b['paper']:9.3f} "
               f"{b['trajectory'] / e:7.2f} {b['corrected'] / e:7.2f} "
-              f"{b['paper'] / e:8.1f} {r['t_cert']:9.2f} {r['t_sim']:6.2f}")
+              f"{b['paper'] / e:8.1f} {r['worst']:9.4f} "
+              f"{r['worst_traj'] / r['worst']:10.2f} "
+              f"{r['t_cert']:9.2f} {r['t_sim']:6.2f}")
+    print()
+    print("worst|e|: max ||e|| under the worst disturbance found by "
+          "asim.falsify (adjoint search, ||w|| <= the stated bound); "
+          "traj/worst: the trajectory bound along that run over it.")
+    for r in rows:
+        print(f"{r['case']}: falsification used {r['n_fal']} simulations "
+              f"in {r['t_fal']:.2f} s")
     print()
     for r in rows:
         ok = all(r["holds"].values())
