@@ -202,8 +202,8 @@ def _schedule(resp):
 
 def adjoint_disturbance(asim, schedule, z, t_star, grid, cbar=None):
     """The disturbance that maximises z' e(t*) for a fixed sequence of
-    pairs (SPEC-free statement on the docs page "Tightness of the bounds";
-    an extension beyond the paper).
+    pairs (Proposition F1 on the docs page "Tightness of the bounds"; an
+    extension beyond the paper).
 
     ``w(s) = cbar lambda_1(s) / ||lambda_1(s)||`` on ``[0, t*]`` with
     lambda_1' = -(A_i + B_i K_i)' lambda_1 backwards from
