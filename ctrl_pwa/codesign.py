@@ -271,9 +271,11 @@ def _convex_at(sdp, terms, lam, refine, starts):
     feasible, so the surrogate objective does not increase.  Returns the
     iterate with the smallest bound (computed in numpy)."""
     best, bbest = None, math.inf
-    for K0 in starts:
+    feasible = []
+    for k, K0 in enumerate(starts):
         sol = sdp.solve("fixed", lam, K0=K0)
         if sol is not None:
+            feasible.append(k)
             b = _bound(sol[1], lam, terms, 0)
             if b < bbest:
                 best, bbest = sol, b
@@ -293,7 +295,7 @@ def _convex_at(sdp, terms, lam, refine, starts):
         b = _bound(cur[1], lam, terms, 0)
         if b < bbest:
             best, bbest = cur, b
-    return best + (iterates,)
+    return best + (iterates, feasible)
 
 
 def _decay(A):
@@ -358,9 +360,11 @@ def synthesize_gains(concrete, abstraction, P, Q, R, L, pairs, *, gain_bound,
     --------
     >>> import numpy as np, ctrl_pwa as cp
     >>> case = cp.cases.case2()
-    >>> asim = cp.ApproximateSimulation(case.concrete, case.abstraction,
-    ...                                 K="lmi", L=case.L, gain_bound=100.0)
-    >>> max(np.linalg.norm(K, 2) for K in asim.K) <= 100.0 * (1 + 1e-6)
+    >>> asim = cp.ApproximateSimulation(
+    ...     case.concrete, case.abstraction, K="lmi", L=case.L,
+    ...     gain_bound=100.0, codesign=dict(lam=1.0, refine=1,
+    ...                                     select="proxy"))
+    >>> bool(max(np.linalg.norm(K, 2) for K in asim.K) <= 100.0)
     True
     >>> asim.interface.meta["codesign"].route
     'convex'
@@ -454,7 +458,7 @@ def synthesize_gains(concrete, abstraction, P, Q, R, L, pairs, *, gain_bound,
                 fd = f(d)
         feas = [(v, lm) for lm, (v, _) in cache.items() if v is not None]
     val, lbest = min(feas)
-    K, M, _, iterates = cache[lbest][1]
+    K, M, _, iterates, feasible = cache[lbest][1]
     K = _clip_gains(K, glim)
     chosen, certified = "synthesized", {}
     if select == "certify":
@@ -464,12 +468,18 @@ def synthesize_gains(concrete, abstraction, P, Q, R, L, pairs, *, gain_bound,
         # the best
         jf = _joints_factory(concrete, abstraction, P, Q, R, L, pairs,
                              switching)
+        # (starts whose fixed-gain SDP was infeasible at this lambda are
+        # skipped, and so are repeated candidates)
         cands = [("synthesized", K)] + [
             (f"iterate {k + 1}", _clip_gains(Ks, glim))
             for k, Ks in enumerate(iterates)] + [
-            (f"start {k}", Ks) for k, Ks in enumerate(starts)]
-        best = None
+            (f"start {k}", starts[k]) for k in feasible]
+        best, seen = None, []
         for name, Ks in cands:
+            if any(all(np.array_equal(a, b) for a, b in zip(Ks, S))
+                   for S in seen):
+                continue
+            seen.append(Ks)
             b = _certified_bound(jf(Ks), lbest, ubar_sup, x2_sup)
             certified[name] = b
             if best is None or b < best[0]:
