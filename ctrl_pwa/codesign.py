@@ -46,6 +46,7 @@ comparison baseline.
 """
 
 import math
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -243,7 +244,11 @@ class _ConvexSDP:
             sq = X0 @ X0
             par["X0sq"].value = 0.5 * (sq + sq.T)
         try:
-            prob.solve(solver=self.solver)
+            with warnings.catch_warnings():
+                # "optimal_inaccurate" is accepted: the gains are only a
+                # proposal, `certify` decides
+                warnings.simplefilter("ignore", UserWarning)
+                prob.solve(solver=self.solver)
         except cpy.error.SolverError:
             return None
         if prob.status not in ("optimal", "optimal_inaccurate") \
@@ -593,7 +598,9 @@ def _k_step(cert, K, glim, n, Bs, solver, margin):
         cons.append(0.5 * (expr + expr.T) << -margin * scale * blk)
     prob = cpy.Problem(cpy.Maximize(lam), cons)
     try:
-        prob.solve(solver=solver)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)
+            prob.solve(solver=solver)
     except cpy.error.SolverError:
         return None, None
     if prob.status not in ("optimal", "optimal_inaccurate") or lam.value is None:

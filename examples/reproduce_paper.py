@@ -55,10 +55,11 @@ def run_case(case, out, lam=None):
                          disturbance=case.disturbance)
     t_sim = time.perf_counter() - t0
     # Tightness against the worst disturbance found (a bounded budget: the
-    # adjoint search from the largest undisturbed error, two iterations).
+    # adjoint search from the largest undisturbed error, one iteration: in
+    # both cases the value no longer changes after it).
     t0 = time.perf_counter()
     fal = asim.falsify(case.T, case.x1_0, case.x2_0, case.ubar, n_starts=1,
-                       max_iter=2, seed=0, kappa=case.kappa)
+                       max_iter=1, seed=0, kappa=case.kappa)
     t_fal = time.perf_counter() - t0
 
     name = case.name
