@@ -22,17 +22,19 @@ from .bounds import *  # noqa: F401,F403
 from .approx import *  # noqa: F401,F403
 from .falsification import *  # noqa: F401,F403
 from .codesign import *  # noqa: F401,F403
+from .pair_decay import *  # noqa: F401,F403
 from .plotting import *  # noqa: F401,F403
 from . import cases  # noqa: F401
 
 from . import config as _cfg, errors as _errors, polyhedron as _poly, signals as _sig, \
     hybrid as _hyb, pwa as _pwa, matching as _mat, interface as _itf, \
     joint as _jnt, certificate as _cert, bounds as _bnd, approx as _apx, \
-    plotting as _plt, falsification as _fal, codesign as _cds
+    plotting as _plt, falsification as _fal, codesign as _cds, \
+    pair_decay as _pdc
 
 __all__ = ["tolerances", "cases"]
 for _m in (_cfg, _errors, _poly, _sig, _hyb, _pwa, _mat, _itf, _jnt, _cert, _bnd,
-           _apx, _plt, _fal, _cds):
+           _apx, _plt, _fal, _cds, _pdc):
     __all__ += list(_m.__all__)
 del _m
 

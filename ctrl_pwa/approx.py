@@ -415,7 +415,7 @@ class ApproximateSimulation:
         return field
 
     def simulate(self, T, x1_0, x2_0, ubar, disturbance=None,
-                 certificate=None, **solver_opts):
+                 certificate=None, decay=None, **solver_opts):
         """Simulate the hierarchical closed loop (paper Fig. 1).
 
         The concrete system runs under the interface (eq. (In_ij)), the
@@ -440,6 +440,10 @@ class ApproximateSimulation:
             bound; the response flags samples where that fails.
         certificate : Certificate, optional
             Defaults to ``self.certificate`` (certified on first use).
+        decay : PairDecay, optional
+            Per-pair decay rates of the certificate
+            (`ctrl_pwa.pair_decay_rates`); the trajectory bound then uses
+            the active pair's lambda_p (an extension beyond the paper).
         **solver_opts
             ``event_tol``, ``max_switches``, ``sliding``, ``outside``,
             ``method``, ``rtol``, ``atol``, ``max_step`` as in
@@ -470,7 +474,14 @@ class ApproximateSimulation:
         x2_0 = _vector(x2_0, m, "x2_0")
         u_sig = as_signal(ubar, q, "ubar")
         w_sig = as_signal(disturbance, n, "disturbance", allow_state=True)
-        tb = self._trajectory_bound(cert)
+        if decay is None:
+            tb = self._trajectory_bound(cert)
+        else:
+            if getattr(decay, "cert", None) is not cert:
+                raise CertificateError(
+                    "decay was computed for another certificate; call "
+                    "ctrl_pwa.pair_decay_rates(asim.certificate).")
+            tb = decay.trajectory_bound()
         pair0 = self.active_pair(x1_0, x2_0)
         S0 = float(_bounds.simulation_function(
             cert, pair0, self._omega(x1_0, x2_0), kappa=1.0))

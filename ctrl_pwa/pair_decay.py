@@ -1,0 +1,244 @@
+"""Per-pair decay rates for the trajectory bound, with the certificate's one
+common M.
+
+An extension beyond the paper (docs page "Tightness of the bounds",
+Proposition P1).  A certificate proves (L3) for every pair with one
+lambda.  With its Mbar fixed, each pair's (L3) is an LMI in (W_p,
+lambda_p) alone, so the largest lambda_p of every pair is one small SDP;
+the value is kept only after (L3) at lambda_p has been re-verified in
+numpy (else the certificate's own lambda and W_p are used).  S is
+continuous across switches because M is common, and the trajectory bound
+integrates
+
+    beta' = -(lambda_p / 2) beta + (lambda_p / 2) sqrt(m) + d_p(t)
+
+with the active pair's numbers (`PairTrajectoryBound`); while sliding, the
+simulator combines the two pairs' rates with the Filippov weights, which
+is also a valid comparison (Proposition P1).  Use it with
+``asim.simulate(..., decay=pair_decay_rates(cert))`` (and ``falsify``).
+
+This does not change the certificate (``ctrl_pwa.certificate``): the
+lambda_p are chosen after it, for its M.  Choosing M for the lambda_p
+together is a change of the LMIs and is not done here.
+"""
+
+import math
+import warnings
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .bounds import TrajectoryBound
+from .certificate import Certificate
+from .config import get_default
+from .errors import CertificateError
+
+__all__ = ["PairDecay", "pair_decay_rates", "PairTrajectoryBound"]
+
+
+@dataclass
+class PairDecay:
+    """Per-pair decay rates lambda_p >= cert.lam for a certificate's Mbar
+    (an extension beyond the paper; see `pair_decay_rates`).
+
+    Attributes
+    ----------
+    cert : Certificate
+    lam : dict
+        pair -> lambda_p (verified in numpy with ``W``).
+    W : dict
+        pair -> the S-procedure multiplier that goes with lambda_p.
+    margin : dict
+        pair -> lambda_max of (L3) at lambda_p, relative to its norm
+        (<= the verification tolerance).
+    """
+
+    cert: Certificate
+    lam: dict
+    W: dict
+    margin: dict = field(default_factory=dict)
+
+    def trajectory_bound(self):
+        """The `PairTrajectoryBound` of these rates.
+
+        Examples
+        --------
+        >>> import ctrl_pwa as cp
+        >>> case = cp.cases.case2()
+        >>> asim = cp.ApproximateSimulation(case.concrete, case.abstraction,
+        ...                                 K=case.K, L=case.L)
+        >>> dec = cp.pair_decay_rates(asim.certify(lam=1.0))
+        >>> dec.trajectory_bound()
+        PairTrajectoryBound(lam_min=..., pairs=5)
+        """
+        return PairTrajectoryBound(self)
+
+
+def _l3(mats, Mb, W, lam):
+    D = Mb.shape[0]
+    blk = np.eye(D)
+    if mats.lifted:
+        blk[-1, -1] = 0.0
+    X = mats.A.T @ Mb + Mb @ mats.A + lam * (blk @ Mb)
+    if mats.E.shape[0]:
+        X = X + mats.E.T @ W @ mats.E
+    return 0.5 * (X + X.T), blk
+
+
+def _passes(mats, Mb, W, lam, rtol):
+    X, _ = _l3(mats, Mb, W, lam)
+    ev = float(np.linalg.eigvalsh(X).max())
+    scale = max(1.0, float(np.linalg.norm(X, 2)))
+    wmin = float(W.min()) if W.size else 0.0
+    return ev <= rtol * scale and wmin >= 0.0, ev / scale
+
+
+def pair_decay_rates(cert, solver=None, rtol=None):
+    """The largest decay rate lambda_p of every pair for the certificate's
+    Mbar (its (L3), paper eqs. (LMI_stable), (LMI_stable_ij), with lambda
+    per pair; an extension beyond the paper, docs page "Tightness of the
+    bounds", Proposition P1).
+
+    For each pair: maximise lambda_p subject to
+    Abar' Mbar + Mbar Abar + Ebar' W_p Ebar + lambar_p Mbar <= -margin I,
+    W_p >= 0 elementwise, Mbar fixed (cvxpy); then recompute (L3) at
+    lambda_p in numpy and keep it only if lambda_max <= rtol * ||L3||
+    (``defaults["certificate.verify_rtol"]``) and lambda_p >= cert.lam;
+    otherwise the certificate's lambda and W_p.
+
+    Parameters
+    ----------
+    cert : Certificate
+        A verified certificate with one common M.
+    solver : str, optional
+        cvxpy solver (default Clarabel if installed, else SCS).
+    rtol : float, optional
+
+    Returns
+    -------
+    PairDecay
+
+    Examples
+    --------
+    >>> import ctrl_pwa as cp
+    >>> case = cp.cases.case2()
+    >>> asim = cp.ApproximateSimulation(case.concrete, case.abstraction,
+    ...                                 K=case.K, L=case.L)
+    >>> cert = asim.certify(lam=1.0)
+    >>> dec = cp.pair_decay_rates(cert)
+    >>> all(dec.lam[p] >= cert.lam for p in cert.pairs)
+    True
+    """
+    import cvxpy as cpy
+    if not isinstance(cert, Certificate):
+        raise CertificateError("pair_decay_rates needs a ctrl_pwa "
+                               f"Certificate, got {type(cert).__name__}.")
+    if cert.structure != "common" and len(cert.pairs) > 1:
+        raise CertificateError(
+            "per-pair decay rates need one common M (S continuous across "
+            "switches); certify with structure='common'.")
+    cert.verify()
+    rtol = get_default("certificate.verify_rtol", rtol)
+    if solver is None:
+        solver = "CLARABEL" if "CLARABEL" in cpy.installed_solvers() \
+            else "SCS"
+    lam, Ws, margins = {}, {}, {}
+    for p in cert.pairs:
+        mats = cert.matrices(p)
+        Mb = cert.Mbar(p)
+        D = Mb.shape[0]
+        blk = np.eye(D)
+        if mats.lifted:
+            blk[-1, -1] = 0.0
+        b = mats.E.shape[0]
+        lv = cpy.Variable()
+        expr = mats.A.T @ Mb + Mb @ mats.A + lv * (blk @ Mb)
+        cons = []
+        Wv = None
+        if b:
+            Wv = cpy.Variable((b, b), symmetric=True)
+            cons.append(Wv >= 0)
+            expr = expr + mats.E.T @ Wv @ mats.E
+        scale = max(1.0, float(np.linalg.norm(mats.A, 2)),
+                    float(np.linalg.norm(mats.C, 2)) ** 2)
+        cons.append(0.5 * (expr + expr.T) << -cert.margin * scale * blk)
+        prob = cpy.Problem(cpy.Maximize(lv), cons)
+        best = (float(cert.lam), np.asarray(cert.W[p], dtype=float))
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", UserWarning)
+                prob.solve(solver=solver)
+            ok = prob.status in ("optimal", "optimal_inaccurate") \
+                and lv.value is not None
+        except cpy.error.SolverError:
+            ok = False
+        if ok:
+            lp = float(lv.value)
+            W = (np.clip(0.5 * (Wv.value + Wv.value.T), 0.0, None)
+                 if Wv is not None else np.zeros((0, 0)))
+            # back off a little from the solver's edge, then decide in numpy
+            for shrink in (1e-6, 1e-4, 1e-2):
+                cand = lp * (1.0 - shrink)
+                if cand <= best[0]:
+                    break
+                if _passes(mats, Mb, W, cand, rtol)[0]:
+                    best = (cand, W)
+                    break
+        if not _passes(mats, Mb, best[1], best[0], rtol)[0]:
+            raise CertificateError(  # pragma: no cover - cert was verified
+                f"pair {p}: (L3) fails at the certificate's own lambda.",
+                pair=p)
+        lam[p], Ws[p] = best
+        margins[p] = _passes(mats, Mb, best[1], best[0], rtol)[1]
+    return PairDecay(cert=cert, lam=lam, W=Ws, margin=margins)
+
+
+class PairTrajectoryBound(TrajectoryBound):
+    """The comparison bound with per-pair decay rates (Proposition P1 on
+    the docs page "Tightness of the bounds"; extends D9's trajectory
+    bound)::
+
+        beta' = (lambda_p / 2)(sqrt(m) - beta) + d_p(t),  beta(0) = S(0).
+
+    Examples
+    --------
+    >>> import numpy as np, ctrl_pwa as cp
+    >>> case = cp.cases.case2()
+    >>> asim = cp.ApproximateSimulation(case.concrete, case.abstraction,
+    ...                                 K=case.K, L=case.L)
+    >>> dec = cp.pair_decay_rates(asim.certify(lam=1.0))
+    >>> tb = cp.PairTrajectoryBound(dec)
+    >>> x2, u = np.zeros(2), np.zeros(2)
+    >>> bool(tb.rate((0, 0), 5.0, x2, u) <= cp.TrajectoryBound(
+    ...     dec.cert).rate((0, 0), 5.0, x2, u))
+    True
+    """
+
+    def __init__(self, decay):
+        super().__init__(decay.cert, check=False)
+        self.decay = decay
+        self._half = {p: 0.5 * float(v) for p, v in decay.lam.items()}
+
+    def rate(self, pair, beta, x2, ubar):
+        """beta' with the active pair's lambda_p (call it in the ODE).
+
+        Examples
+        --------
+        >>> import numpy as np, ctrl_pwa as cp
+        >>> case = cp.cases.case2()
+        >>> asim = cp.ApproximateSimulation(case.concrete, case.abstraction,
+        ...                                 K=case.K, L=case.L)
+        >>> tb = cp.PairTrajectoryBound(cp.pair_decay_rates(
+        ...     asim.certify(lam=1.0)))
+        >>> float(tb.rate((0, 0), tb.sqrt_m, np.zeros(2), np.zeros(2))) > 0
+        True
+        """
+        F1, F2, c = self._data[pair]
+        v = F1 @ x2 + F2 @ ubar
+        return (self._half[pair] * (self.sqrt_m - beta)
+                + math.sqrt(float(v @ v)) + c)
+
+    def __repr__(self):
+        lo = 2 * min(self._half.values())
+        return (f"PairTrajectoryBound(lam_min={lo:.4g}, "
+                f"pairs={len(self._data)})")
