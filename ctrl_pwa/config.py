@@ -40,6 +40,7 @@ _factory = {
     "hybrid.direction_rtol": _tol.DIRECTION_RTOL,
     "approx.disturbance_bound_rtol": _tol.DISTURBANCE_BOUND_RTOL,
     "falsification.settle_rtol": _tol.FALSIFY_SETTLE_RTOL,
+    "pair_decay.margin": _tol.PAIR_DECAY_MARGIN,
 }
 
 #: The current defaults, keyed ``"module.name"``.  Change them with

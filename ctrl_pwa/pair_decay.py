@@ -93,7 +93,7 @@ def _passes(mats, Mb, W, lam, rtol):
     return ev <= rtol * scale and wmin >= 0.0, ev / scale
 
 
-def pair_decay_rates(cert, solver=None, rtol=None):
+def pair_decay_rates(cert, solver=None, rtol=None, margin=None):
     """The largest decay rate lambda_p of every pair for the certificate's
     Mbar (its (L3), paper eqs. (LMI_stable), (LMI_stable_ij), with lambda
     per pair; an extension beyond the paper, docs page "Tightness of the
@@ -113,6 +113,11 @@ def pair_decay_rates(cert, solver=None, rtol=None):
     solver : str, optional
         cvxpy solver (default Clarabel if installed, else SCS).
     rtol : float, optional
+    margin : float, optional
+        Strictness margin of the SDP relative to max(1, ||Abar||,
+        ||Cbar||^2); ``defaults["pair_decay.margin"]``
+        (`~ctrl_pwa.tolerances.PAIR_DECAY_MARGIN`).  It only steers the
+        solver: numpy decides.
 
     Returns
     -------
@@ -139,6 +144,7 @@ def pair_decay_rates(cert, solver=None, rtol=None):
             "switches); certify with structure='common'.")
     cert.verify()
     rtol = get_default("certificate.verify_rtol", rtol)
+    margin = get_default("pair_decay.margin", margin)
     if solver is None:
         solver = "CLARABEL" if "CLARABEL" in cpy.installed_solvers() \
             else "SCS"
@@ -161,7 +167,7 @@ def pair_decay_rates(cert, solver=None, rtol=None):
             expr = expr + mats.E.T @ Wv @ mats.E
         scale = max(1.0, float(np.linalg.norm(mats.A, 2)),
                     float(np.linalg.norm(mats.C, 2)) ** 2)
-        cons.append(0.5 * (expr + expr.T) << -cert.margin * scale * blk)
+        cons.append(0.5 * (expr + expr.T) << -margin * scale * blk)
         prob = cpy.Problem(cpy.Maximize(lv), cons)
         best = (float(cert.lam), np.asarray(cert.W[p], dtype=float))
         try:

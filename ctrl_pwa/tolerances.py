@@ -80,3 +80,11 @@ LAM_SEARCH_RTOL = 1e-2
 #: sequence of pairs is the same); relative to max ||e||.
 FALSIFY_SETTLE_RTOL = 1e-6
 __all__ += ["FALSIFY_SETTLE_RTOL"]
+
+#: Strictness margin of the per-pair decay SDP of `ctrl_pwa.pair_decay_rates`
+#: (relative to max(1, ||Abar||, ||Cbar||^2)); it only steers the solver,
+#: the numpy re-verification decides.  Smaller than `LMI_MARGIN` because
+#: with M fixed a margin on (L3) is a margin on lambda_p times the smallest
+#: eigenvalue of M, which can be tiny on the x_2 block.
+PAIR_DECAY_MARGIN = 1e-9
+__all__ += ["PAIR_DECAY_MARGIN"]
