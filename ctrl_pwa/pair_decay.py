@@ -200,11 +200,15 @@ def pair_decay_rates(cert, solver=None, rtol=None, margin=None):
 
 
 class PairTrajectoryBound(TrajectoryBound):
-    """The comparison bound with per-pair decay rates (Proposition P1 on
-    the docs page "Tightness of the bounds"; extends D9's trajectory
-    bound)::
+    """The comparison bound with per-pair decay rates.
 
-        beta' = (lambda_p / 2)(sqrt(m) - beta) + d_p(t),  beta(0) = S(0).
+    beta' = (lambda_p / 2)(sqrt(m) - beta) + d_p(t), beta(0) = S(0), with
+    the active pair p (Proposition P1 on the docs page "Tightness of the
+    bounds"; extends the trajectory bound of D9).
+
+    Parameters
+    ----------
+    decay : PairDecay
 
     Examples
     --------
