@@ -26,6 +26,9 @@ from .bounds import *  # noqa: F401,F403
 from .approx import *  # noqa: F401,F403
 from .planning import *  # noqa: F401,F403
 from .nonlinear import *  # noqa: F401,F403
+from .falsification import *  # noqa: F401,F403
+from .codesign import *  # noqa: F401,F403
+from .pair_decay import *  # noqa: F401,F403
 from .plotting import *  # noqa: F401,F403
 from .saving import *  # noqa: F401,F403
 from .tables import *  # noqa: F401,F403
@@ -59,6 +62,9 @@ _PUBLIC_MODULES = (
     "saving",
     "tables",
     "progress",
+    "falsification",
+    "codesign",
+    "pair_decay",
 )
 
 __all__ = ["tolerances", "cases"]

@@ -76,10 +76,11 @@ class ApproximateSimulation:
     P : array_like, optional
         Fix the map x_1 ~ P x_2.  By default P is solved from the matching
         equations, jointly over all admissible pairs (D3).
-    K : None, "place", array_like or list, optional
+    K : None, "place", "lmi", array_like or list, optional
         Interface gains K_i.  None: an LQR gain per mode
-        (K_i = -K_lqr); "place": pole placement with ``poles``; a matrix
-        for all modes or a list per mode.
+        (K_i = -K_lqr); "place": pole placement with ``poles``; "lmi":
+        co-designed with a common M under ``||K_i|| <= gain_bound``
+        (`ctrl_pwa.codesign`); a matrix for all modes or a list per mode.
     L : None, array_like or list, optional
         Abstraction input transformation L_j (eq. (abstraction_ioft));
         None gives an LQR gain for (F_j, G_j).
@@ -109,6 +110,10 @@ class ApproximateSimulation:
         python-control's u = -K x (pass `control.lqr`'s gain as it is);
         see `design_interface`.  ``self.K`` and ``self.L`` always hold the
         paper's sign.
+    gain_bound : float or sequence, optional
+        For ``K="lmi"``: spectral-norm limit on each K_i.
+    codesign : dict, optional
+        For ``K="lmi"``: keywords of `ctrl_pwa.codesign.synthesize_gains`.
 
     Attributes
     ----------
@@ -145,7 +150,7 @@ class ApproximateSimulation:
     def __init__(self, concrete, abstraction, P=None, K=None, L=None, R=None,
                  poles=None, lqr_weights=None,
                  abstraction_switching="projected", compensate_offsets=True,
-                 gain_convention="paper"):
+                 gain_convention="paper", gain_bound=None, codesign=None):
         if not isinstance(concrete, PWASystem):
             raise ModelError(
                 "concrete must be a PWASystem, got "
@@ -185,7 +190,8 @@ class ApproximateSimulation:
         self.P = self.matching.P
         self.interface = design_interface(
             concrete, abstraction, self.matching, K=K, L=L, R=R, poles=poles,
-            lqr_weights=lqr_weights, gain_convention=gain_convention)
+            lqr_weights=lqr_weights, gain_convention=gain_convention,
+            gain_bound=gain_bound, codesign=codesign)
         self.Q = self.interface.Q
         self.R = self.interface.R
         self.K = self.interface.K
@@ -554,7 +560,7 @@ class ApproximateSimulation:
 
     def simulate(self, T, x1_0, x2_0, ubar, disturbance=None,
                  certificate=None, plant=None, input_hold="linear",
-                 **solver_opts):
+                 decay=None, **solver_opts):
         """Simulate the hierarchical closed loop (paper Fig. 1).
 
         The concrete system runs under the interface (eq. (In_ij)), the
@@ -595,6 +601,10 @@ class ApproximateSimulation:
         input_hold : {"linear", "zoh"}
             Interpolation of sampled ``ubar`` and ``disturbance``: linear,
             as python-control (default), or piecewise constant.
+        decay : PairDecay, optional
+            Per-pair decay rates of the certificate
+            (`ctrl_pwa.pair_decay_rates`); the trajectory bound then uses
+            the active pair's lambda_p (an extension beyond the paper).
         **solver_opts
             ``event_tol``, ``max_switches``, ``sliding``, ``outside``,
             ``method``, ``rtol``, ``atol``, ``max_step`` as in
@@ -626,7 +636,14 @@ class ApproximateSimulation:
         u_sig = as_signal(ubar, q, "ubar", hold=input_hold)
         w_sig = as_signal(disturbance, n, "disturbance", allow_state=True,
                           hold=input_hold)
-        tb = self._trajectory_bound(cert)
+        if decay is None:
+            tb = self._trajectory_bound(cert)
+        else:
+            if getattr(decay, "cert", None) is not cert:
+                raise CertificateError(
+                    "decay was computed for another certificate; call "
+                    "ctrl_pwa.pair_decay_rates(asim.certificate).")
+            tb = decay.trajectory_bound()
         pair0 = self.active_pair(x1_0, x2_0)
         S0 = float(_bounds.simulation_function(
             cert, pair0, self._omega(x1_0, x2_0), kappa=1.0))
@@ -793,6 +810,51 @@ class ApproximateSimulation:
         from .planning import plan as _plan
         return _plan(self, x2_0, target, T, obstacles=obstacles,
                      margin=margin, steps=steps, **options)
+
+    def falsify(self, T, x1_0, x2_0, ubar, *, method="adjoint", n_starts=4,
+                n_jobs=None, backend=None, seed=None, **options):
+        """Search for the disturbance ||w(t)|| <= cbar that makes
+        max ||e(t)|| largest along this run, and measure the bounds against
+        it (an extension beyond the paper; see `ctrl_pwa.falsify` and the
+        docs page "Tightness of the bounds").
+
+        Parameters
+        ----------
+        T, x1_0, x2_0, ubar
+            As in `simulate` (T a final time).
+        method : {"adjoint", "random"}
+        n_starts : int
+        n_jobs : int, optional
+            joblib workers over the starts.
+        backend : None, str or dask.distributed.Client, optional
+            "dask" (with ``client=``), a Client, an address, or a joblib
+            backend.
+        seed : int, optional
+        **options
+            ``max_iter``, ``budget``, ``client``, ``kappa``, ``n_grid``,
+            ``n_pieces``, ``progress``, ``certificate``, ``settle_rtol``
+            and solver options of `simulate`.
+
+        Returns
+        -------
+        FalsificationResult
+
+        Examples
+        --------
+        >>> import ctrl_pwa as cp
+        >>> case = cp.cases.case1()
+        >>> asim = cp.ApproximateSimulation(case.concrete, case.abstraction,
+        ...                                 K=case.K, L=case.L)
+        >>> cert = asim.certify(lam=1.0)
+        >>> res = asim.falsify(2.0, case.x1_0, case.x2_0, case.ubar,
+        ...                    n_starts=1, max_iter=2)
+        >>> all(res.holds.values()), bool(res.tightness >= 1.0)
+        (True, True)
+        """
+        from .falsification import falsify as _falsify
+        return _falsify(self, T, x1_0, x2_0, ubar, method=method,
+                        n_starts=n_starts, n_jobs=n_jobs, backend=backend,
+                        seed=seed, **options)
 
 
 def _vector(x, n, name):

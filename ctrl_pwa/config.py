@@ -54,6 +54,8 @@ _factory = {
     "nonlinear.output_rtol": _tol.OUTPUT_LINEAR_RTOL,
     "approx.joint_group_rtol": _tol.JOINT_GROUP_RTOL,
     "saving.rebuild_rtol": _tol.REBUILD_RTOL,
+    "falsification.settle_rtol": _tol.FALSIFY_SETTLE_RTOL,
+    "pair_decay.margin": _tol.PAIR_DECAY_MARGIN,
 }
 
 #: The current defaults, keyed ``"module.name"``.  Change them with

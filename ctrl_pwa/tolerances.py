@@ -164,3 +164,17 @@ PARALLEL_RTOL = 1e-9
 #: state-dependent inputs are evaluated at the point moved into the mode's
 #: region by this distance, relative to max(1, ||z||).
 FACET_NUDGE_RTOL = 1e-10
+
+#: An adjoint start of `ctrl_pwa.falsify` has settled when max ||e|| changed
+#: by less than this fraction of itself between two simulations (and the
+#: sequence of pairs is the same); relative to max ||e||.
+FALSIFY_SETTLE_RTOL = 1e-6
+__all__ += ["FALSIFY_SETTLE_RTOL"]
+
+#: Strictness margin of the per-pair decay SDP of `ctrl_pwa.pair_decay_rates`
+#: (relative to max(1, ||Abar||, ||Cbar||^2)); it only steers the solver,
+#: the numpy re-verification decides.  Smaller than `LMI_MARGIN` because
+#: with M fixed a margin on (L3) is a margin on lambda_p times the smallest
+#: eigenvalue of M, which can be tiny on the x_2 block.
+PAIR_DECAY_MARGIN = 1e-9
+__all__ += ["PAIR_DECAY_MARGIN"]
