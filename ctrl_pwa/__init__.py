@@ -11,6 +11,7 @@ from . import tolerances
 from .config import *  # noqa: F401,F403
 from .errors import *  # noqa: F401,F403
 from .polyhedron import *  # noqa: F401,F403
+from .adjacency import *  # noqa: F401,F403
 from .signals import *  # noqa: F401,F403
 from .hybrid import *  # noqa: F401,F403
 from .pwa import *  # noqa: F401,F403
@@ -23,13 +24,13 @@ from .approx import *  # noqa: F401,F403
 from .plotting import *  # noqa: F401,F403
 from . import cases  # noqa: F401
 
-from . import config as _cfg, errors as _errors, polyhedron as _poly, signals as _sig, \
+from . import config as _cfg, errors as _errors, polyhedron as _poly, adjacency as _adj, signals as _sig, \
     hybrid as _hyb, pwa as _pwa, matching as _mat, interface as _itf, \
     joint as _jnt, certificate as _cert, bounds as _bnd, approx as _apx, \
     plotting as _plt
 
 __all__ = ["tolerances", "cases"]
-for _m in (_cfg, _errors, _poly, _sig, _hyb, _pwa, _mat, _itf, _jnt, _cert, _bnd,
+for _m in (_cfg, _errors, _poly, _adj, _sig, _hyb, _pwa, _mat, _itf, _jnt, _cert, _bnd,
            _apx, _plt):
     __all__ += list(_m.__all__)
 del _m

@@ -21,6 +21,7 @@ z = [x_1; x_2] for the simulator (`pair_region`) and the admissible pairs
 (`admissible_pairs`, `match_and_pair`).
 """
 
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -476,29 +477,123 @@ def admissible_pairs(concrete, abstraction, P, switching="projected",
     _check_compatible(con, abs_)
     n, m = con.nstates, abs_.nstates
     P = _as_P(P, n, m)
-    pairs, pruned, cells = [], [], {}
-    for i in range(con.nmodes):
-        for j in range(abs_.nmodes):
-            Ebar, Ec, fc = _ebar_rows(con, abs_, P, (i, j), switching)
-            cells[(i, j)] = Polyhedron(Ebar[:, :-1], -Ebar[:, -1],
-                                       dim=n + m)
-            if switching == "projected":
-                why = _classify(con.regions[i].intersect(
-                    Polyhedron(Ec, fc, dim=n)), tol)
-            else:
-                why = _classify(con.regions[i], tol)
-                if why is not None:
-                    why = f"concrete region {i}: {why}"
-                else:
-                    why = _classify(abs_.regions[j], tol)
-                    if why is not None:
-                        why = f"abstraction region {j}: {why}"
-            if why is None:
-                pairs.append((i, j))
-            else:
-                pruned.append(((i, j), why))
+    N1, N2 = con.nmodes, abs_.nmodes
+    reasons = {}                # (i, j) -> reason, for pairs decided by LP
+    if switching == "projected":
+        Pp = np.linalg.pinv(P)
+        cj = [Polyhedron(X.E @ Pp, X.f, dim=n) for X in abs_.regions]
+        # Only pairs whose outer intervals meet along every row direction
+        # can have a cell with interior (ctrl_pwa.adjacency); the others
+        # are separated by more than tol along a common direction, so
+        # their cell is empty (what the LP would find).  The candidates
+        # get the LP of `_classify`.
+        cand = _candidate_cells(con.regions, cj, tol)
+        for i, j in cand:
+            X = con.regions[i] if cj[j].nconstraints == 0 else \
+                con.regions[i].intersect(cj[j])
+            reasons[(i, j)] = _classify(X, tol)
+        default = "cell is empty"
+    else:
+        # "own": the cell has interior when both factors have one, so one
+        # LP per region instead of one per pair
+        ci = [_classify(X, tol) for X in con.regions]
+        ca = [_classify(X, tol) for X in abs_.regions]
+        for i in range(N1):
+            for j in range(N2):
+                why = None
+                if ci[i] is not None:
+                    why = f"concrete region {i}: {ci[i]}"
+                elif ca[j] is not None:
+                    why = f"abstraction region {j}: {ca[j]}"
+                reasons[(i, j)] = why
+        default = None
+    pairs = sorted(p for p, why in reasons.items() if why is None)
+    pruned = _PrunedPairs(N1, N2, reasons, default)
+    cells = _PairCells(con, abs_, P, switching)
     return PairReport(pairs=pairs, pruned=pruned, cells=cells,
                       switching=switching)
+
+
+def _candidate_cells(regions, cells, tol):
+    """Pairs (i, j) of a concrete region and an abstraction cell (both in
+    x_1-space) whose outer intervals meet along every row direction
+    (`ctrl_pwa.adjacency.candidate_pairs`, a sort instead of a loop over
+    all pairs)."""
+    from .adjacency import _Rows, candidate_pairs
+    n1 = len(regions)
+    if len(cells) == 1 and cells[0].nconstraints == 0:
+        return [(i, 0) for i in range(n1)]
+    rows = _Rows(list(regions) + list(cells))
+    I, J, _, _ = candidate_pairs(rows, tol)
+    sel = (I < n1) & (J >= n1)
+    return sorted(zip(I[sel].tolist(), (J[sel] - n1).tolist()))
+
+
+class _PrunedPairs(Sequence):
+    """The discarded pairs ``((i, j), reason)`` in (i, j) order, generated
+    on demand: pairs decided by an LP keep their reason, every other pair
+    not admissible has ``default`` (nothing of size nmodes^2 is stored).
+    With ``default=None`` every pair was decided by an LP."""
+
+    def __init__(self, n1, n2, reasons, default):
+        self._n1, self._n2 = n1, n2
+        self._reasons = {p: w for p, w in reasons.items() if w is not None}
+        self._adm = {p for p, w in reasons.items() if w is None}
+        self._default = default
+
+    def __iter__(self):
+        if self._default is None:
+            yield from sorted(self._reasons.items())
+            return
+        for i in range(self._n1):
+            for j in range(self._n2):
+                why = self._reasons.get((i, j))
+                if why is not None:
+                    yield ((i, j), why)
+                elif (i, j) not in self._adm:
+                    yield ((i, j), self._default)
+
+    def __len__(self):
+        if self._default is None:
+            return len(self._reasons)
+        return self._n1 * self._n2 - len(self._adm)
+
+    def __getitem__(self, k):
+        return list(self)[k]
+
+    def __eq__(self, other):
+        try:
+            return list(self) == list(other)
+        except TypeError:
+            return NotImplemented
+
+    def __repr__(self):
+        return repr(list(self))
+
+
+class _PairCells(Mapping):
+    """``(i, j) -> Polyhedron`` cell of every pair in omega-space, built on
+    access (paper eq. (partition_ij))."""
+
+    def __init__(self, con, abs_, P, switching):
+        self._con, self._abs, self._P, self._sw = con, abs_, P, switching
+
+    def __getitem__(self, pair):
+        i, j = (int(k) for k in pair)
+        if not (0 <= i < self._con.nmodes and 0 <= j < self._abs.nmodes):
+            raise KeyError(pair)
+        Ebar, _, _ = _ebar_rows(self._con, self._abs, self._P, (i, j),
+                                self._sw)
+        N = self._con.nstates + self._abs.nstates
+        return Polyhedron(Ebar[:, :-1], -Ebar[:, -1], dim=N)
+
+    def __iter__(self):
+        for i in range(self._con.nmodes):
+            for j in range(self._abs.nmodes):
+                yield (i, j)
+
+    def __len__(self):
+        return self._con.nmodes * self._abs.nmodes
 
 
 def match_and_pair(concrete, abstraction, P=None, switching="projected",

@@ -271,6 +271,19 @@ class Polyhedron:
         >>> cp.Polyhedron([[1.0], [-1.0]], [1.0, 0.0]).chebyshev_center()
         (None, -inf)
         """
+        if max_radius is None:
+            # E and f are read-only, so the answer can be kept: partitions
+            # with many regions ask for it several times (construction,
+            # admissible pairs, check)
+            memo = self.__dict__.get("_chebyshev_memo")
+            if memo is None:
+                memo = self._chebyshev_center(None)
+                self._chebyshev_memo = memo
+            c, r = memo
+            return (None if c is None else c.copy()), r
+        return self._chebyshev_center(max_radius)
+
+    def _chebyshev_center(self, max_radius):
         n = self.dim
         if self.nconstraints == 0:
             return np.zeros(n), np.inf

@@ -18,6 +18,7 @@ import control as ct
 
 from .errors import (DimensionError, ModelError, OutsideDomainError,
                      PWAError, RegionError)
+from .adjacency import RegionAdjacency, _Rows, candidate_pairs
 from .polyhedron import Polyhedron
 from .tolerances import CONTAINS_RTOL, INTERIOR_RTOL
 
@@ -52,14 +53,45 @@ def _find_empty(regions, tol=INTERIOR_RTOL):
 
 
 def _find_overlaps(regions, tol=INTERIOR_RTOL):
-    """Pairs (i, j, witness), i < j, whose intersection has interior."""
-    out = []
-    for i in range(len(regions)):
-        for j in range(i + 1, len(regions)):
-            c, _ = _interior_witness(regions[i].intersect(regions[j]), tol)
-            if c is not None:
-                out.append((i, j, c))
-    return out
+    """Pairs (i, j, witness), i < j, whose intersection has interior.
+
+    Only candidate pairs (outer intervals overlapping along every row
+    direction, `ctrl_pwa.adjacency`) get an LP; the result is the one of
+    an LP for every pair.
+    """
+    return RegionAdjacency(regions, tol, facets=False).overlaps
+
+
+def _separated(P, Q, tol=INTERIOR_RTOL):
+    """True when P and Q cannot share interior because their outer
+    intervals along a common row direction overlap by at most ``tol``
+    (no LP; see `ctrl_pwa.adjacency`).  False means "maybe"."""
+    rows = _Rows([P, Q])
+    return len(candidate_pairs(rows, tol)[0]) == 0
+
+
+def _tighten(P):
+    """P with only the tightest of each group of parallel rows of the same
+    orientation (the others are implied), or None when two opposite rows
+    leave no interior (an empty interval, decided without an LP)."""
+    rows = _Rows([P])
+    keep = []
+    best = {}
+    for r in range(P.nconstraints):
+        d = int(rows.row_dir[r])
+        if d < 0:
+            keep.append(r)
+            continue
+        k = (d, rows.row_sign[r] > 0)
+        if k not in best or rows.row_off[r] > rows.row_off[best[k]]:
+            best[k] = r
+    for (d, pos), r in best.items():
+        if pos and (d, False) in best:
+            width = -rows.row_off[best[(d, False)]] - rows.row_off[r]
+            if width <= 0:
+                return None
+    keep = sorted(keep + list(best.values()))
+    return Polyhedron(P.E[keep], P.f[keep], dim=P.dim)
 
 
 def _difference(P, Q, tol=INTERIOR_RTOL):
@@ -69,15 +101,17 @@ def _difference(P, Q, tol=INTERIOR_RTOL):
     P and {E_l x >= f_l, l < k} and {E_k x <= f_k}; the pieces cover the
     closure of P \\ Q and intersect only on boundaries.
     """
-    if _interior_witness(P.intersect(Q), tol)[0] is None:
+    if _separated(P, Q, tol) or \
+            _interior_witness(P.intersect(Q), tol)[0] is None:
         return [P]                 # Q does not cut P: keep P whole
     pieces = []
     E, f = P.E, P.f
     for k in range(Q.nconstraints):
         rows_E = np.vstack([E, Q.E[:k], -Q.E[k:k + 1]])
         rows_f = np.concatenate([f, Q.f[:k], -Q.f[k:k + 1]])
-        piece = Polyhedron(rows_E, rows_f, dim=P.dim)
-        if _interior_witness(piece, tol)[0] is not None:
+        piece = _tighten(Polyhedron(rows_E, rows_f, dim=P.dim))
+        if piece is not None and \
+                _interior_witness(piece, tol)[0] is not None:
             pieces.append(piece)
     return pieces
 
@@ -252,7 +286,8 @@ class PWASystem(ct.NonlinearIOSystem):
         self._Cs = [np.array(m.C, dtype=float) for m in modes]
         for M in self._As + self._Bs + self._Cs:
             M.setflags(write=False)
-        self._regions = self._check_regions(regions, len(modes), n)
+        self._regions, self._adjacency = self._check_regions(
+            regions, len(modes), n)
         self._offsets = self._check_offsets(offsets, len(modes), n)
         self._dbound = self._check_dbound(disturbance_bound, len(modes))
         super().__init__(self._updfcn, self._outfcn, inputs=q, outputs=p,
@@ -338,12 +373,13 @@ class PWASystem(ct.NonlinearIOSystem):
                 f"region {k} has no interior (Chebyshev radius "
                 f"{r + 0.0:.3g}); it is empty or lower-dimensional. Check "
                 "the sign convention E x >= f (not E x <= f).")
-        for i, j, w in _find_overlaps(out):
+        adj = RegionAdjacency(out, None, facets=False)
+        for i, j, w in adj.overlaps:
             raise RegionError(
                 f"regions {i} and {j} overlap (their intersection has "
                 f"interior, e.g. the point {_fmt(w)}); regions may share "
                 "boundaries only.")
-        return out
+        return out, adj
 
     @staticmethod
     def _check_offsets(offsets, nmodes, n):
@@ -514,21 +550,28 @@ class PWASystem(ct.NonlinearIOSystem):
         ([0, 1], [1])
         """
         x = self._as_state(x)
-        return [k for k, R in enumerate(self._regions)
-                if bool(R.contains(x, tol))]
+        return np.flatnonzero(self._adjacency.contains_all(x, tol)).tolist()
 
-    def mode(self, x, tol=CONTAINS_RTOL):
+    def mode(self, x, tol=CONTAINS_RTOL, hint=None):
         """Index of the first region of eq. (PWA_concrete) containing ``x``.
 
         On a boundary shared by several regions the lowest index is
         returned; the hybrid simulator (`simulate`) instead chooses the next
-        mode by the direction of the vector field.
+        mode by the direction of the vector field.  All regions are tested
+        in one vectorised pass over their stacked rows; with ``hint`` (a
+        mode to try first, e.g. the current one) ``hint`` and its
+        neighbours (`neighbors`) are tried first, so the cost of a lookup
+        near ``hint`` does not grow with the number of modes.
 
         Parameters
         ----------
         x : array_like (nstates,)
         tol : float
             Relative membership tolerance (`Polyhedron.contains`).
+        hint : int, optional
+            Return ``hint`` if its region contains ``x``, else the
+            lowest-index neighbour of ``hint`` containing ``x``, else the
+            lowest index (see `RegionAdjacency.locate`).
 
         Raises
         ------
@@ -551,10 +594,47 @@ class PWASystem(ct.NonlinearIOSystem):
         [3.]
         """
         x = self._as_state(x)
-        for k, R in enumerate(self._regions):
-            if R.contains(x, tol):
-                return k
-        raise self._outside_error(x)
+        k = self._adjacency.locate(x, tol, hint)
+        if k is None:
+            raise self._outside_error(x)
+        return k
+
+    @property
+    def adjacency(self):
+        """The `~ctrl_pwa.adjacency.RegionAdjacency` of the regions,
+        computed once (an extension beyond the paper, for partitions with
+        many regions X^i of eq. (PWA_concrete)).
+
+        Examples
+        --------
+        >>> import control as ct, ctrl_pwa as cp
+        >>> m = ct.ss([[-1.0]], [[1.0]], [[1.0]], [[0.0]])
+        >>> sys = cp.PWASystem([m, m], [([[-1.0]], [0.0]), ([[1.0]], [0.0])])
+        >>> sys.adjacency.facets
+        [(0, 1)]
+        """
+        return self._adjacency
+
+    def neighbors(self, i):
+        """Modes whose regions share a facet with region ``i`` of eq.
+        (PWA_concrete) (sorted; from `adjacency`, computed once).
+
+        Examples
+        --------
+        >>> import control as ct, ctrl_pwa as cp
+        >>> m = ct.ss([[-1.0]], [[1.0]], [[1.0]], [[0.0]])
+        >>> sys = cp.PWASystem([m] * 3, [([[-1.0]], [0.0]),
+        ...                              ([[1.0], [-1.0]], [0.0, -1.0]),
+        ...                              ([[1.0]], [1.0])])
+        >>> sys.neighbors(1), sys.neighbors(2)
+        ([0, 2], [1])
+        """
+        i = int(i)
+        if not 0 <= i < self.nmodes:
+            raise DimensionError(
+                f"mode {i} does not exist; {self.name} has modes 0.."
+                f"{self.nmodes - 1}.")
+        return self._adjacency.neighbors(i)
 
     def _outside_error(self, x, time=None):
         best = None
@@ -624,8 +704,12 @@ class PWASystem(ct.NonlinearIOSystem):
         PartitionReport: ok (no empty regions, no overlaps covering the domain)
         """
         regions = self._regions
-        empty = [k for k, _ in _find_empty(regions, tol)]
-        overlaps = _find_overlaps(regions, tol)
+        if tol == self._adjacency.tol:
+            # what the constructor checked with this tolerance
+            empty, overlaps = [], list(self._adjacency.overlaps)
+        else:
+            empty = [k for k, _ in _find_empty(regions, tol)]
+            overlaps = _find_overlaps(regions, tol)
         gaps = []
         if domain is not None:
             if not isinstance(domain, Polyhedron):
