@@ -1218,7 +1218,7 @@ def _backend_solver(backend, solver):
 
 def certify(joints, lam=None, solver=None, structure="common", ubar_sup=1.0,
             x2_sup=1.0, lam_range=None, margin=LMI_MARGIN, verbose=False,
-            lam_rtol=LAM_SEARCH_RTOL, backend="picos"):
+            lam_rtol=LAM_SEARCH_RTOL, backend="picos", method="auto"):
     """Certify a simulation function for all pairs (SPEC section 5).
 
     Solves paper eqs. (LMI_M) and (LMI_stable) (Theorem 1) or (LMI_Mij)
@@ -1290,6 +1290,12 @@ def certify(joints, lam=None, solver=None, structure="common", ubar_sup=1.0,
         The modelling layer (`BACKENDS`).  Both state the same LMIs,
         margins and objective; the search and the verification are the
         same.  Use `cross_check` to compare the two on one problem.
+    method : {"auto", "monolithic", "constraint_generation"}
+        "monolithic" states every pair in one problem; "constraint_generation"
+        solves a working set of pairs and checks the others with M fixed
+        (`ctrl_pwa.constraint_generation`, cvxpy; common structure only);
+        "auto" uses constraint generation from
+        `~ctrl_pwa.constraint_generation.AUTO_MIN_PAIRS` pairs on.
 
     Returns
     -------
@@ -1330,6 +1336,11 @@ def certify(joints, lam=None, solver=None, structure="common", ubar_sup=1.0,
     ubar_sup = _check_positive("ubar_sup", ubar_sup)
     x2_sup = _check_positive("x2_sup", x2_sup)
     margin = _check_positive("margin", margin)
+    from . import constraint_generation as _cg
+    if _cg.use_constraint_generation(method, joints, structure):
+        return _cg.certify_search(joints, lam, solver if backend == "cvxpy"
+                                  else None, ubar_sup, x2_sup, margin,
+                                  lam_range, lam_rtol, verbose)
     lifted = _lifted_flags(joints, structure)
     args = (joints, lifted)
     kw = dict(structure=structure, ubar_sup=ubar_sup, x2_sup=x2_sup,

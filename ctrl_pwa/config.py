@@ -39,6 +39,7 @@ _factory = {
     "hybrid.atol": _tol.DEFAULT_ATOL,
     "hybrid.direction_rtol": _tol.DIRECTION_RTOL,
     "approx.disturbance_bound_rtol": _tol.DISTURBANCE_BOUND_RTOL,
+    "constraint_generation.objective_rtol": _tol.CG_OBJECTIVE_RTOL,
 }
 
 #: The current defaults, keyed ``"module.name"``.  Change them with

@@ -11,6 +11,7 @@ __all__ = [
     "HURWITZ_MARGIN", "LMI_MARGIN", "LMI_VERIFY_RTOL", "EVENT_TOL",
     "DEFAULT_RTOL", "DEFAULT_ATOL", "DIRECTION_RTOL", "VERTEX_DEDUP_RTOL",
     "DISTURBANCE_BOUND_RTOL", "CROSS_CHECK_RTOL", "LAM_SEARCH_RTOL",
+    "CG_OBJECTIVE_RTOL",
 ]
 
 #: Membership x in {E x >= f}: a row may be violated by at most
@@ -74,3 +75,10 @@ CROSS_CHECK_RTOL = 1e-5
 #: of the feasibility limit lam_max (both the bisection and the
 #: golden-section stage).
 LAM_SEARCH_RTOL = 1e-2
+
+#: Constraint generation: a pair outside the working set is accepted when
+#: its objective term (sum_k w_k^2 ||M^½ B_k||^2 + (lam/2)^2 m) exceeds
+#: the master problem's tau by at most this fraction of tau, so the final
+#: objective is within this relative amount of the optimum over all pairs
+#: (relative to tau).
+CG_OBJECTIVE_RTOL = 1e-5

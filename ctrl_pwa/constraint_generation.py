@@ -1,0 +1,889 @@
+"""Certificates for many pairs by constraint generation (an extension
+beyond the paper; see ``docs/constraint_generation.md``).
+
+The LMIs of paper eqs. (LMI_M) and (LMI_stable) (Theorem 1) or (LMI_Mij)
+and (LMI_stable_ij) (Theorem 2) with one common M (``structure="common"``)
+are, for every pair p,
+
+    (L1)  Mbar - Cbar' Cbar                          >= 0
+    (L2)  Mbar - Ebar' U_p Ebar                      >  0
+    (L3)  Abar' Mbar + Mbar Abar + Ebar' W_p Ebar + lambar Mbar <= 0
+
+plus the objective's per-pair terms tau >= sum_k w_k^2 ||M^½ B_pk||^2 +
+(lam/2)^2 m (see `ctrl_pwa.certify`).  With M and m fixed each pair's
+(L2) and (L3) are LMIs in that pair's multipliers (U_p, W_p) alone.  So:
+
+1. solve the problem on a *working set* of pairs (the master problem);
+2. take every other pair with M, m fixed: (L1) and the objective term are
+   numbers; (L2), (L3) are first tried with U_p = W_p = 0 (eigenvalues
+   only), else by the pair's own small SDP in (U_p, W_p);
+3. the pairs that fail join the working set, worst first; repeat.
+
+Whatever the loop does, the certificate returned holds one M for all
+pairs and passes `Certificate.verify` on every pair, or it is not returned
+(sound by construction).  At the end no pair outside the working set has
+an objective term above the master's tau (up to
+``defaults['constraint_generation.objective_rtol']``), so the objective
+equals the optimum over all pairs to that tolerance: the master is a
+relaxation of the full problem and its solution is feasible for it.
+
+Pairs with identical LMI data (matrices, rows, weights) are stated once.
+
+The degenerate lifted form
+--------------------------
+On a cell whose affine rows all have right-hand sides of one sign (an end
+strip with one facet, or a cell containing the origin), the last diagonal
+entry of (L3), -f' W f, is <= 0 with no margin, which forces the
+multipliers of those rows to vanish: the lifted problem then has no
+strictly feasible point and solvers return numbers that fail the
+verification by about 1e-8.  When any pair is degenerate the problem is
+stated in the reduced form: m = 0, the LMIs in omega only, and
+multipliers only on the homogeneous rows (f_k = 0) of each cell.  This is
+sound: the homogeneous rows define a cone that contains the cell, so the
+S-procedure on that cone holds on the cell; an affine row's multipliers
+are zero.
+"""
+
+import hashlib
+import logging
+import math
+import time
+import warnings
+
+import numpy as np
+
+from .certificate import Certificate
+from .config import get_default
+from .errors import CertificateError, ModelError
+
+__all__ = ["certify_constraint_generation", "ConstraintGenerationInfo",
+           "AUTO_MIN_PAIRS", "METHODS"]
+
+#: Allowed values of ``certify(method=...)``.
+METHODS = ("auto", "monolithic", "constraint_generation")
+
+logger = logging.getLogger(__name__)
+
+#: ``certify(method="auto")`` uses constraint generation from this many
+#: pairs on (a count, measured with benchmarks/bench_scale.py: below it the
+#: monolithic problem is solved faster than two rounds of the loop).
+AUTO_MIN_PAIRS = 40
+
+#: Weight of the trace regulariser, as in the monolithic objective of
+#: `ctrl_pwa.certify` (a dimensionless ratio, see OBJECTIVE_TRACE_WEIGHT
+#: there); the two objectives are the same function.
+_TRACE_WEIGHT = 1e-6
+
+#: Iteration cap of one interior-point solve (a count, as in `certify`).
+_MAX_ITER = 300
+
+#: Outside pairs are accepted when their (L1), (L3) eigenvalue margins are
+#: at least -this fraction of the verification tolerance (so that the final
+#: `Certificate.verify` passes with room to spare; a ratio).
+_ACCEPT_FRACTION = 0.1
+
+
+class ConstraintGenerationInfo(dict):
+    """What the loop did: ``rounds``, ``working_set`` (pairs), ``history``
+    (one dict per round: working-set size, violators, worst violation,
+    master seconds), ``form`` ("lifted", "reduced" or "cone"),
+    ``groups`` (number of distinct LMI data), ``multiplier_sdps``.
+
+    Examples
+    --------
+    >>> from ctrl_pwa.constraint_generation import ConstraintGenerationInfo
+    >>> ConstraintGenerationInfo(rounds=2)["rounds"]
+    2
+    """
+
+
+# ---------------------------------------------------------------------------
+# per-pair data
+# ---------------------------------------------------------------------------
+def _norm2(X):
+    return float(np.linalg.norm(X, 2)) if np.size(X) else 0.0
+
+
+class _Pair:
+    """Numpy data of one pair's LMIs in the chosen form.
+
+    (L1), (L2) live in dimension ``D`` (N + 1 when lifted, else N) with
+    rows ``E2``; (L3) lives in dimension ``D3`` with ``A3``, ``Lam3``,
+    ``E3``, ``blk3``.  ``D3 == D`` except for a degenerate cell in the
+    lifted form, whose (L3) is stated in omega only (``D3 = N``): its
+    multipliers live on the homogeneous rows, so the lifted (L3) is the
+    reduced one bordered by a zero row and column, and stating the reduced
+    one keeps the problem strictly feasible.
+    """
+
+    __slots__ = ("pair", "J", "D", "D3", "CtC", "E2", "A3", "Lam3", "E3",
+                 "blk3", "rows", "mg", "terms", "b", "key", "decay",
+                 "weight", "degenerate", "cbound", "n", "ckey")
+
+    def __init__(self, J, lam, form, margin, ubar_sup, x2_sup):
+        N = J.N
+        self.pair = tuple(int(k) for k in J.pair)
+        self.J = J
+        Ebar = np.asarray(J.Ebar, dtype=float)
+        self.b = Ebar.shape[0]
+        g = Ebar[:, -1]
+        Ap = np.asarray(J.A_prime, dtype=float)
+        Cp = np.asarray(J.C_prime, dtype=float)
+        self.degenerate = bool(np.any(g != 0)
+                               and not (np.any(g > 0) and np.any(g < 0)))
+        homog = np.flatnonzero(g == 0)
+        if form == "lifted":
+            self.D = N + 1
+            C = np.hstack([Cp, np.zeros((Cp.shape[0], 1))])
+            if self.degenerate:
+                self.rows = homog
+                self.E2 = Ebar[homog]
+                self.D3 = N
+                self.A3, self.E3 = Ap, Ebar[homog, :N]
+                self.Lam3, self.blk3 = lam * np.eye(N), np.eye(N)
+            else:
+                self.rows = np.arange(self.b)
+                self.E2 = Ebar
+                self.D3 = N + 1
+                A = np.zeros((N + 1, N + 1))
+                A[:N, :N] = Ap
+                self.A3, self.E3 = A, Ebar
+                self.Lam3 = np.diag([lam] * N + [0.0])
+                self.blk3 = np.diag([1.0] * N + [0.0])
+        else:
+            # cone form: all rows are homogeneous; reduced form (m = 0):
+            # multipliers only on the homogeneous rows (f_k = 0)
+            self.D = self.D3 = N
+            C = Cp
+            self.rows = homog
+            self.E2 = self.E3 = Ebar[homog, :N]
+            self.A3, self.Lam3, self.blk3 = Ap, lam * np.eye(N), np.eye(N)
+        self.CtC = C.T @ C
+        self.mg = margin * max(1.0, _norm2(Ap), _norm2(Cp) ** 2)
+        # the three D9 gain terms (B, w); C_c = [I_n; 0] is the same for
+        # every pair, so its term c_bound^2 lambda_max(M_11) shares one
+        # epigraph variable in the master (``cbound``, not in ``terms``)
+        self.terms = []
+        for B, w in ((np.asarray(J.B2, float), ubar_sup),
+                     (np.asarray(J.B1, float), x2_sup)):
+            w = float(w)
+            if w > 0 and B.size and float(np.max(np.abs(B))) > 0:
+                self.terms.append((np.asarray(B, float), w))
+        self.cbound = float(J.c_bound)
+        self.n = J.n
+        self.decay = -float(np.max(np.linalg.eigvals(Ap).real))
+        self.weight = sum(w ** 2 * _norm2(B) ** 2 for B, w in self.terms) \
+            + self.cbound ** 2
+        h = hashlib.sha1()
+        for X in (self.A3, self.CtC, self.E2, self.E3,
+                  np.array([self.mg, lam])):
+            h.update(np.ascontiguousarray(X).tobytes())
+            h.update(str(X.shape).encode())
+        for B, w in self.terms:
+            h.update(np.ascontiguousarray(B).tobytes())
+            h.update(str((B.shape, w)).encode())
+        h.update(str(self.cbound).encode())
+        self.key = h.hexdigest()
+        # (L1) depends on C' only: pairs with equal C'C share it
+        hc = hashlib.sha1(np.ascontiguousarray(self.CtC).tobytes())
+        hc.update(str((self.CtC.shape, self.mg)).encode())
+        self.ckey = hc.hexdigest()
+
+    def mb3(self, Mb, M):
+        """The Mbar of (L3): Mbar itself, or M on a degenerate lifted
+        cell."""
+        return Mb if self.D3 == self.D else M
+
+
+def _form(joints):
+    """"cone" (every cell a cone), "lifted" (some affine cell has affine
+    rows with right-hand sides of both signs, so the S-procedure can use
+    them) or "reduced" (every affine cell is degenerate: the lifted form
+    would only add m > 0 to the bound, so m = 0)."""
+    affine = [np.asarray(J.Ebar, dtype=float)[:, -1] for J in joints.values()
+              if np.any(np.asarray(J.Ebar)[:, -1] != 0)]
+    if not affine:
+        return "cone"
+    if any(np.any(g > 0) and np.any(g < 0) for g in affine):
+        return "lifted"
+    return "reduced"
+
+
+# ---------------------------------------------------------------------------
+# the master problem (cvxpy)
+# ---------------------------------------------------------------------------
+def _solve_cvxpy(prob, solver):
+    t0 = time.perf_counter()
+    status = "failed"
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)
+            caps = {"CLARABEL": {"max_iter": _MAX_ITER},
+                    "SCS": {"max_iters": 100 * _MAX_ITER}}
+            prob.solve(solver=solver, **caps.get(str(solver).upper(), {}))
+        status = str(prob.status)
+    except Exception as exc:  # noqa: BLE001 - any solver failure
+        status = f"error: {type(exc).__name__}: {exc}"
+    return status, time.perf_counter() - t0
+
+
+def _master(reps, N, lifted, lam, wscale, solver, relax=False, cap=None):
+    """Solve (L1)-(L3) and the objective on the representatives ``reps``.
+    Returns (M, m, {key: (U, W)}, status, seconds) with numpy values, or
+    M None on failure.  ``relax`` minimises a common violation s instead
+    (the diagnosis of an infeasible master)."""
+    import cvxpy as cvx
+
+    M = cvx.Variable((N, N), symmetric=True, name="M")
+    m = cvx.Variable(name="m") if lifted else None
+    s = cvx.Variable(name="s") if relax else None
+    tau = cvx.Variable(name="tau")
+    cons = []
+    if lifted:
+        Mb = cvx.bmat([[M, np.zeros((N, 1))],
+                       [np.zeros((1, N)), cvx.reshape(m, (1, 1), order="F")]])
+    else:
+        Mb = M
+    # (L2) is implied by (L1): Mbar >= C'C + mg I >= mg I, so U_p = 0
+    # satisfies it strictly and it is not stated (verify still checks it).
+    UW = {}
+    seen_l1 = set()
+    n = reps[0].n if reps else N
+    tc = None
+    if not relax and any(pd.cbound > 0 for pd in reps):
+        tc = cvx.Variable(name="t_c")
+        cons.append(tc * np.eye(n) - M[:n, :n] >> 0)
+    for pd in reps:
+        bu = len(pd.rows)
+        Mb3 = pd.mb3(Mb, M)
+        if bu:
+            W = cvx.Variable((bu, bu), symmetric=True)
+            cons.append(W >= 0)
+            EWE = pd.E3.T @ W @ pd.E3
+        else:
+            W = None
+            EWE = np.zeros((pd.D3, pd.D3))
+        UW[pd.key] = (None, W)
+        L3 = pd.A3.T @ Mb3 + Mb3 @ pd.A3 + EWE + pd.Lam3 @ Mb3
+        if pd.ckey not in seen_l1:
+            seen_l1.add(pd.ckey)
+            cons.append(Mb - pd.CtC >> pd.mg * np.eye(pd.D))
+        if relax:
+            cons.append(-L3 + s * pd.blk3 >> pd.mg * pd.blk3)
+            continue
+        cons.append(-L3 >> pd.mg * pd.blk3)
+        ts = []
+        for B, w in pd.terms:
+            t = cvx.Variable()
+            cons.append(t * np.eye(B.shape[1]) - (w ** 2) * (B.T @ M @ B)
+                        >> 0)
+            ts.append(t)
+        if tc is not None and pd.cbound > 0:
+            ts.append(pd.cbound ** 2 * tc)
+        rhs = cvx.sum(cvx.hstack(ts)) if ts else 0.0
+        if lifted:
+            rhs = rhs + (lam / 2.0) ** 2 * m
+        cons.append(tau >= rhs)
+    if relax:
+        cons.append(cvx.trace(M) <= cap)
+        obj = cvx.Minimize(s)
+    else:
+        obj = cvx.Minimize((tau + _TRACE_WEIGHT * wscale * cvx.trace(M) / N)
+                           / wscale)
+    prob = cvx.Problem(obj, cons)
+    status, sec = _solve_cvxpy(prob, solver)
+    if M.value is None or (lifted and m.value is None):
+        return None, None, {}, status, sec
+    Mv = np.array(M.value, dtype=float)
+    Mv = 0.5 * (Mv + Mv.T)
+    mv = float(m.value) if lifted else 0.0
+    vals = {}
+    for key, (_, W) in UW.items():
+        if W is None:
+            vals[key] = (None, None)
+            continue
+        if W.value is None:
+            return None, None, {}, status, sec
+        vals[key] = (None, np.clip(0.5 * (W.value + W.value.T), 0.0, None))
+    return Mv, mv, vals, status, sec
+
+
+def _multiplier_sdp(pd, Mb, solver):
+    """With M fixed (``Mb``: the Mbar of the pair's (L3)), look for
+    W_p >= 0 making (L3) hold (the pair's own small SDP).  Returns W
+    (bu x bu) or None."""
+    import cvxpy as cvx
+
+    bu = len(pd.rows)
+    if not bu:
+        return None
+    W = cvx.Variable((bu, bu), symmetric=True)
+    t = cvx.Variable()
+    L3c = pd.A3.T @ Mb + Mb @ pd.A3 + pd.Lam3 @ Mb
+    X = -(L3c + pd.E3.T @ W @ pd.E3)
+    cap = 1e3 * max(1.0, _norm2(L3c))
+    cons = [W >= 0, cvx.sum(W) <= cap, t <= pd.mg,
+            X - t * pd.blk3 >> 0]
+    prob = cvx.Problem(cvx.Maximize(t), cons)
+    _solve_cvxpy(prob, solver)
+    if W.value is None:
+        return None
+    return np.clip(0.5 * (W.value + W.value.T), 0.0, None)
+
+
+# ---------------------------------------------------------------------------
+# checks with M fixed (numpy, batched)
+# ---------------------------------------------------------------------------
+def _mbar(M, m, lifted):
+    if not lifted:
+        return M
+    N = M.shape[0]
+    out = np.zeros((N + 1, N + 1))
+    out[:N, :N] = M
+    out[N, N] = m
+    return out
+
+
+def _embed(X, rows, b):
+    out = np.zeros((b, b))
+    if X is not None and len(rows):
+        out[np.ix_(rows, rows)] = X
+    return out
+
+
+def _check(pds, Mb, M, m, lam, lifted, rtol, W=None):
+    """Margins of (L1), (L3) (with W if given, else zero multipliers) and
+    the objective term of each pair, as `Certificate.verify` computes them.
+    Returns arrays (l1, l3, term) of relative margins / term values."""
+    k = len(pds)
+    D = Mb.shape[0]
+    D3 = pds[0].D3 if k else D
+    if any(pd.D3 != D3 for pd in pds):
+        # mixed dimensions (degenerate cells in the lifted form): split
+        out = [np.empty(k), np.empty(k), np.empty(k)]
+        for dim in {pd.D3 for pd in pds}:
+            idx = [a for a, pd in enumerate(pds) if pd.D3 == dim]
+            sub = _check([pds[a] for a in idx], Mb, M, m, lam, lifted, rtol,
+                         None if W is None else [W[a] for a in idx])
+            for o, v in zip(out, sub):
+                o[idx] = v
+        return tuple(out)
+    X1 = np.empty((k, D, D))
+    X3 = np.empty((k, D3, D3))
+    sc1 = np.empty(k)
+    sc3 = np.empty(k)
+    nMb = _norm2(Mb)
+    term = np.zeros(k)
+    lmax11 = float(np.linalg.eigvalsh(M[:pds[0].n, :pds[0].n])[-1]) if k \
+        else 0.0
+    for a, pd in enumerate(pds):
+        X1[a] = Mb - pd.CtC
+        sc1[a] = max(1.0, nMb, _norm2(pd.CtC))
+        Mb3 = pd.mb3(Mb, M)
+        AM = pd.A3.T @ Mb3 + Mb3 @ pd.A3
+        LM = pd.Lam3 @ Mb3
+        X = AM + LM
+        nE = 0.0
+        if W is not None and W[a] is not None:
+            EWE = pd.E3.T @ W[a] @ pd.E3
+            X = X + EWE
+            nE = _norm2(EWE)
+        X3[a] = 0.5 * (X + X.T)
+        sc3[a] = max(1.0, _norm2(AM), nE, _norm2(LM))
+        tp = pd.cbound ** 2 * lmax11
+        for B, w in pd.terms:
+            tp += w ** 2 * float(np.linalg.eigvalsh(B.T @ M @ B)[-1])
+        if lifted:
+            tp += (lam / 2.0) ** 2 * m
+        term[a] = tp
+    l1 = np.linalg.eigvalsh(X1)[:, 0] / sc1
+    l3 = -np.linalg.eigvalsh(X3)[:, -1] / sc3
+    return l1, l3, term
+
+
+# ---------------------------------------------------------------------------
+def _as_joints(joints):
+    if isinstance(joints, dict):
+        joints = list(joints.values())
+    joints = list(joints)
+    if not joints:
+        raise ModelError("certify: no joint systems given (no admissible "
+                         "pairs?); check the cells of the pairs.")
+    out = {}
+    for J in joints:
+        p = tuple(int(k) for k in J.pair)
+        if p in out:
+            raise ModelError(f"certify: pair {p} appears twice in joints.")
+        out[p] = J
+    if len({J.N for J in out.values()}) > 1:
+        raise ModelError("certify: the pairs have different joint "
+                         "dimensions N = n + m.")
+    return out
+
+
+def certify_constraint_generation(joints, lam, solver=None, ubar_sup=1.0,
+                                  x2_sup=1.0, margin=None, initial=None,
+                                  batch=None, max_rounds=None,
+                                  verify_rtol=None, objective_rtol=None,
+                                  return_info=False, progress=False,
+                                  diagnose=True):
+    """Certify a common simulation function for many pairs by constraint
+    generation (paper eqs. (LMI_M), (LMI_stable) / (LMI_Mij),
+    (LMI_stable_ij) with one M; an extension beyond the paper, see
+    ``docs/constraint_generation.md`` and the module docs).
+
+    Usually called through ``certify(..., method="constraint_generation")``
+    (or ``method="auto"`` with many pairs), which validates the joint
+    systems first.
+
+    Parameters
+    ----------
+    joints : list or dict of JointSystem
+    lam : float
+        Decay parameter lambda > 0 (the lambda search lives in `certify`).
+    solver : str, optional
+        cvxpy solver of the master and multiplier problems (default
+        "CLARABEL").
+    ubar_sup, x2_sup : float
+        The objective's weights, as in `certify`.
+    margin : float, optional
+        Strictness margin (default ``defaults['certificate.lmi_margin']``).
+    initial : list of pairs, optional
+        First working set (default: the slowest-decaying pairs and those
+        with the largest objective weights).
+    batch : int, optional
+        Most pairs added per round (default max(4, 5% of the groups)).
+    max_rounds : int, optional
+        Round cap (default: enough to add every pair).
+    verify_rtol : float, optional
+        `Certificate.verify` tolerance (default
+        ``defaults['certificate.verify_rtol']``).
+    objective_rtol : float, optional
+        An outside pair's objective term may exceed the master's tau by
+        this relative amount (default
+        ``defaults['constraint_generation.objective_rtol']``).
+    return_info : bool
+        Also return a `ConstraintGenerationInfo`.
+    progress : bool
+        Show a tqdm progress bar of the rounds (log lines go to the
+        ``ctrl_pwa.constraint_generation`` logger either way).
+    diagnose : bool
+        When the master is infeasible, solve a relaxed problem to name the
+        worst pair (default); False names the slowest-decaying pair of the
+        working set without that extra solve (used inside the lambda
+        search).
+
+    Returns
+    -------
+    Certificate or (Certificate, ConstraintGenerationInfo)
+        Verified on every pair (`Certificate.verify`), structure "common",
+        backend "cvxpy".
+
+    Raises
+    ------
+    CertificateError
+        The LMIs are infeasible at ``lam`` (names the worst pair), or the
+        solver's numbers fail the verification.
+
+    Examples
+    --------
+    Twelve copies of a stable pair with slightly different dynamics,
+    certified from a working set of two pairs:
+
+    >>> import numpy as np
+    >>> from ctrl_pwa.joint import JointSystem
+    >>> from ctrl_pwa.constraint_generation import \\
+    ...     certify_constraint_generation
+    >>> joints = [JointSystem((i, 0), 1, 1, np.diag([-2.0 - 0.1 * i, -1.0]),
+    ...                       [[1.0], [0.0]], [[-1.0], [1.0]], [[1.0, 0.0]],
+    ...                       np.zeros((0, 3)), np.zeros((1, 1)), 0.1)
+    ...           for i in range(12)]
+    >>> cert, info = certify_constraint_generation(
+    ...     joints, lam=1.0, initial=[(11, 0), (10, 0)], return_info=True)
+    >>> cert.verify().ok, len(cert.pairs), info["rounds"] >= 1
+    (True, 12, True)
+    """
+    t_start = time.perf_counter()
+    joints = _as_joints(joints)
+    lam = float(lam)
+    if not (np.isfinite(lam) and lam > 0):
+        raise ModelError(f"certify: lam must be finite and > 0, got {lam!r}.")
+    margin = get_default("certificate.lmi_margin", margin)
+    verify_rtol = get_default("certificate.verify_rtol", verify_rtol)
+    objective_rtol = get_default("constraint_generation.objective_rtol",
+                                 objective_rtol)
+    solver = "CLARABEL" if solver is None else str(solver).upper()
+    form = _form(joints)
+    lifted = form == "lifted"
+    N = next(iter(joints.values())).N
+    pds = {p: _Pair(J, lam, form, margin, ubar_sup, x2_sup)
+           for p, J in joints.items()}
+    # identical LMI data: one representative per group
+    groups = {}
+    for p, pd in pds.items():
+        groups.setdefault(pd.key, []).append(p)
+    reps = {key: pds[ps[0]] for key, ps in groups.items()}
+    keys = list(reps)
+    wscale = max([w ** 2 * _norm2(B) ** 2 for pd in reps.values()
+                  for B, w in pd.terms]
+                 + [pd.cbound ** 2 for pd in reps.values()] + [0.0]) or 1.0
+    info = ConstraintGenerationInfo(form=form, groups=len(keys), rounds=0,
+                                    history=[], multiplier_sdps=0)
+
+    # a pair without usable multipliers needs A' + lam/2 I Hurwitz (L3)
+    for key in keys:
+        pd = reps[key]
+        if len(pd.rows) == 0 and pd.decay <= lam / 2.0:
+            p = groups[key][0]
+            raise CertificateError(
+                f"certify: (L3) cannot hold for pair {p} at lam={lam:.4g}: "
+                f"its closed loop decays at rate {pd.decay:.4g} < lam/2 and "
+                f"its cell gives the S-procedure no homogeneous rows "
+                f"({form} form). Try lam < {2 * pd.decay:.4g}, or faster "
+                "gains K.", pair=p, margin=pd.decay - lam / 2.0)
+
+    nk = len(keys)
+    if batch is None:
+        batch = max(4, int(math.ceil(0.05 * nk)))
+    if initial is None:
+        k0 = min(nk, max(4, int(math.ceil(2 * math.sqrt(nk)))))
+        by_decay = sorted(keys, key=lambda k: reps[k].decay)
+        by_weight = sorted(keys, key=lambda k: -reps[k].weight)
+        work = []
+        for a, b in zip(by_decay, by_weight):
+            for k in (a, b):
+                if k not in work and len(work) < k0:
+                    work.append(k)
+    else:
+        want = {tuple(int(v) for v in p) for p in initial}
+        work = [k for k in keys if any(p in want for p in groups[k])]
+        if not work:
+            work = keys[:1]
+    if max_rounds is None:
+        max_rounds = 2 + int(math.ceil(nk / max(1, batch)))
+    bar = None
+    if progress:
+        try:
+            from tqdm.auto import tqdm
+            bar = tqdm(total=nk, desc="working set", leave=False)
+        except ImportError:  # pragma: no cover - tqdm is optional
+            bar = None
+    outside_W = {}
+    cert = None
+    status = ""
+    try:
+        for rnd in range(1, max_rounds + 1):
+            in_work = set(work)
+            M, m, vals, status, sec = _master([reps[k] for k in work], N,
+                                              lifted, lam, wscale, solver)
+            if M is None:
+                if not diagnose:
+                    a = int(np.argmin([reps[k].decay for k in work]))
+                    raise CertificateError(
+                        f"certify (constraint generation): infeasible at "
+                        f"lam={lam:.4g} (status {status!r}); slowest pair of "
+                        f"the working set {groups[work[a]][0]}.",
+                        pair=groups[work[a]][0])
+                _diagnose(reps, groups, work, N, lifted, lam, wscale, solver,
+                          status)
+            Mb = _mbar(M, m, lifted)
+            # objective level of the master, recomputed in numpy
+            wl = [reps[k] for k in work]
+            _, _, tw = _check(wl, Mb, M, m, lam, lifted, verify_rtol)
+            tau = float(tw.max()) if len(tw) else 0.0
+            out_keys = [k for k in keys if k not in in_work]
+            outside_W = {}
+            viol = []
+            nsdp = 0
+            if out_keys:
+                ol = [reps[k] for k in out_keys]
+                l1, l3, term = _check(ol, Mb, M, m, lam, lifted, verify_rtol)
+                acc = -_ACCEPT_FRACTION * verify_rtol
+                tlim = tau * (1.0 + objective_rtol) + 1e-300
+                bad3 = [a for a in range(len(ol))
+                        if l3[a] < acc and l1[a] >= acc and term[a] <= tlim]
+                # the pair's own multiplier SDP, if few enough fail
+                if bad3 and len(bad3) <= 2 * batch:
+                    for a in bad3:
+                        pd = ol[a]
+                        Wp = _multiplier_sdp(pd, pd.mb3(Mb, M), solver)
+                        nsdp += 1
+                        if Wp is None:
+                            continue
+                        _, l3w, _ = _check([pd], Mb, M, m, lam, lifted,
+                                           verify_rtol, W=[Wp])
+                        if l3w[0] >= acc:
+                            outside_W[out_keys[a]] = Wp
+                            l3[a] = l3w[0]
+                for a, k in enumerate(out_keys):
+                    v = max(-l1[a], -l3[a],
+                            (term[a] - tau) / max(tau, 1e-300))
+                    ok = (l1[a] >= acc and l3[a] >= acc
+                          and term[a] <= tlim)
+                    if not ok:
+                        viol.append((v, k))
+            viol.sort(key=lambda t: -t[0])
+            worst = viol[0][0] if viol else 0.0
+            info["history"].append(dict(round=rnd, working_set=len(work),
+                                        violators=len(viol), worst=worst,
+                                        master_seconds=sec,
+                                        multiplier_sdps=nsdp))
+            info["multiplier_sdps"] += nsdp
+            logger.info("constraint generation round %d: working set %d of "
+                        "%d, %d violators, worst violation %.3e, master "
+                        "%.2f s (%s)", rnd, len(work), nk, len(viol), worst,
+                        sec, status)
+            info["rounds"] = rnd
+            if not viol:
+                cert = _assemble(joints, pds, groups, reps, work, vals,
+                                 outside_W, M, m, lam, lifted, form, status,
+                                 solver, ubar_sup, x2_sup, margin,
+                                 time.perf_counter() - t_start, rnd)
+                rep = cert.verify(rtol=verify_rtol, raise_on_failure=False)
+                if rep.ok:
+                    break
+                # a pair failed the final verification: add it, or give up
+                # if the master's own numbers fail
+                bad = {pr.pair for pr in rep.failures if pr.pair is not None}
+                add = [pds[p].key for p in bad if pds[p].key not in in_work]
+                if not add:
+                    p, lmi, mg = rep.worst
+                    raise CertificateError(
+                        f"certify (constraint generation): the solver "
+                        f"{solver} (status {status!r}) returned numbers that "
+                        f"fail the numpy re-verification at lam={lam:.4g}: "
+                        f"pair {p}, check {lmi}, margin {mg:.3e}. Try a "
+                        "smaller lam or a larger margin.", pair=p, margin=mg)
+                cert = None
+                viol = [(0.0, k) for k in add]
+            new = [k for _, k in viol[:batch]]
+            work = work + new
+            if bar is not None:
+                bar.update(len(new))
+        else:
+            raise CertificateError(
+                f"certify (constraint generation): no certificate after "
+                f"{max_rounds} rounds (working set {len(work)} of {nk}); "
+                "raise max_rounds.", pair=groups[work[-1]][0])
+    finally:
+        if bar is not None:
+            bar.close()
+    info["working_set"] = [groups[k][0] for k in work]
+    info["seconds"] = time.perf_counter() - t_start
+    cert.bound = cert.corrected_bound(0.0, ubar_sup, x2_sup)
+    cert.search = [(lam, cert.bound)]
+    return (cert, info) if return_info else cert
+
+
+def _assemble(joints, pds, groups, reps, work, vals, outside_W, M, m, lam,
+              lifted, form, status, solver, ubar_sup, x2_sup, margin,
+              elapsed, rounds):
+    pairs = list(joints)
+    U, W = {}, {}
+    for key, ps in groups.items():
+        pd = reps[key]
+        Uk, Wk = vals.get(key, (None, None))
+        if key in outside_W:
+            Uk, Wk = None, outside_W[key]
+        for p in ps:
+            U[p] = _embed(Uk, pd.rows, pd.b)
+            W[p] = _embed(Wk, pd.rows, pd.b)
+    return Certificate(
+        lam=float(lam), pairs=pairs, M={p: M for p in pairs},
+        m={p: (float(m) if lifted else 0.0) for p in pairs}, U=U, W=W,
+        lifted={p: lifted for p in pairs}, structure="common",
+        solver=solver,
+        status=(f"{status} (constraint generation: {rounds} rounds, working "
+                f"set {len(work)} of {len(groups)} distinct pairs, {form} "
+                "form)"),
+        solve_time=float(elapsed), joints=dict(joints),
+        ubar_sup=float(ubar_sup), x2_sup=float(x2_sup), margin=float(margin),
+        backend="cvxpy")
+
+
+def _diagnose(reps, groups, work, N, lifted, lam, wscale, solver, status):
+    """The master failed: find the most violated pair of the working set
+    with the relaxed problem (smallest common violation s) and raise."""
+    wl = [reps[k] for k in work]
+    cap = 1e3 * N * max([1.0] + [_norm2(pd.CtC) for pd in wl])
+    M, m, vals, rstatus, _ = _master(wl, N, lifted, lam, wscale, solver,
+                                     relax=True, cap=cap)
+    worst_key, worst = work[0], None
+    if M is not None:
+        Mb = _mbar(M, m, lifted)
+        Ws = [vals.get(pd.key, (None, None))[1] for pd in wl]
+        _, l3, _ = _check(wl, Mb, M, m, lam, lifted, 0.0, W=Ws)
+        a = int(np.argmin(l3))
+        worst_key, worst = work[a], float(l3[a])
+        where = (f"worst pair {groups[worst_key][0]}: (L3) relative margin "
+                 f"{worst:.3e} at the least-violating point")
+    else:
+        a = int(np.argmin([pd.decay for pd in wl]))
+        worst_key = work[a]
+        where = (f"worst pair {groups[worst_key][0]} (slowest decay rate "
+                 f"{wl[a].decay:.4g}; the relaxed problem also failed: "
+                 f"{rstatus})")
+    p = groups[worst_key][0]
+    raise CertificateError(
+        f"certify (constraint generation): the LMIs (LMI_M), (LMI_stable) "
+        f"are infeasible at lam={lam:.4g} on a working set of {len(work)} "
+        f"pairs (status {status!r}); {where}. Try a smaller lam, faster "
+        "gains K (place poles further left), or check the cells.",
+        pair=p, margin=worst)
+
+
+# ---------------------------------------------------------------------------
+# the hook of `certify` and the lambda search
+# ---------------------------------------------------------------------------
+def use_constraint_generation(method, joints, structure):
+    """Whether `ctrl_pwa.certify` hands the problem to constraint
+    generation: ``method="constraint_generation"``, or ``"auto"`` with the
+    common structure and at least `AUTO_MIN_PAIRS` pairs.
+
+    Examples
+    --------
+    >>> from ctrl_pwa.constraint_generation import use_constraint_generation
+    >>> use_constraint_generation("auto", {(0, 0): None}, "common")
+    False
+    """
+    if method not in METHODS:
+        raise ModelError(f"certify: method must be one of {METHODS}, got "
+                         f"{method!r}.")
+    if method == "monolithic":
+        return False
+    if method == "constraint_generation":
+        if structure != "common":
+            raise ModelError(
+                "certify: method='constraint_generation' needs "
+                "structure='common' (with per-pair M the pairs are already "
+                "independent problems); use method='monolithic'.")
+        return True
+    return structure == "common" and len(joints) >= AUTO_MIN_PAIRS
+
+
+def certify_search(joints, lam, solver, ubar_sup, x2_sup, margin, lam_range,
+                   lam_rtol, verbose):
+    """`certify` by constraint generation, with the lambda search of the
+    monolithic path (bisection for the feasibility limit, then golden
+    section on the corrected bound; paper Theorems 1 and 2) when ``lam``
+    is None.  Every lambda starts from the union of the working sets found
+    so far, which do not depend on lambda much.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from ctrl_pwa.joint import JointSystem
+    >>> from ctrl_pwa.constraint_generation import certify_search
+    >>> J = JointSystem((0, 0), 1, 1, np.diag([-2.0, -1.0]), [[1.0], [0.0]],
+    ...                 [[-1.0], [1.0]], [[1.0, 0.0]], np.zeros((0, 3)),
+    ...                 np.zeros((1, 1)), 0.1)
+    >>> cert = certify_search({(0, 0): J}, None, None, 1.0, 1.0, 1e-7,
+    ...                       None, 0.05, False)
+    >>> cert.verify().ok, bool(0 < cert.lam < 2.0), len(cert.search) > 3
+    (True, True, True)
+    """
+    lam_rtol = get_default("certificate.lam_search_rtol", lam_rtol)
+    work = []
+    opts = dict(solver=solver, ubar_sup=ubar_sup, x2_sup=x2_sup,
+                margin=margin, return_info=True)
+    if lam is not None:
+        cert, info = certify_constraint_generation(joints, lam, **opts)
+        return cert
+    log, best, last_err = [], [None], [None]
+
+    def evaluate(lv):
+        try:
+            cert, info = certify_constraint_generation(
+                joints, lv, initial=work or None, diagnose=False, **opts)
+        except CertificateError as err:
+            log.append((float(lv), None))
+            last_err[0] = (lv, err)
+            if verbose:
+                print(f"certify: lam={lv:.6g} -> infeasible")
+            return None
+        for p in info["working_set"]:
+            if p not in work:
+                work.append(p)
+        log.append((float(lv), cert.bound))
+        if verbose:
+            print(f"certify: lam={lv:.6g} -> {cert.bound} "
+                  f"({info['rounds']} rounds, working set "
+                  f"{len(info['working_set'])})")
+        if best[0] is None or cert.bound < best[0].bound:
+            best[0] = cert
+        return cert
+
+    if lam_range is not None:
+        try:
+            lo_b, hi_b = (float(v) for v in lam_range)
+        except (TypeError, ValueError):
+            raise ModelError("certify: lam_range must be (lo, hi), got "
+                             f"{lam_range!r}.") from None
+        if not (np.isfinite(hi_b) and 0 <= lo_b < hi_b):
+            raise ModelError("certify: lam_range must satisfy 0 <= lo < hi "
+                             f"< inf, got {lam_range!r}.")
+        expand = False
+    else:
+        rate = min(-float(np.max(np.linalg.eigvals(
+            np.asarray(J.A_prime, float)).real)) for J in joints.values())
+        lo_b, hi_b = 0.0, (2.0 * rate if rate > 0 else 1.0)
+        expand = True
+    lo, hi = lo_b, hi_b
+    if evaluate(hi) is not None:
+        lam_max = hi
+        for _ in range(3 if expand else 0):
+            if evaluate(2.0 * lam_max) is None:
+                break
+            lam_max *= 2.0
+        hi = lam_max
+    else:
+        found = False
+        for _ in range(60):
+            mid = 0.5 * (lo + hi)
+            if evaluate(mid) is not None:
+                lo, found = mid, True
+            else:
+                hi = mid
+            if found and hi - lo <= lam_rtol * hi:
+                break
+            if not found and hi <= 1e-6 * hi_b:
+                break
+        if not found:
+            lv, _ = last_err[0]
+            # name the worst pair properly at the last lambda tried
+            certify_constraint_generation(joints, lv, **opts)
+            raise last_err[0][1]     # pragma: no cover - the line above raises
+        lam_max = lo
+    cache = {lv: b for lv, b in log}
+
+    def f(lv):
+        if lv not in cache:
+            c = evaluate(lv)
+            cache[lv] = None if c is None else c.bound
+        b = cache[lv]
+        return np.inf if b is None else b
+
+    pts = sorted((lv, bv) for lv, bv in cache.items()
+                 if bv is not None and lo_b < lv <= lam_max)
+    a, b = lo_b, lam_max
+    if pts:
+        k = min(range(len(pts)), key=lambda q: pts[q][1])
+        a = pts[k - 1][0] if k > 0 else lo_b
+        b = pts[k + 1][0] if k + 1 < len(pts) else lam_max
+    golden = (math.sqrt(5.0) - 1.0) / 2.0
+    c = b - golden * (b - a)
+    d = a + golden * (b - a)
+    fc, fd = f(c), f(d)
+    while b - a > lam_rtol * lam_max:
+        if fc <= fd:
+            b, d, fd = d, c, fc
+            c = b - golden * (b - a)
+            fc = f(c)
+        else:
+            a, c, fc = c, d, fd
+            d = a + golden * (b - a)
+            fd = f(d)
+    cert = best[0]
+    cert.search = log
+    cert.lam_max = float(lam_max)
+    return cert
