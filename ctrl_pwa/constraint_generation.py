@@ -236,7 +236,7 @@ def _master(reps, N, lifted, lam, wscale, solver, relax=False, cap=None):
 
     M = cvx.Variable((N, N), symmetric=True, name="M")
     m = cvx.Variable(name="m") if lifted else None
-    s = cvx.Variable(name="s") if relax else None
+    s = cvx.Variable(len(reps), nonneg=True, name="s") if relax else None
     tau = cvx.Variable(name="tau")
     cons = []
     if lifted:
@@ -253,7 +253,7 @@ def _master(reps, N, lifted, lam, wscale, solver, relax=False, cap=None):
     if not relax and any(pd.cbound > 0 for pd in reps):
         tc = cvx.Variable(name="t_c")
         cons.append(tc * np.eye(n) - M[:n, :n] >> 0)
-    for pd in reps:
+    for a, pd in enumerate(reps):
         bu = len(pd.rows)
         Mb3 = pd.mb3(Mb, M)
         if bu:
@@ -269,7 +269,7 @@ def _master(reps, N, lifted, lam, wscale, solver, relax=False, cap=None):
             seen_l1.add(pd.ckey)
             cons.append(Mb - pd.CtC >> pd.mg * np.eye(pd.D))
         if relax:
-            cons.append(-L3 + s * pd.blk3 >> pd.mg * pd.blk3)
+            cons.append(-L3 + s[a] * pd.blk3 >> pd.mg * pd.blk3)
             continue
         cons.append(-L3 >> pd.mg * pd.blk3)
         ts = []
@@ -286,7 +286,9 @@ def _master(reps, N, lifted, lam, wscale, solver, relax=False, cap=None):
         cons.append(tau >= rhs)
     if relax:
         cons.append(cvx.trace(M) <= cap)
-        obj = cvx.Minimize(s)
+        # one slack per pair, least total violation: it concentrates on
+        # the pairs that cannot be satisfied (an l1 penalty)
+        obj = cvx.Minimize(cvx.sum(s))
     else:
         obj = cvx.Minimize((tau + _TRACE_WEIGHT * wscale * cvx.trace(M) / N)
                            / wscale)
@@ -294,10 +296,14 @@ def _master(reps, N, lifted, lam, wscale, solver, relax=False, cap=None):
     status, sec = _solve_cvxpy(prob, solver)
     if M.value is None or (lifted and m.value is None):
         return None, None, {}, status, sec
+    if relax and s.value is not None:
+        UW["_slack"] = s
     Mv = np.array(M.value, dtype=float)
     Mv = 0.5 * (Mv + Mv.T)
     mv = float(m.value) if lifted else 0.0
     vals = {}
+    if "_slack" in UW:
+        vals["_slack"] = np.array(UW.pop("_slack").value, dtype=float)
     for key, (_, W) in UW.items():
         if W is None:
             vals[key] = (None, None)
@@ -709,14 +715,16 @@ def _diagnose(reps, groups, work, N, lifted, lam, wscale, solver, status):
     M, m, vals, rstatus, _ = _master(wl, N, lifted, lam, wscale, solver,
                                      relax=True, cap=cap)
     worst_key, worst = work[0], None
-    if M is not None:
+    if M is not None and "_slack" in vals:
         Mb = _mbar(M, m, lifted)
         Ws = [vals.get(pd.key, (None, None))[1] for pd in wl]
         _, l3, _ = _check(wl, Mb, M, m, lam, lifted, 0.0, W=Ws)
-        a = int(np.argmin(l3))
+        sl = vals["_slack"]
+        a = int(np.argmax(sl))
         worst_key, worst = work[a], float(l3[a])
-        where = (f"worst pair {groups[worst_key][0]}: (L3) relative margin "
-                 f"{worst:.3e} at the least-violating point")
+        where = (f"worst pair {groups[worst_key][0]}: it carries the largest "
+                 f"share of the least total (L3) violation (slack "
+                 f"{sl[a]:.3e}; relative (L3) margin {worst:.3e})")
     else:
         a = int(np.argmin([pd.decay for pd in wl]))
         worst_key = work[a]

@@ -1,0 +1,229 @@
+"""Constraint generation (ctrl_pwa.constraint_generation) against the
+monolithic problem, on random matched strip systems and the paper cases.
+
+Every certificate is re-checked here with an independent eigenvalue test
+of (L1)-(L3) on every pair, not only by Certificate.verify.
+"""
+
+import logging
+
+import numpy as np
+import pytest
+import control as ct
+
+import ctrl_pwa as cp
+from ctrl_pwa.constraint_generation import certify_constraint_generation
+
+#: Agreement of the constraint-generation objective (and of the paper
+#: cases' bounds) with the monolithic optimum, relative.  Constraint
+#: generation stops within CG_OBJECTIVE_RTOL = 1e-5 of its master's
+#: optimum; both are the same convex SDP solved to ~1e-8.  Measured
+#: differences: objective 3.6e-9 (10 x 4 strips), 1.0e-7 / 3.5e-9 (paper
+#: cases 1 / 2, lam = 1); bounds 3.2e-7 / 8.4e-8 (paper cases).
+OBJECTIVE_RTOL = 1e-5
+#: Independent eigenvalue checks: lambda_min(X) >= -tol * max(1, ||X||).
+INDEPENDENT_RTOL = 1e-8
+
+
+def strips_system(nmodes, n, seed, spread=0.1, width=3.0):
+    """Random matched PWA system on strips of x_0, linear abstraction of
+    dimension 2, LQR gains (the setting of benchmarks/bench_scale.py)."""
+    rng = np.random.default_rng(seed)
+    m = 2
+    P = np.linalg.qr(rng.normal(size=(n, m)))[0]
+    F = -0.5 * np.eye(m) + 0.3 * rng.normal(size=(m, m))
+    A0 = rng.normal(size=(n, n)) / np.sqrt(n) - 1.5 * np.eye(n)
+    B0 = rng.normal(size=(n, m))
+    C0 = rng.normal(size=(m, n))
+    Pp = np.linalg.pinv(P)
+    modes = []
+    for _ in range(nmodes):
+        A = A0 + spread * rng.normal(size=(n, n)) / np.sqrt(n)
+        B = B0 * (1 + 0.2 * rng.uniform(-1, 1))
+        Q = rng.normal(size=(m, m))
+        A = A + (P @ F - A @ P - B @ Q) @ Pp
+        C = C0 + 0.1 * rng.normal(size=(m, n))
+        C = C + (np.eye(m) - C @ P) @ Pp
+        modes.append(ct.ss(A, B, C, 0))
+    t = np.linspace(-width, width, nmodes + 1)[1:-1]
+    regs = []
+    for k in range(nmodes):
+        E, f = [], []
+        if k > 0:
+            E.append(np.eye(n)[0]), f.append(t[k - 1])
+        if k < nmodes - 1:
+            E.append(-np.eye(n)[0]), f.append(-t[k])
+        regs.append(cp.Polyhedron(np.array(E), np.array(f), dim=n))
+    con = cp.PWASystem(modes, regs, disturbance_bound=0.1)
+    asim = cp.ApproximateSimulation(con, ct.ss(F, np.eye(m), np.eye(m), 0),
+                                    P=P)
+    return asim, [asim.joint(*p) for p in asim.pairs]
+
+
+def objective(cert):
+    """The certify objective recomputed here: (tau + 1e-6 wscale tr(M)/N)
+    / wscale, tau = max_p sum_k w_k^2 lambda_max(B_k' M B_k) + (lam/2)^2 m."""
+    taus, ws = [], []
+    for p in cert.pairs:
+        J = cert.joints[p]
+        M = cert.M[p]
+        tp = 0.0
+        for B, w in ((J.B2, cert.ubar_sup), (J.C_c, J.c_bound),
+                     (J.B1, cert.x2_sup)):
+            B = np.asarray(B, float)
+            if w > 0 and np.abs(B).max() > 0:
+                tp += w ** 2 * np.linalg.eigvalsh(B.T @ M @ B).max()
+                ws.append(w ** 2 * np.linalg.norm(B, 2) ** 2)
+        tp += (cert.lam / 2) ** 2 * cert.m[p] if cert.lifted[p] else 0.0
+        taus.append(tp)
+    M = cert.M[cert.pairs[0]]
+    return (max(taus) + 1e-6 * max(ws) * np.trace(M) / M.shape[0]) / max(ws)
+
+
+def independent_check(cert):
+    M0 = cert.M[cert.pairs[0]]
+    for p in cert.pairs:
+        J = cert.joints[p]
+        assert np.array_equal(cert.M[p], M0)
+        lifted = cert.lifted[p]
+        N = J.N
+        Mb = cert.Mbar(p)
+        if lifted:
+            A = np.zeros((N + 1, N + 1))
+            A[:N, :N] = J.A_prime
+            C = np.hstack([J.C_prime, np.zeros((J.C_prime.shape[0], 1))])
+            E = J.Ebar
+            Lam = np.diag([cert.lam] * N + [0.0])
+        else:
+            A, C, E = J.A_prime, J.C_prime, J.Ebar[:, :N]
+            Lam = cert.lam * np.eye(N)
+            # reduced form on an affine cell: only homogeneous rows may
+            # carry multipliers (sound: they bound a cone containing it)
+            aff = J.Ebar[:, -1] != 0
+            assert np.all(cert.U[p][aff] == 0) and np.all(cert.W[p][aff] == 0)
+        U, W = cert.U[p], cert.W[p]
+        assert U.min() >= 0 and W.min() >= 0
+        sc = max(1.0, np.abs(Mb).max())
+        assert np.linalg.eigvalsh(Mb - C.T @ C).min() >= -INDEPENDENT_RTOL * sc
+        assert np.linalg.eigvalsh(Mb - E.T @ U @ E).min() > 0
+        L3 = A.T @ Mb + Mb @ A + E.T @ W @ E + Lam @ Mb
+        assert np.linalg.eigvalsh(0.5 * (L3 + L3.T)).max() <= \
+            INDEPENDENT_RTOL * max(sc, np.abs(L3).max())
+
+
+def test_needs_several_rounds_and_matches_monolithic(caplog):
+    asim, joints = strips_system(10, 4, seed=3)
+    with caplog.at_level(logging.INFO, logger="ctrl_pwa.constraint_generation"):
+        cert, info = certify_constraint_generation(
+            joints, lam=0.1, initial=[joints[0].pair], batch=2,
+            return_info=True)
+    assert info["rounds"] >= 2
+    assert len(info["working_set"]) < len(joints)
+    assert sum("constraint generation round" in r.message
+               for r in caplog.records) == info["rounds"]
+    assert cert.pairs == asim.pairs and cert.structure == "common"
+    assert cert.verify().ok
+    independent_check(cert)
+    mono = cp.certify(joints, lam=0.1, backend="cvxpy", method="monolithic")
+    independent_check(mono)
+    a, b = objective(cert), objective(mono)
+    assert abs(a - b) <= OBJECTIVE_RTOL * b
+    # the bound is computed from the verified numbers over every pair
+    assert cert.bound == pytest.approx(cert.corrected_bound(), rel=1e-12)
+
+
+def test_certify_hook_and_identical_pairs_stated_once():
+    asim, joints = strips_system(6, 3, seed=1)
+    # duplicate the pairs' data under new pair names: identical LMI data
+    twins = [cp.JointSystem((J.pair[0] + 6, 0), J.n, J.m, J.A_prime, J.B1,
+                            J.B2, J.C_prime, J.Ebar, J.Delta, J.c_bound)
+             for J in joints]
+    cert, info = certify_constraint_generation(joints + twins, lam=0.1,
+                                               return_info=True)
+    assert info["groups"] == len(joints)
+    assert len(cert.pairs) == 2 * len(joints) and cert.verify().ok
+    independent_check(cert)
+    via = cp.certify(joints + twins, lam=0.1,
+                     method="constraint_generation")
+    assert via.backend == "cvxpy" and via.verify().ok
+    assert "constraint generation" in via.status
+    with pytest.raises(cp.ModelError, match="method must be one of"):
+        cp.certify(joints, lam=0.1, method="fast")
+    with pytest.raises(cp.ModelError, match="structure='common'"):
+        cp.certify(joints, lam=0.1, method="constraint_generation",
+                   structure="per_pair")
+
+
+def test_lambda_search_reuses_working_set():
+    asim, joints = strips_system(8, 3, seed=2)
+    cert = cp.certify(joints, method="constraint_generation",
+                      lam_rtol=0.1)
+    assert cert.verify().ok and cert.lam_max is not None
+    feasible = [b for _, b in cert.search if b is not None]
+    assert cert.bound == min(feasible) and len(cert.search) >= 4
+
+
+def _break_pair(J, rate=0.1):
+    """A copy of J whose closed loop has the eigenvalue +rate along
+    x~_1 = e_1, a direction every row of its strip cell ignores, so (L3)
+    fails for every M > 0 and every multiplier."""
+    A = np.array(J.A_prime, dtype=float)
+    A[1, :] = 0.0
+    A[:, 1] = 0.0
+    A[1, 1] = rate
+    return cp.JointSystem(J.pair, J.n, J.m, A, J.B1, J.B2, J.C_prime, J.Ebar,
+                          J.Delta, J.c_bound)
+
+
+@pytest.mark.parametrize("in_initial", [True, False])
+def test_infeasible_large_instance_names_worst_pair(in_initial):
+    asim, joints = strips_system(60, 3, seed=4, spread=0.05)
+    bad = 37
+    # a middle strip: it has affine rows of both signs, so the lifted form
+    # keeps its multipliers and only the master can decide
+    joints[bad] = _break_pair(joints[bad])
+    assert np.any(joints[bad].Ebar[:, -1] > 0) and \
+        np.any(joints[bad].Ebar[:, -1] < 0)
+    init = None if in_initial else [joints[0].pair, joints[1].pair]
+    with pytest.raises(cp.CertificateError) as err:
+        certify_constraint_generation(joints, lam=0.1, initial=init, batch=8)
+    assert err.value.pair == joints[bad].pair
+    assert f"worst pair {joints[bad].pair}" in str(err.value)
+
+
+def test_pair_without_multipliers_is_refused_before_any_solve():
+    asim, joints = strips_system(60, 3, seed=4, spread=0.05)
+    # an end strip (one facet, degenerate: no multipliers) that decays too
+    # slowly for lam = 0.1
+    J = joints[0]
+    A = np.array(J.A_prime, dtype=float)
+    A[1, :] = 0.0
+    A[:, 1] = 0.0
+    A[1, 1] = -0.02
+    joints[0] = cp.JointSystem(J.pair, J.n, J.m, A, J.B1, J.B2, J.C_prime,
+                               J.Ebar, J.Delta, J.c_bound)
+    with pytest.raises(cp.CertificateError, match=r"pair \(0, 0\)") as err:
+        cp.certify(joints, lam=0.1)             # auto: 60 pairs
+    assert err.value.pair == (0, 0)
+    assert "rate 0.02" in str(err.value)
+
+
+@pytest.mark.parametrize("which", ["case1", "case2"])
+def test_paper_cases_same_pairs_and_bounds(which):
+    case = getattr(cp.cases, which)()
+    asim = cp.ApproximateSimulation(case.concrete, case.abstraction,
+                                    K=case.K, L=case.L)
+    expected = {"case1": [(0, 0), (1, 0), (2, 0)],
+                "case2": [(0, 0), (1, 0), (2, 1), (3, 2), (4, 2)]}[which]
+    assert asim.pairs == expected
+    joints = [asim.joint(*p) for p in asim.pairs]
+    # few pairs: "auto" is the monolithic problem, unchanged
+    auto = cp.certify(joints, lam=1.0)
+    mono = cp.certify(joints, lam=1.0, method="monolithic")
+    assert auto.bound == mono.bound and auto.backend == "picos"
+    cg = cp.certify(joints, lam=1.0, method="constraint_generation")
+    assert cg.verify().ok
+    independent_check(cg)
+    assert abs(objective(cg) - objective(mono)) <= \
+        OBJECTIVE_RTOL * objective(mono)
+    assert cg.bound == pytest.approx(mono.bound, rel=OBJECTIVE_RTOL)
