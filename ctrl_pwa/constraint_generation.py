@@ -314,6 +314,214 @@ def _master(reps, N, lifted, lam, wscale, solver, relax=False, cap=None):
     return Mv, mv, vals, status, sec
 
 
+# ---------------------------------------------------------------------------
+# the master problem, stated directly for Clarabel (numpy-built data)
+# ---------------------------------------------------------------------------
+_R2 = math.sqrt(2.0)
+
+
+def _svec_ij(D):
+    """Row/column indices (i <= j) of Clarabel's svec order: the upper
+    triangle column by column, off-diagonals scaled by sqrt(2)."""
+    J, I = np.triu_indices(D)[::-1]
+    order = np.lexsort((I, J))
+    return I[order], J[order]
+
+
+class _Svec:
+    """Index helpers of dimension D: svec(Y) from vec(Y) (column-major)
+    and vec(M) from the coordinates x of M (svec(M) = x)."""
+
+    _cache = {}
+
+    def __new__(cls, D):
+        if D not in cls._cache:
+            obj = super().__new__(cls)
+            I, J = _svec_ij(D)
+            obj.D, obj.I, obj.J = D, I, J
+            obj.n = len(I)
+            obj.diag = I == J
+            obj.scale = np.where(obj.diag, 1.0, _R2)
+            obj.vij = I + D * J         # vec index of (i, j)
+            obj.vji = J + D * I         # vec index of (j, i)
+            cls._cache[D] = obj
+        return cls._cache[D]
+
+    def rows(self, K):
+        """Rows of svec(G(M)) from the rows of vec(G(M)) (G symmetric)."""
+        return np.where(self.diag[:, None], K[self.vij],
+                        (K[self.vij] + K[self.vji]) / _R2)
+
+    def cols(self, K):
+        """Columns acting on x (svec coordinates of M) from columns acting
+        on vec(M)."""
+        return np.where(self.diag[None, :], K[:, self.vij],
+                        (K[:, self.vij] + K[:, self.vji]) / _R2)
+
+    def of(self, Y):
+        """svec(Y) of a symmetric matrix."""
+        return Y[self.I, self.J] * self.scale
+
+    def unvec(self, x):
+        """The symmetric matrix with svec ``x``."""
+        Y = np.zeros((self.D, self.D))
+        Y[self.I, self.J] = x / self.scale
+        Y[self.J, self.I] = x / self.scale
+        return Y
+
+
+def _lmi_map(Kvec, D_out, N):
+    """svec_{D_out} rows (only the leading N x N block) of the map on x
+    whose vec-form is ``Kvec`` (vec(G(M)) = Kvec vec(M), G(M) N x N)."""
+    sN = _Svec(N)
+    T = sN.rows(sN.cols(Kvec))          # (nN, nM)
+    if D_out == N:
+        return T
+    out = np.zeros((_Svec(D_out).n, T.shape[1]))
+    out[:sN.n] = T                      # svec order puts the N block first
+    return out
+
+
+def _master_clarabel(work, allp, N, lifted, lam, wscale):
+    """The master problem: (L1), (L3) on the working set ``work``, the
+    objective terms of every pair in ``allp`` (they involve M only and are
+    2 x 2 blocks), stated as numpy-built sparse data for Clarabel.
+    Returns (M, m, {key: (None, W)}, status, seconds)."""
+    import clarabel
+    import scipy.sparse as sps
+
+    sN = _Svec(N)
+    nM = sN.n
+    n = allp[0].n
+    col = nM
+    im = None
+    if lifted:
+        im, col = col, col + 1
+    itau, col = col, col + 1
+    any_c = any(pd.cbound > 0 for pd in allp)
+    itc = None
+    if any_c:
+        itc, col = col, col + 1
+    tcols = {}
+    for pd in allp:
+        tcols[pd.key] = list(range(col, col + len(pd.terms)))
+        col += len(pd.terms)
+    wcols = {}
+    for pd in work:
+        bu = len(pd.rows)
+        nw = bu * (bu + 1) // 2
+        wcols[pd.key] = np.arange(col, col + nw)
+        col += nw
+    nx = col
+    blocks, rhs, cones = [], [], []
+
+    def psd(Tx, b0, D):
+        """Constraint svec(G(x)) - b0 in PSD_D with svec(G(x)) = Tx x."""
+        blocks.append(sps.csr_matrix(-Tx))
+        rhs.append(-b0)
+        cones.append(clarabel.PSDTriangleConeT(D))
+
+    # (L1): Mbar - C'C - mg I >= 0, per distinct C'C
+    seen = set()
+    for pd in work:
+        if pd.ckey in seen:
+            continue
+        seen.add(pd.ckey)
+        sD = _Svec(pd.D)
+        Tx = np.zeros((sD.n, nx))
+        Tx[np.arange(nM), np.arange(nM)] = 1.0       # svec(M) = x
+        if lifted:
+            Tx[sD.n - 1, im] = 1.0                   # the (N, N) entry m
+        psd(Tx, sD.of(pd.CtC + pd.mg * np.eye(pd.D)), pd.D)
+    # (L3): -(A'M + MA + lam M + E'WE) - mg blk >= 0
+    IN = np.eye(N)
+    for pd in work:
+        A = pd.A3[:N, :N]
+        K = np.kron(IN, A.T) + np.kron(A.T, IN) + lam * np.eye(N * N)
+        sD = _Svec(pd.D3)
+        Tx = np.zeros((sD.n, nx))
+        Tx[:, :nM] = -_lmi_map(K, pd.D3, N)
+        bu = len(pd.rows)
+        if bu:
+            E = pd.E3
+            kk, ll = np.triu_indices(bu)
+            for c, (k, l) in zip(wcols[pd.key], zip(kk, ll)):
+                G = np.outer(E[k], E[l])
+                if k != l:
+                    G = G + G.T
+                Tx[:, c] = -sD.of(G)
+        psd(Tx, sD.of(pd.mg * pd.blk3), pd.D3)
+    # objective terms: t I - w^2 B'MB >= 0 (all pairs), t_c I - M_11 >= 0
+    for pd in allp:
+        for c, (B, w) in zip(tcols[pd.key], pd.terms):
+            q = B.shape[1]
+            sq = _Svec(q)
+            Tx = np.zeros((sq.n, nx))
+            Tx[:, :nM] = -(w ** 2) * sq.rows(sN.cols(np.kron(B.T, B.T)))
+            Tx[:, c] = sq.of(np.eye(q))
+            psd(Tx, np.zeros(sq.n), q)
+    if any_c:
+        sn = _Svec(n)
+        Tx = np.zeros((sn.n, nx))
+        Tx[np.arange(sn.n), np.arange(sn.n)] = -1.0
+        Tx[:, itc] = sn.of(np.eye(n))
+        psd(Tx, np.zeros(sn.n), n)
+    # linear rows: tau >= sum t + c^2 t_c + (lam/2)^2 m ; W >= 0
+    lin_rows = []
+    for pd in allp:
+        r = np.zeros(nx)
+        r[itau] = 1.0
+        for c in tcols[pd.key]:
+            r[c] = -1.0
+        if any_c:
+            r[itc] = -pd.cbound ** 2
+        if lifted:
+            r[im] = -(lam / 2.0) ** 2
+        lin_rows.append(r)
+    nw = sum(len(v) for v in wcols.values())
+    Lin = sps.vstack([sps.csr_matrix(np.array(lin_rows))]
+                     + ([sps.csr_matrix(
+                         (np.ones(nw), (np.arange(nw),
+                                        np.concatenate(list(wcols.values())))),
+                         shape=(nw, nx))] if nw else []))
+    # order: nonnegative rows first, then the PSD blocks
+    A_all = sps.vstack([-Lin] + blocks).tocsc()
+    b_all = np.concatenate([np.zeros(Lin.shape[0])] + rhs)
+    cones = [clarabel.NonnegativeConeT(Lin.shape[0])] + cones
+    qv = np.zeros(nx)
+    qv[itau] = 1.0 / wscale
+    qv[np.flatnonzero(sN.diag)] = _TRACE_WEIGHT / N
+    st = clarabel.DefaultSettings()
+    st.verbose = False
+    st.max_iter = _MAX_ITER
+    t0 = time.perf_counter()
+    try:
+        sol = clarabel.DefaultSolver(sps.csc_matrix((nx, nx)), qv, A_all,
+                                     b_all, cones, st).solve()
+        status = f"{sol.status} ({sol.iterations} iterations)"
+        x = np.array(sol.x, dtype=float)
+    except Exception as exc:  # noqa: BLE001 - any solver failure
+        return None, None, {}, f"error: {type(exc).__name__}: {exc}", \
+            time.perf_counter() - t0
+    sec = time.perf_counter() - t0
+    if "Solved" not in status or not np.all(np.isfinite(x)):
+        return None, None, {}, status, sec
+    M = sN.unvec(x[:nM])
+    m = float(x[im]) if lifted else 0.0
+    vals = {}
+    for pd in work:
+        bu = len(pd.rows)
+        if not bu:
+            vals[pd.key] = (None, None)
+            continue
+        Wm = np.zeros((bu, bu))
+        kk, ll = np.triu_indices(bu)
+        Wm[kk, ll] = x[wcols[pd.key]]
+        Wm[ll, kk] = x[wcols[pd.key]]
+        vals[pd.key] = (None, np.clip(Wm, 0.0, None))
+    return M, m, vals, status, sec
+
+
 def _multiplier_sdp(pd, Mb, solver):
     """With M fixed (``Mb``: the Mbar of the pair's (L3)), look for
     W_p >= 0 making (L3) hold (the pair's own small SDP).  Returns W
@@ -432,7 +640,7 @@ def certify_constraint_generation(joints, lam, solver=None, ubar_sup=1.0,
                                   batch=None, max_rounds=None,
                                   verify_rtol=None, objective_rtol=None,
                                   return_info=False, progress=False,
-                                  diagnose=True):
+                                  diagnose=True, master="clarabel"):
     """Certify a common simulation function for many pairs by constraint
     generation (paper eqs. (LMI_M), (LMI_stable) / (LMI_Mij),
     (LMI_stable_ij) with one M; an extension beyond the paper, see
@@ -473,6 +681,11 @@ def certify_constraint_generation(joints, lam, solver=None, ubar_sup=1.0,
     progress : bool
         Show a tqdm progress bar of the rounds (log lines go to the
         ``ctrl_pwa.constraint_generation`` logger either way).
+    master : {"clarabel", "cvxpy"}
+        How the master problem is stated: numpy-built sparse data passed
+        to Clarabel directly, with the objective terms of every pair
+        (default, faster), or through cvxpy (``solver``) with the
+        objective terms of the working set only.
     diagnose : bool
         When the master is infeasible, solve a relaxed problem to name the
         worst pair (default); False names the slowest-decaying pair of the
@@ -519,6 +732,9 @@ def certify_constraint_generation(joints, lam, solver=None, ubar_sup=1.0,
     objective_rtol = get_default("constraint_generation.objective_rtol",
                                  objective_rtol)
     solver = "CLARABEL" if solver is None else str(solver).upper()
+    if master not in ("clarabel", "cvxpy"):
+        raise ModelError(f"certify: master must be 'clarabel' or 'cvxpy', "
+                         f"got {master!r}.")
     form = _form(joints)
     lifted = form == "lifted"
     N = next(iter(joints.values())).N
@@ -580,8 +796,13 @@ def certify_constraint_generation(joints, lam, solver=None, ubar_sup=1.0,
     try:
         for rnd in range(1, max_rounds + 1):
             in_work = set(work)
-            M, m, vals, status, sec = _master([reps[k] for k in work], N,
-                                              lifted, lam, wscale, solver)
+            if master == "clarabel":
+                M, m, vals, status, sec = _master_clarabel(
+                    [reps[k] for k in work], [reps[k] for k in keys], N,
+                    lifted, lam, wscale)
+            else:
+                M, m, vals, status, sec = _master(
+                    [reps[k] for k in work], N, lifted, lam, wscale, solver)
             if M is None:
                 if not diagnose:
                     a = int(np.argmin([reps[k].decay for k in work]))

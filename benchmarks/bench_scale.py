@@ -1,0 +1,333 @@
+"""Benchmark: PWA systems with many modes, from construction to certificate
+to simulation (issue 10).
+
+Not a test.  Run from the repository root::
+
+    python benchmarks/bench_scale.py                      # every size
+    python benchmarks/bench_scale.py --sizes 10x6,50x8 --monolithic-timeout 120
+    python benchmarks/bench_scale.py --sizes 200x12 --profile
+
+Random matched PWA systems (a common P by construction, modes perturbed
+around one base mode, LQR gains, a linear abstraction of dimension 2,
+``disturbance_bound=0.1``, ``lam=0.1``) on two layouts:
+
+* ``strips``: the modes on parallel strips of x_0;
+* ``grid``: a grid of boxes in the first 2 coordinates (3 for 1000 modes).
+
+For each (modes, n) it prints the wall time of every stage and the peak
+RSS of the process that ran them (one child process per size, so the
+peaks do not mix):
+
+* ``construct``: ``PWASystem(modes, regions)`` (empty/overlap checks);
+* ``pairs``: ``ApproximateSimulation(concrete, abstraction, P=P)``
+  (admissible pairs, matching with P given, LQR gains, joint systems);
+* ``certify``: ``certify(joints, lam, method="constraint_generation")``;
+* ``verify``: ``Certificate.verify()`` on every pair;
+* ``simulate``: ``ApproximateSimulation.simulate`` over a run whose x_1
+  sweeps across the strips, with the number of switches.
+
+and, computed in the same run wherever they finish within
+``--monolithic-timeout`` seconds (each in a child process that is killed at
+the limit), two monolithic baselines, all pairs in one problem:
+
+* ``mono-clarabel``: the same formulation and backend as the constraint
+  generation master (numpy-built data, Clarabel), every pair in the
+  working set from the start;
+* ``mono-cvxpy``: the library's monolithic ``certify(method="monolithic",
+  backend="cvxpy")`` (cvxpy + Clarabel, all pairs lifted).
+
+The ratios are baseline time / constraint-generation time, and
+``obj diff`` is how far the constraint-generation objective is from the
+baseline's (relative; negative means constraint generation is lower).
+
+OpenBLAS threads are pinned to 1 (``OPENBLAS_NUM_THREADS=1``) unless set:
+on a shared 2-core machine multithreaded BLAS made every small LQR solve
+~10x slower.
+"""
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import time
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+# use the ctrl_pwa of the checkout this script lives in
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+import numpy as np  # noqa: E402
+
+SIZES = "10x6,50x8,200x12,1000x20"
+LAM = 0.1
+
+
+# -- the random matched systems ------------------------------------------------
+def _factor(nmodes, d):
+    """Grid sizes g_1 x ... x g_d = nmodes, as equal as possible."""
+    sizes, rest = [], nmodes
+    for k in range(d, 0, -1):
+        target = rest ** (1.0 / k)
+        best = min((s for s in range(1, rest + 1) if rest % s == 0),
+                   key=lambda s: abs(s - target))
+        sizes.append(best)
+        rest //= best
+    return sizes
+
+
+def _cuts(g, width):
+    return np.linspace(-width, width, g + 1)[1:-1]
+
+
+def regions(nmodes, n, layout, width=3.0):
+    import ctrl_pwa as cp
+    d = 1 if layout == "strips" else (3 if nmodes >= 1000 else 2)
+    sizes = [nmodes] if d == 1 else _factor(nmodes, d)
+    ts = [_cuts(g, width) for g in sizes]
+    out = []
+    for idx in np.ndindex(*sizes):
+        E, f = [], []
+        for c, (k, g) in enumerate(zip(idx, sizes)):
+            if k > 0:
+                E.append(np.eye(n)[c]), f.append(ts[c][k - 1])
+            if k < g - 1:
+                E.append(-np.eye(n)[c]), f.append(-ts[c][k])
+        out.append(cp.Polyhedron(np.array(E).reshape(-1, n), np.array(f),
+                                 dim=n))
+    return out
+
+
+def random_matched(nmodes, n, layout, seed=0, spread=0.1):
+    """Modes A_i = A_0 + noise, B_i = B_0 scaled, corrected so that
+    A_i P + B_i Q_i = P F and C_i P = H with one P (SPEC D3)."""
+    import control as ct
+    rng = np.random.default_rng(seed)
+    m = 2
+    P = np.linalg.qr(rng.normal(size=(n, m)))[0]
+    F = -0.5 * np.eye(m) + 0.3 * rng.normal(size=(m, m))
+    A0 = rng.normal(size=(n, n)) / np.sqrt(n) - 1.5 * np.eye(n)
+    B0 = rng.normal(size=(n, m))
+    C0 = rng.normal(size=(m, n))
+    Pp = np.linalg.pinv(P)
+    modes = []
+    for _ in range(nmodes):
+        A = A0 + spread * rng.normal(size=(n, n)) / np.sqrt(n)
+        B = B0 * (1 + 0.2 * rng.uniform(-1, 1))
+        Q = rng.normal(size=(m, m))
+        A = A + (P @ F - A @ P - B @ Q) @ Pp
+        C = C0 + 0.1 * rng.normal(size=(m, n))
+        C = C + (np.eye(m) - C @ P) @ Pp
+        modes.append(ct.ss(A, B, C, 0))
+    return modes, regions(nmodes, n, layout), \
+        ct.ss(F, np.eye(m), np.eye(m), 0), P
+
+
+def _rss_mb():
+    import resource
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+def _objective(cert):
+    """The certify objective recomputed in numpy (see certify)."""
+    taus, ws = [], []
+    for p in cert.pairs:
+        J = cert.joints[p]
+        M = cert.M[p]
+        tp = 0.0
+        for B, w in ((J.B2, cert.ubar_sup), (J.C_c, J.c_bound),
+                     (J.B1, cert.x2_sup)):
+            B = np.asarray(B, float)
+            if w > 0 and np.abs(B).max() > 0:
+                tp += w ** 2 * np.linalg.eigvalsh(B.T @ M @ B).max()
+                ws.append(w ** 2 * np.linalg.norm(B, 2) ** 2)
+        if cert.lifted[p]:
+            tp += (cert.lam / 2) ** 2 * cert.m[p]
+        taus.append(tp)
+    M = cert.M[cert.pairs[0]]
+    return (max(taus) + 1e-6 * max(ws) * np.trace(M) / M.shape[0]) / max(ws)
+
+
+# -- child processes -------------------------------------------------------------
+def _build(nmodes, n, layout):
+    import ctrl_pwa as cp
+    modes, regs, absys, P = random_matched(nmodes, n, layout)
+    t0 = time.perf_counter()
+    con = cp.PWASystem(modes, regs, disturbance_bound=0.1)
+    t1 = time.perf_counter()
+    asim = cp.ApproximateSimulation(con, absys, P=P)
+    t2 = time.perf_counter()
+    return con, asim, t1 - t0, t2 - t1
+
+
+def child_pipeline(nmodes, n, layout, simulate, profile):
+    import ctrl_pwa as cp
+    from ctrl_pwa.constraint_generation import certify_constraint_generation
+    con, asim, t_con, t_pairs = _build(nmodes, n, layout)
+    joints = [asim.joint(*p) for p in asim.pairs]
+    prof = None
+    if profile:
+        import cProfile
+        prof = cProfile.Profile()
+        prof.enable()
+    t0 = time.perf_counter()
+    cert, info = certify_constraint_generation(joints, LAM, return_info=True)
+    t_cert = time.perf_counter() - t0
+    if prof is not None:
+        prof.disable()
+        import io
+        import pstats
+        buf = io.StringIO()
+        pstats.Stats(prof, stream=buf).sort_stats("cumulative").print_stats(22)
+        sys.stderr.write(buf.getvalue())
+    asim.certificate = cert
+    t0 = time.perf_counter()
+    ok = cert.verify().ok
+    t_ver = time.perf_counter() - t0
+    out = dict(construct=t_con, pairs=t_pairs, npairs=len(joints),
+               certify=t_cert, verify=t_ver, verified=ok, bound=cert.bound,
+               objective=_objective(cert), rounds=info["rounds"],
+               working=len(info["working_set"]), form=info["form"],
+               facets=len(con.adjacency.facets))
+    if simulate:
+        # x_2 sweeps x_1 = P x_2 across the partition and back
+        P = asim.P
+        x2_0 = np.linalg.pinv(P) @ np.r_[-2.5, np.zeros(n - 1)]
+        x1_0 = P @ x2_0
+        amp = 5.0 * np.linalg.pinv(P)[:, 0] / max(
+            1e-9, np.linalg.norm(np.linalg.pinv(P)[:, 0]))
+
+        def ubar(t):
+            return amp * np.cos(0.5 * t)
+        t0 = time.perf_counter()
+        try:
+            resp = asim.simulate(6.0, x1_0, x2_0, ubar, outside="stop",
+                                 max_switches=5000)
+            out["switches"] = int(np.count_nonzero(
+                np.diff(resp.modes[:, 0]) != 0))
+            out["sim_status"] = str(resp.status)
+        except Exception as exc:  # noqa: BLE001 - report, do not crash
+            out["sim_status"] = f"error: {type(exc).__name__}: {exc}"[:80]
+        out["simulate"] = time.perf_counter() - t0
+    out["rss_mb"] = _rss_mb()
+    return out
+
+
+def child_mono(nmodes, n, layout, which):
+    import ctrl_pwa as cp
+    from ctrl_pwa.constraint_generation import certify_constraint_generation
+    con, asim, _, _ = _build(nmodes, n, layout)
+    joints = [asim.joint(*p) for p in asim.pairs]
+    t0 = time.perf_counter()
+    if which == "mono-clarabel":
+        cert = certify_constraint_generation(
+            joints, LAM, initial=[J.pair for J in joints])
+    else:
+        cert = cp.certify(joints, lam=LAM, backend="cvxpy",
+                          method="monolithic")
+    t = time.perf_counter() - t0
+    return dict(seconds=t, bound=cert.bound, objective=_objective(cert),
+                verified=cert.verify().ok, rss_mb=_rss_mb())
+
+
+def run_child(args, timeout):
+    cmd = [sys.executable, os.path.abspath(__file__), "--child",
+           json.dumps(args)]
+    try:
+        res = subprocess.run(cmd, capture_output=True, text=True,
+                             timeout=timeout)
+    except subprocess.TimeoutExpired:
+        return None, "timeout"
+    if res.returncode != 0:
+        return None, res.stderr.strip().splitlines()[-1][:100] \
+            if res.stderr.strip() else f"exit {res.returncode}"
+    if res.stderr.strip() and args.get("profile"):
+        print(res.stderr)
+    return json.loads(res.stdout.strip().splitlines()[-1]), None
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--sizes", default=SIZES,
+                    help=f"comma-separated MODESxN (default {SIZES})")
+    ap.add_argument("--layouts", default="strips,grid")
+    ap.add_argument("--monolithic-timeout", type=float, default=600.0,
+                    help="seconds before a monolithic baseline is stopped "
+                         "(default 600)")
+    ap.add_argument("--no-monolithic", action="store_true")
+    ap.add_argument("--no-simulate", action="store_true")
+    ap.add_argument("--profile", action="store_true",
+                    help="cProfile of the constraint-generation certify")
+    ap.add_argument("--child", default=None, help=argparse.SUPPRESS)
+    a = ap.parse_args(argv)
+    if a.child is not None:
+        args = json.loads(a.child)
+        if args["kind"] == "pipeline":
+            out = child_pipeline(args["modes"], args["n"], args["layout"],
+                                 args["simulate"], args.get("profile"))
+        else:
+            out = child_mono(args["modes"], args["n"], args["layout"],
+                             args["kind"])
+        print(json.dumps(out))
+        return
+    sizes = [tuple(int(v) for v in s.lower().split("x"))
+             for s in a.sizes.split(",") if s]
+    layouts = [s for s in a.layouts.split(",") if s]
+    print(f"bench_scale: lam={LAM}, OPENBLAS_NUM_THREADS="
+          f"{os.environ.get('OPENBLAS_NUM_THREADS')}, "
+          f"monolithic timeout {a.monolithic_timeout:g} s, "
+          f"{os.cpu_count()} cores")
+    head = (f"{'layout':<7}{'modes x n':>10}{'pairs':>6}{'constr':>8}"
+            f"{'pairs s':>8}{'certify':>9}{'rounds':>7}{'work':>6}"
+            f"{'verify':>8}{'sim':>7}{'sw':>5}{'RSS MB':>8}"
+            f"{'mono-clar':>10}{'ratio':>7}{'obj diff':>10}"
+            f"{'mono-cvxpy':>11}{'ratio':>7}{'obj diff':>10}")
+    print(head)
+    print("-" * len(head))
+    for layout in layouts:
+        for nm, n in sizes:
+            r, err = run_child(dict(kind="pipeline", modes=nm, n=n,
+                                    layout=layout,
+                                    simulate=not a.no_simulate,
+                                    profile=a.profile), None)
+            if r is None:
+                print(f"{layout:<7}{f'{nm}x{n}':>10}  failed: {err}")
+                continue
+            cols = [f"{layout:<7}{f'{nm}x{n}':>10}{r['npairs']:>6}"
+                    f"{r['construct']:>8.2f}{r['pairs']:>8.2f}"
+                    f"{r['certify']:>9.2f}{r['rounds']:>7}{r['working']:>6}"
+                    f"{r['verify']:>8.2f}"
+                    + (f"{r['simulate']:>7.2f}{r.get('switches', -1):>5}"
+                       if 'simulate' in r else f"{'-':>7}{'-':>5}")
+                    + f"{r['rss_mb']:>8.0f}"]
+            for which in ("mono-clarabel", "mono-cvxpy"):
+                if a.no_monolithic:
+                    cols.append(f"{'-':>10}{'-':>7}{'-':>10}"
+                                if which == "mono-clarabel" else
+                                f"{'-':>11}{'-':>7}{'-':>10}")
+                    continue
+                b, err = run_child(dict(kind=which, modes=nm, n=n,
+                                        layout=layout),
+                                   a.monolithic_timeout)
+                w = 10 if which == "mono-clarabel" else 11
+                if b is None:
+                    tag = ">" + f"{a.monolithic_timeout:g}" \
+                        if err == "timeout" else "fail"
+                    cols.append(f"{tag:>{w}}{'-':>7}{'-':>10}")
+                    continue
+                diff = (r["objective"] - b["objective"]) / b["objective"]
+                cols.append(f"{b['seconds']:>{w}.2f}"
+                            f"{b['seconds'] / r['certify']:>7.1f}"
+                            f"{diff:>10.1e}")
+            print("".join(cols), flush=True)
+            if not r["verified"]:
+                print("  (certificate did not verify!)")
+            if "sim_status" in r and r["sim_status"] not in (
+                    "completed", "max_switches"):
+                print(f"  simulate: {r['sim_status']}")
+    print("Times in seconds (wall), peak RSS of the pipeline's process. "
+          "The machine may be shared: compare ratios, not absolute times.")
+
+
+if __name__ == "__main__":
+    main()
