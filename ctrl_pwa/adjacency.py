@@ -30,7 +30,7 @@ hyperplane is one of the directions above and the pair is a candidate.
 The results are the same as the brute-force LPs over all pairs (the tests
 compare them on random strips, boxes, cones and hyperplane arrangements).
 
-This is an extension beyond the paper; see ``docs/decisions.md``.
+This is an extension beyond the paper; see ``docs/scale.md``.
 """
 
 import numpy as np

@@ -1,5 +1,5 @@
 """Certificates for many pairs by constraint generation (an extension
-beyond the paper; see ``docs/constraint_generation.md``).
+beyond the paper; see ``docs/scale.md``).
 
 The LMIs of paper eqs. (LMI_M) and (LMI_stable) (Theorem 1) or (LMI_Mij)
 and (LMI_stable_ij) (Theorem 2) with one common M (``structure="common"``)
@@ -415,9 +415,21 @@ def _master_clarabel(work, allp, N, lifted, lam, wscale):
     nx = col
     blocks, rhs, cones = [], [], []
 
-    def psd(Tx, b0, D):
-        """Constraint svec(G(x)) - b0 in PSD_D with svec(G(x)) = Tx x."""
-        blocks.append(sps.csr_matrix(-Tx))
+    def psd(TM, extra, b0, D):
+        """Constraint svec(G(x)) - b0 in PSD_D with svec(G(x)) = TM x_M +
+        sum of ``extra`` columns {index: column}."""
+        rows, cols, data = [], [], []
+        if TM is not None:
+            r, c = np.nonzero(TM)
+            rows.append(r), cols.append(c), data.append(TM[r, c])
+        for j, v in extra.items():
+            r = np.flatnonzero(v)
+            rows.append(r), cols.append(np.full(len(r), j))
+            data.append(v[r])
+        blocks.append(sps.csr_matrix(
+            (-np.concatenate(data), (np.concatenate(rows),
+                                     np.concatenate(cols))),
+            shape=(len(b0), nx)))
         rhs.append(-b0)
         cones.append(clarabel.PSDTriangleConeT(D))
 
@@ -428,19 +440,22 @@ def _master_clarabel(work, allp, N, lifted, lam, wscale):
             continue
         seen.add(pd.ckey)
         sD = _Svec(pd.D)
-        Tx = np.zeros((sD.n, nx))
-        Tx[np.arange(nM), np.arange(nM)] = 1.0       # svec(M) = x
+        TM = np.zeros((sD.n, nM))
+        TM[np.arange(nM), np.arange(nM)] = 1.0       # svec(M) = x
+        extra = {}
         if lifted:
-            Tx[sD.n - 1, im] = 1.0                   # the (N, N) entry m
-        psd(Tx, sD.of(pd.CtC + pd.mg * np.eye(pd.D)), pd.D)
+            e = np.zeros(sD.n)
+            e[sD.n - 1] = 1.0                        # the (N, N) entry m
+            extra[im] = e
+        psd(TM, extra, sD.of(pd.CtC + pd.mg * np.eye(pd.D)), pd.D)
     # (L3): -(A'M + MA + lam M + E'WE) - mg blk >= 0
     IN = np.eye(N)
     for pd in work:
         A = pd.A3[:N, :N]
         K = np.kron(IN, A.T) + np.kron(A.T, IN) + lam * np.eye(N * N)
         sD = _Svec(pd.D3)
-        Tx = np.zeros((sD.n, nx))
-        Tx[:, :nM] = -_lmi_map(K, pd.D3, N)
+        TM = -_lmi_map(K, pd.D3, N)
+        extra = {}
         bu = len(pd.rows)
         if bu:
             E = pd.E3
@@ -449,23 +464,20 @@ def _master_clarabel(work, allp, N, lifted, lam, wscale):
                 G = np.outer(E[k], E[l])
                 if k != l:
                     G = G + G.T
-                Tx[:, c] = -sD.of(G)
-        psd(Tx, sD.of(pd.mg * pd.blk3), pd.D3)
+                extra[c] = -sD.of(G)
+        psd(TM, extra, sD.of(pd.mg * pd.blk3), pd.D3)
     # objective terms: t I - w^2 B'MB >= 0 (all pairs), t_c I - M_11 >= 0
     for pd in allp:
         for c, (B, w) in zip(tcols[pd.key], pd.terms):
             q = B.shape[1]
             sq = _Svec(q)
-            Tx = np.zeros((sq.n, nx))
-            Tx[:, :nM] = -(w ** 2) * sq.rows(sN.cols(np.kron(B.T, B.T)))
-            Tx[:, c] = sq.of(np.eye(q))
-            psd(Tx, np.zeros(sq.n), q)
+            TM = -(w ** 2) * sq.rows(sN.cols(np.kron(B.T, B.T)))
+            psd(TM, {c: sq.of(np.eye(q))}, np.zeros(sq.n), q)
     if any_c:
         sn = _Svec(n)
-        Tx = np.zeros((sn.n, nx))
-        Tx[np.arange(sn.n), np.arange(sn.n)] = -1.0
-        Tx[:, itc] = sn.of(np.eye(n))
-        psd(Tx, np.zeros(sn.n), n)
+        TM = np.zeros((sn.n, nM))
+        TM[np.arange(sn.n), np.arange(sn.n)] = -1.0
+        psd(TM, {itc: sn.of(np.eye(n))}, np.zeros(sn.n), n)
     # linear rows: tau >= sum t + c^2 t_c + (lam/2)^2 m ; W >= 0
     lin_rows = []
     for pd in allp:
@@ -644,7 +656,7 @@ def certify_constraint_generation(joints, lam, solver=None, ubar_sup=1.0,
     """Certify a common simulation function for many pairs by constraint
     generation (paper eqs. (LMI_M), (LMI_stable) / (LMI_Mij),
     (LMI_stable_ij) with one M; an extension beyond the paper, see
-    ``docs/constraint_generation.md`` and the module docs).
+    ``docs/scale.md`` and the module docs).
 
     Usually called through ``certify(..., method="constraint_generation")``
     (or ``method="auto"`` with many pairs), which validates the joint
