@@ -382,10 +382,11 @@ def _lmi_map(Kvec, D_out, N):
     return out
 
 
-def _master_clarabel(work, allp, N, lifted, lam, wscale):
-    """The master problem: (L1), (L3) on the working set ``work``, the
-    objective terms of every pair in ``allp`` (they involve M only and are
-    2 x 2 blocks), stated as numpy-built sparse data for Clarabel.
+def _master_clarabel(work, allp, N, lifted, lam, wscale, work1=None):
+    """The master problem: (L3) on the working set ``work``, (L1) on
+    ``work1`` (default ``work``), the objective terms of every pair in
+    ``allp`` (they involve M only and are 2 x 2 blocks), stated as
+    numpy-built sparse data for Clarabel.
     Returns (M, m, {key: (None, W)}, status, seconds)."""
     import clarabel
     import scipy.sparse as sps
@@ -435,7 +436,7 @@ def _master_clarabel(work, allp, N, lifted, lam, wscale):
 
     # (L1): Mbar - C'C - mg I >= 0, per distinct C'C
     seen = set()
-    for pd in work:
+    for pd in (work if work1 is None else work1):
         if pd.ckey in seen:
             continue
         seen.add(pd.ckey)
@@ -793,8 +794,20 @@ def certify_constraint_generation(joints, lam, solver=None, ubar_sup=1.0,
         work = [k for k in keys if any(p in want for p in groups[k])]
         if not work:
             work = keys[:1]
+    # (L1) has a working set of its own (it involves M only): the pairs
+    # with the largest C'C first
+    if master == "cvxpy":
+        work1 = list(work)
+    else:
+        by_c = sorted(keys, key=lambda k: -_norm2(reps[k].CtC))
+        work1 = []
+        for k in work + by_c:
+            if len(work1) >= max(2, len(work) // 4):
+                break
+            if k not in work1:
+                work1.append(k)
     if max_rounds is None:
-        max_rounds = 2 + int(math.ceil(nk / max(1, batch)))
+        max_rounds = 2 + 2 * int(math.ceil(nk / max(1, batch)))
     bar = None
     if progress:
         try:
@@ -811,7 +824,7 @@ def certify_constraint_generation(joints, lam, solver=None, ubar_sup=1.0,
             if master == "clarabel":
                 M, m, vals, status, sec = _master_clarabel(
                     [reps[k] for k in work], [reps[k] for k in keys], N,
-                    lifted, lam, wscale)
+                    lifted, lam, wscale, [reps[k] for k in work1])
             else:
                 M, m, vals, status, sec = _master(
                     [reps[k] for k in work], N, lifted, lam, wscale, solver)
@@ -826,54 +839,68 @@ def certify_constraint_generation(joints, lam, solver=None, ubar_sup=1.0,
                 _diagnose(reps, groups, work, N, lifted, lam, wscale, solver,
                           status)
             Mb = _mbar(M, m, lifted)
+            # every pair with M, m fixed: (L1), (L3) without multipliers,
+            # the objective term (batched eigenvalues)
+            allpd = [reps[k] for k in keys]
+            l1, l3, term = _check(allpd, Mb, M, m, lam, lifted, verify_rtol)
+            widx = [keys.index(k) for k in work] if len(work) < nk else \
+                list(range(nk))
             # objective level of the master, recomputed in numpy
-            wl = [reps[k] for k in work]
-            _, _, tw = _check(wl, Mb, M, m, lam, lifted, verify_rtol)
-            tau = float(tw.max()) if len(tw) else 0.0
-            out_keys = [k for k in keys if k not in in_work]
+            tau = float(term[widx].max()) if master == "cvxpy" else \
+                float(term.max())
+            in_work1 = set(work1)
             outside_W = {}
-            viol = []
+            viol, viol1 = [], []
             nsdp = 0
-            if out_keys:
-                ol = [reps[k] for k in out_keys]
-                l1, l3, term = _check(ol, Mb, M, m, lam, lifted, verify_rtol)
-                acc = -_ACCEPT_FRACTION * verify_rtol
-                tlim = tau * (1.0 + objective_rtol) + 1e-300
-                bad3 = [a for a in range(len(ol))
-                        if l3[a] < acc and l1[a] >= acc and term[a] <= tlim]
-                # the pair's own multiplier SDP, if few enough fail
-                if bad3 and len(bad3) <= 2 * batch:
-                    for a in bad3:
-                        pd = ol[a]
-                        Wp = _multiplier_sdp(pd, pd.mb3(Mb, M), solver)
-                        nsdp += 1
-                        if Wp is None:
-                            continue
-                        _, l3w, _ = _check([pd], Mb, M, m, lam, lifted,
-                                           verify_rtol, W=[Wp])
-                        if l3w[0] >= acc:
-                            outside_W[out_keys[a]] = Wp
-                            l3[a] = l3w[0]
-                for a, k in enumerate(out_keys):
-                    v = max(-l1[a], -l3[a],
-                            (term[a] - tau) / max(tau, 1e-300))
-                    ok = (l1[a] >= acc and l3[a] >= acc
-                          and term[a] <= tlim)
-                    if not ok:
-                        viol.append((v, k))
+            kinds = {"L1": 0, "L3": 0, "objective": 0}
+            acc = -_ACCEPT_FRACTION * verify_rtol
+            tlim = tau * (1.0 + objective_rtol) + 1e-300
+            bad3 = [a for a, k in enumerate(keys)
+                    if k not in in_work and l3[a] < acc]
+            # the pair's own multiplier SDP, if few enough fail
+            if bad3 and len(bad3) <= 2 * batch:
+                for a in bad3:
+                    pd = allpd[a]
+                    Wp = _multiplier_sdp(pd, pd.mb3(Mb, M), solver)
+                    nsdp += 1
+                    if Wp is None:
+                        continue
+                    _, l3w, _ = _check([pd], Mb, M, m, lam, lifted,
+                                       verify_rtol, W=[Wp])
+                    if l3w[0] >= acc:
+                        outside_W[keys[a]] = Wp
+                        l3[a] = l3w[0]
+            for a, k in enumerate(keys):
+                if k not in in_work1 and l1[a] < acc:
+                    viol1.append((-l1[a], k))
+                    kinds["L1"] += 1
+                if k in in_work:
+                    continue
+                bad_l3 = l3[a] < acc
+                bad_t = term[a] > tlim
+                if bad_l3 or bad_t:
+                    viol.append((max(-l3[a], (term[a] - tau)
+                                     / max(tau, 1e-300)), k))
+                    kinds["L3"] += bool(bad_l3)
+                    kinds["objective"] += bool(bad_t)
+            viol1.sort(key=lambda t: -t[0])
             viol.sort(key=lambda t: -t[0])
-            worst = viol[0][0] if viol else 0.0
+            worst = max([v for v, _ in viol[:1] + viol1[:1]] + [0.0])
             info["history"].append(dict(round=rnd, working_set=len(work),
-                                        violators=len(viol), worst=worst,
+                                        working_set_L1=len(work1),
+                                        violators=len(viol) + len(viol1),
+                                        worst=worst,
+                                        kinds=kinds,
                                         master_seconds=sec,
                                         multiplier_sdps=nsdp))
             info["multiplier_sdps"] += nsdp
-            logger.info("constraint generation round %d: working set %d of "
-                        "%d, %d violators, worst violation %.3e, master "
-                        "%.2f s (%s)", rnd, len(work), nk, len(viol), worst,
-                        sec, status)
+            logger.info("constraint generation round %d: working set %d "
+                        "(L1: %d) of %d, violators: L1 %d, L3 %d, objective "
+                        "%d, worst violation %.3e, master %.2f s (%s)", rnd,
+                        len(work), len(work1), nk, kinds["L1"], kinds["L3"],
+                        kinds["objective"], worst, sec, status)
             info["rounds"] = rnd
-            if not viol:
+            if not viol and not viol1:
                 cert = _assemble(joints, pds, groups, reps, work, vals,
                                  outside_W, M, m, lam, lifted, form, status,
                                  solver, ubar_sup, x2_sup, margin,
@@ -884,7 +911,8 @@ def certify_constraint_generation(joints, lam, solver=None, ubar_sup=1.0,
                 # a pair failed the final verification: add it, or give up
                 # if the master's own numbers fail
                 bad = {pr.pair for pr in rep.failures if pr.pair is not None}
-                add = [pds[p].key for p in bad if pds[p].key not in in_work]
+                add = [pds[p].key for p in bad if pds[p].key not in in_work
+                       or pds[p].key not in in_work1]
                 if not add:
                     p, lmi, mg = rep.worst
                     raise CertificateError(
@@ -894,9 +922,14 @@ def certify_constraint_generation(joints, lam, solver=None, ubar_sup=1.0,
                         f"pair {p}, check {lmi}, margin {mg:.3e}. Try a "
                         "smaller lam or a larger margin.", pair=p, margin=mg)
                 cert = None
-                viol = [(0.0, k) for k in add]
+                viol = [(0.0, k) for k in add if k not in in_work]
+                viol1 = [(0.0, k) for k in add if k not in in_work1]
             new = [k for _, k in viol[:batch]]
             work = work + new
+            if master == "cvxpy":
+                work1 = list(work)      # the cvxpy master states (L1) there
+            else:
+                work1 = work1 + [k for _, k in viol1[:batch]]
             if bar is not None:
                 bar.update(len(new))
         else:
