@@ -190,18 +190,19 @@ def child_pipeline(nmodes, n, layout, simulate, profile):
                working=len(info["working_set"]), form=info["form"],
                facets=len(con.adjacency.facets))
     if simulate:
-        # x_2 sweeps x_1 = P x_2 across the partition and back
+        # the plan drives x_1 ~ P x_2 along x_0, across the partition and
+        # back: x_2 moves along d = pinv(P) e_0, and (P d)_0 = |P[0]|
         P = asim.P
-        x2_0 = np.linalg.pinv(P) @ np.r_[-2.5, np.zeros(n - 1)]
+        d = np.linalg.pinv(P)[:, 0]
+        d /= np.linalg.norm(d)
+        x2_0 = -2.5 * d / np.linalg.norm(P[0])
         x1_0 = P @ x2_0
-        amp = 5.0 * np.linalg.pinv(P)[:, 0] / max(
-            1e-9, np.linalg.norm(np.linalg.pinv(P)[:, 0]))
 
         def ubar(t):
-            return amp * np.cos(0.5 * t)
+            return 20.0 * d * np.cos(0.5 * t)
         t0 = time.perf_counter()
         try:
-            resp = asim.simulate(6.0, x1_0, x2_0, ubar, outside="stop",
+            resp = asim.simulate(12.0, x1_0, x2_0, ubar, outside="stop",
                                  max_switches=5000)
             out["switches"] = int(np.count_nonzero(
                 np.diff(resp.modes[:, 0]) != 0))
