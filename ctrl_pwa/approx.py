@@ -169,8 +169,9 @@ class ApproximateSimulation:
         self.R = self.interface.R
         self.K = self.interface.K
         self.L = self.interface.L
-        self._joints = {
-            p: joint_system(concrete, abstraction, self.interface, p,
+        con_modes = _modes(concrete, "concrete")    # normalised once, not
+        self._joints = {                            # once per pair
+            p: joint_system(con_modes, self._abs_modes, self.interface, p,
                             switching=self.abstraction_switching)
             for p in self.pairs}
         self.certificate = None
