@@ -319,6 +319,9 @@ def _master(reps, N, lifted, lam, wscale, solver, relax=False, cap=None):
 # ---------------------------------------------------------------------------
 _R2 = math.sqrt(2.0)
 
+#: Extra Clarabel settings of the master problem (see bench_scale.py).
+_CLARABEL_SETTINGS = {}
+
 
 def _svec_ij(D):
     """Row/column indices (i <= j) of Clarabel's svec order: the upper
@@ -507,6 +510,8 @@ def _master_clarabel(work, allp, N, lifted, lam, wscale, work1=None):
     st = clarabel.DefaultSettings()
     st.verbose = False
     st.max_iter = _MAX_ITER
+    for key, val in _CLARABEL_SETTINGS.items():
+        setattr(st, key, val)
     t0 = time.perf_counter()
     try:
         sol = clarabel.DefaultSolver(sps.csc_matrix((nx, nx)), qv, A_all,
