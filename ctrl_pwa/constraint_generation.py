@@ -13,10 +13,12 @@ plus the objective's per-pair terms tau >= sum_k w_k^2 ||M^½ B_pk||^2 +
 (lam/2)^2 m (see `ctrl_pwa.certify`).  With M and m fixed each pair's
 (L2) and (L3) are LMIs in that pair's multipliers (U_p, W_p) alone.  So:
 
-1. solve the problem on a *working set* of pairs (the master problem);
+1. solve the problem on a *working set* of pairs (the master problem:
+   (L3) of the working set, (L1) of an (L1) working set, the objective
+   terms of every pair; (L2) is implied by (L1) with U_p = 0);
 2. take every other pair with M, m fixed: (L1) and the objective term are
-   numbers; (L2), (L3) are first tried with U_p = W_p = 0 (eigenvalues
-   only), else by the pair's own small SDP in (U_p, W_p);
+   numbers; (L3) is first tried with W_p = 0 (eigenvalues only), else by
+   the pair's own small SDP in W_p;
 3. the pairs that fail join the working set, worst first; repeat.
 
 Whatever the loop does, the certificate returned holds one M for all
