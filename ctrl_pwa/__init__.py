@@ -11,6 +11,7 @@ from . import tolerances
 from .config import *  # noqa: F401,F403
 from .errors import *  # noqa: F401,F403
 from .polyhedron import *  # noqa: F401,F403
+from .adjacency import *  # noqa: F401,F403
 from .signals import *  # noqa: F401,F403
 from .hybrid import *  # noqa: F401,F403
 from .pwa import *  # noqa: F401,F403
@@ -22,6 +23,7 @@ from .certificate import *  # noqa: F401,F403
 from .lmi import *  # noqa: F401,F403
 from .lambda_search import *  # noqa: F401,F403
 from .backend_check import *  # noqa: F401,F403
+from .constraint_generation import *  # noqa: F401,F403
 from .bounds import *  # noqa: F401,F403
 from .approx import *  # noqa: F401,F403
 from .planning import *  # noqa: F401,F403
@@ -43,6 +45,7 @@ _PUBLIC_MODULES = (
     "config",
     "errors",
     "polyhedron",
+    "adjacency",
     "signals",
     "hybrid",
     "pwa",
@@ -54,6 +57,7 @@ _PUBLIC_MODULES = (
     "lmi",
     "lambda_search",
     "backend_check",
+    "constraint_generation",
     "bounds",
     "approx",
     "planning",

@@ -56,6 +56,7 @@ _factory = {
     "saving.rebuild_rtol": _tol.REBUILD_RTOL,
     "falsification.settle_rtol": _tol.FALSIFY_SETTLE_RTOL,
     "pair_decay.margin": _tol.PAIR_DECAY_MARGIN,
+    "constraint_generation.objective_rtol": _tol.CG_OBJECTIVE_RTOL,
 }
 
 #: The current defaults, keyed ``"module.name"``.  Change them with

@@ -195,7 +195,7 @@ def _check_positive(name, value, allow_zero=True):
 @reject_unknown_keywords
 def certify(joints, lam=None, solver=None, structure="common", ubar_sup=1.0,
             x2_sup=1.0, lam_range=None, margin=None, verbose=False,
-            lam_rtol=None, backend="picos"):
+            lam_rtol=None, backend="picos", method="auto"):
     """Certify a simulation function for all pairs (paper Theorems 1, 2).
 
     Solves paper eqs. (LMI_M) and (LMI_stable) (Theorem 1) or (LMI_Mij)
@@ -280,6 +280,13 @@ def certify(joints, lam=None, solver=None, structure="common", ubar_sup=1.0,
         margins and objective; the search and the verification are the
         same.  Use `cross_check` to compare the two on one problem.
 
+    method : {"auto", "monolithic", "constraint_generation"}
+        "monolithic" states every pair in one problem; "constraint_generation"
+        solves a working set of pairs and checks the others with M fixed
+        (`ctrl_pwa.constraint_generation`, Clarabel; common structure only);
+        "auto" uses constraint generation from
+        `~ctrl_pwa.constraint_generation.AUTO_MIN_PAIRS` pairs on.
+
     Returns
     -------
     Certificate
@@ -323,6 +330,11 @@ def certify(joints, lam=None, solver=None, structure="common", ubar_sup=1.0,
     margin = _check_positive(
         "margin", get_default("certificate.lmi_margin", margin))
     lam_rtol = get_default("certificate.lam_search_rtol", lam_rtol)
+    from . import constraint_generation as _cg
+    if _cg.use_constraint_generation(method, joints, structure):
+        return _cg.certify_search(joints, lam, solver if backend == "cvxpy"
+                                  else None, ubar_sup, x2_sup, margin,
+                                  lam_range, lam_rtol, verbose)
     lifted = _lifted_flags(joints, structure)
     args = (joints, lifted)
     kw = dict(structure=structure, ubar_sup=ubar_sup, x2_sup=x2_sup,

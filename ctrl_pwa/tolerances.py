@@ -21,6 +21,7 @@ __all__ = [
     "REBUILD_RTOL",
     "EVENT_MARGIN_RTOL", "PARALLEL_RTOL", "FACET_NUDGE_RTOL",
     "OUTPUT_LINEAR_RTOL", "JOINT_GROUP_RTOL",
+    "CG_OBJECTIVE_RTOL",
 ]
 
 #: Membership x in {E x >= f}: a row may be violated by at most
@@ -178,3 +179,10 @@ __all__ += ["FALSIFY_SETTLE_RTOL"]
 #: eigenvalue of M, which can be tiny on the x_2 block.
 PAIR_DECAY_MARGIN = 1e-9
 __all__ += ["PAIR_DECAY_MARGIN"]
+
+#: Constraint generation: a pair outside the working set is accepted when
+#: its objective term (sum_k w_k^2 ||M^½ B_k||^2 + (lam/2)^2 m) exceeds
+#: the master problem's tau by at most this fraction of tau, so the final
+#: objective is within this relative amount of the optimum over all pairs
+#: (relative to tau).
+CG_OBJECTIVE_RTOL = 1e-5
