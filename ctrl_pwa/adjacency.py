@@ -158,7 +158,9 @@ def candidate_pairs(rows, tol):
     """Pairs i < j whose intervals meet (closed, within ``tol``) along every
     direction, with the number of directions in which they only touch
     (``|overlap| <= tol``) and the first such direction.  Returns
-    (I, J, ntouch, touch_dir)."""
+    (I, J, ntouch, touch_dir).  ``tol`` None means
+    ``defaults["polyhedron.interior_rtol"]``, read at call time."""
+    tol = get_default("polyhedron.interior_rtol", tol)
     n = rows.nregions
     if rows.bounds:
         d0 = max(sorted(rows.bounds), key=lambda d: len(rows.bounds[d][0]))
