@@ -345,7 +345,8 @@ class ApproximateSimulation:
             solver=sub.solver, status=sub.status, solve_time=sub.solve_time,
             joints={J.pair: J for J in joints}, ubar_sup=sub.ubar_sup,
             x2_sup=sub.x2_sup, margin=sub.margin, search=list(sub.search),
-            lam_max=sub.lam_max, backend=sub.backend)
+            lam_max=sub.lam_max, backend=sub.backend,
+            balance=sub.balance)        # verify all pairs the way sub was
         cert.verify()                   # raises CertificateError on failure
         cert.bound = cert.corrected_bound()
         cert.meta_groups = len(reps)

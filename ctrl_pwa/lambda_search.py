@@ -21,7 +21,7 @@ from .config import get_default
 from .errors import (CertificateError, DimensionError, ModelError,
                      real_array, reject_unknown_keywords)
 from .lmi import (_attempt, _backend_solver, _balance,
-                  _make_cert, _significant, _solve)
+                  _make_cert, _pair_scale, _significant, _solve)
 
 __all__ = ["certify"]
 
@@ -97,11 +97,13 @@ def _spread(joints, balance):
         else np.asarray(balance, dtype=float)
     vals = []
     for J in joints.values():
-        for X in (np.asarray(J.A_prime, float) / T[:, None] * T[None, :],
-                  np.asarray(J.C_prime, float) * T[None, :],
-                  np.asarray(J.B1, float) / T[:, None],
-                  np.asarray(J.B2, float) / T[:, None]):
-            a = np.abs(X[_significant(X)])
+        scale = _pair_scale(J)          # noise is judged on the user's data
+        for X, Xs in ((J.A_prime, lambda X: X / T[:, None] * T[None, :]),
+                      (J.C_prime, lambda X: X * T[None, :]),
+                      (J.B1, lambda X: X / T[:, None]),
+                      (J.B2, lambda X: X / T[:, None])):
+            X = np.asarray(X, float)
+            a = np.abs(Xs(X)[_significant(X, scale)])
             if a.size:
                 vals += [a.min(), a.max()]
     return max(vals) / min(vals) if vals else 1.0

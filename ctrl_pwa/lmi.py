@@ -83,14 +83,31 @@ def _terms(J, ubar_sup, x2_sup, T=None):
 # ---------------------------------------------------------------------------
 # balancing (issue 8, defect 7): a diagonal similarity on the joint state
 # ---------------------------------------------------------------------------
-def _significant(X):
+def _pair_scale(J):
+    """Largest |entry| of a pair's joint data A'_p, B1_p, B2_p, C'_p: the
+    reference against which `_significant` recognises rounding noise."""
+    return max(_maxabs(np.asarray(X, dtype=float))
+               for X in (J.A_prime, J.B1, J.B2, J.C_prime))
+
+
+def _significant(X, scale=None):
     """Indices of the entries of X that are not rounding noise: larger
-    than ``defaults["certificate.balance_zero_rtol"]`` times max |X|."""
+    than ``defaults["certificate.balance_zero_rtol"]`` times ``scale``,
+    the largest entry of the pair's joint data (`_pair_scale`; default:
+    max |X|).
+
+    The reference is the pair, not X alone: a matrix that is nothing but
+    rounding noise (B1 = B R - P G ~ 1e-15 when the abstraction's input
+    matches the concrete one exactly) must count as zero, not as data
+    whose "scale" the balancing should equalise (that dragged the joint
+    state of the two-link arm to factors ~1e-13 and the solver failed).
+    """
     X = np.abs(np.asarray(X, dtype=float))
     if not X.size:
         return tuple(() for _ in range(X.ndim))
+    ref = X.max() if scale is None else max(float(scale), X.max())
     return np.nonzero(X > get_default("certificate.balance_zero_rtol")
-                      * X.max())
+                      * ref)
 
 
 def _balance(joints):
@@ -101,6 +118,8 @@ def _balance(joints):
     balanced data has magnitude 1": T^-1 A'_p T (off-diagonal), C'_p T,
     T^-1 B1_p, T^-1 B2_p, and equal magnitudes along each row of
     Ebar_p blkdiag(T, 1) (a row's overall scale is absorbed by U_p, W_p).
+    Entries that are rounding noise relative to the pair's data
+    (`_significant`) give no equation.
     C_c = [I; 0] is left out: the disturbance ball ||c|| <= c_bound is
     stated in the user's units, so it does not move with them.  If the
     states are given in other units, x_1 -> S x_1, every equation shifts
@@ -113,8 +132,6 @@ def _balance(joints):
     """
     N = next(iter(joints.values())).N
     rows, rhs = [], []
-    nonzero = _significant
-
     def eq(coefs, value):
         r = np.zeros(N)
         for k, c in coefs:
@@ -123,6 +140,11 @@ def _balance(joints):
         rhs.append(value)
 
     for J in joints.values():
+        scale = _pair_scale(J)
+
+        def nonzero(X):
+            return _significant(X, scale)
+
         A = np.asarray(J.A_prime, float)
         for i, j in zip(*nonzero(A)):
             if i != j:                 # (T^-1 A T)_ij = A_ij t_j / t_i

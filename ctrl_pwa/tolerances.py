@@ -121,8 +121,9 @@ VERTEX_RANK_RTOL = 1e-10
 BALANCE_MIN_SPREAD = 1024.0
 
 #: The balancing ignores entries below this fraction of the largest entry
-#: of their matrix (rounding noise such as B R - P G ~ 1e-17; relative to
-#: that matrix's largest absolute entry).
+#: of the pair's joint data (rounding noise such as B R - P G ~ 1e-17;
+#: relative to the largest absolute entry of A', B1, B2 and C' of that
+#: pair, so that a matrix made only of rounding noise counts as zero).
 BALANCE_ZERO_RTOL = 1e-14
 
 #: A solver failure is blamed on the units of the states (instead of lambda

@@ -289,13 +289,13 @@ def test_arm_nonlinear_plant_run_within_every_bound(arm, adversary):
     resp = asim.simulate(arm.T, arm.x1_0, arm.x2_0, arm.ubar,
                          disturbance=w, plant=arm.plant)
     assert resp.status == "completed"
-    assert len(set(resp.modes[:, 0].tolist())) >= 10     # many cells
+    assert len(set(resp.active_pairs[:, 0].tolist())) >= 10     # many cells
     # the plant's deviation from its PWA model, measured at the samples,
     # stays below the certified c_bound, inside the cells' error boxes
     assert resp.disturbance_ok and resp.in_error_box.all()
     # the samples' c really is the plant's: recompute one independently
     k = resp.time.size // 3
-    i = resp.modes[k, 0]
+    i = resp.active_pairs[k, 0]
     x1, u1 = resp.x1[:, k], resp.u1[:, k]
     wk = cp.as_signal(w, 4, "w")(resp.time[k])
     c_hand = cp.cases.arm_dynamics(x1, u1) + wk - arm.concrete.A(i) @ x1 \

@@ -113,3 +113,25 @@ def test_without_balancing_the_hint_names_the_units():
     assert "smaller lam" not in msg
     assert "domain error" not in msg and "ValueError" not in msg
     assert err.value.pair in scaled.pairs
+
+
+def test_rounding_noise_matrix_does_not_steer_the_balancing():
+    """A B1 made only of rounding noise (B R - P G ~ 1e-15 when the
+    abstraction's input matches exactly, as in the two-link arm) is zero
+    to the balancing: the balancing and the scaling diagnosis are those of
+    the same pair with B1 = 0 exactly (before, the noise set the scale
+    and T spread by ~1e13)."""
+    from dataclasses import replace
+    from ctrl_pwa.lambda_search import _spread
+    from ctrl_pwa.lmi import _balance
+    for asim in (_case1_in_units(np.eye(6)), _case1_in_units(SCALE)):
+        rng = np.random.default_rng(1)
+        p = asim.pairs[0]
+        J = asim.joint(*p)
+        zero = replace(J, B1=np.zeros_like(J.B1))
+        noisy = replace(J, B1=1e-15 * rng.standard_normal(J.B1.shape))
+        T0, T1 = _balance({p: zero}), _balance({p: noisy})
+        assert (T0 is None) == (T1 is None)
+        if T0 is not None:
+            np.testing.assert_array_equal(T0, T1)
+        assert _spread({p: noisy}, T1) == _spread({p: zero}, T0)
