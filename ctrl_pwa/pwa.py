@@ -18,7 +18,8 @@ import numpy as np
 import control as ct
 
 from .errors import (DimensionError, ModelError, OutsideDomainError,
-                     PWAError, RegionError, SimulationError)
+                     PWAError, RegionError, SignalError,
+                     SimulationError)
 from .config import get_default
 from .polyhedron import Polyhedron
 from .signals import _real_array
@@ -894,6 +895,7 @@ class PWASystem(ct.NonlinearIOSystem):
         """
         from .hybrid import simulate_pwa
         from .signals import HOLDS, Signal, as_signal
+        tname = "T" if timepts is None else "timepts"
         T = _one_of("the time", T=T, timepts=timepts)
         if T is None:
             raise SimulationError(
@@ -916,10 +918,11 @@ class PWASystem(ct.NonlinearIOSystem):
                 f"input_hold must be 'linear' (python-control's "
                 f"interpolation) or 'zoh' (piecewise constant), got "
                 f"{input_hold!r}.")
-        tarr = np.asarray(T, dtype=float)
+        # typed errors (complex, non-numeric) before any float conversion
+        tarr = _real_array(T, tname, SimulationError)
         if isinstance(inputs, (list, np.ndarray)) and tarr.ndim == 1 and \
                 tarr.size >= 2:
-            arr = np.asarray(inputs, dtype=float)
+            arr = _real_array(inputs, "inputs", SignalError)
             N, m = tarr.size, self.ninputs
             if arr.shape == (m, N) or (m == 1 and arr.shape == (N,)):
                 # python-control's layout: u sampled at timepts

@@ -416,3 +416,15 @@ def test_hybrid_tolerances_are_read_at_call_time():
         cp.reset_defaults()
     assert tight < 1e-8 < loose
     assert abs(run().states[0, -1] - np.exp(-2.0)) == tight
+
+
+def test_defect8_complex_data_through_python_control_names():
+    """The python-control spellings (timepts=, U= sampled at timepts) get
+    the same typed errors as T and inputs."""
+    sys = one_dim()
+    with pytest.raises(SimulationError, match="timepts has complex"):
+        sys.simulate(timepts=[0.0, 1.0 + 1j], X0=[-1.0])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")        # no ComplexWarning either
+        with pytest.raises(SignalError, match="inputs has complex"):
+            sys.simulate(timepts=[0.0, 1.0], U=[1.0 + 1j, 2.0], X0=[-1.0])
