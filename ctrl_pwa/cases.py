@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 import control as ct
 import numpy as np
 
+from .errors import ModelError
 from .polyhedron import Polyhedron
 from .pwa import PWASystem
 
@@ -492,7 +493,9 @@ def two_link_arm(cells=10, *, q1_range=(-1.0, 1.0), q2_range=(0.6, 2.2),
 
     om = float(velocity_scale)
     if not (np.isfinite(om) and om > 0):
-        raise ValueError(f"velocity_scale must be > 0, got {velocity_scale!r}")
+        raise ModelError(f"two_link_arm: velocity_scale must be a finite "
+                         f"number > 0 (omega in q'/omega), got "
+                         f"{velocity_scale!r}.")
     if om == 1.0:
         plant = arm_dynamics
     else:

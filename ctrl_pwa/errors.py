@@ -10,7 +10,8 @@ import functools
 import inspect
 
 __all__ = [
-    "PWAError", "PWATypeError", "ModelError", "DimensionError", "RegionError",
+    "PWAError", "PWATypeError", "PWAImportError", "ModelError",
+    "DimensionError", "RegionError",
     "OutsideDomainError", "MatchingError", "GainError", "CertificateError",
     "SimulationError", "SignalError",
     "PlanningError",
@@ -26,6 +27,12 @@ class PWAError(ValueError):
 class PWATypeError(PWAError, TypeError):
     """An argument of the wrong type, or an unknown keyword.  Also a
     `TypeError`, so ``except TypeError`` keeps working."""
+
+
+class PWAImportError(PWAError, ImportError):
+    """An optional dependency that a function needs is not installed (the
+    message says which extra to install).  Also an `ImportError`, so
+    ``except ImportError`` keeps working."""
 
 
 class ModelError(PWAError):
@@ -67,12 +74,23 @@ class MatchingError(PWAError):
         The (concrete, abstraction) mode pair, 0-based, that fails worst.
     residual : float or None
         Its relative residual.
+    P : ndarray or None
+        The closest candidate P, when the error comes from the search for
+        a common P (`~ctrl_pwa.matching_search.find_matching`).
+    pairs : list of tuple or None
+        The pairs of that candidate.
+    search : object or None
+        The search's record (what was tried).
     """
 
-    def __init__(self, message, pair=None, residual=None):
+    def __init__(self, message, pair=None, residual=None, *, P=None,
+                 pairs=None, search=None):
         super().__init__(message)
         self.pair = pair
         self.residual = residual
+        self.P = P
+        self.pairs = pairs
+        self.search = search
 
 
 class GainError(PWAError):

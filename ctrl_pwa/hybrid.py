@@ -402,11 +402,13 @@ _WATCH_REJECT = 0.05
 _COLLAPSE_RTOL = 1e-6
 
 
-class _Runaway(Exception):
+class _Runaway(SimulationError):
     """Raised from inside an integrator call that cannot end in bounded
     time: the field chatters (``kind="chattering"``) or the call exceeded
     the rhs budget (``kind="budget"``).  Carries the solver's last accepted
-    point."""
+    point.  The engine catches it and stops the run (status
+    ``"chattering"``); it is a `SimulationError` so that it could never
+    reach a user as an untyped error."""
 
     def __init__(self, kind, t, y, h, nfev, flips=0):
         super().__init__(kind)

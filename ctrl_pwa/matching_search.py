@@ -642,6 +642,5 @@ def _match_by_search(con, abs_, rtol, tol, max_pairings, first_error,
         f"err.P, pairs in err.pairs): pass P= to check it, change F_j/H_j "
         f"so the pairs match, or use find_matching() to see every "
         f"candidate.")
-    err = MatchingError(msg, pair=wp, residual=c.max_residual)
-    err.P, err.pairs, err.search = c.P, list(c.pairs), res
-    raise err
+    raise MatchingError(msg, pair=wp, residual=c.max_residual, P=c.P,
+                        pairs=list(c.pairs), search=res)

@@ -25,7 +25,8 @@ import inspect
 
 import numpy as np
 
-from .errors import SignalError
+from .errors import (ModelError, PWATypeError, SignalError,
+                     SimulationError)
 
 __all__ = ["Signal", "as_signal", "HOLDS"]
 
@@ -43,24 +44,38 @@ def _real_array(value, what, error=SignalError):
     silently damage: complex entries with a non-zero imaginary part (numpy
     would drop it with only a ComplexWarning) and non-numeric data.
     ``what`` names the value in the message; ``error`` is the PWAError
-    subclass raised."""
+    subclass raised: `SignalError` (default), `SimulationError` or
+    `ModelError`."""
     try:
         arr = np.asarray(value)
     except (TypeError, ValueError) as exc:
-        raise error(f"{what} is not a numeric array ({exc}); give real "
-                    "numbers.") from None
+        _refuse(error, f"{what} is not a numeric array ({exc}); give real "
+                "numbers.")
     if np.iscomplexobj(arr):
         if np.any(arr.imag != 0):
             bad = complex(arr.reshape(-1)[np.flatnonzero(arr.imag)[0]])
-            raise error(f"{what} has complex entries (e.g. {bad}); "
-                        "ctrl_pwa works with real systems and signals, give "
-                        "real numbers.")
+            _refuse(error, f"{what} has complex entries (e.g. {bad}); "
+                    "ctrl_pwa works with real systems and signals, give "
+                    "real numbers.")
         arr = arr.real
     try:
         return np.array(arr, dtype=float)
     except (TypeError, ValueError) as exc:
-        raise error(f"{what} is not a numeric array ({exc}); give real "
-                    "numbers.") from None
+        _refuse(error, f"{what} is not a numeric array ({exc}); give real "
+                "numbers.")
+
+
+def _refuse(error, message):
+    """Raise ``message`` as the error class ``error`` asks for (one of the
+    three `_real_array` documents), without the numpy traceback."""
+    if error is ModelError:
+        raise ModelError(message) from None
+    if error is SimulationError:
+        raise SimulationError(message) from None
+    if error is SignalError:
+        raise SignalError(message) from None
+    raise PWATypeError(f"_real_array: error must be SignalError, "
+                       f"SimulationError or ModelError, got {error!r}.")
 
 
 class Signal:

@@ -30,6 +30,8 @@ Column conventions
 import numpy as np
 import control as ct
 
+from .errors import PWAImportError, PWATypeError
+
 __all__ = ["to_pandas"]
 
 
@@ -37,7 +39,7 @@ def _pandas():
     try:
         import pandas
     except ImportError:  # pragma: no cover - pandas is in the test extra
-        raise ImportError(
+        raise PWAImportError(
             "to_pandas() needs pandas, an optional dependency of ctrl_pwa: "
             'pip install "ctrl-pwa[pandas]" (or pip install pandas).'
         ) from None
@@ -165,7 +167,7 @@ def to_pandas(obj, kappa=1.0):
         return _pairs(obj)
     if isinstance(obj, VerificationReport):
         return _verification(obj)
-    raise TypeError(
+    raise PWATypeError(
         "to_pandas() takes a HybridResponse, an "
         "ApproximateSimulationResponse, a PartitionReport, a PairReport or "
         f"a VerificationReport, got {type(obj).__name__}.")

@@ -12,6 +12,7 @@
 
 import ast
 import builtins
+import importlib
 import inspect
 import pathlib
 import re
@@ -236,9 +237,13 @@ def _raised_names(path):
                 yield node.lineno, exc.id
 
 
-#: raises that are not errors on bad input: a module's __getattr__ must
-#: raise AttributeError (Python's protocol).
-RAISE_EXEMPT = {("certificate.py", "AttributeError")}
+#: raises that are not errors on bad input: a ``__getattr__`` must raise
+#: AttributeError (Python's protocol; ``hasattr`` and ``getattr(obj, name,
+#: default)`` rely on it): certificate.py's module ``__getattr__`` and
+#: plotting.py's ``_ControlPlot.__getattr__`` (the deprecated Axes shim;
+#: these are its only raises).
+RAISE_EXEMPT = {("certificate.py", "AttributeError"),
+                ("plotting.py", "AttributeError")}
 
 
 @pytest.mark.parametrize("path", sorted(PKG.glob("*.py")),
@@ -248,8 +253,9 @@ def test_every_raise_is_a_library_error(path):
     for line, name in _raised_names(path):
         if (path.name, name) in RAISE_EXEMPT:
             continue
+        module = importlib.import_module(f"ctrl_pwa.{path.stem}")
         cls = getattr(cp.errors, name, None) or getattr(cp, name, None) \
-            or getattr(builtins, name, None)
+            or getattr(module, name, None) or getattr(builtins, name, None)
         if not (inspect.isclass(cls) and issubclass(cls, cp.PWAError)):
             bad.append(f"{path.name}:{line} raises {name}")
     assert not bad, bad

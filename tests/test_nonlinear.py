@@ -405,3 +405,9 @@ def test_arm_in_balanced_coordinates_same_motion_tighter_bounds(arm):
         b2 = r2.bound(kind, kappa=1.0)
         assert np.all(r2.error_norm <= b2), kind
         assert b2.max() < 0.2 * r1.bound(kind, kappa=1.0).max(), kind
+
+
+def test_arm_velocity_scale_must_be_positive():
+    for bad in (0.0, -1.0, float("nan")):
+        with pytest.raises(cp.ModelError, match="velocity_scale"):
+            cp.cases.two_link_arm(cells=2, velocity_scale=bad)

@@ -113,8 +113,21 @@ def test_report_tables(case1_response):
 
 
 def test_to_pandas_refuses_other_objects():
-    with pytest.raises(TypeError, match="to_pandas\\(\\) takes"):
+    with pytest.raises(cp.PWATypeError, match="to_pandas\\(\\) takes") as err:
         cp.to_pandas(42)
+    assert isinstance(err.value, TypeError)
+
+
+def test_to_pandas_without_pandas_names_the_extra(monkeypatch,
+                                                  case1_response):
+    """A missing pandas is a PWAImportError (also an ImportError) that says
+    what to install."""
+    import sys
+    _, _, resp = case1_response
+    monkeypatch.setitem(sys.modules, "pandas", None)     # import fails
+    with pytest.raises(cp.PWAImportError, match="ctrl-pwa\\[pandas\\]") as err:
+        resp.to_pandas()
+    assert isinstance(err.value, ImportError)
 
 
 def test_old_modes_names_warn_and_agree(case1_response):
