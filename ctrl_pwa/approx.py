@@ -348,7 +348,7 @@ class ApproximateSimulation:
             lam_max=sub.lam_max, backend=sub.backend,
             balance=sub.balance)        # verify all pairs the way sub was
         cert.verify()                   # raises CertificateError on failure
-        cert.bound = cert.corrected_bound()
+        cert.bound = cert.precision()
         cert.meta_groups = len(reps)
         return cert
 
@@ -824,6 +824,11 @@ class ApproximateSimulationResponse(ct.TimeResponseData):
         The plan u~_2(t).
     disturbance : callable
         The disturbance w(t, x_1).
+    plant : callable, optional
+        The true plant's field f(t, x_1, u_1) when the run used
+        ``simulate(plant=...)``; then the deviation of the plant from the
+        active mode, plus w, is measured at every sample
+        (``disturbance_norm``).  None: the PWA model itself.
 
     Attributes
     ----------
@@ -1033,8 +1038,17 @@ class ApproximateSimulationResponse(ct.TimeResponseData):
 
     def to_pandas(self, kappa=1.0):
         """Table of the run: time, plan, outputs, states, pair, error norm,
-        S and the three bounds (`ctrl_pwa.tables.to_pandas`; ``kappa`` is
-        used by ``bound_paper``).
+        S and the three bounds (`ctrl_pwa.tables.to_pandas`; the paper's
+        bound is eq. (error_bound_ij)).
+
+        Parameters
+        ----------
+        kappa : float
+            The paper's kappa, used by the column ``bound_paper``.
+
+        Returns
+        -------
+        pandas.DataFrame
 
         Examples
         --------

@@ -552,7 +552,8 @@ class Certificate:
 
     def corrected_bound(self, S0=0.0, ubar_sup=None, x2_sup=None):
         """Deprecated alias of `precision` (a number; "bound" names a
-        series over time, see `ctrl_pwa.bounds.corrected_bound`).
+        series over time, see `ctrl_pwa.bounds.corrected_bound`): the
+        corrected precision of D9.
 
         Parameters
         ----------

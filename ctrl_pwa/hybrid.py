@@ -286,6 +286,34 @@ class HybridResponse(ct.TimeResponseData):
     ``inputs`` behave as in python-control; ``outputs`` are ``C_i x`` with
     the active mode ``i`` at each sample.
 
+    Parameters
+    ----------
+    time : array_like, shape (N,)
+        Sample times.
+    outputs, states, inputs : array_like, shape (p, N), (n, N), (m, N)
+        The samples, as for `control.TimeResponseData`.
+    modes : array_like of int, shape (N,)
+        The mode active at each sample (0-based).
+    switches : sequence of Switch, optional
+        The switching events of the run.
+    sliding_intervals : sequence of tuple, optional
+        ``(t_start, t_end, ...)`` of every sliding motion.
+    sliding : array_like of bool, shape (N,), optional
+        Whether the run slides at each sample (default: never).
+    status : str, optional
+        ``"completed"`` (default) or why the run stopped
+        (``"max_switches"``, ``"chattering"``, ``"sliding_stop"``,
+        ``"outside"``).
+    message : str, optional
+        Human-readable account of ``status``.
+    stats : dict, optional
+        Counters of the engine (segments, integrator calls, ...).
+    trajectory : HybridTrajectory, optional
+        The engine's raw trajectory.
+    **kwargs
+        Further keywords of `control.TimeResponseData` (e.g. ``title``,
+        ``issiso``, signal labels); an unknown one raises its `TypeError`.
+
     Attributes
     ----------
     active_modes : ndarray of int, shape (N,)
@@ -349,7 +377,12 @@ class HybridResponse(ct.TimeResponseData):
 
     def to_pandas(self):
         """Table of the run: python-control's columns plus ``mode`` and
-        ``sliding`` (`ctrl_pwa.tables.to_pandas`).
+        ``sliding`` (`ctrl_pwa.tables.to_pandas`; an extension beyond the
+        paper, see the docs page "Coming from python-control").
+
+        Returns
+        -------
+        pandas.DataFrame
 
         Examples
         --------
@@ -366,6 +399,21 @@ class HybridResponse(ct.TimeResponseData):
     def plot(self, ax=None, **kwargs):
         """Outputs over time with the active mode shaded
         (`ctrl_pwa.plotting.plot_hybrid_response`); a `control.ControlPlot`.
+        An extension beyond the paper (which has no plotting), see the
+        docs page "Coming from python-control".
+
+        Parameters
+        ----------
+        ax : matplotlib Axes, optional
+            Defaults to the current axes.
+        **kwargs
+            ``outputs``, ``shade``, ``index_base``, ``legend`` as in
+            `~ctrl_pwa.plotting.plot_hybrid_response`; an unknown keyword
+            raises `PWATypeError` naming the valid ones.
+
+        Returns
+        -------
+        control.ControlPlot
 
         Examples
         --------
@@ -1234,7 +1282,13 @@ def simulate_hybrid(fields, regions, T, x0, *, mode0=None, breakpoints=(),
         Bound on switches plus events without a switch; reaching it stops
         the run (status ``"max_switches"``, `SwitchingLimitWarning`).
     sliding : {"filippov", "stop"}
+        At a facet where both fields point into the other region:
+        continue along the Filippov sliding motion (default) or stop the
+        run (status ``"sliding_stop"``).
     outside : {"raise", "stop"}
+        When the trajectory leaves every region: raise
+        `OutsideDomainError` (default) or stop the run and keep the data
+        (status ``"outside"``).
     method, rtol, atol, max_step
         Passed to `scipy.integrate.solve_ivp`; ``rtol``/``atol`` default
         to ``hybrid.rtol``/``hybrid.atol`` of `ctrl_pwa.defaults`.
@@ -1252,6 +1306,10 @@ def simulate_hybrid(fields, regions, T, x0, *, mode0=None, breakpoints=(),
         Free for RK23/RK45/DOP853 with ``lean=True`` (the solver's own
         derivatives are used), one field evaluation per sample otherwise
         (default True).
+    **unknown
+        Catches misspelt options: any other keyword raises
+        `SimulationError` naming it and the valid options (nothing is
+        ignored silently).
 
     Returns
     -------

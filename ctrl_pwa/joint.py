@@ -443,7 +443,12 @@ class PairReport:
 
     def to_pandas(self):
         """One row per pair (i, j) considered: ``mode_i``, ``mode_j``,
-        ``admissible``, ``reason`` (`ctrl_pwa.tables.to_pandas`).
+        ``admissible``, ``reason`` (`ctrl_pwa.tables.to_pandas`): the
+        pair pruning of D4 as a table.
+
+        Returns
+        -------
+        pandas.DataFrame
 
         Examples
         --------

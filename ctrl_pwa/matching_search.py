@@ -166,6 +166,9 @@ class MatchingSearch:
         minimum-norm P of that pairing was tried).
     rtol : float
         The residual tolerance used.
+    meta : dict
+        Free-form extra information for reports (empty from
+        `find_matching`).
 
     Examples
     --------

@@ -54,7 +54,11 @@ _MAX_CORNER_DIM = 12
 # ---------------------------------------------------------------------------
 @dataclass(frozen=True, eq=False)
 class CellLinearization:
-    """How one mode of a `GriddedPWASystem` was obtained.
+    """How one mode of a `GriddedPWASystem` was obtained: the mode
+    (A_i, B_i, offset_i) of eq. (PWA_concrete) on one cell and the bound of
+    its linearisation error, which enters the certificate as the
+    disturbance bound of that mode (an extension beyond the paper, see
+    the theory page, "From a nonlinear model").
 
     Attributes
     ----------
@@ -125,10 +129,26 @@ class CellLinearization:
         return self.method == "sampled"
 
     def contains(self, x, u, rtol=None):
-        """Whether (x, u) lies in the box where ``error_bound`` holds.
+        """Whether (x, u) lies in the box where ``error_bound`` holds
+        (an extension beyond the paper: the box of the cell's error bound,
+        see the theory page, "From a nonlinear model").
 
         Membership is relative, as in `Polyhedron.contains`
         (``polyhedron.contains_rtol``).
+
+        Parameters
+        ----------
+        x : array_like (n,)
+            State.
+        u : array_like (p,)
+            Input.
+        rtol : float, optional
+            Relative membership tolerance; default
+            ``defaults["polyhedron.contains_rtol"]``.
+
+        Returns
+        -------
+        bool
 
         Examples
         --------
@@ -151,13 +171,16 @@ class CellLinearization:
 @dataclass(eq=False)
 class Linearization:
     """Per-mode report of `pwa_from_nonlinear` (the ``linearization``
-    attribute of a `GriddedPWASystem`).
+    attribute of a `GriddedPWASystem`): how each mode of eq.
+    (PWA_concrete) was linearised and its error bound (an extension beyond
+    the paper, see the theory page, "From a nonlinear model").
 
     ``report[i]`` is the `CellLinearization` of mode i.
 
     Attributes
     ----------
     cells : list of CellLinearization
+        One per mode, in mode order.
     edges : list of ndarray
         Cell edges, one array per gridded coordinate.
     coords : tuple of int
@@ -172,6 +195,8 @@ class Linearization:
         range used for the error boxes.
     disturbance_bound : float
         The external disturbance bound added to every error bound.
+    meta : dict
+        Further settings of the linearisation (free-form, for reports).
 
     Examples
     --------
@@ -222,7 +247,17 @@ class Linearization:
         return self.method == "sampled"
 
     def mode_of_cell(self, cell):
-        """Mode index of the grid cell ``cell`` (C order).
+        """Mode index of the grid cell ``cell`` (C order): the region of
+        eq. (PWA_concrete) that the cell is.
+
+        Parameters
+        ----------
+        cell : sequence of int
+            Grid index, one entry per gridded coordinate.
+
+        Returns
+        -------
+        int
 
         Examples
         --------
@@ -340,7 +375,17 @@ class GriddedPWASystem(PWASystem):
 
     def cell_of(self, x):
         """Grid index of the cell containing ``x`` (lowest on a face), or
-        None when ``x`` is outside a bounded grid.
+        None when ``x`` is outside a bounded grid: the region of eq.
+        (PWA_concrete), found by bisection in the edges.
+
+        Parameters
+        ----------
+        x : array_like (n,)
+            State.
+
+        Returns
+        -------
+        tuple of int or None
 
         Examples
         --------
@@ -368,6 +413,18 @@ class GriddedPWASystem(PWASystem):
         grid (within the membership tolerance) fall back to
         `PWASystem.mode`.
 
+        Parameters
+        ----------
+        x : array_like (n,)
+            State.
+        tol : float, optional
+            Relative membership tolerance; default
+            ``defaults["polyhedron.contains_rtol"]``.
+
+        Returns
+        -------
+        int
+
         Examples
         --------
         >>> import numpy as np, control as ct, ctrl_pwa as cp
@@ -386,10 +443,33 @@ class GriddedPWASystem(PWASystem):
                 return k
         return super().mode(x, tol)
 
-    def simulate(self, T, x0, inputs=None, disturbance=None, **solver_opts):
+    def simulate(self, T=None, x0=None, inputs=None, disturbance=None,
+                 **options):
         """`PWASystem.simulate` (eq. (PWA_concrete)), after checking that
-        the grid covers ``x0`` (`OutsideDomainError` naming the nearest
-        cell otherwise).
+        the grid covers the initial state (`OutsideDomainError` naming the
+        nearest cell otherwise).
+
+        Parameters
+        ----------
+        T : float or array_like
+            Final time or output times (python-control's ``timepts=``
+            also works).
+        x0 : array_like (n,), optional
+            Initial state (``initial_state=`` or ``X0=`` also work);
+            default zero.
+        inputs : callable, array_like or (timepts, values), optional
+            The input u(t), as in `PWASystem.simulate`.
+        disturbance : callable, array_like or (timepts, values), optional
+            The additive term w(t) (or w(t, x)) on the state.
+        **options
+            Every further keyword of `PWASystem.simulate` (``timepts``,
+            ``initial_state``, ``X0``, ``U``, ``input_hold``, ``params``
+            and the solver options); an unknown keyword raises
+            `SimulationError`.
+
+        Returns
+        -------
+        HybridResponse
 
         Examples
         --------
@@ -400,9 +480,12 @@ class GriddedPWASystem(PWASystem):
         >>> round(float(sys.simulate(1.0, [0.5], inputs=1.0).states[0, -1]), 6)
         1.5
         """
-        self.mode(x0)
+        start = [v for v in (x0, options.get("initial_state"),
+                             options.get("X0")) if v is not None]
+        if len(start) == 1:             # several: the parent names them
+            self.mode(start[0])
         return super().simulate(T, x0, inputs=inputs,
-                                disturbance=disturbance, **solver_opts)
+                                disturbance=disturbance, **options)
 
     def _outside_error(self, x, time=None):
         x = np.asarray(x, dtype=float).reshape(-1)

@@ -46,7 +46,8 @@ from scipy.linalg import expm
 
 from . import bounds as _bounds
 from .config import get_default
-from .errors import DimensionError, ModelError, PlanningError
+from .errors import (DimensionError, ModelError, PlanningError,
+                     reject_unknown_keywords)
 from .polyhedron import Polyhedron
 
 __all__ = ["Plan", "plan"]
@@ -240,6 +241,18 @@ class Plan:
         Wall-clock seconds spent in `plan`.
     reason : str or None
         Why there is no plan (``PlanningError.reason``) when not feasible.
+    T : float
+        The horizon.
+    steps : int
+        Number of piecewise-constant intervals of the plan.
+    target : Polyhedron or disc
+        The target set in output space, as given.
+    obstacles : tuple
+        The obstacles in output space, as given.
+    obstacle_hulls : list of (ndarray, ndarray)
+        Normalised rows (E, f) of a polyhedron {E y >= f} containing each
+        obstacle (the obstacle itself, or a regular polygon around a
+        disc), as the planner used them.
     """
 
     ubar: object
@@ -864,6 +877,7 @@ def _fail(msg, reason, margin, raise_on_failure, ctx):
                 - ctx["t0"], reason=reason)
 
 
+@reject_unknown_keywords
 def plan(asim, x2_0, target, T, *, obstacles=(), margin="trajectory",
          steps=None, x1_0=None, certificate=None, bounds=None,
          disc_sides=8, settle=0.3, max_iter=20, nsub=10, solver=None,

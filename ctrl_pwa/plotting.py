@@ -24,6 +24,8 @@ import warnings
 import numpy as np
 import control as ct
 
+from .errors import reject_unknown_keywords
+
 __all__ = ["plot_outputs", "plot_simulation_function", "plot_bounds",
            "plot_hybrid_response", "switch_times", "mode_colors"]
 
@@ -76,6 +78,20 @@ def control_plot(ax, lines=None, legend=None):
 
 def mode_colors(count):
     """The colours of regions / modes 0..count-1 (as `plot_partition` uses).
+
+    The regions X_i of paper eq. (PWA_concrete) get the same colour in the
+    partition plot and in the shading of a response (an extension beyond
+    the paper, whose figures are not coloured by mode).
+
+    Parameters
+    ----------
+    count : int
+        Number of modes.
+
+    Returns
+    -------
+    list of tuple
+        One RGB colour per mode; the palette repeats after 17 colours.
 
     Examples
     --------
@@ -312,6 +328,7 @@ def plot_bounds(resp, kappa=1.0, ax=None,
     return control_plot(ax, lines, legend)
 
 
+@reject_unknown_keywords
 def plot_hybrid_response(resp, ax=None, outputs=None, shade=True,
                          index_base=1, legend=True):
     """Outputs of a PWA system's run over time, the active mode shaded.

@@ -29,6 +29,15 @@ def set_progress(enabled=None):
     """Show progress bars always (True), never (False) or only where a
     person is watching (None, the default).
 
+    An extension beyond the paper (docs page "Coming from
+    python-control"); it changes nothing that is computed.
+
+    Parameters
+    ----------
+    enabled : bool or None
+        True: always, False: never, None: when standard error is a
+        terminal, tqdm is installed and no doctest runs.
+
     Examples
     --------
     >>> import ctrl_pwa as cp
@@ -59,7 +68,12 @@ def _in_doctest():
 
 
 def progress_enabled():
-    """Whether a progress bar would be shown now (see `set_progress`).
+    """Whether a progress bar would be shown now (see `set_progress`; an
+    extension beyond the paper).
+
+    Returns
+    -------
+    bool
 
     Examples
     --------

@@ -163,7 +163,8 @@ class PartitionReport:
     def to_pandas(self):
         """One row per problem: ``problem`` ("empty", "overlap", "gap"),
         ``region``, ``other_region``, ``witness``
-        (`ctrl_pwa.tables.to_pandas`).
+        (`ctrl_pwa.tables.to_pandas`): the partition check of the regions
+        X_i of eq. (PWA_concrete) as a table.
 
         Examples
         --------

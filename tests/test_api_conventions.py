@@ -27,16 +27,6 @@ from ctrl_pwa.joint import JointSystem
 
 PKG = pathlib.Path(cp.__file__).parent
 
-#: hybrid.py is being restructured (issues 8 and 9, item 2) by another
-#: engineer; its two undocumented signatures are listed here, not hidden.
-#: Remove an entry when its docstring is fixed.
-PARAMETER_SKIPLIST = {
-    "ctrl_pwa.hybrid.HybridResponse": "time, outputs, states, inputs, "
-                                      "**kwargs documented with "
-                                      "control.TimeResponseData",
-    "ctrl_pwa.hybrid.simulate_hybrid": "**unknown is a catch-all that "
-                                       "raises",
-}
 
 #: A citation of the paper: an equation label, a theorem / lemma /
 #: section / figure, a design decision (D1-D9, docs/decisions.md), or the
@@ -91,8 +81,6 @@ def test_the_api_is_found():
 
 @pytest.mark.parametrize("qual, obj", FUNCS, ids=[q for q, _ in FUNCS])
 def test_parameters_are_documented(qual, obj):
-    if qual in PARAMETER_SKIPLIST:
-        pytest.skip(PARAMETER_SKIPLIST[qual])
     doc = npd.NumpyDocString(inspect.getdoc(obj) or "")
     documented = set()
     sections = ["Parameters", "Other Parameters"]
@@ -175,6 +163,16 @@ KWARG_TESTS = {
         cp.PWATypeError),
     "ctrl_pwa.approx.ApproximateSimulation.certify": (
         lambda: _asim().certify(lam=1.0, bogus=1), cp.PWATypeError),
+    "ctrl_pwa.approx.ApproximateSimulation.plan": (
+        lambda: _asim().plan(np.zeros(2), ([3.0, 0.5], 1.0), 20.0,
+                             bogus=1), cp.PWATypeError),
+    "ctrl_pwa.hybrid.HybridResponse.plot": (
+        lambda: _plot(lambda ax: _pwa().simulate(1.0, [0.5]).plot(
+            ax=ax, bogus=1)), cp.PWATypeError),
+    "ctrl_pwa.nonlinear.GriddedPWASystem.simulate": (
+        lambda: cp.GriddedPWASystem(
+            [ct.ss(0, 1, 1, 0)] * 2, [[0.0, 1.0, 2.0]], coords=(0,),
+            bounded=True).simulate(1.0, [0.5], bogus=1), cp.PWAError),
     "ctrl_pwa.approx.ApproximateSimulation.simulate": (
         lambda: _asim().simulate(0.1, np.zeros(6), np.zeros(2),
                                  lambda t: np.zeros(2), bogus=1),
