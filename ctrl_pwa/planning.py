@@ -1087,7 +1087,7 @@ def plan(asim, x2_0, target, T, *, obstacles=(), margin="trajectory",
 
     if kind == "corrected":
         # sup ||x_2|| >= ||x2_0||, so the corrected bound is at least this
-        lb = float(cert.corrected_bound(S0, 0.0, float(np.linalg.norm(x2_0))))
+        lb = float(cert.precision(S0, 0.0, float(np.linalg.norm(x2_0))))
         tgt = (target.radius if isinstance(target, _Disc)
                else target.chebyshev_center()[1])
         if lb >= tgt:
@@ -1216,7 +1216,7 @@ def plan(asim, x2_0, target, T, *, obstacles=(), margin="trajectory",
             x_sup = float(max(xs.max(), (np.maximum(xs[:-1], xs[1:])
                                          + epsx * vel).max()))
             u_sup = float(np.linalg.norm(u, axis=1).max())
-            delta = float(cert.corrected_bound(S0, u_sup, x_sup))
+            delta = float(cert.precision(S0, u_sup, x_sup))
             dk, dT = np.full(N, delta), delta
             tf, xf, _, _ = _fine(modes, jk, x, u, h, nsub)
             beta = np.full(tf.size, delta)

@@ -66,7 +66,7 @@ def run(cells, s_procedure=False, om=1.0):
                       for k in KINDS},
                c_ok=resp.disturbance_ok, box_ok=bool(resp.in_error_box.all()),
                c_max=float(resp.disturbance_norm.max()),
-               cells_visited=len(set(resp.modes[:, 0].tolist())),
+               cells_visited=len(set(resp.active_pairs[:, 0].tolist())),
                groups=getattr(cert, "meta_groups", None))
     return arm, asim, resp, row
 

@@ -108,14 +108,14 @@ def test_bounds_hold_under_adversarial_disturbances(certified, adversary):
         adversary]
     resp = asim.simulate(T, X1_0, X2_0, UBAR, disturbance=w, max_step=0.05)
     assert resp.status == "completed" and resp.disturbance_ok
-    assert set(resp.modes[:, 0].tolist()) == {0, 1}       # crosses p = 0
+    assert set(resp.active_pairs[:, 0].tolist()) == {0, 1}       # crosses p = 0
     if w is not None:
         assert resp.disturbance_norm.max() == pytest.approx(DIST, rel=1e-9)
     for kind in KINDS:
         assert np.all(resp.error_norm <= resp.bound(kind, kappa=1.0)), kind
     # u_1 includes the compensation: the interface input by hand
     k = resp.time.size // 2
-    i = resp.modes[k, 0]
+    i = resp.active_pairs[k, 0]
     x1, x2 = resp.x1[:, k], resp.x2[:, k]
     Ki = np.asarray(K[i])
     u_hand = Ki @ (x1 - asim.P @ x2) + asim.Q[(i, 0)] @ x2 + \
