@@ -179,25 +179,67 @@ def reject_unknown_keywords(func):
     return wrapper
 
 
-def real_array(what, value, need="real numbers"):
-    """``value`` as a float array.  Complex data raise `ModelError` (numpy
-    would drop the imaginary part with only a ComplexWarning), ragged
-    nesting raises `DimensionError`, anything non-numeric `ModelError`;
-    the message names ``what`` and says it needs ``need``."""
+def real_array(what, value, need="real numbers", error=None):
+    """``value`` as a float ndarray, refusing what a float conversion would
+    silently damage (the one real-array check of ctrl_pwa: model data,
+    regions, simulation options and signals).
+
+    Complex entries with a non-zero imaginary part (numpy would drop it
+    with only a ComplexWarning) and non-numeric data raise ``error``;
+    complex data whose imaginary part is exactly zero are real numbers and
+    are accepted.  Ragged nesting raises ``error`` too, or `DimensionError`
+    when ``error`` is `ModelError`.  The message names ``what`` and says
+    that ``need`` are needed.
+
+    ``error`` is `ModelError` (default), `DimensionError`,
+    `SimulationError` or `SignalError`.
+
+    Examples
+    --------
+    >>> from ctrl_pwa.errors import real_array, SimulationError
+    >>> real_array("x0", [1, 2.5]).tolist()
+    [1.0, 2.5]
+    >>> real_array("x0", [1 + 1j], error=SimulationError)
+    Traceback (most recent call last):
+    ...
+    ctrl_pwa.errors.SimulationError: x0 has complex entries (e.g. (1+1j)); real numbers are needed.
+    """
     import numpy as np
 
+    error = ModelError if error is None else error
     try:
         raw = np.array(value)
-    except ValueError:
-        raise DimensionError(f"{what} is ragged (rows of different "
-                             "lengths); give a rectangular array.") from None
+    except (TypeError, ValueError):
+        _raise(DimensionError if error is ModelError else error,
+               f"{what} is ragged or not an array (rows of different "
+               f"lengths?); give a rectangular array of {need}.")
     if np.iscomplexobj(raw):
-        raise ModelError(f"{what} is complex; {need} are needed.")
+        if np.any(raw.imag != 0):
+            bad = complex(raw.reshape(-1)[np.flatnonzero(raw.imag)[0]])
+            _raise(error, f"{what} has complex entries (e.g. {bad}); "
+                   f"{need} are needed.")
+        raw = raw.real
     try:
         return raw.astype(float)
-    except (TypeError, ValueError):
-        raise ModelError(f"{what} is not numeric (dtype {raw.dtype}); "
-                         f"give {need}.") from None
+    except (TypeError, ValueError) as exc:
+        _raise(error, f"{what} is not a numeric array ({exc}); give "
+               f"{need}.")
+
+
+def _raise(error, message):
+    """Raise ``message`` as ``error``, one of the classes `real_array`
+    documents, without numpy's traceback."""
+    if error is ModelError:
+        raise ModelError(message) from None
+    if error is DimensionError:
+        raise DimensionError(message) from None
+    if error is SimulationError:
+        raise SimulationError(message) from None
+    if error is SignalError:
+        raise SignalError(message) from None
+    raise PWATypeError(f"real_array: error must be ModelError, "
+                       f"DimensionError, SimulationError or SignalError, "
+                       f"got {error!r}.")
 
 
 class LinearizationError(ModelError):

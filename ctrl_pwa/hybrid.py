@@ -109,9 +109,9 @@ from scipy.optimize import brentq
 from .config import get_default
 from .errors import (ChatteringWarning, DimensionError, ModelError,
                      OutsideDomainError, SimulationError, SlidingWarning,
-                     StiffnessWarning, SwitchingLimitWarning)
+                     StiffnessWarning, SwitchingLimitWarning, real_array)
 from .polyhedron import Polyhedron
-from .signals import _real_array, as_signal
+from .signals import as_signal
 
 __all__ = ["Switch", "HybridTrajectory", "HybridResponse",
            "simulate_hybrid", "simulate_pwa", "one_sided"]
@@ -1391,7 +1391,7 @@ def simulate_hybrid(fields, regions, T, x0, *, mode0=None, breakpoints=(),
         if len(mode_labels) != nq:
             raise DimensionError(f"{len(mode_labels)} mode_labels for {nq} "
                                  "modes.")
-    z0 = _real_array(x0, "x0", SimulationError)
+    z0 = real_array("x0", x0, error=SimulationError)
     if z0.ndim > 1 and z0.size == nz and 1 in z0.shape:
         z0 = z0.reshape(nz)
     if z0.shape != (nz,):
@@ -1400,7 +1400,7 @@ def simulate_hybrid(fields, regions, T, x0, *, mode0=None, breakpoints=(),
         raise ModelError(f"x0 = {z0.tolist()} contains NaN or inf.")
 
     # time grid
-    Tarr = _real_array(T, "T", SimulationError)
+    Tarr = real_array("T", T, error=SimulationError)
     if Tarr.ndim > 1:
         raise SimulationError(
             f"T has shape {Tarr.shape}; give a final time or a 1-D array of "
@@ -1434,7 +1434,7 @@ def simulate_hybrid(fields, regions, T, x0, *, mode0=None, breakpoints=(),
     atol = get_default("hybrid.atol", atol)
     for nm, v in (("rtol", rtol), ("atol", atol), ("max_step", max_step),
                   ("event_tol", event_tol)):
-        arr = _real_array(v, nm, SimulationError)
+        arr = real_array(nm, v, error=SimulationError)
         if arr.size == 0 or not np.all(arr > 0) or np.any(np.isnan(arr)) \
                 or (nm != "max_step" and not np.all(np.isfinite(arr))):
             raise SimulationError(f"{nm}={v!r} must be positive (and finite"
@@ -1449,8 +1449,8 @@ def simulate_hybrid(fields, regions, T, x0, *, mode0=None, breakpoints=(),
         raise SimulationError(
             f"max_switches={max_switches!r} must be a whole number >= 0.")
     max_switches = int(max_switches)
-    bps = np.unique(_real_array(breakpoints, "breakpoints",
-                                SimulationError).reshape(-1))
+    bps = np.unique(real_array("breakpoints", breakpoints,
+                               error=SimulationError).reshape(-1))
     if not np.all(np.isfinite(bps)):
         raise SimulationError("breakpoints must be finite times.")
     bps = bps[(bps > t0) & (bps < tf)]
@@ -2126,18 +2126,18 @@ def simulate_pwa(sys, T, x0, inputs=None, disturbance=None, *, squeeze=None,
     """
     n, m, p = int(sys.nstates), int(sys.ninputs), int(sys.noutputs)
     name = getattr(sys, "name", None) or "pwa"
-    As = [_real_array(A, f"A of mode {q}", ModelError)
+    As = [real_array(f"A of mode {q}", A, error=ModelError)
           for q, A in enumerate(sys.As)]
-    Bs = [_real_array(B, f"B of mode {q}", ModelError).reshape(n, m)
+    Bs = [real_array(f"B of mode {q}", B, error=ModelError).reshape(n, m)
           for q, B in enumerate(sys.Bs)]
-    Cs = [_real_array(C, f"C of mode {q}", ModelError).reshape(p, n)
+    Cs = [real_array(f"C of mode {q}", C, error=ModelError).reshape(p, n)
           for q, C in enumerate(sys.Cs)]
     offsets = getattr(sys, "offsets", None)
     if offsets is None:
         offsets = [np.zeros(n)] * len(As)
-    cs = [_real_array(c, f"offset of mode {q}", ModelError).reshape(n)
+    cs = [real_array(f"offset of mode {q}", c, error=ModelError).reshape(n)
           for q, c in enumerate(offsets)]
-    x0 = _real_array(x0, "x0", SimulationError)
+    x0 = real_array("x0", x0, error=SimulationError)
     if x0.ndim > 1 and x0.size == n and 1 in x0.shape:
         x0 = x0.reshape(n)
     if x0.shape != (n,):
@@ -2170,8 +2170,8 @@ def simulate_pwa(sys, T, x0, inputs=None, disturbance=None, *, squeeze=None,
                                  w.depends_on_state, inside))
     bps = np.union1d(u.breakpoints, w.breakpoints)
     extra = opts.pop("breakpoints", ())
-    bps = np.union1d(bps, _real_array(extra, "breakpoints",
-                                      SimulationError).reshape(-1))
+    bps = np.union1d(bps, real_array("breakpoints", extra,
+                                     error=SimulationError).reshape(-1))
     tr = simulate_hybrid(fields, list(sys.regions), T, x0, breakpoints=bps,
                          **opts)
 

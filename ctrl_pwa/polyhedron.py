@@ -13,7 +13,6 @@ from scipy.optimize import linprog
 from .errors import (DimensionError, ModelError, PWATypeError, RegionError,
                      real_array)
 from .config import get_default
-from .signals import _real_array
 
 __all__ = ["Polyhedron"]
 

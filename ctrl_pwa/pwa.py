@@ -19,10 +19,9 @@ import control as ct
 
 from .errors import (DimensionError, ModelError, OutsideDomainError,
                      PWAError, RegionError, SignalError,
-                     SimulationError)
+                     SimulationError, real_array)
 from .config import get_default
 from .polyhedron import Polyhedron
-from .signals import _real_array
 
 __all__ = ["PWASystem", "PartitionReport"]
 
@@ -310,8 +309,8 @@ class PWASystem(ct.NonlinearIOSystem):
                     f"mode {k} is discrete-time (dt={m.dt}); give "
                     "continuous-time StateSpace (dt=0).")
             for nm in "ABCD":
-                M = _real_array(getattr(m, nm), f"mode {k}: {nm}",
-                                ModelError)
+                M = real_array(f"mode {k}: {nm}", getattr(m, nm),
+                               error=ModelError)
                 if not np.all(np.isfinite(M)):
                     raise ModelError(
                         f"mode {k}: {nm} contains NaN/inf; give finite "
@@ -392,7 +391,7 @@ class PWASystem(ct.NonlinearIOSystem):
                     f"one vector of length {n} per mode.")
             out = []
             for k, c in enumerate(offsets):
-                c = _real_array(c, f"offset {k} (mode {k})", ModelError)
+                c = real_array(f"offset {k} (mode {k})", c, error=ModelError)
                 c = c.reshape(-1) if c.size == n else c
                 if c.shape != (n,):
                     raise DimensionError(
@@ -920,10 +919,10 @@ class PWASystem(ct.NonlinearIOSystem):
                 f"interpolation) or 'zoh' (piecewise constant), got "
                 f"{input_hold!r}.")
         # typed errors (complex, non-numeric) before any float conversion
-        tarr = _real_array(T, tname, SimulationError)
+        tarr = real_array(tname, T, error=SimulationError)
         if isinstance(inputs, (list, np.ndarray)) and tarr.ndim == 1 and \
                 tarr.size >= 2:
-            arr = _real_array(inputs, "inputs", SignalError)
+            arr = real_array("inputs", inputs, error=SignalError)
             N, m = tarr.size, self.ninputs
             if arr.shape == (m, N) or (m == 1 and arr.shape == (N,)):
                 # python-control's layout: u sampled at timepts

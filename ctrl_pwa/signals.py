@@ -25,8 +25,7 @@ import inspect
 
 import numpy as np
 
-from .errors import (ModelError, PWATypeError, SignalError,
-                     SimulationError)
+from .errors import SignalError, real_array
 
 __all__ = ["Signal", "as_signal", "HOLDS"]
 
@@ -37,45 +36,6 @@ HOLDS = ("linear", "zoh")
 
 def _shape_msg(name, got, size):
     return (f"signal '{name}' has shape {got}, expected ({size},)")
-
-
-def _real_array(value, what, error=SignalError):
-    """``value`` as a float ndarray, refusing what a float conversion would
-    silently damage: complex entries with a non-zero imaginary part (numpy
-    would drop it with only a ComplexWarning) and non-numeric data.
-    ``what`` names the value in the message; ``error`` is the PWAError
-    subclass raised: `SignalError` (default), `SimulationError` or
-    `ModelError`."""
-    try:
-        arr = np.asarray(value)
-    except (TypeError, ValueError) as exc:
-        _refuse(error, f"{what} is not a numeric array ({exc}); give real "
-                "numbers.")
-    if np.iscomplexobj(arr):
-        if np.any(arr.imag != 0):
-            bad = complex(arr.reshape(-1)[np.flatnonzero(arr.imag)[0]])
-            _refuse(error, f"{what} has complex entries (e.g. {bad}); "
-                    "ctrl_pwa works with real systems and signals, give "
-                    "real numbers.")
-        arr = arr.real
-    try:
-        return np.array(arr, dtype=float)
-    except (TypeError, ValueError) as exc:
-        _refuse(error, f"{what} is not a numeric array ({exc}); give real "
-                "numbers.")
-
-
-def _refuse(error, message):
-    """Raise ``message`` as the error class ``error`` asks for (one of the
-    three `_real_array` documents), without the numpy traceback."""
-    if error is ModelError:
-        raise ModelError(message) from None
-    if error is SimulationError:
-        raise SimulationError(message) from None
-    if error is SignalError:
-        raise SignalError(message) from None
-    raise PWATypeError(f"_real_array: error must be SignalError, "
-                       f"SimulationError or ModelError, got {error!r}.")
 
 
 class Signal:
@@ -190,7 +150,8 @@ class Signal:
     # -- construction helpers ----------------------------------------------
     def _as_vector(self, value):
         try:
-            arr = _real_array(value, f"signal '{self.name}'")
+            arr = real_array(f"signal '{self.name}'", value,
+                             error=SignalError)
         except SignalError as exc:
             raise SignalError(
                 f"{exc} Give None, a number, a vector of {self.size} "
@@ -264,8 +225,8 @@ class Signal:
 
     def _check_output(self, out, t):
         """Slow path of a callable's output: reshape or raise."""
-        arr = _real_array(out, f"signal '{self.name}' returned {out!r} at "
-                          f"t={t!r}, which")
+        arr = real_array(f"signal '{self.name}' returned {out!r} at "
+                         f"t={t!r}, which", out, error=SignalError)
         if arr.shape != self._shape:
             if (arr.ndim == 0 and self.size == 1) or (
                     arr.size == self.size and arr.ndim == 2
@@ -284,8 +245,10 @@ class Signal:
 
     def _set_samples(self, timepts, values):
         name, size = self.name, self.size
-        tp = _real_array(timepts, f"signal '{name}': timepts").reshape(-1)
-        vals = _real_array(values, f"signal '{name}': sample values")
+        tp = real_array(f"signal '{name}': timepts", timepts,
+                        error=SignalError).reshape(-1)
+        vals = real_array(f"signal '{name}': sample values", values,
+                          error=SignalError)
         npts = tp.shape[0]
         if npts == 0:
             raise SignalError(f"signal '{name}': timepts is empty; give at "

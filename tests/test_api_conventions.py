@@ -215,11 +215,24 @@ def test_certify_refuses_complex_data():
     J = _joint()
     Jc = JointSystem(J.pair, J.n, J.m, J.A_prime + 1e-3j, J.B1, J.B2,
                      J.C_prime, J.Ebar, J.Delta, J.c_bound)
-    with pytest.raises(cp.ModelError, match=r"pair \(0, 0\): A_prime is "
+    with pytest.raises(cp.ModelError, match=r"pair \(0, 0\): A_prime has "
                                             "complex"):
         cp.certify([Jc], lam=1.0)
-    with pytest.raises(cp.ModelError, match="E is complex"):
+    with pytest.raises(cp.ModelError, match="E has complex"):
         cp.Polyhedron([[1j]], [0.0])
+
+
+def test_complex_data_with_zero_imaginary_part_are_real():
+    """One real-array check everywhere (errors.real_array): an exactly
+    real complex array is accepted as its real part, by the regions and
+    by the simulator alike."""
+    R = cp.Polyhedron([[1.0 + 0j]], [0.0 + 0j])
+    assert R.E.dtype == float and R.E.tolist() == [[1.0]]
+    r0 = _pwa().simulate(1.0, [0.5])
+    r1 = _pwa().simulate(1.0 + 0j, [0.5 + 0j])
+    np.testing.assert_array_equal(r0.states, r1.states)
+    with pytest.raises(cp.DimensionError, match="ragged"):
+        cp.Polyhedron([[1.0, 2.0], [1.0]], [0.0, 0.0])
 
 
 # ---------------------------------------------------------------------------
