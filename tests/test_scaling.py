@@ -135,3 +135,17 @@ def test_rounding_noise_matrix_does_not_steer_the_balancing():
         if T0 is not None:
             np.testing.assert_array_equal(T0, T1)
         assert _spread({p: noisy}, T1) == _spread({p: zero}, T0)
+
+
+def test_shared_lmi_certificate_in_other_units():
+    """certify(s_procedure=False) (one LMI per group of identical pairs,
+    issue 12) balances like certify: in badly scaled units it keeps the
+    balance it was solved with, verifies every pair, passes the
+    independent check and gives the bound of the well-scaled units."""
+    orig, scaled = _case1_in_units(np.eye(6)), _case1_in_units(SCALE)
+    c0 = orig.certify(lam=1.0, s_procedure=False)
+    c1 = scaled.certify(lam=1.0, s_procedure=False)
+    assert c0.balance is None and c1.balance is not None
+    assert c1.verify().ok and c1.pairs == scaled.pairs
+    independent_check(c1, {p: scaled.joint(*p) for p in c1.pairs})
+    assert c1.bound == pytest.approx(c0.bound, rel=SAME_BOUND_RTOL)
