@@ -189,6 +189,9 @@ _CERT_FIELDS = ("lam", "pairs", "M", "m", "U", "W", "lifted", "structure",
 
 def _cert_data(cert):
     out = {f: getattr(cert, f) for f in _CERT_FIELDS}
+    # the balancing T of a badly scaled problem: verify checks through it
+    out["balance"] = (None if cert.balance is None
+                      else np.asarray(cert.balance, float))
     out["pairs"] = [tuple(int(k) for k in p) for p in cert.pairs]
     out["search"] = [tuple(s) for s in cert.search]
     out["joints"] = {p: _joint_data(J) for p, J in cert.joints.items()}
@@ -200,6 +203,7 @@ def _cert_build(d, joints):
     kw = {f: d[f] for f in _CERT_FIELDS}
     kw["pairs"] = [tuple(p) for p in kw["pairs"]]
     kw["search"] = [tuple(s) for s in kw["search"]]
+    kw["balance"] = d.get("balance")           # absent in older files
     return Certificate(joints=joints, **kw)
 
 
@@ -216,6 +220,7 @@ def _asim_data(asim):
            "L": [np.asarray(v, float) for v in asim.L],
            "R": {p: np.asarray(v, float) for p, v in asim.R.items()},
            "abstraction_switching": asim.abstraction_switching,
+           "compensate_offsets": bool(asim.compensate_offsets),
            "certificate": (None if asim.certificate is None
                            else _cert_data(asim.certificate))}
     return out
@@ -230,7 +235,8 @@ def _asim_build(d, rtol):
     asim = ApproximateSimulation(
         _pwa_build(d["concrete"]), abst, P=d["P"], K=list(d["K"]),
         L=list(d["L"]), R=dict(d["R"]),
-        abstraction_switching=d["abstraction_switching"])
+        abstraction_switching=d["abstraction_switching"],
+        compensate_offsets=d.get("compensate_offsets", True))
     if d["certificate"] is not None:
         c = d["certificate"]
         rebuilt = {}

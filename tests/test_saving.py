@@ -158,3 +158,34 @@ def test_non_finite_values_round_trip():
     back = saving._dec(json.loads(json.dumps(saving._enc(data))))
     assert back["a"] == math.inf and np.isnan(back["b"][0])
     assert np.array_equal(back[(0, 1)], np.arange(3.0))
+
+
+def test_balance_and_offset_compensation_round_trip(tmp_path):
+    """What issues 9 and 12 added to a set-up survives save/load: the
+    balancing T of a badly scaled certificate (verify checks through it)
+    and compensate_offsets=False (without it the loaded joint systems
+    differ from the saved ones and load refuses the file)."""
+    import control as ct
+    from test_scaling import SCALE, _case1_in_units
+    asim = _case1_in_units(SCALE)
+    cert = asim.certify(lam=1.0)
+    assert cert.balance is not None
+    back = cp.load(cp.save(asim, tmp_path / "scaled.json"))
+    np.testing.assert_array_equal(back.certificate.balance, cert.balance)
+    _same_cert(cert, back.certificate)
+
+    modes = [ct.ss([[0.0, 1.0], [0.0, -d]], [[0.0], [b]], [[1.0, 0.0]], 0)
+             for d, b in ((0.5, 1.0), (0.2, 0.5))]
+    sys = cp.PWASystem(modes, [([[-1.0, 0.0]], [0.0]),
+                               ([[1.0, 0.0]], [0.0])],
+                       offsets=[[0.0, -0.8], [0.0, 0.5]],
+                       disturbance_bound=0.05)
+    off = cp.ApproximateSimulation(sys, ct.ss([[0.0]], [[1.0]], [[1.0]], 0),
+                                   K=[[[-4.0, -3.0]], [[-8.0, -6.0]]],
+                                   L=[[-1.0]], compensate_offsets=False)
+    off.certify(lam=1.0)
+    back = cp.load(cp.save(off, tmp_path / "offsets.json"))
+    assert back.compensate_offsets is False
+    _same_cert(off.certificate, back.certificate)
+    for p in off.pairs:
+        assert back.joint(*p).c_bound == off.joint(*p).c_bound
