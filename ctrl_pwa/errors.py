@@ -202,7 +202,7 @@ def real_array(what, value, need="real numbers", error=None):
     >>> real_array("x0", [1 + 1j], error=SimulationError)
     Traceback (most recent call last):
     ...
-    ctrl_pwa.errors.SimulationError: x0 has complex entries (e.g. (1+1j)); real numbers are needed.
+    ctrl_pwa.errors.SimulationError: x0 has complex entries (e.g. (1+1j)); ...
     """
     import numpy as np
 

@@ -108,7 +108,7 @@ def test_bounds_hold_under_adversarial_disturbances(certified, adversary):
         adversary]
     resp = asim.simulate(T, X1_0, X2_0, UBAR, disturbance=w, max_step=0.05)
     assert resp.status == "completed" and resp.disturbance_ok
-    assert set(resp.active_pairs[:, 0].tolist()) == {0, 1}       # crosses p = 0
+    assert set(resp.active_pairs[:, 0].tolist()) == {0, 1}   # crosses p = 0
     if w is not None:
         assert resp.disturbance_norm.max() == pytest.approx(DIST, rel=1e-9)
     for kind in KINDS:
