@@ -633,7 +633,11 @@ class Certificate:
         eigenvalues (Sylvester's law of inertia), so this is the same
         inequality, evaluated where the eigenvalues are well conditioned
         whatever the units of the states.  The entries of T are powers of
-        two, so Tb X Tb is formed without rounding.
+        two, so Tb X Tb is formed without rounding.  T itself is not
+        trusted: it must leave the entries of A', B and C' no more spread
+        than they were (row ``"balance spread"``), and the unit floor of
+        the scales becomes min(Tb)^2, so that no choice of T can make the
+        checks laxer by shrinking coordinates.
 
         Parameters
         ----------
@@ -677,6 +681,16 @@ class Certificate:
                                  else np.nan, 1.0, 0.0 if bal_ok else -np.inf,
                                  bal_ok))
             if not bal_ok:
+                return self._report(rows, rtol, raise_on_failure)
+            # the balancing is not trusted: it must really balance, i.e.
+            # leave the data no more spread than it found them (a T that
+            # shrinks some coordinates would make the relative checks
+            # below blind in those directions)
+            s0, s1 = _spread(self.joints, None), _spread(self.joints, T)
+            spread_ok = bool(s1 <= s0 * (1.0 + rtol))
+            rows.append(LMICheck(None, "balance spread", s1, s0,
+                                 (s0 - s1) / s0, spread_ok))
+            if not spread_ok:
                 return self._report(rows, rtol, raise_on_failure)
         ref = None
         for p in self.pairs:
@@ -747,24 +761,29 @@ class Certificate:
         mats = lmi_matrices(J, float(self.lam), lifted)
         Mb = self.Mbar(p)
         Mb = 0.5 * (Mb + Mb.T)
+        # the unit floor of the scales below is in the user's coordinates;
+        # through the congruence by Tb it becomes min(Tb)^2 (so a balance
+        # of 2^-20 everywhere checks exactly what no balance checks)
+        unit = 1.0
         if self.balance is not None:            # congruence by Tb
             T = np.asarray(self.balance, dtype=float)
             tb = np.append(T, 1.0) if lifted else T
             mats = _balanced(mats, T)
             Mb = Mb * tb[:, None] * tb[None, :]
+            unit = float(np.min(tb)) ** 2
         U = 0.5 * (U + U.T)
         W = 0.5 * (W + W.T)
         # (L1)
         CtC = mats.C.T @ mats.C
         X = Mb - CtC
         e = float(np.linalg.eigvalsh(X).min())
-        sc = max(1.0, _norm2(Mb), _norm2(CtC))
+        sc = max(unit, _norm2(Mb), _norm2(CtC))
         rows.append(LMICheck(p, "L1", e, sc, e / sc, e >= -rtol * sc))
         # (L2), strict
         EUE = mats.E.T @ U @ mats.E
         X = Mb - EUE
         e = float(np.linalg.eigvalsh(X).min())
-        sc = max(1.0, _norm2(Mb), _norm2(EUE))
+        sc = max(unit, _norm2(Mb), _norm2(EUE))
         rows.append(LMICheck(p, "L2", e, sc, e / sc, e > 0))
         # (L3)
         AM = mats.A.T @ Mb + Mb @ mats.A
@@ -773,7 +792,7 @@ class Certificate:
         X = AM + EWE + LM
         X = 0.5 * (X + X.T)
         e = -float(np.linalg.eigvalsh(X).max())
-        sc = max(1.0, _norm2(AM), _norm2(EWE), _norm2(LM))
+        sc = max(unit, _norm2(AM), _norm2(EWE), _norm2(LM))
         rows.append(LMICheck(p, "L3", e, sc, e / sc, e >= -rtol * sc))
         return rows
 
@@ -865,6 +884,57 @@ def lmi_matrices(J, lam, lifted):
         E = np.asarray(J.Ebar, dtype=float)[:, :N]
         Lam = lam * np.eye(N)
     return LMIMatrices(A, C, E, Lam, bool(lifted))
+
+
+# ---------------------------------------------------------------------------
+# how well scaled the data are (trusted: verify judges a balancing by it)
+# ---------------------------------------------------------------------------
+def _pair_scale(J):
+    """Largest |entry| of a pair's joint data A'_p, B1_p, B2_p, C'_p: the
+    reference against which `_significant` recognises rounding noise."""
+    return max(_maxabs(np.asarray(X, dtype=float))
+               for X in (J.A_prime, J.B1, J.B2, J.C_prime))
+
+
+def _significant(X, scale=None):
+    """Indices of the entries of X that are not rounding noise: larger
+    than ``defaults["certificate.balance_zero_rtol"]`` times ``scale``,
+    the largest entry of the pair's joint data (`_pair_scale`; default:
+    max |X|).
+
+    The reference is the pair, not X alone: a matrix that is nothing but
+    rounding noise (B1 = B R - P G ~ 1e-15 when the abstraction's input
+    matches the concrete one exactly) must count as zero, not as data
+    whose "scale" the balancing should equalise (that dragged the joint
+    state of the two-link arm to factors ~1e-13 and the solver failed).
+    """
+    X = np.abs(np.asarray(X, dtype=float))
+    if not X.size:
+        return tuple(() for _ in range(X.ndim))
+    ref = X.max() if scale is None else max(float(scale), X.max())
+    return np.nonzero(X > get_default("certificate.balance_zero_rtol")
+                      * ref)
+
+
+def _spread(joints, balance):
+    """How badly scaled the (balanced) data are: the ratio of the largest
+    to the smallest significant |entry| (not rounding noise, see
+    `_significant`) of A'_p, B_p and C'_p over all pairs,
+    after the balancing omega = T omega_s when there is one."""
+    T = np.ones(next(iter(joints.values())).N) if balance is None \
+        else np.asarray(balance, dtype=float)
+    vals = []
+    for J in joints.values():
+        scale = _pair_scale(J)          # noise is judged on the user's data
+        for X, Xs in ((J.A_prime, lambda X: X / T[:, None] * T[None, :]),
+                      (J.C_prime, lambda X: X * T[None, :]),
+                      (J.B1, lambda X: X / T[:, None]),
+                      (J.B2, lambda X: X / T[:, None])):
+            X = np.asarray(X, float)
+            a = np.abs(Xs(X)[_significant(X, scale)])
+            if a.size:
+                vals += [a.min(), a.max()]
+    return max(vals) / min(vals) if vals else 1.0
 
 
 def _balanced(mats, T):

@@ -16,12 +16,12 @@ import numpy as np
 
 from . import progress as _progress
 
-from .certificate import _HINT, STRUCTURES
+from .certificate import _HINT, STRUCTURES, _spread
 from .config import get_default
 from .errors import (CertificateError, DimensionError, ModelError,
                      real_array, reject_unknown_keywords)
-from .lmi import (_attempt, _backend_solver, _balance,
-                  _make_cert, _pair_scale, _significant, _solve)
+from .lmi import (_attempt, _backend_solver, _balance, _make_cert,
+                  _solve)
 
 __all__ = ["certify"]
 
@@ -86,27 +86,6 @@ def _lifted_flags(joints, structure):
         anyaff = any(not J.is_cone for J in joints.values())
         return {p: anyaff for p in joints}
     return {p: not J.is_cone for p, J in joints.items()}
-
-
-def _spread(joints, balance):
-    """How badly scaled the (balanced) data are: the ratio of the largest
-    to the smallest significant |entry| (not rounding noise, see
-    `ctrl_pwa.lmi._significant`) of A'_p, B_p and C'_p over all pairs,
-    after the balancing omega = T omega_s when there is one."""
-    T = np.ones(next(iter(joints.values())).N) if balance is None \
-        else np.asarray(balance, dtype=float)
-    vals = []
-    for J in joints.values():
-        scale = _pair_scale(J)          # noise is judged on the user's data
-        for X, Xs in ((J.A_prime, lambda X: X / T[:, None] * T[None, :]),
-                      (J.C_prime, lambda X: X * T[None, :]),
-                      (J.B1, lambda X: X / T[:, None]),
-                      (J.B2, lambda X: X / T[:, None])):
-            X = np.asarray(X, float)
-            a = np.abs(Xs(X)[_significant(X, scale)])
-            if a.size:
-                vals += [a.min(), a.max()]
-    return max(vals) / min(vals) if vals else 1.0
 
 
 def _hint(joints, status, balance):

@@ -25,7 +25,7 @@ import warnings
 import numpy as np
 
 from .certificate import (Certificate, _balanced, _maxabs, _norm2,
-                          lmi_matrices)
+                          _pair_scale, _significant, lmi_matrices)
 from .config import get_default
 from .errors import CertificateError, ModelError
 
@@ -83,33 +83,6 @@ def _terms(J, ubar_sup, x2_sup, T=None):
 # ---------------------------------------------------------------------------
 # balancing (issue 8, defect 7): a diagonal similarity on the joint state
 # ---------------------------------------------------------------------------
-def _pair_scale(J):
-    """Largest |entry| of a pair's joint data A'_p, B1_p, B2_p, C'_p: the
-    reference against which `_significant` recognises rounding noise."""
-    return max(_maxabs(np.asarray(X, dtype=float))
-               for X in (J.A_prime, J.B1, J.B2, J.C_prime))
-
-
-def _significant(X, scale=None):
-    """Indices of the entries of X that are not rounding noise: larger
-    than ``defaults["certificate.balance_zero_rtol"]`` times ``scale``,
-    the largest entry of the pair's joint data (`_pair_scale`; default:
-    max |X|).
-
-    The reference is the pair, not X alone: a matrix that is nothing but
-    rounding noise (B1 = B R - P G ~ 1e-15 when the abstraction's input
-    matches the concrete one exactly) must count as zero, not as data
-    whose "scale" the balancing should equalise (that dragged the joint
-    state of the two-link arm to factors ~1e-13 and the solver failed).
-    """
-    X = np.abs(np.asarray(X, dtype=float))
-    if not X.size:
-        return tuple(() for _ in range(X.ndim))
-    ref = X.max() if scale is None else max(float(scale), X.max())
-    return np.nonzero(X > get_default("certificate.balance_zero_rtol")
-                      * ref)
-
-
 def _balance(joints):
     """Diagonal balancing T (N,) of the joint state, omega = T omega_s, or
     None when the problem is well scaled.

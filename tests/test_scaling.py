@@ -149,3 +149,27 @@ def test_shared_lmi_certificate_in_other_units():
     assert c1.verify().ok and c1.pairs == scaled.pairs
     independent_check(c1, {p: scaled.joint(*p) for p in c1.pairs})
     assert c1.bound == pytest.approx(c0.bound, rel=SAME_BOUND_RTOL)
+
+
+@pytest.mark.parametrize("shrink", ["uniform", "positions"])
+def test_a_balance_cannot_hide_a_wrong_certificate(shrink):
+    """The balance stored in a certificate is not trusted.  A tampered
+    certificate (M halved: (L1) fails) must still fail verify when a
+    balance is set that shrinks coordinates: uniformly by 2^-20 (which
+    made the unit floor of the checks dominate) or on the positions only
+    (which made the relative checks blind there).  verify refuses a
+    balance that leaves the data more spread than it found them."""
+    asim = _case1_in_units(np.eye(6))
+    cert = asim.certify(lam=1.0)
+    N = cert.M[cert.pairs[0]].shape[0]
+    for p in cert.pairs:
+        cert.M[p] = 0.5 * cert.M[p]
+    assert not cert.verify(raise_on_failure=False).ok
+    T = np.full(N, 2.0 ** -20) if shrink == "uniform" else np.ones(N)
+    if shrink == "positions":
+        T[:2] = 2.0 ** -20
+    cert.balance = T
+    rep = cert.verify(raise_on_failure=False)
+    assert not rep.ok
+    with pytest.raises(cp.CertificateError):
+        cert.verify()
