@@ -109,9 +109,9 @@ from scipy.optimize import brentq
 from .config import get_default
 from .errors import (ChatteringWarning, DimensionError, ModelError,
                      OutsideDomainError, SimulationError, SlidingWarning,
-                     StiffnessWarning, SwitchingLimitWarning)
+                     StiffnessWarning, SwitchingLimitWarning, real_array)
 from .polyhedron import Polyhedron
-from .signals import _real_array, as_signal
+from .signals import as_signal
 
 __all__ = ["Switch", "HybridTrajectory", "HybridResponse",
            "simulate_hybrid", "simulate_pwa", "one_sided"]
@@ -286,6 +286,34 @@ class HybridResponse(ct.TimeResponseData):
     ``inputs`` behave as in python-control; ``outputs`` are ``C_i x`` with
     the active mode ``i`` at each sample.
 
+    Parameters
+    ----------
+    time : array_like, shape (N,)
+        Sample times.
+    outputs, states, inputs : array_like, shape (p, N), (n, N), (m, N)
+        The samples, as for `control.TimeResponseData`.
+    modes : array_like of int, shape (N,)
+        The mode active at each sample (0-based).
+    switches : sequence of Switch, optional
+        The switching events of the run.
+    sliding_intervals : sequence of tuple, optional
+        ``(t_start, t_end, ...)`` of every sliding motion.
+    sliding : array_like of bool, shape (N,), optional
+        Whether the run slides at each sample (default: never).
+    status : str, optional
+        ``"completed"`` (default) or why the run stopped
+        (``"max_switches"``, ``"chattering"``, ``"sliding_stop"``,
+        ``"outside"``).
+    message : str, optional
+        Human-readable account of ``status``.
+    stats : dict, optional
+        Counters of the engine (segments, integrator calls, ...).
+    trajectory : HybridTrajectory, optional
+        The engine's raw trajectory.
+    **kwargs
+        Further keywords of `control.TimeResponseData` (e.g. ``title``,
+        ``issiso``, signal labels); an unknown one raises its `TypeError`.
+
     Attributes
     ----------
     active_modes : ndarray of int, shape (N,)
@@ -349,7 +377,12 @@ class HybridResponse(ct.TimeResponseData):
 
     def to_pandas(self):
         """Table of the run: python-control's columns plus ``mode`` and
-        ``sliding`` (`ctrl_pwa.tables.to_pandas`).
+        ``sliding`` (`ctrl_pwa.tables.to_pandas`; an extension beyond the
+        paper, see the docs page "Coming from python-control").
+
+        Returns
+        -------
+        pandas.DataFrame
 
         Examples
         --------
@@ -366,6 +399,21 @@ class HybridResponse(ct.TimeResponseData):
     def plot(self, ax=None, **kwargs):
         """Outputs over time with the active mode shaded
         (`ctrl_pwa.plotting.plot_hybrid_response`); a `control.ControlPlot`.
+        An extension beyond the paper (which has no plotting), see the
+        docs page "Coming from python-control".
+
+        Parameters
+        ----------
+        ax : matplotlib Axes, optional
+            Defaults to the current axes.
+        **kwargs
+            ``outputs``, ``shade``, ``index_base``, ``legend`` as in
+            `~ctrl_pwa.plotting.plot_hybrid_response`; an unknown keyword
+            raises `PWATypeError` naming the valid ones.
+
+        Returns
+        -------
+        control.ControlPlot
 
         Examples
         --------
@@ -402,11 +450,13 @@ _WATCH_REJECT = 0.05
 _COLLAPSE_RTOL = 1e-6
 
 
-class _Runaway(Exception):
+class _Runaway(SimulationError):
     """Raised from inside an integrator call that cannot end in bounded
     time: the field chatters (``kind="chattering"``) or the call exceeded
     the rhs budget (``kind="budget"``).  Carries the solver's last accepted
-    point."""
+    point.  The engine catches it and stops the run (status
+    ``"chattering"``); it is a `SimulationError` so that it could never
+    reach a user as an untyped error."""
 
     def __init__(self, kind, t, y, h, nfev, flips=0):
         super().__init__(kind)
@@ -1232,7 +1282,13 @@ def simulate_hybrid(fields, regions, T, x0, *, mode0=None, breakpoints=(),
         Bound on switches plus events without a switch; reaching it stops
         the run (status ``"max_switches"``, `SwitchingLimitWarning`).
     sliding : {"filippov", "stop"}
+        At a facet where both fields point into the other region:
+        continue along the Filippov sliding motion (default) or stop the
+        run (status ``"sliding_stop"``).
     outside : {"raise", "stop"}
+        When the trajectory leaves every region: raise
+        `OutsideDomainError` (default) or stop the run and keep the data
+        (status ``"outside"``).
     method, rtol, atol, max_step
         Passed to `scipy.integrate.solve_ivp`; ``rtol``/``atol`` default
         to ``hybrid.rtol``/``hybrid.atol`` of `ctrl_pwa.defaults`.
@@ -1250,6 +1306,10 @@ def simulate_hybrid(fields, regions, T, x0, *, mode0=None, breakpoints=(),
         Free for RK23/RK45/DOP853 with ``lean=True`` (the solver's own
         derivatives are used), one field evaluation per sample otherwise
         (default True).
+    **unknown
+        Catches misspelt options: any other keyword raises
+        `SimulationError` naming it and the valid options (nothing is
+        ignored silently).
 
     Returns
     -------
@@ -1331,7 +1391,7 @@ def simulate_hybrid(fields, regions, T, x0, *, mode0=None, breakpoints=(),
         if len(mode_labels) != nq:
             raise DimensionError(f"{len(mode_labels)} mode_labels for {nq} "
                                  "modes.")
-    z0 = _real_array(x0, "x0", SimulationError)
+    z0 = real_array("x0", x0, error=SimulationError)
     if z0.ndim > 1 and z0.size == nz and 1 in z0.shape:
         z0 = z0.reshape(nz)
     if z0.shape != (nz,):
@@ -1340,7 +1400,7 @@ def simulate_hybrid(fields, regions, T, x0, *, mode0=None, breakpoints=(),
         raise ModelError(f"x0 = {z0.tolist()} contains NaN or inf.")
 
     # time grid
-    Tarr = _real_array(T, "T", SimulationError)
+    Tarr = real_array("T", T, error=SimulationError)
     if Tarr.ndim > 1:
         raise SimulationError(
             f"T has shape {Tarr.shape}; give a final time or a 1-D array of "
@@ -1374,7 +1434,7 @@ def simulate_hybrid(fields, regions, T, x0, *, mode0=None, breakpoints=(),
     atol = get_default("hybrid.atol", atol)
     for nm, v in (("rtol", rtol), ("atol", atol), ("max_step", max_step),
                   ("event_tol", event_tol)):
-        arr = _real_array(v, nm, SimulationError)
+        arr = real_array(nm, v, error=SimulationError)
         if arr.size == 0 or not np.all(arr > 0) or np.any(np.isnan(arr)) \
                 or (nm != "max_step" and not np.all(np.isfinite(arr))):
             raise SimulationError(f"{nm}={v!r} must be positive (and finite"
@@ -1389,8 +1449,8 @@ def simulate_hybrid(fields, regions, T, x0, *, mode0=None, breakpoints=(),
         raise SimulationError(
             f"max_switches={max_switches!r} must be a whole number >= 0.")
     max_switches = int(max_switches)
-    bps = np.unique(_real_array(breakpoints, "breakpoints",
-                                SimulationError).reshape(-1))
+    bps = np.unique(real_array("breakpoints", breakpoints,
+                               error=SimulationError).reshape(-1))
     if not np.all(np.isfinite(bps)):
         raise SimulationError("breakpoints must be finite times.")
     bps = bps[(bps > t0) & (bps < tf)]
@@ -2066,18 +2126,18 @@ def simulate_pwa(sys, T, x0, inputs=None, disturbance=None, *, squeeze=None,
     """
     n, m, p = int(sys.nstates), int(sys.ninputs), int(sys.noutputs)
     name = getattr(sys, "name", None) or "pwa"
-    As = [_real_array(A, f"A of mode {q}", ModelError)
+    As = [real_array(f"A of mode {q}", A, error=ModelError)
           for q, A in enumerate(sys.As)]
-    Bs = [_real_array(B, f"B of mode {q}", ModelError).reshape(n, m)
+    Bs = [real_array(f"B of mode {q}", B, error=ModelError).reshape(n, m)
           for q, B in enumerate(sys.Bs)]
-    Cs = [_real_array(C, f"C of mode {q}", ModelError).reshape(p, n)
+    Cs = [real_array(f"C of mode {q}", C, error=ModelError).reshape(p, n)
           for q, C in enumerate(sys.Cs)]
     offsets = getattr(sys, "offsets", None)
     if offsets is None:
         offsets = [np.zeros(n)] * len(As)
-    cs = [_real_array(c, f"offset of mode {q}", ModelError).reshape(n)
+    cs = [real_array(f"offset of mode {q}", c, error=ModelError).reshape(n)
           for q, c in enumerate(offsets)]
-    x0 = _real_array(x0, "x0", SimulationError)
+    x0 = real_array("x0", x0, error=SimulationError)
     if x0.ndim > 1 and x0.size == n and 1 in x0.shape:
         x0 = x0.reshape(n)
     if x0.shape != (n,):
@@ -2110,8 +2170,8 @@ def simulate_pwa(sys, T, x0, inputs=None, disturbance=None, *, squeeze=None,
                                  w.depends_on_state, inside))
     bps = np.union1d(u.breakpoints, w.breakpoints)
     extra = opts.pop("breakpoints", ())
-    bps = np.union1d(bps, _real_array(extra, "breakpoints",
-                                      SimulationError).reshape(-1))
+    bps = np.union1d(bps, real_array("breakpoints", extra,
+                                     error=SimulationError).reshape(-1))
     tr = simulate_hybrid(fields, list(sys.regions), T, x0, breakpoints=bps,
                          **opts)
 

@@ -25,7 +25,7 @@ import warnings
 import numpy as np
 
 from .certificate import (Certificate, _balanced, _maxabs, _norm2,
-                          lmi_matrices)
+                          _pair_scale, _significant, lmi_matrices)
 from .config import get_default
 from .errors import CertificateError, ModelError
 
@@ -83,16 +83,6 @@ def _terms(J, ubar_sup, x2_sup, T=None):
 # ---------------------------------------------------------------------------
 # balancing (issue 8, defect 7): a diagonal similarity on the joint state
 # ---------------------------------------------------------------------------
-def _significant(X):
-    """Indices of the entries of X that are not rounding noise: larger
-    than ``defaults["certificate.balance_zero_rtol"]`` times max |X|."""
-    X = np.abs(np.asarray(X, dtype=float))
-    if not X.size:
-        return tuple(() for _ in range(X.ndim))
-    return np.nonzero(X > get_default("certificate.balance_zero_rtol")
-                      * X.max())
-
-
 def _balance(joints):
     """Diagonal balancing T (N,) of the joint state, omega = T omega_s, or
     None when the problem is well scaled.
@@ -101,6 +91,8 @@ def _balance(joints):
     balanced data has magnitude 1": T^-1 A'_p T (off-diagonal), C'_p T,
     T^-1 B1_p, T^-1 B2_p, and equal magnitudes along each row of
     Ebar_p blkdiag(T, 1) (a row's overall scale is absorbed by U_p, W_p).
+    Entries that are rounding noise relative to the pair's data
+    (`_significant`) give no equation.
     C_c = [I; 0] is left out: the disturbance ball ||c|| <= c_bound is
     stated in the user's units, so it does not move with them.  If the
     states are given in other units, x_1 -> S x_1, every equation shifts
@@ -113,8 +105,6 @@ def _balance(joints):
     """
     N = next(iter(joints.values())).N
     rows, rhs = [], []
-    nonzero = _significant
-
     def eq(coefs, value):
         r = np.zeros(N)
         for k, c in coefs:
@@ -123,6 +113,11 @@ def _balance(joints):
         rhs.append(value)
 
     for J in joints.values():
+        scale = _pair_scale(J)
+
+        def nonzero(X):
+            return _significant(X, scale)
+
         A = np.asarray(J.A_prime, float)
         for i, j in zip(*nonzero(A)):
             if i != j:                 # (T^-1 A T)_ij = A_ij t_j / t_i

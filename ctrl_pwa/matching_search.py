@@ -166,6 +166,9 @@ class MatchingSearch:
         minimum-norm P of that pairing was tried).
     rtol : float
         The residual tolerance used.
+    meta : dict
+        Free-form extra information for reports (empty from
+        `find_matching`).
 
     Examples
     --------
@@ -642,6 +645,5 @@ def _match_by_search(con, abs_, rtol, tol, max_pairings, first_error,
         f"err.P, pairs in err.pairs): pass P= to check it, change F_j/H_j "
         f"so the pairs match, or use find_matching() to see every "
         f"candidate.")
-    err = MatchingError(msg, pair=wp, residual=c.max_residual)
-    err.P, err.pairs, err.search = c.P, list(c.pairs), res
-    raise err
+    raise MatchingError(msg, pair=wp, residual=c.max_residual, P=c.P,
+                        pairs=list(c.pairs), search=res)

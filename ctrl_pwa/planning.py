@@ -46,7 +46,8 @@ from scipy.linalg import expm
 
 from . import bounds as _bounds
 from .config import get_default
-from .errors import DimensionError, ModelError, PlanningError
+from .errors import (DimensionError, ModelError, PlanningError,
+                     reject_unknown_keywords)
 from .polyhedron import Polyhedron
 
 __all__ = ["Plan", "plan"]
@@ -240,6 +241,18 @@ class Plan:
         Wall-clock seconds spent in `plan`.
     reason : str or None
         Why there is no plan (``PlanningError.reason``) when not feasible.
+    T : float
+        The horizon.
+    steps : int
+        Number of piecewise-constant intervals of the plan.
+    target : Polyhedron or disc
+        The target set in output space, as given.
+    obstacles : tuple
+        The obstacles in output space, as given.
+    obstacle_hulls : list of (ndarray, ndarray)
+        Normalised rows (E, f) of a polyhedron {E y >= f} containing each
+        obstacle (the obstacle itself, or a regular polygon around a
+        disc), as the planner used them.
     """
 
     ubar: object
@@ -864,6 +877,7 @@ def _fail(msg, reason, margin, raise_on_failure, ctx):
                 - ctx["t0"], reason=reason)
 
 
+@reject_unknown_keywords
 def plan(asim, x2_0, target, T, *, obstacles=(), margin="trajectory",
          steps=None, x1_0=None, certificate=None, bounds=None,
          disc_sides=8, settle=0.3, max_iter=20, nsub=10, solver=None,
@@ -1073,7 +1087,7 @@ def plan(asim, x2_0, target, T, *, obstacles=(), margin="trajectory",
 
     if kind == "corrected":
         # sup ||x_2|| >= ||x2_0||, so the corrected bound is at least this
-        lb = float(cert.corrected_bound(S0, 0.0, float(np.linalg.norm(x2_0))))
+        lb = float(cert.precision(S0, 0.0, float(np.linalg.norm(x2_0))))
         tgt = (target.radius if isinstance(target, _Disc)
                else target.chebyshev_center()[1])
         if lb >= tgt:
@@ -1202,7 +1216,7 @@ def plan(asim, x2_0, target, T, *, obstacles=(), margin="trajectory",
             x_sup = float(max(xs.max(), (np.maximum(xs[:-1], xs[1:])
                                          + epsx * vel).max()))
             u_sup = float(np.linalg.norm(u, axis=1).max())
-            delta = float(cert.corrected_bound(S0, u_sup, x_sup))
+            delta = float(cert.precision(S0, u_sup, x_sup))
             dk, dT = np.full(N, delta), delta
             tf, xf, _, _ = _fine(modes, jk, x, u, h, nsub)
             beta = np.full(tf.size, delta)

@@ -18,11 +18,11 @@ import numpy as np
 import control as ct
 
 from .errors import (DimensionError, ModelError, OutsideDomainError,
-                     PWAError, RegionError, SimulationError)
+                     PWAError, RegionError, SignalError,
+                     SimulationError, real_array)
 from .config import get_default
 from .adjacency import RegionAdjacency, _Rows, candidate_pairs
 from .polyhedron import Polyhedron
-from .signals import _real_array
 
 __all__ = ["PWASystem", "PartitionReport"]
 
@@ -197,7 +197,8 @@ class PartitionReport:
     def to_pandas(self):
         """One row per problem: ``problem`` ("empty", "overlap", "gap"),
         ``region``, ``other_region``, ``witness``
-        (`ctrl_pwa.tables.to_pandas`).
+        (`ctrl_pwa.tables.to_pandas`): the partition check of the regions
+        X_i of eq. (PWA_concrete) as a table.
 
         Examples
         --------
@@ -344,8 +345,8 @@ class PWASystem(ct.NonlinearIOSystem):
                     f"mode {k} is discrete-time (dt={m.dt}); give "
                     "continuous-time StateSpace (dt=0).")
             for nm in "ABCD":
-                M = _real_array(getattr(m, nm), f"mode {k}: {nm}",
-                                ModelError)
+                M = real_array(f"mode {k}: {nm}", getattr(m, nm),
+                               error=ModelError)
                 if not np.all(np.isfinite(M)):
                     raise ModelError(
                         f"mode {k}: {nm} contains NaN/inf; give finite "
@@ -427,7 +428,7 @@ class PWASystem(ct.NonlinearIOSystem):
                     f"one vector of length {n} per mode.")
             out = []
             for k, c in enumerate(offsets):
-                c = _real_array(c, f"offset {k} (mode {k})", ModelError)
+                c = real_array(f"offset {k} (mode {k})", c, error=ModelError)
                 c = c.reshape(-1) if c.size == n else c
                 if c.shape != (n,):
                     raise DimensionError(
@@ -980,6 +981,7 @@ class PWASystem(ct.NonlinearIOSystem):
         """
         from .hybrid import simulate_pwa
         from .signals import HOLDS, Signal, as_signal
+        tname = "T" if timepts is None else "timepts"
         T = _one_of("the time", T=T, timepts=timepts)
         if T is None:
             raise SimulationError(
@@ -1002,10 +1004,11 @@ class PWASystem(ct.NonlinearIOSystem):
                 f"input_hold must be 'linear' (python-control's "
                 f"interpolation) or 'zoh' (piecewise constant), got "
                 f"{input_hold!r}.")
-        tarr = np.asarray(T, dtype=float)
+        # typed errors (complex, non-numeric) before any float conversion
+        tarr = real_array(tname, T, error=SimulationError)
         if isinstance(inputs, (list, np.ndarray)) and tarr.ndim == 1 and \
                 tarr.size >= 2:
-            arr = np.asarray(inputs, dtype=float)
+            arr = real_array("inputs", inputs, error=SignalError)
             N, m = tarr.size, self.ninputs
             if arr.shape == (m, N) or (m == 1 and arr.shape == (N,)):
                 # python-control's layout: u sampled at timepts

@@ -12,6 +12,7 @@
 
 import ast
 import builtins
+import importlib
 import inspect
 import pathlib
 import re
@@ -26,16 +27,6 @@ from ctrl_pwa.joint import JointSystem
 
 PKG = pathlib.Path(cp.__file__).parent
 
-#: hybrid.py is being restructured (issues 8 and 9, item 2) by another
-#: engineer; its two undocumented signatures are listed here, not hidden.
-#: Remove an entry when its docstring is fixed.
-PARAMETER_SKIPLIST = {
-    "ctrl_pwa.hybrid.HybridResponse": "time, outputs, states, inputs, "
-                                      "**kwargs documented with "
-                                      "control.TimeResponseData",
-    "ctrl_pwa.hybrid.simulate_hybrid": "**unknown is a catch-all that "
-                                       "raises",
-}
 
 #: A citation of the paper: an equation label, a theorem / lemma /
 #: section / figure, a design decision (D1-D9, docs/decisions.md), or the
@@ -90,8 +81,6 @@ def test_the_api_is_found():
 
 @pytest.mark.parametrize("qual, obj", FUNCS, ids=[q for q, _ in FUNCS])
 def test_parameters_are_documented(qual, obj):
-    if qual in PARAMETER_SKIPLIST:
-        pytest.skip(PARAMETER_SKIPLIST[qual])
     doc = npd.NumpyDocString(inspect.getdoc(obj) or "")
     documented = set()
     sections = ["Parameters", "Other Parameters"]
@@ -174,6 +163,16 @@ KWARG_TESTS = {
         cp.PWATypeError),
     "ctrl_pwa.approx.ApproximateSimulation.certify": (
         lambda: _asim().certify(lam=1.0, bogus=1), cp.PWATypeError),
+    "ctrl_pwa.approx.ApproximateSimulation.plan": (
+        lambda: _asim().plan(np.zeros(2), ([3.0, 0.5], 1.0), 20.0,
+                             bogus=1), cp.PWATypeError),
+    "ctrl_pwa.hybrid.HybridResponse.plot": (
+        lambda: _plot(lambda ax: _pwa().simulate(1.0, [0.5]).plot(
+            ax=ax, bogus=1)), cp.PWATypeError),
+    "ctrl_pwa.nonlinear.GriddedPWASystem.simulate": (
+        lambda: cp.GriddedPWASystem(
+            [ct.ss(0, 1, 1, 0)] * 2, [[0.0, 1.0, 2.0]], coords=(0,),
+            bounded=True).simulate(1.0, [0.5], bogus=1), cp.PWAError),
     "ctrl_pwa.approx.ApproximateSimulation.simulate": (
         lambda: _asim().simulate(0.1, np.zeros(6), np.zeros(2),
                                  lambda t: np.zeros(2), bogus=1),
@@ -216,11 +215,24 @@ def test_certify_refuses_complex_data():
     J = _joint()
     Jc = JointSystem(J.pair, J.n, J.m, J.A_prime + 1e-3j, J.B1, J.B2,
                      J.C_prime, J.Ebar, J.Delta, J.c_bound)
-    with pytest.raises(cp.ModelError, match=r"pair \(0, 0\): A_prime is "
+    with pytest.raises(cp.ModelError, match=r"pair \(0, 0\): A_prime has "
                                             "complex"):
         cp.certify([Jc], lam=1.0)
-    with pytest.raises(cp.ModelError, match="E is complex"):
+    with pytest.raises(cp.ModelError, match="E has complex"):
         cp.Polyhedron([[1j]], [0.0])
+
+
+def test_complex_data_with_zero_imaginary_part_are_real():
+    """One real-array check everywhere (errors.real_array): an exactly
+    real complex array is accepted as its real part, by the regions and
+    by the simulator alike."""
+    R = cp.Polyhedron([[1.0 + 0j]], [0.0 + 0j])
+    assert R.E.dtype == float and R.E.tolist() == [[1.0]]
+    r0 = _pwa().simulate(1.0, [0.5])
+    r1 = _pwa().simulate(1.0 + 0j, [0.5 + 0j])
+    np.testing.assert_array_equal(r0.states, r1.states)
+    with pytest.raises(cp.DimensionError, match="ragged"):
+        cp.Polyhedron([[1.0, 2.0], [1.0]], [0.0, 0.0])
 
 
 # ---------------------------------------------------------------------------
@@ -236,9 +248,13 @@ def _raised_names(path):
                 yield node.lineno, exc.id
 
 
-#: raises that are not errors on bad input: a module's __getattr__ must
-#: raise AttributeError (Python's protocol).
-RAISE_EXEMPT = {("certificate.py", "AttributeError")}
+#: raises that are not errors on bad input: a ``__getattr__`` must raise
+#: AttributeError (Python's protocol; ``hasattr`` and ``getattr(obj, name,
+#: default)`` rely on it): certificate.py's module ``__getattr__`` and
+#: plotting.py's ``_ControlPlot.__getattr__`` (the deprecated Axes shim;
+#: these are its only raises).
+RAISE_EXEMPT = {("certificate.py", "AttributeError"),
+                ("plotting.py", "AttributeError")}
 
 
 @pytest.mark.parametrize("path", sorted(PKG.glob("*.py")),
@@ -248,8 +264,9 @@ def test_every_raise_is_a_library_error(path):
     for line, name in _raised_names(path):
         if (path.name, name) in RAISE_EXEMPT:
             continue
+        module = importlib.import_module(f"ctrl_pwa.{path.stem}")
         cls = getattr(cp.errors, name, None) or getattr(cp, name, None) \
-            or getattr(builtins, name, None)
+            or getattr(module, name, None) or getattr(builtins, name, None)
         if not (inspect.isclass(cls) and issubclass(cls, cp.PWAError)):
             bad.append(f"{path.name}:{line} raises {name}")
     assert not bad, bad

@@ -113,3 +113,63 @@ def test_without_balancing_the_hint_names_the_units():
     assert "smaller lam" not in msg
     assert "domain error" not in msg and "ValueError" not in msg
     assert err.value.pair in scaled.pairs
+
+
+def test_rounding_noise_matrix_does_not_steer_the_balancing():
+    """A B1 made only of rounding noise (B R - P G ~ 1e-15 when the
+    abstraction's input matches exactly, as in the two-link arm) is zero
+    to the balancing: the balancing and the scaling diagnosis are those of
+    the same pair with B1 = 0 exactly (before, the noise set the scale
+    and T spread by ~1e13)."""
+    from dataclasses import replace
+    from ctrl_pwa.lambda_search import _spread
+    from ctrl_pwa.lmi import _balance
+    for asim in (_case1_in_units(np.eye(6)), _case1_in_units(SCALE)):
+        rng = np.random.default_rng(1)
+        p = asim.pairs[0]
+        J = asim.joint(*p)
+        zero = replace(J, B1=np.zeros_like(J.B1))
+        noisy = replace(J, B1=1e-15 * rng.standard_normal(J.B1.shape))
+        T0, T1 = _balance({p: zero}), _balance({p: noisy})
+        assert (T0 is None) == (T1 is None)
+        if T0 is not None:
+            np.testing.assert_array_equal(T0, T1)
+        assert _spread({p: noisy}, T1) == _spread({p: zero}, T0)
+
+
+def test_shared_lmi_certificate_in_other_units():
+    """certify(s_procedure=False) (one LMI per group of identical pairs,
+    issue 12) balances like certify: in badly scaled units it keeps the
+    balance it was solved with, verifies every pair, passes the
+    independent check and gives the bound of the well-scaled units."""
+    orig, scaled = _case1_in_units(np.eye(6)), _case1_in_units(SCALE)
+    c0 = orig.certify(lam=1.0, s_procedure=False)
+    c1 = scaled.certify(lam=1.0, s_procedure=False)
+    assert c0.balance is None and c1.balance is not None
+    assert c1.verify().ok and c1.pairs == scaled.pairs
+    independent_check(c1, {p: scaled.joint(*p) for p in c1.pairs})
+    assert c1.bound == pytest.approx(c0.bound, rel=SAME_BOUND_RTOL)
+
+
+@pytest.mark.parametrize("shrink", ["uniform", "positions"])
+def test_a_balance_cannot_hide_a_wrong_certificate(shrink):
+    """The balance stored in a certificate is not trusted.  A tampered
+    certificate (M halved: (L1) fails) must still fail verify when a
+    balance is set that shrinks coordinates: uniformly by 2^-20 (which
+    made the unit floor of the checks dominate) or on the positions only
+    (which made the relative checks blind there).  verify refuses a
+    balance that leaves the data more spread than it found them."""
+    asim = _case1_in_units(np.eye(6))
+    cert = asim.certify(lam=1.0)
+    N = cert.M[cert.pairs[0]].shape[0]
+    for p in cert.pairs:
+        cert.M[p] = 0.5 * cert.M[p]
+    assert not cert.verify(raise_on_failure=False).ok
+    T = np.full(N, 2.0 ** -20) if shrink == "uniform" else np.ones(N)
+    if shrink == "positions":
+        T[:2] = 2.0 ** -20
+    cert.balance = T
+    rep = cert.verify(raise_on_failure=False)
+    assert not rep.ok
+    with pytest.raises(cp.CertificateError):
+        cert.verify()
