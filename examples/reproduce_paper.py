@@ -143,18 +143,27 @@ def planned_case(case, asim, out):
     t_plan = time.perf_counter() - t0
     resp = asim.simulate(case.T, plan.x1_0, case.x2_0, plan.ubar,
                          disturbance=case.disturbance)
-    # the task, checked on the concrete output at every sample
-    in_target = float(np.linalg.norm(resp.y1[:, -1] - centre)) <= radius
-    clear = True
-    for ob in obstacles:
-        if isinstance(ob, cp.Polyhedron):
-            # interior: every constraint strictly satisfied
-            clear &= not bool(np.any(np.min(ob.slack(resp.y1.T), axis=1)
-                                     > 0))
-        else:
-            c, r = np.asarray(ob[0], float), float(ob[1])
-            clear &= bool(np.all(np.linalg.norm(resp.y1 - c[:, None],
-                                                axis=0) > r))
+    def task_met(y1):
+        """(in target at T, clear of every obstacle at every sample)."""
+        in_target = float(np.linalg.norm(y1[:, -1] - centre)) <= radius
+        clear = True
+        for ob in obstacles:
+            if isinstance(ob, cp.Polyhedron):
+                # interior: every constraint strictly satisfied
+                clear &= not bool(np.any(np.min(ob.slack(y1.T), axis=1) > 0))
+            else:
+                c, r = np.asarray(ob[0], float), float(ob[1])
+                clear &= bool(np.all(np.linalg.norm(y1 - c[:, None], axis=0)
+                                     > r))
+        return in_target, clear
+
+    # the task, checked on the concrete output at every sample, under the
+    # paper's disturbance and under the worst one falsification finds for
+    # this plan (a bounded adjoint search)
+    in_target, clear = task_met(resp.y1)
+    fal = asim.falsify(case.T, plan.x1_0, case.x2_0, plan.ubar, n_starts=1,
+                       max_iter=1, seed=0)
+    worst_target, worst_clear = task_met(fal.response.y1)
     # the paper's window, enlarged to the planned path if it leaves it
     y = np.hstack([plan.response.outputs, resp.y1])
     window = tuple((min(lo, float(v.min()) - 0.3), max(hi, float(v.max()) + 0.3))
@@ -175,11 +184,15 @@ def planned_case(case, asim, out):
     lines.append(f"  check under the paper's disturbance: y_1(T) in target "
                  f"{in_target} (|y_1(T) - centre| = "
                  f"{np.linalg.norm(resp.y1[:, -1] - centre):.4f}), clear of "
-                 f"obstacles {clear}, max |e| {resp.error_norm.max():.4f}; "
-                 "the worst-disturbance check (falsification) is not run "
-                 "here yet.")
-    return dict(ok=bool(in_target and clear and plan.certified),
-                lines=lines)
+                 f"obstacles {clear}, max |e| {resp.error_norm.max():.4f}")
+    lines.append(f"  check under the worst disturbance found "
+                 f"(asim.falsify, {fal.n_simulations} simulations): y_1(T) "
+                 f"in target {worst_target} (|y_1(T) - centre| = "
+                 f"{np.linalg.norm(fal.response.y1[:, -1] - centre):.4f}), "
+                 f"clear of obstacles {worst_clear}, max |e| "
+                 f"{fal.max_error:.4f}")
+    return dict(ok=bool(in_target and clear and worst_target and worst_clear
+                        and plan.certified), lines=lines)
 
 
 def pwa_figure(out):
