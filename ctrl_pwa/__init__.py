@@ -12,7 +12,10 @@ from .config import *  # noqa: F401,F403
 from .errors import *  # noqa: F401,F403
 from .polyhedron import *  # noqa: F401,F403
 from .signals import *  # noqa: F401,F403
+from .hybrid_results import *  # noqa: F401,F403
+from .switching import *  # noqa: F401,F403
 from .hybrid import *  # noqa: F401,F403
+from .pwa_simulation import *  # noqa: F401,F403
 from .pwa import *  # noqa: F401,F403
 from .matching import *  # noqa: F401,F403
 from .interface import *  # noqa: F401,F403
@@ -44,7 +47,10 @@ _PUBLIC_MODULES = (
     "errors",
     "polyhedron",
     "signals",
+    "hybrid_results",
+    "switching",
     "hybrid",
+    "pwa_simulation",
     "pwa",
     "matching",
     "interface",

@@ -6,8 +6,8 @@ of the joint system (paper eq. (entire_under_In)).  It knows nothing about
 PWA matrices: it integrates a list of vector fields ``fields[q](t, z)``, mode
 ``q`` being active while ``z`` lies in the polyhedron ``regions[q]``.
 
-How a run proceeds (SPEC section 4)
------------------------------------
+How a run proceeds (docs/decisions.md, "Simulation semantics")
+-------------------------------------------------------------
 * Every *segment* (one mode, or one sliding motion, between two events) is
   integrated by `control.input_output_response` on a cached per-mode
   `control.NonlinearIOSystem` with no inputs, ``evaluation_times=None`` and
@@ -91,35 +91,41 @@ right-hand-side call; `control.input_output_response` still runs the
 segment, builds the response and evaluates the outputs.  ``lean=False``
 uses python-control's own wrapper (integrated by the same subclass, which
 also runs the chattering watch); both integrate the same function.
+
+Where the code is
+-----------------
+``hybrid`` (this module) holds `simulate_hybrid` and the run loop: it
+checks the arguments, walks from segment to segment and books samples and
+switches.  The result types are in `ctrl_pwa.hybrid_results`; the pure
+numpy switching logic (membership, entry rates, the decision `Move` /
+`Slide` / `Stuck` / `Outside`, sliding geometry, the grazing test) in
+`ctrl_pwa.switching`; everything that touches scipy's or python-control's
+internals in `ctrl_pwa.integrator`.  The PWA adapter `simulate_pwa` lives
+next to `PWASystem` in `ctrl_pwa.pwa_simulation` (importable from here
+too).
 """
 
-import math
-import os
-import sys
 import time as _time
-import warnings
-from dataclasses import dataclass, field as _dc_field
 
 import numpy as np
-import control as ct
-from scipy.integrate import (BDF, DOP853, LSODA, RK23, RK45, OdeSolver,
-                             Radau, solve_ivp)
-from scipy.optimize import brentq
 
 from .config import get_default
 from .errors import (ChatteringWarning, DimensionError, ModelError,
                      OutsideDomainError, SimulationError, SlidingWarning,
-                     StiffnessWarning, SwitchingLimitWarning)
+                     SwitchingLimitWarning)
+from .hybrid_results import HybridResponse, HybridTrajectory, Switch
+from .integrator import (Runaway, SegmentIntegrator, resolve_method,
+                         warn_user, _RHS_BUDGET)
 from .polyhedron import Polyhedron
-from .signals import _real_array, as_signal
+from .signals import _real_array
+from .switching import (NOISE_EPS, EPS, Move, Outside, Partition, Slide,
+                        Stuck, decide, one_sided, project)
 
-__all__ = ["Switch", "HybridTrajectory", "HybridResponse",
-           "simulate_hybrid", "simulate_pwa", "one_sided"]
+__all__ = ["simulate_hybrid"]
 
-
-_SCIPY_METHODS = {"RK23": RK23, "RK45": RK45, "DOP853": DOP853,
-                  "Radau": Radau, "BDF": BDF, "LSODA": LSODA}
-_RK_METHODS = (RK23, RK45, DOP853)     # explicit Runge-Kutta with FSAL f
+# Re-exported: the names that lived here before the split (issue 9) stay
+# importable from ctrl_pwa.hybrid.
+_REEXPORTED = (Switch, HybridTrajectory, HybridResponse, one_sided)
 
 #: At most this many Newton corrections per located crossing.
 _MAX_REFINE = 8
@@ -128,492 +134,27 @@ _MAX_REFINE = 8
 #: recursively, until a sub-step is shorter than ``event_tol``.
 _GRAZING_SPLIT = 16
 
-#: Chattering inside one integrator call, judged on windows of
-#: _CHATTER_WINDOW accepted steps: the field recorded at the steps claims
-#: a motion I = sum h (f_k + f_{k-1}) / 2 of length S = sum h (||f_k|| +
-#: ||f_{k-1}||) / 2 above the integrator's error tolerance
-#: (S > _CHATTER_MOTION * ||atol + rtol |z|||), but the state moved by D
-#: with ||D - I|| > _CHATTER_RATIO * S (for a smooth, even a stiff, field
-#: D = I up to the trapezoidal and integration errors): the field jumps
-#: where the state hovers -- or the mode is stiff (the recorded field is
-#: the error amplified by the large eigenvalue).  A suspect window is then
-#: decided by a jump test: bisect the segment between the two stage states
-#: of the last step whose fields differ most, _JUMP_BISECTIONS times,
-#: keeping the half whose fields differ more; a discontinuity keeps at
-#: least half of the difference at every halving (more than
-#: _JUMP_KEEP of it at the end), a Lipschitz field loses half of it.
-_CHATTER_WINDOW = 200
-_CHATTER_RATIO = 0.5
-_CHATTER_MOTION = 1.0
-_JUMP_BISECTIONS = 20
-_JUMP_KEEP = 0.25
-
-#: Budget of right-hand-side evaluations of one integrator call; a call
-#: that exceeds it stops the run (status ``"chattering"``) whatever the
-#: method, so that no simulation can run forever.
-_RHS_BUDGET = 1_000_000
-
-#: An explicit Runge-Kutta call in which more than half of the accepted
-#: steps of a window of _CHATTER_WINDOW steps have h * L >= _STIFF_HL (L:
-#: local Lipschitz estimate ||f_k - f_{k-1}|| / ||z_k - z_{k-1}||: the
-#: step size sits at the explicit stability limit, not at the accuracy
-#: limit, where h * L << 1) warns that the mode is stiff.
-_STIFF_HL = 1.0
-
 #: Tangential contact: the side is decided by probe integrations of
 #: length event_tol * _PROBE_GROWTH**k, k = 1.._PROBE_TRIES, until a row's
 #: slack changes by more than the rounding noise.
 _PROBE_GROWTH = 10.0
 _PROBE_TRIES = 12
 
-#: Rounding noise of a row slack E_k z - f_k, in units of eps times
-#: |f_k| + ||E_k|| ||z||.
-_NOISE_EPS = 64.0
-
-_EPS = float(np.finfo(float).eps)
-_TINY = float(np.finfo(float).tiny)
-
-_VALID_OPTIONS = ("mode0", "breakpoints", "event_tol", "max_switches",
-                  "sliding", "outside", "method", "rtol", "atol", "max_step",
-                  "mode_labels", "lean", "check_grazing")
+#: The keyword options of `simulate_hybrid` (also accepted, and checked,
+#: by `ctrl_pwa.pwa_simulation.simulate_pwa`).
+SIMULATE_OPTIONS = ("mode0", "breakpoints", "event_tol", "max_switches",
+                    "sliding", "outside", "method", "rtol", "atol",
+                    "max_step", "mode_labels", "lean", "check_grazing",
+                    "neighbors")
 
 
-# ---------------------------------------------------------------------------
-# result containers
-# ---------------------------------------------------------------------------
-@dataclass(frozen=True)
-class Switch:
-    """One discrete transition of a hybrid run: the active mode i of paper
-    eq. (PWA_concrete) (or pair (i, j)) changes, or a sliding motion starts
-    or ends.
-
-    Attributes
-    ----------
-    time : float
-        Switching instant.
-    from_mode, to_mode : int
-        Mode indices (0-based) before and after.  For ``"sliding_start"``
-        ``to_mode`` is the mode across the sliding facet; for
-        ``"sliding_end"`` ``from_mode`` is the mode the sliding motion came
-        from and ``to_mode`` the mode it leaves into.
-    kind : str
-        ``"crossing"``, ``"sliding_start"`` or ``"sliding_end"``.
-    state : ndarray or None
-        The state at the switch.
-
-    Examples
-    --------
-    >>> from ctrl_pwa.hybrid import Switch
-    >>> Switch(1.0, 0, 1, "crossing").kind
-    'crossing'
-    """
-
-    time: float
-    from_mode: int
-    to_mode: int
-    kind: str
-    state: np.ndarray = _dc_field(default=None, compare=False)
-
-
-@dataclass
-class HybridTrajectory:
-    """Result of `simulate_hybrid` (a run of paper eq. (PWA_concrete) or of
-    the joint system eq. (entire_under_In)).
-
-    Attributes
-    ----------
-    time : ndarray, shape (N,)
-        Sample times (a switching instant appears twice).
-    states : ndarray, shape (nz, N)
-    modes : ndarray of int, shape (N,)
-        Active mode at each sample; during sliding the mode the trajectory
-        came from.
-    sliding : ndarray of bool, shape (N,)
-        True at samples taken during a sliding motion.
-    switches : list of Switch
-    sliding_intervals : list of tuple
-        ``(t_start, t_end, mode_a, mode_b)``.
-    status : str
-        ``"completed"``, ``"max_switches"``, ``"outside"``,
-        ``"sliding_stop"`` or ``"chattering"`` (the right-hand side
-        chatters inside one integrator call, see `ChatteringWarning`).
-    message : str
-    stats : dict
-        ``segments``, ``rhs_evaluations``, ``switches``, ``stalls`` (events
-        without a switch: zero-length segments, boundary touches),
-        ``refinement_steps`` (corrective Newton integrations),
-        ``integrator_calls`` (calls of input_output_response),
-        ``sliding_segments``, ``grazing_checks`` (steps re-integrated by the
-        grazing check), ``wall_time``.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> from ctrl_pwa import Polyhedron
-    >>> from ctrl_pwa.hybrid import simulate_hybrid
-    >>> tr = simulate_hybrid([lambda t, z: np.array([1.0])],
-    ...                      [Polyhedron.universe(1)], 2.0, [0.0])
-    >>> tr.status, round(float(tr.states[0, -1]), 9)
-    ('completed', 2.0)
-    """
-
-    time: np.ndarray
-    states: np.ndarray
-    modes: np.ndarray
-    sliding: np.ndarray
-    switches: list = _dc_field(default_factory=list)
-    sliding_intervals: list = _dc_field(default_factory=list)
-    status: str = "completed"
-    message: str = ""
-    stats: dict = _dc_field(default_factory=dict)
-
-    @property
-    def final_state(self):
-        """State at the last sample."""
-        return self.states[:, -1].copy()
-
-    @property
-    def final_mode(self):
-        """Mode at the last sample."""
-        return int(self.modes[-1])
-
-
-class HybridResponse(ct.TimeResponseData):
-    """Time response of a PWA system (`simulate_pwa`), a
-    `control.TimeResponseData` with the discrete information of the run.
-
-    Simulates paper eq. (PWA_concrete).  ``time``, ``outputs``, ``states``,
-    ``inputs`` behave as in python-control; ``outputs`` are ``C_i x`` with
-    the active mode ``i`` at each sample.
-
-    Attributes
-    ----------
-    active_modes : ndarray of int, shape (N,)
-        The mode active at each sample (``modes`` is a deprecated alias).
-    sliding : ndarray of bool, shape (N,)
-    switches : list of Switch
-    sliding_intervals : list of tuple
-    status : str
-    message : str
-    stats : dict
-    trajectory : HybridTrajectory
-
-    Examples
-    --------
-    >>> import numpy as np, control as ct
-    >>> from ctrl_pwa.hybrid import HybridResponse
-    >>> r = HybridResponse([0.0, 1.0], np.zeros((1, 2)), np.zeros((1, 2)),
-    ...                    np.zeros((1, 2)), modes=np.zeros(2, int))
-    >>> isinstance(r, ct.TimeResponseData), r.status
-    (True, 'completed')
-    """
-
-    def __init__(self, time, outputs, states, inputs, *, modes,
-                 switches=(), sliding_intervals=(), sliding=None,
-                 status="completed", message="", stats=None,
-                 trajectory=None, **kwargs):
-        outputs = np.asarray(outputs, dtype=float)
-        inputs = np.asarray(inputs, dtype=float)
-        if "issiso" not in kwargs:
-            kwargs["issiso"] = bool(inputs.shape[0] == 1
-                                    and outputs.shape[0] == 1)
-        kwargs.setdefault("success", status == "completed")
-        super().__init__(time, outputs, states, inputs, message=message,
-                         **kwargs)
-        self.modes = np.asarray(modes, dtype=int)
-        self.sliding = (np.zeros(self._active_modes.shape, dtype=bool)
-                        if sliding is None else np.asarray(sliding, bool))
-        self.switches = list(switches)
-        self.sliding_intervals = list(sliding_intervals)
-        self.status = status
-        self.stats = dict(stats or {})
-        self.trajectory = trajectory
-
-    # -- python-control conventions (docs: "Coming from python-control") --
-    @property
-    def active_modes(self):
-        """Index of the mode active at each sample, shape (N,), 0-based."""
-        return self._active_modes
-
-    @property
-    def modes(self):
-        """Deprecated name of `active_modes` (removed in ctrl_pwa 0.3)."""
-        warnings.warn("HybridResponse.modes is deprecated; use "
-                      "HybridResponse.active_modes (same array).",
-                      DeprecationWarning, stacklevel=2)
-        return self._active_modes
-
-    @modes.setter
-    def modes(self, value):
-        self._active_modes = value
-
-    def to_pandas(self):
-        """Table of the run: python-control's columns plus ``mode`` and
-        ``sliding`` (`ctrl_pwa.tables.to_pandas`).
-
-        Examples
-        --------
-        >>> import control as ct, ctrl_pwa as cp
-        >>> m = ct.ss([[-1.0]], [[1.0]], [[1.0]], [[0.0]])
-        >>> r = cp.PWASystem([m], [cp.Polyhedron.universe(1)]).simulate(
-        ...     [0.0, 1.0], [1.0])
-        >>> r.to_pandas().columns.tolist()
-        ['time', 'u[0]', 'y[0]', 'x[0]', 'mode', 'sliding']
-        """
-        from .tables import to_pandas
-        return to_pandas(self)
-
-    def plot(self, ax=None, **kwargs):
-        """Outputs over time with the active mode shaded
-        (`ctrl_pwa.plotting.plot_hybrid_response`); a `control.ControlPlot`.
-
-        Examples
-        --------
-        >>> import matplotlib; matplotlib.use("Agg")
-        >>> import control as ct, ctrl_pwa as cp
-        >>> m = ct.ss([[0.0]], [[1.0]], [[1.0]], [[0.0]])
-        >>> sys = cp.PWASystem([m, m], [([[-1.0]], [0.0]), ([[1.0]], [0.0])])
-        >>> cplt = sys.simulate(2.0, [-1.0], inputs=1.0).plot()
-        >>> isinstance(cplt, ct.ControlPlot)
-        True
-        """
-        from .plotting import plot_hybrid_response
-        return plot_hybrid_response(self, ax=ax, **kwargs)
-
-
-# ---------------------------------------------------------------------------
-# integrator plumbing
-# ---------------------------------------------------------------------------
-_LEAN_CLASSES = {}
-
-#: Accepted steps of one integrator call before the chattering and
-#: stiffness watch starts (short segments cost nothing extra).  From then
-#: on every window of _CHATTER_WINDOW accepted steps is gated by its
-#: rejection rate (field evaluations beyond n_stages per accepted step);
-#: only after a window with more than _WATCH_REJECT rejected steps per
-#: accepted step (chattering and stiffness make the error control reject
-#: often, smooth problems rarely) is each step examined (`_watch`).
-_WATCH_AFTER = 100
-_WATCH_REJECT = 0.05
-
-#: Gate of the watch for methods without stages at hand (LSODA, Radau,
-#: BDF): a window of _CHATTER_WINDOW accepted steps that advanced by less
-#: than this fraction of the call's time span (a collapsed step size).
-_COLLAPSE_RTOL = 1e-6
-
-
-class _Runaway(Exception):
-    """Raised from inside an integrator call that cannot end in bounded
-    time: the field chatters (``kind="chattering"``) or the call exceeded
-    the rhs budget (``kind="budget"``).  Carries the solver's last accepted
-    point."""
-
-    def __init__(self, kind, t, y, h, nfev, flips=0):
-        super().__init__(kind)
-        self.kind, self.t, self.y = kind, float(t), np.array(y, dtype=float)
-        self.h, self.nfev, self.flips = float(h), int(nfev), int(flips)
-
-
-def _lean_method(base):
-    """OdeSolver subclass of ``base`` that integrates ``lean_fun`` (the
-    segment system's own rhs) instead of python-control's wrapper.
-
-    With ``lean_sink`` (a list) the solver appends itself to it, so that
-    the caller can read ``nfev`` afterwards; Runge-Kutta solvers also keep
-    ``_rec``, the derivative f(t_k, y_k) at every accepted step (their FSAL
-    value, no extra evaluation), used by the grazing check.
-
-    Every call is watched so that it ends in bounded time: more than
-    ``_RHS_BUDGET`` evaluations raise `_Runaway` ("budget"); for Runge-Kutta
-    solvers, after ``_WATCH_AFTER`` accepted steps, a field that keeps
-    reversing its direction between accepted steps (a discontinuity of the
-    rhs inside the region that the step size collapses onto) raises
-    `_Runaway` ("chattering"), and ``_STIFF_STEPS`` steps in a row at the
-    explicit stability limit set ``_stiff`` (the caller warns).
-    """
-    cls = _LEAN_CLASSES.get(base)
-    if cls is None:
-        is_rk = issubclass(base, _RK_METHODS)
-
-        def __init__(self, fun, t0, y0, t_bound, lean_fun=None,
-                     lean_sink=None, lean_stiff=None, **kw):
-            base.__init__(self, fun if lean_fun is None else lean_fun,
-                          t0, y0, t_bound, **kw)
-            self._rec = [self.f.copy()] if (is_rk and lean_sink is not None) \
-                else None
-            self._nacc = 0
-            self._detail = False
-            self._gate = None
-            self._span = abs(t_bound - t0)
-            self._win = 0
-            self._jpair = (0.0,)
-            self._yprev = self._tprev = None
-            # the integrator's error tolerances (LSODA keeps them inside)
-            self._rtol = np.asarray(getattr(self, "rtol", kw.get("rtol")),
-                                    dtype=float)
-            self._atol = np.asarray(getattr(self, "atol", kw.get("atol")),
-                                    dtype=float)
-            self._wy = None
-            self._wint = 0.0
-            self._wabs = 0.0
-            self._nstiff = 0
-            self._stiff = lean_stiff
-            self._fprev = None
-            if lean_sink is not None:
-                lean_sink.append(self)
-
-        def _watch(self):
-            """Chattering / stiffness watch of one accepted step."""
-            if is_rk:
-                f = self.f
-            else:       # one extra evaluation per step, in detail mode only
-                f = np.asarray(self.fun(self.t, self.y), dtype=float)
-            fp, yp, tp = self._fprev, self._yprev, self._tprev
-            self._fprev, self._yprev, self._tprev = (f.copy(), self.y.copy(),
-                                                     self.t)
-            if fp is None:
-                return
-            h = self.t - tp
-            ddz = self.y - yp
-            if self._wy is None:
-                self._wy = yp
-            self._wint = self._wint + (0.5 * h) * (f + fp)
-            self._wabs += 0.5 * abs(h) * (float(np.linalg.norm(f))
-                                          + float(np.linalg.norm(fp)))
-            self._win += 1
-            df = float(np.linalg.norm(f - fp))
-            if df > self._jpair[0]:
-                self._jpair = (df, yp, self.y.copy(), fp, f.copy())
-            dy = float(np.linalg.norm(ddz))
-            if dy > 0.0 and abs(h) * df >= _STIFF_HL * dy:
-                self._nstiff += 1
-            if self._win >= _CHATTER_WINDOW:
-                if is_rk and self._stiff is not None and \
-                        2 * self._nstiff > self._win:
-                    self._stiff(self.t, h, self.nfev)
-                    self._stiff = None
-                tol = float(np.linalg.norm(self._atol
-                                           + self._rtol * np.abs(self.y)))
-                miss = float(np.linalg.norm(self.y - self._wy - self._wint))
-                if self._wabs > _CHATTER_MOTION * tol and \
-                        miss > _CHATTER_RATIO * self._wabs and \
-                        self._jump(h):
-                    raise _Runaway("chattering", self.t, self.y, h,
-                                   self.nfev, self._win)
-                self._win, self._wy, self._nstiff = 0, None, 0
-                self._wint, self._wabs = 0.0, 0.0
-                self._jpair = (0.0,)
-
-        def _jump(self, h):
-            """Does the field jump between the two accepted states of the
-            window whose fields differ most, or (Runge-Kutta) between the
-            stage states of the last step (see _JUMP_BISECTIONS)?"""
-            pairs = []
-            if len(self._jpair) > 1:
-                d0, a, b, fa, fb = self._jpair
-                pairs.append((d0, a, b, fa, fb))
-            if is_rk:
-                ns = self.n_stages
-                K = self.K[:ns + 1]
-                ys = [self.y_old + h * (self.A[i, :i] @ K[:i])
-                      for i in range(ns)] + [self.y]
-                d0, i, j = max((float(np.linalg.norm(K[i] - K[j])), i, j)
-                               for i in range(ns + 1) for j in range(i))
-                pairs.append((d0, ys[i], ys[j], K[i], K[j]))
-            t = self.t
-            for d0, a, b, fa, fb in pairs:
-                # at one time, so that only the state dependence is probed
-                fa = np.asarray(self.fun(t, a), dtype=float)
-                fb = np.asarray(self.fun(t, b), dtype=float)
-                d0 = float(np.linalg.norm(fb - fa))
-                if d0 == 0.0:
-                    continue
-                for _ in range(_JUMP_BISECTIONS):
-                    m = 0.5 * (a + b)
-                    fm = np.asarray(self.fun(t, m), dtype=float)
-                    if np.linalg.norm(fm - fa) >= np.linalg.norm(fb - fm):
-                        b, fb = m, fm
-                    else:
-                        a, fa = m, fm
-                if float(np.linalg.norm(fb - fa)) > _JUMP_KEEP * d0:
-                    return True
-            return False
-
-        def _step_impl(self):
-            out = base._step_impl(self)
-            if out[0]:
-                if self._rec is not None:
-                    self._rec.append(self.f.copy())
-                self._nacc += 1
-                if self._nacc > _WATCH_AFTER:
-                    if self._detail:
-                        self._watch()
-                    elif (self._nacc - _WATCH_AFTER) % _CHATTER_WINDOW == 1:
-                        self._detail = self._suspect()
-                        self._gate = (self.nfev, self.t)
-            if self.nfev > _RHS_BUDGET:
-                raise _Runaway("budget", self.t, self.y,
-                               self.t - (self.t_old or self.t), self.nfev)
-            return out
-
-        def _suspect(self):
-            """Gate of the watch, once per window: Runge-Kutta steps are
-            rejected often, or (other methods) the window advanced by less
-            than _COLLAPSE_RTOL of the call's time span."""
-            if self._gate is None:
-                return False
-            nfev0, t0 = self._gate
-            if is_rk:
-                return (self.nfev - nfev0) > (1.0 + _WATCH_REJECT) * \
-                    self.n_stages * _CHATTER_WINDOW
-            return abs(self.t - t0) < _COLLAPSE_RTOL * self._span
-        body = {"__init__": __init__, "__doc__": base.__doc__,
-                "_step_impl": _step_impl, "_watch": _watch, "_jump": _jump,
-                "_suspect": _suspect}
-        cls = type("Lean" + base.__name__, (base,), body)
-        _LEAN_CLASSES[base] = cls
-    return cls
-
-
-class _SegmentSystem(ct.NonlinearIOSystem):
-    """A `control.NonlinearIOSystem` with no inputs whose state derivative
-    is ``rhs(t, x)``; ``_rhs``/``_out`` skip python-control's conversions."""
-
-    def __init__(self, rhs, nz, name):
-        super().__init__(lambda t, x, u, params: rhs(t, x), None,
-                         inputs=0, states=nz, name=name)
-        self._direct = rhs
-
-    def _rhs(self, t, x, u):
-        return self._direct(t, x)
-
-    def _out(self, t, x, u):
-        return x
-
-
-def _resolve_method(method):
-    if isinstance(method, str):
-        if method not in _SCIPY_METHODS:
-            raise SimulationError(
-                f"unknown integration method {method!r}; valid methods are "
-                f"{sorted(_SCIPY_METHODS)} or an OdeSolver subclass.")
-        return _SCIPY_METHODS[method]
-    if isinstance(method, type) and issubclass(method, OdeSolver):
-        return method
-    raise SimulationError(
-        f"method must be one of {sorted(_SCIPY_METHODS)} or an OdeSolver "
-        f"subclass, got {method!r}.")
-
-
-def _warn(warning):
-    """Issue ``warning`` at the first caller outside ctrl_pwa."""
-    pkg = os.path.dirname(os.path.abspath(__file__))
-    level, frame = 1, sys._getframe(1)
-    while frame is not None and os.path.dirname(
-            os.path.abspath(frame.f_code.co_filename)) == pkg:
-        frame = frame.f_back
-        level += 1
-    warnings.warn(warning, stacklevel=level)
+def __getattr__(name):
+    # simulate_pwa moved next to PWASystem (ctrl_pwa.pwa_simulation, which
+    # imports this module); the old import path keeps working
+    if name == "simulate_pwa":
+        from .pwa_simulation import simulate_pwa
+        return simulate_pwa
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def _label(labels, q):
@@ -624,7 +165,10 @@ def _label(labels, q):
 # the engine
 # ---------------------------------------------------------------------------
 class _Engine:
-    """State shared by one run of `simulate_hybrid`."""
+    """State shared by one run of `simulate_hybrid`: the fields, the
+    partition (`ctrl_pwa.switching.Partition`), the integrator
+    (`ctrl_pwa.integrator.SegmentIntegrator`) and the cached segment
+    systems."""
 
     def __init__(self, fields, regions, nz, opts):
         self.fields = fields
@@ -632,46 +176,39 @@ class _Engine:
         self.nz = nz
         self.labels = opts["mode_labels"]
         self.event_tol = opts["event_tol"]
-        self.base_method = opts["method"]
-        self.ivp_opts = dict(rtol=opts["rtol"], atol=opts["atol"],
-                             max_step=opts["max_step"])
-        self.lean = opts["lean"]
-        self.method_arg = _lean_method(self.base_method)
-        # tolerances, read once per run (SPEC: resolved at call time)
-        self.contains_rtol = get_default("polyhedron.contains_rtol")
-        self.gap_rtol = get_default("polyhedron.interior_rtol")
-        self.direction_rtol = get_default("hybrid.direction_rtol")
-        self.margin_rtol = get_default("hybrid.event_margin_rtol")
-        self.parallel_rtol = get_default("hybrid.parallel_rtol")
-        self.nudge_rtol = get_default("hybrid.facet_nudge_rtol")
-        self.stiff_warned = False
-        self.tf = np.inf          # end of the run (probe horizon)
-        # stacked rows of all regions
-        Es = [r.E for r in regions]
-        fs = [r.f for r in regions]
-        self.counts = np.array([E.shape[0] for E in Es], dtype=int)
-        self.starts = np.concatenate([[0], np.cumsum(self.counts)])
-        self.E = np.vstack(Es) if Es else np.zeros((0, nz))
-        self.f = np.concatenate(fs) if fs else np.zeros(0)
-        self.owner = np.repeat(np.arange(self.nq), self.counts)
-        self.rn = np.linalg.norm(self.E, axis=1)
-        self.rn_safe = np.where(self.rn > 0, self.rn, 1.0)
-        self.absf = np.maximum(1.0, np.abs(self.f))
-        self.rows_of = [np.arange(self.starts[q], self.starts[q + 1])
-                        for q in range(self.nq)]
-        # mutable state read by every rhs: [time clamp, rhs evaluations]
-        self.st = [np.inf, 0]
-        self.mode_cache = {}
-        self.slide_cache = {}
-        self.checked = np.zeros(self.nq, dtype=bool)
-        self.bp_set = frozenset()
-        self.last_rec = None
-        self.last_solver = None
         self.stats = dict(segments=0, rhs_evaluations=0, switches=0,
                           stalls=0, refinement_steps=0, integrator_calls=0,
                           sliding_segments=0, grazing_checks=0)
+        self.integ = SegmentIntegrator(opts["method"], opts["rtol"],
+                                       opts["atol"], opts["max_step"],
+                                       opts["lean"], self.stats)
+        # mutable state read by every rhs: [time clamp, rhs evaluations]
+        self.st = self.integ.st
+        # tolerances, read once per run (resolved at call time, see
+        # ctrl_pwa.config)
+        self.part = Partition(
+            regions, nz, get_default("polyhedron.contains_rtol"),
+            get_default("polyhedron.interior_rtol"),
+            get_default("hybrid.direction_rtol"),
+            get_default("hybrid.parallel_rtol"))
+        self.margin_rtol = get_default("hybrid.event_margin_rtol")
+        part = self.part
+        self.E, self.f = part.E, part.f
+        self.rn, self.rn_safe, self.absf = part.rn, part.rn_safe, part.absf
+        self.rows_of = part.rows_of
+        self.direction_rtol = part.direction_rtol
+        self.tf = np.inf          # end of the run (probe horizon)
+        self.mode_cache = {}
+        self.slide_cache = {}
+        self.checked = np.zeros(self.nq, dtype=bool)
+        # per mode, the candidate subset searched first after a crossing
+        # (the mode and its neighbours), or None: scan every region
+        self.near = None
+        if opts.get("neighbors") is not None:
+            self.near = [part.subset([q] + list(nb))
+                         for q, nb in enumerate(opts["neighbors"])]
 
-    # -- geometry ------------------------------------------------------
+    # -- fields and decisions -------------------------------------------
     def lab(self, q):
         return _label(self.labels, q)
 
@@ -691,138 +228,20 @@ class _Engine:
         return np.asarray(out, dtype=float)
 
     def membership(self, z, bridge=False):
-        """(slack, tol scale, per-region containment)
-
-        ``scale`` is the containment tolerance of `Polyhedron.contains`
-        (``polyhedron.contains_rtol``), and rows within it of their
-        boundary are the active rows.  With ``bridge`` a region also
-        contains z when no row is violated by more than the gap tolerance
-        of `PWASystem.check` (``polyhedron.interior_rtol * max(1, ||z||)``,
-        its Chebyshev-radius test): a gap that check does not report is
-        bridged, so that check and simulate apply one tolerance policy."""
-        s = self.E @ z - self.f
-        zn = float(np.linalg.norm(z))
-        scale = self.contains_rtol * np.maximum(self.absf, self.rn * zn)
-        lim = scale
-        if bridge:
-            lim = np.maximum(scale, self.gap_rtol * max(1.0, zn) * self.rn)
-        bad = s < -lim
-        nbad = np.bincount(self.owner[bad], minlength=self.nq)
-        return s, scale, nbad == 0
-
-    def rate(self, q, t, z, s, scale):
-        """(min entry rate over active rows, field value, tolerance)."""
-        fq = self.field(q, t, z)
-        rows = self.rows_of[q]
-        tol = self.direction_rtol * float(np.linalg.norm(fq))
-        if rows.size == 0:
-            return math.inf, fq, tol
-        act = rows[np.abs(s[rows]) <= scale[rows]]
-        if act.size == 0:
-            return math.inf, fq, tol
-        r = (self.E[act] @ fq) / self.rn_safe[act]
-        return float(r.min()), fq, tol
+        """(slack, tol scale, per-region containment); see
+        `ctrl_pwa.switching.Partition.membership`."""
+        return self.part.membership(z, bridge)
 
     def decide(self, t, z, prefer=None):
-        """Mode (or sliding pair) to continue with at (t, z).
-
-        Returns ``("m", q)``, ``("s", a, b, row)``, ``("stuck", q)`` (no
-        field points in, no sliding; best effort) or ``("outside",)``.
-        Where the state would leave every region, a gap narrower than the
-        tolerance of `PWASystem.check` is bridged (see `membership`).
-        """
-        d = self._decide(t, z, prefer, False)
-        if d[0] == "outside":
-            d = self._decide(t, z, prefer, True)
-        return d
-
-    def _decide(self, t, z, prefer, bridge):
-        s, scale, inside = self.membership(z, bridge)
-        cands = [int(q) for q in np.flatnonzero(inside)]
-        if not cands:
-            return ("outside",)
-        info = {}
-        valid = []
-        for q in cands:
-            r, fq, tol = self.rate(q, t, z, s, scale)
-            info[q] = (r, fq, tol)
-            if r >= -tol:
-                valid.append((r, q, tol))
-        if valid:
-            rmax = max(v[0] for v in valid)
-            order = sorted(valid, key=lambda v: (
-                not (v[1] == prefer and v[0] >= rmax - v[2]), -v[0], v[1]))
-            fallback = None
-            for r, q, tol in order:
-                if r > tol:
-                    return ("m", q)      # enters through every active row
-                # tangent to an active row: the side is decided by
-                # higher-order information (a short probe integration)
-                side = self.probe(q, t, z, s, scale)
-                if side > 0:
-                    return ("m", q)
-                if side == 0 and fallback is None:
-                    fallback = q
-            if fallback is not None:
-                return ("m", fallback)
-            return ("m", order[0][1])
-        # no field points into its region: sliding on one facet?
-        order = ([prefer] if prefer in info else []) + \
-            [q for q in cands if q != prefer]
-        for a in order:
-            ra, fa, tola = info[a]
-            rows = self.rows_of[a]
-            act = rows[np.abs(s[rows]) <= scale[rows]]
-            if act.size == 0:
-                continue
-            rates = (self.E[act] @ fa) / self.rn_safe[act]
-            out = act[rates < -tola]
-            if out.size != 1:
-                continue             # leaves through a corner: no sliding
-            k = int(out[0])
-            n = self.E[k] / self.rn_safe[k]
-            sa = float(n @ fa)
-            partners = []
-            for b in cands:
-                if b == a:
-                    continue
-                rb, fb, tolb = info[b]
-                sb = float(n @ fb)
-                if sb <= tolb:
-                    continue
-                brows = self.rows_of[b]
-                bact = brows[np.abs(s[brows]) <= scale[brows]]
-                score = 0.0
-                if bact.size:
-                    cos = (self.E[bact] @ n) / self.rn_safe[bact]
-                    score = float(-cos.min())
-                partners.append((-score, b, sb, fb))
-            for _, b, sb, fb in sorted(partners, key=lambda p: p[:2]):
-                # the Filippov field must not leave a or b through another
-                # active row (that would be sliding on a corner)
-                al = sb / (sb - sa)
-                fs = fb + al * (fa - fb)
-                tols = self.direction_rtol * max(float(np.linalg.norm(fa)),
-                                                 float(np.linalg.norm(fb)))
-                ok = True
-                for r in np.concatenate([self.rows_of[a], self.rows_of[b]]):
-                    if r == k or abs(s[r]) > scale[r]:
-                        continue
-                    er = self.E[r] / self.rn_safe[r]
-                    if abs(abs(float(er @ n)) - 1.0) < self.parallel_rtol:
-                        continue     # the facet itself
-                    if float(er @ fs) < -tols:
-                        ok = False
-                        break
-                if ok:
-                    return ("s", a, b, k)
-        if cands == [prefer]:
-            # only the region being left contains the point and its field
-            # points out: the trajectory leaves the domain
-            return ("outside",)
-        # stuck: best effort, the least outward field
-        stuck = max(cands, key=lambda q: (info[q][0], q != prefer, -q))
-        return ("stuck", stuck)
+        """How the run continues at (t, z) (`ctrl_pwa.switching.decide`).
+        With neighbours, the mode being left and its neighbours are
+        searched first; every region only if none of them fits."""
+        if self.near is not None and prefer is not None:
+            d = decide(self.part, t, z, self.field, self.probe, prefer,
+                       self.near[prefer])
+            if isinstance(d, (Move, Slide)):
+                return d
+        return decide(self.part, t, z, self.field, self.probe, prefer)
 
     def probe(self, q, t, z, s, scale):
         """Side of a tangential contact: integrate mode q from (t, z) over
@@ -832,8 +251,7 @@ class _Engine:
         stays in the region), -1 (it leaves) or 0 (undecided: tangent up
         to the horizon)."""
         fq = self.field(q, t, z)
-        rows = self.rows_of[q]
-        act = rows[np.abs(s[rows]) <= scale[rows]]
+        act = self.part.active_rows(q, s, scale)
         tol = self.direction_rtol * float(np.linalg.norm(fq))
         tang = act[np.abs(self.E[act] @ fq) / self.rn_safe[act] <= tol]
         if tang.size == 0:
@@ -843,18 +261,14 @@ class _Engine:
             return 0
         Et, ft = self.E[tang], self.f[tang]
         g0 = Et @ z - ft
-        rtol = float(np.max(self.ivp_opts["rtol"]))
+        rtol = float(np.max(self.integ.ivp_opts["rtol"]))
         for k in range(1, _PROBE_TRIES + 1):
             h = min(self.event_tol * _PROBE_GROWTH ** k, horizon)
-            self.stats["refinement_steps"] += 1
-            sol = solve_ivp(self.fields[q], (t, t + h), z,
-                            method=self.method_arg, lean_sink=[],
-                            **self.ivp_opts)
-            if not sol.success:
+            zh = self.integ.probe_step(self.fields[q], t, z, h)
+            if zh is None:
                 return 0
-            zh = sol.y[:, -1]
             dg = Et @ zh - ft - g0
-            noise = (_NOISE_EPS * _EPS * (np.abs(ft) + self.rn[tang] * max(
+            noise = (NOISE_EPS * EPS * (np.abs(ft) + self.rn[tang] * max(
                 float(np.linalg.norm(z)), float(np.linalg.norm(zh))))
                 + rtol * self.rn[tang] * float(np.linalg.norm(zh - z)))
             if np.any(dg < -noise):
@@ -867,23 +281,13 @@ class _Engine:
 
     def outward_rows(self, q, t, z):
         """True when the field of mode q points out of its region at z."""
-        s, scale, inside = self.membership(z)
-        r, fq, tol = self.rate(q, t, z, s, scale)
+        s, scale, inside = self.part.membership(z)
+        fq = self.field(q, t, z)
+        r, tol = self.part.entry_rate(q, fq, s, scale)
         return (not inside[q]) or r < -tol
 
     def closest_region(self, z):
-        s = self.E @ z - self.f
-        worst = []
-        for q in range(self.nq):
-            rows = self.rows_of[q]
-            if rows.size == 0:
-                worst.append((0.0, -1))
-                continue
-            g = s[rows] / self.rn_safe[rows]
-            j = int(np.argmin(g))
-            worst.append((float(g[j]), j))
-        q = int(np.argmax([w[0] for w in worst]))
-        return q, worst[q]
+        return self.part.closest_region(z)
 
     # -- segment systems -------------------------------------------------
     def _row_event(self, row, off):
@@ -908,8 +312,8 @@ class _Engine:
             if t > st[0]:
                 t = st[0]
             return fq(t, z)
-        sysobj = _SegmentSystem(rhs, self.nz, f"hybrid_mode_{q}")
-        sysobj._raw = fq
+        sysobj = self.integ.segment_system(rhs, fq, self.nz,
+                                           f"hybrid_mode_{q}")
         rows = self.rows_of[q]
         offs = [[0.0] for _ in rows]
         events = [self._row_event(int(r), o) for r, o in zip(rows, offs)]
@@ -943,8 +347,8 @@ class _Engine:
             elif al > 1.0:
                 al = 1.0
             return vb + al * (va - vb)
-        sysobj = _SegmentSystem(rhs, self.nz, f"hybrid_slide_{a}_{b}")
-        sysobj._raw = None
+        sysobj = self.integ.segment_system(rhs, None, self.nz,
+                                           f"hybrid_slide_{a}_{b}")
 
         def ev_a(t, z):      # field of a turns back into a
             return n @ fa(t, z)
@@ -954,22 +358,7 @@ class _Engine:
             return n @ fb(t, z)
         ev_b.terminal, ev_b.direction = True, -1
         # other rows of a and b (not the sliding facet itself)
-        nn = n / self.rn_safe[k]
-        c = self.f[k] / self.rn_safe[k]
-        rows = []
-        for r in np.concatenate([self.rows_of[a], self.rows_of[b]]):
-            r = int(r)
-            if r == k:
-                continue
-            er = self.E[r] / self.rn_safe[r]
-            fr = self.f[r] / self.rn_safe[r]
-            cos = float(er @ nn)
-            ptol = self.parallel_rtol
-            if (abs(abs(cos) - 1.0) < ptol
-                    and abs(fr - cos * c) <= ptol * max(1.0, abs(c))):
-                continue     # the same hyperplane as the facet
-            rows.append(r)
-        rows = np.array(rows, dtype=int)
+        rows = self.part.slide_exit_rows(a, b, k)
         offs = [[0.0] for _ in rows]
         events = [ev_a, ev_b] + [self._row_event(int(r), o)
                                  for r, o in zip(rows, offs)]
@@ -999,162 +388,26 @@ class _Engine:
     def integrate(self, sysobj, rhs, events, t, z, t1, teval, clamp=None,
                   max_step=None):
         """One call of input_output_response; returns (ts, zs)."""
-        tc = t1 if clamp is None else clamp
-        self.st[0] = np.nextafter(tc, -np.inf)
-        kw = dict(events=events, method=self.method_arg, **self.ivp_opts)
-        if max_step is not None:
-            kw["max_step"] = min(kw["max_step"], max_step)
-        sink = kw["lean_sink"] = []
-        if not self.stiff_warned:
-            name = sysobj.name
-
-            def stiff(ts, h, nfev):
-                if self.stiff_warned:
-                    return
-                self.stiff_warned = True
-                _warn(StiffnessWarning(
-                    f"{name}: the step size of {self.base_method.__name__} "
-                    f"sits at its stability limit (about {h:.2g} s at "
-                    f"t={ts:.6g}, {nfev} field evaluations in this "
-                    "segment): the mode looks stiff and an explicit method "
-                    "is slow; pass an implicit method, method='Radau' or "
-                    "method='LSODA'."))
-            kw["lean_stiff"] = stiff
-        if self.lean:
-            # the raw field needs no time clamp unless the segment ends at a
-            # breakpoint; its evaluations are counted by the solver (nfev)
-            raw = sysobj._raw
-            kw["lean_fun"] = raw if (raw is not None and
-                                     tc not in self.bp_set) else rhs
-        self.stats["integrator_calls"] += 1
-        try:
-            resp = ct.input_output_response(
-                sysobj, np.array([t, t1]), 0, z, evaluation_times=teval,
-                solve_ivp_kwargs=kw)
-        except _Runaway as ex:
-            if self.lean and kw["lean_fun"] is not rhs:
-                self.st[1] += ex.nfev
-            raise
-        except RuntimeError as exc:
-            raise SimulationError(
-                f"integration failed on [{t:.6g}, {t1:.6g}] "
-                f"({sysobj.name}): {exc}; the step size collapsed: the "
-                "field may be discontinuous inside the region (e.g. a "
-                "state-dependent disturbance with sign(); put the "
-                "discontinuity on a region boundary), or the mode is stiff "
-                "(try method='LSODA' or 'Radau'), or try a smaller max_step "
-                "or looser rtol/atol.") from exc
-        ts, zs = resp.t, resp.x
-        self.last_rec = None
-        self.last_solver = sink[-1] if sink else None
-        if sink:
-            solver = sink[-1]
-            if self.lean and kw["lean_fun"] is not rhs:
-                self.st[1] += solver.nfev
-            rec = solver._rec
-            if rec is not None and len(rec) >= ts.size - 1 and teval is None:
-                # derivative at every natural sample (the last one may be a
-                # terminal event point, whose derivative is not recorded)
-                self.last_rec = rec
-        if not np.all(np.isfinite(zs[:, -1])):
-            raise SimulationError(
-                f"the state became non-finite near t={ts[-1]:.6g} "
-                f"({sysobj.name}); the vector field diverges.")
-        return ts, zs
+        return self.integ.run(sysobj, rhs, events, t, z, t1, teval,
+                              clamp=clamp, max_step=max_step)
 
     def find_dip(self, rhs, rows, ts, zs, start=0, rec=None):
         """First sample interval k >= start on which a row of the region may
-        go below zero although no event was reported (a crossing and return
-        inside one integrator step, or a sample already outside).  Uses the
-        cubic Hermite interpolant of g = E z - f with g' = E rhs(t, z)
-        (``rec[k]``, the
-        derivatives recorded by the solver at the samples, when given).
+        go below zero although no event was reported
+        (`ctrl_pwa.switching.Partition.first_dip`), with the derivatives
+        recorded by the solver at the samples (``rec``) where given.
         Returns k or None."""
         N = ts.size
         if N - start < 2 or not len(rows):
             return None
         idx = np.arange(start, N)
-        Er, fr = self.E[rows], self.f[rows]
-        G = Er @ zs[:, idx] - fr[:, None]
         F = np.empty((self.nz, idx.size))
         for j, k in enumerate(idx):
             if rec is not None and k < len(rec):
                 F[:, j] = rec[k]
             else:
                 F[:, j] = rhs(ts[k], zs[:, k])
-        h = np.diff(ts[idx])
-        D = Er @ F
-        g0, g1 = G[:, :-1], G[:, 1:]
-        d0, d1 = D[:, :-1] * h, D[:, 1:] * h
-        zn = np.linalg.norm(zs[:, idx[:-1]], axis=0)
-        tol = self.contains_rtol * np.maximum(self.absf[rows][:, None],
-                                              self.rn[rows][:, None] * zn)
-        # quick bound: the Hermite cubic differs from the chord by at most
-        # max(|d0 - dg|, |d1 - dg|) / 4 (dg = g1 - g0)
-        dg = g1 - g0
-        low = np.minimum(g0, g1) - 0.25 * np.maximum(np.abs(d0 - dg),
-                                                     np.abs(d1 - dg))
-        cand = (low < -tol) & (g0 >= -tol)
-        if not np.any(cand):
-            return None
-        a = 2.0 * (g0 - g1) + d0 + d1
-        b = 3.0 * (g1 - g0) - 2.0 * d0 - d1
-        c = d0
-        pmin = np.minimum(g0, g1)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            disc = np.maximum(b * b - 3.0 * a * c, 0.0)
-            sq = np.sqrt(disc)
-            lin = np.abs(a) <= _NOISE_EPS * _EPS * (np.abs(b) + np.abs(c)
-                                                    + _TINY)
-            roots = [np.where(lin, -c / (2.0 * b), (-b + sq) / (3.0 * a)),
-                     np.where(lin, np.nan, (-b - sq) / (3.0 * a))]
-            for s in roots:
-                ok = (s > 0.0) & (s < 1.0)
-                ps = ((a * s + b) * s + c) * s + g0
-                pmin = np.where(ok & cand, np.minimum(pmin, ps), pmin)
-        bad = np.any((pmin < -tol) & cand, axis=0)
-        hits = np.flatnonzero(bad)
-        return int(idx[hits[0]]) if hits.size else None
-
-    def event_in_last_step(self, events):
-        """Terminal event of the last integrator step, from the solver's
-        dense output (used with ``evaluation_times``, where scipy does not
-        return the event point).  Same root finding as scipy: the earliest
-        root, to 4 eps, of the events that changed sign in the direction
-        they watch.  Returns (t, z) or None."""
-        solver = self.last_solver
-        if solver is None or solver.t_old is None:
-            return None
-        sol = solver.dense_output()
-        ta, tb = float(solver.t_old), float(solver.t)
-        za, zb = sol(ta), solver.y
-        best = None
-        for ev in events:
-            ga, gb = ev(ta, za), ev(tb, zb)
-            d = ev.direction
-            if not ((d <= 0 and ga >= 0 >= gb) or (d >= 0 and ga <= 0 <= gb)):
-                continue
-            if ga == 0:
-                root = ta
-            else:
-                root = brentq(lambda tt: ev(tt, sol(tt)), ta, tb,
-                              xtol=4 * np.finfo(float).eps,
-                              rtol=4 * np.finfo(float).eps)
-            if best is None or root < best:
-                best = root
-        if best is None:
-            return None
-        return float(best), np.asarray(sol(best), dtype=float)
-
-    def step(self, rhs, t, z, tn):
-        """Tiny corrective integration from t to tn (either direction)."""
-        self.stats["refinement_steps"] += 1
-        sol = solve_ivp(rhs, (t, tn), z, method=self.method_arg,
-                        lean_sink=[], **self.ivp_opts)
-        if not sol.success:
-            raise SimulationError(f"event refinement failed near t={t:.6g}: "
-                                  f"{sol.message}")
-        return sol.y[:, -1]
+        return self.part.first_dip(rows, ts, zs, F, start)
 
     def refine(self, rhs, row, t, z, tlo, thi):
         """Newton on g(t) = E_row z(t) - f_row, g' = E_row rhs(t, z)."""
@@ -1171,7 +424,7 @@ class _Engine:
             tn = min(max(t + dt, tlo), thi)
             if tn == t:
                 break
-            z = self.step(rhs, t, z, tn)
+            z = self.integ.step(rhs, t, z, tn)
             t = tn
         return t, z
 
@@ -1179,7 +432,7 @@ class _Engine:
 # ---------------------------------------------------------------------------
 # public driver
 # ---------------------------------------------------------------------------
-def _check_regions(regions, nq):
+def as_regions(regions, nq):
     """Regions as Polyhedra without repeated rows: a facet given twice
     (e.g. by an intersection of two partitions) is one facet, not a corner,
     for the crossing and sliding logic."""
@@ -1197,17 +450,20 @@ def _check_regions(regions, nq):
     return out
 
 
+
+
 def simulate_hybrid(fields, regions, T, x0, *, mode0=None, breakpoints=(),
                     event_tol=None, max_switches=1000,
                     sliding="filippov", outside="raise", method="RK45",
                     rtol=None, atol=None, max_step=np.inf,
                     mode_labels=None, lean=True, check_grazing=True,
-                    **unknown):
+                    neighbors=None, **unknown):
     """Simulate a switched system z' = f_q(t, z), q active while z in X_q.
 
     The generic engine behind the concrete system of paper
     eq. (PWA_concrete) and the joint system of eq. (entire_under_In); see
-    the module docstring for the event, sliding and sampling semantics.
+    the module docstring and the simulation-semantics section of
+    docs/decisions.md for the event, sliding and sampling semantics.
 
     Parameters
     ----------
@@ -1232,10 +488,20 @@ def simulate_hybrid(fields, regions, T, x0, *, mode0=None, breakpoints=(),
         Bound on switches plus events without a switch; reaching it stops
         the run (status ``"max_switches"``, `SwitchingLimitWarning`).
     sliding : {"filippov", "stop"}
+        On a sliding facet, continue with Filippov's convex combination
+        (default) or end the run (status ``"sliding_stop"``).
     outside : {"raise", "stop"}
-    method, rtol, atol, max_step
-        Passed to `scipy.integrate.solve_ivp`; ``rtol``/``atol`` default
-        to ``hybrid.rtol``/``hybrid.atol`` of `ctrl_pwa.defaults`.
+        When the trajectory leaves every region: raise
+        `OutsideDomainError` (default) or end the run there (status
+        ``"outside"``), keeping its data.
+    method : str or OdeSolver subclass, optional
+        Integration method, as in `scipy.integrate.solve_ivp` (default
+        ``"RK45"``).
+    rtol, atol : float or array_like, optional
+        Error tolerances of the integrator; default ``hybrid.rtol`` and
+        ``hybrid.atol`` of `ctrl_pwa.defaults`.
+    max_step : float, optional
+        Largest integrator step (default inf).
     mode_labels : sequence, optional
         Names of the modes used in messages (e.g. pairs (i, j)).
     lean : bool, optional
@@ -1250,6 +516,19 @@ def simulate_hybrid(fields, regions, T, x0, *, mode0=None, breakpoints=(),
         Free for RK23/RK45/DOP853 with ``lean=True`` (the solver's own
         derivatives are used), one field evaluation per sample otherwise
         (default True).
+    neighbors : sequence of sequence of int, optional
+        Per mode q, the candidate next modes after a crossing out of
+        region q (e.g. the regions that share a facet with it,
+        `PWASystem`'s adjacency).  The decision after a crossing looks at
+        q and these candidates first and scans every region only if none
+        of them can continue, so that the cost per switch does not grow
+        with the number of modes.  Default None: scan every region.  The
+        run is the same as without it when the lists hold every region
+        that can contain a crossing point of region q (its facet
+        neighbours, for a partition whose regions meet in facets).
+    **unknown
+        Not accepted: any other keyword raises `SimulationError` (naming
+        the valid options).
 
     Returns
     -------
@@ -1312,7 +591,7 @@ def simulate_hybrid(fields, regions, T, x0, *, mode0=None, breakpoints=(),
     if unknown:
         raise SimulationError(
             f"unknown option(s) {sorted(unknown)}; valid options are "
-            f"{', '.join(_VALID_OPTIONS)}.")
+            f"{', '.join(SIMULATE_OPTIONS)}.")
     fields = list(fields)
     nq = len(fields)
     if nq == 0:
@@ -1320,7 +599,7 @@ def simulate_hybrid(fields, regions, T, x0, *, mode0=None, breakpoints=(),
     for q, fq in enumerate(fields):
         if not callable(fq):
             raise ModelError(f"field of mode {q} is not callable.")
-    regions = _check_regions(regions, nq)
+    regions = as_regions(regions, nq)
     nz = regions[0].dim
     for q, r in enumerate(regions):
         if r.dim != nz:
@@ -1331,6 +610,7 @@ def simulate_hybrid(fields, regions, T, x0, *, mode0=None, breakpoints=(),
         if len(mode_labels) != nq:
             raise DimensionError(f"{len(mode_labels)} mode_labels for {nq} "
                                  "modes.")
+    neighbors = _check_neighbors(neighbors, nq)
     z0 = _real_array(x0, "x0", SimulationError)
     if z0.ndim > 1 and z0.size == nz and 1 in z0.shape:
         z0 = z0.reshape(nz)
@@ -1368,7 +648,7 @@ def simulate_hybrid(fields, regions, T, x0, *, mode0=None, breakpoints=(),
     if outside not in ("raise", "stop"):
         raise SimulationError(f"outside={outside!r}; valid: 'raise', "
                               "'stop'.")
-    base = _resolve_method(method)
+    base = resolve_method(method)
     event_tol = get_default("hybrid.event_tol", event_tol)
     rtol = get_default("hybrid.rtol", rtol)
     atol = get_default("hybrid.atol", atol)
@@ -1397,9 +677,10 @@ def simulate_hybrid(fields, regions, T, x0, *, mode0=None, breakpoints=(),
 
     eng = _Engine(fields, regions, nz, dict(
         mode_labels=mode_labels, event_tol=float(event_tol), method=base,
-        rtol=rtol, atol=atol, max_step=max_step, lean=bool(lean)))
+        rtol=rtol, atol=atol, max_step=max_step, lean=bool(lean),
+        neighbors=neighbors))
 
-    eng.bp_set = frozenset(bps.tolist())
+    eng.integ.bp_set = frozenset(bps.tolist())
     eng.tf = tf
     run = _Run(eng, nz, requested, max_switches, sliding, outside)
     run.check_grazing = bool(check_grazing)
@@ -1407,6 +688,48 @@ def simulate_hybrid(fields, regions, T, x0, *, mode0=None, breakpoints=(),
     if run.status is None:
         run.loop(tf, bps.tolist())
     return run.finish(wall0)
+
+
+
+def _check_neighbors(neighbors, nq):
+    """The candidate lists of `simulate_hybrid` as lists of mode indices
+    (or None)."""
+    if neighbors is None:
+        return None
+    try:
+        lists = [list(nb) for nb in neighbors]
+    except TypeError:
+        raise SimulationError(
+            "neighbors must give, per mode, a sequence of mode indices "
+            "(the candidate next modes); got "
+            f"{type(neighbors).__name__}.") from None
+    if len(lists) != nq:
+        raise DimensionError(f"{len(lists)} neighbor lists for {nq} modes; "
+                             "give one (possibly empty) list per mode.")
+    for q, nb in enumerate(lists):
+        for j in nb:
+            if isinstance(j, (bool, np.bool_)) or not isinstance(
+                    j, (int, np.integer)) or not 0 <= j < nq:
+                raise SimulationError(
+                    f"neighbors[{q}] (the candidates of mode {q}) contains "
+                    f"{j!r}, not a mode index in 0..{nq - 1}.")
+    return [[int(j) for j in nb] for nb in lists]
+
+
+class _Segment:
+    """One segment of a run: the dynamics (`Move` or `Slide`), its segment
+    system, events and rows, and the mode / sliding flag of its samples."""
+
+    __slots__ = ("dyn", "sysobj", "rhs", "events", "rows", "offs", "normal",
+                 "q", "sl", "tstart")
+
+    def __init__(self, dyn, entry, q, tstart):
+        self.dyn = dyn
+        self.sysobj, self.rhs, self.events, self.rows, self.offs = entry[:5]
+        self.normal = entry[5] if len(entry) > 5 else None
+        self.sl = isinstance(dyn, Slide)
+        self.q = q
+        self.tstart = tstart
 
 
 class _Run:
@@ -1424,11 +747,13 @@ class _Run:
         self.intervals = []
         self.status = None
         self.message = ""
-        self.cur = None           # ("m", q) or ("s", a, b, row)
+        self.cur = None           # Move(q) or Slide(a, b, row)
         self.last_stuck = None
         self.slide_t0 = None
         self.t = None
         self.z = None
+        self.check_grazing = True
+        self.check_start = False
 
     # -- samples -----------------------------------------------------------
     def emit(self, ts, zs, q, sl):
@@ -1456,10 +781,11 @@ class _Run:
         return self.chunks[-1][0][-1] if self.chunks else None
 
     def mode(self):
-        return self.cur[1]
+        cur = self.cur
+        return cur.a if isinstance(cur, Slide) else cur.mode
 
     def is_sliding(self):
-        return self.cur[0] == "s"
+        return isinstance(self.cur, Slide)
 
     # -- switching -----------------------------------------------------------
     def budget_left(self):
@@ -1477,7 +803,7 @@ class _Run:
                 "chattering or Zeno behaviour; raise max_switches, or check "
                 "the partition near the state "
                 f"{np.round(z, 6).tolist()}.")
-            _warn(SwitchingLimitWarning(self.message))
+            warn_user(SwitchingLimitWarning(self.message))
         elif status == "outside":
             if self.outside_opt == "raise":
                 qc, _ = eng.closest_region(z)
@@ -1495,52 +821,56 @@ class _Run:
 
     def apply(self, d, t, z):
         """Apply decision d at (t, z).  Returns (running, z)."""
-        eng, cur = self.eng, self.cur
-        lab = eng.lab
-        if d[0] == "outside":
+        if isinstance(d, Outside):
             self.stop("outside", t, z)
             return False, z
-        if d[0] in ("m", "stuck"):
-            new = ("m", d[1])
-            if new == cur:
-                return True, z
-            if not self.budget_left():
-                self.stop("max_switches", t, z)
-                return False, z
-            self._before(t, z)
-            if cur[0] == "m":
-                self.switches.append(Switch(t, cur[1], d[1], "crossing",
-                                            z.copy()))
-            else:
-                self.switches.append(Switch(t, cur[1], d[1], "sliding_end",
-                                            z.copy()))
-                self.intervals.append((self.slide_t0, t, cur[1], cur[2]))
+        if isinstance(d, Slide):
+            return self._apply_slide(d, t, z)
+        cur = self.cur
+        new = Move(d.mode)                 # a Move, or Stuck's best effort
+        if new == cur:
+            return True, z
+        if not self.budget_left():
+            self.stop("max_switches", t, z)
+            return False, z
+        self._before(t, z)
+        if isinstance(cur, Move):
+            self.switches.append(Switch(t, cur.mode, d.mode, "crossing",
+                                        z.copy()))
         else:
-            a, bb, k = d[1], d[2], d[3]
-            new = ("s", a, bb, k)
-            if new == cur:
-                return True, z
-            if self.sliding_opt == "stop":
-                self._before(t, z)
-                self.stop("sliding_stop", t, z, (
-                    f"sliding between modes {lab(a)} and {lab(bb)} began at "
-                    f"t={t:.6g}; stopped (sliding='stop')."))
-                return False, z
+            self.switches.append(Switch(t, cur.a, d.mode, "sliding_end",
+                                        z.copy()))
+            self.intervals.append((self.slide_t0, t, cur.a, cur.b))
+        self.cur = new
+        self.point(t, z, self.mode(), self.is_sliding())
+        return True, z
+
+    def _apply_slide(self, d, t, z):
+        eng, cur = self.eng, self.cur
+        a, bb, k = d.a, d.b, d.facet
+        if d == cur:
+            return True, z
+        if self.sliding_opt == "stop":
+            self._before(t, z)
+            self.stop("sliding_stop", t, z, (
+                f"sliding between modes {eng.lab(a)} and {eng.lab(bb)} "
+                f"began at t={t:.6g}; stopped (sliding='stop')."))
+            return False, z
+        if not self.budget_left():
+            self.stop("max_switches", t, z)
+            return False, z
+        self._before(t, z)
+        if isinstance(cur, Slide):
+            self.switches.append(Switch(t, cur.a, a, "sliding_end",
+                                        z.copy()))
+            self.intervals.append((self.slide_t0, t, cur.a, cur.b))
             if not self.budget_left():
                 self.stop("max_switches", t, z)
                 return False, z
-            self._before(t, z)
-            if cur is not None and cur[0] == "s":
-                self.switches.append(Switch(t, cur[1], a, "sliding_end",
-                                            z.copy()))
-                self.intervals.append((self.slide_t0, t, cur[1], cur[2]))
-                if not self.budget_left():
-                    self.stop("max_switches", t, z)
-                    return False, z
-            z = _project(z, eng.E[k], eng.f[k])
-            self.switches.append(Switch(t, a, bb, "sliding_start", z.copy()))
-            self.slide_t0 = t
-        self.cur = new
+        z = eng.part.project(z, k)
+        self.switches.append(Switch(t, a, bb, "sliding_start", z.copy()))
+        self.slide_t0 = t
+        self.cur = d
         self.point(t, z, self.mode(), self.is_sliding())
         return True, z
 
@@ -1568,69 +898,72 @@ class _Run:
                     f"x0 = {z0.tolist()} is not in the region of mode0="
                     f"{lab(mode0)}; give a mode whose region contains x0 or "
                     "leave mode0=None.", state=z0, time=t0)
-            self.cur = ("m", mode0)
+            self.cur = Move(mode0)
             self.check_start = True
             self.point(t0, z0, mode0, False)
             return
         d = eng.decide(t0, z0)
-        if d[0] == "outside":
+        if isinstance(d, Outside):
             q, (viol, j) = eng.closest_region(z0)
             raise OutsideDomainError(
                 f"x0 = {z0.tolist()} at t={t0:.6g} lies outside every "
                 f"region; the closest is the region of mode {lab(q)} "
                 f"(row {j} violated by {-viol:.3g}). Move x0 into a region "
                 "or extend the partition.", state=z0, time=t0)
-        if d[0] in ("m", "stuck"):
-            self.cur = ("m", d[1])
-            self.point(t0, z0, d[1], False)
+        if isinstance(d, (Move, Stuck)):
+            self.cur = Move(d.mode)
+            self.point(t0, z0, d.mode, False)
             return
         # starts on a sliding facet
-        self.cur = ("m", d[1])
-        self.point(t0, z0, d[1], False)
+        self.cur = Move(d.a)
+        self.point(t0, z0, d.a, False)
         running, self.z = self.apply(d, t0, z0)
 
     def loop(self, tf, bp_list):
         """Integrate segment after segment up to ``tf``; a segment whose
-        integrator call cannot end in bounded time (`_Runaway`) stops the
+        integrator call cannot end in bounded time (`Runaway`) stops the
         run with status ``"chattering"``."""
         try:
             self._loop(tf, bp_list)
-        except _Runaway as ex:
-            eng = self.eng
-            self.t, self.z = ex.t, ex.y
-            if self.last_time() is None or ex.t >= self.last_time():
-                self.point(ex.t, ex.y, self.mode(), self.is_sliding())
-            where = (f"sliding between modes {eng.lab(self.cur[1])} and "
-                     f"{eng.lab(self.cur[2])}" if self.is_sliding() else
-                     f"mode {eng.lab(self.mode())}")
-            if ex.kind == "chattering":
-                msg = (f"the right-hand side of {where} chatters at "
-                       f"t={ex.t:.6g}, state {np.round(ex.y, 9).tolist()}: "
-                       f"over {ex.flips} accepted steps of about "
-                       f"{ex.h:.2g} s the state did not move along the "
-                       "field, which jumps where the state hovers (a "
-                       "discontinuity "
-                       "of the field inside the region, e.g. a "
-                       "state-dependent disturbance or input with sign()); "
-                       "stopped.  Put the discontinuity on a region "
-                       "boundary (the run then slides on it, Filippov) or "
-                       "smooth it.")
-            else:
-                msg = (f"one integrator call of {where} used more than "
-                       f"{_RHS_BUDGET} field evaluations (stopped at "
-                       f"t={ex.t:.6g}, step {ex.h:.2g} s): the step size "
-                       "collapsed (chattering of the right-hand side, or a "
-                       "stiff mode: try method='Radau' or 'LSODA').")
-            _warn(ChatteringWarning(msg))
-            self.stop("chattering", ex.t, ex.y, msg)
+        except Runaway as ex:
+            self._runaway(ex)
+
+    def _runaway(self, ex):
+        eng = self.eng
+        self.t, self.z = ex.t, ex.y
+        if self.last_time() is None or ex.t >= self.last_time():
+            self.point(ex.t, ex.y, self.mode(), self.is_sliding())
+        where = (f"sliding between modes {eng.lab(self.cur.a)} and "
+                 f"{eng.lab(self.cur.b)}" if self.is_sliding() else
+                 f"mode {eng.lab(self.mode())}")
+        if ex.kind == "chattering":
+            msg = (f"the right-hand side of {where} chatters at "
+                   f"t={ex.t:.6g}, state {np.round(ex.y, 9).tolist()}: "
+                   f"over {ex.flips} accepted steps of about "
+                   f"{ex.h:.2g} s the state did not move along the "
+                   "field, which jumps where the state hovers (a "
+                   "discontinuity "
+                   "of the field inside the region, e.g. a "
+                   "state-dependent disturbance or input with sign()); "
+                   "stopped.  Put the discontinuity on a region "
+                   "boundary (the run then slides on it, Filippov) or "
+                   "smooth it.")
+        else:
+            msg = (f"one integrator call of {where} used more than "
+                   f"{_RHS_BUDGET} field evaluations (stopped at "
+                   f"t={ex.t:.6g}, step {ex.h:.2g} s): the step size "
+                   "collapsed (chattering of the right-hand side, or a "
+                   "stiff mode: try method='Radau' or 'LSODA').")
+        warn_user(ChatteringWarning(msg))
+        self.stop("chattering", ex.t, ex.y, msg)
 
     def _loop(self, tf, bp_list):
-        eng = self.eng
-        requested = self.requested
+        """Segment after segment: (re)check the dynamics at a start or a
+        breakpoint, integrate to the next breakpoint or event, and at an
+        event locate it, decide and switch."""
         bp_i = 0
         t, z = self.t, self.z
         while t < tf:
-            cur = self.cur
             if self.check_start:
                 self.check_start = False
                 d = self._start_check(t, z)
@@ -1638,146 +971,195 @@ class _Run:
                     running, z = self.apply(d, t, z)
                     if not running:
                         break
-                    cur = self.cur
             while bp_i < len(bp_list) and bp_list[bp_i] <= t:
                 bp_i += 1
             t1 = bp_list[bp_i] if bp_i < len(bp_list) else tf
-            tstart = t
-            if cur[0] == "m":
-                sysobj, rhs, events, rows, offs = eng.mode_system(cur[1])
+            seg = self._segment(t, z)
+            if self.requested is None:
+                hit, t_end, z_end, keep_end = self._integrate_natural(
+                    seg, t, z, t1)
             else:
-                (sysobj, rhs, events, rows, offs, n_k, _,
-                 _) = eng.slide_system(cur[1], cur[2], cur[3])
-                eng.stats["sliding_segments"] += 1
-            eng.set_offsets(rows, offs, z)
-            eng.stats["segments"] += 1
-            q, sl = self.mode(), self.is_sliding()
-
-            # -- integrate ------------------------------------------------
-            if requested is None:
-                ts, zs = eng.integrate(sysobj, rhs, events, t, z, t1, None)
-                if cur[0] == "m" and self.check_grazing:
-                    ts, zs = self._grazing(sysobj, rhs, events, rows, offs,
-                                           ts, zs, t1)
-                self.emit(ts[1:-1], zs[:, 1:-1], q, sl)
-                t_end, z_end = float(ts[-1]), zs[:, -1].copy()
-                hit = t_end < t1
-                keep_end = True
-            else:
-                i0 = np.searchsorted(requested, t, side="right")
-                i1 = np.searchsorted(requested, t1, side="left")
-                t1_req = bool(i1 < requested.size and requested[i1] == t1)
-                teval = np.concatenate([[t], requested[i0:i1], [t1]])
-                ts, zs = eng.integrate(sysobj, rhs, events, t, z, t1, teval)
-                found = None
-                if cur[0] == "m" and self.check_grazing:
-                    ts, zs, found = self._grazing(sysobj, rhs, events, rows,
-                                                  offs, ts, zs, t1, keep=True)
-                t_end, z_end = float(ts[-1]), zs[:, -1].copy()
-                hit = t_end < t1
-                keep_end = t1_req
-                if found is not None:
-                    # a crossing hidden inside one step, found by _grazing
-                    self.emit(ts[1:], zs[:, 1:], q, sl)
-                    t_end, z_end = found
-                elif not hit:
-                    self.emit(ts[1:-1], zs[:, 1:-1], q, sl)
-                else:
-                    # scipy stopped at a terminal event but returned only
-                    # the requested samples before it: the event point
-                    # comes from the solver's last step (never from the
-                    # segment's start sample, which may itself lie on
-                    # another facet of the region)
-                    ev_pt = eng.event_in_last_step(events)
-                    if ev_pt is not None and ev_pt[0] >= t_end:
-                        if ev_pt[0] == t_end and ts.size > 1:
-                            # the last requested sample is the crossing
-                            self.emit(ts[1:-1], zs[:, 1:-1], q, sl)
-                        else:
-                            self.emit(ts[1:], zs[:, 1:], q, sl)
-                        t_end, z_end = ev_pt
-                    elif ts.size > 1 and cur[0] == "m" and _on_event(
-                            eng, events, rows, t_end, z_end):
-                        # the last requested sample is the crossing itself
-                        self.emit(ts[1:-1], zs[:, 1:-1], q, sl)
-                    else:
-                        self.emit(ts[1:], zs[:, 1:], q, sl)
-                        # no solver step at hand: a second short
-                        # call from the last sample returns the event last
-                        eng.set_offsets(rows, offs, z_end)
-                        ts2, zs2 = eng.integrate(sysobj, rhs, events, t_end,
-                                                 z_end, t1, None)
-                        t_end, z_end = float(ts2[-1]), zs2[:, -1].copy()
-                        hit = t_end < t1
-
+                hit, t_end, z_end, keep_end = self._integrate_requested(
+                    seg, t, z, t1)
             if not hit:
-                t, z = float(t1), z_end
-                if cur[0] == "s":
-                    z = _project(z, eng.E[cur[3]], eng.f[cur[3]])
-                if keep_end:
-                    self.point(t, z, q, sl)
+                t, z = self._segment_end(seg, t1, z_end, keep_end)
                 self.check_start = t < tf
                 continue
-
-            # -- an event ended the segment -------------------------------
-            if cur[0] == "m":
-                g = np.array([ev(t_end, z_end) for ev in events])
-                row = int(rows[int(np.argmin(g / eng.rn_safe[rows]))])
-                # never step back before output already written
-                tlo = max(tstart, self.last_time())
-                t_end, z_end = eng.refine(rhs, row, t_end, z_end, tlo, t1)
-                self.point(t_end, z_end, q, False)
-                t, z = t_end, z_end
-                d = eng.decide(t, z, prefer=q)
-                if d[0] == "stuck":
-                    if self.last_stuck is not None and \
-                            t - self.last_stuck <= eng.event_tol:
-                        msg = (f"no mode can continue at t={t:.6g}, state "
-                               f"{np.round(z, 9).tolist()}: every field "
-                               "points out of its region and no sliding on "
-                               "a single facet exists (a corner); stopped.")
-                        _warn(SlidingWarning(msg))
-                        self.stop("sliding_stop", t, z, msg)
-                        break
-                    self.last_stuck = t
+            # an event ended the segment
+            if seg.sl:
+                d, t, z = self._after_slide_event(seg, t_end, z_end, t1)
             else:
-                a, b, k = cur[1], cur[2], cur[3]
-                which, row = _which_slide_event(eng, events, rows, n_k, a, b,
-                                                t_end, z_end)
-                if which == "row":
-                    tlo = max(tstart, self.last_time())
-                    t_end, z_end = eng.refine(rhs, row, t_end, z_end, tlo, t1)
-                z_end = _project(z_end, eng.E[k], eng.f[k])
-                self.point(t_end, z_end, a, True)
-                t, z = t_end, z_end
-                if which == "a":
-                    d = ("m", a)
-                elif which == "b":
-                    d = ("m", b)
-                else:
-                    d = eng.decide(t, z, prefer=a)
-                    if d[0] == "stuck":
-                        msg = (f"sliding between modes {eng.lab(a)} and "
-                               f"{eng.lab(b)} reached a corner at t={t:.6g} "
-                               "where no mode can continue; stopped.")
-                        _warn(SlidingWarning(msg))
-                        self.intervals.append((self.slide_t0, t, a, b))
-                        self.stop("sliding_stop", t, z, msg)
-                        break
-            prev = self.cur
-            running, z = self.apply(d, t, z)
+                d, t, z = self._after_mode_event(seg, t_end, z_end, t1)
+            if d is None:
+                break
+            running, z = self._switch(d, t, z)
             if not running:
                 break
-            if self.cur == prev:
-                # an event without a switch (a zero-length segment, or a
-                # touch of the boundary after which the same mode goes on):
-                # count it against the budget so that nothing loops forever
-                eng.stats["stalls"] += 1
-                if len(self.switches) + eng.stats["stalls"] > \
-                        self.max_switches:
-                    self.stop("max_switches", t, z)
-                    break
         self.t, self.z = t, z
+
+    def _segment(self, t, z):
+        """The segment starting at (t, z) with the current dynamics; its
+        row events are shifted off the start point (`set_offsets`)."""
+        eng, cur = self.eng, self.cur
+        if isinstance(cur, Move):
+            entry = eng.mode_system(cur.mode)
+        else:
+            entry = eng.slide_system(cur.a, cur.b, cur.facet)
+            eng.stats["sliding_segments"] += 1
+        seg = _Segment(cur, entry, self.mode(), t)
+        eng.set_offsets(seg.rows, seg.offs, z)
+        eng.stats["segments"] += 1
+        return seg
+
+    def _integrate_natural(self, seg, t, z, t1):
+        """Integrate a segment with the integrator's natural steps; emits
+        the inner samples.  Returns (hit, t_end, z_end, keep_end)."""
+        eng = self.eng
+        ts, zs = eng.integrate(seg.sysobj, seg.rhs, seg.events, t, z, t1,
+                               None)
+        if not seg.sl and self.check_grazing:
+            ts, zs = self._grazing(seg.sysobj, seg.rhs, seg.events, seg.rows,
+                                   seg.offs, ts, zs, t1)
+        self.emit(ts[1:-1], zs[:, 1:-1], seg.q, seg.sl)
+        t_end, z_end = float(ts[-1]), zs[:, -1].copy()
+        return t_end < t1, t_end, z_end, True
+
+    def _integrate_requested(self, seg, t, z, t1):
+        """Integrate a segment sampled at the requested times inside it;
+        emits them, and recovers the event point that scipy does not
+        return.  Returns (hit, t_end, z_end, keep_end)."""
+        eng, requested, q, sl = self.eng, self.requested, seg.q, seg.sl
+        sysobj, rhs, events, rows, offs = (seg.sysobj, seg.rhs, seg.events,
+                                           seg.rows, seg.offs)
+        i0 = np.searchsorted(requested, t, side="right")
+        i1 = np.searchsorted(requested, t1, side="left")
+        t1_req = bool(i1 < requested.size and requested[i1] == t1)
+        teval = np.concatenate([[t], requested[i0:i1], [t1]])
+        ts, zs = eng.integrate(sysobj, rhs, events, t, z, t1, teval)
+        found = None
+        if not sl and self.check_grazing:
+            ts, zs, found = self._grazing(sysobj, rhs, events, rows, offs,
+                                          ts, zs, t1, keep=True)
+        t_end, z_end = float(ts[-1]), zs[:, -1].copy()
+        hit = t_end < t1
+        if found is not None:
+            # a crossing hidden inside one step, found by _grazing
+            self.emit(ts[1:], zs[:, 1:], q, sl)
+            t_end, z_end = found
+        elif not hit:
+            self.emit(ts[1:-1], zs[:, 1:-1], q, sl)
+        else:
+            # scipy stopped at a terminal event but returned only the
+            # requested samples before it: the event point comes from the
+            # solver's last step (never from the segment's start sample,
+            # which may itself lie on another facet of the region)
+            ev_pt = eng.integ.event_in_last_step(events)
+            if ev_pt is not None and ev_pt[0] >= t_end:
+                if ev_pt[0] == t_end and ts.size > 1:
+                    # the last requested sample is the crossing
+                    self.emit(ts[1:-1], zs[:, 1:-1], q, sl)
+                else:
+                    self.emit(ts[1:], zs[:, 1:], q, sl)
+                t_end, z_end = ev_pt
+            elif ts.size > 1 and not sl and eng.part.on_event(
+                    [ev(t_end, z_end) for ev in events], rows, z_end):
+                # the last requested sample is the crossing itself
+                self.emit(ts[1:-1], zs[:, 1:-1], q, sl)
+            else:
+                self.emit(ts[1:], zs[:, 1:], q, sl)
+                # no solver step at hand: a second short call from the
+                # last sample returns the event last
+                eng.set_offsets(rows, offs, z_end)
+                ts2, zs2 = eng.integrate(sysobj, rhs, events, t_end, z_end,
+                                         t1, None)
+                t_end, z_end = float(ts2[-1]), zs2[:, -1].copy()
+                hit = t_end < t1
+        return hit, t_end, z_end, t1_req
+
+    def _segment_end(self, seg, t1, z_end, keep_end):
+        """The segment reached t1 (a breakpoint or the end) without an
+        event.  Returns (t, z)."""
+        t, z = float(t1), z_end
+        if seg.sl:
+            z = self.eng.part.project(z, seg.dyn.facet)
+        if keep_end:
+            self.point(t, z, seg.q, seg.sl)
+        return t, z
+
+    def _after_mode_event(self, seg, t_end, z_end, t1):
+        """A row event ended a mode segment: identify the row, refine the
+        crossing time (Newton), decide the next mode.  Returns (decision,
+        t, z); decision None when the run stopped (a corner)."""
+        eng = self.eng
+        rows = seg.rows
+        g = np.array([ev(t_end, z_end) for ev in seg.events])
+        row = int(rows[int(np.argmin(g / eng.rn_safe[rows]))])
+        # never step back before output already written
+        tlo = max(seg.tstart, self.last_time())
+        t, z = eng.refine(seg.rhs, row, t_end, z_end, tlo, t1)
+        self.point(t, z, seg.q, False)
+        d = eng.decide(t, z, prefer=seg.q)
+        if isinstance(d, Stuck):
+            if self.last_stuck is not None and \
+                    t - self.last_stuck <= eng.event_tol:
+                msg = (f"no mode can continue at t={t:.6g}, state "
+                       f"{np.round(z, 9).tolist()}: every field "
+                       "points out of its region and no sliding on "
+                       "a single facet exists (a corner); stopped.")
+                warn_user(SlidingWarning(msg))
+                self.stop("sliding_stop", t, z, msg)
+                return None, t, z
+            self.last_stuck = t
+        return d, t, z
+
+    def _after_slide_event(self, seg, t_end, z_end, t1):
+        """An exit event ended a sliding segment: back into a, into b, or
+        another row of a or b reached (refined, then the mode is chosen
+        again).  Returns (decision, t, z); decision None when the run
+        stopped (a corner)."""
+        eng = self.eng
+        a, b, k = seg.dyn.a, seg.dyn.b, seg.dyn.facet
+        rows = seg.rows
+        va = eng.fields[a](t_end, z_end)
+        vb = eng.fields[b](t_end, z_end)
+        g = ([ev(t_end, z_end) for ev in seg.events[2:]] if len(rows)
+             else [])
+        which, row = eng.part.slide_exit(seg.normal, va, vb, g, rows, z_end)
+        if which == "row":
+            tlo = max(seg.tstart, self.last_time())
+            t_end, z_end = eng.refine(seg.rhs, row, t_end, z_end, tlo, t1)
+        z = eng.part.project(z_end, k)
+        t = t_end
+        self.point(t, z, a, True)
+        if which == "a":
+            return Move(a), t, z
+        if which == "b":
+            return Move(b), t, z
+        d = eng.decide(t, z, prefer=a)
+        if isinstance(d, Stuck):
+            msg = (f"sliding between modes {eng.lab(a)} and "
+                   f"{eng.lab(b)} reached a corner at t={t:.6g} "
+                   "where no mode can continue; stopped.")
+            warn_user(SlidingWarning(msg))
+            self.intervals.append((self.slide_t0, t, a, b))
+            self.stop("sliding_stop", t, z, msg)
+            return None, t, z
+        return d, t, z
+
+    def _switch(self, d, t, z):
+        """Apply the decision after an event.  An event without a switch
+        (a zero-length segment, or a touch of the boundary after which
+        the same mode goes on) counts against the budget so that nothing
+        loops forever.  Returns (running, z)."""
+        prev = self.cur
+        running, z = self.apply(d, t, z)
+        if running and self.cur == prev:
+            stats = self.eng.stats
+            stats["stalls"] += 1
+            if len(self.switches) + stats["stalls"] > self.max_switches:
+                self.stop("max_switches", t, z)
+                running = False
+        return running, z
 
     def _grazing(self, sysobj, rhs, events, rows, offs, ts, zs, t1,
                  keep=False):
@@ -1791,7 +1173,7 @@ class _Run:
         # interval ending there); requested samples (keep=True) are all
         # before any event
         n = ts.size - (1 if (not keep and ts[-1] < t1) else 0)
-        rec = eng.last_rec
+        rec = eng.integ.last_rec
         start = 0
         while True:
             k = eng.find_dip(rhs, rows, ts[:n], zs[:, :n], start, rec)
@@ -1829,7 +1211,7 @@ class _Run:
             return t2, z2
         if hmax <= eng.event_tol:
             return None
-        rec = eng.last_rec
+        rec = eng.integ.last_rec
         start = 0
         while True:
             k = eng.find_dip(rhs, rows, t2, z2, start, rec)
@@ -1846,68 +1228,33 @@ class _Run:
         """At t0 (given mode0) or a breakpoint: does the current dynamics
         still apply?  Returns a decision or None."""
         eng, cur = self.eng, self.cur
-        if cur[0] == "m":
-            if eng.outward_rows(cur[1], t, z):
-                return eng.decide(t, z, prefer=cur[1])
+        if isinstance(cur, Move):
+            if eng.outward_rows(cur.mode, t, z):
+                return eng.decide(t, z, prefer=cur.mode)
             return None
-        a, b, k = cur[1], cur[2], cur[3]
+        a, b, k = cur.a, cur.b, cur.facet
         n = eng.E[k] / eng.rn_safe[k]
         va, vb = eng.field(a, t, z), eng.field(b, t, z)
         if float(n @ va) >= -eng.direction_rtol * np.linalg.norm(va):
-            return ("m", a)
+            return Move(a)
         if float(n @ vb) <= eng.direction_rtol * np.linalg.norm(vb):
-            return ("m", b)
+            return Move(b)
         return None
 
     def finish(self, wall0):
+        """The `HybridTrajectory` of the run."""
         cur = self.cur
-        if cur is not None and cur[0] == "s" and (
+        if isinstance(cur, Slide) and (
                 not self.intervals or self.intervals[-1][0] != self.slide_t0):
             # a sliding motion still in progress at the end of the run
-            self.intervals.append((self.slide_t0, float(self.t), cur[1],
-                                   cur[2]))
+            self.intervals.append((self.slide_t0, float(self.t), cur.a,
+                                   cur.b))
         if self.status is None:
             self.status = "completed"
             self.message = (f"completed at t={self.t:.6g} with "
                             f"{len(self.switches)} switches.")
         return _finish(self.chunks, self.nz, self.switches, self.intervals,
                        self.status, self.message, self.eng, wall0)
-
-
-def _project(z, e, c):
-    """Project z onto the hyperplane e . z = c."""
-    ee = float(e @ e)
-    if ee == 0.0:
-        return z
-    return z - e * ((float(e @ z) - c) / ee)
-
-
-def _on_event(eng, events, rows, t, z):
-    """Whether (t, z) already lies on a row event surface of a mode
-    segment."""
-    if not len(rows):
-        return False
-    g = np.array([ev(t, z) for ev in events])
-    scale = eng.contains_rtol * np.maximum(
-        eng.absf[rows], eng.rn[rows] * np.linalg.norm(z))
-    return bool(np.any(g <= scale))
-
-
-def _which_slide_event(eng, events, rows, n, a, b, t, z):
-    """Which exit event of a sliding segment fired: ('a'|'b'|'row', row)."""
-    va = eng.fields[a](t, z)
-    vb = eng.fields[b](t, z)
-    nn = float(np.linalg.norm(n))
-    vs = max(float(np.linalg.norm(va)), float(np.linalg.norm(vb)), _TINY)
-    cand = [(abs(float(n @ va)) / (nn * vs), "a", -1),
-            (abs(float(n @ vb)) / (nn * vs), "b", -1)]
-    if len(rows):
-        g = np.array([ev(t, z) for ev in events[2:]])
-        sc = np.maximum(eng.absf[rows], eng.rn[rows] * np.linalg.norm(z))
-        for r, gv, s in zip(rows, g, sc):
-            cand.append((abs(float(gv)) / float(s), "row", int(r)))
-    best = min(cand, key=lambda c: c[0])
-    return best[1], best[2]
 
 
 def _finish(chunks, nz, switches, intervals, status, message, eng, wall0):
@@ -1929,213 +1276,3 @@ def _finish(chunks, nz, switches, intervals, status, message, eng, wall0):
     stats["wall_time"] = _time.perf_counter() - wall0
     return HybridTrajectory(time, states, modes, sl, switches, intervals,
                             status, message, stats)
-
-
-# ---------------------------------------------------------------------------
-# PWA systems
-# ---------------------------------------------------------------------------
-def one_sided(region, rtol=None):
-    """The map x -> x_q under which a state-dependent signal is evaluated
-    for the mode of ``region`` (Filippov's one-sided limits).
-
-    A state-dependent disturbance w(t, x) may jump on a facet of the
-    partition (e.g. ``sign`` of a boundary distance).  Filippov's solution
-    uses, for each mode, the field *as seen from inside its region*: its
-    one-sided limit on the facet, and its continuation across it (where the
-    integrator's stages overshoot the facet before the crossing is
-    located).  So w is evaluated at ``x`` while ``x`` lies in the region by
-    more than a tiny distance ``d = rtol * max(1, ||x||)``, and otherwise at
-    ``x`` moved (minimum-norm correction) so that every row closer than
-    ``d`` to its boundary has slack ``d``.  This is an extension beyond the
-    paper (which assumes w(t) only); see the simulation-semantics section
-    of docs/decisions.md.
-
-    Parameters
-    ----------
-    region : Polyhedron
-    rtol : float, optional
-        Nudge distance relative to max(1, ||x||); default
-        ``hybrid.facet_nudge_rtol``.
-
-    Returns
-    -------
-    callable
-        ``inside(x) -> ndarray``; returns ``x`` itself in the interior.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> from ctrl_pwa import Polyhedron
-    >>> from ctrl_pwa.hybrid import one_sided
-    >>> inside = one_sided(Polyhedron([[1.0]], [0.5]))        # x >= 0.5
-    >>> w = lambda x: -np.sign(x[0] - 0.5)
-    >>> float(w(inside(np.array([0.5])))), float(w(inside(np.array([0.4]))))
-    (-1.0, -1.0)
-    >>> inside(np.array([2.0]))
-    array([2.])
-    """
-    rtol = get_default("hybrid.facet_nudge_rtol", rtol)
-    rn = np.linalg.norm(region.E, axis=1)
-    keep = rn > 0
-    E = region.E[keep] / rn[keep, None]
-    f = region.f[keep] / rn[keep]
-    if E.shape[0] == 0:
-        return lambda x: x
-
-    def inside(x):
-        s = E @ x - f
-        d = rtol * max(1.0, float(np.linalg.norm(x)))
-        act = s < d
-        if not act.any():
-            return x
-        Ea = E[act]
-        if Ea.shape[0] == 1:
-            return x + Ea[0] * (d - s[act][0])
-        corr = np.linalg.lstsq(Ea, d - s[act], rcond=None)[0]
-        return x + corr
-    return inside
-
-
-def _pwa_field(A, B, k, u, w, has_u, has_w, w_state, inside=None):
-    """f(t, x) = A x + B u(t) + k + w(t, x) with the constant parts folded
-    into k; a state-dependent w is evaluated at ``inside(x)`` (the
-    one-sided limit of the mode, see `one_sided`)."""
-    if w_state and has_w and inside is not None:
-        w_raw = w
-
-        def w(t, x):
-            return w_raw(t, inside(x))
-    if not has_u and not has_w:
-        return lambda t, x: A @ x + k
-    if has_u and not has_w:
-        return lambda t, x: A @ x + B @ u(t) + k
-    if not has_u and has_w:
-        if w_state:
-            return lambda t, x: A @ x + k + w(t, x)
-        return lambda t, x: A @ x + k + w(t)
-    if w_state:
-        return lambda t, x: A @ x + B @ u(t) + k + w(t, x)
-    return lambda t, x: A @ x + B @ u(t) + k + w(t)
-
-
-def simulate_pwa(sys, T, x0, inputs=None, disturbance=None, *, squeeze=None,
-                 **opts):
-    """Simulate a PWA system x' = A_i x + B_i u + c_i + w, x in X_i.
-
-    Paper eq. (PWA_concrete), with the lumped affine term split into the
-    constant offset c_i and the disturbance w(t) (or w(t, x)).  Uses only
-    the public attributes ``As, Bs, Cs, offsets, regions, nstates, ninputs,
-    noutputs, name`` of the system (duck typing).
-
-    Parameters
-    ----------
-    sys : PWASystem
-    T : float or array_like
-        Final time, or output times (see `simulate_hybrid`).
-    x0 : array_like, shape (n,)
-    inputs : None, constant, callable f(t) or (timepts, values)
-    disturbance : None, constant, callable f(t) or f(t, x), or samples
-    squeeze : bool, optional
-        Passed to `control.TimeResponseData`.
-    **opts
-        Options of `simulate_hybrid` (``mode0``, ``event_tol``,
-        ``max_switches``, ``sliding``, ``outside``, ``method``, ``rtol``,
-        ``atol``, ``max_step``, ``lean``).
-
-    Returns
-    -------
-    HybridResponse
-
-    Examples
-    --------
-    A 1-D system with two modes (a duck-typed stand-in for PWASystem):
-
-    >>> import numpy as np
-    >>> from types import SimpleNamespace
-    >>> from ctrl_pwa import Polyhedron
-    >>> from ctrl_pwa.hybrid import simulate_pwa
-    >>> sys = SimpleNamespace(
-    ...     As=[np.zeros((1, 1))] * 2, Bs=[np.ones((1, 1))] * 2,
-    ...     Cs=[np.eye(1), 2 * np.eye(1)], offsets=[np.zeros(1)] * 2,
-    ...     regions=[Polyhedron([[-1]], [-1]), Polyhedron([[1]], [1])],
-    ...     nstates=1, ninputs=1, noutputs=1, name="demo")
-    >>> r = simulate_pwa(sys, 2.0, [0.0], inputs=1.0)
-    >>> sw = r.switches[0]
-    >>> round(sw.time, 9), int(r.active_modes[-1]), round(float(r.outputs[-1]), 9)
-    (1.0, 1, 4.0)
-    """
-    n, m, p = int(sys.nstates), int(sys.ninputs), int(sys.noutputs)
-    name = getattr(sys, "name", None) or "pwa"
-    As = [_real_array(A, f"A of mode {q}", ModelError)
-          for q, A in enumerate(sys.As)]
-    Bs = [_real_array(B, f"B of mode {q}", ModelError).reshape(n, m)
-          for q, B in enumerate(sys.Bs)]
-    Cs = [_real_array(C, f"C of mode {q}", ModelError).reshape(p, n)
-          for q, C in enumerate(sys.Cs)]
-    offsets = getattr(sys, "offsets", None)
-    if offsets is None:
-        offsets = [np.zeros(n)] * len(As)
-    cs = [_real_array(c, f"offset of mode {q}", ModelError).reshape(n)
-          for q, c in enumerate(offsets)]
-    x0 = _real_array(x0, "x0", SimulationError)
-    if x0.ndim > 1 and x0.size == n and 1 in x0.shape:
-        x0 = x0.reshape(n)
-    if x0.shape != (n,):
-        raise DimensionError(
-            f"x0 for system '{name}' has shape {x0.shape}, expected ({n},).")
-    if not np.all(np.isfinite(x0)):
-        raise ModelError(f"x0 = {x0.tolist()} contains NaN or inf; give a "
-                         "finite initial state.")
-    bad = sorted(set(opts) - set(_VALID_OPTIONS))
-    if bad:
-        raise SimulationError(
-            f"unknown option(s) {bad}; valid options are "
-            f"{', '.join(_VALID_OPTIONS)}, squeeze.")
-    if "mode_labels" in opts:
-        raise SimulationError("mode_labels is set by simulate_pwa.")
-
-    u = as_signal(inputs, m, "inputs")
-    w = as_signal(disturbance, n, "disturbance", allow_state=True)
-    has_u = m > 0 and not u.is_constant
-    has_w = not w.is_constant
-    uc = u(0.0) if u.is_constant else np.zeros(m)
-    wc = w(0.0) if w.is_constant else np.zeros(n)
-    uf, wf = u.evaluator, w.evaluator
-    fields = []
-    for A, B, c, reg in zip(As, Bs, cs, sys.regions):
-        k = c + (B @ uc if m else 0.0) + wc
-        inside = (one_sided(_check_regions([reg], 1)[0])
-                  if has_w and w.depends_on_state else None)
-        fields.append(_pwa_field(A, B, k, uf, wf, has_u, has_w,
-                                 w.depends_on_state, inside))
-    bps = np.union1d(u.breakpoints, w.breakpoints)
-    extra = opts.pop("breakpoints", ())
-    bps = np.union1d(bps, _real_array(extra, "breakpoints",
-                                      SimulationError).reshape(-1))
-    tr = simulate_hybrid(fields, list(sys.regions), T, x0, breakpoints=bps,
-                         **opts)
-
-    N = tr.time.size
-    y = np.zeros((p, N))
-    for q in np.unique(tr.modes):
-        sel = tr.modes == q
-        y[:, sel] = Cs[q] @ tr.states[:, sel]
-    uu = np.zeros((m, N))
-    if m:
-        for kk in range(N):
-            uu[:, kk] = u(tr.time[kk])
-
-    def labels(attr, count):
-        lab = getattr(sys, attr, None)
-        if lab is not None and len(lab) == count:
-            return list(lab)
-        return None
-
-    return HybridResponse(
-        tr.time, y, tr.states, uu, modes=tr.modes, switches=tr.switches,
-        sliding_intervals=tr.sliding_intervals, sliding=tr.sliding,
-        status=tr.status, message=tr.message, stats=tr.stats, trajectory=tr,
-        output_labels=labels("output_labels", p),
-        state_labels=labels("state_labels", n),
-        input_labels=labels("input_labels", m),
-        title=f"Hybrid response of {name}", sysname=name, squeeze=squeeze)

@@ -22,6 +22,7 @@ from .errors import (DimensionError, ModelError, OutsideDomainError,
 from .config import get_default
 from .polyhedron import Polyhedron
 from .signals import _real_array
+from .pwa_simulation import simulate_pwa
 
 __all__ = ["PWASystem", "PartitionReport"]
 
@@ -892,7 +893,6 @@ class PWASystem(ct.NonlinearIOSystem):
         >>> round(float(z.states[0, -1]), 6)
         0.5
         """
-        from .hybrid import simulate_pwa
         from .signals import HOLDS, Signal, as_signal
         T = _one_of("the time", T=T, timepts=timepts)
         if T is None:

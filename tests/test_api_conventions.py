@@ -12,6 +12,7 @@
 
 import ast
 import builtins
+import importlib
 import inspect
 import pathlib
 import re
@@ -26,16 +27,9 @@ from ctrl_pwa.joint import JointSystem
 
 PKG = pathlib.Path(cp.__file__).parent
 
-#: hybrid.py is being restructured (issues 8 and 9, item 2) by another
-#: engineer; its two undocumented signatures are listed here, not hidden.
-#: Remove an entry when its docstring is fixed.
-PARAMETER_SKIPLIST = {
-    "ctrl_pwa.hybrid.HybridResponse": "time, outputs, states, inputs, "
-                                      "**kwargs documented with "
-                                      "control.TimeResponseData",
-    "ctrl_pwa.hybrid.simulate_hybrid": "**unknown is a catch-all that "
-                                       "raises",
-}
+#: Undocumented signatures, listed here, not hidden.  Remove an entry when
+#: its docstring is fixed.
+PARAMETER_SKIPLIST = {}
 
 #: A citation of the paper: an equation label, a theorem / lemma /
 #: section / figure, a design decision (D1-D9, docs/decisions.md), or the
@@ -160,13 +154,13 @@ KWARG_TESTS = {
         (AttributeError, cp.PWAError)),
     "ctrl_pwa.pwa.PWASystem.simulate": (
         lambda: _pwa().simulate(1.0, [0.5], bogus=1), cp.PWAError),
-    "ctrl_pwa.hybrid.simulate_pwa": (
+    "ctrl_pwa.pwa_simulation.simulate_pwa": (
         lambda: cp.simulate_pwa(_pwa(), 1.0, [0.5], bogus=1), cp.PWAError),
     "ctrl_pwa.hybrid.simulate_hybrid": (
         lambda: cp.simulate_hybrid([lambda t, x: -x],
                                    [cp.Polyhedron.universe(1)], 1.0, [1.0],
                                    bogus=1), cp.PWAError),
-    "ctrl_pwa.hybrid.HybridResponse": (
+    "ctrl_pwa.hybrid_results.HybridResponse": (
         lambda: cp.HybridResponse([0.0], [[0.0]], [[0.0]], [[0.0]],
                                   modes=[0], bogus=1), TypeError),
     "ctrl_pwa.backend_check.cross_check": (
@@ -236,9 +230,14 @@ def _raised_names(path):
                 yield node.lineno, exc.id
 
 
-#: raises that are not errors on bad input: a module's __getattr__ must
-#: raise AttributeError (Python's protocol).
-RAISE_EXEMPT = {("certificate.py", "AttributeError")}
+#: raises that are not errors on bad input: a ``__getattr__`` must raise
+#: AttributeError (Python's protocol; ``hasattr`` and ``getattr(obj, name,
+#: default)`` rely on it): certificate.py's and hybrid.py's module
+#: ``__getattr__`` and plotting.py's ``_ControlPlot.__getattr__`` (the
+#: deprecated Axes shim; these are its only raises).
+RAISE_EXEMPT = {("certificate.py", "AttributeError"),
+                ("hybrid.py", "AttributeError"),
+                ("plotting.py", "AttributeError")}
 
 
 @pytest.mark.parametrize("path", sorted(PKG.glob("*.py")),
@@ -248,8 +247,9 @@ def test_every_raise_is_a_library_error(path):
     for line, name in _raised_names(path):
         if (path.name, name) in RAISE_EXEMPT:
             continue
+        module = importlib.import_module(f"ctrl_pwa.{path.stem}")
         cls = getattr(cp.errors, name, None) or getattr(cp, name, None) \
-            or getattr(builtins, name, None)
+            or getattr(module, name, None) or getattr(builtins, name, None)
         if not (inspect.isclass(cls) and issubclass(cls, cp.PWAError)):
             bad.append(f"{path.name}:{line} raises {name}")
     assert not bad, bad

@@ -11,7 +11,7 @@ import pytest  # noqa: E402
 from hypothesis import given, strategies as st  # noqa: E402
 
 import ctrl_pwa as cp  # noqa: E402
-from ctrl_pwa import hybrid  # noqa: E402
+from ctrl_pwa import pwa as pwa_mod  # noqa: E402
 
 LEFT = ([[-1.0]], [0.0])      # x <= 0
 RIGHT = ([[1.0]], [0.0])      # x >= 0
@@ -433,7 +433,9 @@ def test_simulate_delegates_to_hybrid(monkeypatch):
                      disturbance=disturbance, opts=opts)
         return "response"
 
-    monkeypatch.setattr(hybrid, "simulate_pwa", fake, raising=False)
+    # simulate_pwa lives in ctrl_pwa.pwa_simulation; PWASystem.simulate
+    # calls the name bound in ctrl_pwa.pwa
+    monkeypatch.setattr(pwa_mod, "simulate_pwa", fake)
     sys = cp.PWASystem([ss1(), ss1()], [LEFT, RIGHT])
     out = sys.simulate(2.0, [1.0], inputs=0.5, disturbance=0.1,
                        max_switches=3, event_tol=1e-6)

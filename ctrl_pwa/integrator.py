@@ -1,0 +1,469 @@
+"""The one adapter between the hybrid engine and scipy / python-control.
+
+Every segment of a hybrid run (one mode, or one sliding motion, between
+two events) is integrated by `control.input_output_response` on a
+`control.NonlinearIOSystem` with no inputs, as the design asks (segments
+stay on python-control's simulator).  Doing that fast, in bounded time,
+and without losing the event data needs a few uses of private API.  They
+are all in this file, and nowhere else in ctrl_pwa:
+
+* `lean_method` builds a subclass of a `scipy.integrate.OdeSolver`
+  (``RK23``, ``RK45``, ``DOP853``, ``Radau``, ``BDF``, ``LSODA``) that is
+  passed to `control.input_output_response` as ``method``.  It overrides
+  the private ``_step_impl`` to watch every accepted step, so that a call
+  that chatters or exceeds a budget of field evaluations ends (`Runaway`)
+  instead of running forever, and it reads the Runge-Kutta solvers'
+  private step data: ``self.f`` (the FSAL derivative at the accepted
+  point: the grazing check gets the field at every sample for free),
+  ``self.K``, ``self.A``, ``self.n_stages``, ``self.y_old`` (the stage
+  states of the last step, for the jump test of the chattering watch).
+  Its constructor takes ``lean_fun`` (the segment's own right-hand side,
+  integrated instead of python-control's wrapper, which would evaluate the
+  empty input interpolation at every call), ``lean_sink`` and
+  ``lean_stiff``; scipy hands unknown ``solve_ivp`` options to the solver's
+  constructor, and python-control passes ``solve_ivp_kwargs`` through.
+* `SegmentSystem` overrides `control.NonlinearIOSystem`'s private
+  ``_rhs`` and ``_out`` to skip python-control's argument conversions
+  (used with ``lean=False``, and for the outputs in both cases).
+* `SegmentIntegrator.event_in_last_step` re-finds the terminal event that
+  `control.input_output_response` throws away (it does not return
+  ``t_events``), from the solver's dense output of the last step, with
+  scipy's own root finding (``brentq`` to 4 eps).
+
+If python-control or scipy changes these internals, this file is the one
+to adapt; `ctrl_pwa.hybrid` and `ctrl_pwa.switching` use only what is
+defined here.
+"""
+
+import os
+import sys
+import warnings
+
+import numpy as np
+import control as ct
+from scipy.integrate import (BDF, DOP853, LSODA, RK23, RK45, OdeSolver,
+                             Radau, solve_ivp)
+from scipy.optimize import brentq
+
+from .errors import SimulationError, StiffnessWarning
+
+__all__ = []
+
+
+_SCIPY_METHODS = {"RK23": RK23, "RK45": RK45, "DOP853": DOP853,
+                  "Radau": Radau, "BDF": BDF, "LSODA": LSODA}
+_RK_METHODS = (RK23, RK45, DOP853)     # explicit Runge-Kutta with FSAL f
+
+#: Chattering inside one integrator call, judged on windows of
+#: _CHATTER_WINDOW accepted steps: the field recorded at the steps claims
+#: a motion I = sum h (f_k + f_{k-1}) / 2 of length S = sum h (||f_k|| +
+#: ||f_{k-1}||) / 2 above the integrator's error tolerance
+#: (S > _CHATTER_MOTION * ||atol + rtol |z|||), but the state moved by D
+#: with ||D - I|| > _CHATTER_RATIO * S (for a smooth, even a stiff, field
+#: D = I up to the trapezoidal and integration errors): the field jumps
+#: where the state hovers -- or the mode is stiff (the recorded field is
+#: the error amplified by the large eigenvalue).  A suspect window is then
+#: decided by a jump test: bisect the segment between the two stage states
+#: of the last step whose fields differ most, _JUMP_BISECTIONS times,
+#: keeping the half whose fields differ more; a discontinuity keeps at
+#: least half of the difference at every halving (more than
+#: _JUMP_KEEP of it at the end), a Lipschitz field loses half of it.
+_CHATTER_WINDOW = 200
+_CHATTER_RATIO = 0.5
+_CHATTER_MOTION = 1.0
+_JUMP_BISECTIONS = 20
+_JUMP_KEEP = 0.25
+
+#: Budget of right-hand-side evaluations of one integrator call; a call
+#: that exceeds it stops the run (status ``"chattering"``) whatever the
+#: method, so that no simulation can run forever.
+_RHS_BUDGET = 1_000_000
+
+#: An explicit Runge-Kutta call in which more than half of the accepted
+#: steps of a window of _CHATTER_WINDOW steps have h * L >= _STIFF_HL (L:
+#: local Lipschitz estimate ||f_k - f_{k-1}|| / ||z_k - z_{k-1}||: the
+#: step size sits at the explicit stability limit, not at the accuracy
+#: limit, where h * L << 1) warns that the mode is stiff.
+_STIFF_HL = 1.0
+
+_LEAN_CLASSES = {}
+
+#: Accepted steps of one integrator call before the chattering and
+#: stiffness watch starts (short segments cost nothing extra).  From then
+#: on every window of _CHATTER_WINDOW accepted steps is gated by its
+#: rejection rate (field evaluations beyond n_stages per accepted step);
+#: only after a window with more than _WATCH_REJECT rejected steps per
+#: accepted step (chattering and stiffness make the error control reject
+#: often, smooth problems rarely) is each step examined (`_watch`).
+_WATCH_AFTER = 100
+_WATCH_REJECT = 0.05
+
+#: Gate of the watch for methods without stages at hand (LSODA, Radau,
+#: BDF): a window of _CHATTER_WINDOW accepted steps that advanced by less
+#: than this fraction of the call's time span (a collapsed step size).
+_COLLAPSE_RTOL = 1e-6
+
+
+class Runaway(SimulationError):
+    """Raised from inside an integrator call that cannot end in bounded
+    time: the field chatters (``kind="chattering"``) or the call exceeded
+    the rhs budget (``kind="budget"``).  Carries the solver's last accepted
+    point.  The engine catches it and stops the run (status
+    ``"chattering"``); it is a `SimulationError` so that it could never
+    reach a user as an untyped error."""
+
+    def __init__(self, kind, t, y, h, nfev, flips=0):
+        super().__init__(kind)
+        self.kind, self.t, self.y = kind, float(t), np.array(y, dtype=float)
+        self.h, self.nfev, self.flips = float(h), int(nfev), int(flips)
+
+
+def lean_method(base):
+    """OdeSolver subclass of ``base`` that integrates ``lean_fun`` (the
+    segment system's own rhs) instead of python-control's wrapper.
+
+    With ``lean_sink`` (a list) the solver appends itself to it, so that
+    the caller can read ``nfev`` afterwards; Runge-Kutta solvers also keep
+    ``_rec``, the derivative f(t_k, y_k) at every accepted step (their FSAL
+    value, no extra evaluation), used by the grazing check.
+
+    Every call is watched so that it ends in bounded time: more than
+    ``_RHS_BUDGET`` evaluations raise `Runaway` ("budget"); for Runge-Kutta
+    solvers, after ``_WATCH_AFTER`` accepted steps, a field that keeps
+    reversing its direction between accepted steps (a discontinuity of the
+    rhs inside the region that the step size collapses onto) raises
+    `Runaway` ("chattering"), and ``_STIFF_STEPS`` steps in a row at the
+    explicit stability limit set ``_stiff`` (the caller warns).
+    """
+    cls = _LEAN_CLASSES.get(base)
+    if cls is None:
+        is_rk = issubclass(base, _RK_METHODS)
+
+        def __init__(self, fun, t0, y0, t_bound, lean_fun=None,
+                     lean_sink=None, lean_stiff=None, **kw):
+            base.__init__(self, fun if lean_fun is None else lean_fun,
+                          t0, y0, t_bound, **kw)
+            self._rec = [self.f.copy()] if (is_rk and lean_sink is not None) \
+                else None
+            self._nacc = 0
+            self._detail = False
+            self._gate = None
+            self._span = abs(t_bound - t0)
+            self._win = 0
+            self._jpair = (0.0,)
+            self._yprev = self._tprev = None
+            # the integrator's error tolerances (LSODA keeps them inside)
+            self._rtol = np.asarray(getattr(self, "rtol", kw.get("rtol")),
+                                    dtype=float)
+            self._atol = np.asarray(getattr(self, "atol", kw.get("atol")),
+                                    dtype=float)
+            self._wy = None
+            self._wint = 0.0
+            self._wabs = 0.0
+            self._nstiff = 0
+            self._stiff = lean_stiff
+            self._fprev = None
+            if lean_sink is not None:
+                lean_sink.append(self)
+
+        def _watch(self):
+            """Chattering / stiffness watch of one accepted step."""
+            if is_rk:
+                f = self.f
+            else:       # one extra evaluation per step, in detail mode only
+                f = np.asarray(self.fun(self.t, self.y), dtype=float)
+            fp, yp, tp = self._fprev, self._yprev, self._tprev
+            self._fprev, self._yprev, self._tprev = (f.copy(), self.y.copy(),
+                                                     self.t)
+            if fp is None:
+                return
+            h = self.t - tp
+            ddz = self.y - yp
+            if self._wy is None:
+                self._wy = yp
+            self._wint = self._wint + (0.5 * h) * (f + fp)
+            self._wabs += 0.5 * abs(h) * (float(np.linalg.norm(f))
+                                          + float(np.linalg.norm(fp)))
+            self._win += 1
+            df = float(np.linalg.norm(f - fp))
+            if df > self._jpair[0]:
+                self._jpair = (df, yp, self.y.copy(), fp, f.copy())
+            dy = float(np.linalg.norm(ddz))
+            if dy > 0.0 and abs(h) * df >= _STIFF_HL * dy:
+                self._nstiff += 1
+            if self._win >= _CHATTER_WINDOW:
+                if is_rk and self._stiff is not None and \
+                        2 * self._nstiff > self._win:
+                    self._stiff(self.t, h, self.nfev)
+                    self._stiff = None
+                tol = float(np.linalg.norm(self._atol
+                                           + self._rtol * np.abs(self.y)))
+                miss = float(np.linalg.norm(self.y - self._wy - self._wint))
+                if self._wabs > _CHATTER_MOTION * tol and \
+                        miss > _CHATTER_RATIO * self._wabs and \
+                        self._jump(h):
+                    raise Runaway("chattering", self.t, self.y, h,
+                                   self.nfev, self._win)
+                self._win, self._wy, self._nstiff = 0, None, 0
+                self._wint, self._wabs = 0.0, 0.0
+                self._jpair = (0.0,)
+
+        def _jump(self, h):
+            """Does the field jump between the two accepted states of the
+            window whose fields differ most, or (Runge-Kutta) between the
+            stage states of the last step (see _JUMP_BISECTIONS)?"""
+            pairs = []
+            if len(self._jpair) > 1:
+                d0, a, b, fa, fb = self._jpair
+                pairs.append((d0, a, b, fa, fb))
+            if is_rk:
+                ns = self.n_stages
+                K = self.K[:ns + 1]
+                ys = [self.y_old + h * (self.A[i, :i] @ K[:i])
+                      for i in range(ns)] + [self.y]
+                d0, i, j = max((float(np.linalg.norm(K[i] - K[j])), i, j)
+                               for i in range(ns + 1) for j in range(i))
+                pairs.append((d0, ys[i], ys[j], K[i], K[j]))
+            t = self.t
+            for d0, a, b, fa, fb in pairs:
+                # at one time, so that only the state dependence is probed
+                fa = np.asarray(self.fun(t, a), dtype=float)
+                fb = np.asarray(self.fun(t, b), dtype=float)
+                d0 = float(np.linalg.norm(fb - fa))
+                if d0 == 0.0:
+                    continue
+                for _ in range(_JUMP_BISECTIONS):
+                    m = 0.5 * (a + b)
+                    fm = np.asarray(self.fun(t, m), dtype=float)
+                    if np.linalg.norm(fm - fa) >= np.linalg.norm(fb - fm):
+                        b, fb = m, fm
+                    else:
+                        a, fa = m, fm
+                if float(np.linalg.norm(fb - fa)) > _JUMP_KEEP * d0:
+                    return True
+            return False
+
+        def _step_impl(self):
+            out = base._step_impl(self)
+            if out[0]:
+                if self._rec is not None:
+                    self._rec.append(self.f.copy())
+                self._nacc += 1
+                if self._nacc > _WATCH_AFTER:
+                    if self._detail:
+                        self._watch()
+                    elif (self._nacc - _WATCH_AFTER) % _CHATTER_WINDOW == 1:
+                        self._detail = self._suspect()
+                        self._gate = (self.nfev, self.t)
+            if self.nfev > _RHS_BUDGET:
+                raise Runaway("budget", self.t, self.y,
+                               self.t - (self.t_old or self.t), self.nfev)
+            return out
+
+        def _suspect(self):
+            """Gate of the watch, once per window: Runge-Kutta steps are
+            rejected often, or (other methods) the window advanced by less
+            than _COLLAPSE_RTOL of the call's time span."""
+            if self._gate is None:
+                return False
+            nfev0, t0 = self._gate
+            if is_rk:
+                return (self.nfev - nfev0) > (1.0 + _WATCH_REJECT) * \
+                    self.n_stages * _CHATTER_WINDOW
+            return abs(self.t - t0) < _COLLAPSE_RTOL * self._span
+        body = {"__init__": __init__, "__doc__": base.__doc__,
+                "_step_impl": _step_impl, "_watch": _watch, "_jump": _jump,
+                "_suspect": _suspect}
+        cls = type("Lean" + base.__name__, (base,), body)
+        _LEAN_CLASSES[base] = cls
+    return cls
+
+
+class SegmentSystem(ct.NonlinearIOSystem):
+    """A `control.NonlinearIOSystem` with no inputs whose state derivative
+    is ``rhs(t, x)``; ``_rhs``/``_out`` skip python-control's conversions."""
+
+    def __init__(self, rhs, nz, name):
+        super().__init__(lambda t, x, u, params: rhs(t, x), None,
+                         inputs=0, states=nz, name=name)
+        self._direct = rhs
+
+    def _rhs(self, t, x, u):
+        return self._direct(t, x)
+
+    def _out(self, t, x, u):
+        return x
+
+
+def resolve_method(method):
+    """The `scipy.integrate.OdeSolver` class named by ``method``."""
+    if isinstance(method, str):
+        if method not in _SCIPY_METHODS:
+            raise SimulationError(
+                f"unknown integration method {method!r}; valid methods are "
+                f"{sorted(_SCIPY_METHODS)} or an OdeSolver subclass.")
+        return _SCIPY_METHODS[method]
+    if isinstance(method, type) and issubclass(method, OdeSolver):
+        return method
+    raise SimulationError(
+        f"method must be one of {sorted(_SCIPY_METHODS)} or an OdeSolver "
+        f"subclass, got {method!r}.")
+
+
+def warn_user(warning):
+    """Issue ``warning`` at the first caller outside ctrl_pwa."""
+    pkg = os.path.dirname(os.path.abspath(__file__))
+    level, frame = 1, sys._getframe(1)
+    while frame is not None and os.path.dirname(
+            os.path.abspath(frame.f_code.co_filename)) == pkg:
+        frame = frame.f_back
+        level += 1
+    warnings.warn(warning, stacklevel=level)
+
+
+class SegmentIntegrator:
+    """Integrates the segments of one hybrid run through
+    `control.input_output_response` and corrective `scipy.integrate.solve_ivp`
+    steps, with the watched solver of `lean_method`.
+
+    ``st`` is the mutable state read by every segment right-hand side:
+    ``[time clamp, rhs evaluations]``; ``stats`` is the run's statistics
+    dict (``integrator_calls`` and ``refinement_steps`` are counted here).
+    """
+
+    def __init__(self, method, rtol, atol, max_step, lean, stats):
+        self.base_method = method
+        self.method_arg = lean_method(method)
+        self.ivp_opts = dict(rtol=rtol, atol=atol, max_step=max_step)
+        self.lean = lean
+        self.stats = stats
+        self.st = [np.inf, 0]
+        self.bp_set = frozenset()
+        self.stiff_warned = False
+        self.last_rec = None
+        self.last_solver = None
+
+    def segment_system(self, rhs, raw, nz, name):
+        """The `SegmentSystem` of a segment; ``raw`` is the field without
+        the time clamp and the evaluation count (None: always use rhs)."""
+        sysobj = SegmentSystem(rhs, nz, name)
+        sysobj._raw = raw
+        return sysobj
+
+    def run(self, sysobj, rhs, events, t, z, t1, teval, clamp=None,
+            max_step=None):
+        """One call of input_output_response from (t, z) to t1 (or to the
+        first terminal event); returns (ts, zs).  Inside, the fields see
+        ``t`` clamped to just below ``clamp`` (default t1)."""
+        tc = t1 if clamp is None else clamp
+        self.st[0] = np.nextafter(tc, -np.inf)
+        kw = dict(events=events, method=self.method_arg, **self.ivp_opts)
+        if max_step is not None:
+            kw["max_step"] = min(kw["max_step"], max_step)
+        sink = kw["lean_sink"] = []
+        if not self.stiff_warned:
+            name = sysobj.name
+
+            def stiff(ts, h, nfev):
+                if self.stiff_warned:
+                    return
+                self.stiff_warned = True
+                warn_user(StiffnessWarning(
+                    f"{name}: the step size of {self.base_method.__name__} "
+                    f"sits at its stability limit (about {h:.2g} s at "
+                    f"t={ts:.6g}, {nfev} field evaluations in this "
+                    "segment): the mode looks stiff and an explicit method "
+                    "is slow; pass an implicit method, method='Radau' or "
+                    "method='LSODA'."))
+            kw["lean_stiff"] = stiff
+        if self.lean:
+            # the raw field needs no time clamp unless the segment ends at a
+            # breakpoint; its evaluations are counted by the solver (nfev)
+            raw = sysobj._raw
+            kw["lean_fun"] = raw if (raw is not None and
+                                     tc not in self.bp_set) else rhs
+        self.stats["integrator_calls"] += 1
+        try:
+            resp = ct.input_output_response(
+                sysobj, np.array([t, t1]), 0, z, evaluation_times=teval,
+                solve_ivp_kwargs=kw)
+        except Runaway as ex:
+            if self.lean and kw["lean_fun"] is not rhs:
+                self.st[1] += ex.nfev
+            raise
+        except RuntimeError as exc:
+            raise SimulationError(
+                f"integration failed on [{t:.6g}, {t1:.6g}] "
+                f"({sysobj.name}): {exc}; the step size collapsed: the "
+                "field may be discontinuous inside the region (e.g. a "
+                "state-dependent disturbance with sign(); put the "
+                "discontinuity on a region boundary), or the mode is stiff "
+                "(try method='LSODA' or 'Radau'), or try a smaller max_step "
+                "or looser rtol/atol.") from exc
+        ts, zs = resp.t, resp.x
+        self.last_rec = None
+        self.last_solver = sink[-1] if sink else None
+        if sink:
+            solver = sink[-1]
+            if self.lean and kw["lean_fun"] is not rhs:
+                self.st[1] += solver.nfev
+            rec = solver._rec
+            if rec is not None and len(rec) >= ts.size - 1 and teval is None:
+                # derivative at every natural sample (the last one may be a
+                # terminal event point, whose derivative is not recorded)
+                self.last_rec = rec
+        if not np.all(np.isfinite(zs[:, -1])):
+            raise SimulationError(
+                f"the state became non-finite near t={ts[-1]:.6g} "
+                f"({sysobj.name}); the vector field diverges.")
+        return ts, zs
+
+    def event_in_last_step(self, events):
+        """Terminal event of the last integrator step, from the solver's
+        dense output (used with ``evaluation_times``, where scipy does not
+        return the event point).  Same root finding as scipy: the earliest
+        root, to 4 eps, of the events that changed sign in the direction
+        they watch.  Returns (t, z) or None."""
+        solver = self.last_solver
+        if solver is None or solver.t_old is None:
+            return None
+        sol = solver.dense_output()
+        ta, tb = float(solver.t_old), float(solver.t)
+        za, zb = sol(ta), solver.y
+        best = None
+        for ev in events:
+            ga, gb = ev(ta, za), ev(tb, zb)
+            d = ev.direction
+            if not ((d <= 0 and ga >= 0 >= gb) or (d >= 0 and ga <= 0 <= gb)):
+                continue
+            if ga == 0:
+                root = ta
+            else:
+                root = brentq(lambda tt: ev(tt, sol(tt)), ta, tb,
+                              xtol=4 * np.finfo(float).eps,
+                              rtol=4 * np.finfo(float).eps)
+            if best is None or root < best:
+                best = root
+        if best is None:
+            return None
+        return float(best), np.asarray(sol(best), dtype=float)
+
+    def step(self, rhs, t, z, tn):
+        """Tiny corrective integration from t to tn (either direction)."""
+        self.stats["refinement_steps"] += 1
+        sol = solve_ivp(rhs, (t, tn), z, method=self.method_arg,
+                        lean_sink=[], **self.ivp_opts)
+        if not sol.success:
+            raise SimulationError(f"event refinement failed near t={t:.6g}: "
+                                  f"{sol.message}")
+        return sol.y[:, -1]
+
+    def probe_step(self, field, t, z, h):
+        """Integrate ``field`` from (t, z) over h (a probe of a tangential
+        contact); returns the end state, or None if the solver failed."""
+        self.stats["refinement_steps"] += 1
+        sol = solve_ivp(field, (t, t + h), z, method=self.method_arg,
+                        lean_sink=[], **self.ivp_opts)
+        if not sol.success:
+            return None
+        return sol.y[:, -1]
