@@ -115,11 +115,11 @@ from .errors import (ChatteringWarning, DimensionError, ModelError,
                      SwitchingLimitWarning)
 from .hybrid_results import HybridResponse, HybridTrajectory, Switch
 from .integrator import (Runaway, SegmentIntegrator, resolve_method,
-                         warn_user, _RHS_BUDGET)
+                         warn_user, RHS_BUDGET)
 from .polyhedron import Polyhedron
 from .signals import _real_array
 from .switching import (NOISE_EPS, EPS, Move, Outside, Partition, Slide,
-                        Stuck, decide, one_sided, project)
+                        Stuck, decide, one_sided)
 
 __all__ = ["simulate_hybrid"]
 
@@ -950,7 +950,7 @@ class _Run:
                    "smooth it.")
         else:
             msg = (f"one integrator call of {where} used more than "
-                   f"{_RHS_BUDGET} field evaluations (stopped at "
+                   f"{RHS_BUDGET} field evaluations (stopped at "
                    f"t={ex.t:.6g}, step {ex.h:.2g} s): the step size "
                    "collapsed (chattering of the right-hand side, or a "
                    "stiff mode: try method='Radau' or 'LSODA').")

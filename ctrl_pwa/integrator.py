@@ -77,7 +77,7 @@ _JUMP_KEEP = 0.25
 #: Budget of right-hand-side evaluations of one integrator call; a call
 #: that exceeds it stops the run (status ``"chattering"``) whatever the
 #: method, so that no simulation can run forever.
-_RHS_BUDGET = 1_000_000
+RHS_BUDGET = 1_000_000
 
 #: An explicit Runge-Kutta call in which more than half of the accepted
 #: steps of a window of _CHATTER_WINDOW steps have h * L >= _STIFF_HL (L:
@@ -128,7 +128,7 @@ def lean_method(base):
     value, no extra evaluation), used by the grazing check.
 
     Every call is watched so that it ends in bounded time: more than
-    ``_RHS_BUDGET`` evaluations raise `Runaway` ("budget"); for Runge-Kutta
+    ``RHS_BUDGET`` evaluations raise `Runaway` ("budget"); for Runge-Kutta
     solvers, after ``_WATCH_AFTER`` accepted steps, a field that keeps
     reversing its direction between accepted steps (a discontinuity of the
     rhs inside the region that the step size collapses onto) raises
@@ -255,7 +255,7 @@ def lean_method(base):
                     elif (self._nacc - _WATCH_AFTER) % _CHATTER_WINDOW == 1:
                         self._detail = self._suspect()
                         self._gate = (self.nfev, self.t)
-            if self.nfev > _RHS_BUDGET:
+            if self.nfev > RHS_BUDGET:
                 raise Runaway("budget", self.t, self.y,
                                self.t - (self.t_old or self.t), self.nfev)
             return out
