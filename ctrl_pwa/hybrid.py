@@ -586,6 +586,13 @@ def simulate_hybrid(fields, regions, T, x0, *, mode0=None, breakpoints=(),
     (1.0, 0, 1, 'crossing')
     >>> np.round(tr.final_state, 9)
     array([3., 2.])
+
+    The same run with the facet adjacency as the candidates of the
+    next-mode search:
+
+    >>> simulate_hybrid(fields, regions, 3.0, [0.0, 0.0],
+    ...                 neighbors=[[1], [0]]).switches == tr.switches
+    True
     """
     wall0 = _time.perf_counter()
     if unknown:
@@ -619,27 +626,7 @@ def simulate_hybrid(fields, regions, T, x0, *, mode0=None, breakpoints=(),
     if not np.all(np.isfinite(z0)):
         raise ModelError(f"x0 = {z0.tolist()} contains NaN or inf.")
 
-    # time grid
-    Tarr = _real_array(T, "T", SimulationError)
-    if Tarr.ndim > 1:
-        raise SimulationError(
-            f"T has shape {Tarr.shape}; give a final time or a 1-D array of "
-            "output times.")
-    if Tarr.ndim == 0:
-        t0, tf = 0.0, float(Tarr)
-        if not (np.isfinite(tf) and tf > 0):
-            raise SimulationError(f"final time T={T!r} must be a positive "
-                                  "finite number (or give an array).")
-        requested = None
-    else:
-        Tarr = Tarr.reshape(-1)
-        if Tarr.size < 2 or not np.all(np.isfinite(Tarr)) or \
-                np.any(np.diff(Tarr) <= 0):
-            raise SimulationError(
-                "T must be a positive final time or a strictly increasing "
-                "array of at least two finite output times.")
-        t0, tf = float(Tarr[0]), float(Tarr[-1])
-        requested = Tarr
+    t0, tf, requested = _time_grid(T)
 
     # options
     if sliding not in ("filippov", "stop"):
@@ -689,6 +676,32 @@ def simulate_hybrid(fields, regions, T, x0, *, mode0=None, breakpoints=(),
         run.loop(tf, bps.tolist())
     return run.finish(wall0)
 
+
+
+def _time_grid(T):
+    """(t0, tf, requested output times or None) of the argument T of
+    `simulate_hybrid`."""
+    Tarr = _real_array(T, "T", SimulationError)
+    if Tarr.ndim > 1:
+        raise SimulationError(
+            f"T has shape {Tarr.shape}; give a final time or a 1-D array of "
+            "output times.")
+    if Tarr.ndim == 0:
+        t0, tf = 0.0, float(Tarr)
+        if not (np.isfinite(tf) and tf > 0):
+            raise SimulationError(f"final time T={T!r} must be a positive "
+                                  "finite number (or give an array).")
+        requested = None
+    else:
+        Tarr = Tarr.reshape(-1)
+        if Tarr.size < 2 or not np.all(np.isfinite(Tarr)) or \
+                np.any(np.diff(Tarr) <= 0):
+            raise SimulationError(
+                "T must be a positive final time or a strictly increasing "
+                "array of at least two finite output times.")
+        t0, tf = float(Tarr[0]), float(Tarr[-1])
+        requested = Tarr
+    return t0, tf, requested
 
 
 def _check_neighbors(neighbors, nq):
