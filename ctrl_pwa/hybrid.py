@@ -7,7 +7,7 @@ PWA matrices: it integrates a list of vector fields ``fields[q](t, z)``, mode
 ``q`` being active while ``z`` lies in the polyhedron ``regions[q]``.
 
 How a run proceeds (docs/decisions.md, "Simulation semantics")
--------------------------------------------------------------
+--------------------------------------------------------------
 * Every *segment* (one mode, or one sliding motion, between two events) is
   integrated by `control.input_output_response` on a cached per-mode
   `control.NonlinearIOSystem` with no inputs, ``evaluation_times=None`` and

@@ -316,8 +316,8 @@ def plot_hybrid_response(resp, ax=None, outputs=None, shade=True,
                          index_base=1, legend=True):
     """Outputs of a PWA system's run over time, the active mode shaded.
 
-    Draws each output y(t) of a `~ctrl_pwa.hybrid.HybridResponse` (paper
-    eq. (PWA_concrete); y = C_i x in the active mode i) and shades every
+    Draws each output y(t) of a `~ctrl_pwa.hybrid_results.HybridResponse`
+    (paper eq. (PWA_concrete); y = C_i x in the active mode i) and shades every
     time interval by the mode active on it, in the colours of
     `PWASystem.plot_partition`, so the two figures read together.  Sliding
     intervals are hatched.  An extension beyond the paper.

@@ -805,7 +805,7 @@ class PWASystem(ct.NonlinearIOSystem):
         rows, the switching time is refined to within ``event_tol`` and the
         next mode is chosen by the direction of the vector field (not by the
         region index, unlike `mode`).  Delegates to
-        `ctrl_pwa.hybrid.simulate_pwa`.
+        `ctrl_pwa.pwa_simulation.simulate_pwa`.
 
         The keywords of `control.input_output_response` work with the same
         meanings (``timepts``/``T``, ``inputs``/``U``,
