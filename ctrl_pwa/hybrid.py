@@ -117,11 +117,21 @@ from .hybrid_results import HybridResponse, HybridTrajectory, Switch
 from .integrator import (Runaway, SegmentIntegrator, resolve_method,
                          warn_user, RHS_BUDGET)
 from .polyhedron import Polyhedron
-from .signals import _real_array
 from .switching import (NOISE_EPS, EPS, Move, Outside, Partition, Slide,
                         Stuck, decide, one_sided)
 
 __all__ = ["simulate_hybrid"]
+
+
+# The one real-array check.  On main after issue 9's error-policy work it
+# is ``ctrl_pwa.errors.real_array`` with this very call signature: at the
+# merge, these lines become ``from .errors import real_array``.
+from .signals import _real_array  # noqa: E402
+
+
+def real_array(what, value, error):
+    """``value`` as a float ndarray (`ctrl_pwa.signals._real_array`)."""
+    return _real_array(value, what, error)
 
 # Re-exported: the names that lived here before the split (issue 9) stay
 # importable from ctrl_pwa.hybrid.
@@ -618,7 +628,7 @@ def simulate_hybrid(fields, regions, T, x0, *, mode0=None, breakpoints=(),
             raise DimensionError(f"{len(mode_labels)} mode_labels for {nq} "
                                  "modes.")
     neighbors = _check_neighbors(neighbors, nq)
-    z0 = _real_array(x0, "x0", SimulationError)
+    z0 = real_array("x0", x0, error=SimulationError)
     if z0.ndim > 1 and z0.size == nz and 1 in z0.shape:
         z0 = z0.reshape(nz)
     if z0.shape != (nz,):
@@ -641,7 +651,7 @@ def simulate_hybrid(fields, regions, T, x0, *, mode0=None, breakpoints=(),
     atol = get_default("hybrid.atol", atol)
     for nm, v in (("rtol", rtol), ("atol", atol), ("max_step", max_step),
                   ("event_tol", event_tol)):
-        arr = _real_array(v, nm, SimulationError)
+        arr = real_array(nm, v, error=SimulationError)
         if arr.size == 0 or not np.all(arr > 0) or np.any(np.isnan(arr)) \
                 or (nm != "max_step" and not np.all(np.isfinite(arr))):
             raise SimulationError(f"{nm}={v!r} must be positive (and finite"
@@ -656,8 +666,8 @@ def simulate_hybrid(fields, regions, T, x0, *, mode0=None, breakpoints=(),
         raise SimulationError(
             f"max_switches={max_switches!r} must be a whole number >= 0.")
     max_switches = int(max_switches)
-    bps = np.unique(_real_array(breakpoints, "breakpoints",
-                                SimulationError).reshape(-1))
+    bps = np.unique(real_array("breakpoints", breakpoints,
+                               error=SimulationError).reshape(-1))
     if not np.all(np.isfinite(bps)):
         raise SimulationError("breakpoints must be finite times.")
     bps = bps[(bps > t0) & (bps < tf)]
@@ -681,7 +691,7 @@ def simulate_hybrid(fields, regions, T, x0, *, mode0=None, breakpoints=(),
 def _time_grid(T):
     """(t0, tf, requested output times or None) of the argument T of
     `simulate_hybrid`."""
-    Tarr = _real_array(T, "T", SimulationError)
+    Tarr = real_array("T", T, error=SimulationError)
     if Tarr.ndim > 1:
         raise SimulationError(
             f"T has shape {Tarr.shape}; give a final time or a 1-D array of "

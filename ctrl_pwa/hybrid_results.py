@@ -126,17 +126,28 @@ class HybridResponse(ct.TimeResponseData):
     time : array_like, shape (N,)
         Sample times.
     outputs, states, inputs : array_like, shape (p, N), (n, N), (m, N)
-        As in `control.TimeResponseData`.
+        The samples, as for `control.TimeResponseData`.
     modes : array_like of int, shape (N,)
-        The active mode at each sample (stored as ``active_modes``).
-    switches, sliding_intervals, sliding, status, message, stats, trajectory
-        The attributes below (``sliding`` defaults to all False,
-        ``status`` to ``"completed"``).
+        The mode active at each sample (0-based).
+    switches : sequence of Switch, optional
+        The switching events of the run.
+    sliding_intervals : sequence of tuple, optional
+        ``(t_start, t_end, ...)`` of every sliding motion.
+    sliding : array_like of bool, shape (N,), optional
+        Whether the run slides at each sample (default: never).
+    status : str, optional
+        ``"completed"`` (default) or why the run stopped
+        (``"max_switches"``, ``"chattering"``, ``"sliding_stop"``,
+        ``"outside"``).
+    message : str, optional
+        Human-readable account of ``status``.
+    stats : dict, optional
+        Counters of the engine (segments, integrator calls, ...).
+    trajectory : HybridTrajectory, optional
+        The engine's raw trajectory.
     **kwargs
-        Passed to `control.TimeResponseData` (labels, ``title``,
-        ``sysname``, ``squeeze``, ...); ``issiso`` and ``success``
-        default to what the data and ``status`` say.  Unknown keywords
-        raise python-control's `TypeError`.
+        Further keywords of `control.TimeResponseData` (e.g. ``title``,
+        ``issiso``, signal labels); an unknown one raises its `TypeError`.
 
     Attributes
     ----------
@@ -201,8 +212,12 @@ class HybridResponse(ct.TimeResponseData):
 
     def to_pandas(self):
         """Table of the run: python-control's columns plus ``mode`` and
-        ``sliding`` (`ctrl_pwa.tables.to_pandas`), one row per sample of
-        the run of paper eq. (PWA_concrete).
+        ``sliding`` (`ctrl_pwa.tables.to_pandas`; an extension beyond the
+        paper, see the docs page "Coming from python-control").
+
+        Returns
+        -------
+        pandas.DataFrame
 
         Examples
         --------
@@ -217,16 +232,23 @@ class HybridResponse(ct.TimeResponseData):
         return to_pandas(self)
 
     def plot(self, ax=None, **kwargs):
-        """Outputs over time with the active mode of paper eq.
-        (PWA_concrete) shaded (`ctrl_pwa.plotting.plot_hybrid_response`); a
-        `control.ControlPlot`.
+        """Outputs over time with the active mode shaded
+        (`ctrl_pwa.plotting.plot_hybrid_response`); a `control.ControlPlot`.
+        An extension beyond the paper (which has no plotting), see the
+        docs page "Coming from python-control".
 
         Parameters
         ----------
         ax : matplotlib Axes, optional
-            Where to draw (default: a new figure).
+            Defaults to the current axes.
         **kwargs
-            Passed to `ctrl_pwa.plotting.plot_hybrid_response`.
+            ``outputs``, ``shade``, ``index_base``, ``legend`` as in
+            `~ctrl_pwa.plotting.plot_hybrid_response`; an unknown keyword
+            raises `PWATypeError` naming the valid ones.
+
+        Returns
+        -------
+        control.ControlPlot
 
         Examples
         --------

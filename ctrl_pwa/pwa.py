@@ -20,9 +20,9 @@ import control as ct
 from .errors import (DimensionError, ModelError, OutsideDomainError,
                      PWAError, RegionError, SimulationError)
 from .config import get_default
+from .pwa_simulation import simulate_pwa
 from .polyhedron import Polyhedron
 from .signals import _real_array
-from .pwa_simulation import simulate_pwa
 
 __all__ = ["PWASystem", "PartitionReport"]
 

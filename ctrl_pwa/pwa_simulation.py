@@ -15,10 +15,21 @@ import numpy as np
 from .errors import DimensionError, ModelError, SimulationError
 from .hybrid import SIMULATE_OPTIONS, as_regions, simulate_hybrid
 from .hybrid_results import HybridResponse
-from .signals import _real_array, as_signal
+from .signals import as_signal
 from .switching import one_sided
 
 __all__ = ["simulate_pwa"]
+
+
+# The one real-array check.  On main after issue 9's error-policy work it
+# is ``ctrl_pwa.errors.real_array`` with this very call signature: at the
+# merge, these lines become ``from .errors import real_array``.
+from .signals import _real_array  # noqa: E402
+
+
+def real_array(what, value, error):
+    """``value`` as a float ndarray (`ctrl_pwa.signals._real_array`)."""
+    return _real_array(value, what, error)
 
 
 def partition_neighbors(sys):
@@ -111,18 +122,18 @@ def simulate_pwa(sys, T, x0, inputs=None, disturbance=None, *, squeeze=None,
     """
     n, m, p = int(sys.nstates), int(sys.ninputs), int(sys.noutputs)
     name = getattr(sys, "name", None) or "pwa"
-    As = [_real_array(A, f"A of mode {q}", ModelError)
+    As = [real_array(f"A of mode {q}", A, error=ModelError)
           for q, A in enumerate(sys.As)]
-    Bs = [_real_array(B, f"B of mode {q}", ModelError).reshape(n, m)
+    Bs = [real_array(f"B of mode {q}", B, error=ModelError).reshape(n, m)
           for q, B in enumerate(sys.Bs)]
-    Cs = [_real_array(C, f"C of mode {q}", ModelError).reshape(p, n)
+    Cs = [real_array(f"C of mode {q}", C, error=ModelError).reshape(p, n)
           for q, C in enumerate(sys.Cs)]
     offsets = getattr(sys, "offsets", None)
     if offsets is None:
         offsets = [np.zeros(n)] * len(As)
-    cs = [_real_array(c, f"offset of mode {q}", ModelError).reshape(n)
+    cs = [real_array(f"offset of mode {q}", c, error=ModelError).reshape(n)
           for q, c in enumerate(offsets)]
-    x0 = _real_array(x0, "x0", SimulationError)
+    x0 = real_array("x0", x0, error=SimulationError)
     if x0.ndim > 1 and x0.size == n and 1 in x0.shape:
         x0 = x0.reshape(n)
     if x0.shape != (n,):
@@ -157,8 +168,8 @@ def simulate_pwa(sys, T, x0, inputs=None, disturbance=None, *, squeeze=None,
                                  w.depends_on_state, inside))
     bps = np.union1d(u.breakpoints, w.breakpoints)
     extra = opts.pop("breakpoints", ())
-    bps = np.union1d(bps, _real_array(extra, "breakpoints",
-                                      SimulationError).reshape(-1))
+    bps = np.union1d(bps, real_array("breakpoints", extra,
+                                     error=SimulationError).reshape(-1))
     tr = simulate_hybrid(fields, list(sys.regions), T, x0, breakpoints=bps,
                          **opts)
 
