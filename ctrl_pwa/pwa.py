@@ -17,10 +17,11 @@ from dataclasses import dataclass, field
 import numpy as np
 import control as ct
 
+from .pwa_simulation import simulate_pwa
+
 from .errors import (DimensionError, ModelError, OutsideDomainError,
                      PWAError, RegionError, SimulationError)
 from .config import get_default
-from .pwa_simulation import simulate_pwa
 from .polyhedron import Polyhedron
 from .signals import _real_array
 

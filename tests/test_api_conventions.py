@@ -27,9 +27,6 @@ from ctrl_pwa.joint import JointSystem
 
 PKG = pathlib.Path(cp.__file__).parent
 
-#: Undocumented signatures, listed here, not hidden.  Remove an entry when
-#: its docstring is fixed.
-PARAMETER_SKIPLIST = {}
 
 #: A citation of the paper: an equation label, a theorem / lemma /
 #: section / figure, a design decision (D1-D9, docs/decisions.md), or the
@@ -84,8 +81,6 @@ def test_the_api_is_found():
 
 @pytest.mark.parametrize("qual, obj", FUNCS, ids=[q for q, _ in FUNCS])
 def test_parameters_are_documented(qual, obj):
-    if qual in PARAMETER_SKIPLIST:
-        pytest.skip(PARAMETER_SKIPLIST[qual])
     doc = npd.NumpyDocString(inspect.getdoc(obj) or "")
     documented = set()
     sections = ["Parameters", "Other Parameters"]
@@ -232,12 +227,15 @@ def _raised_names(path):
 
 #: raises that are not errors on bad input: a ``__getattr__`` must raise
 #: AttributeError (Python's protocol; ``hasattr`` and ``getattr(obj, name,
-#: default)`` rely on it): certificate.py's and hybrid.py's module
-#: ``__getattr__`` and plotting.py's ``_ControlPlot.__getattr__`` (the
-#: deprecated Axes shim; these are its only raises).
+#: default)`` rely on it): certificate.py's module ``__getattr__`` and
+#: plotting.py's ``_ControlPlot.__getattr__`` (the deprecated Axes shim;
+#: these are its only raises).
 RAISE_EXEMPT = {("certificate.py", "AttributeError"),
-                ("hybrid.py", "AttributeError"),
                 ("plotting.py", "AttributeError")}
+
+#: ... and hybrid.py's module ``__getattr__`` (the old import path of
+#: simulate_pwa, which moved to pwa_simulation.py).
+RAISE_EXEMPT |= {("hybrid.py", "AttributeError")}
 
 
 @pytest.mark.parametrize("path", sorted(PKG.glob("*.py")),
