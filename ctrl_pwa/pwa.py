@@ -17,6 +17,8 @@ from dataclasses import dataclass, field
 import numpy as np
 import control as ct
 
+from .pwa_simulation import simulate_pwa
+
 from .errors import (DimensionError, ModelError, OutsideDomainError,
                      PWAError, RegionError, SignalError,
                      SimulationError, real_array)
@@ -891,7 +893,7 @@ class PWASystem(ct.NonlinearIOSystem):
         rows, the switching time is refined to within ``event_tol`` and the
         next mode is chosen by the direction of the vector field (not by the
         region index, unlike `mode`).  Delegates to
-        `ctrl_pwa.hybrid.simulate_pwa`.
+        `ctrl_pwa.pwa_simulation.simulate_pwa`.
 
         The keywords of `control.input_output_response` work with the same
         meanings (``timepts``/``T``, ``inputs``/``U``,
@@ -979,7 +981,6 @@ class PWASystem(ct.NonlinearIOSystem):
         >>> round(float(z.states[0, -1]), 6)
         0.5
         """
-        from .hybrid import simulate_pwa
         from .signals import HOLDS, Signal, as_signal
         tname = "T" if timepts is None else "timepts"
         T = _one_of("the time", T=T, timepts=timepts)

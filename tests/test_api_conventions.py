@@ -149,13 +149,13 @@ KWARG_TESTS = {
         (AttributeError, cp.PWAError)),
     "ctrl_pwa.pwa.PWASystem.simulate": (
         lambda: _pwa().simulate(1.0, [0.5], bogus=1), cp.PWAError),
-    "ctrl_pwa.hybrid.simulate_pwa": (
+    "ctrl_pwa.pwa_simulation.simulate_pwa": (
         lambda: cp.simulate_pwa(_pwa(), 1.0, [0.5], bogus=1), cp.PWAError),
     "ctrl_pwa.hybrid.simulate_hybrid": (
         lambda: cp.simulate_hybrid([lambda t, x: -x],
                                    [cp.Polyhedron.universe(1)], 1.0, [1.0],
                                    bogus=1), cp.PWAError),
-    "ctrl_pwa.hybrid.HybridResponse": (
+    "ctrl_pwa.hybrid_results.HybridResponse": (
         lambda: cp.HybridResponse([0.0], [[0.0]], [[0.0]], [[0.0]],
                                   modes=[0], bogus=1), TypeError),
     "ctrl_pwa.backend_check.cross_check": (
@@ -166,7 +166,7 @@ KWARG_TESTS = {
     "ctrl_pwa.approx.ApproximateSimulation.plan": (
         lambda: _asim().plan(np.zeros(2), ([3.0, 0.5], 1.0), 20.0,
                              bogus=1), cp.PWATypeError),
-    "ctrl_pwa.hybrid.HybridResponse.plot": (
+    "ctrl_pwa.hybrid_results.HybridResponse.plot": (
         lambda: _plot(lambda ax: _pwa().simulate(1.0, [0.5]).plot(
             ax=ax, bogus=1)), cp.PWATypeError),
     "ctrl_pwa.nonlinear.GriddedPWASystem.simulate": (
@@ -255,6 +255,10 @@ def _raised_names(path):
 #: these are its only raises).
 RAISE_EXEMPT = {("certificate.py", "AttributeError"),
                 ("plotting.py", "AttributeError")}
+
+#: ... and hybrid.py's module ``__getattr__`` (the old import path of
+#: simulate_pwa, which moved to pwa_simulation.py).
+RAISE_EXEMPT |= {("hybrid.py", "AttributeError")}
 
 
 @pytest.mark.parametrize("path", sorted(PKG.glob("*.py")),
