@@ -33,10 +33,13 @@ compare them on random strips, boxes, cones and hyperplane arrangements).
 This is an extension beyond the paper; see ``docs/scale.md``.
 """
 
+import itertools
+
 import numpy as np
 from scipy.optimize import linprog
 
 from .config import get_default
+from .errors import DimensionError
 
 __all__ = ["RegionAdjacency", "region_adjacency"]
 
@@ -249,6 +252,65 @@ class RegionAdjacency:
         self._contact_nbrs = None
         if facets:
             self._build_facets()
+
+    @classmethod
+    def _from_grid(cls, regions, shape, tol=None):
+        """The adjacency of the boxes of a grid, read off the cell indices
+        (no LP).
+
+        ``regions`` are the cells of a grid of ``shape`` cells in C order
+        of the grid index, as built by `ctrl_pwa.GriddedPWASystem`.  Boxes
+        of a grid with strictly increasing edges never overlap; two cells
+        share a facet exactly when their indices differ by one in one
+        coordinate (their boxes then meet on a common edge hyperplane and
+        overlap with interior in every other coordinate), and they meet at
+        all (a contact, corners included) when the indices differ by at
+        most one in every coordinate.  These are the pairs the generic
+        construction finds with LPs.
+        """
+        self = cls.__new__(cls)
+        self.tol = float(get_default("polyhedron.interior_rtol", tol))
+        self._regions = list(regions)
+        self.nregions = len(self._regions)
+        self.nlp = 0
+        self._rows = _Rows(self._regions)
+        shape = tuple(int(s) for s in shape)
+        if int(np.prod(shape)) != self.nregions:
+            raise DimensionError(
+                f"the grid has {int(np.prod(shape))} cells {shape} but "
+                f"{self.nregions} regions were given; give one region per "
+                "cell (C order).")
+        lin = np.arange(self.nregions).reshape(shape)
+        m = len(shape)
+
+        def pairs(offset):
+            src = tuple(slice(0, s - o) if o >= 0 else slice(-o, s)
+                        for s, o in zip(shape, offset))
+            dst = tuple(slice(o, s) if o >= 0 else slice(0, s + o)
+                        for s, o in zip(shape, offset))
+            return lin[src].reshape(-1), lin[dst].reshape(-1)
+
+        facets = []
+        for d in range(m):
+            a, b = pairs(tuple(int(k == d) for k in range(m)))
+            facets.extend(zip(a.tolist(), b.tolist()))
+        self._facets = sorted(facets)
+        contacts = []
+        for off in itertools.product((-1, 0, 1), repeat=m):
+            if any(off):
+                a, b = pairs(off)
+                keep = a < b
+                contacts.extend(zip(a[keep].tolist(), b[keep].tolist()))
+        self.contacts = sorted(contacts)
+        self.overlaps = []
+        nb = [[] for _ in range(self.nregions)]
+        for i, j in self._facets:
+            nb[i].append(j)
+            nb[j].append(i)
+        self._nbrs = [sorted(v) for v in nb]
+        self._contact_nbrs = None
+        self._cand = None           # facets are known: no LP candidates
+        return self
 
     # -- LPs -------------------------------------------------------------
     def _overlap_witness(self, i, j):

@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import control as ct
 
+from .adjacency import RegionAdjacency
 from .config import get_default
 from .errors import (DimensionError, LinearizationError, ModelError,
                      OutsideDomainError)
@@ -363,15 +364,18 @@ class GriddedPWASystem(PWASystem):
     def _check_regions(self, regions, nmodes, n):
         # Box grid: regions are built here from the edges; strictly
         # increasing edges make every box full-dimensional and the boxes
-        # meet only on faces, so no LP per pair is needed.
+        # meet only on faces, so no LP per pair is needed, and the facet
+        # adjacency (cells whose indices differ by one in one coordinate)
+        # is read off the grid (RegionAdjacency._from_grid, no LP).
         _check_edges(self._edges, self._coords, n)
         ncells = int(np.prod(self._shape))
         if ncells != nmodes:
             raise DimensionError(
                 f"the grid has {ncells} cells {self._shape} but {nmodes} "
                 "modes were given; give one mode per cell (C order).")
-        return [_cell_box(self._edges, self._coords, k, n, self._bounded)
-                for k in itertools.product(*(range(s) for s in self._shape))]
+        boxes = [_cell_box(self._edges, self._coords, k, n, self._bounded)
+                 for k in itertools.product(*(range(s) for s in self._shape))]
+        return boxes, RegionAdjacency._from_grid(boxes, self._shape)
 
     def cell_of(self, x):
         """Grid index of the cell containing ``x`` (lowest on a face), or
@@ -405,13 +409,16 @@ class GriddedPWASystem(PWASystem):
             idx.append(min(max(k, 0), e.size - 2))
         return tuple(idx)
 
-    def mode(self, x, tol=None):
+    def mode(self, x, tol=None, hint=None):
         """Index of the first grid cell containing ``x`` (eq.
         (PWA_concrete)); on a shared face the lower cell.
 
         Found by bisection in the edges; points just outside a bounded
         grid (within the membership tolerance) fall back to
-        `PWASystem.mode`.
+        `PWASystem.mode`.  With ``hint`` the rule of `PWASystem.mode`:
+        ``hint`` if its cell contains ``x``, else the lowest-index cell
+        sharing a facet (or, next, a corner) with ``hint`` that does, else
+        the bisection.
 
         Parameters
         ----------
@@ -420,6 +427,9 @@ class GriddedPWASystem(PWASystem):
         tol : float, optional
             Relative membership tolerance; default
             ``defaults["polyhedron.contains_rtol"]``.
+        hint : int, optional
+            A mode to try first (e.g. the current one), as in
+            `PWASystem.mode`.
 
         Returns
         -------
@@ -433,9 +443,23 @@ class GriddedPWASystem(PWASystem):
         ...                           bounded=True)
         >>> sys.mode([0.5]), sys.mode([1.0]), sys.mode([1.5])
         (0, 0, 1)
+        >>> sys.mode([1.0], hint=1), sys.neighbors(0)
+        (1, [1])
         """
         tol = get_default("polyhedron.contains_rtol", tol)
         x = self._as_state(x)
+        if hint is not None:
+            hint = int(hint)
+            if not 0 <= hint < self.nmodes:
+                raise DimensionError(
+                    f"hint {hint} is not a mode of {self.name}; it has "
+                    f"modes 0..{self.nmodes - 1}.")
+            adj = self._adjacency
+            for group in ([hint], adj.neighbors(hint),
+                          adj.contact_neighbors(hint)):
+                for k in group:
+                    if self._regions[k].contains(x, tol):
+                        return k
         cell = self.cell_of(x)
         if cell is not None:
             k = int(np.ravel_multi_index(cell, self._shape))

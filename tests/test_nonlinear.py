@@ -163,6 +163,52 @@ def test_user_jacobian_used_and_grid_regions():
     assert sys.mode([0.5]) == 1 and sys.mode([1 / 3]) == 0
 
 
+@pytest.mark.parametrize("bounded", [True, False])
+def test_grid_adjacency_matches_the_lp_construction(bounded):
+    # the adjacency read off the grid indices equals the generic
+    # construction with an LP per candidate pair on the same boxes
+    m = ct.ss(np.zeros((3, 3)), np.eye(3), np.eye(3), 0)
+    edges = [[0.0, 0.5, 1.5, 2.0], [-1.0, 0.0, 2.0], [0.0, 1.0, 2.0, 3.0]]
+    sys = cp.GriddedPWASystem([m] * 18, edges, coords=(2, 0, 1),
+                              bounded=bounded)
+    ref = cp.region_adjacency(sys.regions)
+    assert ref.nlp > 0 and sys.adjacency.nlp == 0
+    assert sys.adjacency.facets == ref.facets
+    assert sys.adjacency.overlaps == [] and ref.overlaps == []
+    # every pair that touches at all (facet or corner) is a contact, and
+    # contacts are exactly the index-neighbours (by hand from the indices)
+    cells = list(itertools.product(range(3), range(2), range(3)))
+    by_hand = sorted((a, b) for a in range(18) for b in range(a + 1, 18)
+                     if max(abs(p - q) for p, q in
+                            zip(cells[a], cells[b])) <= 1)
+    assert sys.adjacency.contacts == by_hand == ref.contacts
+    for i in range(18):
+        assert sys.neighbors(i) == ref.neighbors(i)
+        assert sys.adjacency.contact_neighbors(i) == [
+            j for j in range(18) if j != i and
+            (min(i, j), max(i, j)) in by_hand]
+
+
+def test_grid_mode_with_hint_follows_the_pwa_rule():
+    m = ct.ss(np.zeros((2, 2)), np.eye(2), np.eye(2), 0)
+    sys = cp.GriddedPWASystem([m] * 6, [[0, 1, 2], [0, 1, 2, 3]],
+                              coords=(0, 1), bounded=True)
+    generic = cp.PWASystem([m] * 6, sys.regions)
+    rng = np.random.default_rng(3)
+    # points on faces and corners (several cells) and inside cells
+    grid_pts = np.column_stack([rng.integers(0, 3, size=40),
+                                rng.integers(0, 4, size=40)]).astype(float)
+    pts = np.vstack([grid_pts, rng.uniform([0, 0], [2, 3], size=(40, 2))])
+    for x in pts:
+        assert sys.mode(x) == generic.mode(x)
+        for h in range(6):
+            assert sys.mode(x, hint=h) == generic.mode(x, hint=h), (x, h)
+    assert sys.mode([1.0, 1.0], hint=4) == 4      # the hint's own corner
+    assert sys.mode([1.0, 1.0]) == 0
+    with pytest.raises(PWAError, match="hint 6"):
+        sys.mode([0.5, 0.5], hint=6)
+
+
 # ---------------------------------------------------------------------------
 # bad input: typed errors that name the cell
 # ---------------------------------------------------------------------------
