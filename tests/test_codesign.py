@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import ctrl_pwa as cp
-from test_random_systems import independent_check
+from checks import independent_check
 from test_falsification import one_mode_case
 
 
@@ -14,7 +14,7 @@ def test_codesign_beats_lqr_gains_of_the_same_norm():
     case = cp.cases.case2()
     lqr = cp.ApproximateSimulation(case.concrete, case.abstraction, L=case.L)
     c_lqr = lqr.certify(lam=1.0)
-    independent_check(lqr, c_lqr)
+    independent_check(c_lqr, [lqr.joint(*p) for p in lqr.pairs])
     limit = [np.linalg.norm(K, 2) for K in lqr.K]
     asim = cp.ApproximateSimulation(case.concrete, case.abstraction,
                                     K="lmi", L=case.L, gain_bound=limit,
@@ -26,7 +26,7 @@ def test_codesign_beats_lqr_gains_of_the_same_norm():
         A, B = case.concrete.As[i], case.concrete.Bs[i]
         assert np.linalg.eigvals(A + B @ K).real.max() < 0
     cert = asim.certify(lam=1.0)
-    independent_check(asim, cert)
+    independent_check(cert, [asim.joint(*p) for p in asim.pairs])
     assert cert.bound <= c_lqr.bound
     design = asim.interface.meta["codesign"]
     assert design.route == "convex" and design.lam == 1.0
@@ -42,7 +42,7 @@ def test_codesign_routes_and_errors():
                                         codesign=dict(route=route, lam=0.5))
         assert max(np.linalg.norm(K, 2) for K in asim.K) <= 5.0 * (1 + 1e-9)
         cert = asim.certify(lam=0.5)
-        independent_check(asim, cert)
+        independent_check(cert, [asim.joint(*p) for p in asim.pairs])
     with pytest.raises(cp.GainError, match="gain_bound"):
         cp.ApproximateSimulation(conc, absys, K="lmi", L=-I)
     with pytest.raises(cp.PWAError, match="route"):
