@@ -205,7 +205,7 @@ def child_pipeline(nmodes, n, layout, simulate, profile):
             resp = asim.simulate(12.0, x1_0, x2_0, ubar, outside="stop",
                                  max_switches=5000)
             out["switches"] = int(np.count_nonzero(
-                np.diff(resp.modes[:, 0]) != 0))
+                np.diff(resp.active_pairs[:, 0]) != 0))
             out["sim_status"] = str(resp.status)
         except Exception as exc:  # noqa: BLE001 - report, do not crash
             out["sim_status"] = f"error: {type(exc).__name__}: {exc}"[:80]

@@ -949,7 +949,7 @@ def certify_constraint_generation(joints, lam, solver=None, ubar_sup=1.0,
             bar.close()
     info["working_set"] = [groups[k][0] for k in work]
     info["seconds"] = time.perf_counter() - t_start
-    cert.bound = cert.corrected_bound(0.0, ubar_sup, x2_sup)
+    cert.bound = cert.precision(0.0, ubar_sup, x2_sup)
     cert.search = [(lam, cert.bound)]
     return (cert, info) if return_info else cert
 

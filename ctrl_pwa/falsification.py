@@ -172,7 +172,8 @@ class GridDisturbance:
         [1.0, 2.0]
         """
         if self.kind == "hold":
-            return Signal((self.times, self.values), n, "disturbance")
+            return Signal((self.times, self.values), n, "disturbance",
+                          hold="zoh")
         return Signal(self, n, "disturbance", allow_state=True)
 
 
@@ -197,7 +198,7 @@ def _cbar(asim):
 def _schedule(resp):
     """(times, concrete modes) of a response, for the adjoint."""
     return (np.asarray(resp.time, dtype=float),
-            np.asarray(resp.modes[:, 0], dtype=int))
+            np.asarray(resp.active_pairs[:, 0], dtype=int))
 
 
 def adjoint_disturbance(asim, schedule, z, t_star, grid, cbar=None):
@@ -341,10 +342,10 @@ def _settled(seq_a, seq_b, sw_a, sw_b, tol):
 
 
 def _pair_sequence(resp):
-    seq = [tuple(resp.modes[0])]
+    seq = [tuple(resp.active_pairs[0])]
     times = []
-    for k in range(1, resp.modes.shape[0]):
-        p = tuple(resp.modes[k])
+    for k in range(1, resp.active_pairs.shape[0]):
+        p = tuple(resp.active_pairs[k])
         if p != seq[-1]:
             seq.append(p)
             times.append(float(resp.time[k]))

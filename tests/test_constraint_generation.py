@@ -129,7 +129,7 @@ def test_needs_several_rounds_and_matches_monolithic(caplog):
     a, b = objective(cert), objective(mono)
     assert abs(a - b) <= OBJECTIVE_RTOL * b
     # the bound is computed from the verified numbers over every pair
-    assert cert.bound == pytest.approx(cert.corrected_bound(), rel=1e-12)
+    assert cert.bound == pytest.approx(cert.precision(), rel=1e-12)
 
 
 def test_certify_hook_and_identical_pairs_stated_once():

@@ -198,3 +198,21 @@ def test_random_baseline_and_errors():
     with pytest.raises(cp.PWAError, match="backend"):
         asim.falsify(1.0, case.x1_0, case.x2_0, case.ubar, n_starts=2,
                      max_iter=1, backend="spark")
+
+
+@pytest.mark.parametrize("kind", ["hold", "linear"])
+def test_grid_disturbance_signal_is_the_grid_disturbance(kind):
+    # the Signal handed to simulate takes the values of the grid signal
+    # itself between the nodes (a "hold" grid is piecewise constant: by
+    # hand, values[k] on [times[k], times[k+1]))
+    times = np.array([0.0, 1.0, 2.5, 4.0])
+    values = np.array([[1.0, 0.0], [0.0, -1.0], [-0.6, 0.8], [0.0, 1.0]])
+    w = GridDisturbance(times, values, kind=kind)
+    s = w.as_signal(2)
+    for t in np.linspace(-0.5, 4.5, 41):
+        np.testing.assert_allclose(s(t), w(t), rtol=0, atol=1e-15)
+        if kind == "hold":
+            k = min(max(int(np.searchsorted(times, t, "right")) - 1, 0), 3)
+            np.testing.assert_array_equal(s(t), values[k])
+    if kind == "hold":
+        np.testing.assert_array_equal(s.breakpoints, times[1:])
