@@ -271,3 +271,12 @@ class ChatteringWarning(SwitchingLimitWarning):
 class StiffnessWarning(PWAWarning):
     """An explicit integrator ran at its stability limit: the mode is stiff;
     an implicit method (``method="Radau"`` or ``"LSODA"``) is much faster."""
+
+
+class PairKeyError(PWAError, KeyError):
+    """A pair (i, j) that does not exist was looked up in a mapping keyed
+    by pairs (e.g. ``PairReport.cells``).  Also a `KeyError`, so
+    ``mapping.get(pair)`` and ``pair in mapping`` keep working."""
+
+
+__all__ += ["PairKeyError"]

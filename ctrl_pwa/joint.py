@@ -27,7 +27,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .config import get_default
-from .errors import DimensionError, MatchingError, ModelError, PWATypeError
+from .errors import (DimensionError, MatchingError, ModelError, PairKeyError,
+                     PWATypeError)
 from .interface import Interface
 from .matching import (MatchingSolution, _check_compatible, _check_pairs,
                        _modes, solve_matching)
@@ -637,7 +638,10 @@ class _PairCells(Mapping):
     def __getitem__(self, pair):
         i, j = (int(k) for k in pair)
         if not (0 <= i < self._con.nmodes and 0 <= j < self._abs.nmodes):
-            raise KeyError(pair)
+            raise PairKeyError(
+                f"pair ({i}, {j}) does not exist: the concrete system has "
+                f"modes 0..{self._con.nmodes - 1} and the abstraction "
+                f"0..{self._abs.nmodes - 1}.")
         Ebar, _, _ = _ebar_rows(self._con, self._abs, self._P, (i, j),
                                 self._sw)
         N = self._con.nstates + self._abs.nstates

@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 import control as ct
 
+import ctrl_pwa as cp
 from ctrl_pwa import (DimensionError, JointSystem, PWASystem, PairReport,
                       abstraction_cells, admissible_pairs, design_interface,
                       joint_system, match_and_pair, pair_region,
@@ -193,6 +194,12 @@ def test_case2_admissible_pairs_and_reasons():
     for far in [(0, 1), (0, 2), (1, 2), (3, 0), (4, 0), (4, 1)]:
         assert reasons[far] == "cell is empty"
     assert len(rep.cells) == 15
+    # a pair that does not exist: a library error that is also a KeyError
+    with pytest.raises(cp.PWAError, match=r"pair \(5, 0\) does not exist"):
+        rep.cells[5, 0]
+    assert isinstance(cp.PairKeyError("x"), KeyError)
+    assert rep.cells.get((0, 3)) is None and (0, 3) not in rep.cells
+    assert (4, 2) in rep.cells
     text = str(rep)
     assert "5 admissible" in text and "pruned (1, 1) [paper (2, 2)]" in text
 
