@@ -193,7 +193,21 @@ class RegionAdjacency:
 
     Built by `region_adjacency`; `ctrl_pwa.PWASystem` keeps one (its
     ``adjacency`` property) and uses it for its overlap check, for
-    `~ctrl_pwa.PWASystem.mode` and for the admissible pairs.
+    `~ctrl_pwa.PWASystem.mode` and for the admissible pairs.  An extension
+    beyond the paper; see ``docs/scale.md``.
+
+    Parameters
+    ----------
+    regions : list of Polyhedron
+        All in the same R^n.
+    tol : float, optional
+        Interior tolerance (default
+        ``defaults['polyhedron.interior_rtol']``, read at call time), as in
+        `Polyhedron.has_interior`: intersections with a Chebyshev radius
+        of at most ``tol * max(1, ||centre||)`` are not overlaps or facets.
+    facets : bool, optional
+        True (default): decide the facet pairs now; False: only the
+        overlaps, the facets on first use of `facets` or `neighbors`.
 
     Attributes
     ----------
@@ -378,7 +392,18 @@ class RegionAdjacency:
         return list(self._facets)
 
     def neighbors(self, i):
-        """Regions sharing a facet with region ``i`` (sorted list).
+        """Regions sharing a facet with region ``i`` (sorted list) among
+        the regions X^i of eq. (PWA_concrete); an extension beyond the
+        paper, see ``docs/scale.md``.
+
+        Parameters
+        ----------
+        i : int
+            Region index (0-based).
+
+        Returns
+        -------
+        list of int
 
         Examples
         --------
@@ -393,7 +418,18 @@ class RegionAdjacency:
 
     def contact_neighbors(self, i):
         """Regions that may share any boundary point with region ``i``
-        (a superset of `neighbors`, corners included; no LP).
+        (a superset of `neighbors`, corners included; no LP).  An
+        extension beyond the paper (regions of eq. (PWA_concrete)); see
+        ``docs/scale.md``.
+
+        Parameters
+        ----------
+        i : int
+            Region index (0-based).
+
+        Returns
+        -------
+        list of int
 
         Examples
         --------
@@ -413,8 +449,22 @@ class RegionAdjacency:
         return list(self._contact_nbrs[int(i)])
 
     def contains_all(self, x, tol=None):
-        """Boolean array: which regions contain ``x`` (the test of
-        `Polyhedron.contains`, vectorised over all rows at once).
+        """Boolean array: which regions X^i of eq. (PWA_concrete) contain
+        ``x`` (the test of `Polyhedron.contains`, vectorised over all rows
+        at once; an extension beyond the paper, see ``docs/scale.md``).
+
+        Parameters
+        ----------
+        x : array_like (n,)
+            The point.
+        tol : float, optional
+            Relative membership tolerance, as in `Polyhedron.contains`;
+            default ``defaults['polyhedron.contains_rtol']``, read at call
+            time.
+
+        Returns
+        -------
+        ndarray of bool, shape (nregions,)
 
         Examples
         --------
@@ -442,6 +492,23 @@ class RegionAdjacency:
         neighbour of ``hint`` that does, else the lowest-index contact
         neighbour, else the lowest index overall; the cost then does not
         grow with the number of regions when ``x`` is near ``hint``.
+        The region of eq. (PWA_concrete) that `ctrl_pwa.PWASystem.mode`
+        returns; an extension beyond the paper, see ``docs/scale.md``.
+
+        Parameters
+        ----------
+        x : array_like (n,)
+            The point.
+        tol : float, optional
+            Relative membership tolerance, as in `Polyhedron.contains`;
+            default ``defaults['polyhedron.contains_rtol']``, read at call
+            time.
+        hint : int, optional
+            A region to try first (e.g. the current mode of a simulation).
+
+        Returns
+        -------
+        int or None
 
         Examples
         --------

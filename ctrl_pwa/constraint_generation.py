@@ -86,17 +86,42 @@ _ACCEPT_FRACTION = 0.1
 
 
 class ConstraintGenerationInfo(dict):
-    """What the loop did: ``rounds``, ``working_set`` (pairs), ``history``
-    (one dict per round: working-set size, violators, worst violation,
-    master seconds), ``form`` ("lifted", "reduced" or "cone"),
-    ``groups`` (number of distinct LMI data), ``multiplier_sdps``.
+    """What the loop did, a dict with the keys below.  Returned by the
+    constraint-generation `certify` of the LMIs of Theorems 1 and 2 (an
+    extension beyond the paper; see ``docs/scale.md``, "Certificates by
+    constraint generation").
+
+    Parameters
+    ----------
+    rounds : int
+        Master problems solved.
+    working_set : sequence of tuple
+        The pairs whose LMIs the last master problem stated.
+    history : sequence of dict
+        One dict per round: working-set size, violators, worst violation,
+        master seconds.
+    form : {"lifted", "reduced", "cone"}, optional
+        The form of the LMIs.
+    groups : int
+        Number of distinct LMI data (identical pairs are stated once).
+    multiplier_sdps : int
+        Per-pair multiplier SDPs solved.
+    seconds : float, optional
+        Wall time of the loop.
 
     Examples
     --------
     >>> from ctrl_pwa.constraint_generation import ConstraintGenerationInfo
-    >>> ConstraintGenerationInfo(rounds=2)["rounds"]
-    2
+    >>> info = ConstraintGenerationInfo(rounds=2)
+    >>> info["rounds"], info["working_set"]
+    (2, [])
     """
+
+    def __init__(self, rounds=0, working_set=(), history=(), form=None,
+                 groups=0, multiplier_sdps=0, seconds=None):
+        super().__init__(rounds=rounds, working_set=list(working_set),
+                         history=list(history), form=form, groups=groups,
+                         multiplier_sdps=multiplier_sdps, seconds=seconds)
 
 
 # ---------------------------------------------------------------------------

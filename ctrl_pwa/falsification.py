@@ -161,7 +161,18 @@ class GridDisturbance:
 
     def as_signal(self, n):
         """The `~ctrl_pwa.signals.Signal` to pass to ``simulate`` (with the
-        jump times of a ``hold`` signal as breakpoints).
+        jump times of a ``hold`` signal as breakpoints): the disturbance
+        c_i(t) of eq. (PWA_concrete) that `falsify` searches (an extension
+        beyond the paper; docs page "Tightness of the bounds").
+
+        Parameters
+        ----------
+        n : int
+            Size of the signal (the concrete state dimension).
+
+        Returns
+        -------
+        Signal
 
         Examples
         --------
@@ -299,7 +310,29 @@ def support_value(asim, resp0, z, t_star, grid, cbar=None):
     sequence of pairs of ``resp0`` (a run with w = 0):
     ``z' e_0(t*) + cbar int_0^t* ||lambda_1(s)|| ds`` (trapezoidal rule on
     ``grid``).  Exact for one mode and no switching (the support function
-    of the reachable set); an extension beyond the paper.
+    of the reachable set); an extension beyond the paper (Proposition F1
+    on the docs page "Tightness of the bounds").
+
+    Parameters
+    ----------
+    asim : ApproximateSimulation
+        The hierarchical system; its concrete modes give the adjoint.
+    resp0 : ApproximateSimulationResponse
+        A run with w = 0; its pairs fix the schedule and its error
+        e_0(t*) the offset.
+    z : array_like (k,)
+        Output direction.
+    t_star : float
+        The time of the error maximised.
+    grid : array_like (G,)
+        Uniform time grid starting at 0 (the trapezoidal rule's nodes).
+    cbar : float, optional
+        Radius of the disturbance ball; default min_i
+        disturbance_bound_i.
+
+    Returns
+    -------
+    float
 
     Examples
     --------
@@ -541,6 +574,9 @@ class FalsificationResult:
         Output times of the runs.
     cbar : float
         Radius of the disturbance ball searched.
+    kappa : float
+        The paper's kappa of eq. (error_bound_ij) used for the bound kind
+        "paper" in ``max_bound`` and ``holds`` (default 1).
     """
 
     disturbance: object

@@ -59,7 +59,13 @@ class PairDecay:
     margin: dict = field(default_factory=dict)
 
     def trajectory_bound(self):
-        """The `PairTrajectoryBound` of these rates.
+        """The `PairTrajectoryBound` of these rates (an extension beyond
+        the paper; Proposition P1 on the docs page "Tightness of the
+        bounds").
+
+        Returns
+        -------
+        PairTrajectoryBound
 
         Examples
         --------
@@ -230,7 +236,25 @@ class PairTrajectoryBound(TrajectoryBound):
         self._half = {p: 0.5 * float(v) for p, v in decay.lam.items()}
 
     def rate(self, pair, beta, x2, ubar):
-        """beta' with the active pair's lambda_p (call it in the ODE).
+        """beta' with the active pair's lambda_p (call it in the ODE):
+        beta' = (lambda_p / 2)(sqrt(m) - beta) + d_p (Proposition P1 on the
+        docs page "Tightness of the bounds"; an extension beyond the paper
+        that refines the trajectory bound of D9).
+
+        Parameters
+        ----------
+        pair : tuple (i, j)
+            The active certified pair (0-based mode indices).
+        beta : float
+            Current value of the comparison bound beta.
+        x2 : array_like (m,)
+            Abstraction state x_2.
+        ubar : array_like (q,)
+            Plan input u~_2.
+
+        Returns
+        -------
+        float
 
         Examples
         --------

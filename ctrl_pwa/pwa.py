@@ -687,6 +687,20 @@ class PWASystem(ct.NonlinearIOSystem):
         """Modes whose regions share a facet with region ``i`` of eq.
         (PWA_concrete) (sorted; from `adjacency`, computed once).
 
+        Parameters
+        ----------
+        i : int
+            Mode index (0-based).
+
+        Returns
+        -------
+        list of int
+
+        Raises
+        ------
+        DimensionError
+            ``i`` is not a mode.
+
         Examples
         --------
         >>> import control as ct, ctrl_pwa as cp

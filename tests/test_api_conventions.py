@@ -177,6 +177,16 @@ KWARG_TESTS = {
         lambda: _asim().simulate(0.1, np.zeros(6), np.zeros(2),
                                  lambda t: np.zeros(2), bogus=1),
         cp.PWAError),
+    "ctrl_pwa.falsification.falsify": (
+        lambda: cp.falsify(_asim(), 0.1, np.zeros(6), np.zeros(2),
+                           lambda t: np.zeros(2), n_starts=1, max_iter=1,
+                           bogus=1),
+        cp.PWAError),
+    "ctrl_pwa.approx.ApproximateSimulation.falsify": (
+        lambda: _asim().falsify(0.1, np.zeros(6), np.zeros(2),
+                                lambda t: np.zeros(2), n_starts=1,
+                                max_iter=1, bogus=1),
+        cp.PWAError),
 }
 
 
