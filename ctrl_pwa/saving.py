@@ -398,8 +398,10 @@ def load(path, rtol=None):
     >>> back = cp.load(path)
     >>> back.certificate.precision() == cert.precision()
     True
-    >>> text = open(path).read().replace('"lam": 1.0', '"lam": 1.5')
-    >>> _ = open(path, "w").write(text)
+    >>> import pathlib
+    >>> text = pathlib.Path(path).read_text().replace('"lam": 1.0',
+    ...                                               '"lam": 1.5')
+    >>> _ = pathlib.Path(path).write_text(text)
     >>> cp.load(path)
     Traceback (most recent call last):
     ...
