@@ -636,6 +636,8 @@ class PWASystem(ct.NonlinearIOSystem):
         OutsideDomainError
             No region contains ``x``; ``.state`` holds ``x`` and the message
             names the nearest region and its most violated row.
+        DimensionError
+            ``hint`` is not a mode.
 
         Examples
         --------
@@ -652,6 +654,12 @@ class PWASystem(ct.NonlinearIOSystem):
         [3.]
         """
         x = self._as_state(x)
+        if hint is not None:
+            hint = int(hint)
+            if not 0 <= hint < self.nmodes:
+                raise DimensionError(
+                    f"hint {hint} is not a mode of {self.name}; it has "
+                    f"modes 0..{self.nmodes - 1}.")
         k = self._adjacency.locate(x, tol, hint)
         if k is not None:
             return k

@@ -455,3 +455,13 @@ def test_simulate_with_hybrid_engine():
     assert sw.time == pytest.approx(1.0, abs=1e-8)
     assert np.ravel(resp.states)[-1] == pytest.approx(2.0, abs=1e-7)
     assert resp.status == "completed"
+
+
+def test_mode_hint_must_be_a_mode():
+    # a negative hint would silently index the last region
+    m = ct.ss([[-1.0]], [[1.0]], [[1.0]], [[0.0]])
+    sys = cp.PWASystem([m, m], [([[-1.0]], [0.0]), ([[1.0]], [0.0])])
+    assert sys.mode([0.0], hint=1) == 1 and sys.mode([0.0]) == 0
+    for bad in (-1, 2):
+        with pytest.raises(cp.DimensionError, match=f"hint {bad} is not"):
+            sys.mode([0.0], hint=bad)
