@@ -33,10 +33,13 @@ compare them on random strips, boxes, cones and hyperplane arrangements).
 This is an extension beyond the paper; see ``docs/scale.md``.
 """
 
+import itertools
+
 import numpy as np
 from scipy.optimize import linprog
 
 from .config import get_default
+from .errors import DimensionError
 
 __all__ = ["RegionAdjacency", "region_adjacency"]
 
@@ -190,7 +193,21 @@ class RegionAdjacency:
 
     Built by `region_adjacency`; `ctrl_pwa.PWASystem` keeps one (its
     ``adjacency`` property) and uses it for its overlap check, for
-    `~ctrl_pwa.PWASystem.mode` and for the admissible pairs.
+    `~ctrl_pwa.PWASystem.mode` and for the admissible pairs.  An extension
+    beyond the paper; see ``docs/scale.md``.
+
+    Parameters
+    ----------
+    regions : list of Polyhedron
+        All in the same R^n.
+    tol : float, optional
+        Interior tolerance (default
+        ``defaults['polyhedron.interior_rtol']``, read at call time), as in
+        `Polyhedron.has_interior`: intersections with a Chebyshev radius
+        of at most ``tol * max(1, ||centre||)`` are not overlaps or facets.
+    facets : bool, optional
+        True (default): decide the facet pairs now; False: only the
+        overlaps, the facets on first use of `facets` or `neighbors`.
 
     Attributes
     ----------
@@ -249,6 +266,65 @@ class RegionAdjacency:
         self._contact_nbrs = None
         if facets:
             self._build_facets()
+
+    @classmethod
+    def _from_grid(cls, regions, shape, tol=None):
+        """The adjacency of the boxes of a grid, read off the cell indices
+        (no LP).
+
+        ``regions`` are the cells of a grid of ``shape`` cells in C order
+        of the grid index, as built by `ctrl_pwa.GriddedPWASystem`.  Boxes
+        of a grid with strictly increasing edges never overlap; two cells
+        share a facet exactly when their indices differ by one in one
+        coordinate (their boxes then meet on a common edge hyperplane and
+        overlap with interior in every other coordinate), and they meet at
+        all (a contact, corners included) when the indices differ by at
+        most one in every coordinate.  These are the pairs the generic
+        construction finds with LPs.
+        """
+        self = cls.__new__(cls)
+        self.tol = float(get_default("polyhedron.interior_rtol", tol))
+        self._regions = list(regions)
+        self.nregions = len(self._regions)
+        self.nlp = 0
+        self._rows = _Rows(self._regions)
+        shape = tuple(int(s) for s in shape)
+        if int(np.prod(shape)) != self.nregions:
+            raise DimensionError(
+                f"the grid has {int(np.prod(shape))} cells {shape} but "
+                f"{self.nregions} regions were given; give one region per "
+                "cell (C order).")
+        lin = np.arange(self.nregions).reshape(shape)
+        m = len(shape)
+
+        def pairs(offset):
+            src = tuple(slice(0, s - o) if o >= 0 else slice(-o, s)
+                        for s, o in zip(shape, offset))
+            dst = tuple(slice(o, s) if o >= 0 else slice(0, s + o)
+                        for s, o in zip(shape, offset))
+            return lin[src].reshape(-1), lin[dst].reshape(-1)
+
+        facets = []
+        for d in range(m):
+            a, b = pairs(tuple(int(k == d) for k in range(m)))
+            facets.extend(zip(a.tolist(), b.tolist()))
+        self._facets = sorted(facets)
+        contacts = []
+        for off in itertools.product((-1, 0, 1), repeat=m):
+            if any(off):
+                a, b = pairs(off)
+                keep = a < b
+                contacts.extend(zip(a[keep].tolist(), b[keep].tolist()))
+        self.contacts = sorted(contacts)
+        self.overlaps = []
+        nb = [[] for _ in range(self.nregions)]
+        for i, j in self._facets:
+            nb[i].append(j)
+            nb[j].append(i)
+        self._nbrs = [sorted(v) for v in nb]
+        self._contact_nbrs = None
+        self._cand = None           # facets are known: no LP candidates
+        return self
 
     # -- LPs -------------------------------------------------------------
     def _overlap_witness(self, i, j):
@@ -316,7 +392,18 @@ class RegionAdjacency:
         return list(self._facets)
 
     def neighbors(self, i):
-        """Regions sharing a facet with region ``i`` (sorted list).
+        """Regions sharing a facet with region ``i`` (sorted list) among
+        the regions X^i of eq. (PWA_concrete); an extension beyond the
+        paper, see ``docs/scale.md``.
+
+        Parameters
+        ----------
+        i : int
+            Region index (0-based).
+
+        Returns
+        -------
+        list of int
 
         Examples
         --------
@@ -331,7 +418,18 @@ class RegionAdjacency:
 
     def contact_neighbors(self, i):
         """Regions that may share any boundary point with region ``i``
-        (a superset of `neighbors`, corners included; no LP).
+        (a superset of `neighbors`, corners included; no LP).  An
+        extension beyond the paper (regions of eq. (PWA_concrete)); see
+        ``docs/scale.md``.
+
+        Parameters
+        ----------
+        i : int
+            Region index (0-based).
+
+        Returns
+        -------
+        list of int
 
         Examples
         --------
@@ -351,8 +449,22 @@ class RegionAdjacency:
         return list(self._contact_nbrs[int(i)])
 
     def contains_all(self, x, tol=None):
-        """Boolean array: which regions contain ``x`` (the test of
-        `Polyhedron.contains`, vectorised over all rows at once).
+        """Boolean array: which regions X^i of eq. (PWA_concrete) contain
+        ``x`` (the test of `Polyhedron.contains`, vectorised over all rows
+        at once; an extension beyond the paper, see ``docs/scale.md``).
+
+        Parameters
+        ----------
+        x : array_like (n,)
+            The point.
+        tol : float, optional
+            Relative membership tolerance, as in `Polyhedron.contains`;
+            default ``defaults['polyhedron.contains_rtol']``, read at call
+            time.
+
+        Returns
+        -------
+        ndarray of bool, shape (nregions,)
 
         Examples
         --------
@@ -380,6 +492,23 @@ class RegionAdjacency:
         neighbour of ``hint`` that does, else the lowest-index contact
         neighbour, else the lowest index overall; the cost then does not
         grow with the number of regions when ``x`` is near ``hint``.
+        The region of eq. (PWA_concrete) that `ctrl_pwa.PWASystem.mode`
+        returns; an extension beyond the paper, see ``docs/scale.md``.
+
+        Parameters
+        ----------
+        x : array_like (n,)
+            The point.
+        tol : float, optional
+            Relative membership tolerance, as in `Polyhedron.contains`;
+            default ``defaults['polyhedron.contains_rtol']``, read at call
+            time.
+        hint : int, optional
+            A region to try first (e.g. the current mode of a simulation).
+
+        Returns
+        -------
+        int or None
 
         Examples
         --------

@@ -161,7 +161,18 @@ class GridDisturbance:
 
     def as_signal(self, n):
         """The `~ctrl_pwa.signals.Signal` to pass to ``simulate`` (with the
-        jump times of a ``hold`` signal as breakpoints).
+        jump times of a ``hold`` signal as breakpoints): the disturbance
+        c_i(t) of eq. (PWA_concrete) that `falsify` searches (an extension
+        beyond the paper; docs page "Tightness of the bounds").
+
+        Parameters
+        ----------
+        n : int
+            Size of the signal (the concrete state dimension).
+
+        Returns
+        -------
+        Signal
 
         Examples
         --------
@@ -172,7 +183,8 @@ class GridDisturbance:
         [1.0, 2.0]
         """
         if self.kind == "hold":
-            return Signal((self.times, self.values), n, "disturbance")
+            return Signal((self.times, self.values), n, "disturbance",
+                          hold="zoh")
         return Signal(self, n, "disturbance", allow_state=True)
 
 
@@ -197,7 +209,7 @@ def _cbar(asim):
 def _schedule(resp):
     """(times, concrete modes) of a response, for the adjoint."""
     return (np.asarray(resp.time, dtype=float),
-            np.asarray(resp.modes[:, 0], dtype=int))
+            np.asarray(resp.active_pairs[:, 0], dtype=int))
 
 
 def adjoint_disturbance(asim, schedule, z, t_star, grid, cbar=None):
@@ -298,7 +310,29 @@ def support_value(asim, resp0, z, t_star, grid, cbar=None):
     sequence of pairs of ``resp0`` (a run with w = 0):
     ``z' e_0(t*) + cbar int_0^t* ||lambda_1(s)|| ds`` (trapezoidal rule on
     ``grid``).  Exact for one mode and no switching (the support function
-    of the reachable set); an extension beyond the paper.
+    of the reachable set); an extension beyond the paper (Proposition F1
+    on the docs page "Tightness of the bounds").
+
+    Parameters
+    ----------
+    asim : ApproximateSimulation
+        The hierarchical system; its concrete modes give the adjoint.
+    resp0 : ApproximateSimulationResponse
+        A run with w = 0; its pairs fix the schedule and its error
+        e_0(t*) the offset.
+    z : array_like (k,)
+        Output direction.
+    t_star : float
+        The time of the error maximised.
+    grid : array_like (G,)
+        Uniform time grid starting at 0 (the trapezoidal rule's nodes).
+    cbar : float, optional
+        Radius of the disturbance ball; default min_i
+        disturbance_bound_i.
+
+    Returns
+    -------
+    float
 
     Examples
     --------
@@ -341,10 +375,10 @@ def _settled(seq_a, seq_b, sw_a, sw_b, tol):
 
 
 def _pair_sequence(resp):
-    seq = [tuple(resp.modes[0])]
+    seq = [tuple(resp.active_pairs[0])]
     times = []
-    for k in range(1, resp.modes.shape[0]):
-        p = tuple(resp.modes[k])
+    for k in range(1, resp.active_pairs.shape[0]):
+        p = tuple(resp.active_pairs[k])
         if p != seq[-1]:
             seq.append(p)
             times.append(float(resp.time[k]))
@@ -540,6 +574,9 @@ class FalsificationResult:
         Output times of the runs.
     cbar : float
         Radius of the disturbance ball searched.
+    kappa : float
+        The paper's kappa of eq. (error_bound_ij) used for the bound kind
+        "paper" in ``max_bound`` and ``holds`` (default 1).
     """
 
     disturbance: object

@@ -638,6 +638,8 @@ class PWASystem(ct.NonlinearIOSystem):
         OutsideDomainError
             No region contains ``x``; ``.state`` holds ``x`` and the message
             names the nearest region and its most violated row.
+        DimensionError
+            ``hint`` is not a mode.
 
         Examples
         --------
@@ -654,6 +656,12 @@ class PWASystem(ct.NonlinearIOSystem):
         [3.]
         """
         x = self._as_state(x)
+        if hint is not None:
+            hint = int(hint)
+            if not 0 <= hint < self.nmodes:
+                raise DimensionError(
+                    f"hint {hint} is not a mode of {self.name}; it has "
+                    f"modes 0..{self.nmodes - 1}.")
         k = self._adjacency.locate(x, tol, hint)
         if k is not None:
             return k
@@ -688,6 +696,20 @@ class PWASystem(ct.NonlinearIOSystem):
     def neighbors(self, i):
         """Modes whose regions share a facet with region ``i`` of eq.
         (PWA_concrete) (sorted; from `adjacency`, computed once).
+
+        Parameters
+        ----------
+        i : int
+            Mode index (0-based).
+
+        Returns
+        -------
+        list of int
+
+        Raises
+        ------
+        DimensionError
+            ``i`` is not a mode.
 
         Examples
         --------
