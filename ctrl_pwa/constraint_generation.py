@@ -1095,101 +1095,24 @@ def certify_search(joints, lam, solver, ubar_sup, x2_sup, margin, lam_range,
     if lam is not None:
         cert, info = certify_constraint_generation(joints, lam, **opts)
         return cert
-    log, best, last_err = [], [None], [None]
+    from .lambda_search import search_lambda
 
-    def evaluate(lv):
+    def attempt(lv):
         try:
             cert, info = certify_constraint_generation(
                 joints, lv, initial=work or None, diagnose=False, **opts)
-        except CertificateError as err:
-            log.append((float(lv), None))
-            last_err[0] = (lv, err)
-            if verbose:
-                print(f"certify: lam={lv:.6g} -> infeasible")
+        except CertificateError:
+            logger.info("certify: lam=%.6g -> infeasible", lv)
             return None
         for p in info["working_set"]:
             if p not in work:
                 work.append(p)
-        log.append((float(lv), cert.bound))
-        if verbose:
-            print(f"certify: lam={lv:.6g} -> {cert.bound} "
-                  f"({info['rounds']} rounds, working set "
-                  f"{len(info['working_set'])})")
-        if best[0] is None or cert.bound < best[0].bound:
-            best[0] = cert
+        logger.info("certify: lam=%.6g -> %s (%d rounds, working set %d)", lv,
+                  cert.bound, info["rounds"], len(info["working_set"]))
         return cert
 
-    if lam_range is not None:
-        try:
-            lo_b, hi_b = (float(v) for v in lam_range)
-        except (TypeError, ValueError):
-            raise ModelError("certify: lam_range must be (lo, hi), got "
-                             f"{lam_range!r}.") from None
-        if not (np.isfinite(hi_b) and 0 <= lo_b < hi_b):
-            raise ModelError("certify: lam_range must satisfy 0 <= lo < hi "
-                             f"< inf, got {lam_range!r}.")
-        expand = False
-    else:
-        rate = min(-float(np.max(np.linalg.eigvals(
-            np.asarray(J.A_prime, float)).real)) for J in joints.values())
-        lo_b, hi_b = 0.0, (2.0 * rate if rate > 0 else 1.0)
-        expand = True
-    lo, hi = lo_b, hi_b
-    if evaluate(hi) is not None:
-        lam_max = hi
-        for _ in range(3 if expand else 0):
-            if evaluate(2.0 * lam_max) is None:
-                break
-            lam_max *= 2.0
-        hi = lam_max
-    else:
-        found = False
-        for _ in range(60):
-            mid = 0.5 * (lo + hi)
-            if evaluate(mid) is not None:
-                lo, found = mid, True
-            else:
-                hi = mid
-            if found and hi - lo <= lam_rtol * hi:
-                break
-            if not found and hi <= 1e-6 * hi_b:
-                break
-        if not found:
-            lv, _ = last_err[0]
-            # name the worst pair properly at the last lambda tried
-            certify_constraint_generation(joints, lv, **opts)
-            raise last_err[0][1]     # pragma: no cover - the line above raises
-        lam_max = lo
-    cache = {lv: b for lv, b in log}
+    def infeasible(lv):
+        # name the worst pair properly at the last lambda tried
+        certify_constraint_generation(joints, lv, **opts)
 
-    def f(lv):
-        if lv not in cache:
-            c = evaluate(lv)
-            cache[lv] = None if c is None else c.bound
-        b = cache[lv]
-        return np.inf if b is None else b
-
-    pts = sorted((lv, bv) for lv, bv in cache.items()
-                 if bv is not None and lo_b < lv <= lam_max)
-    a, b = lo_b, lam_max
-    if pts:
-        k = min(range(len(pts)), key=lambda q: pts[q][1])
-        a = pts[k - 1][0] if k > 0 else lo_b
-        b = pts[k + 1][0] if k + 1 < len(pts) else lam_max
-    golden = (math.sqrt(5.0) - 1.0) / 2.0
-    c = b - golden * (b - a)
-    d = a + golden * (b - a)
-    fc, fd = f(c), f(d)
-    while b - a > lam_rtol * lam_max:
-        if fc <= fd:
-            b, d, fd = d, c, fc
-            c = b - golden * (b - a)
-            fc = f(c)
-        else:
-            a, c, fc = c, d, fd
-            d = a + golden * (b - a)
-            fd = f(d)
-    cert = best[0]
-    cert.search = log
-    cert.lam_max = float(lam_max)
-    return cert
+    return search_lambda(attempt, joints, lam_range, lam_rtol, infeasible)

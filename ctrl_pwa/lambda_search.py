@@ -340,19 +340,86 @@ def certify(joints, lam=None, solver=None, structure="common", ubar_sup=1.0,
 
 
 def _search(joints, lifted, lam_range, lam_rtol, kw):
-    log = []
-    best = [None]
-    last_fail = [None, None]
+    """The lambda search of the monolithic path: `search_lambda` over
+    `_attempt`, with `_diagnose` naming the tightest pair when no lambda
+    is feasible."""
+    fails = {}
 
-    def evaluate(lam):
+    def attempt(lam):
         cert, info = _attempt(joints, lifted, lam, **kw)
-        log.append((float(lam), None if cert is None else cert.bound))
         _progress.step(__name__, "lambda search: lam=%.6g -> %s", lam,
                        "infeasible" if cert is None else f"{cert.bound:.6g}",
                        lam=f"{lam:.4g}", bound="infeasible" if cert is None
                        else f"{cert.bound:.4g}")
         if cert is None:
-            last_fail[0], last_fail[1] = lam, info
+            fails[lam] = info
+        return cert
+
+    def infeasible(lam_f):
+        _diagnose(joints, lifted, lam_f, kw["structure"], kw["margin"],
+                  kw["solver"], fails[lam_f], kw["backend"], kw["balance"])
+
+    return search_lambda(attempt, joints, lam_range, lam_rtol, infeasible)
+
+
+def search_lambda(attempt, joints, lam_range, lam_rtol, infeasible):
+    """Search the decay rate lambda of (LMI_stable)/(LMI_stable_ij) that
+    gives the smallest corrected bound (paper Theorems 1 and 2; the
+    search itself is an extension beyond the paper, see docs/solvers.md).
+
+    Shared by both solvers of `certify` (the monolithic LMIs and
+    `ctrl_pwa.constraint_generation`).  Step 1 finds the feasibility limit
+    lam_max (doubling from 2 x the slowest pair's decay rate, or bisection
+    below it); step 2 runs a golden section for the smallest bound on
+    (lo, lam_max), started from the bracket around the best sample of
+    step 1 (for a unimodal bound the minimiser lies between its
+    neighbours).
+
+    Parameters
+    ----------
+    attempt : callable
+        ``attempt(lam)`` returns a verified `Certificate` or None.
+    joints : dict
+        The pairs' joint systems (for the initial bracket).
+    lam_range : (lo, hi) or None
+        The bracket; None starts from the pairs' decay rates and may grow.
+    lam_rtol : float
+        Relative width of the final bracket (of lam_max).
+    infeasible : callable
+        ``infeasible(lam)`` is called with the last lambda tried when no
+        lambda is feasible; it must raise `CertificateError`.
+
+    Returns
+    -------
+    Certificate
+        The best certificate, with ``search`` (every (lam, bound) tried,
+        bound None when infeasible) and ``lam_max``.
+
+    Raises
+    ------
+    ModelError
+        A malformed ``lam_range``.
+    CertificateError
+        Raised by ``infeasible``.
+
+    Examples
+    --------
+    >>> from ctrl_pwa.lambda_search import search_lambda
+    >>> class C:                      # a stand-in: bound (lam - 1)^2 + 1
+    ...     def __init__(self, lam):
+    ...         self.lam, self.bound = lam, (lam - 1.0) ** 2 + 1.0
+    >>> best = search_lambda(lambda lam: C(lam) if lam < 3 else None, {},
+    ...                      (0.0, 4.0), 1e-3, None)
+    >>> round(best.lam, 2), round(best.lam_max, 2)
+    (1.0, 3.0)
+    """
+    log, best, last = [], [None], [None]
+
+    def evaluate(lam):
+        cert = attempt(lam)
+        log.append((float(lam), None if cert is None else cert.bound))
+        if cert is None:
+            last[0] = lam
             return None
         if best[0] is None or cert.bound < best[0].bound:
             best[0] = cert
@@ -396,9 +463,10 @@ def _search(joints, lifted, lam_range, lam_rtol, kw):
             if not found and hi <= floor * hi_b:
                 break
         if not found:
-            lam_f, info = last_fail
-            _diagnose(joints, lifted, lam_f, kw["structure"], kw["margin"],
-                      kw["solver"], info, kw["backend"], kw["balance"])
+            infeasible(last[0])
+            raise CertificateError(   # pragma: no cover - infeasible raises
+                f"certify: no feasible lambda found (last tried "
+                f"{last[0]:.6g}).")
         lam_max = lo
     # 2. golden section on (lo_b, lam_max)
     cache = {float(lv): b for lv, b in log}
@@ -410,9 +478,6 @@ def _search(joints, lifted, lam_range, lam_rtol, kw):
         b = cache[lam]
         return np.inf if b is None else b
 
-    # For a unimodal bound the minimiser lies between the neighbours of the
-    # best point sampled so far, so the bisection's samples narrow the
-    # bracket before the golden section starts.
     pts = sorted((lv, bv) for lv, bv in cache.items()
                  if bv is not None and lo_b < lv <= lam_max)
     a, b = lo_b, lam_max
