@@ -408,11 +408,44 @@ class Polyhedron:
         >>> cp.Polyhedron.box([0, 0], [1, 0]).has_interior()   # a segment
         False
         """
+        return self.interior_witness(tol)[0] is not None
+
+    def interior_witness(self, tol=None):
+        """A point deep inside the set: the Chebyshev centre when the
+        interior is non-empty (the test of `has_interior`), else None.
+
+        The regions of eq. (PWA_concrete) must have interior; the witness
+        is the point that error messages about empty or overlapping
+        regions name.
+
+        Parameters
+        ----------
+        tol : float, optional
+            Relative interior tolerance; default
+            ``defaults['polyhedron.interior_rtol']``, read at call time.
+
+        Returns
+        -------
+        (center, radius)
+            ``center`` is None when the radius is at most
+            ``tol * max(1, ||centre||)`` (or the set is empty).
+
+        Examples
+        --------
+        >>> import ctrl_pwa as cp
+        >>> c, r = cp.Polyhedron.box([0, 0], [2, 2]).interior_witness()
+        >>> c.round(6).tolist(), round(r, 6)
+        ([1.0, 1.0], 1.0)
+        >>> cp.Polyhedron.box([0, 0], [1, 0]).interior_witness()[0] is None
+        True
+        """
         tol = get_default("polyhedron.interior_rtol", tol)
         center, r = self.chebyshev_center()
         if center is None:
-            return False
-        return bool(r > tol * max(1.0, float(np.linalg.norm(center))))
+            return None, r
+        if r > tol * max(1.0, float(np.linalg.norm(center))):
+            return center, r
+        return None, r
 
     def is_bounded(self):
         """True when the set is bounded (its recession cone {d : E d >= 0}

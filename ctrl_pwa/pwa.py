@@ -34,26 +34,11 @@ _log = logging.getLogger(__name__)
 # ---------------------------------------------------------------------------
 # partition helpers (shared by the constructor and PWASystem.check)
 # ---------------------------------------------------------------------------
-def _interior_witness(P, tol=None):
-    """Chebyshev centre of ``P`` if it has a non-empty interior, else None.
-
-    Returns ``(center, radius)``; ``center`` is None when the interior is
-    empty (radius below ``tol * max(1, ||centre||)``).
-    """
-    tol = get_default("polyhedron.interior_rtol", tol)
-    center, r = P.chebyshev_center()
-    if center is None:
-        return None, r
-    if r > tol * max(1.0, float(np.linalg.norm(center))):
-        return center, r
-    return None, r
-
-
 def _find_empty(regions, tol=None):
     """Indices (and radii) of the regions without interior."""
     out = []
     for k, R in enumerate(regions):
-        c, r = _interior_witness(R, tol)
+        c, r = R.interior_witness(tol)
         if c is None:
             out.append((k, r))
     return out
@@ -110,7 +95,7 @@ def _difference(P, Q, tol=None):
     closure of P \\ Q and intersect only on boundaries.
     """
     if _separated(P, Q, tol) or \
-            _interior_witness(P.intersect(Q), tol)[0] is None:
+            P.intersect(Q).interior_witness(tol)[0] is None:
         return [P]                 # Q does not cut P: keep P whole
     pieces = []
     E, f = P.E, P.f
@@ -119,7 +104,7 @@ def _difference(P, Q, tol=None):
         rows_f = np.concatenate([f, Q.f[:k], -Q.f[k:k + 1]])
         piece = _tighten(Polyhedron(rows_E, rows_f, dim=P.dim))
         if piece is not None and \
-                _interior_witness(piece, tol)[0] is not None:
+                piece.interior_witness(tol)[0] is not None:
             pieces.append(piece)
     return pieces
 
@@ -131,7 +116,7 @@ def _find_gaps(domain, regions, tol=None):
     keeping only pieces with non-empty interior; one witness (Chebyshev
     centre) per remaining piece.
     """
-    pieces = [domain] if _interior_witness(domain, tol)[0] is not None \
+    pieces = [domain] if domain.interior_witness(tol)[0] is not None \
         else []
     for R in regions:
         new = []
@@ -140,7 +125,7 @@ def _find_gaps(domain, regions, tol=None):
         pieces = new
         if not pieces:
             break
-    return [_interior_witness(p, tol)[0] for p in pieces]
+    return [p.interior_witness(tol)[0] for p in pieces]
 
 
 @dataclass
