@@ -28,6 +28,7 @@ from .config import get_default
 from .errors import (CertificateError, DimensionError, MatchingError,
                      ModelError, OutsideDomainError, PWAWarning)
 from .hybrid import one_sided, simulate_hybrid
+from .pwa_simulation import partition_neighbors
 from .interface import design_interface
 from .lambda_search import certify as _certify
 from .joint import joint_system, match_and_pair, pair_region
@@ -662,6 +663,7 @@ class ApproximateSimulation:
         z0 = np.concatenate([x1_0, x2_0, [tb.beta0(S0)]])
         breakpoints = np.union1d(u_sig.breakpoints, w_sig.breakpoints)
         try:
+            solver_opts.setdefault("neighbors", self._pair_neighbors())
             traj = simulate_hybrid(fields, regions, T, z0,
                                    breakpoints=breakpoints,
                                    mode_labels=self.pairs, **solver_opts)
@@ -683,6 +685,25 @@ class ApproximateSimulation:
                   float(resp.time[-1]), resp.status, len(resp.switches),
                   float(resp.error_norm.max()))
         return resp
+
+    def _pair_neighbors(self):
+        """Per pair (i, j), the pairs (i', j') that can contain a crossing
+        point of its region: i' equal to i or touching it, and j' equal to
+        j or touching it (`pwa_simulation.partition_neighbors`), so that
+        the simulator's next-pair search does not scan every pair; None
+        when a partition exposes no adjacency."""
+        con = partition_neighbors(self.concrete)
+        abs_ = ([[]] if isinstance(self.abstraction, ct.StateSpace)
+                else partition_neighbors(self.abstraction))
+        if con is None or abs_ is None:
+            return None
+        index = {p: k for k, p in enumerate(self.pairs)}
+        out = []
+        for i, j in self.pairs:
+            out.append(sorted(
+                index[(a, b)] for a in [i] + con[i] for b in [j] + abs_[j]
+                if (a, b) in index and (a, b) != (i, j)))
+        return out
 
     # -- the interface input and a nonlinear plant ----------------------------
     def interface_input(self, x1, x2, ubar, pair=None):

@@ -25,10 +25,16 @@ from .errors import real_array  # noqa: E402
 
 
 def partition_neighbors(sys):
-    """Per mode, the modes whose regions share a facet with its region,
-    when the system exposes a facet adjacency (a method ``neighbors(i)``,
-    as `PWASystem` with its partition adjacency); else None (the engine
-    then scans every region after a crossing)."""
+    """Per mode, the candidate next modes after a crossing: the regions
+    that may share any boundary point with its region (corners included:
+    ``sys.adjacency.contact_neighbors``, no LP), so that the candidates
+    hold every region that can contain a crossing point and the run is
+    the one of a full scan; else the facet neighbours (``neighbors(i)``);
+    else None (the engine then scans every region after a crossing)."""
+    adj = getattr(sys, "adjacency", None)
+    contact = getattr(adj, "contact_neighbors", None)
+    if callable(contact):
+        return [list(contact(q)) for q in range(len(sys.regions))]
     nb = getattr(sys, "neighbors", None)
     if not callable(nb):
         return None
