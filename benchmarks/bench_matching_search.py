@@ -47,7 +47,7 @@ sys.path.insert(0, os.path.join(HERE, ".."))
 
 import ctrl_pwa as cp  # noqa: E402
 from ctrl_pwa.joint import _alternate, admissible_pairs  # noqa: E402
-from ctrl_pwa.matching import (_lstsq_joint, _modes,  # noqa: E402
+from ctrl_pwa.matching import (_lstsq_joint, mode_data,  # noqa: E402
                                solve_matching)
 from refined_partitions import (matching_residuals,  # noqa: E402
                                 refined_partition)
@@ -86,7 +86,7 @@ def run(instances, label):
     tried, pairings, nsol, complete = [], [], [], 0
     for inst in instances:
         con, ab = inst["concrete"], inst["abstraction"]
-        cm, am = _modes(con), _modes(ab)
+        cm, am = mode_data(con), mode_data(ab)
         for k in methods:
             t0 = time.perf_counter()
             try:

@@ -32,7 +32,7 @@ from .pwa_simulation import partition_neighbors
 from .interface import design_interface
 from .lambda_search import certify as _certify
 from .joint import joint_system, match_and_pair, pair_region
-from .matching import _modes
+from .matching import mode_data
 from .polyhedron import Polyhedron
 from .pwa import PWASystem
 from .signals import as_signal
@@ -183,7 +183,7 @@ class ApproximateSimulation:
         self.abstraction = abstraction
         # F_j, G_j, H_j as lists for both kinds of abstraction (one mode j = 0
         # for a StateSpace), as the matching code sees them.
-        self._abs_modes = _modes(abstraction, "abstraction")
+        self._abs_modes = mode_data(abstraction, "abstraction")
         self.is_linear = is_linear
         self.abstraction_switching = ("projected" if is_linear
                                       else abstraction_switching)
@@ -199,7 +199,7 @@ class ApproximateSimulation:
         self.L = self.interface.L
         self.compensate_offsets = bool(compensate_offsets)
         # normalise the modes once: the builders would redo it per pair
-        self._con_modes = _modes(concrete, "concrete")
+        self._con_modes = mode_data(concrete, "concrete")
         self._joints = {
             p: joint_system(self._con_modes, self._abs_modes,
                             self.interface, p,

@@ -374,9 +374,9 @@ def synthesize_gains(concrete, abstraction, P, Q, R, L, pairs, *, gain_bound,
     >>> asim.interface.meta["codesign"].route
     'convex'
     """
-    from .matching import _modes
-    con = _modes(concrete, "concrete")
-    abs_ = _modes(abstraction, "abstraction")
+    from .matching import mode_data
+    con = mode_data(concrete, "concrete")
+    abs_ = mode_data(abstraction, "abstraction")
     if route not in CODESIGN_ROUTES:
         raise ModelError(f"route must be one of {CODESIGN_ROUTES}, got "
                          f"{route!r}.")
@@ -614,8 +614,8 @@ def _alternating(concrete, abstraction, P, Q, R, L, pairs, glim, K, ubar_sup,
                  x2_sup, iters, switching, solver, margin):
     from .certificate import certify
     from .errors import CertificateError
-    from .matching import _modes
-    con = _modes(concrete, "concrete")
+    from .matching import mode_data
+    con = mode_data(concrete, "concrete")
     n = con.nstates
 
     joints_for = _joints_factory(concrete, abstraction, P, Q, R, L, pairs,

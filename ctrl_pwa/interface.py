@@ -24,7 +24,7 @@ import control as ct
 
 from .config import get_default
 from .errors import DimensionError, GainError, ModelError, PWATypeError
-from .matching import MatchingSolution, _modes
+from .matching import MatchingSolution, mode_data
 
 __all__ = ["Interface", "design_interface", "is_hurwitz",
            "GAIN_CONVENTIONS"]
@@ -337,8 +337,8 @@ def design_interface(concrete, abstraction, matching, K=None, L=None,
     >>> bool(np.allclose(itf2.K[0], -Klqr))
     True
     """
-    con = _modes(concrete, "concrete")
-    abs_ = _modes(abstraction, "abstraction")
+    con = mode_data(concrete, "concrete")
+    abs_ = mode_data(abstraction, "abstraction")
     if not isinstance(matching, MatchingSolution):
         raise PWATypeError("matching must be a MatchingSolution from "
                            "solve_matching(), got "

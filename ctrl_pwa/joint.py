@@ -31,7 +31,7 @@ from .errors import (DimensionError, MatchingError, ModelError, PairKeyError,
                      PWATypeError)
 from .interface import Interface
 from .matching import (MatchingSolution, _check_compatible, _check_pairs,
-                       _modes, solve_matching)
+                       mode_data, solve_matching)
 from .polyhedron import Polyhedron
 
 __all__ = ["JointSystem", "joint_system", "pair_region", "abstraction_cells",
@@ -200,7 +200,7 @@ def abstraction_cells(abstraction, P):
     >>> len(cells), cells[0].dim, cells[0].nconstraints
     (1, 2, 0)
     """
-    abs_ = _modes(abstraction, "abstraction")
+    abs_ = mode_data(abstraction, "abstraction")
     m = abs_.nstates
     P = np.array(P, dtype=float)
     if P.ndim == 1 and m == 1:
@@ -297,8 +297,8 @@ def joint_system(concrete, abstraction, interface, pair,
     ([-1.0, 0.0, 1.0], (0, 4), True)
     """
     _check_switching(switching)
-    con = _modes(concrete, "concrete")
-    abs_ = _modes(abstraction, "abstraction")
+    con = mode_data(concrete, "concrete")
+    abs_ = mode_data(abstraction, "abstraction")
     _check_compatible(con, abs_)
     if not isinstance(interface, Interface):
         raise PWATypeError("interface must be an Interface from "
@@ -384,8 +384,8 @@ def pair_region(concrete, abstraction, P, pair, switching="projected"):
     (3, 0)
     """
     _check_switching(switching)
-    con = _modes(concrete, "concrete")
-    abs_ = _modes(abstraction, "abstraction")
+    con = mode_data(concrete, "concrete")
+    abs_ = mode_data(abstraction, "abstraction")
     (i, j), = _check_pairs([pair], con, abs_)
     n, m = con.nstates, abs_.nstates
     P = _as_P(P, n, m)
@@ -529,8 +529,8 @@ def admissible_pairs(concrete, abstraction, P, switching="projected",
     cell is lower-dimensional (Chebyshev radius 0): regions only touch
     """
     _check_switching(switching)
-    con = _modes(concrete, "concrete")
-    abs_ = _modes(abstraction, "abstraction")
+    con = mode_data(concrete, "concrete")
+    abs_ = mode_data(abstraction, "abstraction")
     _check_compatible(con, abs_)
     n, m = con.nstates, abs_.nstates
     P = _as_P(P, n, m)
@@ -724,8 +724,8 @@ def match_and_pair(concrete, abstraction, P=None, switching="projected",
     ([(0, 0), (1, 1)], 1.0)
     """
     _check_switching(switching)
-    con = _modes(concrete, "concrete")
-    abs_ = _modes(abstraction, "abstraction")
+    con = mode_data(concrete, "concrete")
+    abs_ = mode_data(abstraction, "abstraction")
     _check_compatible(con, abs_)
     n, m = con.nstates, abs_.nstates
     if P is not None:

@@ -33,7 +33,7 @@ __all__ = ["MatchingSolution", "solve_matching", "matching_residual"]
 # normalisation of a linear system or a PWA system into per-mode lists
 # ---------------------------------------------------------------------------
 @dataclass(frozen=True)
-class _Modes:
+class ModeData:
     """Per-mode data of a StateSpace (one mode, universe) or a PWASystem."""
 
     As: list
@@ -69,21 +69,43 @@ def _ss_mats(sys, what):
     return A, B, C
 
 
-def _modes(sys, what="system"):
+def mode_data(sys, what="system"):
     """Normalise ``sys`` into lists As, Bs, Cs, regions, offsets.
 
     A `control.StateSpace` becomes one mode whose region is
     ``Polyhedron.universe(n)``; a PWA system (duck-typed: ``modes`` and
-    ``regions`` attributes) gives one entry per mode.
+    ``regions`` attributes) gives one entry per mode.  The one reader of
+    a system's per-mode matrices (A_i, B_i, C_i of eq. (PWA_concrete), or
+    F_j, G_j, H_j of the abstraction) for the other modules of ctrl_pwa;
+    not re-exported at the top level.
+
+    Parameters
+    ----------
+    sys : control.StateSpace, PWASystem or ModeData
+        The system (a `ModeData` is returned as it is).
+    what : str
+        Name of the system in error messages ("concrete", "abstraction").
+
+    Returns
+    -------
+    ModeData
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> from ctrl_pwa.matching import mode_data
+    >>> d = mode_data(ct.ss([[-1.0]], [[1.0]], [[1.0]], 0))
+    >>> d.nmodes, d.As[0].tolist()
+    (1, [[-1.0]])
     """
-    if isinstance(sys, _Modes):
+    if isinstance(sys, ModeData):
         return sys
     if isinstance(sys, ct.StateSpace):
         if not sys.isctime():
             raise ModelError(f"{what} must be continuous time (dt=0).")
         A, B, C = _ss_mats(sys, what)
         n = A.shape[0]
-        return _Modes([A], [B], [C], [Polyhedron.universe(n)],
+        return ModeData([A], [B], [C], [Polyhedron.universe(n)],
                       [np.zeros(n)], np.zeros(1), True)
     if hasattr(sys, "modes") and hasattr(sys, "regions"):
         As, Bs, Cs = [], [], []
@@ -102,7 +124,7 @@ def _modes(sys, what="system"):
         db = getattr(sys, "disturbance_bound", None)
         db = np.zeros(len(As)) if db is None else np.broadcast_to(
             np.asarray(db, dtype=float), (len(As),)).copy()
-        return _Modes(As, Bs, Cs, regions, offsets, db, False)
+        return ModeData(As, Bs, Cs, regions, offsets, db, False)
     raise PWATypeError(
         f"{what} must be a control.StateSpace or a PWASystem, got "
         f"{type(sys).__name__}.")
@@ -323,8 +345,8 @@ def solve_matching(concrete, abstraction, P=None, pairs=None,
     """
     rtol = get_default("matching.rtol", rtol)
     injective_rtol = get_default("matching.injective_rtol", injective_rtol)
-    con = _modes(concrete, "concrete")
-    abs_ = _modes(abstraction, "abstraction")
+    con = mode_data(concrete, "concrete")
+    abs_ = mode_data(abstraction, "abstraction")
     _check_compatible(con, abs_)
     n, m = con.nstates, abs_.nstates
     pairs = _default_pairs(con, abs_) if pairs is None else pairs
@@ -421,8 +443,8 @@ def matching_residual(concrete, abstraction, P, Q, pair):
     >>> D.ravel().tolist(), E.ravel().tolist()
     ([1.0, 0.0], [0.0])
     """
-    con = _modes(concrete, "concrete")
-    abs_ = _modes(abstraction, "abstraction")
+    con = mode_data(concrete, "concrete")
+    abs_ = mode_data(abstraction, "abstraction")
     (i, j), = _check_pairs([pair], con, abs_)
     P = np.array(P, dtype=float).reshape(con.nstates, abs_.nstates)
     Q = np.array(Q, dtype=float).reshape(con.ninputs, abs_.nstates)

@@ -42,7 +42,7 @@ import numpy as np
 from .config import get_default
 from .errors import MatchingError, PWAError
 from .joint import admissible_pairs
-from .matching import (MatchingSolution, _check_compatible, _modes,
+from .matching import (MatchingSolution, _check_compatible, mode_data,
                        solve_matching)
 from .polyhedron import Polyhedron
 
@@ -569,8 +569,8 @@ def find_matching(concrete, abstraction, *, rtol=None, tol=None,
     >>> (np.round(res.best.P.ravel(), 12) + 0.0).tolist()
     [1.0, 0.0]
     """
-    con = _modes(concrete, "concrete")
-    abs_ = _modes(abstraction, "abstraction")
+    con = mode_data(concrete, "concrete")
+    abs_ = mode_data(abstraction, "abstraction")
     _check_compatible(con, abs_)
     rtol = float(get_default("matching.rtol", rtol))
     tol = float(get_default("polyhedron.interior_rtol", tol))

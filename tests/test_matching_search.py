@@ -8,7 +8,7 @@ from hypothesis import given, settings, strategies as st
 
 import ctrl_pwa as cp
 from ctrl_pwa.joint import _alternate
-from ctrl_pwa.matching import _modes
+from ctrl_pwa.matching import mode_data
 
 from paper_cases import I2, Z2, PAIRS2
 from refined_partitions import matching_residuals, refined_partition
@@ -55,7 +55,7 @@ def test_reproducer_pairs_without_P():
     concrete, abstraction = reproducer()
     # the alternation alone still fails here (the reason for the search)
     with pytest.raises(cp.MatchingError):
-        _alternate(_modes(concrete), _modes(abstraction),
+        _alternate(mode_data(concrete), mode_data(abstraction),
                    cp.get_default("matching.rtol"), 5,
                    cp.get_default("polyhedron.interior_rtol"))
     asim = cp.ApproximateSimulation(concrete, abstraction)
