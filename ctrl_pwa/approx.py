@@ -30,6 +30,7 @@ from .errors import (CertificateError, DimensionError, MatchingError,
 from .hybrid import one_sided, simulate_hybrid
 from .interface import design_interface
 from .lambda_search import certify as _certify
+from .certificate import Certificate
 from .joint import joint_system, match_and_pair, pair_region
 from .matching import _modes
 from .polyhedron import Polyhedron
@@ -602,10 +603,12 @@ class ApproximateSimulation:
         input_hold : {"linear", "zoh"}
             Interpolation of sampled ``ubar`` and ``disturbance``: linear,
             as python-control (default), or piecewise constant.
-        decay : PairDecay, optional
+        decay : PairDecay or Certificate, optional
             Per-pair decay rates of the certificate
-            (`ctrl_pwa.pair_decay_rates`); the trajectory bound then uses
-            the active pair's lambda_p (an extension beyond the paper).
+            (`ctrl_pwa.pair_decay_rates`), or the certificate itself when
+            it was certified with per-pair rates (``pair_lam``, the
+            default then); the trajectory bound then uses the active
+            pair's lambda_p (an extension beyond the paper).
         **solver_opts
             ``event_tol``, ``max_switches``, ``sliding``, ``outside``,
             ``method``, ``rtol``, ``atol``, ``max_step`` as in
@@ -637,8 +640,17 @@ class ApproximateSimulation:
         u_sig = as_signal(ubar, q, "ubar", hold=input_hold)
         w_sig = as_signal(disturbance, n, "disturbance", allow_state=True,
                           hold=input_hold)
+        if decay is None and getattr(cert, "pair_lam", None) is not None:
+            decay = cert
         if decay is None:
             tb = self._trajectory_bound(cert)
+        elif isinstance(decay, Certificate):
+            if decay is not cert:
+                raise CertificateError(
+                    "decay is another certificate than the one simulated; "
+                    "pass certificate=... and decay=... the same object.")
+            from .pair_decay import PairTrajectoryBound
+            tb = PairTrajectoryBound(cert)
         else:
             if getattr(decay, "cert", None) is not cert:
                 raise CertificateError(

@@ -131,7 +131,8 @@ class LMICheck:
         The pair, or None for a global check (lambda).
     lmi : str
         "L1", "L2", "L3" (the eigenvalue checks), "U>=0", "W>=0",
-        "U sym", "W sym", "M sym", "m", "common", "finite", "shape", "lam".
+        "U sym", "W sym", "M sym", "m", "common", "finite", "shape", "lam",
+        "pair lam" (per-pair rates: positive, one per pair, >= lam).
     value : float
         The raw number checked: lambda_min for L1/L2, -lambda_max for L3,
         the smallest entry for U>=0/W>=0, minus the largest asymmetry for
@@ -337,6 +338,14 @@ class Certificate:
         stored in the original coordinates; `verify` checks the original
         LMIs after the congruence by T (see there).  An extension beyond
         the paper (issue 8: badly scaled coordinates).
+    pair_lam : dict or None
+        pair -> lambda_p when every pair's (L3) was certified at its own
+        decay rate with the one common M (`certify` with a dict ``lam``;
+        an extension beyond the paper, docs page "Tightness of the
+        bounds", section "Per-pair decay rates chosen with M").  Then
+        ``lam`` is min_p lambda_p, which the constant bound `precision`
+        uses; `verify` checks each pair's (L3) at its lambda_p.  None: one
+        lambda for all pairs (the paper).
 
     Examples
     --------
@@ -375,6 +384,38 @@ class Certificate:
     bound: float = float("nan")
     backend: str = "picos"
     balance: object = None
+    pair_lam: object = None
+
+    def lam_of(self, pair):
+        """The decay rate of ``pair``'s (L3): its lambda_p if the
+        certificate has per-pair rates (``pair_lam``), else ``lam``
+        (paper eq. (LMI_stable); per-pair rates are an extension beyond
+        the paper, docs page "Tightness of the bounds").
+
+        Parameters
+        ----------
+        pair : tuple (i, j)
+            A certified pair.
+
+        Returns
+        -------
+        float
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from ctrl_pwa.joint import JointSystem
+        >>> from ctrl_pwa.certificate import certify
+        >>> J = JointSystem((0, 0), 1, 1, np.diag([-2.0, -1.0]),
+        ...                 [[1.0], [0.0]], [[-1.0], [1.0]], [[1.0, 0.0]],
+        ...                 np.array([[1.0, 1, 0]]), np.zeros((1, 1)), 0.1)
+        >>> certify([J], lam={(0, 0): 1.5}).lam_of((0, 0))
+        1.5
+        """
+        pair = self._check_pair(pair)
+        if self.pair_lam is None:
+            return float(self.lam)
+        return float(self.pair_lam[pair])
 
     # -- matrices -----------------------------------------------------------
     def _check_pair(self, pair):
@@ -438,7 +479,8 @@ class Certificate:
         ((2, 2), False)
         """
         pair = self._check_pair(pair)
-        return lmi_matrices(self.joints[pair], self.lam, self.lifted[pair])
+        return lmi_matrices(self.joints[pair], self.lam_of(pair),
+                            self.lifted[pair])
 
     def Mhalf(self, pair):
         """Symmetric square root of M (N, N), the Mbar^(1/2) of the proof
@@ -672,6 +714,23 @@ class Certificate:
                   and self.lam > 0)
         rows.append(LMICheck(None, "lam", float(self.lam), 1.0,
                              float(self.lam), bool(lam_ok)))
+        if self.pair_lam is not None:
+            # per-pair rates: one finite positive lambda_p per certified
+            # pair, and lam (used by the constant bound) no larger than
+            # any of them; each (L3) is then checked at its own lambda_p
+            try:
+                vals = [float(self.pair_lam[p]) for p in self.pairs]
+                keys_ok = set(self.pair_lam) == set(self.pairs)
+            except (TypeError, KeyError, ValueError):
+                vals, keys_ok = [], False
+            pl_ok = bool(keys_ok and vals and lam_ok
+                         and all(np.isfinite(v) and v > 0 for v in vals)
+                         and float(self.lam) <= min(vals))
+            rows.append(LMICheck(None, "pair lam", min(vals) if vals
+                                 else np.nan, 1.0, 0.0 if pl_ok else -np.inf,
+                                 pl_ok))
+            if not pl_ok:
+                return self._report(rows, rtol, raise_on_failure)
         if self.balance is not None:
             T = np.asarray(self.balance, dtype=float)
             N = next(iter(self.joints.values())).N if self.joints else 0
@@ -758,7 +817,9 @@ class Certificate:
         sc_m = max(1.0, _maxabs(M))
         rows.append(LMICheck(p, "m", m, sc_m, m / sc_m,
                              (m > 0) if lifted else (m == 0.0)))
-        mats = lmi_matrices(J, float(self.lam), lifted)
+        lam_p = (float(self.lam) if self.pair_lam is None
+                 else float(self.pair_lam[p]))
+        mats = lmi_matrices(J, lam_p, lifted)
         Mb = self.Mbar(p)
         Mb = 0.5 * (Mb + Mb.T)
         # the unit floor of the scales below is in the user's coordinates;

@@ -56,6 +56,8 @@ _factory = {
     "saving.rebuild_rtol": _tol.REBUILD_RTOL,
     "falsification.settle_rtol": _tol.FALSIFY_SETTLE_RTOL,
     "pair_decay.margin": _tol.PAIR_DECAY_MARGIN,
+    "pair_decay.fraction": _tol.PAIR_DECAY_FRACTION,
+    "pair_decay.max_iter": _tol.PAIR_DECAY_MAX_ITER,
     "constraint_generation.objective_rtol": _tol.CG_OBJECTIVE_RTOL,
 }
 

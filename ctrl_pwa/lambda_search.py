@@ -124,7 +124,7 @@ def _diagnose(joints, lifted, lam, structure, margin, solver, info,
         p, lmi, mg = report.worst
         raise CertificateError(
             f"certify: {who} (status {status!r}) returned numbers that "
-            f"fail the numpy re-verification at lam={lam:.4g}: pair {p}, "
+            f"fail the numpy re-verification at lam={_fmt(lam)}: pair {p}, "
             f"check {lmi}, margin {mg:.3e}. {hint}, or use a larger "
             "margin.", pair=p, margin=mg)
     values, rstatus, _ = _solve(joints, lifted, lam, structure, 1.0, 1.0,
@@ -151,8 +151,30 @@ def _diagnose(joints, lifted, lam, structure, margin, solver, info,
                  f"{rstatus})")
     raise CertificateError(
         f"certify: the LMIs (LMI_M), (LMI_stable) are infeasible or "
-        f"{who} failed at lam={lam:.4g} (status {status!r}); {where}. "
+        f"{who} failed at lam={_fmt(lam)} (status {status!r}); {where}. "
         f"{hint}.", pair=worst_pair, margin=worst)
+
+
+def _fmt(lam):
+    """lambda for a message: a number, or the range of per-pair rates."""
+    if isinstance(lam, dict):
+        v = list(lam.values())
+        return f"per-pair {min(v):.4g}..{max(v):.4g}"
+    return f"{lam:.4g}"
+
+
+def _pair_lams(joints, lam):
+    """Check a dict of per-pair rates: one positive finite lambda_p for
+    every pair of ``joints`` and no others."""
+    lam = {tuple(int(k) for k in p): v for p, v in lam.items()}
+    missing = [p for p in joints if p not in lam]
+    extra = [p for p in lam if p not in joints]
+    if missing or extra:
+        raise ModelError(
+            f"certify: per-pair lam must give one lambda_p for every pair; "
+            f"missing {missing}, unknown {extra}.")
+    return {p: _check_positive(f"lam[{p}]", lam[p], allow_zero=False)
+            for p in joints}
 
 
 def _decay(J):
@@ -221,8 +243,14 @@ def certify(joints, lam=None, solver=None, structure="common", ubar_sup=1.0,
     ----------
     joints : list of JointSystem
         One per admissible pair (a dict pair -> JointSystem also works).
-    lam : float, optional
-        Decay parameter lambda > 0.  None searches it: the feasibility
+    lam : float or dict, optional
+        Decay parameter lambda > 0.  A dict pair -> lambda_p certifies
+        every pair's (L3) (eq. (LMI_stable)) at its own rate with the one
+        common M and m (structure "common", monolithic; an extension
+        beyond the paper, docs page "Tightness of the bounds"):
+        ``cert.pair_lam`` records the rates, ``cert.lam`` is their
+        minimum, which the constant bound uses, and the objective weighs
+        m with that minimum.  None searches one lambda: the feasibility
         limit lam_max is found by bisection (upper bracket 2 min_p of the
         decay rate -max Re eig(A'_p), expanded if the S-procedure makes it
         feasible), then a golden-section search minimises the corrected
@@ -312,7 +340,14 @@ def certify(joints, lam=None, solver=None, structure="common", ubar_sup=1.0,
         "margin", get_default("certificate.lmi_margin", margin))
     lam_rtol = get_default("certificate.lam_search_rtol", lam_rtol)
     from . import constraint_generation as _cg
-    if _cg.use_constraint_generation(method, joints, structure):
+    if isinstance(lam, dict):
+        if structure != "common" or method == "constraint_generation":
+            raise ModelError(
+                "certify: per-pair lam needs structure='common' (one M "
+                "keeps S continuous across switches) and the monolithic "
+                f"method; got structure={structure!r}, method={method!r}.")
+        lam = _pair_lams(joints, lam)
+    elif _cg.use_constraint_generation(method, joints, structure):
         return _cg.certify_search(joints, lam, solver if backend == "cvxpy"
                                   else None, ubar_sup, x2_sup, margin,
                                   lam_range, lam_rtol, verbose)
@@ -323,14 +358,15 @@ def certify(joints, lam=None, solver=None, structure="common", ubar_sup=1.0,
               balance=_balance(joints))
 
     if lam is not None:
-        lam = _check_positive("lam", lam, allow_zero=False)
+        if not isinstance(lam, dict):
+            lam = _check_positive("lam", lam, allow_zero=False)
         cert, info = _attempt(*args, lam, **kw)
         if cert is None:
             _diagnose(joints, lifted, lam, structure, margin, solver, info,
                       backend, kw["balance"])
-        cert.search = [(lam, cert.bound)]
-        _progress.step(__name__, "certified lam=%.6g: bound %.6g, %d pairs, "
-                       "%.3g s", lam, cert.bound, len(cert.pairs),
+        cert.search = [(cert.lam, cert.bound)]
+        _progress.step(__name__, "certified lam=%s: bound %.6g, %d pairs, "
+                       "%.3g s", _fmt(lam), cert.bound, len(cert.pairs),
                        cert.solve_time)
         return cert
 

@@ -151,13 +151,14 @@ class _PairLMI:
     the picos and cvxpy problems are built from the same numbers."""
 
     __slots__ = ("pair", "tag", "mats", "lifted", "D", "b", "mg", "ID",
-                 "blk", "CtC", "JN", "ee", "terms")
+                 "blk", "CtC", "JN", "ee", "terms", "lam")
 
     def __init__(self, J, lam, lifted, margin, ubar_sup, x2_sup, tag,
                  T=None):
         N = J.N
         self.pair = J.pair
         self.tag = tag
+        self.lam = float(lam)
         self.mats = lmi_matrices(J, lam, lifted)
         if T is not None:
             self.mats = _balanced(self.mats, T)
@@ -180,7 +181,9 @@ class _PairLMI:
 
 class _ProblemData:
     """Everything a backend needs to state the LMIs (L1)-(L3) at one
-    lambda: the pairs in order, which pairs share M and m, the per-pair
+    lambda, or at a per-pair lambda_p when ``lam`` is a dict pair ->
+    lambda_p (one common M; ``self.lam`` is then min_p lambda_p, the rate
+    of the constant bound in the objective): the pairs in order, which pairs share M and m, the per-pair
     constants (`_PairLMI`), the objective scale and, for the relaxed
     diagnosis problem, the trace cap."""
 
@@ -188,7 +191,8 @@ class _ProblemData:
                  margin, relax, T=None):
         self.pairs = list(joints)
         self.N = next(iter(joints.values())).N
-        self.lam = lam
+        per_pair = isinstance(lam, dict)
+        self.lam = min(lam.values()) if per_pair else lam
         self.structure = structure
         self.relax = relax
         self.common = structure == "common"
@@ -196,8 +200,8 @@ class _ProblemData:
         self.data = []
         wscale = 0.0
         for p in self.pairs:
-            pd = _PairLMI(joints[p], lam, lifted[p], margin, ubar_sup,
-                          x2_sup, f"_{p[0]}_{p[1]}", T)
+            pd = _PairLMI(joints[p], lam[p] if per_pair else lam, lifted[p],
+                          margin, ubar_sup, x2_sup, f"_{p[0]}_{p[1]}", T)
             if not relax:
                 for B, w in pd.terms:
                     wscale = max(wscale, w ** 2 * _norm2(B) ** 2)
@@ -340,10 +344,10 @@ def _state(d, be):
         if pd.lifted:
             JMJ = be.congruence(pd.JN, M)
             Mb = JMJ + m * be.const(pd.ee)
-            lamM = lam * JMJ
+            lamM = pd.lam * JMJ
         else:
             Mb = M
-            lamM = lam * M
+            lamM = pd.lam * M
         mg, ID, blk = pd.mg, pd.ID, pd.blk
         if pd.b:
             U = be.symmetric(f"U{pd.tag}", pd.b)
@@ -366,13 +370,17 @@ def _state(d, be):
         # (L2) strict via the margin; (L3) margin on the omega block
         be.psd(Mb - EUE, mg * ID)
         be.psd(-L3, mg * blk)
-        # D9 objective terms: w^2 B' M B <= t I  (Mbar^1/2 Bbar = [M^1/2 B; 0])
+        # D9 objective terms: w^2 B' M B <= t I  (Mbar^1/2 Bbar = [M^1/2 B; 0]),
+        # weighted (lam / lam_p)^2 so that each pair's term is its own level
+        # sqrt(m) + 2 d_p / lam_p in units of lam = min_p lam_p (weight 1
+        # with one lambda)
+        wp = (lam / pd.lam) ** 2
         rhs = 0
         for k, (B, w) in enumerate(pd.terms):
             t = be.scalar(f"t{pd.tag}_{k}")
             be.psd(t * be.const(np.eye(B.shape[1]))
                    - (w ** 2) * be.congruence(B, M), 0)
-            rhs = rhs + t
+            rhs = rhs + (t if wp == 1.0 else wp * t)
         if m is not None:
             rhs = rhs + (lam / 2.0) ** 2 * m
         be.less(rhs, tau)
@@ -463,8 +471,11 @@ def _make_cert(joints, lifted, lam, structure, values, status, elapsed,
         Ms = {p: M0 for p in pairs}
     else:
         Ms = dict(values["M"])
+    per_pair = isinstance(lam, dict)
     return Certificate(
-        lam=float(lam), pairs=pairs, M=Ms,
+        lam=float(min(lam.values()) if per_pair else lam), pairs=pairs,
+        pair_lam=({p: float(lam[p]) for p in pairs} if per_pair
+                  else None), M=Ms,
         m={p: (values["m"][p] if lifted[p] else 0.0) for p in pairs},
         U=dict(values["U"]), W=dict(values["W"]), lifted=dict(lifted),
         structure=structure, solver=solver, status=status,

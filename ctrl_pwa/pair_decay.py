@@ -17,9 +17,15 @@ simulator combines the two pairs' rates with the Filippov weights, which
 is also a valid comparison (Proposition P1).  Use it with
 ``asim.simulate(..., decay=pair_decay_rates(cert))`` (and ``falsify``).
 
-This does not change the certificate (``ctrl_pwa.certificate``): the
-lambda_p are chosen after it, for its M.  Choosing M for the lambda_p
-together is a change of the LMIs and is not done here.
+`pair_decay_rates` does not change the certificate
+(``ctrl_pwa.certificate``): the lambda_p are chosen after it, for its M.
+`optimise_pair_rates` chooses them together with M: it alternates
+between raising the lambda_p for the current M and re-solving M (with
+``certify(joints, lam={pair: lambda_p})``, one common M) for those rates,
+keeping an iterate only when the bound decreases.  Such a certificate
+records its rates (``cert.pair_lam``), `Certificate.verify` checks each
+pair's (L3) at its own rate, and ``asim.simulate`` then integrates the
+per-pair trajectory bound by default.
 """
 
 import math
@@ -33,7 +39,8 @@ from .certificate import Certificate
 from .config import get_default
 from .errors import CertificateError
 
-__all__ = ["PairDecay", "pair_decay_rates", "PairTrajectoryBound"]
+__all__ = ["PairDecay", "pair_decay_rates", "PairTrajectoryBound",
+           "PairRateSearch", "optimise_pair_rates"]
 
 
 @dataclass
@@ -175,7 +182,7 @@ def pair_decay_rates(cert, solver=None, rtol=None, margin=None):
                     float(np.linalg.norm(mats.C, 2)) ** 2)
         cons.append(0.5 * (expr + expr.T) << -margin * scale * blk)
         prob = cpy.Problem(cpy.Maximize(lv), cons)
-        best = (float(cert.lam), np.asarray(cert.W[p], dtype=float))
+        best = (cert.lam_of(p), np.asarray(cert.W[p], dtype=float))
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", UserWarning)
@@ -214,7 +221,10 @@ class PairTrajectoryBound(TrajectoryBound):
 
     Parameters
     ----------
-    decay : PairDecay
+    decay : PairDecay or Certificate
+        Per-pair rates for a certificate's M (`pair_decay_rates`), or a
+        certificate certified with per-pair rates (``cert.pair_lam``,
+        `optimise_pair_rates`), whose own verified rates are used.
 
     Examples
     --------
@@ -231,6 +241,15 @@ class PairTrajectoryBound(TrajectoryBound):
     """
 
     def __init__(self, decay):
+        if isinstance(decay, Certificate):
+            if decay.pair_lam is None:
+                raise CertificateError(
+                    "PairTrajectoryBound: the certificate has one lambda "
+                    "(pair_lam is None); pass pair_decay_rates(cert), or "
+                    "certify with per-pair lam.")
+            decay.verify()
+            decay = PairDecay(cert=decay, lam=dict(decay.pair_lam),
+                              W=dict(decay.W))
         super().__init__(decay.cert, check=False)
         self.decay = decay
         self._half = {p: 0.5 * float(v) for p, v in decay.lam.items()}
@@ -276,3 +295,155 @@ class PairTrajectoryBound(TrajectoryBound):
         lo = 2 * min(self._half.values())
         return (f"PairTrajectoryBound(lam_min={lo:.4g}, "
                 f"pairs={len(self._data)})")
+
+
+@dataclass
+class PairRateSearch:
+    """Result of `optimise_pair_rates` (an extension beyond the paper;
+    docs page "Tightness of the bounds", section "Per-pair decay rates
+    chosen with M").
+
+    Attributes
+    ----------
+    cert : Certificate
+        The best verified certificate; with per-pair rates
+        (``cert.pair_lam``) unless no iterate improved on the start.
+    start : Certificate
+        The starting certificate (one common lambda).
+    score : float
+        The best score: max of the trajectory bound along the given run,
+        or the corrected bound ``cert.bound`` when no run was given.
+    start_score : float
+        The score of the start (never smaller than ``score``).
+    history : list of tuple
+        (iteration, min lambda_p, max lambda_p, score or None, kept) for
+        every iterate tried (score None: the LMIs failed at those rates).
+    """
+
+    cert: Certificate
+    start: Certificate
+    score: float
+    start_score: float
+    history: list = field(default_factory=list)
+
+
+def optimise_pair_rates(asim, run=None, *, cert=None, fraction=None,
+                        max_iter=None, kappa=None, disturbance=None,
+                        solver=None):
+    """Choose per-pair decay rates lambda_p together with the one common
+    M to make the bound smaller (paper eqs. (LMI_stable),
+    (LMI_stable_ij) with lambda per pair; an extension beyond the paper,
+    docs page "Tightness of the bounds", section "Per-pair decay rates
+    chosen with M").
+
+    Start from a certificate with one lambda (default: the usual lambda
+    search, ``asim.certify`` with the weights of ``cert``).  Then, at most
+    ``max_iter`` times: raise every pair's rate to
+    lambda_p + fraction * (its largest feasible rate for the current M
+    (`pair_decay_rates`) - lambda_p); re-solve M, m, U_p, W_p with these
+    rates (``certify(joints, lam={pair: lambda_p})``, verified in numpy);
+    keep the new certificate if its score is smaller, else stop.  The
+    score is the max of the per-pair trajectory bound along ``run`` (a
+    simulation with the certificate's own rates) or, without a run, the
+    corrected bound ``cert.bound`` (which uses min_p lambda_p).  The
+    result is never worse than the start, which is scored the same way
+    (with its common lambda).
+
+    Parameters
+    ----------
+    asim : ApproximateSimulation
+        The system; its pairs' joint systems are certified.
+    run : tuple, optional
+        ``(T, x1_0, x2_0, ubar)`` as for `ApproximateSimulation.simulate`:
+        the run along which the trajectory bound is minimised.
+    cert : Certificate, optional
+        The starting certificate (common M, one lambda); default the
+        lambda search ``asim.certify()``.
+    fraction : float, optional
+        Share in (0, 1] of the step to the largest feasible rates;
+        ``defaults["pair_decay.fraction"]``
+        (`~ctrl_pwa.tolerances.PAIR_DECAY_FRACTION`).  Below 1 the
+        re-solve keeps room to move M.
+    max_iter : int, optional
+        Iteration cap; ``defaults["pair_decay.max_iter"]``
+        (`~ctrl_pwa.tolerances.PAIR_DECAY_MAX_ITER`).
+    kappa : float, optional
+        kappa of the bound along ``run`` (as in ``resp.bound``).
+    disturbance : optional
+        The disturbance of ``run`` (as in `simulate`).
+    solver : str, optional
+        cvxpy solver of `pair_decay_rates`.
+
+    Returns
+    -------
+    PairRateSearch
+
+    Raises
+    ------
+    CertificateError
+        The start is not a common-M certificate or fails `verify`.
+    ModelError
+        ``fraction`` not in (0, 1] or ``max_iter`` < 0.
+
+    Examples
+    --------
+    >>> import ctrl_pwa as cp
+    >>> case = cp.cases.case2()
+    >>> asim = cp.ApproximateSimulation(case.concrete, case.abstraction,
+    ...                                 K=case.K, L=case.L)
+    >>> res = cp.optimise_pair_rates(asim, cert=asim.certify(lam=1.0),
+    ...                              max_iter=1)
+    >>> res.score <= res.start_score, res.cert.verify().ok
+    (True, True)
+    """
+    from .errors import ModelError
+    from .lambda_search import certify as _certify
+    fraction = float(get_default("pair_decay.fraction", fraction))
+    max_iter = int(get_default("pair_decay.max_iter", max_iter))
+    if not 0.0 < fraction <= 1.0 or not math.isfinite(fraction):
+        raise ModelError(f"optimise_pair_rates: fraction must be in (0, 1],"
+                         f" got {fraction!r}.")
+    if max_iter < 0:
+        raise ModelError("optimise_pair_rates: max_iter must be >= 0, got "
+                         f"{max_iter}.")
+    if cert is None:
+        cert = asim.certificate if asim.certificate is not None \
+            else asim.certify()
+    if not isinstance(cert, Certificate):
+        raise CertificateError("optimise_pair_rates needs a ctrl_pwa "
+                               f"Certificate, got {type(cert).__name__}.")
+    cert.verify()
+    joints = [cert.joints[p] for p in cert.pairs]
+
+    def score(c):
+        if run is None:
+            return float(c.bound)
+        T, x1_0, x2_0, ubar = run
+        resp = asim.simulate(T, x1_0, x2_0, ubar, disturbance=disturbance,
+                             certificate=c)
+        kw = {} if kappa is None else {"kappa": kappa}
+        return float(np.max(resp.bound("trajectory", **kw)))
+
+    start, best = cert, cert
+    best_score = start_score = score(cert)
+    history = []
+    for k in range(1, max_iter + 1):
+        dec = pair_decay_rates(best, solver=solver)
+        lam = {p: best.lam_of(p) + fraction * (dec.lam[p] - best.lam_of(p))
+               for p in best.pairs}
+        lo, hi = min(lam.values()), max(lam.values())
+        try:
+            new = _certify(joints, lam=lam, ubar_sup=best.ubar_sup,
+                           x2_sup=best.x2_sup, backend=best.backend,
+                           margin=best.margin)
+        except CertificateError:
+            history.append((k, lo, hi, None, False))
+            break
+        s = score(new)
+        kept = s < best_score
+        history.append((k, lo, hi, s, kept))
+        if not kept:
+            break
+        best, best_score = new, s
+    return PairRateSearch(cert=best, start=start, score=best_score,
+                          start_score=start_score, history=history)

@@ -192,6 +192,9 @@ def _cert_data(cert):
     # the balancing T of a badly scaled problem: verify checks through it
     out["balance"] = (None if cert.balance is None
                       else np.asarray(cert.balance, float))
+    # per-pair decay rates (None: one lambda): verify checks each (L3)
+    out["pair_lam"] = (None if cert.pair_lam is None else
+                       {p: float(v) for p, v in cert.pair_lam.items()})
     out["pairs"] = [tuple(int(k) for k in p) for p in cert.pairs]
     out["search"] = [tuple(s) for s in cert.search]
     out["joints"] = {p: _joint_data(J) for p, J in cert.joints.items()}
@@ -204,6 +207,7 @@ def _cert_build(d, joints):
     kw["pairs"] = [tuple(p) for p in kw["pairs"]]
     kw["search"] = [tuple(s) for s in kw["search"]]
     kw["balance"] = d.get("balance")           # absent in older files
+    kw["pair_lam"] = d.get("pair_lam")         # absent in older files
     return Certificate(joints=joints, **kw)
 
 

@@ -181,6 +181,16 @@ __all__ += ["FALSIFY_SETTLE_RTOL"]
 PAIR_DECAY_MARGIN = 1e-9
 __all__ += ["PAIR_DECAY_MARGIN"]
 
+#: Share of the step from each pair's current decay rate lambda_p to its
+#: largest feasible rate for the current M that `optimise_pair_rates`
+#: takes before re-solving M (a dimensionless ratio in (0, 1]; below 1 it
+#: leaves the re-solved M room to move away from the edge of (L3)).
+PAIR_DECAY_FRACTION = 0.9
+#: Iteration cap of `optimise_pair_rates` (a count: each iteration is one
+#: SDP per pair plus one certify solve and one simulation).
+PAIR_DECAY_MAX_ITER = 5
+__all__ += ["PAIR_DECAY_FRACTION", "PAIR_DECAY_MAX_ITER"]
+
 #: Constraint generation: a pair outside the working set is accepted when
 #: its objective term (sum_k w_k^2 ||M^½ B_k||^2 + (lam/2)^2 m) exceeds
 #: the master problem's tau by at most this fraction of tau, so the final
