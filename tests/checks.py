@@ -61,9 +61,15 @@ def independent_check(cert, joints, tol=1e-9, scale="term"):
     jd = {J.pair: J for J in joints}
     assert set(cert.pairs) == set(jd)
     lifted_any = any(not J.is_cone for J in joints)
+    pair_lam = getattr(cert, "pair_lam", None)
+    if pair_lam is not None:           # per-pair rates: lam is their min
+        assert set(pair_lam) == set(cert.pairs)
+        assert all(v > 0 for v in pair_lam.values())
+        assert cert.lam <= min(pair_lam.values())
     for p in cert.pairs:
         J = jd[p]
         N = J.N
+        lam_p = cert.lam if pair_lam is None else pair_lam[p]
         M = np.asarray(cert.M[p])
         assert np.array_equal(M, M.T)
         lifted = (lifted_any if cert.structure == "common"
@@ -76,11 +82,11 @@ def independent_check(cert, joints, tol=1e-9, scale="term"):
             A[:N, :N] = J.A_prime
             C = np.hstack([J.C_prime, np.zeros((J.C_prime.shape[0], 1))])
             E = J.Ebar
-            lamb = np.diag([cert.lam] * N + [0.0])
+            lamb = np.diag([lam_p] * N + [0.0])
             assert cert.m[p] > 0
         else:
             Mb, A, C, E = M, J.A_prime, J.C_prime, J.Ebar[:, :N]
-            lamb = cert.lam * np.eye(N)
+            lamb = lam_p * np.eye(N)
             assert cert.m[p] == 0.0
         assert np.array_equal(cert.Mbar(p), Mb)
         U, W = np.asarray(cert.U[p]), np.asarray(cert.W[p])
