@@ -41,8 +41,12 @@ def _objective_value(cert):
         N = J.N
         M = np.asarray(cert.M[p], dtype=float)
         tp = 0.0
+        # per-pair rates: the gain terms weighted (lam / lam_p)^2 as in
+        # ctrl_pwa.lmi._state
+        wp = (1.0 if cert.pair_lam is None
+              else (cert.lam / float(cert.pair_lam[p])) ** 2)
         for B, w in _terms(J, cert.ubar_sup, cert.x2_sup):
-            tp += w ** 2 * float(np.linalg.eigvalsh(B.T @ M @ B).max())
+            tp += wp * w ** 2 * float(np.linalg.eigvalsh(B.T @ M @ B).max())
             wscale = max(wscale, w ** 2 * _norm2(B) ** 2)
         if cert.lifted[p]:
             tp += (cert.lam / 2.0) ** 2 * float(cert.m[p])
@@ -256,7 +260,9 @@ def cross_check(joints_or_cert, lam=None, backend=None, solver=None,
     backend, solver = _backend_solver(backend, solver)
     ref_report = ref.verify(raise_on_failure=False)
     try:
-        chk = certify(ref.joints, lam=ref.lam, solver=solver,
+        chk = certify(ref.joints, lam=(ref.lam if ref.pair_lam is None
+                                       else dict(ref.pair_lam)),
+                      solver=solver,
                       structure=ref.structure, ubar_sup=ref.ubar_sup,
                       x2_sup=ref.x2_sup, margin=ref.margin, backend=backend)
         chk_report, error = chk.verify(raise_on_failure=False), None

@@ -144,3 +144,10 @@ def test_save_load_keeps_pair_rates(case2, tmp_path):
     back = cp.load(cp.save(res.cert, tmp_path / "cert.json"))
     assert back.pair_lam == res.cert.pair_lam
     assert back.lam == res.cert.lam and back.verify().ok
+
+
+def test_cross_check_resolves_at_the_pair_rates(case2):
+    case, asim, start, res = case2
+    rep = res.cert.cross_check()
+    assert rep.certificates[1].pair_lam == res.cert.pair_lam
+    assert rep.reports[1].ok
