@@ -183,8 +183,9 @@ class _ProblemData:
     """Everything a backend needs to state the LMIs (L1)-(L3) at one
     lambda, or at a per-pair lambda_p when ``lam`` is a dict pair ->
     lambda_p (one common M; ``self.lam`` is then min_p lambda_p, the rate
-    of the constant bound in the objective): the pairs in order, which pairs share M and m, the per-pair
-    constants (`_PairLMI`), the objective scale and, for the relaxed
+    of the constant bound in the objective): the pairs in order, which
+    pairs share M and m, the per-pair constants (`_PairLMI`), the
+    objective scale and, for the relaxed
     diagnosis problem, the trace cap."""
 
     def __init__(self, joints, lifted, lam, structure, ubar_sup, x2_sup,
@@ -370,7 +371,7 @@ def _state(d, be):
         # (L2) strict via the margin; (L3) margin on the omega block
         be.psd(Mb - EUE, mg * ID)
         be.psd(-L3, mg * blk)
-        # D9 objective terms: w^2 B' M B <= t I  (Mbar^1/2 Bbar = [M^1/2 B; 0]),
+        # D9 objective terms: w^2 B' M B <= t I (Mbar^1/2 Bbar = [M^1/2 B; 0]),
         # weighted (lam / lam_p)^2 so that each pair's term is its own level
         # sqrt(m) + 2 d_p / lam_p in units of lam = min_p lam_p (weight 1
         # with one lambda)
