@@ -817,6 +817,17 @@ class Certificate:
         sc_m = max(1.0, _maxabs(M))
         rows.append(LMICheck(p, "m", m, sc_m, m / sc_m,
                              (m > 0) if lifted else (m == 0.0)))
+        # the reduced form drops the affine column of Ebar, so its
+        # S-procedure terms (E_k w)(E_l w) >= 0 hold on the cell only for
+        # rows without an affine part: every multiplier touching a row
+        # with one must be exactly zero
+        if not lifted:
+            aff = np.asarray(J.Ebar, dtype=float)[:, N] != 0.0
+            if np.any(aff):
+                bad = max(_maxabs(U[aff, :]), _maxabs(U[:, aff]),
+                          _maxabs(W[aff, :]), _maxabs(W[:, aff]))
+                rows.append(LMICheck(p, "affine rows", -bad, 1.0, -bad,
+                                     bad == 0.0))
         lam_p = (float(self.lam) if self.pair_lam is None
                  else float(self.pair_lam[p]))
         mats = lmi_matrices(J, lam_p, lifted)

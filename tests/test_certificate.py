@@ -412,3 +412,32 @@ def test_dict_input_and_universe_cell():
     cert = certify({J.pair: J for J in joints}, lam=1.0)
     independent_check(cert, joints)
     assert cert.U[(0, 0)].shape == (0, 0)
+
+
+def test_reduced_form_on_an_affine_cell_needs_zero_multipliers(c1):
+    """The reduced LMIs drop Ebar's affine column, so their S-procedure
+    terms are valid on the cone {E w >= 0} only.  A certificate stated in
+    the reduced form for a cell with an affine row, and with multipliers
+    on that row, passes every LMI check; only the "affine rows" check
+    refuses it (the cell need not lie in that cone)."""
+    _, cert = c1
+    p = next(q for q in cert.pairs
+             if not cert.lifted[q] and np.abs(cert.W[q]).max() > 0)
+    k = int(np.argmax(np.abs(cert.W[p]).max(axis=1)))   # a row in use
+    J = cert.joints[p]
+    Ebar = np.array(J.Ebar, dtype=float)
+    assert np.all(Ebar[:, -1] == 0)                       # a cone cell
+    Ebar[k, -1] = -1.0                                    # now affine
+    affine = JointSystem(J.pair, J.n, J.m, J.A_prime, J.B1, J.B2,
+                         J.C_prime, Ebar, J.Delta, J.c_bound)
+    bad = _copy(cert)
+    bad.joints[p] = affine
+    report = bad.verify(raise_on_failure=False)
+    assert [(r.pair, r.lmi) for r in report.failures] == [(p, "affine rows")]
+    # the same certificate with the multipliers of that row removed is
+    # only refused by the LMIs themselves, if at all: the check is on the
+    # multipliers, not on the cell
+    bad.U[p][k, :] = bad.U[p][:, k] = 0.0
+    bad.W[p][k, :] = bad.W[p][:, k] = 0.0
+    assert all(r.lmi != "affine rows"
+               for r in bad.verify(raise_on_failure=False).failures)
