@@ -56,6 +56,8 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 # use the ctrl_pwa of the checkout this script lives in
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(
+    os.path.abspath(__file__))), "tests"))   # tests/matched_modes.py
 
 import numpy as np  # noqa: E402
 
@@ -100,25 +102,12 @@ def regions(nmodes, n, layout, width=3.0):
 
 def random_matched(nmodes, n, layout, seed=0, spread=0.1):
     """Modes A_i = A_0 + noise, B_i = B_0 scaled, corrected so that
-    A_i P + B_i Q_i = P F and C_i P = H with one P (SPEC D3)."""
+    A_i P + B_i Q_i = P F and C_i P = I with one P (decision D3; the
+    generator of tests/matched_modes.py), on the given layout."""
     import control as ct
-    rng = np.random.default_rng(seed)
+    from matched_modes import matched_modes
     m = 2
-    P = np.linalg.qr(rng.normal(size=(n, m)))[0]
-    F = -0.5 * np.eye(m) + 0.3 * rng.normal(size=(m, m))
-    A0 = rng.normal(size=(n, n)) / np.sqrt(n) - 1.5 * np.eye(n)
-    B0 = rng.normal(size=(n, m))
-    C0 = rng.normal(size=(m, n))
-    Pp = np.linalg.pinv(P)
-    modes = []
-    for _ in range(nmodes):
-        A = A0 + spread * rng.normal(size=(n, n)) / np.sqrt(n)
-        B = B0 * (1 + 0.2 * rng.uniform(-1, 1))
-        Q = rng.normal(size=(m, m))
-        A = A + (P @ F - A @ P - B @ Q) @ Pp
-        C = C0 + 0.1 * rng.normal(size=(m, n))
-        C = C + (np.eye(m) - C @ P) @ Pp
-        modes.append(ct.ss(A, B, C, 0))
+    modes, P, F = matched_modes(nmodes, n, seed, spread, m)
     return modes, regions(nmodes, n, layout), \
         ct.ss(F, np.eye(m), np.eye(m), 0), P
 

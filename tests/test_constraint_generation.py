@@ -13,6 +13,7 @@ import control as ct
 
 import ctrl_pwa as cp
 from ctrl_pwa.constraint_generation import certify_constraint_generation
+from matched_modes import matched_modes
 
 #: Agreement of the constraint-generation objective (and of the paper
 #: cases' bounds) with the monolithic optimum, relative.  Constraint
@@ -28,23 +29,8 @@ INDEPENDENT_RTOL = 1e-8
 def strips_system(nmodes, n, seed, spread=0.1, width=3.0):
     """Random matched PWA system on strips of x_0, linear abstraction of
     dimension 2, LQR gains (the setting of benchmarks/bench_scale.py)."""
-    rng = np.random.default_rng(seed)
     m = 2
-    P = np.linalg.qr(rng.normal(size=(n, m)))[0]
-    F = -0.5 * np.eye(m) + 0.3 * rng.normal(size=(m, m))
-    A0 = rng.normal(size=(n, n)) / np.sqrt(n) - 1.5 * np.eye(n)
-    B0 = rng.normal(size=(n, m))
-    C0 = rng.normal(size=(m, n))
-    Pp = np.linalg.pinv(P)
-    modes = []
-    for _ in range(nmodes):
-        A = A0 + spread * rng.normal(size=(n, n)) / np.sqrt(n)
-        B = B0 * (1 + 0.2 * rng.uniform(-1, 1))
-        Q = rng.normal(size=(m, m))
-        A = A + (P @ F - A @ P - B @ Q) @ Pp
-        C = C0 + 0.1 * rng.normal(size=(m, n))
-        C = C + (np.eye(m) - C @ P) @ Pp
-        modes.append(ct.ss(A, B, C, 0))
+    modes, P, F = matched_modes(nmodes, n, seed, spread, m)
     t = np.linspace(-width, width, nmodes + 1)[1:-1]
     regs = []
     for k in range(nmodes):
