@@ -60,7 +60,6 @@ __all__ = ["CodesignResult", "synthesize_gains", "CODESIGN_ROUTES"]
 #: Synthesis routes of `synthesize_gains`.
 CODESIGN_ROUTES = ("convex", "alternating", "lqr")
 
-_GOLDEN = (math.sqrt(5.0) - 1.0) / 2.0
 
 
 @dataclass
@@ -450,17 +449,8 @@ def synthesize_gains(concrete, abstraction, P, Q, R, L, pairs, *, gain_bound,
             v = evaluate(x)[0]
             return math.inf if v is None else v
 
-        c, d = b - _GOLDEN * (b - a), a + _GOLDEN * (b - a)
-        fc, fd = f(c), f(d)
-        for _ in range(int(n_golden)):
-            if fc <= fd:
-                b, d, fd = d, c, fc
-                c = b - _GOLDEN * (b - a)
-                fc = f(c)
-            else:
-                a, c, fc = c, d, fd
-                d = a + _GOLDEN * (b - a)
-                fd = f(d)
+        from .lambda_search import golden_section
+        golden_section(f, a, b, steps=int(n_golden))
         feas = [(v, lm) for lm, (v, _) in cache.items() if v is not None]
     val, lbest = min(feas)
     K, M, _, iterates, feasible = cache[lbest][1]

@@ -521,10 +521,48 @@ def search_lambda(attempt, joints, lam_range, lam_rtol, infeasible):
         k = min(range(len(pts)), key=lambda q: pts[q][1])
         a = pts[k - 1][0] if k > 0 else lo_b
         b = pts[k + 1][0] if k + 1 < len(pts) else lam_max
+    golden_section(f, a, b, width=lam_rtol * lam_max)
+    cert = best[0]
+    cert.search = log
+    cert.lam_max = float(lam_max)
+    return cert
+
+
+def golden_section(f, a, b, width=0.0, steps=None):
+    """Golden-section search for a minimiser of a unimodal ``f`` on
+    [a, b]: shrink the bracket until it is at most ``width`` wide, or for
+    ``steps`` steps when given.  Only the calls of ``f`` matter (callers
+    cache them and keep the best point); returns the final bracket.
+    Used by the lambda search of (LMI_stable) and by the gain co-design's
+    lambda search (extensions beyond the paper, docs/solvers.md).
+
+    Parameters
+    ----------
+    f : callable
+        The function, f(x) -> float (inf where undefined).
+    a, b : float
+        The initial bracket.
+    width : float
+        Stop when ``b - a <= width`` (ignored with ``steps``).
+    steps : int, optional
+        Number of shrinking steps instead of a width.
+
+    Returns
+    -------
+    (a, b)
+
+    Examples
+    --------
+    >>> from ctrl_pwa.lambda_search import golden_section
+    >>> a, b = golden_section(lambda x: (x - 0.3) ** 2, 0.0, 1.0, 1e-6)
+    >>> round(0.5 * (a + b), 5)
+    0.3
+    """
     c = b - _GOLDEN * (b - a)
     d = a + _GOLDEN * (b - a)
     fc, fd = f(c), f(d)
-    while b - a > lam_rtol * lam_max:
+    k = 0
+    while (k < steps) if steps is not None else (b - a > width):
         if fc <= fd:
             b, d, fd = d, c, fc
             c = b - _GOLDEN * (b - a)
@@ -533,7 +571,5 @@ def search_lambda(attempt, joints, lam_range, lam_rtol, infeasible):
             a, c, fc = c, d, fd
             d = a + _GOLDEN * (b - a)
             fd = f(d)
-    cert = best[0]
-    cert.search = log
-    cert.lam_max = float(lam_max)
-    return cert
+        k += 1
+    return a, b
