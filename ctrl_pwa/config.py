@@ -59,6 +59,8 @@ _factory = {
     "pair_decay.fraction": _tol.PAIR_DECAY_FRACTION,
     "pair_decay.max_iter": _tol.PAIR_DECAY_MAX_ITER,
     "constraint_generation.objective_rtol": _tol.CG_OBJECTIVE_RTOL,
+    "block_sdp.tol": _tol.BLOCK_SDP_TOL,
+    "block_sdp.max_iter": _tol.BLOCK_SDP_MAX_ITER,
 }
 
 #: The current defaults, keyed ``"module.name"``.  Change them with

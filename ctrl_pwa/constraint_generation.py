@@ -59,10 +59,14 @@ from .config import get_default
 from .errors import CertificateError, ModelError
 
 __all__ = ["certify_constraint_generation", "ConstraintGenerationInfo",
-           "AUTO_MIN_PAIRS", "METHODS"]
+           "AUTO_MIN_PAIRS", "METHODS", "MASTERS"]
 
 #: Allowed values of ``certify(method=...)``.
 METHODS = ("auto", "monolithic", "constraint_generation")
+
+#: How the master problem can be solved (``master=`` of
+#: `certify_constraint_generation`).
+MASTERS = ("ipm", "clarabel", "cvxpy")
 
 logger = logging.getLogger(__name__)
 
@@ -106,6 +110,10 @@ class ConstraintGenerationInfo(dict):
         Number of distinct LMI data (identical pairs are stated once).
     multiplier_sdps : int
         Per-pair multiplier SDPs solved.
+    fallbacks : int
+        Rounds whose interior-point master (`ctrl_pwa.block_sdp`) did not
+        converge or gave numbers that failed the verification, and that
+        Clarabel solved instead.
     seconds : float, optional
         Wall time of the loop.
 
@@ -118,10 +126,11 @@ class ConstraintGenerationInfo(dict):
     """
 
     def __init__(self, rounds=0, working_set=(), history=(), form=None,
-                 groups=0, multiplier_sdps=0, seconds=None):
+                 groups=0, multiplier_sdps=0, fallbacks=0, seconds=None):
         super().__init__(rounds=rounds, working_set=list(working_set),
                          history=list(history), form=form, groups=groups,
-                         multiplier_sdps=multiplier_sdps, seconds=seconds)
+                         multiplier_sdps=multiplier_sdps,
+                         fallbacks=fallbacks, seconds=seconds)
 
 
 # ---------------------------------------------------------------------------
@@ -567,6 +576,135 @@ def _master_clarabel(work, allp, N, lifted, lam, wscale, work1=None):
     return M, m, vals, status, sec
 
 
+def _master_ipm(work, objp, N, lifted, lam, wscale, work1):
+    """The master problem solved by the interior-point method of
+    `ctrl_pwa.block_sdp` (Schur complement from Kronecker products): (L3)
+    on ``work``, (L1) on ``work1``, the objective terms of ``objp``.
+    Returns (M, m, {key: (None, W)}, status, seconds), M None when the
+    method did not converge."""
+    from .block_sdp import CongruenceSDP
+
+    n = objp[0].n
+    # local variables: m, tau, t_c, one t per objective term, W entries
+    nl = 0
+    im = None
+    if lifted:
+        im, nl = nl, nl + 1
+    itau, nl = nl, nl + 1
+    any_c = any(pd.cbound > 0 for pd in objp)
+    itc = None
+    if any_c:
+        itc, nl = nl, nl + 1
+    tcols = {}
+    for pd in objp:
+        tcols[pd.key] = list(range(nl, nl + len(pd.terms)))
+        nl += len(pd.terms)
+    wcols = {}
+    for pd in work:
+        bu = len(pd.rows)
+        wcols[pd.key] = np.arange(nl, nl + bu * (bu + 1) // 2)
+        nl += bu * (bu + 1) // 2
+    sdp = CongruenceSDP(N, nl)
+    nM = sdp.nM
+
+    def grouped(items):
+        out = {}
+        for key, item in items:
+            out.setdefault(key, []).append(item)
+        return out.values()
+
+    # (L1): Mbar - C'C - mg I >= 0, per distinct C'C
+    seen, l1 = set(), []
+    for pd in work1:
+        if pd.ckey not in seen:
+            seen.add(pd.ckey)
+            l1.append(pd)
+    for grp in grouped((pd.D, pd) for pd in l1):
+        D = grp[0].D
+        E = np.eye(N, D)
+        G = np.array([pd.CtC + pd.mg * np.eye(D) for pd in grp])
+        if lifted:
+            F = np.zeros((len(grp), 1, D, D))
+            F[:, 0, D - 1, D - 1] = 1.0
+            sdp.add_cong(np.repeat(E[None], len(grp), 0), np.ones(len(grp)),
+                         G, idx=np.full((len(grp), 1), im), F=F)
+        else:
+            sdp.add_cong(np.repeat(E[None], len(grp), 0), np.ones(len(grp)),
+                         G)
+    # (L3): -(A'M + MA + lam M) - E'WE - mg blk >= 0, i.e. L = -E,
+    # R = (A + lam/2 I) E
+    for grp in grouped(((pd.D3, len(pd.rows)), pd) for pd in work):
+        D3, bu = grp[0].D3, len(grp[0].rows)
+        E = np.eye(N, D3)
+        Ls = np.repeat(-E[None], len(grp), 0)
+        Rs = np.array([(pd.A3[:N, :N] + 0.5 * lam * np.eye(N)) @ E
+                       for pd in grp])
+        G = np.array([pd.mg * pd.blk3 for pd in grp])
+        kk, ll = np.triu_indices(bu)
+        if bu:
+            F = np.empty((len(grp), len(kk), D3, D3))
+            for a, pd in enumerate(grp):
+                for c, (k, l) in enumerate(zip(kk, ll)):
+                    Gk = np.outer(pd.E3[k], pd.E3[l])
+                    F[a, c] = -(Gk + Gk.T) if k != l else -Gk
+            idx = np.array([wcols[pd.key] for pd in grp])
+            sdp.add_lyap(Ls, Rs, G, idx=idx, F=F)
+        else:
+            sdp.add_lyap(Ls, Rs, G)
+    # objective terms: t I - w^2 B'MB >= 0, t_c I - M_11 >= 0
+    terms = [(B.shape[1], (w * B, tcols[pd.key][c]))
+             for pd in objp for c, (B, w) in enumerate(pd.terms)]
+    for grp in grouped(terms):
+        q = grp[0][0].shape[1]
+        Ls = np.array([L for L, _ in grp])
+        F = np.repeat(np.eye(q)[None, None], len(grp), 0)
+        sdp.add_cong(Ls, -np.ones(len(grp)), np.zeros((len(grp), q, q)),
+                     idx=np.array([[c] for _, c in grp]), F=F)
+    if any_c:
+        sdp.add_cong(np.eye(N, n)[None], [-1.0], np.zeros((1, n, n)),
+                     idx=[[itc]], F=np.eye(n)[None, None])
+    # linear rows: tau >= sum t + c^2 t_c + (lam/2)^2 m ; W >= 0
+    rows = []
+    for pd in objp:
+        r = np.zeros(sdp.nvar)
+        r[nM + itau] = 1.0
+        r[[nM + c for c in tcols[pd.key]]] = -1.0
+        if any_c:
+            r[nM + itc] = -pd.cbound ** 2
+        if lifted:
+            r[nM + im] = -(lam / 2.0) ** 2
+        rows.append(r)
+    wall = np.concatenate([wcols[pd.key] for pd in work] + [np.zeros(0, int)])
+    if len(wall):
+        Wr = np.zeros((len(wall), sdp.nvar))
+        Wr[np.arange(len(wall)), nM + wall] = 1.0
+        rows.append(Wr)
+    sdp.add_rows(np.vstack(rows), np.zeros(sum(np.atleast_2d(r).shape[0]
+                                               for r in rows)))
+    c = sdp.trace_objective(_TRACE_WEIGHT / N)
+    c[nM + itau] = 1.0 / wscale
+    res = sdp.solve(c)
+    status = (f"{res.status} (block_sdp: {res.iterations} iterations, gap "
+              f"{res.gap:.1e})")
+    if res.status not in ("solved", "inaccurate"):
+        return None, None, {}, status, res.seconds
+    z = res.y[nM:]
+    M = 0.5 * (res.M + res.M.T)
+    m = float(z[im]) if lifted else 0.0
+    vals = {}
+    for pd in work:
+        bu = len(pd.rows)
+        if not bu:
+            vals[pd.key] = (None, None)
+            continue
+        Wm = np.zeros((bu, bu))
+        kk, ll = np.triu_indices(bu)
+        Wm[kk, ll] = z[wcols[pd.key]]
+        Wm[ll, kk] = z[wcols[pd.key]]
+        vals[pd.key] = (None, np.clip(Wm, 0.0, None))
+    return M, m, vals, status, res.seconds
+
+
 def _multiplier_sdp(pd, Mb, solver):
     """With M fixed (``Mb``: the Mbar of the pair's (L3)), look for
     W_p >= 0 making (L3) hold (the pair's own small SDP).  Returns W
@@ -685,7 +823,7 @@ def certify_constraint_generation(joints, lam, solver=None, ubar_sup=1.0,
                                   batch=None, max_rounds=None,
                                   verify_rtol=None, objective_rtol=None,
                                   return_info=False, progress=False,
-                                  diagnose=True, master="clarabel"):
+                                  diagnose=True, master="ipm"):
     """Certify a common simulation function for many pairs by constraint
     generation (paper eqs. (LMI_M), (LMI_stable) / (LMI_Mij),
     (LMI_stable_ij) with one M; an extension beyond the paper, see
@@ -726,11 +864,15 @@ def certify_constraint_generation(joints, lam, solver=None, ubar_sup=1.0,
     progress : bool
         Show a tqdm progress bar of the rounds (log lines go to the
         ``ctrl_pwa.constraint_generation`` logger either way).
-    master : {"clarabel", "cvxpy"}
-        How the master problem is stated: numpy-built sparse data passed
-        to Clarabel directly, with the objective terms of every pair
-        (default, faster), or through cvxpy (``solver``) with the
-        objective terms of the working set only.
+    master : {"ipm", "clarabel", "cvxpy"}
+        How the master problem is solved: by the interior-point method of
+        `ctrl_pwa.block_sdp`, whose Schur complement is built from
+        Kronecker products, with the objective terms of a working set of
+        their own (default, fastest; a round where it does not converge
+        is solved by Clarabel instead); as numpy-built sparse data passed
+        to Clarabel directly, with the objective terms of every pair; or
+        through cvxpy (``solver``) with the objective terms of the
+        working set only.
     diagnose : bool
         When the master is infeasible, solve a relaxed problem to name the
         worst pair (default); False names the slowest-decaying pair of the
@@ -777,8 +919,8 @@ def certify_constraint_generation(joints, lam, solver=None, ubar_sup=1.0,
     objective_rtol = get_default("constraint_generation.objective_rtol",
                                  objective_rtol)
     solver = "CLARABEL" if solver is None else str(solver).upper()
-    if master not in ("clarabel", "cvxpy"):
-        raise ModelError(f"certify: master must be 'clarabel' or 'cvxpy', "
+    if master not in MASTERS:
+        raise ModelError(f"certify: master must be one of {MASTERS}, "
                          f"got {master!r}.")
     form = _form(joints)
     lifted = form == "lifted"
@@ -828,6 +970,18 @@ def certify_constraint_generation(joints, lam, solver=None, ubar_sup=1.0,
             work = keys[:1]
     # (L1) has a working set of its own (it involves M only): the pairs
     # with the largest C'C first
+    # the objective terms have a working set of their own with the ipm
+    # master (the largest weights first); Clarabel states all of them, the
+    # cvxpy master those of the working set
+    workT = list(work)
+    if master == "ipm":
+        for k in sorted(keys, key=lambda k: -reps[k].weight):
+            if len(workT) >= 2 * len(work):
+                break
+            if k not in workT:
+                workT.append(k)
+    elif master == "clarabel":
+        workT = list(keys)
     if master == "cvxpy":
         work1 = list(work)
     else:
@@ -850,14 +1004,27 @@ def certify_constraint_generation(joints, lam, solver=None, ubar_sup=1.0,
     outside_W = {}
     cert = None
     status = ""
+    use_clarabel = False
     try:
         for rnd in range(1, max_rounds + 1):
             in_work = set(work)
-            if master == "clarabel":
-                M, m, vals, status, sec = _master_clarabel(
+            if master == "ipm" and not use_clarabel:
+                M, m, vals, status, sec = _master_ipm(
+                    [reps[k] for k in work], [reps[k] for k in workT], N,
+                    lifted, lam, wscale, [reps[k] for k in work1])
+                if M is None:
+                    # not converged: this round is solved by Clarabel
+                    logger.info("constraint generation round %d: %s, "
+                                "solved by Clarabel instead", rnd, status)
+                    info["fallbacks"] += 1
+                    workT = list(keys)
+                    use_clarabel = True
+            if master == "clarabel" or (master == "ipm" and use_clarabel):
+                M, m, vals, status, sec2 = _master_clarabel(
                     [reps[k] for k in work], [reps[k] for k in keys], N,
                     lifted, lam, wscale, [reps[k] for k in work1])
-            else:
+                sec = sec2 if master == "clarabel" else sec + sec2
+            elif master == "cvxpy":
                 M, m, vals, status, sec = _master(
                     [reps[k] for k in work], N, lifted, lam, wscale, solver)
             if M is None:
@@ -875,14 +1042,13 @@ def certify_constraint_generation(joints, lam, solver=None, ubar_sup=1.0,
             # the objective term (batched eigenvalues)
             allpd = [reps[k] for k in keys]
             l1, l3, term = _check(allpd, Mb, M, m, lam, lifted, verify_rtol)
-            widx = [keys.index(k) for k in work] if len(work) < nk else \
-                list(range(nk))
+            in_workT = set(workT)
+            widx = [a for a, k in enumerate(keys) if k in in_workT]
             # objective level of the master, recomputed in numpy
-            tau = float(term[widx].max()) if master == "cvxpy" else \
-                float(term.max())
+            tau = float(term[widx].max())
             in_work1 = set(work1)
             outside_W = {}
-            viol, viol1 = [], []
+            viol, viol1, violT = [], [], []
             nsdp = 0
             kinds = {"L1": 0, "L3": 0, "objective": 0}
             acc = -_ACCEPT_FRACTION * verify_rtol
@@ -906,21 +1072,28 @@ def certify_constraint_generation(joints, lam, solver=None, ubar_sup=1.0,
                 if k not in in_work1 and l1[a] < acc:
                     viol1.append((-l1[a], k))
                     kinds["L1"] += 1
-                if k in in_work:
-                    continue
-                bad_l3 = l3[a] < acc
-                bad_t = term[a] > tlim
-                if bad_l3 or bad_t:
-                    viol.append((max(-l3[a], (term[a] - tau)
-                                     / max(tau, 1e-300)), k))
-                    kinds["L3"] += bool(bad_l3)
-                    kinds["objective"] += bool(bad_t)
+                if k not in in_workT and term[a] > tlim:
+                    violT.append(((term[a] - tau) / max(tau, 1e-300), k))
+                    kinds["objective"] += 1
+                if k not in in_work and l3[a] < acc:
+                    viol.append((-l3[a], k))
+                    kinds["L3"] += 1
+            if master == "cvxpy":
+                # its objective terms are those of the working set
+                viol = sorted(viol + [v for v in violT
+                                      if v[1] not in {k for _, k in viol}],
+                              key=lambda t: -t[0])
+                violT = []
             viol1.sort(key=lambda t: -t[0])
             viol.sort(key=lambda t: -t[0])
-            worst = max([v for v, _ in viol[:1] + viol1[:1]] + [0.0])
+            violT.sort(key=lambda t: -t[0])
+            worst = max([v for v, _ in viol[:1] + viol1[:1] + violT[:1]]
+                        + [0.0])
             info["history"].append(dict(round=rnd, working_set=len(work),
                                         working_set_L1=len(work1),
-                                        violators=len(viol) + len(viol1),
+                                        working_set_objective=len(workT),
+                                        violators=len(viol) + len(viol1)
+                                        + len(violT),
                                         worst=worst,
                                         kinds=kinds,
                                         master_seconds=sec,
@@ -932,7 +1105,7 @@ def certify_constraint_generation(joints, lam, solver=None, ubar_sup=1.0,
                         len(work), len(work1), nk, kinds["L1"], kinds["L3"],
                         kinds["objective"], worst, sec, status)
             info["rounds"] = rnd
-            if not viol and not viol1:
+            if not viol and not viol1 and not violT:
                 cert = _assemble(joints, pds, groups, reps, work, vals,
                                  outside_W, M, m, lam, lifted, form, status,
                                  solver, ubar_sup, x2_sup, margin,
@@ -945,6 +1118,17 @@ def certify_constraint_generation(joints, lam, solver=None, ubar_sup=1.0,
                 bad = {pr.pair for pr in rep.failures if pr.pair is not None}
                 add = [pds[p].key for p in bad if pds[p].key not in in_work
                        or pds[p].key not in in_work1]
+                if not add and master == "ipm" and not use_clarabel:
+                    # the interior-point numbers fail on the working set:
+                    # solve the rounds from here on with Clarabel
+                    logger.info("constraint generation round %d: block_sdp "
+                                "numbers fail the verification, Clarabel "
+                                "instead", rnd)
+                    info["fallbacks"] += 1
+                    use_clarabel = True
+                    workT = list(keys)
+                    cert = None
+                    continue
                 if not add:
                     p, lmi, mg = rep.worst
                     raise CertificateError(
@@ -960,8 +1144,11 @@ def certify_constraint_generation(joints, lam, solver=None, ubar_sup=1.0,
             work = work + new
             if master == "cvxpy":
                 work1 = list(work)      # the cvxpy master states (L1) there
+                workT = list(work)
             else:
                 work1 = work1 + [k for _, k in viol1[:batch]]
+                workT = workT + [k for _, k in violT[:batch]
+                                 if k not in in_workT]
             if bar is not None:
                 bar.update(len(new))
         else:

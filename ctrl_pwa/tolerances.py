@@ -21,7 +21,7 @@ __all__ = [
     "REBUILD_RTOL",
     "EVENT_MARGIN_RTOL", "PARALLEL_RTOL", "FACET_NUDGE_RTOL",
     "OUTPUT_LINEAR_RTOL", "JOINT_GROUP_RTOL",
-    "CG_OBJECTIVE_RTOL",
+    "CG_OBJECTIVE_RTOL", "BLOCK_SDP_TOL", "BLOCK_SDP_MAX_ITER",
 ]
 
 #: Membership x in {E x >= f}: a row may be violated by at most
@@ -197,3 +197,15 @@ __all__ += ["PAIR_DECAY_FRACTION", "PAIR_DECAY_MAX_ITER"]
 #: objective is within this relative amount of the optimum over all pairs
 #: (relative to tau).
 CG_OBJECTIVE_RTOL = 1e-5
+
+#: The interior-point master of constraint generation (`ctrl_pwa.block_sdp`)
+#: stops when its duality gap and its primal and dual infeasibilities,
+#: each relative to the size of the data (1 + largest entry), are below
+#: this.  It is 100 times tighter than the objective tolerance of the loop
+#: (CG_OBJECTIVE_RTOL); feasibility is checked by `Certificate.verify`
+#: anyway.
+BLOCK_SDP_TOL = 1e-7
+
+#: Iteration cap of that solver (a count); when it is reached the loop
+#: solves the round's master with Clarabel instead.
+BLOCK_SDP_MAX_ITER = 80
