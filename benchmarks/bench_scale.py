@@ -28,13 +28,20 @@ peaks do not mix):
 
 and, computed in the same run wherever they finish within
 ``--monolithic-timeout`` seconds (each in a child process that is killed at
-the limit), two monolithic baselines, all pairs in one problem:
+the limit), three monolithic baselines, all pairs in one problem (every
+pair's (L1), (L3) and objective terms):
 
-* ``mono-clarabel``: the same formulation and backend as the constraint
-  generation master (numpy-built data, Clarabel), every pair in the
-  working set from the start;
+* ``mono-clarabel``: the formulation of the constraint-generation master
+  as numpy-built sparse data passed to Clarabel directly
+  (``master="clarabel"``), the fastest way we found to hand the whole
+  problem to an off-the-shelf solver;
+* ``mono-ipm``: the same problem solved by ``ctrl_pwa.block_sdp``, the
+  interior-point method of the default master (``master="ipm"``): it shows
+  how much of the speed-up comes from the solver and how much from
+  constraint generation;
 * ``mono-cvxpy``: the library's monolithic ``certify(method="monolithic",
-  backend="cvxpy")`` (cvxpy + Clarabel, all pairs lifted).
+  backend="cvxpy")`` (cvxpy + Clarabel, all pairs lifted), what a user
+  would write with cvxpy.
 
 The ratios are baseline time / constraint-generation time, and
 ``obj diff`` is how far the constraint-generation objective is from the
@@ -62,6 +69,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(
 import numpy as np  # noqa: E402
 
 SIZES = "10x6,50x8,200x12,1000x20"
+BASELINES = ("mono-clarabel", "mono-ipm", "mono-cvxpy")
 LAM = 0.1
 
 
@@ -209,9 +217,11 @@ def child_mono(nmodes, n, layout, which):
     con, asim, _, _ = _build(nmodes, n, layout)
     joints = [asim.joint(*p) for p in asim.pairs]
     t0 = time.perf_counter()
-    if which == "mono-clarabel":
+    if which in ("mono-clarabel", "mono-ipm"):
+        # every pair in the first working set: the monolithic problem
         cert = certify_constraint_generation(
-            joints, LAM, initial=[J.pair for J in joints])
+            joints, LAM, initial=[J.pair for J in joints],
+            master=which.split("-")[1])
     else:
         cert = cp.certify(joints, lam=LAM, backend="cvxpy",
                           method="monolithic")
@@ -245,6 +255,9 @@ def main(argv=None):
                     help="seconds before a monolithic baseline is stopped "
                          "(default 600)")
     ap.add_argument("--no-monolithic", action="store_true")
+    ap.add_argument("--baselines", default=",".join(BASELINES),
+                    help="comma-separated monolithic baselines to run "
+                         f"(default {','.join(BASELINES)})")
     ap.add_argument("--no-simulate", action="store_true")
     ap.add_argument("--profile", action="store_true",
                     help="cProfile of the constraint-generation certify")
@@ -270,8 +283,8 @@ def main(argv=None):
     head = (f"{'layout':<7}{'modes x n':>10}{'pairs':>6}{'constr':>8}"
             f"{'pairs s':>8}{'certify':>9}{'rounds':>7}{'work':>6}"
             f"{'verify':>8}{'sim':>7}{'sw':>5}{'RSS MB':>8}"
-            f"{'mono-clar':>10}{'ratio':>7}{'obj diff':>10}"
-            f"{'mono-cvxpy':>11}{'ratio':>7}{'obj diff':>10}")
+            + "".join(f"{b:>11}{'ratio':>7}{'obj diff':>10}"
+                      for b in BASELINES))
     print(head)
     print("-" * len(head))
     for layout in layouts:
@@ -290,16 +303,14 @@ def main(argv=None):
                     + (f"{r['simulate']:>7.2f}{r.get('switches', -1):>5}"
                        if 'simulate' in r else f"{'-':>7}{'-':>5}")
                     + f"{r['rss_mb']:>8.0f}"]
-            for which in ("mono-clarabel", "mono-cvxpy"):
-                if a.no_monolithic:
-                    cols.append(f"{'-':>10}{'-':>7}{'-':>10}"
-                                if which == "mono-clarabel" else
-                                f"{'-':>11}{'-':>7}{'-':>10}")
+            for which in BASELINES:
+                if a.no_monolithic or which not in a.baselines.split(","):
+                    cols.append(f"{'-':>11}{'-':>7}{'-':>10}")
                     continue
                 b, err = run_child(dict(kind=which, modes=nm, n=n,
                                         layout=layout),
                                    a.monolithic_timeout)
-                w = 10 if which == "mono-clarabel" else 11
+                w = 11
                 if b is None:
                     tag = ">" + f"{a.monolithic_timeout:g}" \
                         if err == "timeout" else "fail"

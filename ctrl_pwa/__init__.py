@@ -26,6 +26,7 @@ from .certificate import *  # noqa: F401,F403
 from .lmi import *  # noqa: F401,F403
 from .lambda_search import *  # noqa: F401,F403
 from .backend_check import *  # noqa: F401,F403
+from .block_sdp import *  # noqa: F401,F403
 from .constraint_generation import *  # noqa: F401,F403
 from .bounds import *  # noqa: F401,F403
 from .approx import *  # noqa: F401,F403
@@ -63,6 +64,7 @@ _PUBLIC_MODULES = (
     "lmi",
     "lambda_search",
     "backend_check",
+    "block_sdp",
     "constraint_generation",
     "bounds",
     "approx",

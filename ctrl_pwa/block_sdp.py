@@ -47,6 +47,7 @@ Minimise the trace of M subject to M >= I + C'C (one "cong" block) for a
 True
 """
 
+import logging
 import math
 import time
 
@@ -61,15 +62,36 @@ __all__ = ["CongruenceSDP", "SDPResult"]
 _R2 = math.sqrt(2.0)
 
 #: Fraction of the distance to the cone boundary that a step may go (a
-#: ratio; the usual value for Mehrotra-type methods).
-_STEP_FRACTION = 0.98
+#: ratio).  Measured on the masters of bench_scale (200 x 12): 0.9 needs
+#: 27-30 iterations, 0.95 28-38, 0.98 32-43 and 0.995 up to 78 (the
+#: iterates lose centrality when they go closer to the boundary).
+_STEP_FRACTION = 0.9
+
+#: The start X = S = this * sqrt(size of the data) * I (a ratio; 1, 10
+#: and 100 were measured within 15% of each other).
+_INIT_SCALE = 10.0
 
 #: A run that stalls is still returned as "inaccurate" (usable, to be
 #: verified) when its best iterate is within this factor of ``tol`` (a
 #: ratio).
 _INACCURATE_FACTOR = 100.0
 
-_DEBUG = False
+#: Iterates larger than this multiple of the data (a ratio) mean that the
+#: problem is infeasible or unbounded: the method stops ("diverged").
+_DIVERGE = 1e12
+
+#: The method stops as stalled when, within _INACCURATE_FACTOR of ``tol``,
+#: its best residual has not fallen below this fraction of its value
+#: _STALL_ITERS iterations before (a ratio and a count), or when both
+#: step lengths are below _MIN_STEP (a fraction of the full step).
+_STALL_GAIN = 0.5
+_STALL_ITERS = 3
+_MIN_STEP = 1e-3
+
+#: Iterative-refinement steps of each Schur-complement solve (a count).
+_REFINE = 1
+
+logger = logging.getLogger(__name__)
 
 
 class _SvecIndex:
@@ -92,6 +114,9 @@ class _SvecIndex:
             obj.w = np.where(obj.diag, 0.5, 1.0 / _R2)
             cls._cache[N] = obj
         return cls._cache[N]
+
+    def __getnewargs__(self):       # pickling goes through the cache
+        return (self.N,)
 
     def of(self, Y):
         """svec of the symmetric part of Y (..., N, N) -> (..., n)."""
@@ -123,7 +148,7 @@ class SDPResult:
         All variables: svec(M) first, then the local variables.
     M : ndarray
         The common matrix variable.
-    status : {"solved", "inaccurate", "max_iter", "stalled"}
+    status : {"solved", "inaccurate", "max_iter", "stalled", "diverged"}
         "solved" when the relative residuals and gap are below ``tol``;
         "inaccurate" when the method stalled (rounding near the optimum)
         with its best iterate within 100 ``tol``.
@@ -389,6 +414,10 @@ class CongruenceSDP:
         M = self.sv.mat(y[:self.nM])
         return [g.apply(M, y) for g in self.groups]
 
+    def _apply_lin(self, y):
+        """The linear part of A_j(y) (A_j(y) without -G_j: the same)."""
+        return self._apply(y)
+
     def _adjoint(self, Ys, ylp=None):
         out = np.zeros(self.nvar)
         GM = np.zeros((self.N, self.N))
@@ -481,7 +510,7 @@ class CongruenceSDP:
                  + [float(np.abs(glp).max()) if nlp else 0.0])
         nc = max(1.0, float(np.abs(c).max()))
         # infeasible start: X = xi I, S = eta I, y = 0
-        xi = eta = 10.0 * math.sqrt(max(nG, nc))
+        xi = eta = _INIT_SCALE * math.sqrt(max(nG, nc))
         y = np.zeros(self.nvar)
         Ss = [eta * np.broadcast_to(np.eye(g.d), g.G.shape).copy()
               for g in self.groups]
@@ -489,10 +518,29 @@ class CongruenceSDP:
               for g in self.groups]
         xs = np.full(nlp, xi)
         ss = np.full(nlp, eta)
+        with np.errstate(all="ignore"):
+            y, status, it, gap, pinf, dinf, best = self._iterate(
+                c, y, Ss, Xs, xs, ss, Gs, glp, nG, nc, dims, tol, max_iter)
+        if status != "solved" and best is not None:
+            _, y, gap, pinf, dinf = best
+            if max(gap, pinf, dinf) < _INACCURATE_FACTOR * tol:
+                status = "inaccurate"
+        return SDPResult(y, self.sv.mat(y[:self.nM]), status, it, gap, pinf,
+                         dinf, time.perf_counter() - t0)
+
+    def _iterate(self, c, y, Ss, Xs, xs, ss, Gs, glp, nG, nc, dims, tol,
+                 max_iter):
+        nlp = len(glp)
         status, it = "max_iter", 0
         gap = pinf = dinf = np.inf
         best = None
+        scores = []
+        limit = _DIVERGE * max(nG, nc)
         for it in range(1, max_iter + 1):
+            if not (np.all(np.isfinite(y)) and np.abs(y).max(initial=0.0)
+                    < limit and all(np.abs(X).max() < limit for X in Xs)):
+                status = "diverged"
+                break
             AY = self._apply(y)
             Rp = [a - G - S for a, G, S in zip(AY, Gs, Ss)]
             rp = (self._A @ y - glp - ss) if nlp else np.zeros(0)
@@ -506,15 +554,27 @@ class CongruenceSDP:
                        + [float(np.abs(rp).max()) if nlp else 0.0]) / (1 + nG)
             dinf = float(np.abs(Rd).max()) / (1 + nc)
             gap = abs(pobj - dobj) / (1 + abs(pobj) + abs(dobj))
-            if _DEBUG:
-                print(f"it {it:3d} p {pobj:.9e} d {dobj:.9e} gap {gap:.1e} "
-                      f"pinf {pinf:.1e} dinf {dinf:.1e} mu {mu:.1e}")
-            if best is None or max(gap, pinf, dinf) < best[0]:
-                best = (max(gap, pinf, dinf), y.copy(), gap, pinf, dinf)
+            logger.debug("block_sdp %3d: p %.9e d %.9e gap %.1e pinf %.1e "
+                         "dinf %.1e mu %.1e", it, pobj, dobj, gap, pinf,
+                         dinf, mu)
+            score = max(gap, pinf, dinf)
+            if best is None or score < best[0]:
+                best = (score, y.copy(), gap, pinf, dinf)
+            scores.append(best[0])
             if gap < tol and pinf < tol and dinf < tol:
                 status = "solved"
                 break
+            if (len(scores) > _STALL_ITERS
+                    and best[0] < _INACCURATE_FACTOR * tol
+                    and best[0] > _STALL_GAIN * scores[-1 - _STALL_ITERS]):
+                # near the optimum and no longer improving (rounding in the
+                # Schur complement limits the dual residual)
+                status = "stalled"
+                break
             try:
+                # inverse Cholesky factors, for S^-1 and the step lengths
+                LiS = [_inv_chol(S) for S in Ss]
+                LiX = [_inv_chol(X) for X in Xs]
                 Sis = [np.linalg.inv(S) for S in Ss]
                 H = self._schur(Xs, Sis, xs, ss)
                 cf = _cho(H)
@@ -524,6 +584,14 @@ class CongruenceSDP:
                                          zip(Rcs, Xs, Rp, Sis)],
                                         ((rc - xs * rp) / ss) if nlp else None)
                     dy = cf.solve(rhs - Rd)
+                    for _ in range(_REFINE):
+                        # iterative refinement through the operator itself
+                        # (H is ill-conditioned near the optimum)
+                        dA = self._apply_lin(dy)
+                        Hdy = self._adjoint(
+                            [X @ a @ Si for X, a, Si in zip(Xs, dA, Sis)],
+                            (xs / ss) * (self._A @ dy) if nlp else None)
+                        dy = dy + cf.solve(rhs - Rd - Hdy)
                     dA = self._apply(dy)
                     dS = [a + r for a, r in zip(dA, Rp)]
                     dX = [(Rc - X @ d) @ Si for Rc, X, d, Si in
@@ -539,8 +607,8 @@ class CongruenceSDP:
                 # predictor (sigma = 0)
                 Rc0 = [-(X @ S) for X, S in zip(Xs, Ss)]
                 dy, dS, dX, dsl, dxl = direction(Rc0, -xs * ss)
-                ap = _step(Ss, dS, ss, dsl)
-                ad = _step(Xs, dX, xs, dxl)
+                ap = _step(LiS, dS, ss, dsl)
+                ad = _step(LiX, dX, xs, dxl)
                 mu_aff = (sum(np.einsum("kij,kji->", X + ad * a, S + ap * b)
                               for X, a, S, b in zip(Xs, dX, Ss, dS))
                           + (xs + ad * dxl) @ (ss + ap * dsl)) / dims
@@ -550,11 +618,13 @@ class CongruenceSDP:
                        for X, S, a, b in zip(Xs, Ss, dX, dS)]
                 rc = sigma * mu - xs * ss - dxl * dsl
                 dy, dS, dX, dsl, dxl = direction(Rcs, rc)
-                ap = min(1.0, _STEP_FRACTION * _step(Ss, dS, ss, dsl, cap=False))
-                ad = min(1.0, _STEP_FRACTION * _step(Xs, dX, xs, dxl, cap=False))
-                if _DEBUG:
-                    print(f"    sigma {sigma:.2e} ap {ap:.3f} ad {ad:.3f}")
-                if ap < 1e-12 and ad < 1e-12:
+                ap = min(1.0, _STEP_FRACTION * _step(LiS, dS, ss, dsl,
+                                                      cap=False))
+                ad = min(1.0, _STEP_FRACTION * _step(LiX, dX, xs, dxl,
+                                                      cap=False))
+                logger.debug("block_sdp: sigma %.2e, steps %.3f %.3f", sigma,
+                             ap, ad)
+                if max(ap, ad) < _MIN_STEP:
                     status = "stalled"
                     break
                 y = y + ap * dy
@@ -569,12 +639,7 @@ class CongruenceSDP:
                 # lost definiteness to rounding near the optimum
                 status = "stalled"
                 break
-        if status != "solved" and best is not None:
-            _, y, gap, pinf, dinf = best
-            if max(gap, pinf, dinf) < _INACCURATE_FACTOR * tol:
-                status = "inaccurate"
-        return SDPResult(y, self.sv.mat(y[:self.nM]), status, it, gap, pinf,
-                         dinf, time.perf_counter() - t0)
+        return y, status, it, gap, pinf, dinf, best
 
 
 def _cho(H):
@@ -604,13 +669,17 @@ class _Scaled:
         return sla.cho_solve(self.cf, b / self.d) / self.d
 
 
-def _step(Ms, dMs, v, dv, cap=True):
-    """Largest alpha with M + alpha dM >= 0 for every block and v + alpha
-    dv >= 0 (capped at 1 when ``cap``)."""
+def _inv_chol(M):
+    """L^-1 for the Cholesky factors M = L L' of a stack of blocks."""
+    return np.linalg.inv(np.linalg.cholesky(M))
+
+
+def _step(Lis, dMs, v, dv, cap=True):
+    """Largest alpha with M + alpha dM >= 0 for every block (given the
+    inverse Cholesky factors ``Lis`` of the M) and v + alpha dv >= 0
+    (capped at 1 when ``cap``)."""
     amax = np.inf
-    for M, dM in zip(Ms, dMs):
-        Lc = np.linalg.cholesky(M)
-        Li = np.linalg.inv(Lc)
+    for Li, dM in zip(Lis, dMs):
         ev = np.linalg.eigvalsh(Li @ dM @ np.swapaxes(Li, 1, 2))[:, 0]
         neg = ev < 0
         if np.any(neg):

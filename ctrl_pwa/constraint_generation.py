@@ -982,7 +982,9 @@ def certify_constraint_generation(joints, lam, solver=None, ubar_sup=1.0,
                 workT.append(k)
     elif master == "clarabel":
         workT = list(keys)
-    if master == "cvxpy":
+    if master == "cvxpy" or len(work) == nk:
+        # (every pair given as the first working set is the monolithic
+        # problem: all of (L1) too)
         work1 = list(work)
     else:
         by_c = sorted(keys, key=lambda k: -_norm2(reps[k].CtC))

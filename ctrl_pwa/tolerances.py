@@ -201,10 +201,12 @@ CG_OBJECTIVE_RTOL = 1e-5
 #: The interior-point master of constraint generation (`ctrl_pwa.block_sdp`)
 #: stops when its duality gap and its primal and dual infeasibilities,
 #: each relative to the size of the data (1 + largest entry), are below
-#: this.  It is 100 times tighter than the objective tolerance of the loop
-#: (CG_OBJECTIVE_RTOL); feasibility is checked by `Certificate.verify`
-#: anyway.
-BLOCK_SDP_TOL = 1e-7
+#: this (Clarabel's default gap tolerance).  On masters of a few hundred
+#: pairs it often stalls between 1e-8 and 1e-6 (the trace regulariser
+#: leaves the optimal face nearly flat); such a result is used as
+#: "inaccurate" when within 100 times this, since feasibility is checked
+#: by `Certificate.verify` and 1e-6 is well inside CG_OBJECTIVE_RTOL.
+BLOCK_SDP_TOL = 1e-8
 
 #: Iteration cap of that solver (a count); when it is reached the loop
 #: solves the round's master with Clarabel instead.
