@@ -357,7 +357,9 @@ class CongruenceSDP:
         self.groups.append(_Group("cong", L, None, sgn, G, idx, F))
 
     def add_rows(self, A, g):
-        """Add linear rows A y - g >= 0 (A over all variables y).
+        """Add linear rows A y - g >= 0 (A over all variables y; the
+        epigraph rows of the master's objective, an extension beyond the
+        paper).
 
         Parameters
         ----------
@@ -388,7 +390,8 @@ class CongruenceSDP:
         return int(sum(len(g) for g in self._g))
 
     def trace_objective(self, weight=1.0):
-        """c with c'y = weight * trace(M).
+        """c with c'y = weight * trace(M) (the regulariser of the master's
+        objective, an extension beyond the paper).
 
         Parameters
         ----------

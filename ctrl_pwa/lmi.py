@@ -151,7 +151,7 @@ class _PairLMI:
     the picos and cvxpy problems are built from the same numbers."""
 
     __slots__ = ("pair", "tag", "mats", "lifted", "D", "b", "mg", "ID",
-                 "blk", "CtC", "JN", "ee", "terms", "lam")
+                 "blk", "CtC", "JN", "ee", "terms", "lam", "wrows", "Eh")
 
     def __init__(self, J, lam, lifted, margin, ubar_sup, x2_sup, tag,
                  T=None):
@@ -177,6 +177,21 @@ class _PairLMI:
         self.ID = np.eye(self.D)
         self.CtC = self.mats.C.T @ self.mats.C
         self.terms = _terms(J, ubar_sup, x2_sup, T)
+        # A lifted cell whose affine rows all have right-hand sides of one
+        # sign (an end strip, a cell containing the origin) is degenerate:
+        # (L3)'s last diagonal entry -f'Wf <= 0 forces W to vanish on the
+        # affine rows, and (L3) is then the reduced one bordered by zeros
+        # (docs/scale.md, "The degenerate lifted form").  Stating the
+        # bordered one leaves the problem without a strictly feasible
+        # point (cvxopt's Cholesky KKT solver then fails, and picos falls
+        # back to a dense LDL factorisation of the whole KKT system); so
+        # (L3) is stated reduced, with W on the homogeneous rows only.
+        # The certificate holds the same W embedded with zeros: exact.
+        self.wrows = self.Eh = None
+        g = self.mats.E[:, -1] if lifted and self.b else np.zeros(0)
+        if np.any(g != 0) and not (np.any(g > 0) and np.any(g < 0)):
+            self.wrows = np.flatnonzero(g == 0)
+            self.Eh = self.mats.E[self.wrows, :N]
 
 
 class _ProblemData:
@@ -352,25 +367,41 @@ def _state(d, be):
         mg, ID, blk = pd.mg, pd.ID, pd.blk
         if pd.b:
             U = be.symmetric(f"U{pd.tag}", pd.b)
-            W = be.symmetric(f"W{pd.tag}", pd.b)
             be.nonneg(U)
-            be.nonneg(W)
             EUE = be.congruence(mats.E, U)
-            EWE = be.congruence(mats.E, W)
         else:
-            U = W = None
-            EUE = EWE = be.const(np.zeros((pd.D, pd.D)))
+            U = None
+            EUE = be.const(np.zeros((pd.D, pd.D)))
+        if pd.wrows is not None:
+            # degenerate lifted cell: (L3) reduced (see _PairLMI)
+            bh = len(pd.wrows)
+            W = be.symmetric(f"W{pd.tag}", bh) if bh else None
+            N_ = pd.D - 1
+            L3 = be.lyapunov(mats.A[:N_, :N_], M) + pd.lam * M
+            if W is not None:
+                be.nonneg(W)
+                L3 = L3 + be.congruence(pd.Eh, W)
+            blk3 = np.eye(N_)
+        else:
+            if pd.b:
+                W = be.symmetric(f"W{pd.tag}", pd.b)
+                be.nonneg(W)
+                EWE = be.congruence(mats.E, W)
+            else:
+                W = None
+                EWE = be.const(np.zeros((pd.D, pd.D)))
+            L3 = be.lyapunov(mats.A, Mb) + EWE + lamM
+            blk3 = pd.blk
         UW[p] = (U, W)
-        L3 = be.lyapunov(mats.A, Mb) + EWE + lamM
         # (L1), eqs. (LMI_M)/(LMI_Mij), with a margin
         be.psd(Mb - be.const(pd.CtC), mg * ID)
         if d.relax:
             be.psd(Mb - EUE + s * be.const(ID), mg * ID)
-            be.psd(-L3 + s * be.const(blk), mg * blk)
+            be.psd(-L3 + s * be.const(blk3), mg * blk3)
             continue
         # (L2) strict via the margin; (L3) margin on the omega block
         be.psd(Mb - EUE, mg * ID)
-        be.psd(-L3, mg * blk)
+        be.psd(-L3, mg * blk3)
         # D9 objective terms: w^2 B' M B <= t I (Mbar^1/2 Bbar = [M^1/2 B; 0]),
         # weighted (lam / lam_p)^2 so that each pair's term is its own level
         # sqrt(m) + 2 d_p / lam_p in units of lam = min_p lam_p (weight 1
@@ -444,16 +475,24 @@ def _solve(joints, lifted, lam, structure, ubar_sup, x2_sup, margin, solver,
         else:
             values["m"][p] = 0.0
         b = np.asarray(joints[p].Ebar).shape[0]
+        rows = d.data[d.pairs.index(p)].wrows
         for key, X in zip("UW", UW[p]):
+            r = np.arange(b) if key == "U" or rows is None else rows
             if X is None:
-                values[key][p] = np.zeros((0, 0))
+                values[key][p] = np.zeros((b, b)) if key == "W" and \
+                    rows is not None else np.zeros((0, 0))
                 continue
-            Xv = val(X, (b, b))
+            Xv = val(X, (len(r), len(r)))
             if Xv is None:
                 return None, status, elapsed
             # symmetrise and project onto the nonnegative orthant; the
             # verification then decides on exactly these numbers
-            values[key][p] = np.clip(0.5 * (Xv + Xv.T), 0.0, None)
+            Xv = np.clip(0.5 * (Xv + Xv.T), 0.0, None)
+            if len(r) < b:          # W of a degenerate cell, embedded
+                full = np.zeros((b, b))
+                full[np.ix_(r, r)] = Xv
+                Xv = full
+            values[key][p] = Xv
     if relax:
         sv = val(s, ())
         if sv is None:
