@@ -88,8 +88,21 @@ _STALL_GAIN = 0.5
 _STALL_ITERS = 3
 _MIN_STEP = 1e-3
 
-#: Iterative-refinement steps of each Schur-complement solve (a count).
+#: A predictor whose longer step is below this (a fraction of the full
+#: step) is replaced by a centring step.
+_CENTRE_BELOW = 0.05
+
+#: The neighbourhood of the central path: eigenvalues of X S at least
+#: _CENTRAL times their mean (a ratio); steps are shortened by
+#: _BACKTRACK_FACTOR at most _BACKTRACK times to stay in it.
+_CENTRAL = 1e-3
+_BACKTRACK = 6
+_BACKTRACK_FACTOR = 0.7
+
+#: Iterative-refinement steps of each Schur-complement solve, and of a
+#: solve repeated because its predictor could not move (counts).
 _REFINE = 1
+_REFINE_RETRY = 4
 
 logger = logging.getLogger(__name__)
 
@@ -417,10 +430,6 @@ class CongruenceSDP:
         M = self.sv.mat(y[:self.nM])
         return [g.apply(M, y) for g in self.groups]
 
-    def _apply_lin(self, y):
-        """The linear part of A_j(y) (A_j(y) without -G_j: the same)."""
-        return self._apply(y)
-
     def _adjoint(self, Ys, ylp=None):
         out = np.zeros(self.nvar)
         GM = np.zeros((self.N, self.N))
@@ -582,23 +591,26 @@ class CongruenceSDP:
                 H = self._schur(Xs, Sis, xs, ss)
                 cf = _cho(H)
 
-                def direction(Rcs, rc):
-                    rhs = self._adjoint([(Rc - X @ R) @ Si for Rc, X, R, Si in
-                                         zip(Rcs, Xs, Rp, Sis)],
+                def direction(Ts, rc, refine=_REFINE):
+                    # Ts: the complementarity right-hand sides times S^-1,
+                    # Rc S^-1, formed without the product X S (which loses
+                    # the small eigenvalues near the optimum)
+                    rhs = self._adjoint([T - X @ R @ Si for T, X, R, Si in
+                                         zip(Ts, Xs, Rp, Sis)],
                                         ((rc - xs * rp) / ss) if nlp else None)
                     dy = cf.solve(rhs - Rd)
-                    for _ in range(_REFINE):
+                    for _ in range(refine):
                         # iterative refinement through the operator itself
                         # (H is ill-conditioned near the optimum)
-                        dA = self._apply_lin(dy)
+                        dA = self._apply(dy)
                         Hdy = self._adjoint(
                             [X @ a @ Si for X, a, Si in zip(Xs, dA, Sis)],
                             (xs / ss) * (self._A @ dy) if nlp else None)
                         dy = dy + cf.solve(rhs - Rd - Hdy)
                     dA = self._apply(dy)
                     dS = [a + r for a, r in zip(dA, Rp)]
-                    dX = [(Rc - X @ d) @ Si for Rc, X, d, Si in
-                          zip(Rcs, Xs, dS, Sis)]
+                    dX = [T - X @ d @ Si for T, X, d, Si in
+                          zip(Ts, Xs, dS, Sis)]
                     dX = [0.5 * (D + np.swapaxes(D, 1, 2)) for D in dX]
                     if nlp:
                         dsl = self._A @ dy + rp
@@ -607,20 +619,32 @@ class CongruenceSDP:
                         dsl = dxl = np.zeros(0)
                     return dy, dS, dX, dsl, dxl
 
-                # predictor (sigma = 0)
-                Rc0 = [-(X @ S) for X, S in zip(Xs, Ss)]
-                dy, dS, dX, dsl, dxl = direction(Rc0, -xs * ss)
-                ap = _step(LiS, dS, ss, dsl)
-                ad = _step(LiX, dX, xs, dxl)
+                # predictor (sigma = 0); when it cannot move, the Schur
+                # solve was not accurate enough (H is ill-conditioned near
+                # the optimum): solve again with more refinement steps
+                T0 = [-X for X in Xs]                  # (-X S) S^-1
+                for refine in (_REFINE, _REFINE_RETRY):
+                    dy, dS, dX, dsl, dxl = direction(T0, -xs * ss, refine)
+                    ap = _step(LiS, dS, ss, dsl)
+                    ad = _step(LiX, dX, xs, dxl)
+                    if max(ap, ad) >= _CENTRE_BELOW:
+                        break
                 mu_aff = (sum(np.einsum("kij,kji->", X + ad * a, S + ap * b)
                               for X, a, S, b in zip(Xs, dX, Ss, dS))
                           + (xs + ad * dxl) @ (ss + ap * dsl)) / dims
                 sigma = min(1.0, max(0.0, mu_aff / mu)) ** 3
-                # corrector
-                Rcs = [sigma * mu * np.eye(X.shape[1])[None] - X @ S - a @ b
-                       for X, S, a, b in zip(Xs, Ss, dX, dS)]
+                # corrector; a pure centring step (sigma = 1, no second-order
+                # term) when the predictor cannot move: the iterates have
+                # lost centrality, and Mehrotra's term would not help
+                centre = max(ap, ad) < _CENTRE_BELOW
+                if centre:
+                    sigma = 1.0
+                    dX = [0.0 * a for a in dX]
+                    dxl = 0.0 * dxl
+                Ts = [sigma * mu * Si - X - a @ b @ Si
+                      for X, Si, a, b in zip(Xs, Sis, dX, dS)]
                 rc = sigma * mu - xs * ss - dxl * dsl
-                dy, dS, dX, dsl, dxl = direction(Rcs, rc)
+                dy, dS, dX, dsl, dxl = direction(Ts, rc, refine)
                 ap = min(1.0, _STEP_FRACTION * _step(LiS, dS, ss, dsl,
                                                       cap=False))
                 ad = min(1.0, _STEP_FRACTION * _step(LiX, dX, xs, dxl,
@@ -630,19 +654,45 @@ class CongruenceSDP:
                 if max(ap, ad) < _MIN_STEP:
                     status = "stalled"
                     break
+                # keep the iterates in a neighbourhood of the central path:
+                # every eigenvalue of X S at least _CENTRAL * mu (shorter
+                # steps otherwise); far from it the HKM direction cannot
+                # move (observed: X S ~ 1e-6 mu in one block, then steps of
+                # 1e-3)
+                for _ in range(max(1, _BACKTRACK)):
+                    Sn = [S + ap * d for S, d in zip(Ss, dS)]
+                    Xn = [X + ad * d for X, d in zip(Xs, dX)]
+                    Sn = [0.5 * (S + np.swapaxes(S, 1, 2)) for S in Sn]
+                    Xn = [0.5 * (X + np.swapaxes(X, 1, 2)) for X in Xn]
+                    ssn = ss + ap * dsl
+                    xsn = xs + ad * dxl
+                    if not _BACKTRACK or max(ap, ad) < _CENTRE_BELOW or \
+                            _central(Xn, Sn, xsn, ssn, dims):
+                        break
+                    ap, ad = _BACKTRACK_FACTOR * ap, _BACKTRACK_FACTOR * ad
                 y = y + ap * dy
-                Ss = [S + ap * d for S, d in zip(Ss, dS)]
-                Xs = [X + ad * d for X, d in zip(Xs, dX)]
-                Ss = [0.5 * (S + np.swapaxes(S, 1, 2)) for S in Ss]
-                Xs = [0.5 * (X + np.swapaxes(X, 1, 2)) for X in Xs]
-                if nlp:
-                    ss = ss + ap * dsl
-                    xs = xs + ad * dxl
+                Ss, Xs, ss, xs = Sn, Xn, ssn, xsn
             except (np.linalg.LinAlgError, ValueError):
                 # lost definiteness to rounding near the optimum
                 status = "stalled"
                 break
         return y, status, it, gap, pinf, dinf, best
+
+
+def _central(Xs, Ss, xs, ss, dims):
+    """Whether every eigenvalue of X S (block by block) and every x_l s_l
+    is at least _CENTRAL times their mean mu."""
+    try:
+        Ls = [np.linalg.cholesky(X) for X in Xs]
+    except np.linalg.LinAlgError:
+        return False
+    mu = (sum(np.einsum("kij,kji->", X, S) for X, S in zip(Xs, Ss))
+          + xs @ ss) / dims
+    lo = min([float(np.linalg.eigvalsh(np.swapaxes(L, 1, 2) @ S @ L).min())
+              for L, S in zip(Ls, Ss)] + [float((xs * ss).min())
+                                          if len(xs) else np.inf])
+    logger.debug("block_sdp: centrality %.2e", lo / mu)
+    return lo >= _CENTRAL * mu
 
 
 def _cho(H):
@@ -659,6 +709,7 @@ def _cho(H):
             return _Scaled(cf, d)
         except np.linalg.LinAlgError:
             reg = 1e3 * np.finfo(float).eps if reg == 0.0 else 1e3 * reg
+            logger.debug("block_sdp: Schur complement regularised by %.1e", reg)
     raise np.linalg.LinAlgError("Schur complement not positive definite")
 
 
