@@ -50,6 +50,7 @@ True
 import logging
 import math
 import time
+import warnings
 
 import numpy as np
 import scipy.linalg as sla
@@ -71,17 +72,12 @@ _STEP_FRACTION = 0.9
 #: and 100 were measured within 15% of each other).
 _INIT_SCALE = 10.0
 
-#: A run that stalls is still returned as "inaccurate" (usable, to be
-#: verified) when its best iterate is within this factor of ``tol`` (a
-#: ratio).
-_INACCURATE_FACTOR = 100.0
 
 #: Iterates larger than this multiple of the data (a ratio) mean that the
 #: problem is infeasible or unbounded: the method stops ("diverged").
 _DIVERGE = 1e12
 
-#: The method stops as stalled when, within _INACCURATE_FACTOR of ``tol``,
-#: its best residual has not fallen below this fraction of its value
+#: The method stops as stalled when, below ``accept``, its best residual has not fallen below this fraction of its value
 #: _STALL_ITERS iterations before (a ratio and a count), or when both
 #: step lengths are below _MIN_STEP (a fraction of the full step).
 _STALL_GAIN = 0.5
@@ -164,7 +160,7 @@ class SDPResult:
     status : {"solved", "inaccurate", "max_iter", "stalled", "diverged"}
         "solved" when the relative residuals and gap are below ``tol``;
         "inaccurate" when the method stalled (rounding near the optimum)
-        with its best iterate within 100 ``tol``.
+        with its best iterate below ``accept``.
     iterations : int
         Interior-point iterations.
     gap, pinf, dinf : float
@@ -478,7 +474,7 @@ class CongruenceSDP:
         return H
 
     # -- the method --------------------------------------------------------------
-    def solve(self, c, tol=None, max_iter=None):
+    def solve(self, c, tol=None, max_iter=None, accept=None):
         """Minimise c'y over the blocks and rows added so far (Mehrotra's
         predictor-corrector, HKM direction; the master problem of
         ``docs/scale.md``, an extension beyond the paper).
@@ -492,6 +488,11 @@ class CongruenceSDP:
             ``defaults['block_sdp.tol']``).
         max_iter : int, optional
             Iteration cap (default ``defaults['block_sdp.max_iter']``).
+        accept : float, optional
+            A run that stalls before ``tol`` (rounding in the Schur
+            complement near the optimum) returns its best iterate as
+            "inaccurate" when its relative gap and infeasibilities are
+            below this (default ``defaults['block_sdp.accept']``).
 
         Returns
         -------
@@ -509,6 +510,7 @@ class CongruenceSDP:
         t0 = time.perf_counter()
         tol = float(get_default("block_sdp.tol", tol))
         max_iter = int(get_default("block_sdp.max_iter", max_iter))
+        accept = float(get_default("block_sdp.accept", accept))
         c = np.asarray(c, float).ravel()
         if c.shape != (self.nvar,):
             raise ModelError(f"CongruenceSDP.solve: c has {c.size} entries, "
@@ -532,16 +534,17 @@ class CongruenceSDP:
         ss = np.full(nlp, eta)
         with np.errstate(all="ignore"):
             y, status, it, gap, pinf, dinf, best = self._iterate(
-                c, y, Ss, Xs, xs, ss, Gs, glp, nG, nc, dims, tol, max_iter)
+                c, y, Ss, Xs, xs, ss, Gs, glp, nG, nc, dims, tol, max_iter,
+                accept)
         if status != "solved" and best is not None:
             _, y, gap, pinf, dinf = best
-            if max(gap, pinf, dinf) < _INACCURATE_FACTOR * tol:
+            if max(gap, pinf, dinf) < accept:
                 status = "inaccurate"
         return SDPResult(y, self.sv.mat(y[:self.nM]), status, it, gap, pinf,
                          dinf, time.perf_counter() - t0)
 
     def _iterate(self, c, y, Ss, Xs, xs, ss, Gs, glp, nG, nc, dims, tol,
-                 max_iter):
+                 max_iter, accept):
         nlp = len(glp)
         status, it = "max_iter", 0
         gap = pinf = dinf = np.inf
@@ -577,7 +580,7 @@ class CongruenceSDP:
                 status = "solved"
                 break
             if (len(scores) > _STALL_ITERS
-                    and best[0] < _INACCURATE_FACTOR * tol
+                    and best[0] < accept
                     and best[0] > _STALL_GAIN * scores[-1 - _STALL_ITERS]):
                 # near the optimum and no longer improving (rounding in the
                 # Schur complement limits the dual residual)
@@ -696,31 +699,34 @@ def _central(Xs, Ss, xs, ss, dims):
 
 
 def _cho(H):
-    """Cholesky factor of the Schur complement; near the optimum it can
-    lose definiteness to rounding, and is then regularised by a multiple
-    of the machine epsilon of its diagonal (up to three tries)."""
+    """A factorisation of the Schur complement that solves H x = b.  H is
+    positive definite in exact arithmetic; near the optimum rounding can
+    make it slightly indefinite, and an LU factorisation (with the
+    refinement steps of the caller) is used instead of regularising it,
+    which was observed to spoil the direction."""
     dg = np.diag(H)
     d = np.sqrt(np.maximum(dg, np.finfo(float).eps * max(1e-300, dg.max())))
     Hs = H / d[:, None] / d[None, :]          # unit diagonal
-    reg = 0.0
-    for _ in range(4):
-        try:
-            cf = sla.cho_factor(Hs + reg * np.eye(len(d)), check_finite=True)
-            return _Scaled(cf, d)
-        except np.linalg.LinAlgError:
-            reg = 1e3 * np.finfo(float).eps if reg == 0.0 else 1e3 * reg
-            logger.debug("block_sdp: Schur complement regularised by %.1e", reg)
-    raise np.linalg.LinAlgError("Schur complement not positive definite")
+    try:
+        return _Scaled(sla.cho_factor(Hs, check_finite=True), d, "cho")
+    except np.linalg.LinAlgError:
+        logger.debug("block_sdp: Schur complement not positive definite, "
+                     "LU instead")
+
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", sla.LinAlgWarning)
+            return _Scaled(sla.lu_factor(Hs, check_finite=True), d, "lu")
 
 
 class _Scaled:
-    """A Cholesky factor of D^-1 H D^-1 that solves H x = b."""
+    """A factorisation of D^-1 H D^-1 that solves H x = b."""
 
-    def __init__(self, cf, d):
-        self.cf, self.d = cf, d
+    def __init__(self, f, d, kind):
+        self.f, self.d, self.kind = f, d, kind
 
     def solve(self, b):
-        return sla.cho_solve(self.cf, b / self.d) / self.d
+        solve = sla.cho_solve if self.kind == "cho" else sla.lu_solve
+        return solve(self.f, b / self.d) / self.d
 
 
 def _inv_chol(M):

@@ -60,6 +60,7 @@ _factory = {
     "pair_decay.max_iter": _tol.PAIR_DECAY_MAX_ITER,
     "constraint_generation.objective_rtol": _tol.CG_OBJECTIVE_RTOL,
     "block_sdp.tol": _tol.BLOCK_SDP_TOL,
+    "block_sdp.accept": _tol.BLOCK_SDP_ACCEPT,
     "block_sdp.max_iter": _tol.BLOCK_SDP_MAX_ITER,
 }
 

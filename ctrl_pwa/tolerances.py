@@ -21,7 +21,8 @@ __all__ = [
     "REBUILD_RTOL",
     "EVENT_MARGIN_RTOL", "PARALLEL_RTOL", "FACET_NUDGE_RTOL",
     "OUTPUT_LINEAR_RTOL", "JOINT_GROUP_RTOL",
-    "CG_OBJECTIVE_RTOL", "BLOCK_SDP_TOL", "BLOCK_SDP_MAX_ITER",
+    "CG_OBJECTIVE_RTOL", "BLOCK_SDP_TOL", "BLOCK_SDP_ACCEPT",
+    "BLOCK_SDP_MAX_ITER",
 ]
 
 #: Membership x in {E x >= f}: a row may be violated by at most
@@ -201,12 +202,18 @@ CG_OBJECTIVE_RTOL = 1e-5
 #: The interior-point master of constraint generation (`ctrl_pwa.block_sdp`)
 #: stops when its duality gap and its primal and dual infeasibilities,
 #: each relative to the size of the data (1 + largest entry), are below
-#: this (Clarabel's default gap tolerance).  On masters of a few hundred
-#: pairs it often stalls between 1e-8 and 1e-6 (the trace regulariser
-#: leaves the optimal face nearly flat); such a result is used as
-#: "inaccurate" when within 100 times this, since feasibility is checked
-#: by `Certificate.verify` and 1e-6 is well inside CG_OBJECTIVE_RTOL.
+#: this (Clarabel's default gap tolerance).
 BLOCK_SDP_TOL = 1e-8
+
+#: On masters of many pairs it often stalls before BLOCK_SDP_TOL: the
+#: Schur complement becomes singular to rounding (measured: eigenvalues
+#: 1e-14 of the unit-diagonal matrix, in directions of M that only the
+#: trace regulariser fixes).  Its best iterate is then used ("inaccurate")
+#: when its relative gap and infeasibilities are below this.  The
+#: certificate is verified in numpy anyway; the objective is then within
+#: this (plus CG_OBJECTIVE_RTOL) of the optimum.  Above it the round is
+#: solved by Clarabel.
+BLOCK_SDP_ACCEPT = 1e-5
 
 #: Iteration cap of that solver (a count); when it is reached the loop
 #: solves the round's master with Clarabel instead.
