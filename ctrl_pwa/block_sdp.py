@@ -54,6 +54,7 @@ import warnings
 
 import numpy as np
 import scipy.linalg as sla
+import scipy.sparse as sps
 
 from .config import get_default
 from .errors import ModelError
@@ -94,6 +95,11 @@ _CENTRE_BELOW = 0.05
 _CENTRAL = 1e-3
 _BACKTRACK = 6
 _BACKTRACK_FACTOR = 0.7
+
+#: The Schur complement is factored by eliminating the local variables
+#: block by block when there are at least this many of them (a count;
+#: below it one dense factorisation is cheaper).
+_ARROW_MIN_LOCALS = 64
 
 #: Iterative-refinement steps of each Schur-complement solve, and of a
 #: solve repeated because its predictor could not move (counts).
@@ -293,6 +299,7 @@ class CongruenceSDP:
         self.nvar = self.nM + self.nloc
         self.groups = []
         self._rows = []
+        self._global = np.zeros(0, int)
         self._g = []
 
     # -- building --------------------------------------------------------------
@@ -305,6 +312,72 @@ class CongruenceSDP:
                              f"of range 0..{self.nloc - 1}.")
         F = np.asarray(F, float).reshape(k, idx.shape[1], d, d)
         return idx + self.nM, F
+
+    def set_global(self, idx):
+        """Declare local variables that couple many blocks (an epigraph
+        variable shared by every pair, the lifted m; an extension beyond
+        the paper).  The other local variables are eliminated block by
+        block from the Schur complement, which leaves a system of the size
+        of svec(M) plus these.
+
+        Parameters
+        ----------
+        idx : sequence of int
+            Local-variable indices (0 .. nloc-1).
+
+        Examples
+        --------
+        >>> from ctrl_pwa.block_sdp import CongruenceSDP
+        >>> sdp = CongruenceSDP(N=2, nloc=3)
+        >>> sdp.set_global([0])
+        >>> sdp._global.tolist()                 # svec(M) has 3 entries
+        [3]
+        """
+        idx = np.asarray(idx, dtype=int).ravel()
+        if idx.size and (idx.min() < 0 or idx.max() >= self.nloc):
+            raise ModelError("CongruenceSDP.set_global: a local variable "
+                             f"index is out of range 0..{self.nloc - 1}.")
+        self._global = idx + self.nM
+
+    def _components(self):
+        """The eliminable local variables in groups that couple only with
+        each other and the global ones: connected components of 'appear
+        in one block or one linear row' (union-find)."""
+        par = np.arange(self.nvar)
+
+        def find(a):
+            while par[a] != a:
+                par[a] = par[par[a]]
+                a = par[a]
+            return a
+
+        glob = np.zeros(self.nvar, bool)
+        glob[:self.nM] = True
+        glob[self._global] = True
+        links = []
+        for g in self.groups:
+            for row in g.idx:
+                links.append(row)
+        if self._A is not None:
+            A = self._A.tocsr()
+            for r in range(A.shape[0]):
+                links.append(A.indices[A.indptr[r]:A.indptr[r + 1]])
+        for row in links:
+            row = [int(v) for v in row if not glob[v]]
+            for a, b in zip(row[:-1], row[1:]):
+                ra, rb = find(a), find(b)
+                if ra != rb:
+                    par[ra] = rb
+        loc = np.flatnonzero(~glob)
+        roots = np.array([find(int(v)) for v in loc], dtype=int)
+        comps = {}
+        for v, r in zip(loc, roots):
+            comps.setdefault(int(r), []).append(int(v))
+        by_size = {}
+        for c in comps.values():
+            by_size.setdefault(len(c), []).append(c)
+        return np.flatnonzero(glob), [np.array(v, dtype=int)
+                                      for v in by_size.values()]
 
     def add_lyap(self, L, R, G, idx=None, F=None):
         """Add k blocks L_j' M R_j + R_j' M L_j + sum_i z_idx[j,i] F_ji -
@@ -470,7 +543,9 @@ class CongruenceSDP:
             H[:nM, :nM] += self.sv.reduce(T)
         H[nM:, :nM] = H[:nM, nM:].T
         if self._A is not None:
-            H += (self._A.T * (xs / ss)) @ self._A
+            # the linear rows are sparse (a few entries each)
+            D = sps.diags(xs / ss)
+            H += (self._A.T @ D @ self._A).toarray()
         return H
 
     # -- the method --------------------------------------------------------------
@@ -515,7 +590,9 @@ class CongruenceSDP:
         if c.shape != (self.nvar,):
             raise ModelError(f"CongruenceSDP.solve: c has {c.size} entries, "
                              f"expected {self.nvar}.")
-        self._A = np.vstack(self._rows) if self._rows else None
+        self._A = sps.csr_matrix(np.vstack(self._rows)) if self._rows \
+            else None
+        structure = self._components()
         glp = np.concatenate(self._g) if self._g else np.zeros(0)
         nlp = len(glp)
         Gs = [g.G for g in self.groups]
@@ -535,7 +612,7 @@ class CongruenceSDP:
         with np.errstate(all="ignore"):
             y, status, it, gap, pinf, dinf, best = self._iterate(
                 c, y, Ss, Xs, xs, ss, Gs, glp, nG, nc, dims, tol, max_iter,
-                accept)
+                accept, structure)
         if status != "solved" and best is not None:
             _, y, gap, pinf, dinf = best
             if max(gap, pinf, dinf) < accept:
@@ -544,7 +621,7 @@ class CongruenceSDP:
                          dinf, time.perf_counter() - t0)
 
     def _iterate(self, c, y, Ss, Xs, xs, ss, Gs, glp, nG, nc, dims, tol,
-                 max_iter, accept):
+                 max_iter, accept, structure):
         nlp = len(glp)
         status, it = "max_iter", 0
         gap = pinf = dinf = np.inf
@@ -592,7 +669,7 @@ class CongruenceSDP:
                 LiX = [_inv_chol(X) for X in Xs]
                 Sis = [np.linalg.inv(S) for S in Ss]
                 H = self._schur(Xs, Sis, xs, ss)
-                cf = _cho(H)
+                cf = _factor(H, structure)
 
                 def direction(Ts, rc, refine=_REFINE):
                     # Ts: the complementarity right-hand sides times S^-1,
@@ -698,24 +775,90 @@ def _central(Xs, Ss, xs, ss, dims):
     return lo >= _CENTRAL * mu
 
 
+def _factor(H, structure):
+    """Factor the Schur complement by eliminating the local variables
+    block by block (`_Arrow`), or densely (`_cho`) when there are few of
+    them or a block is not positive definite."""
+    glob, comps = structure
+    nloc = sum(c.size for c in comps)
+    if nloc < _ARROW_MIN_LOCALS:
+        return _cho(H)
+    try:
+        return _Arrow(H, glob, comps)
+    except np.linalg.LinAlgError:
+        logger.debug("block_sdp: block elimination failed, dense factor")
+        return _cho(H)
+
+
+class _Arrow:
+    """H x = b by eliminating the local components: with the unit-diagonal
+    scaling Hs = D^-1 H D^-1, S = Hs_gg - sum_c Hs_gc Hs_cc^-1 Hs_cg (the
+    size of the global variables), then x_c = Hs_cc^-1 (b_c - Hs_cg x_g).
+    Components of equal size are stacked, so every step is one batched
+    numpy call."""
+
+    def __init__(self, H, glob, comps):
+        if not np.all(np.isfinite(H)):
+            raise np.linalg.LinAlgError("Schur complement not finite")
+        dg = np.diag(H)
+        d = np.sqrt(np.maximum(dg, np.finfo(float).eps
+                               * max(1e-300, dg.max())))
+        self.d, self.glob, self.comps = d, glob, comps
+        Hs = H / d[:, None] / d[None, :]
+        Sg = Hs[np.ix_(glob, glob)]
+        self.Lcc, self.Hgc = [], []
+        for C in comps:                               # C (k, s)
+            Hcc = Hs[C[:, :, None], C[:, None, :]]    # (k, s, s)
+            Hgc = Hs[glob[None, :, None], C[:, None, :]]   # (k, ng, s)
+            Lc = np.linalg.cholesky(Hcc)
+            # Z = Hcc^-1 Hcg via the factor: W = L^-1 Hcg, S -= W' W
+            Wc = np.linalg.solve(Lc, np.swapaxes(Hgc, 1, 2))  # (k, s, ng)
+            Wf = Wc.reshape(-1, Wc.shape[2])
+            Sg -= Wf.T @ Wf
+            self.Lcc.append(Lc)
+            self.Hgc.append(Hgc)
+        self.S = sla.cho_factor(Sg, check_finite=False)
+
+    def solve(self, b):
+        bs = b / self.d
+        bg = bs[self.glob].copy()
+        tmp = []
+        for C, Lc, Hgc in zip(self.comps, self.Lcc, self.Hgc):
+            # Hcc^-1 b_c with Hcc = L L'
+            z = np.linalg.solve(Lc, bs[C][:, :, None])
+            z = np.linalg.solve(np.swapaxes(Lc, 1, 2), z)[:, :, 0]
+            bg -= np.einsum("kgs,ks->g", Hgc, z)
+            tmp.append(z)
+        xg = sla.cho_solve(self.S, bg, check_finite=False)
+        x = np.empty_like(bs)
+        x[self.glob] = xg
+        for C, Lc, Hgc in zip(self.comps, self.Lcc, self.Hgc):
+            r = bs[C] - np.einsum("kgs,g->ks", Hgc, xg)
+            z = np.linalg.solve(Lc, r[:, :, None])
+            x[C] = np.linalg.solve(np.swapaxes(Lc, 1, 2), z)[:, :, 0]
+        return x / self.d
+
+
 def _cho(H):
     """A factorisation of the Schur complement that solves H x = b.  H is
     positive definite in exact arithmetic; near the optimum rounding can
     make it slightly indefinite, and an LU factorisation (with the
     refinement steps of the caller) is used instead of regularising it,
     which was observed to spoil the direction."""
+    if not np.all(np.isfinite(H)):
+        raise np.linalg.LinAlgError("Schur complement not finite")
     dg = np.diag(H)
     d = np.sqrt(np.maximum(dg, np.finfo(float).eps * max(1e-300, dg.max())))
     Hs = H / d[:, None] / d[None, :]          # unit diagonal
     try:
-        return _Scaled(sla.cho_factor(Hs, check_finite=True), d, "cho")
+        return _Scaled(sla.cho_factor(Hs, check_finite=False), d, "cho")
     except np.linalg.LinAlgError:
         logger.debug("block_sdp: Schur complement not positive definite, "
                      "LU instead")
 
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", sla.LinAlgWarning)
-            return _Scaled(sla.lu_factor(Hs, check_finite=True), d, "lu")
+            return _Scaled(sla.lu_factor(Hs, check_finite=False), d, "lu")
 
 
 class _Scaled:
@@ -726,7 +869,7 @@ class _Scaled:
 
     def solve(self, b):
         solve = sla.cho_solve if self.kind == "cho" else sla.lu_solve
-        return solve(self.f, b / self.d) / self.d
+        return solve(self.f, b / self.d, check_finite=False) / self.d
 
 
 def _inv_chol(M):

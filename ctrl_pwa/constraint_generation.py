@@ -606,6 +606,9 @@ def _master_ipm(work, objp, N, lifted, lam, wscale, work1):
         nl += bu * (bu + 1) // 2
     sdp = CongruenceSDP(N, nl)
     nM = sdp.nM
+    # m, tau and t_c couple every pair; the t's and W's are eliminated
+    # pair by pair from the Schur complement
+    sdp.set_global([i for i in (im, itau, itc) if i is not None])
 
     def grouped(items):
         out = {}

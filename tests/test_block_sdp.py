@@ -5,6 +5,7 @@ with it against the loop with the Clarabel master."""
 
 import numpy as np
 import pytest
+import scipy.sparse as sps
 
 import ctrl_pwa as cp
 from ctrl_pwa.block_sdp import CongruenceSDP
@@ -45,7 +46,7 @@ def test_schur_complement_equals_its_definition():
     with F_ji = A_j(e_i) - A_j(0) computed from the operator itself."""
     rng = np.random.default_rng(0)
     sdp = _random_sdp(rng)
-    sdp._A = np.vstack(sdp._rows)
+    sdp._A = sps.csr_matrix(np.vstack(sdp._rows))
     Xs = [_pd(rng, g.k, g.d) for g in sdp.groups]
     Ss = [_pd(rng, g.k, g.d) for g in sdp.groups]
     xs, ss = rng.random(3) + 0.5, rng.random(3) + 0.5
@@ -63,7 +64,8 @@ def test_schur_complement_equals_its_definition():
             Hb[i, k] = sum(np.einsum("kab,kbc,kcd,kda->", Fs[i][j], Xs[j],
                                      Fs[k][j], Sis[j])
                            for j in range(len(sdp.groups)))
-    Hb += (sdp._A.T * (xs / ss)) @ sdp._A
+    A = np.vstack(sdp._rows)
+    Hb += (A.T * (xs / ss)) @ A
     assert np.allclose(H, Hb, rtol=1e-10, atol=1e-10 * np.abs(Hb).max())
     # the adjoint: <A(y), Y> = y . A*(Y) for every y
     Ys = [rng.normal(size=(g.k, g.d, g.d)) for g in sdp.groups]
@@ -71,6 +73,50 @@ def test_schur_complement_equals_its_definition():
     ref = [sum(np.einsum("kij,kij->", Fs[i][j], Ys[j])
                for j in range(len(Ys))) for i in range(sdp.nvar)]
     assert np.allclose(adj, ref, rtol=1e-12, atol=1e-12)
+
+
+def test_block_elimination_solves_the_schur_system():
+    """The local variables eliminated block by block (`_Arrow`) give the
+    solution of the dense system, on a random positive definite H with
+    the coupling pattern the components declare."""
+    from ctrl_pwa.block_sdp import _Arrow
+    rng = np.random.default_rng(7)
+    ng, comps = 6, [np.arange(6, 12).reshape(3, 2),
+                    np.arange(12, 24).reshape(4, 3)]
+    n = 24
+    # the pattern: globals couple with everything, a component with itself
+    mask = np.zeros((n, n), bool)
+    mask[:ng, :] = mask[:, :ng] = True
+    for C in comps:
+        for c in C:
+            mask[np.ix_(c, c)] = True
+    B = rng.normal(size=(n, n))
+    H = np.where(mask, B + B.T, 0.0)
+    H += np.diag(np.abs(H).sum(1) + 1.0)      # diagonally dominant: PD
+    b = rng.normal(size=n)
+    x = _Arrow(H, np.arange(ng), comps).solve(b)
+    assert np.allclose(x, np.linalg.solve(H, b), rtol=1e-10, atol=1e-12)
+
+
+def test_components_of_the_master_problem():
+    """The eliminable locals group by block and linear row; the declared
+    global ones (coupling every block) stay out."""
+    sdp = CongruenceSDP(2, nloc=5)
+    # two blocks with locals {1, 2} and {3}; a row couples 3 and 4, and
+    # local 0 (declared global) with everything
+    sdp.add_cong(np.repeat(np.eye(2)[None], 2, 0), [1.0, 1.0],
+                 np.zeros((2, 2, 2)), idx=[[1, 2], [3, 0]],
+                 F=np.zeros((2, 2, 2, 2)))
+    A = np.zeros((1, sdp.nvar))
+    A[0, sdp.nM + np.array([0, 3, 4])] = 1.0
+    sdp.add_rows(A, [0.0])
+    sdp.set_global([0])
+    sdp._A = sps.csr_matrix(np.vstack(sdp._rows))
+    glob, comps = sdp._components()
+    assert glob.tolist() == [0, 1, 2, 3]
+    got = sorted(sorted(int(v) - sdp.nM for v in c) for C in comps
+                 for c in C)
+    assert got == [[1, 2], [3, 4]]
 
 
 @pytest.mark.parametrize("seed", [1, 2, 3])
