@@ -210,6 +210,9 @@ class _Group:
         self.F = np.asarray(F, float).reshape(self.k, self.idx.shape[1],
                                               self.d, self.d)
         self.Lt = np.swapaxes(self.L, 1, 2)
+        # no local variable appears twice in the group (the Schur
+        # complement can then be assembled by plain indexing)
+        self.unique = np.unique(self.idx).size == self.idx.size
         self.Rt = None if R is None else np.swapaxes(self.R, 1, 2)
 
     # -- the operator and its adjoint ----------------------------------------
@@ -525,10 +528,16 @@ class CongruenceSDP:
             Y = X[:, None] @ g.F @ Si[:, None]               # (k, nl, d, d)
             GM = g.adjoint_M(Y)                               # (k, nl, N, N)
             cross = self.sv.of(GM)                            # (k, nl, nM)
-            for a in range(nl):
-                np.add.at(H, (slice(0, nM), g.idx[:, a]), cross[:, a].T)
             # local-local: tr(F_i X F_l S^-1)
             LL = np.einsum("kaij,kbji->kab", Y, g.F)
+            if g.unique:
+                # every local appears once in the group: plain indexing
+                cols = g.idx.ravel()
+                H[:nM, cols] += cross.reshape(-1, nM).T
+                H[cols[:, None], cols[None, :]] += _blockdiag(LL)
+                continue
+            for a in range(nl):
+                np.add.at(H, (slice(0, nM), g.idx[:, a]), cross[:, a].T)
             ii = np.repeat(g.idx[:, :, None], nl, axis=2)
             jj = np.repeat(g.idx[:, None, :], nl, axis=1)
             np.add.at(H, (ii.ravel(), jj.ravel()), LL.ravel())
@@ -544,8 +553,8 @@ class CongruenceSDP:
         H[nM:, :nM] = H[:nM, nM:].T
         if self._A is not None:
             # the linear rows are sparse (a few entries each)
-            D = sps.diags(xs / ss)
-            H += (self._A.T @ D @ self._A).toarray()
+            K = (self._A.T @ sps.diags(xs / ss) @ self._A).tocoo()
+            np.add.at(H, (K.row, K.col), K.data)
         return H
 
     # -- the method --------------------------------------------------------------
@@ -775,6 +784,14 @@ def _central(Xs, Ss, xs, ss, dims):
     return lo >= _CENTRAL * mu
 
 
+def _blockdiag(B):
+    """The block-diagonal matrix of the stack B (k, n, n)."""
+    k, n, _ = B.shape
+    out = np.zeros((k, n, k, n))
+    out[np.arange(k), :, np.arange(k), :] = B
+    return out.reshape(k * n, k * n)
+
+
 def _factor(H, structure):
     """Factor the Schur complement by eliminating the local variables
     block by block (`_Arrow`), or densely (`_cho`) when there are few of
@@ -804,12 +821,15 @@ class _Arrow:
         d = np.sqrt(np.maximum(dg, np.finfo(float).eps
                                * max(1e-300, dg.max())))
         self.d, self.glob, self.comps = d, glob, comps
-        Hs = H / d[:, None] / d[None, :]
-        Sg = Hs[np.ix_(glob, glob)]
+        dgl = d[glob]
+        Sg = H[np.ix_(glob, glob)] / dgl[:, None] / dgl[None, :]
         self.Lcc, self.Hgc = [], []
         for C in comps:                               # C (k, s)
-            Hcc = Hs[C[:, :, None], C[:, None, :]]    # (k, s, s)
-            Hgc = Hs[glob[None, :, None], C[:, None, :]]   # (k, ng, s)
+            dc = d[C]
+            Hcc = H[C[:, :, None], C[:, None, :]] / dc[:, :, None] \
+                / dc[:, None, :]                      # (k, s, s)
+            Hgc = H[glob[None, :, None], C[:, None, :]] \
+                / dgl[None, :, None] / dc[:, None, :]    # (k, ng, s)
             Lc = np.linalg.cholesky(Hcc)
             # Z = Hcc^-1 Hcg via the factor: W = L^-1 Hcg, S -= W' W
             Wc = np.linalg.solve(Lc, np.swapaxes(Hgc, 1, 2))  # (k, s, ng)
