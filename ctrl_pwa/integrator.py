@@ -88,6 +88,8 @@ _STIFF_HL = 1.0
 
 _LEAN_CLASSES = {}
 
+_EPS = float(np.finfo(float).eps)
+
 #: Accepted steps of one integrator call before the chattering and
 #: stiffness watch starts (short segments cost nothing extra).  From then
 #: on every window of _CHATTER_WINDOW accepted steps is gated by its
@@ -116,6 +118,12 @@ class Runaway(SimulationError):
         super().__init__(kind)
         self.kind, self.t, self.y = kind, float(t), np.array(y, dtype=float)
         self.h, self.nfev, self.flips = float(h), int(nfev), int(flips)
+
+
+class SolverFailed(SimulationError):
+    """The solver of `SegmentIntegrator.drive` failed (its step size
+    collapsed); `SegmentIntegrator.run` turns it into the same
+    `SimulationError` as python-control's RuntimeError."""
 
 
 def lean_method(base):
@@ -295,6 +303,29 @@ class SegmentSystem(ct.NonlinearIOSystem):
         return x
 
 
+class SegmentSpec:
+    """What the integrator needs of one segment's dynamics: ``rhs`` (the
+    field with the time clamp and the evaluation count), ``raw`` (the
+    field without them, or None: always use rhs), the state dimension
+    and a name for messages.  The `SegmentSystem` (a python-control
+    system, for ``lean=False``) is built on first use only: constructing
+    a `control.NonlinearIOSystem` costs more than integrating a short
+    segment, and a run over many modes visits most of them once."""
+
+    __slots__ = ("rhs", "raw", "nz", "name", "_system")
+
+    def __init__(self, rhs, raw, nz, name):
+        self.rhs, self.raw, self.nz, self.name = rhs, raw, nz, name
+        self._system = None
+
+    @property
+    def system(self):
+        """The segment as a `control.NonlinearIOSystem` (built once)."""
+        if self._system is None:
+            self._system = SegmentSystem(self.rhs, self.nz, self.name)
+        return self._system
+
+
 def resolve_method(method):
     """The `scipy.integrate.OdeSolver` class named by ``method``."""
     if isinstance(method, str):
@@ -344,68 +375,79 @@ class SegmentIntegrator:
         self.last_solver = None
 
     def segment_system(self, rhs, raw, nz, name):
-        """The `SegmentSystem` of a segment; ``raw`` is the field without
+        """The `SegmentSpec` of a segment; ``raw`` is the field without
         the time clamp and the evaluation count (None: always use rhs)."""
-        sysobj = SegmentSystem(rhs, nz, name)
-        sysobj._raw = raw
-        return sysobj
+        return SegmentSpec(rhs, raw, nz, name)
 
-    def run(self, sysobj, rhs, events, t, z, t1, teval, clamp=None,
+    def _stiff_callback(self, name):
+        """The ``lean_stiff`` callback of a call: warn once per run."""
+        def stiff(ts, h, nfev):
+            if self.stiff_warned:
+                return
+            self.stiff_warned = True
+            warn_user(StiffnessWarning(
+                f"{name}: the step size of {self.base_method.__name__} "
+                f"sits at its stability limit (about {h:.2g} s at "
+                f"t={ts:.6g}, {nfev} field evaluations in this "
+                "segment): the mode looks stiff and an explicit method "
+                "is slow; pass an implicit method, method='Radau' or "
+                "method='LSODA'."))
+        return stiff
+
+    def run(self, spec, rhs, events, t, z, t1, teval, clamp=None,
             max_step=None):
-        """One call of input_output_response from (t, z) to t1 (or to the
-        first terminal event); returns (ts, zs).  Inside, the fields see
-        ``t`` clamped to just below ``clamp`` (default t1)."""
+        """One segment from (t, z) to t1 (or to the first terminal event);
+        returns (ts, zs).  Inside, the fields see ``t`` clamped to just
+        below ``clamp`` (default t1).
+
+        With ``lean=True`` the solver is driven here (`drive`), with
+        ``lean=False`` through `control.input_output_response`; both give
+        the same samples (the same solver, steps, events and roots)."""
         tc = t1 if clamp is None else clamp
         self.st[0] = np.nextafter(tc, -np.inf)
-        kw = dict(events=events, method=self.method_arg, **self.ivp_opts)
+        opts = self.ivp_opts
         if max_step is not None:
-            kw["max_step"] = min(kw["max_step"], max_step)
-        sink = kw["lean_sink"] = []
-        if not self.stiff_warned:
-            name = sysobj.name
-
-            def stiff(ts, h, nfev):
-                if self.stiff_warned:
-                    return
-                self.stiff_warned = True
-                warn_user(StiffnessWarning(
-                    f"{name}: the step size of {self.base_method.__name__} "
-                    f"sits at its stability limit (about {h:.2g} s at "
-                    f"t={ts:.6g}, {nfev} field evaluations in this "
-                    "segment): the mode looks stiff and an explicit method "
-                    "is slow; pass an implicit method, method='Radau' or "
-                    "method='LSODA'."))
-            kw["lean_stiff"] = stiff
+            opts = dict(opts, max_step=min(opts["max_step"], max_step))
+        sink = []
+        stiff = None if self.stiff_warned else self._stiff_callback(
+            spec.name)
+        counted = False
         if self.lean:
             # the raw field needs no time clamp unless the segment ends at a
             # breakpoint; its evaluations are counted by the solver (nfev)
-            raw = sysobj._raw
-            kw["lean_fun"] = raw if (raw is not None and
-                                     tc not in self.bp_set) else rhs
+            raw = spec.raw
+            fun = raw if (raw is not None and tc not in self.bp_set) else rhs
+            counted = fun is not rhs
         self.stats["integrator_calls"] += 1
         try:
-            resp = ct.input_output_response(
-                sysobj, np.array([t, t1]), 0, z, evaluation_times=teval,
-                solve_ivp_kwargs=kw)
+            if self.lean:
+                ts, zs = self.drive(fun, events, t, z, t1, teval, opts, sink,
+                                    stiff)
+            else:
+                kw = dict(events=events, method=self.method_arg,
+                          lean_sink=sink, lean_stiff=stiff, **opts)
+                resp = ct.input_output_response(
+                    spec.system, np.array([t, t1]), 0, z,
+                    evaluation_times=teval, solve_ivp_kwargs=kw)
+                ts, zs = resp.t, resp.x
         except Runaway as ex:
-            if self.lean and kw["lean_fun"] is not rhs:
+            if counted:
                 self.st[1] += ex.nfev
             raise
-        except RuntimeError as exc:
+        except (RuntimeError, SolverFailed) as exc:
             raise SimulationError(
                 f"integration failed on [{t:.6g}, {t1:.6g}] "
-                f"({sysobj.name}): {exc}; the step size collapsed: the "
+                f"({spec.name}): {exc}; the step size collapsed: the "
                 "field may be discontinuous inside the region (e.g. a "
                 "state-dependent disturbance with sign(); put the "
                 "discontinuity on a region boundary), or the mode is stiff "
                 "(try method='LSODA' or 'Radau'), or try a smaller max_step "
                 "or looser rtol/atol.") from exc
-        ts, zs = resp.t, resp.x
         self.last_rec = None
         self.last_solver = sink[-1] if sink else None
         if sink:
             solver = sink[-1]
-            if self.lean and kw["lean_fun"] is not rhs:
+            if counted:
                 self.st[1] += solver.nfev
             rec = solver._rec
             if rec is not None and len(rec) >= ts.size - 1 and teval is None:
@@ -415,8 +457,79 @@ class SegmentIntegrator:
         if not np.all(np.isfinite(zs[:, -1])):
             raise SimulationError(
                 f"the state became non-finite near t={ts[-1]:.6g} "
-                f"({sysobj.name}); the vector field diverges.")
+                f"({spec.name}); the vector field diverges.")
         return ts, zs
+
+    def drive(self, fun, events, t0, y0, tf, t_eval, opts, sink, stiff):
+        """Integrate ``fun`` from (t0, y0) to tf with the watched solver,
+        stopping at the first of the terminal ``events``; returns (ts, zs)
+        as `control.input_output_response` (no inputs, outputs = states)
+        returns them from `scipy.integrate.solve_ivp`.
+
+        This is solve_ivp's loop for terminal events, written out: the
+        same solver class and options, the same steps, the same event
+        test on the event values at consecutive steps, the same root
+        finding (``brentq`` on the step interpolant, ``xtol = rtol = 4
+        eps``, the earliest root ends the call), the same samples (every
+        natural step; or ``t_eval``, from the step interpolants).  It skips
+        what costs more than integrating a short segment: python-control's
+        argument checks, input interpolation and `TimeResponseData`,
+        solve_ivp's validation and result object.  A solver failure raises
+        RuntimeError (python-control's message) for `run` to wrap.  Every
+        event must be terminal (the engine's are)."""
+        t0, tf = float(t0), float(tf)
+        solver = self.method_arg(fun, t0, y0, tf, vectorized=False,
+                                 lean_sink=sink, lean_stiff=stiff, **opts)
+        if t_eval is None:
+            ts, ys = [t0], [y0]
+        else:
+            t_eval = np.asarray(t_eval)
+            t_eval_i = 0
+            ts, ys = [], []
+        dirs = [getattr(ev, "direction", 0) for ev in events]
+        g = [ev(t0, y0) for ev in events]
+        status = None
+        while status is None:
+            message = solver.step()
+            if solver.status == "finished":
+                status = 0
+            elif solver.status == "failed":
+                raise SolverFailed("solve_ivp failed: " + str(message))
+            t_old, t, y = solver.t_old, solver.t, solver.y
+            sol = None
+            if events:
+                g_new = [ev(t, y) for ev in events]
+                active = [i for i, (ga, gb, d) in enumerate(zip(g, g_new,
+                                                               dirs))
+                          if (d > 0 and ga <= 0 <= gb)
+                          or (d < 0 and ga >= 0 >= gb)
+                          or (d == 0 and (ga <= 0 <= gb or ga >= 0 >= gb))]
+                if active:
+                    sol = solver.dense_output()
+                    roots = [brentq(lambda tt, ev=events[i]: ev(tt, sol(tt)),
+                                    t_old, t, xtol=4 * _EPS, rtol=4 * _EPS)
+                             for i in active]
+                    status = 1
+                    t = min(roots)
+                    y = sol(t)
+                g = g_new
+            if t_eval is None:
+                ts.append(t)
+                ys.append(y)
+            else:
+                t_eval_i_new = np.searchsorted(t_eval, t, side="right")
+                t_eval_step = t_eval[t_eval_i:t_eval_i_new]
+                if t_eval_step.size > 0:
+                    if sol is None:
+                        sol = solver.dense_output()
+                    ts.append(t_eval_step)
+                    ys.append(sol(t_eval_step))
+                    t_eval_i = t_eval_i_new
+        if t_eval is None:
+            return np.array(ts), np.array(np.vstack(ys).T)
+        if not ts:
+            return np.zeros(0), np.zeros((np.size(y0), 0))
+        return np.hstack(ts), np.array(np.hstack(ys))
 
     def event_in_last_step(self, events):
         """Terminal event of the last integrator step, from the solver's

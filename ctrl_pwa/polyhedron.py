@@ -25,6 +25,10 @@ _MAX_VERTEX_SUBSETS = 200_000
 #: Default half-width of the clipping box of `Polyhedron.plot`.
 _PLOT_HALF_WIDTH = 10.0
 
+#: `Polyhedron.remove_duplicate_rows` compares all pairs of rows in one
+#: numpy pass up to this many rows (beyond, row by row).
+_DEDUP_VECTOR_ROWS = 256
+
 
 def _as_real(name, value):
     return real_array(name, value, "real E and f (E x >= f)")
@@ -506,6 +510,8 @@ class Polyhedron:
         2
         """
         tol = get_default("polyhedron.contains_rtol", tol)
+        if self._no_duplicate_rows(tol):
+            return self            # immutable: the same set, same rows
         keep, seen = [], []
         for k in range(self.nconstraints):
             nrm = self._row_norms[k]
@@ -519,6 +525,32 @@ class Polyhedron:
             seen.append(row)
             keep.append(k)
         return Polyhedron(self.E[keep], self.f[keep], dim=self.dim)
+
+    def _no_duplicate_rows(self, tol):
+        """True when `remove_duplicate_rows` (with ``tol``) would keep
+        every row: the same comparison, for all pairs at once (one numpy
+        pass instead of a loop of ``np.allclose``); cached per ``tol``
+        (the rows are read-only).  The hybrid engine asks it of every
+        region of every run."""
+        cache = self.__dict__.setdefault("_nodup_cache", {})
+        hit = cache.get(tol)
+        if hit is not None:
+            return hit
+        m = self.nconstraints
+        nz = self._row_norms != 0
+        if m < 2 or np.count_nonzero(nz) < 2:
+            ans = True
+        elif m > _DEDUP_VECTOR_ROWS:
+            ans = False            # the loop decides (memory m^2 n)
+        else:
+            R = (np.column_stack([self.E, self.f])[nz]
+                 / self._row_norms[nz][:, None])
+            atol = tol * np.maximum(1.0, np.abs(R[:, -1]))
+            close = np.all(np.abs(R[:, None, :] - R[None, :, :])
+                           <= atol[:, None, None], axis=2)
+            ans = not np.any(np.tril(close, -1))
+        cache[tol] = ans
+        return ans
 
     def intersect(self, other):
         """Intersection with another `Polyhedron` (rows stacked).
