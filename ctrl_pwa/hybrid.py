@@ -402,13 +402,18 @@ class _Engine:
         N = ts.size
         if N - start < 2 or not len(rows):
             return None
-        idx = np.arange(start, N)
-        F = np.empty((self.nz, idx.size))
-        for j, k in enumerate(idx):
-            if rec is not None and k < len(rec):
-                F[:, j] = rec[k]
-            else:
-                F[:, j] = rhs(ts[k], zs[:, k])
+        if rec is not None and N <= len(rec):
+            # the solver recorded the field at every sample (C order, as
+            # the loop below fills it)
+            F = np.ascontiguousarray(np.column_stack(rec[start:N]))
+        else:
+            idx = np.arange(start, N)
+            F = np.empty((self.nz, idx.size))
+            for j, k in enumerate(idx):
+                if rec is not None and k < len(rec):
+                    F[:, j] = rec[k]
+                else:
+                    F[:, j] = rhs(ts[k], zs[:, k])
         return self.part.first_dip(rows, ts, zs, F, start)
 
     def refine(self, rhs, row, t, z, tlo, thi):

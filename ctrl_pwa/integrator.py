@@ -43,6 +43,7 @@ import numpy as np
 import control as ct
 from scipy.integrate import (BDF, DOP853, LSODA, RK23, RK45, OdeSolver,
                              Radau, solve_ivp)
+from scipy.integrate._ivp.rk import RkDenseOutput as _RkDenseOutput
 from scipy.optimize import brentq
 
 from .errors import SimulationError, StiffnessWarning
@@ -352,6 +353,31 @@ def warn_user(warning):
     warnings.warn(warning, stacklevel=level)
 
 
+def _point_evaluator(sol):
+    """``sol(t)`` at one time t, for the root finding of `drive`.
+
+    For the dense output of RK23 / RK45 (scipy's private
+    ``RkDenseOutput``: ``y_old + h Q p``, ``p = (x, x^2, ...)``, ``x = (t -
+    t_old) / h``) the same operations are done without the array
+    conversions and ``np.tile`` of its ``_call_impl`` (they cost more than
+    the arithmetic in a root finding of a few evaluations); the values are
+    the same bits.  Other interpolants are called as they are."""
+    if type(sol) is not _RkDenseOutput:
+        return sol
+    t_old, h, Q, y_old = sol.t_old, sol.h, sol.Q, sol.y_old
+    order = Q.shape[1] - 1
+
+    def at(t):
+        x = (t - t_old) / h
+        p = [x]
+        for _ in range(order):
+            p.append(p[-1] * x)          # np.cumprod of (x, x, ..., x)
+        y = h * np.dot(Q, np.array(p))
+        y += y_old
+        return y
+    return at
+
+
 class SegmentIntegrator:
     """Integrates the segments of one hybrid run through
     `control.input_output_response` and corrective `scipy.integrate.solve_ivp`
@@ -506,12 +532,13 @@ class SegmentIntegrator:
                           or (d == 0 and (ga <= 0 <= gb or ga >= 0 >= gb))]
                 if active:
                     sol = solver.dense_output()
-                    roots = [brentq(lambda tt, ev=events[i]: ev(tt, sol(tt)),
+                    at = _point_evaluator(sol)
+                    roots = [brentq(lambda tt, ev=events[i]: ev(tt, at(tt)),
                                     t_old, t, xtol=4 * _EPS, rtol=4 * _EPS)
                              for i in active]
                     status = 1
                     t = min(roots)
-                    y = sol(t)
+                    y = at(t)
                 g = g_new
             if t_eval is None:
                 ts.append(t)

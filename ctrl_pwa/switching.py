@@ -38,6 +38,10 @@ NOISE_EPS = 64.0
 EPS = float(np.finfo(float).eps)
 TINY = float(np.finfo(float).tiny)
 
+#: `Partition.first_dip` runs in Python floats when the rows times samples
+#: of a segment are at most this many (beyond, numpy is cheaper).
+_DIP_SCALAR_SIZE = 64
+
 
 # ---------------------------------------------------------------------------
 # decisions
@@ -239,6 +243,45 @@ class Partition:
         best = min(cand, key=lambda c: c[0])
         return best[1], best[2]
 
+    def _first_dip_scalar(self, rows, G, D, h, zn):
+        """`first_dip` element by element in Python floats, for the few
+        rows and samples of a short segment (several times cheaper than
+        the numpy expressions there, and the same IEEE operations in the
+        same order, so the same answer).  Returns (True, k or None), or
+        (None, None) when a value is not finite (numpy decides)."""
+        Gl, Dl, hs, zl = G.tolist(), D.tolist(), h.tolist(), zn.tolist()
+        if not math.isfinite(sum(map(sum, Gl)) + sum(map(sum, Dl))
+                             + sum(hs) + sum(zl)):
+            return None, None
+        crt = self.contains_rtol
+        absf = self.absf[rows].tolist()
+        rn = self.rn[rows].tolist()
+        lin_eps = NOISE_EPS * EPS
+        for k, hk in enumerate(hs):
+            for gr, dr, af, rr in zip(Gl, Dl, absf, rn):
+                g0, g1 = gr[k], gr[k + 1]
+                d0, d1 = dr[k] * hk, dr[k + 1] * hk
+                tol = crt * max(af, rr * zl[k])
+                dg = g1 - g0
+                low = min(g0, g1) - 0.25 * max(abs(d0 - dg), abs(d1 - dg))
+                if not (low < -tol and g0 >= -tol):
+                    continue
+                a = 2.0 * (g0 - g1) + d0 + d1
+                b = 3.0 * (g1 - g0) - 2.0 * d0 - d1
+                c = d0
+                pmin = min(g0, g1)
+                if abs(a) <= lin_eps * (abs(b) + abs(c) + TINY):
+                    roots = ((-c) / (2.0 * b),) if b != 0.0 else ()
+                else:
+                    sq = math.sqrt(max(b * b - 3.0 * a * c, 0.0))
+                    roots = ((-b + sq) / (3.0 * a), (-b - sq) / (3.0 * a))
+                for r in roots:
+                    if 0.0 < r < 1.0:
+                        pmin = min(pmin, ((a * r + b) * r + c) * r + g0)
+                if pmin < -tol:
+                    return True, k
+        return True, None
+
     def project(self, z, k):
         """Project z onto the hyperplane of row k."""
         return project(z, self.E[k], self.f[k])
@@ -256,9 +299,13 @@ class Partition:
         G = Er @ zs[:, idx] - fr[:, None]
         h = np.diff(ts[idx])
         D = Er @ F
+        zn = np.linalg.norm(zs[:, idx[:-1]], axis=0)
+        if G.size <= _DIP_SCALAR_SIZE:
+            found, k = self._first_dip_scalar(rows, G, D, h, zn)
+            if found is not None:
+                return None if k is None else int(idx[k])
         g0, g1 = G[:, :-1], G[:, 1:]
         d0, d1 = D[:, :-1] * h, D[:, 1:] * h
-        zn = np.linalg.norm(zs[:, idx[:-1]], axis=0)
         tol = self.contains_rtol * np.maximum(self.absf[rows][:, None],
                                               self.rn[rows][:, None] * zn)
         # quick bound: the Hermite cubic differs from the chord by at most
