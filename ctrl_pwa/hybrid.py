@@ -118,7 +118,7 @@ from .integrator import (Runaway, SegmentIntegrator, resolve_method,
                          warn_user, RHS_BUDGET)
 from .polyhedron import Polyhedron
 from .switching import (NOISE_EPS, EPS, Move, Outside, Partition, Slide,
-                        Stuck, decide, one_sided)
+                        Stuck, decide, one_sided, vnorm)
 
 __all__ = ["simulate_hybrid"]
 
@@ -206,9 +206,9 @@ class _Engine:
         # per mode, the candidate subset searched first after a crossing
         # (the mode and its neighbours), or None: scan every region
         self.near = None
-        if opts.get("neighbors") is not None:
-            self.near = [part.subset([q] + list(nb))
-                         for q, nb in enumerate(opts["neighbors"])]
+        self.neighbors = opts.get("neighbors")
+        if self.neighbors is not None:
+            self.near = {}        # built on first use (a run visits few)
 
     # -- fields and decisions -------------------------------------------
     def lab(self, q):
@@ -239,8 +239,12 @@ class _Engine:
         With neighbours, the mode being left and its neighbours are
         searched first; every region only if none of them fits."""
         if self.near is not None and prefer is not None:
+            near = self.near.get(prefer)
+            if near is None:
+                near = self.near[prefer] = self.part.subset(
+                    [prefer] + list(self.neighbors[prefer]))
             d = decide(self.part, t, z, self.field, self.probe, prefer,
-                       self.near[prefer])
+                       near)
             if isinstance(d, (Move, Slide)):
                 return d
         return decide(self.part, t, z, self.field, self.probe, prefer)
@@ -380,10 +384,10 @@ class _Engine:
         scipy's event detection at once, and one that starts slightly
         negative and decreases would never trigger."""
         if len(rows):
-            s = self.E[rows] @ z - self.f[rows]
-            margin = self.margin_rtol * np.maximum(
-                self.absf[rows], self.rn[rows] * np.linalg.norm(z))
-            for o, v, mg in zip(offs, s, margin):
+            Er, fr, rnr, _, absfr = self.part.block(rows)
+            s = Er @ z - fr
+            margin = self.margin_rtol * np.maximum(absfr, rnr * vnorm(z))
+            for o, v, mg in zip(offs, s.tolist(), margin.tolist()):
                 o[0] = (mg - v) if v < mg else 0.0
 
     # -- integration ---------------------------------------------------------
@@ -1281,10 +1285,10 @@ def _finish(chunks, nz, switches, intervals, status, message, eng, wall0):
     if chunks:
         time = np.concatenate([c[0] for c in chunks])
         states = np.hstack([c[1] for c in chunks])
-        modes = np.concatenate([np.full(c[0].size, c[2], dtype=int)
-                                for c in chunks])
-        sl = np.concatenate([np.full(c[0].size, c[3], dtype=bool)
-                             for c in chunks])
+        sizes = [c[0].size for c in chunks]
+        modes = np.repeat(np.array([c[2] for c in chunks], dtype=int),
+                          sizes)
+        sl = np.repeat(np.array([c[3] for c in chunks], dtype=bool), sizes)
     else:
         time = np.zeros(0)
         states = np.zeros((nz, 0))

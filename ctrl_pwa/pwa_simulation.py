@@ -24,6 +24,20 @@ __all__ = ["simulate_pwa"]
 from .errors import real_array  # noqa: E402
 
 
+def _model_array(what, value, elementwise=False):
+    """``value`` as a float array: a float64 ndarray that owns its
+    C-ordered data as it is (only read here: the same numbers, as
+    `real_array`'s copy would hold them, without the per-mode copies and
+    checks; with ``elementwise``, for data only added elementwise, any
+    float64 ndarray), anything else through `real_array` (the checks and
+    message of the library)."""
+    if type(value) is np.ndarray and value.dtype == np.float64 and (
+            elementwise or (value.base is None
+                            and value.flags.c_contiguous)):
+        return value
+    return real_array(what, value, error=ModelError)
+
+
 def partition_neighbors(sys):
     """Per mode, the candidate next modes after a crossing: the regions
     that may share any boundary point with its region (corners included:
@@ -120,16 +134,17 @@ def simulate_pwa(sys, T, x0, inputs=None, disturbance=None, *, squeeze=None,
     """
     n, m, p = int(sys.nstates), int(sys.ninputs), int(sys.noutputs)
     name = getattr(sys, "name", None) or "pwa"
-    As = [real_array(f"A of mode {q}", A, error=ModelError)
+    As = [_model_array(f"A of mode {q}", A)
           for q, A in enumerate(sys.As)]
-    Bs = [real_array(f"B of mode {q}", B, error=ModelError).reshape(n, m)
+    Bs = [_model_array(f"B of mode {q}", B).reshape(n, m)
           for q, B in enumerate(sys.Bs)]
-    Cs = [real_array(f"C of mode {q}", C, error=ModelError).reshape(p, n)
+    Cs = [_model_array(f"C of mode {q}", C).reshape(p, n)
           for q, C in enumerate(sys.Cs)]
     offsets = getattr(sys, "offsets", None)
     if offsets is None:
         offsets = [np.zeros(n)] * len(As)
-    cs = [real_array(f"offset of mode {q}", c, error=ModelError).reshape(n)
+    cs = [_model_array(f"offset of mode {q}", c,
+                       elementwise=True).reshape(n)
           for q, c in enumerate(offsets)]
     x0 = real_array("x0", x0, error=SimulationError)
     if x0.ndim > 1 and x0.size == n and 1 in x0.shape:
@@ -173,9 +188,13 @@ def simulate_pwa(sys, T, x0, inputs=None, disturbance=None, *, squeeze=None,
 
     N = tr.time.size
     y = np.zeros((p, N))
-    for q in np.unique(tr.modes):
-        sel = tr.modes == q
-        y[:, sel] = Cs[q] @ tr.states[:, sel]
+    # the samples of each mode, in time order (a stable sort instead of
+    # one mask per mode: the cost does not grow with modes x samples)
+    order = np.argsort(tr.modes, kind="stable")
+    sm = tr.modes[order]
+    cuts = np.flatnonzero(np.diff(sm)) + 1
+    for sel in np.split(order, cuts) if N else ():
+        y[:, sel] = Cs[int(tr.modes[sel[0]])] @ tr.states[:, sel]
     uu = np.zeros((m, N))
     if m:
         for kk in range(N):

@@ -43,6 +43,15 @@ TINY = float(np.finfo(float).tiny)
 _DIP_SCALAR_SIZE = 64
 
 
+def vnorm(x):
+    """``np.linalg.norm(x)`` of a real float vector: the same operations
+    (``x.ravel().dot(x.ravel())``, then the square root) without numpy's
+    dispatch, which costs more than the arithmetic for the short vectors
+    of a switching decision."""
+    x = x.ravel(order="K")
+    return math.sqrt(x.dot(x))
+
+
 # ---------------------------------------------------------------------------
 # decisions
 # ---------------------------------------------------------------------------
@@ -116,13 +125,30 @@ class Partition:
         self.absf = np.maximum(1.0, np.abs(self.f))
         self.rows_of = [np.arange(self.starts[q], self.starts[q + 1])
                         for q in range(self.nq)]
+        self._blocks = {}
 
     def subset(self, modes):
-        """A candidate set for `membership`: (modes, their rows)."""
+        """A candidate set for `membership`: (modes, their rows, and the
+        data of those rows: E, f, row norms, |f| scales, owners, the modes
+        as a list)."""
         modes = np.array(sorted(set(int(q) for q in modes)), dtype=int)
         rows = (np.concatenate([self.rows_of[q] for q in modes])
                 if modes.size else np.zeros(0, dtype=int))
-        return modes, rows
+        return (modes, rows, self.E[rows], self.f[rows], self.rn[rows],
+                self.absf[rows], self.owner[rows], modes.tolist())
+
+    def block(self, rows):
+        """(E, f, row norms, safe row norms, |f| scales) of the rows
+        ``rows`` (an index array the caller keeps, e.g. ``rows_of[q]``),
+        taken once per array: the fancy-indexed copies a segment's row
+        tests would otherwise take at every call."""
+        hit = self._blocks.get(id(rows))
+        if hit is not None and hit[0] is rows:
+            return hit[1]
+        blk = (self.E[rows], self.f[rows], self.rn[rows],
+               self.rn_safe[rows], self.absf[rows])
+        self._blocks[id(rows)] = (rows, blk)
+        return blk
 
     def membership(self, z, bridge=False, subset=None):
         """(slack, tol scale, per-region containment)
@@ -139,7 +165,7 @@ class Partition:
         tested (the others are reported as not containing z) and only
         their rows of ``slack`` and ``scale`` are filled: the cost does not
         grow with the number of regions."""
-        zn = float(np.linalg.norm(z))
+        zn = vnorm(z)
         if subset is None:
             s = self.E @ z - self.f
             scale = self.contains_rtol * np.maximum(self.absf, self.rn * zn)
@@ -150,19 +176,18 @@ class Partition:
             bad = s < -lim
             nbad = np.bincount(self.owner[bad], minlength=self.nq)
             return s, scale, nbad == 0
-        modes, rows = subset
+        modes, rows, Er, fr, rn, absf, owner = subset[:7]
         s = np.empty(self.nrows)
         scale = np.empty(self.nrows)
-        sr = self.E[rows] @ z - self.f[rows]
-        rn = self.rn[rows]
-        scr = self.contains_rtol * np.maximum(self.absf[rows], rn * zn)
+        sr = Er @ z - fr
+        scr = self.contains_rtol * np.maximum(absf, rn * zn)
         s[rows], scale[rows] = sr, scr
         lim = scr
         if bridge:
             lim = np.maximum(scr, self.gap_rtol * max(1.0, zn) * rn)
         inside = np.zeros(self.nq, dtype=bool)
         inside[modes] = True
-        inside[self.owner[rows[sr < -lim]]] = False
+        inside[owner[sr < -lim]] = False
         return s, scale, inside
 
     def active_rows(self, q, s, scale):
@@ -174,7 +199,7 @@ class Partition:
     def entry_rate(self, q, fq, s, scale):
         """(min entry rate of the field fq over the active rows of region
         q, direction tolerance); inf without active rows."""
-        tol = self.direction_rtol * float(np.linalg.norm(fq))
+        tol = self.direction_rtol * vnorm(fq)
         if self.rows_of[q].size == 0:
             return math.inf, tol
         act = self.active_rows(q, s, scale)
@@ -243,7 +268,7 @@ class Partition:
         best = min(cand, key=lambda c: c[0])
         return best[1], best[2]
 
-    def _first_dip_scalar(self, rows, G, D, h, zn):
+    def _first_dip_scalar(self, absf, rn, G, D, h, zn):
         """`first_dip` element by element in Python floats, for the few
         rows and samples of a short segment (several times cheaper than
         the numpy expressions there, and the same IEEE operations in the
@@ -254,8 +279,7 @@ class Partition:
                              + sum(hs) + sum(zl)):
             return None, None
         crt = self.contains_rtol
-        absf = self.absf[rows].tolist()
-        rn = self.rn[rows].tolist()
+        absf, rn = absf.tolist(), rn.tolist()
         lin_eps = NOISE_EPS * EPS
         for k, hk in enumerate(hs):
             for gr, dr, af, rr in zip(Gl, Dl, absf, rn):
@@ -295,19 +319,19 @@ class Partition:
         None."""
         N = ts.size
         idx = np.arange(start, N)
-        Er, fr = self.E[rows], self.f[rows]
+        Er, fr, rnr, _, absfr = self.block(rows)
         G = Er @ zs[:, idx] - fr[:, None]
         h = np.diff(ts[idx])
         D = Er @ F
         zn = np.linalg.norm(zs[:, idx[:-1]], axis=0)
         if G.size <= _DIP_SCALAR_SIZE:
-            found, k = self._first_dip_scalar(rows, G, D, h, zn)
+            found, k = self._first_dip_scalar(absfr, rnr, G, D, h, zn)
             if found is not None:
                 return None if k is None else int(idx[k])
         g0, g1 = G[:, :-1], G[:, 1:]
         d0, d1 = D[:, :-1] * h, D[:, 1:] * h
-        tol = self.contains_rtol * np.maximum(self.absf[rows][:, None],
-                                              self.rn[rows][:, None] * zn)
+        tol = self.contains_rtol * np.maximum(absfr[:, None],
+                                              rnr[:, None] * zn)
         # quick bound: the Hermite cubic differs from the chord by at most
         # max(|d0 - dg|, |d1 - dg|) / 4 (dg = g1 - g0)
         dg = g1 - g0
@@ -366,7 +390,10 @@ def decide(part, t, z, field, probe, prefer=None, subset=None):
 
 def _decide(part, t, z, field, probe, prefer, bridge, subset):
     s, scale, inside = part.membership(z, bridge, subset)
-    cands = [int(q) for q in np.flatnonzero(inside)]
+    if subset is None:
+        cands = [int(q) for q in np.flatnonzero(inside)]
+    else:               # the subset's modes, ascending, as flatnonzero
+        cands = [q for q in subset[7] if inside[q]]
     if not cands:
         return Outside()
     info = {}
@@ -525,7 +552,7 @@ def one_sided(region, rtol=None):
 
     def inside(x):
         s = E @ x - f
-        d = rtol * max(1.0, float(np.linalg.norm(x)))
+        d = rtol * max(1.0, vnorm(x))
         act = s < d
         if not act.any():
             return x
