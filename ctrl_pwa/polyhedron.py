@@ -28,6 +28,8 @@ _PLOT_HALF_WIDTH = 10.0
 #: `Polyhedron.remove_duplicate_rows` compares all pairs of rows in one
 #: numpy pass up to this many rows (beyond, row by row).
 _DEDUP_VECTOR_ROWS = 256
+#: ... and in Python floats up to this many entries (rows times n + 1).
+_DEDUP_SCALAR_SIZE = 48
 
 
 def _as_real(name, value):
@@ -545,10 +547,18 @@ class Polyhedron:
         else:
             R = (np.column_stack([self.E, self.f])[nz]
                  / self._row_norms[nz][:, None])
-            atol = tol * np.maximum(1.0, np.abs(R[:, -1]))
-            close = np.all(np.abs(R[:, None, :] - R[None, :, :])
-                           <= atol[:, None, None], axis=2)
-            ans = not np.any(np.tril(close, -1))
+            if R.size <= _DEDUP_SCALAR_SIZE:
+                # a few rows (most regions): Python floats, same test
+                rows = R.tolist()
+                ans = not any(
+                    all(abs(a - b) <= tol * max(1.0, abs(rk[-1]))
+                        for a, b in zip(rk, rj))
+                    for k, rk in enumerate(rows) for rj in rows[:k])
+            else:
+                atol = tol * np.maximum(1.0, np.abs(R[:, -1]))
+                close = np.all(np.abs(R[:, None, :] - R[None, :, :])
+                               <= atol[:, None, None], axis=2)
+                ans = not np.any(np.tril(close, -1))
         cache[tol] = ans
         return ans
 

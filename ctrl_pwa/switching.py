@@ -131,11 +131,11 @@ class Partition:
         """A candidate set for `membership`: (modes, their rows, and the
         data of those rows: E, f, row norms, |f| scales, owners, the modes
         as a list)."""
-        modes = np.array(sorted(set(int(q) for q in modes)), dtype=int)
-        rows = (np.concatenate([self.rows_of[q] for q in modes])
-                if modes.size else np.zeros(0, dtype=int))
-        return (modes, rows, self.E[rows], self.f[rows], self.rn[rows],
-                self.absf[rows], self.owner[rows], modes.tolist())
+        ml = sorted(set(int(q) for q in modes))
+        rows = (np.concatenate([self.rows_of[q] for q in ml])
+                if ml else np.zeros(0, dtype=int))
+        return (np.array(ml, dtype=int), rows, self.E[rows], self.f[rows],
+                self.rn[rows], self.absf[rows], self.owner[rows], ml)
 
     def block(self, rows):
         """(E, f, row norms, safe row norms, |f| scales) of the rows
@@ -323,7 +323,9 @@ class Partition:
         G = Er @ zs[:, idx] - fr[:, None]
         h = np.diff(ts[idx])
         D = Er @ F
-        zn = np.linalg.norm(zs[:, idx[:-1]], axis=0)
+        Z = zs[:, idx[:-1]]
+        zn = np.sqrt(np.add.reduce(Z * Z, axis=0))     # np.linalg.norm's
+        #                                                 operations, axis 0
         if G.size <= _DIP_SCALAR_SIZE:
             found, k = self._first_dip_scalar(absfr, rnr, G, D, h, zn)
             if found is not None:
