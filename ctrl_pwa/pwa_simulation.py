@@ -196,7 +196,9 @@ def simulate_pwa(sys, T, x0, inputs=None, disturbance=None, *, squeeze=None,
     for sel in np.split(order, cuts) if N else ():
         y[:, sel] = Cs[int(tr.modes[sel[0]])] @ tr.states[:, sel]
     uu = np.zeros((m, N))
-    if m:
+    if m and u.is_constant:
+        uu[:, :] = uc[:, None]            # u(t) is that constant
+    elif m:
         for kk in range(N):
             uu[:, kk] = u(tr.time[kk])
 

@@ -85,6 +85,17 @@ class Outside:
     """The state leaves the domain."""
 
 
+class _Membership(tuple):
+    """The (slack, scale, inside) triple of `Partition.membership` on a
+    subset, carrying the candidate modes and the subset rows' values
+    (`Partition.candidates`) for `decide`."""
+
+    def __new__(cls, triple, cands, vals):
+        self = super().__new__(cls, triple)
+        self.cands, self.vals = cands, vals
+        return self
+
+
 # ---------------------------------------------------------------------------
 # the stacked rows of a partition
 # ---------------------------------------------------------------------------
@@ -126,6 +137,7 @@ class Partition:
         self.rows_of = [np.arange(self.starts[q], self.starts[q + 1])
                         for q in range(self.nq)]
         self._blocks = {}
+        self.rn_safe_list = self.rn_safe.tolist()
 
     def subset(self, modes):
         """A candidate set for `membership`: (modes, their rows, and the
@@ -134,8 +146,56 @@ class Partition:
         ml = sorted(set(int(q) for q in modes))
         rows = (np.concatenate([self.rows_of[q] for q in ml])
                 if ml else np.zeros(0, dtype=int))
+        spans, p = {}, 0            # mode -> its positions in the subset
+        for q in ml:
+            spans[q] = (p, p + self.rows_of[q].size)
+            p = spans[q][1]
         return (np.array(ml, dtype=int), rows, self.E[rows], self.f[rows],
-                self.rn[rows], self.absf[rows], self.owner[rows], ml)
+                self.rn[rows], self.absf[rows], self.owner[rows], ml, spans,
+                rows.tolist())
+
+    def candidates(self, z, bridge, subset):
+        """`membership` on a subset, for `decide`: (slack, tol scale, the
+        modes of the subset whose regions contain z (ascending), and the
+        subset rows' slack and scale as Python floats).  The same
+        arithmetic as `membership`; the per-region test runs in Python
+        over the few rows of the subset instead of numpy passes over all
+        regions."""
+        _, rows, Er, fr, rn, absf, _, ml, spans, _ = subset
+        zn = vnorm(z)
+        s = np.empty(self.nrows)
+        scale = np.empty(self.nrows)
+        sr = Er @ z - fr
+        scr = self.contains_rtol * np.maximum(absf, rn * zn)
+        s[rows], scale[rows] = sr, scr
+        lim = scr
+        if bridge:
+            lim = np.maximum(scr, self.gap_rtol * max(1.0, zn) * rn)
+        srl, scl, liml = sr.tolist(), scr.tolist(), lim.tolist()
+        cands = []
+        for q in ml:
+            p0, p1 = spans[q]
+            if not any(srl[i] < -liml[i] for i in range(p0, p1)):
+                cands.append(q)
+        return s, scale, cands, (srl, scl)
+
+    def subset_entry_rate(self, q, fq, subset, vals):
+        """`entry_rate` of mode q of a subset from the row values of
+        `candidates` (the same active rows, products and minimum)."""
+        tol = self.direction_rtol * vnorm(fq)
+        p0, p1 = subset[8][q]
+        if p1 == p0:
+            return math.inf, tol
+        srl, scl = vals
+        rl = subset[9]
+        act = [rl[i] for i in range(p0, p1) if abs(srl[i]) <= scl[i]]
+        if not act:
+            return math.inf, tol
+        rsafe = self.rn_safe_list
+        r = [a / rsafe[k] for a, k in zip((self.E[act] @ fq).tolist(), act)]
+        if any(v != v for v in r):
+            return math.nan, tol          # numpy's min propagates NaN
+        return min(r), tol
 
     def block(self, rows):
         """(E, f, row norms, safe row norms, |f| scales) of the rows
@@ -176,19 +236,10 @@ class Partition:
             bad = s < -lim
             nbad = np.bincount(self.owner[bad], minlength=self.nq)
             return s, scale, nbad == 0
-        modes, rows, Er, fr, rn, absf, owner = subset[:7]
-        s = np.empty(self.nrows)
-        scale = np.empty(self.nrows)
-        sr = Er @ z - fr
-        scr = self.contains_rtol * np.maximum(absf, rn * zn)
-        s[rows], scale[rows] = sr, scr
-        lim = scr
-        if bridge:
-            lim = np.maximum(scr, self.gap_rtol * max(1.0, zn) * rn)
+        s, scale, cands, vals = self.candidates(z, bridge, subset)
         inside = np.zeros(self.nq, dtype=bool)
-        inside[modes] = True
-        inside[owner[sr < -lim]] = False
-        return s, scale, inside
+        inside[cands] = True
+        return _Membership((s, scale, inside), cands, vals)
 
     def active_rows(self, q, s, scale):
         """Rows of region q within the containment tolerance of their
@@ -391,18 +442,22 @@ def decide(part, t, z, field, probe, prefer=None, subset=None):
 
 
 def _decide(part, t, z, field, probe, prefer, bridge, subset):
-    s, scale, inside = part.membership(z, bridge, subset)
+    m = part.membership(z, bridge, subset)
+    s, scale, inside = m
     if subset is None:
         cands = [int(q) for q in np.flatnonzero(inside)]
-    else:               # the subset's modes, ascending, as flatnonzero
-        cands = [q for q in subset[7] if inside[q]]
+    else:               # the same tests, on the subset's rows only
+        cands, vals = m.cands, m.vals
     if not cands:
         return Outside()
     info = {}
     valid = []
     for q in cands:
         fq = field(q, t, z)
-        r, tol = part.entry_rate(q, fq, s, scale)
+        if subset is None:
+            r, tol = part.entry_rate(q, fq, s, scale)
+        else:
+            r, tol = part.subset_entry_rate(q, fq, subset, vals)
         info[q] = (r, fq, tol)
         if r >= -tol:
             valid.append((r, q, tol))
