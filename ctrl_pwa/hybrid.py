@@ -202,7 +202,7 @@ class _Engine:
         self.tf = np.inf          # end of the run (probe horizon)
         self.mode_cache = {}
         self.slide_cache = {}
-        self.checked = np.zeros(self.nq, dtype=bool)
+        self.checked = [False] * self.nq
         # per mode, the candidate subset searched first after a crossing
         # (the mode and its neighbours), or None: scan every region
         self.near = None
@@ -216,7 +216,7 @@ class _Engine:
 
     def field(self, q, t, z):
         out = self.fields[q](t, z)
-        if not self.checked[q]:
+        if not self.checked[q]:           # the first value of each mode
             arr = np.asarray(out, dtype=float)
             if arr.shape != (self.nz,):
                 raise SimulationError(
@@ -409,7 +409,7 @@ class _Engine:
         if rec is not None and N <= len(rec):
             # the solver recorded the field at every sample (C order, as
             # the loop below fills it)
-            F = np.ascontiguousarray(np.column_stack(rec[start:N]))
+            F = np.array(rec[start:N]).T.copy()
         else:
             idx = np.arange(start, N)
             F = np.empty((self.nz, idx.size))
@@ -1117,7 +1117,7 @@ class _Run:
         eng = self.eng
         rows = seg.rows
         g = np.array([ev(t_end, z_end) for ev in seg.events])
-        row = int(rows[int(np.argmin(g / eng.rn_safe[rows]))])
+        row = int(rows[int(np.argmin(g / eng.part.block(rows)[3]))])
         # never step back before output already written
         tlo = max(seg.tstart, self.last_time())
         t, z = eng.refine(seg.rhs, row, t_end, z_end, tlo, t1)

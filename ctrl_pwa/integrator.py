@@ -161,11 +161,9 @@ def lean_method(base):
             self._win = 0
             self._jpair = (0.0,)
             self._yprev = self._tprev = None
-            # the integrator's error tolerances (LSODA keeps them inside)
-            self._rtol = np.asarray(getattr(self, "rtol", kw.get("rtol")),
-                                    dtype=float)
-            self._atol = np.asarray(getattr(self, "atol", kw.get("atol")),
-                                    dtype=float)
+            # the integrator's error tolerances (LSODA keeps them inside),
+            # as arrays when the watch needs them
+            self._tols = (kw.get("rtol"), kw.get("atol"))
             self._wy = None
             self._wint = 0.0
             self._wabs = 0.0
@@ -205,8 +203,11 @@ def lean_method(base):
                         2 * self._nstiff > self._win:
                     self._stiff(self.t, h, self.nfev)
                     self._stiff = None
-                tol = float(np.linalg.norm(self._atol
-                                           + self._rtol * np.abs(self.y)))
+                rtol = np.asarray(getattr(self, "rtol", self._tols[0]),
+                                  dtype=float)
+                atol = np.asarray(getattr(self, "atol", self._tols[1]),
+                                  dtype=float)
+                tol = float(np.linalg.norm(atol + rtol * np.abs(self.y)))
                 miss = float(np.linalg.norm(self.y - self._wy - self._wint))
                 if self._wabs > _CHATTER_MOTION * tol and \
                         miss > _CHATTER_RATIO * self._wabs and \

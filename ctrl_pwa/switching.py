@@ -137,12 +137,14 @@ class Partition:
         self.rows_of = [np.arange(self.starts[q], self.starts[q + 1])
                         for q in range(self.nq)]
         self._blocks = {}
+        self._side = np.column_stack([self.f, self.rn, self.absf])
         self.rn_safe_list = self.rn_safe.tolist()
 
     def subset(self, modes):
         """A candidate set for `membership`: (modes, their rows, and the
-        data of those rows: E, f, row norms, |f| scales, owners, the modes
-        as a list)."""
+        data of those rows: E, f, row norms, |f| scales, None, the modes
+        as a list, each mode's positions among the rows, the rows as a
+        list)."""
         ml = sorted(set(int(q) for q in modes))
         rows = (np.concatenate([self.rows_of[q] for q in ml])
                 if ml else np.zeros(0, dtype=int))
@@ -150,9 +152,9 @@ class Partition:
         for q in ml:
             spans[q] = (p, p + self.rows_of[q].size)
             p = spans[q][1]
-        return (np.array(ml, dtype=int), rows, self.E[rows], self.f[rows],
-                self.rn[rows], self.absf[rows], self.owner[rows], ml, spans,
-                rows.tolist())
+        side = self._side[rows]          # f, rn, |f| scale of the rows
+        return (np.array(ml, dtype=int), rows, self.E[rows], side[:, 0],
+                side[:, 1], side[:, 2], None, ml, spans, rows.tolist())
 
     def candidates(self, z, bridge, subset):
         """`membership` on a subset, for `decide`: (slack, tol scale, the
@@ -323,9 +325,10 @@ class Partition:
         """`first_dip` element by element in Python floats, for the few
         rows and samples of a short segment (several times cheaper than
         the numpy expressions there, and the same IEEE operations in the
-        same order, so the same answer).  Returns (True, k or None), or
+        same order, so the same answer; ``h``: the step lengths, a list).
+        Returns (True, k or None), or
         (None, None) when a value is not finite (numpy decides)."""
-        Gl, Dl, hs, zl = G.tolist(), D.tolist(), h.tolist(), zn.tolist()
+        Gl, Dl, hs, zl = G.tolist(), D.tolist(), h, zn.tolist()
         if not math.isfinite(sum(map(sum, Gl)) + sum(map(sum, Dl))
                              + sum(hs) + sum(zl)):
             return None, None
@@ -372,15 +375,17 @@ class Partition:
         idx = np.arange(start, N)
         Er, fr, rnr, _, absfr = self.block(rows)
         G = Er @ zs[:, idx] - fr[:, None]
-        h = np.diff(ts[idx])
         D = Er @ F
         Z = zs[:, idx[:-1]]
         zn = np.sqrt(np.add.reduce(Z * Z, axis=0))     # np.linalg.norm's
         #                                                 operations, axis 0
         if G.size <= _DIP_SCALAR_SIZE:
-            found, k = self._first_dip_scalar(absfr, rnr, G, D, h, zn)
+            tl = ts[start:].tolist()
+            hs = [b - a for a, b in zip(tl, tl[1:])]      # np.diff
+            found, k = self._first_dip_scalar(absfr, rnr, G, D, hs, zn)
             if found is not None:
-                return None if k is None else int(idx[k])
+                return None if k is None else start + k
+        h = np.diff(ts[idx])
         g0, g1 = G[:, :-1], G[:, 1:]
         d0, d1 = D[:, :-1] * h, D[:, 1:] * h
         tol = self.contains_rtol * np.maximum(absfr[:, None],
