@@ -9,14 +9,15 @@ PWA matrices: it integrates a list of vector fields ``fields[q](t, z)``, mode
 How a run proceeds (docs/decisions.md, "Simulation semantics")
 --------------------------------------------------------------
 * Every *segment* (one mode, or one sliding motion, between two events) is
-  integrated by `control.input_output_response` on a cached per-mode
-  `control.NonlinearIOSystem` with no inputs, ``evaluation_times=None`` and
-  one terminal event per region row (``E_k z - f_k`` crossing zero
+  integrated as `control.input_output_response` integrates a per-mode
+  `control.NonlinearIOSystem` with no inputs (``evaluation_times=None``),
+  with one terminal event per region row (``E_k z - f_k`` crossing zero
   downwards; a row that starts on its boundary is shifted by a tiny margin
-  so that it neither fires at once nor misses a slow exit).
-  python-control drops the event data, so the crossing is read from the
-  last sample (scipy puts the terminal event point last, located by
-  ``brentq`` on the step interpolant to 4 eps), the crossed row is
+  so that it neither fires at once nor misses a slow exit); see "Speed"
+  below for who runs the solver.
+  The crossing is read from the last sample (scipy's event handling puts
+  the terminal event point last, located by ``brentq`` on the step
+  interpolant to 4 eps), the crossed row is
   identified from the region rows, and the time is refined by Newton steps
   on that row, ``g(t) = E_k z(t) - f_k``, ``g' = E_k f_q(t, z)``, with tiny
   corrective `scipy.integrate.solve_ivp` steps (forward or backward) until
@@ -83,14 +84,22 @@ before (old mode) and after (new mode) the switch.
 
 Speed
 -----
-By default (``lean=True``) the segment system's own right-hand side is
-handed to the integrator through a thin `scipy.integrate.OdeSolver`
-subclass passed as ``method``, so python-control's input interpolation
-(empty here: the segment systems have no inputs) is not evaluated at every
-right-hand-side call; `control.input_output_response` still runs the
-segment, builds the response and evaluates the outputs.  ``lean=False``
-uses python-control's own wrapper (integrated by the same subclass, which
-also runs the chattering watch); both integrate the same function.
+A run over many modes is made of many short segments (a few integrator
+steps each), where the fixed cost of a call, not the integration,
+dominates.  By default (``lean=True``) the engine drives the segment's
+`scipy.integrate.OdeSolver` (a thin subclass that also runs the
+chattering watch) itself, `ctrl_pwa.integrator.SegmentIntegrator.drive`:
+solve_ivp's loop for terminal events written out, on the segment's own
+right-hand side -- the same solver, steps, event test, ``brentq`` roots
+and samples as `control.input_output_response` gives, without its
+per-call argument checks, input interpolation (empty here: the segment
+systems have no inputs) and `TimeResponseData`, which the engine does not
+use (it builds the run's response itself).  ``lean=False`` runs every
+segment through `control.input_output_response` and python-control's
+right-hand-side wrapper, with the same solver subclass; both give the same
+run, to the bit (tested).  ``benchmarks/bench_many_modes.py`` and
+``benchmarks/bench_hybrid.py`` measure the cost against a bare
+`scipy.integrate.solve_ivp` event loop.
 
 Where the code is
 -----------------
@@ -393,7 +402,8 @@ class _Engine:
     # -- integration ---------------------------------------------------------
     def integrate(self, sysobj, rhs, events, t, z, t1, teval, clamp=None,
                   max_step=None):
-        """One call of input_output_response; returns (ts, zs)."""
+        """One segment integration (`SegmentIntegrator.run`); returns
+        (ts, zs)."""
         return self.integ.run(sysobj, rhs, events, t, z, t1, teval,
                               clamp=clamp, max_step=max_step)
 
@@ -516,8 +526,9 @@ def simulate_hybrid(fields, regions, T, x0, *, mode0=None, breakpoints=(),
     mode_labels : sequence, optional
         Names of the modes used in messages (e.g. pairs (i, j)).
     lean : bool, optional
-        Hand the segment rhs to the integrator directly (default) instead of
-        through python-control's input interpolation; same result.
+        Drive the segment solver directly (default) instead of calling
+        `control.input_output_response` for every segment (whose fixed
+        cost dominates short segments); the same run, bit for bit.
     check_grazing : bool, optional
         After each mode segment, look for a region row that dips below zero
         and comes back between two samples (a crossing the integrator

@@ -77,7 +77,7 @@ class HybridTrajectory:
         ``segments``, ``rhs_evaluations``, ``switches``, ``stalls`` (events
         without a switch: zero-length segments, boundary touches),
         ``refinement_steps`` (corrective Newton integrations),
-        ``integrator_calls`` (calls of input_output_response),
+        ``integrator_calls`` (segment integrations),
         ``sliding_segments``, ``grazing_checks`` (steps re-integrated by the
         grazing check), ``wall_time``.
 

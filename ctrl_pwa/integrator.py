@@ -1,15 +1,25 @@
 """The one adapter between the hybrid engine and scipy / python-control.
 
 Every segment of a hybrid run (one mode, or one sliding motion, between
-two events) is integrated by `control.input_output_response` on a
-`control.NonlinearIOSystem` with no inputs, as the design asks (segments
-stay on python-control's simulator).  Doing that fast, in bounded time,
-and without losing the event data needs a few uses of private API.  They
-are all in this file, and nowhere else in ctrl_pwa:
+two events) is integrated as `control.input_output_response` integrates
+a `control.NonlinearIOSystem` with no inputs: by a
+`scipy.integrate.OdeSolver` with terminal events, in solve_ivp's loop.
+With ``lean=False`` each segment is such a call.  With ``lean=True`` (the
+default) `SegmentIntegrator.drive` runs that loop itself -- the same
+solver, options, steps, event test, ``brentq`` roots and samples -- so
+that a segment costs its integration and not the fixed cost of an
+`input_output_response` call (argument checks, the input interpolation at
+every right-hand-side call, a `TimeResponseData` the engine does not use),
+which dominates the short segments of a run across many regions.  Both
+give the same run, to the bit (tests/test_segment_fast_path.py).  Doing
+this fast, in bounded time, and without losing the event data needs a few
+uses of private API.  They are all in this file, and nowhere else in
+ctrl_pwa:
 
 * `lean_method` builds a subclass of a `scipy.integrate.OdeSolver`
-  (``RK23``, ``RK45``, ``DOP853``, ``Radau``, ``BDF``, ``LSODA``) that is
-  passed to `control.input_output_response` as ``method``.  It overrides
+  (``RK23``, ``RK45``, ``DOP853``, ``Radau``, ``BDF``, ``LSODA``), driven
+  by `SegmentIntegrator.drive` or passed to
+  `control.input_output_response` as ``method``.  It overrides
   the private ``_step_impl`` to watch every accepted step, so that a call
   that chatters or exceeds a budget of field evaluations ends (`Runaway`)
   instead of running forever, and it reads the Runge-Kutta solvers'
@@ -22,9 +32,17 @@ are all in this file, and nowhere else in ctrl_pwa:
   empty input interpolation at every call), ``lean_sink`` and
   ``lean_stiff``; scipy hands unknown ``solve_ivp`` options to the solver's
   constructor, and python-control passes ``solve_ivp_kwargs`` through.
+* `SegmentIntegrator.drive` calls the solver's public ``step`` and
+  ``dense_output`` and follows solve_ivp's (scipy 1.17) event and
+  sampling rules, which are not a public API: if scipy changes them, the
+  ``lean=True``/``lean=False`` comparison tests fail.  Its root finding
+  evaluates the RK23/RK45 step interpolant (scipy's private
+  ``RkDenseOutput``: ``t_old``, ``h``, ``Q``, ``y_old``) with the same
+  arithmetic as its ``_call_impl`` but without the array conversions
+  (`_point_evaluator`).
 * `SegmentSystem` overrides `control.NonlinearIOSystem`'s private
   ``_rhs`` and ``_out`` to skip python-control's argument conversions
-  (used with ``lean=False``, and for the outputs in both cases).
+  (used with ``lean=False``; built on first use, `SegmentSpec`).
 * `SegmentIntegrator.event_in_last_step` re-finds the terminal event that
   `control.input_output_response` throws away (it does not return
   ``t_events``), from the solver's dense output of the last step, with
@@ -380,9 +398,10 @@ def _point_evaluator(sol):
 
 
 class SegmentIntegrator:
-    """Integrates the segments of one hybrid run through
-    `control.input_output_response` and corrective `scipy.integrate.solve_ivp`
-    steps, with the watched solver of `lean_method`.
+    """Integrates the segments of one hybrid run (`drive`, or with
+    ``lean=False`` `control.input_output_response`) and corrective
+    `scipy.integrate.solve_ivp` steps, with the watched solver of
+    `lean_method`.
 
     ``st`` is the mutable state read by every segment right-hand side:
     ``[time clamp, rhs evaluations]``; ``stats`` is the run's statistics

@@ -895,9 +895,10 @@ class PWASystem(ct.NonlinearIOSystem):
         """Event-based hybrid simulation of eq. (PWA_concrete).
 
         dx/dt = A_i x + B_i u(t) + c_i + w(t, x) while x is in X^i, with
-        exact switching: each mode segment is integrated by
-        `control.input_output_response` with terminal events on the region
-        rows, the switching time is refined to within ``event_tol`` and the
+        exact switching: each mode segment is integrated as
+        `control.input_output_response` integrates it (the same scipy
+        solver; ``lean=False`` calls it), with terminal events on the
+        region rows, the switching time is refined to within ``event_tol`` and the
         next mode is chosen by the direction of the vector field (not by the
         region index, unlike `mode`).  Delegates to
         `ctrl_pwa.pwa_simulation.simulate_pwa`.
