@@ -137,7 +137,10 @@ class Partition:
         self.rows_of = [np.arange(self.starts[q], self.starts[q + 1])
                         for q in range(self.nq)]
         self._blocks = {}
-        self._side = np.column_stack([self.f, self.rn, self.absf])
+        # f, row norm, |f| scale and safe row norm of every row, so that
+        # the rows of a subset or region are taken with one copy
+        self._side = np.column_stack([self.f, self.rn, self.absf,
+                                      self.rn_safe])
         self.rn_safe_list = self.rn_safe.tolist()
 
     def subset(self, modes):
@@ -207,8 +210,9 @@ class Partition:
         hit = self._blocks.get(id(rows))
         if hit is not None and hit[0] is rows:
             return hit[1]
-        blk = (self.E[rows], self.f[rows], self.rn[rows],
-               self.rn_safe[rows], self.absf[rows])
+        side = self._side[rows]
+        blk = (self.E[rows], side[:, 0], side[:, 1], side[:, 3],
+               side[:, 2])
         self._blocks[id(rows)] = (rows, blk)
         return blk
 
