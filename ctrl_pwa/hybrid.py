@@ -1128,7 +1128,11 @@ class _Run:
         eng = self.eng
         rows = seg.rows
         g = np.array([ev(t_end, z_end) for ev in seg.events])
-        row = int(rows[int(np.argmin(g / eng.part.block(rows)[3]))])
+        gn = (g / eng.part.block(rows)[3]).tolist()
+        # np.argmin (the first smallest; numpy's answer if a value is NaN)
+        k = (min(range(len(gn)), key=gn.__getitem__)
+             if all(v == v for v in gn) else int(np.argmin(gn)))
+        row = int(rows[k])
         # never step back before output already written
         tlo = max(seg.tstart, self.last_time())
         t, z = eng.refine(seg.rhs, row, t_end, z_end, tlo, t1)

@@ -39,7 +39,9 @@ ctrl_pwa:
   evaluates the RK23/RK45 step interpolant (scipy's private
   ``RkDenseOutput``: ``t_old``, ``h``, ``Q``, ``y_old``) with the same
   arithmetic as its ``_call_impl`` but without the array conversions
-  (`_point_evaluator`).
+  (`_point_evaluator`), and calls `scipy.optimize.brentq`'s C routine
+  (private ``scipy.optimize._zeros._brentq``) with the arguments `brentq`
+  gives it (`_event_root`).
 * `SegmentSystem` overrides `control.NonlinearIOSystem`'s private
   ``_rhs`` and ``_out`` to skip python-control's argument conversions
   (used with ``lean=False``; built on first use, `SegmentSpec`).
@@ -63,6 +65,10 @@ from scipy.integrate import (BDF, DOP853, LSODA, RK23, RK45, OdeSolver,
                              Radau, solve_ivp)
 from scipy.integrate._ivp.rk import RkDenseOutput as _RkDenseOutput
 from scipy.optimize import brentq
+try:
+    from scipy.optimize._zeros import _brentq as _c_brentq
+except ImportError:                                  # pragma: no cover
+    _c_brentq = None
 
 from .errors import SimulationError, StiffnessWarning
 
@@ -108,6 +114,9 @@ _STIFF_HL = 1.0
 _LEAN_CLASSES = {}
 
 _EPS = float(np.finfo(float).eps)
+
+#: `scipy.optimize.brentq`'s default iteration limit (solve_ivp keeps it).
+_BRENTQ_MAXITER = 100
 
 #: Accepted steps of one integrator call before the chattering and
 #: stiffness watch starts (short segments cost nothing extra).  From then
@@ -372,6 +381,28 @@ def warn_user(warning):
     warnings.warn(warning, stacklevel=level)
 
 
+def _event_root(ev, at, ta, tb):
+    """The root of ``ev(t, at(t))`` on [ta, tb] as solve_ivp finds it:
+    `scipy.optimize.brentq` with ``xtol = rtol = 4 eps``, the same C
+    routine (scipy's private ``_zeros._brentq``, with the arguments
+    `brentq` passes it) without `brentq`'s Python wrapper, which checks its
+    arguments and every function value with numpy, a cost comparable to
+    the arithmetic of a short segment's root finding.  A NaN value raises
+    `SolverFailed` with `brentq`'s message (a ValueError, as `brentq`'s)."""
+    if _c_brentq is None:                            # pragma: no cover
+        return brentq(lambda tt: ev(tt, at(tt)), ta, tb,
+                      xtol=4 * _EPS, rtol=4 * _EPS)
+
+    def g(tt):
+        v = ev(tt, at(tt))
+        if v != v:
+            raise SolverFailed(f"The function value at x={tt} is NaN; "
+                               "solver cannot continue.")
+        return v
+    return _c_brentq(g, ta, tb, 4 * _EPS, 4 * _EPS, _BRENTQ_MAXITER, (),
+                     False, True)
+
+
 def _point_evaluator(sol):
     """``sol(t)`` at one time t, for the root finding of `drive`.
 
@@ -553,8 +584,7 @@ class SegmentIntegrator:
                 if active:
                     sol = solver.dense_output()
                     at = _point_evaluator(sol)
-                    roots = [brentq(lambda tt, ev=events[i]: ev(tt, at(tt)),
-                                    t_old, t, xtol=4 * _EPS, rtol=4 * _EPS)
+                    roots = [_event_root(events[i], at, t_old, t)
                              for i in active]
                     status = 1
                     t = min(roots)
