@@ -306,14 +306,7 @@ class _Engine:
 
     # -- segment systems -------------------------------------------------
     def _row_event(self, row, off):
-        e = self.E[row].copy()
-        c = float(self.f[row])
-
-        def ev(t, z):
-            return e @ z - c + off[0]
-        ev.terminal = True
-        ev.direction = -1
-        return ev
+        return _RowEvent(self.E[row].copy(), float(self.f[row]), off)
 
     def mode_system(self, q):
         entry = self.mode_cache.get(q)
@@ -748,7 +741,26 @@ def _check_neighbors(neighbors, nq):
                 raise SimulationError(
                     f"neighbors[{q}] (the candidates of mode {q}) contains "
                     f"{j!r}, not a mode index in 0..{nq - 1}.")
-    return [[int(j) for j in nb] for nb in lists]
+    # tuples of ints: the garbage collector stops tracking them
+    return [tuple(int(j) for j in nb) for nb in lists]
+
+
+class _RowEvent:
+    """The terminal event of a region row, ``E_k z - f_k + off[0]``
+    crossing zero downwards (``off``: the shift of `_Engine.set_offsets`).
+    An object with slots instead of a closure: a run over many modes keeps
+    one per row of every region it visits, and closures (a function and a
+    cell per variable) keep the garbage collector busier."""
+
+    __slots__ = ("e", "c", "off")
+    terminal = True
+    direction = -1
+
+    def __init__(self, e, c, off):
+        self.e, self.c, self.off = e, c, off
+
+    def __call__(self, t, z):
+        return self.e @ z - self.c + self.off[0]
 
 
 class _Segment:

@@ -157,7 +157,8 @@ class Partition:
             p = spans[q][1]
         side = self._side[rows]          # f, rn, |f| scale of the rows
         return (np.array(ml, dtype=int), rows, self.E[rows], side[:, 0],
-                side[:, 1], side[:, 2], None, ml, spans, rows.tolist())
+                side[:, 1], side[:, 2], None, tuple(ml), spans,
+                tuple(rows.tolist()))
 
     def candidates(self, z, bridge, subset):
         """`membership` on a subset, for `decide`: (slack, tol scale, the
