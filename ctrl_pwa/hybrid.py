@@ -305,8 +305,8 @@ class _Engine:
         return self.part.closest_region(z)
 
     # -- segment systems -------------------------------------------------
-    def _row_event(self, row, off):
-        return _RowEvent(self.E[row].copy(), float(self.f[row]), off)
+    def _row_event(self, row):
+        return _RowEvent(self.E[row].copy(), float(self.f[row]))
 
     def mode_system(self, q):
         entry = self.mode_cache.get(q)
@@ -323,9 +323,8 @@ class _Engine:
         sysobj = self.integ.segment_system(rhs, fq, self.nz,
                                            f"hybrid_mode_{q}")
         rows = self.rows_of[q]
-        offs = [[0.0] for _ in rows]
-        events = [self._row_event(int(r), o) for r, o in zip(rows, offs)]
-        entry = (sysobj, rhs, events, rows, offs)
+        events = [self._row_event(int(r)) for r in rows]
+        entry = (sysobj, rhs, events, rows, events)   # offsets: the events
         self.mode_cache[q] = entry
         return entry
 
@@ -367,9 +366,8 @@ class _Engine:
         ev_b.terminal, ev_b.direction = True, -1
         # other rows of a and b (not the sliding facet itself)
         rows = self.part.slide_exit_rows(a, b, k)
-        offs = [[0.0] for _ in rows]
-        events = [ev_a, ev_b] + [self._row_event(int(r), o)
-                                 for r, o in zip(rows, offs)]
+        offs = [self._row_event(int(r)) for r in rows]
+        events = [ev_a, ev_b] + offs
         entry = (sysobj, rhs, events, rows, offs, n, ev_a, ev_b)
         self.slide_cache[key] = entry
         return entry
@@ -390,7 +388,7 @@ class _Engine:
             s = Er @ z - fr
             margin = self.margin_rtol * np.maximum(absfr, rnr * vnorm(z))
             for o, v, mg in zip(offs, s.tolist(), margin.tolist()):
-                o[0] = (mg - v) if v < mg else 0.0
+                o.off = (mg - v) if v < mg else 0.0
 
     # -- integration ---------------------------------------------------------
     def integrate(self, sysobj, rhs, events, t, z, t1, teval, clamp=None,
@@ -746,8 +744,8 @@ def _check_neighbors(neighbors, nq):
 
 
 class _RowEvent:
-    """The terminal event of a region row, ``E_k z - f_k + off[0]``
-    crossing zero downwards (``off``: the shift of `_Engine.set_offsets`).
+    """The terminal event of a region row, ``E_k z - f_k + off`` crossing
+    zero downwards (``off``: the shift of `_Engine.set_offsets`).
     An object with slots instead of a closure: a run over many modes keeps
     one per row of every region it visits, and closures (a function and a
     cell per variable) keep the garbage collector busier."""
@@ -756,11 +754,11 @@ class _RowEvent:
     terminal = True
     direction = -1
 
-    def __init__(self, e, c, off):
-        self.e, self.c, self.off = e, c, off
+    def __init__(self, e, c):
+        self.e, self.c, self.off = e, c, 0.0
 
     def __call__(self, t, z):
-        return self.e @ z - self.c + self.off[0]
+        return self.e @ z - self.c + self.off
 
 
 class _Segment:
