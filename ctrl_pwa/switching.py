@@ -47,7 +47,16 @@ def vnorm(x):
     """``np.linalg.norm(x)`` of a real float vector: the same operations
     (``x.ravel().dot(x.ravel())``, then the square root) without numpy's
     dispatch, which costs more than the arithmetic for the short vectors
-    of a switching decision."""
+    of a switching decision (internal to the engine).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from ctrl_pwa.switching import vnorm
+    >>> x = np.array([3.0, 4.0, 1e-9])
+    >>> vnorm(x) == np.linalg.norm(x)
+    True
+    """
     x = x.ravel(order="K")
     return math.sqrt(x.dot(x))
 
