@@ -54,7 +54,7 @@ def vnorm(x):
     >>> import numpy as np
     >>> from ctrl_pwa.switching import vnorm
     >>> x = np.array([3.0, 4.0, 1e-9])
-    >>> vnorm(x) == np.linalg.norm(x)
+    >>> bool(vnorm(x) == np.linalg.norm(x))
     True
     """
     x = x.ravel(order="K")
