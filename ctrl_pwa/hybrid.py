@@ -9,14 +9,15 @@ PWA matrices: it integrates a list of vector fields ``fields[q](t, z)``, mode
 How a run proceeds (docs/decisions.md, "Simulation semantics")
 --------------------------------------------------------------
 * Every *segment* (one mode, or one sliding motion, between two events) is
-  integrated by `control.input_output_response` on a cached per-mode
-  `control.NonlinearIOSystem` with no inputs, ``evaluation_times=None`` and
-  one terminal event per region row (``E_k z - f_k`` crossing zero
+  integrated as `control.input_output_response` integrates a per-mode
+  `control.NonlinearIOSystem` with no inputs (``evaluation_times=None``),
+  with one terminal event per region row (``E_k z - f_k`` crossing zero
   downwards; a row that starts on its boundary is shifted by a tiny margin
-  so that it neither fires at once nor misses a slow exit).
-  python-control drops the event data, so the crossing is read from the
-  last sample (scipy puts the terminal event point last, located by
-  ``brentq`` on the step interpolant to 4 eps), the crossed row is
+  so that it neither fires at once nor misses a slow exit); see "Speed"
+  below for who runs the solver.
+  The crossing is read from the last sample (scipy's event handling puts
+  the terminal event point last, located by ``brentq`` on the step
+  interpolant to 4 eps), the crossed row is
   identified from the region rows, and the time is refined by Newton steps
   on that row, ``g(t) = E_k z(t) - f_k``, ``g' = E_k f_q(t, z)``, with tiny
   corrective `scipy.integrate.solve_ivp` steps (forward or backward) until
@@ -83,14 +84,22 @@ before (old mode) and after (new mode) the switch.
 
 Speed
 -----
-By default (``lean=True``) the segment system's own right-hand side is
-handed to the integrator through a thin `scipy.integrate.OdeSolver`
-subclass passed as ``method``, so python-control's input interpolation
-(empty here: the segment systems have no inputs) is not evaluated at every
-right-hand-side call; `control.input_output_response` still runs the
-segment, builds the response and evaluates the outputs.  ``lean=False``
-uses python-control's own wrapper (integrated by the same subclass, which
-also runs the chattering watch); both integrate the same function.
+A run over many modes is made of many short segments (a few integrator
+steps each), where the fixed cost of a call, not the integration,
+dominates.  By default (``lean=True``) the engine drives the segment's
+`scipy.integrate.OdeSolver` (a thin subclass that also runs the
+chattering watch) itself, `ctrl_pwa.integrator.SegmentIntegrator.drive`:
+solve_ivp's loop for terminal events written out, on the segment's own
+right-hand side -- the same solver, steps, event test, ``brentq`` roots
+and samples as `control.input_output_response` gives, without its
+per-call argument checks, input interpolation (empty here: the segment
+systems have no inputs) and `TimeResponseData`, which the engine does not
+use (it builds the run's response itself).  ``lean=False`` runs every
+segment through `control.input_output_response` and python-control's
+right-hand-side wrapper, with the same solver subclass; both give the same
+run, to the bit (tested).  ``benchmarks/bench_many_modes.py`` and
+``benchmarks/bench_hybrid.py`` measure the cost against a bare
+`scipy.integrate.solve_ivp` event loop.
 
 Where the code is
 -----------------
@@ -118,7 +127,7 @@ from .integrator import (Runaway, SegmentIntegrator, resolve_method,
                          warn_user, RHS_BUDGET)
 from .polyhedron import Polyhedron
 from .switching import (NOISE_EPS, EPS, Move, Outside, Partition, Slide,
-                        Stuck, decide, one_sided)
+                        Stuck, decide, one_sided, vnorm)
 
 __all__ = ["simulate_hybrid"]
 
@@ -202,13 +211,13 @@ class _Engine:
         self.tf = np.inf          # end of the run (probe horizon)
         self.mode_cache = {}
         self.slide_cache = {}
-        self.checked = np.zeros(self.nq, dtype=bool)
+        self.checked = [False] * self.nq
         # per mode, the candidate subset searched first after a crossing
         # (the mode and its neighbours), or None: scan every region
         self.near = None
-        if opts.get("neighbors") is not None:
-            self.near = [part.subset([q] + list(nb))
-                         for q, nb in enumerate(opts["neighbors"])]
+        self.neighbors = opts.get("neighbors")
+        if self.neighbors is not None:
+            self.near = {}        # built on first use (a run visits few)
 
     # -- fields and decisions -------------------------------------------
     def lab(self, q):
@@ -216,7 +225,7 @@ class _Engine:
 
     def field(self, q, t, z):
         out = self.fields[q](t, z)
-        if not self.checked[q]:
+        if not self.checked[q]:           # the first value of each mode
             arr = np.asarray(out, dtype=float)
             if arr.shape != (self.nz,):
                 raise SimulationError(
@@ -239,8 +248,12 @@ class _Engine:
         With neighbours, the mode being left and its neighbours are
         searched first; every region only if none of them fits."""
         if self.near is not None and prefer is not None:
+            near = self.near.get(prefer)
+            if near is None:
+                near = self.near[prefer] = self.part.subset(
+                    [prefer] + list(self.neighbors[prefer]))
             d = decide(self.part, t, z, self.field, self.probe, prefer,
-                       self.near[prefer])
+                       near)
             if isinstance(d, (Move, Slide)):
                 return d
         return decide(self.part, t, z, self.field, self.probe, prefer)
@@ -292,15 +305,8 @@ class _Engine:
         return self.part.closest_region(z)
 
     # -- segment systems -------------------------------------------------
-    def _row_event(self, row, off):
-        e = self.E[row].copy()
-        c = float(self.f[row])
-
-        def ev(t, z):
-            return e @ z - c + off[0]
-        ev.terminal = True
-        ev.direction = -1
-        return ev
+    def _row_event(self, row):
+        return _RowEvent(self.E[row].copy(), float(self.f[row]))
 
     def mode_system(self, q):
         entry = self.mode_cache.get(q)
@@ -317,9 +323,8 @@ class _Engine:
         sysobj = self.integ.segment_system(rhs, fq, self.nz,
                                            f"hybrid_mode_{q}")
         rows = self.rows_of[q]
-        offs = [[0.0] for _ in rows]
-        events = [self._row_event(int(r), o) for r, o in zip(rows, offs)]
-        entry = (sysobj, rhs, events, rows, offs)
+        events = [self._row_event(int(r)) for r in rows]
+        entry = (sysobj, rhs, events, rows, events)   # offsets: the events
         self.mode_cache[q] = entry
         return entry
 
@@ -361,9 +366,8 @@ class _Engine:
         ev_b.terminal, ev_b.direction = True, -1
         # other rows of a and b (not the sliding facet itself)
         rows = self.part.slide_exit_rows(a, b, k)
-        offs = [[0.0] for _ in rows]
-        events = [ev_a, ev_b] + [self._row_event(int(r), o)
-                                 for r, o in zip(rows, offs)]
+        offs = [self._row_event(int(r)) for r in rows]
+        events = [ev_a, ev_b] + offs
         entry = (sysobj, rhs, events, rows, offs, n, ev_a, ev_b)
         self.slide_cache[key] = entry
         return entry
@@ -380,16 +384,17 @@ class _Engine:
         scipy's event detection at once, and one that starts slightly
         negative and decreases would never trigger."""
         if len(rows):
-            s = self.E[rows] @ z - self.f[rows]
-            margin = self.margin_rtol * np.maximum(
-                self.absf[rows], self.rn[rows] * np.linalg.norm(z))
-            for o, v, mg in zip(offs, s, margin):
-                o[0] = (mg - v) if v < mg else 0.0
+            Er, fr, rnr, _, absfr = self.part.block(rows)
+            s = Er @ z - fr
+            margin = self.margin_rtol * np.maximum(absfr, rnr * vnorm(z))
+            for o, v, mg in zip(offs, s.tolist(), margin.tolist()):
+                o.off = (mg - v) if v < mg else 0.0
 
     # -- integration ---------------------------------------------------------
     def integrate(self, sysobj, rhs, events, t, z, t1, teval, clamp=None,
                   max_step=None):
-        """One call of input_output_response; returns (ts, zs)."""
+        """One segment integration (`SegmentIntegrator.run`); returns
+        (ts, zs)."""
         return self.integ.run(sysobj, rhs, events, t, z, t1, teval,
                               clamp=clamp, max_step=max_step)
 
@@ -402,13 +407,18 @@ class _Engine:
         N = ts.size
         if N - start < 2 or not len(rows):
             return None
-        idx = np.arange(start, N)
-        F = np.empty((self.nz, idx.size))
-        for j, k in enumerate(idx):
-            if rec is not None and k < len(rec):
-                F[:, j] = rec[k]
-            else:
-                F[:, j] = rhs(ts[k], zs[:, k])
+        if rec is not None and N <= len(rec):
+            # the solver recorded the field at every sample (C order, as
+            # the loop below fills it)
+            F = np.array(rec[start:N]).T.copy()
+        else:
+            idx = np.arange(start, N)
+            F = np.empty((self.nz, idx.size))
+            for j, k in enumerate(idx):
+                if rec is not None and k < len(rec):
+                    F[:, j] = rec[k]
+                else:
+                    F[:, j] = rhs(ts[k], zs[:, k])
         return self.part.first_dip(rows, ts, zs, F, start)
 
     def refine(self, rhs, row, t, z, tlo, thi):
@@ -507,8 +517,9 @@ def simulate_hybrid(fields, regions, T, x0, *, mode0=None, breakpoints=(),
     mode_labels : sequence, optional
         Names of the modes used in messages (e.g. pairs (i, j)).
     lean : bool, optional
-        Hand the segment rhs to the integrator directly (default) instead of
-        through python-control's input interpolation; same result.
+        Drive the segment solver directly (default) instead of calling
+        `control.input_output_response` for every segment (whose fixed
+        cost dominates short segments); the same run, bit for bit.
     check_grazing : bool, optional
         After each mode segment, look for a region row that dips below zero
         and comes back between two samples (a crossing the integrator
@@ -728,7 +739,26 @@ def _check_neighbors(neighbors, nq):
                 raise SimulationError(
                     f"neighbors[{q}] (the candidates of mode {q}) contains "
                     f"{j!r}, not a mode index in 0..{nq - 1}.")
-    return [[int(j) for j in nb] for nb in lists]
+    # tuples of ints: the garbage collector stops tracking them
+    return [tuple(int(j) for j in nb) for nb in lists]
+
+
+class _RowEvent:
+    """The terminal event of a region row, ``E_k z - f_k + off`` crossing
+    zero downwards (``off``: the shift of `_Engine.set_offsets`).
+    An object with slots instead of a closure: a run over many modes keeps
+    one per row of every region it visits, and closures (a function and a
+    cell per variable) keep the garbage collector busier."""
+
+    __slots__ = ("e", "c", "off")
+    terminal = True
+    direction = -1
+
+    def __init__(self, e, c):
+        self.e, self.c, self.off = e, c, 0.0
+
+    def __call__(self, t, z):
+        return self.e @ z - self.c + self.off
 
 
 class _Segment:
@@ -1108,7 +1138,11 @@ class _Run:
         eng = self.eng
         rows = seg.rows
         g = np.array([ev(t_end, z_end) for ev in seg.events])
-        row = int(rows[int(np.argmin(g / eng.rn_safe[rows]))])
+        gn = (g / eng.part.block(rows)[3]).tolist()
+        # np.argmin (the first smallest; numpy's answer if a value is NaN)
+        k = (min(range(len(gn)), key=gn.__getitem__)
+             if all(v == v for v in gn) else int(np.argmin(gn)))
+        row = int(rows[k])
         # never step back before output already written
         tlo = max(seg.tstart, self.last_time())
         t, z = eng.refine(seg.rhs, row, t_end, z_end, tlo, t1)
@@ -1276,10 +1310,10 @@ def _finish(chunks, nz, switches, intervals, status, message, eng, wall0):
     if chunks:
         time = np.concatenate([c[0] for c in chunks])
         states = np.hstack([c[1] for c in chunks])
-        modes = np.concatenate([np.full(c[0].size, c[2], dtype=int)
-                                for c in chunks])
-        sl = np.concatenate([np.full(c[0].size, c[3], dtype=bool)
-                             for c in chunks])
+        sizes = [c[0].size for c in chunks]
+        modes = np.repeat(np.array([c[2] for c in chunks], dtype=int),
+                          sizes)
+        sl = np.repeat(np.array([c[3] for c in chunks], dtype=bool), sizes)
     else:
         time = np.zeros(0)
         states = np.zeros((nz, 0))

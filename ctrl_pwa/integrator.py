@@ -1,15 +1,25 @@
 """The one adapter between the hybrid engine and scipy / python-control.
 
 Every segment of a hybrid run (one mode, or one sliding motion, between
-two events) is integrated by `control.input_output_response` on a
-`control.NonlinearIOSystem` with no inputs, as the design asks (segments
-stay on python-control's simulator).  Doing that fast, in bounded time,
-and without losing the event data needs a few uses of private API.  They
-are all in this file, and nowhere else in ctrl_pwa:
+two events) is integrated as `control.input_output_response` integrates
+a `control.NonlinearIOSystem` with no inputs: by a
+`scipy.integrate.OdeSolver` with terminal events, in solve_ivp's loop.
+With ``lean=False`` each segment is such a call.  With ``lean=True`` (the
+default) `SegmentIntegrator.drive` runs that loop itself -- the same
+solver, options, steps, event test, ``brentq`` roots and samples -- so
+that a segment costs its integration and not the fixed cost of an
+`input_output_response` call (argument checks, the input interpolation at
+every right-hand-side call, a `TimeResponseData` the engine does not use),
+which dominates the short segments of a run across many regions.  Both
+give the same run, to the bit (tests/test_segment_fast_path.py).  Doing
+this fast, in bounded time, and without losing the event data needs a few
+uses of private API.  They are all in this file, and nowhere else in
+ctrl_pwa:
 
 * `lean_method` builds a subclass of a `scipy.integrate.OdeSolver`
-  (``RK23``, ``RK45``, ``DOP853``, ``Radau``, ``BDF``, ``LSODA``) that is
-  passed to `control.input_output_response` as ``method``.  It overrides
+  (``RK23``, ``RK45``, ``DOP853``, ``Radau``, ``BDF``, ``LSODA``), driven
+  by `SegmentIntegrator.drive` or passed to
+  `control.input_output_response` as ``method``.  It overrides
   the private ``_step_impl`` to watch every accepted step, so that a call
   that chatters or exceeds a budget of field evaluations ends (`Runaway`)
   instead of running forever, and it reads the Runge-Kutta solvers'
@@ -22,9 +32,19 @@ are all in this file, and nowhere else in ctrl_pwa:
   empty input interpolation at every call), ``lean_sink`` and
   ``lean_stiff``; scipy hands unknown ``solve_ivp`` options to the solver's
   constructor, and python-control passes ``solve_ivp_kwargs`` through.
+* `SegmentIntegrator.drive` calls the solver's public ``step`` and
+  ``dense_output`` and follows solve_ivp's (scipy 1.17) event and
+  sampling rules, which are not a public API: if scipy changes them, the
+  ``lean=True``/``lean=False`` comparison tests fail.  Its root finding
+  evaluates the RK23/RK45 step interpolant (scipy's private
+  ``RkDenseOutput``: ``t_old``, ``h``, ``Q``, ``y_old``) with the same
+  arithmetic as its ``_call_impl`` but without the array conversions
+  (`_point_evaluator`), and calls `scipy.optimize.brentq`'s C routine
+  (private ``scipy.optimize._zeros._brentq``) with the arguments `brentq`
+  gives it (`_event_root`).
 * `SegmentSystem` overrides `control.NonlinearIOSystem`'s private
   ``_rhs`` and ``_out`` to skip python-control's argument conversions
-  (used with ``lean=False``, and for the outputs in both cases).
+  (used with ``lean=False``; built on first use, `SegmentSpec`).
 * `SegmentIntegrator.event_in_last_step` re-finds the terminal event that
   `control.input_output_response` throws away (it does not return
   ``t_events``), from the solver's dense output of the last step, with
@@ -43,7 +63,12 @@ import numpy as np
 import control as ct
 from scipy.integrate import (BDF, DOP853, LSODA, RK23, RK45, OdeSolver,
                              Radau, solve_ivp)
+from scipy.integrate._ivp.rk import RkDenseOutput as _RkDenseOutput
 from scipy.optimize import brentq
+try:
+    from scipy.optimize._zeros import _brentq as _c_brentq
+except ImportError:                                  # pragma: no cover
+    _c_brentq = None
 
 from .errors import SimulationError, StiffnessWarning
 
@@ -88,6 +113,11 @@ _STIFF_HL = 1.0
 
 _LEAN_CLASSES = {}
 
+_EPS = float(np.finfo(float).eps)
+
+#: `scipy.optimize.brentq`'s default iteration limit (solve_ivp keeps it).
+_BRENTQ_MAXITER = 100
+
 #: Accepted steps of one integrator call before the chattering and
 #: stiffness watch starts (short segments cost nothing extra).  From then
 #: on every window of _CHATTER_WINDOW accepted steps is gated by its
@@ -116,6 +146,12 @@ class Runaway(SimulationError):
         super().__init__(kind)
         self.kind, self.t, self.y = kind, float(t), np.array(y, dtype=float)
         self.h, self.nfev, self.flips = float(h), int(nfev), int(flips)
+
+
+class SolverFailed(SimulationError):
+    """The solver of `SegmentIntegrator.drive` failed (its step size
+    collapsed); `SegmentIntegrator.run` turns it into the same
+    `SimulationError` as python-control's RuntimeError."""
 
 
 def lean_method(base):
@@ -152,11 +188,9 @@ def lean_method(base):
             self._win = 0
             self._jpair = (0.0,)
             self._yprev = self._tprev = None
-            # the integrator's error tolerances (LSODA keeps them inside)
-            self._rtol = np.asarray(getattr(self, "rtol", kw.get("rtol")),
-                                    dtype=float)
-            self._atol = np.asarray(getattr(self, "atol", kw.get("atol")),
-                                    dtype=float)
+            # the integrator's error tolerances (LSODA keeps them inside),
+            # as arrays when the watch needs them
+            self._tols = (kw.get("rtol"), kw.get("atol"))
             self._wy = None
             self._wint = 0.0
             self._wabs = 0.0
@@ -196,8 +230,11 @@ def lean_method(base):
                         2 * self._nstiff > self._win:
                     self._stiff(self.t, h, self.nfev)
                     self._stiff = None
-                tol = float(np.linalg.norm(self._atol
-                                           + self._rtol * np.abs(self.y)))
+                rtol = np.asarray(getattr(self, "rtol", self._tols[0]),
+                                  dtype=float)
+                atol = np.asarray(getattr(self, "atol", self._tols[1]),
+                                  dtype=float)
+                tol = float(np.linalg.norm(atol + rtol * np.abs(self.y)))
                 miss = float(np.linalg.norm(self.y - self._wy - self._wint))
                 if self._wabs > _CHATTER_MOTION * tol and \
                         miss > _CHATTER_RATIO * self._wabs and \
@@ -295,6 +332,29 @@ class SegmentSystem(ct.NonlinearIOSystem):
         return x
 
 
+class SegmentSpec:
+    """What the integrator needs of one segment's dynamics: ``rhs`` (the
+    field with the time clamp and the evaluation count), ``raw`` (the
+    field without them, or None: always use rhs), the state dimension
+    and a name for messages.  The `SegmentSystem` (a python-control
+    system, for ``lean=False``) is built on first use only: constructing
+    a `control.NonlinearIOSystem` costs more than integrating a short
+    segment, and a run over many modes visits most of them once."""
+
+    __slots__ = ("rhs", "raw", "nz", "name", "_system")
+
+    def __init__(self, rhs, raw, nz, name):
+        self.rhs, self.raw, self.nz, self.name = rhs, raw, nz, name
+        self._system = None
+
+    @property
+    def system(self):
+        """The segment as a `control.NonlinearIOSystem` (built once)."""
+        if self._system is None:
+            self._system = SegmentSystem(self.rhs, self.nz, self.name)
+        return self._system
+
+
 def resolve_method(method):
     """The `scipy.integrate.OdeSolver` class named by ``method``."""
     if isinstance(method, str):
@@ -321,10 +381,58 @@ def warn_user(warning):
     warnings.warn(warning, stacklevel=level)
 
 
+def _event_root(ev, at, ta, tb):
+    """The root of ``ev(t, at(t))`` on [ta, tb] as solve_ivp finds it:
+    `scipy.optimize.brentq` with ``xtol = rtol = 4 eps``, the same C
+    routine (scipy's private ``_zeros._brentq``, with the arguments
+    `brentq` passes it) without `brentq`'s Python wrapper, which checks its
+    arguments and every function value with numpy, a cost comparable to
+    the arithmetic of a short segment's root finding.  A NaN value raises
+    `SolverFailed` with `brentq`'s message (a ValueError, as `brentq`'s)."""
+    if _c_brentq is None:                            # pragma: no cover
+        return brentq(lambda tt: ev(tt, at(tt)), ta, tb,
+                      xtol=4 * _EPS, rtol=4 * _EPS)
+
+    def g(tt):
+        v = ev(tt, at(tt))
+        if v != v:
+            raise SolverFailed(f"The function value at x={tt} is NaN; "
+                               "solver cannot continue.")
+        return v
+    return _c_brentq(g, ta, tb, 4 * _EPS, 4 * _EPS, _BRENTQ_MAXITER, (),
+                     False, True)
+
+
+def _point_evaluator(sol):
+    """``sol(t)`` at one time t, for the root finding of `drive`.
+
+    For the dense output of RK23 / RK45 (scipy's private
+    ``RkDenseOutput``: ``y_old + h Q p``, ``p = (x, x^2, ...)``, ``x = (t -
+    t_old) / h``) the same operations are done without the array
+    conversions and ``np.tile`` of its ``_call_impl`` (they cost more than
+    the arithmetic in a root finding of a few evaluations); the values are
+    the same bits.  Other interpolants are called as they are."""
+    if type(sol) is not _RkDenseOutput:
+        return sol
+    t_old, h, Q, y_old = sol.t_old, sol.h, sol.Q, sol.y_old
+    order = Q.shape[1] - 1
+
+    def at(t):
+        x = (t - t_old) / h
+        p = [x]
+        for _ in range(order):
+            p.append(p[-1] * x)          # np.cumprod of (x, x, ..., x)
+        y = h * np.dot(Q, np.array(p))
+        y += y_old
+        return y
+    return at
+
+
 class SegmentIntegrator:
-    """Integrates the segments of one hybrid run through
-    `control.input_output_response` and corrective `scipy.integrate.solve_ivp`
-    steps, with the watched solver of `lean_method`.
+    """Integrates the segments of one hybrid run (`drive`, or with
+    ``lean=False`` `control.input_output_response`) and corrective
+    `scipy.integrate.solve_ivp` steps, with the watched solver of
+    `lean_method`.
 
     ``st`` is the mutable state read by every segment right-hand side:
     ``[time clamp, rhs evaluations]``; ``stats`` is the run's statistics
@@ -344,68 +452,79 @@ class SegmentIntegrator:
         self.last_solver = None
 
     def segment_system(self, rhs, raw, nz, name):
-        """The `SegmentSystem` of a segment; ``raw`` is the field without
+        """The `SegmentSpec` of a segment; ``raw`` is the field without
         the time clamp and the evaluation count (None: always use rhs)."""
-        sysobj = SegmentSystem(rhs, nz, name)
-        sysobj._raw = raw
-        return sysobj
+        return SegmentSpec(rhs, raw, nz, name)
 
-    def run(self, sysobj, rhs, events, t, z, t1, teval, clamp=None,
+    def _stiff_callback(self, name):
+        """The ``lean_stiff`` callback of a call: warn once per run."""
+        def stiff(ts, h, nfev):
+            if self.stiff_warned:
+                return
+            self.stiff_warned = True
+            warn_user(StiffnessWarning(
+                f"{name}: the step size of {self.base_method.__name__} "
+                f"sits at its stability limit (about {h:.2g} s at "
+                f"t={ts:.6g}, {nfev} field evaluations in this "
+                "segment): the mode looks stiff and an explicit method "
+                "is slow; pass an implicit method, method='Radau' or "
+                "method='LSODA'."))
+        return stiff
+
+    def run(self, spec, rhs, events, t, z, t1, teval, clamp=None,
             max_step=None):
-        """One call of input_output_response from (t, z) to t1 (or to the
-        first terminal event); returns (ts, zs).  Inside, the fields see
-        ``t`` clamped to just below ``clamp`` (default t1)."""
+        """One segment from (t, z) to t1 (or to the first terminal event);
+        returns (ts, zs).  Inside, the fields see ``t`` clamped to just
+        below ``clamp`` (default t1).
+
+        With ``lean=True`` the solver is driven here (`drive`), with
+        ``lean=False`` through `control.input_output_response`; both give
+        the same samples (the same solver, steps, events and roots)."""
         tc = t1 if clamp is None else clamp
         self.st[0] = np.nextafter(tc, -np.inf)
-        kw = dict(events=events, method=self.method_arg, **self.ivp_opts)
+        opts = self.ivp_opts
         if max_step is not None:
-            kw["max_step"] = min(kw["max_step"], max_step)
-        sink = kw["lean_sink"] = []
-        if not self.stiff_warned:
-            name = sysobj.name
-
-            def stiff(ts, h, nfev):
-                if self.stiff_warned:
-                    return
-                self.stiff_warned = True
-                warn_user(StiffnessWarning(
-                    f"{name}: the step size of {self.base_method.__name__} "
-                    f"sits at its stability limit (about {h:.2g} s at "
-                    f"t={ts:.6g}, {nfev} field evaluations in this "
-                    "segment): the mode looks stiff and an explicit method "
-                    "is slow; pass an implicit method, method='Radau' or "
-                    "method='LSODA'."))
-            kw["lean_stiff"] = stiff
+            opts = dict(opts, max_step=min(opts["max_step"], max_step))
+        sink = []
+        stiff = None if self.stiff_warned else self._stiff_callback(
+            spec.name)
+        counted = False
         if self.lean:
             # the raw field needs no time clamp unless the segment ends at a
             # breakpoint; its evaluations are counted by the solver (nfev)
-            raw = sysobj._raw
-            kw["lean_fun"] = raw if (raw is not None and
-                                     tc not in self.bp_set) else rhs
+            raw = spec.raw
+            fun = raw if (raw is not None and tc not in self.bp_set) else rhs
+            counted = fun is not rhs
         self.stats["integrator_calls"] += 1
         try:
-            resp = ct.input_output_response(
-                sysobj, np.array([t, t1]), 0, z, evaluation_times=teval,
-                solve_ivp_kwargs=kw)
+            if self.lean:
+                ts, zs = self.drive(fun, events, t, z, t1, teval, opts, sink,
+                                    stiff)
+            else:
+                kw = dict(events=events, method=self.method_arg,
+                          lean_sink=sink, lean_stiff=stiff, **opts)
+                resp = ct.input_output_response(
+                    spec.system, np.array([t, t1]), 0, z,
+                    evaluation_times=teval, solve_ivp_kwargs=kw)
+                ts, zs = resp.t, resp.x
         except Runaway as ex:
-            if self.lean and kw["lean_fun"] is not rhs:
+            if counted:
                 self.st[1] += ex.nfev
             raise
-        except RuntimeError as exc:
+        except (RuntimeError, SolverFailed) as exc:
             raise SimulationError(
                 f"integration failed on [{t:.6g}, {t1:.6g}] "
-                f"({sysobj.name}): {exc}; the step size collapsed: the "
+                f"({spec.name}): {exc}; the step size collapsed: the "
                 "field may be discontinuous inside the region (e.g. a "
                 "state-dependent disturbance with sign(); put the "
                 "discontinuity on a region boundary), or the mode is stiff "
                 "(try method='LSODA' or 'Radau'), or try a smaller max_step "
                 "or looser rtol/atol.") from exc
-        ts, zs = resp.t, resp.x
         self.last_rec = None
         self.last_solver = sink[-1] if sink else None
         if sink:
             solver = sink[-1]
-            if self.lean and kw["lean_fun"] is not rhs:
+            if counted:
                 self.st[1] += solver.nfev
             rec = solver._rec
             if rec is not None and len(rec) >= ts.size - 1 and teval is None:
@@ -415,8 +534,79 @@ class SegmentIntegrator:
         if not np.all(np.isfinite(zs[:, -1])):
             raise SimulationError(
                 f"the state became non-finite near t={ts[-1]:.6g} "
-                f"({sysobj.name}); the vector field diverges.")
+                f"({spec.name}); the vector field diverges.")
         return ts, zs
+
+    def drive(self, fun, events, t0, y0, tf, t_eval, opts, sink, stiff):
+        """Integrate ``fun`` from (t0, y0) to tf with the watched solver,
+        stopping at the first of the terminal ``events``; returns (ts, zs)
+        as `control.input_output_response` (no inputs, outputs = states)
+        returns them from `scipy.integrate.solve_ivp`.
+
+        This is solve_ivp's loop for terminal events, written out: the
+        same solver class and options, the same steps, the same event
+        test on the event values at consecutive steps, the same root
+        finding (``brentq`` on the step interpolant, ``xtol = rtol = 4
+        eps``, the earliest root ends the call), the same samples (every
+        natural step; or ``t_eval``, from the step interpolants).  It skips
+        what costs more than integrating a short segment: python-control's
+        argument checks, input interpolation and `TimeResponseData`,
+        solve_ivp's validation and result object.  A solver failure raises
+        RuntimeError (python-control's message) for `run` to wrap.  Every
+        event must be terminal (the engine's are)."""
+        t0, tf = float(t0), float(tf)
+        solver = self.method_arg(fun, t0, y0, tf, vectorized=False,
+                                 lean_sink=sink, lean_stiff=stiff, **opts)
+        if t_eval is None:
+            ts, ys = [t0], [y0]
+        else:
+            t_eval = np.asarray(t_eval)
+            t_eval_i = 0
+            ts, ys = [], []
+        dirs = [getattr(ev, "direction", 0) for ev in events]
+        g = [ev(t0, y0) for ev in events]
+        status = None
+        while status is None:
+            message = solver.step()
+            if solver.status == "finished":
+                status = 0
+            elif solver.status == "failed":
+                raise SolverFailed("solve_ivp failed: " + str(message))
+            t_old, t, y = solver.t_old, solver.t, solver.y
+            sol = None
+            if events:
+                g_new = [ev(t, y) for ev in events]
+                active = [i for i, (ga, gb, d) in enumerate(zip(g, g_new,
+                                                               dirs))
+                          if (d > 0 and ga <= 0 <= gb)
+                          or (d < 0 and ga >= 0 >= gb)
+                          or (d == 0 and (ga <= 0 <= gb or ga >= 0 >= gb))]
+                if active:
+                    sol = solver.dense_output()
+                    at = _point_evaluator(sol)
+                    roots = [_event_root(events[i], at, t_old, t)
+                             for i in active]
+                    status = 1
+                    t = min(roots)
+                    y = at(t)
+                g = g_new
+            if t_eval is None:
+                ts.append(t)
+                ys.append(y)
+            else:
+                t_eval_i_new = np.searchsorted(t_eval, t, side="right")
+                t_eval_step = t_eval[t_eval_i:t_eval_i_new]
+                if t_eval_step.size > 0:
+                    if sol is None:
+                        sol = solver.dense_output()
+                    ts.append(t_eval_step)
+                    ys.append(sol(t_eval_step))
+                    t_eval_i = t_eval_i_new
+        if t_eval is None:
+            return np.array(ts), np.array(np.vstack(ys).T)
+        if not ts:
+            return np.zeros(0), np.zeros((np.size(y0), 0))
+        return np.hstack(ts), np.array(np.hstack(ys))
 
     def event_in_last_step(self, events):
         """Terminal event of the last integrator step, from the solver's

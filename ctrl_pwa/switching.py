@@ -38,6 +38,28 @@ NOISE_EPS = 64.0
 EPS = float(np.finfo(float).eps)
 TINY = float(np.finfo(float).tiny)
 
+#: `Partition.first_dip` runs in Python floats when the rows times samples
+#: of a segment are at most this many (beyond, numpy is cheaper).
+_DIP_SCALAR_SIZE = 64
+
+
+def vnorm(x):
+    """``np.linalg.norm(x)`` of a real float vector: the same operations
+    (``x.ravel().dot(x.ravel())``, then the square root) without numpy's
+    dispatch, which costs more than the arithmetic for the short vectors
+    of a switching decision (internal to the engine).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from ctrl_pwa.switching import vnorm
+    >>> x = np.array([3.0, 4.0, 1e-9])
+    >>> bool(vnorm(x) == np.linalg.norm(x))
+    True
+    """
+    x = x.ravel(order="K")
+    return math.sqrt(x.dot(x))
+
 
 # ---------------------------------------------------------------------------
 # decisions
@@ -70,6 +92,17 @@ class Stuck:
 @dataclass(frozen=True)
 class Outside:
     """The state leaves the domain."""
+
+
+class _Membership(tuple):
+    """The (slack, scale, inside) triple of `Partition.membership` on a
+    subset, carrying the candidate modes and the subset rows' values
+    (`Partition.candidates`) for `decide`."""
+
+    def __new__(cls, triple, cands, vals):
+        self = super().__new__(cls, triple)
+        self.cands, self.vals = cands, vals
+        return self
 
 
 # ---------------------------------------------------------------------------
@@ -112,13 +145,86 @@ class Partition:
         self.absf = np.maximum(1.0, np.abs(self.f))
         self.rows_of = [np.arange(self.starts[q], self.starts[q + 1])
                         for q in range(self.nq)]
+        self._blocks = {}
+        # f, row norm, |f| scale and safe row norm of every row, so that
+        # the rows of a subset or region are taken with one copy
+        self._side = np.column_stack([self.f, self.rn, self.absf,
+                                      self.rn_safe])
+        self.rn_safe_list = self.rn_safe.tolist()
 
     def subset(self, modes):
-        """A candidate set for `membership`: (modes, their rows)."""
-        modes = np.array(sorted(set(int(q) for q in modes)), dtype=int)
-        rows = (np.concatenate([self.rows_of[q] for q in modes])
-                if modes.size else np.zeros(0, dtype=int))
-        return modes, rows
+        """A candidate set for `membership`: (modes, their rows, and the
+        data of those rows: E, f, row norms, |f| scales, None, the modes
+        as a list, each mode's positions among the rows, the rows as a
+        list)."""
+        ml = sorted(set(int(q) for q in modes))
+        rows = (np.concatenate([self.rows_of[q] for q in ml])
+                if ml else np.zeros(0, dtype=int))
+        spans, p = {}, 0            # mode -> its positions in the subset
+        for q in ml:
+            spans[q] = (p, p + self.rows_of[q].size)
+            p = spans[q][1]
+        side = self._side[rows]          # f, rn, |f| scale of the rows
+        return (np.array(ml, dtype=int), rows, self.E[rows], side[:, 0],
+                side[:, 1], side[:, 2], None, tuple(ml), spans,
+                tuple(rows.tolist()))
+
+    def candidates(self, z, bridge, subset):
+        """`membership` on a subset, for `decide`: (slack, tol scale, the
+        modes of the subset whose regions contain z (ascending), and the
+        subset rows' slack and scale as Python floats).  The same
+        arithmetic as `membership`; the per-region test runs in Python
+        over the few rows of the subset instead of numpy passes over all
+        regions."""
+        _, rows, Er, fr, rn, absf, _, ml, spans, _ = subset
+        zn = vnorm(z)
+        s = np.empty(self.nrows)
+        scale = np.empty(self.nrows)
+        sr = Er @ z - fr
+        scr = self.contains_rtol * np.maximum(absf, rn * zn)
+        s[rows], scale[rows] = sr, scr
+        lim = scr
+        if bridge:
+            lim = np.maximum(scr, self.gap_rtol * max(1.0, zn) * rn)
+        srl, scl, liml = sr.tolist(), scr.tolist(), lim.tolist()
+        cands = []
+        for q in ml:
+            p0, p1 = spans[q]
+            if not any(srl[i] < -liml[i] for i in range(p0, p1)):
+                cands.append(q)
+        return s, scale, cands, (srl, scl)
+
+    def subset_entry_rate(self, q, fq, subset, vals):
+        """`entry_rate` of mode q of a subset from the row values of
+        `candidates` (the same active rows, products and minimum)."""
+        tol = self.direction_rtol * vnorm(fq)
+        p0, p1 = subset[8][q]
+        if p1 == p0:
+            return math.inf, tol
+        srl, scl = vals
+        rl = subset[9]
+        act = [rl[i] for i in range(p0, p1) if abs(srl[i]) <= scl[i]]
+        if not act:
+            return math.inf, tol
+        rsafe = self.rn_safe_list
+        r = [a / rsafe[k] for a, k in zip((self.E[act] @ fq).tolist(), act)]
+        if any(v != v for v in r):
+            return math.nan, tol          # numpy's min propagates NaN
+        return min(r), tol
+
+    def block(self, rows):
+        """(E, f, row norms, safe row norms, |f| scales) of the rows
+        ``rows`` (an index array the caller keeps, e.g. ``rows_of[q]``),
+        taken once per array: the fancy-indexed copies a segment's row
+        tests would otherwise take at every call."""
+        hit = self._blocks.get(id(rows))
+        if hit is not None and hit[0] is rows:
+            return hit[1]
+        side = self._side[rows]
+        blk = (self.E[rows], side[:, 0], side[:, 1], side[:, 3],
+               side[:, 2])
+        self._blocks[id(rows)] = (rows, blk)
+        return blk
 
     def membership(self, z, bridge=False, subset=None):
         """(slack, tol scale, per-region containment)
@@ -135,7 +241,7 @@ class Partition:
         tested (the others are reported as not containing z) and only
         their rows of ``slack`` and ``scale`` are filled: the cost does not
         grow with the number of regions."""
-        zn = float(np.linalg.norm(z))
+        zn = vnorm(z)
         if subset is None:
             s = self.E @ z - self.f
             scale = self.contains_rtol * np.maximum(self.absf, self.rn * zn)
@@ -146,20 +252,10 @@ class Partition:
             bad = s < -lim
             nbad = np.bincount(self.owner[bad], minlength=self.nq)
             return s, scale, nbad == 0
-        modes, rows = subset
-        s = np.empty(self.nrows)
-        scale = np.empty(self.nrows)
-        sr = self.E[rows] @ z - self.f[rows]
-        rn = self.rn[rows]
-        scr = self.contains_rtol * np.maximum(self.absf[rows], rn * zn)
-        s[rows], scale[rows] = sr, scr
-        lim = scr
-        if bridge:
-            lim = np.maximum(scr, self.gap_rtol * max(1.0, zn) * rn)
+        s, scale, cands, vals = self.candidates(z, bridge, subset)
         inside = np.zeros(self.nq, dtype=bool)
-        inside[modes] = True
-        inside[self.owner[rows[sr < -lim]]] = False
-        return s, scale, inside
+        inside[cands] = True
+        return _Membership((s, scale, inside), cands, vals)
 
     def active_rows(self, q, s, scale):
         """Rows of region q within the containment tolerance of their
@@ -170,7 +266,7 @@ class Partition:
     def entry_rate(self, q, fq, s, scale):
         """(min entry rate of the field fq over the active rows of region
         q, direction tolerance); inf without active rows."""
-        tol = self.direction_rtol * float(np.linalg.norm(fq))
+        tol = self.direction_rtol * vnorm(fq)
         if self.rows_of[q].size == 0:
             return math.inf, tol
         act = self.active_rows(q, s, scale)
@@ -239,6 +335,45 @@ class Partition:
         best = min(cand, key=lambda c: c[0])
         return best[1], best[2]
 
+    def _first_dip_scalar(self, absf, rn, G, D, h, zn):
+        """`first_dip` element by element in Python floats, for the few
+        rows and samples of a short segment (several times cheaper than
+        the numpy expressions there, and the same IEEE operations in the
+        same order, so the same answer; ``h``: the step lengths, a list).
+        Returns (True, k or None), or
+        (None, None) when a value is not finite (numpy decides)."""
+        Gl, Dl, hs, zl = G.tolist(), D.tolist(), h, zn.tolist()
+        if not math.isfinite(sum(map(sum, Gl)) + sum(map(sum, Dl))
+                             + sum(hs) + sum(zl)):
+            return None, None
+        crt = self.contains_rtol
+        absf, rn = absf.tolist(), rn.tolist()
+        lin_eps = NOISE_EPS * EPS
+        for k, hk in enumerate(hs):
+            for gr, dr, af, rr in zip(Gl, Dl, absf, rn):
+                g0, g1 = gr[k], gr[k + 1]
+                d0, d1 = dr[k] * hk, dr[k + 1] * hk
+                tol = crt * max(af, rr * zl[k])
+                dg = g1 - g0
+                low = min(g0, g1) - 0.25 * max(abs(d0 - dg), abs(d1 - dg))
+                if not (low < -tol and g0 >= -tol):
+                    continue
+                a = 2.0 * (g0 - g1) + d0 + d1
+                b = 3.0 * (g1 - g0) - 2.0 * d0 - d1
+                c = d0
+                pmin = min(g0, g1)
+                if abs(a) <= lin_eps * (abs(b) + abs(c) + TINY):
+                    roots = ((-c) / (2.0 * b),) if b != 0.0 else ()
+                else:
+                    sq = math.sqrt(max(b * b - 3.0 * a * c, 0.0))
+                    roots = ((-b + sq) / (3.0 * a), (-b - sq) / (3.0 * a))
+                for r in roots:
+                    if 0.0 < r < 1.0:
+                        pmin = min(pmin, ((a * r + b) * r + c) * r + g0)
+                if pmin < -tol:
+                    return True, k
+        return True, None
+
     def project(self, z, k):
         """Project z onto the hyperplane of row k."""
         return project(z, self.E[k], self.f[k])
@@ -252,15 +387,23 @@ class Partition:
         None."""
         N = ts.size
         idx = np.arange(start, N)
-        Er, fr = self.E[rows], self.f[rows]
+        Er, fr, rnr, _, absfr = self.block(rows)
         G = Er @ zs[:, idx] - fr[:, None]
-        h = np.diff(ts[idx])
         D = Er @ F
+        Z = zs[:, idx[:-1]]
+        zn = np.sqrt(np.add.reduce(Z * Z, axis=0))     # np.linalg.norm's
+        #                                                 operations, axis 0
+        if G.size <= _DIP_SCALAR_SIZE:
+            tl = ts[start:].tolist()
+            hs = [b - a for a, b in zip(tl, tl[1:])]      # np.diff
+            found, k = self._first_dip_scalar(absfr, rnr, G, D, hs, zn)
+            if found is not None:
+                return None if k is None else start + k
+        h = np.diff(ts[idx])
         g0, g1 = G[:, :-1], G[:, 1:]
         d0, d1 = D[:, :-1] * h, D[:, 1:] * h
-        zn = np.linalg.norm(zs[:, idx[:-1]], axis=0)
-        tol = self.contains_rtol * np.maximum(self.absf[rows][:, None],
-                                              self.rn[rows][:, None] * zn)
+        tol = self.contains_rtol * np.maximum(absfr[:, None],
+                                              rnr[:, None] * zn)
         # quick bound: the Hermite cubic differs from the chord by at most
         # max(|d0 - dg|, |d1 - dg|) / 4 (dg = g1 - g0)
         dg = g1 - g0
@@ -318,15 +461,22 @@ def decide(part, t, z, field, probe, prefer=None, subset=None):
 
 
 def _decide(part, t, z, field, probe, prefer, bridge, subset):
-    s, scale, inside = part.membership(z, bridge, subset)
-    cands = [int(q) for q in np.flatnonzero(inside)]
+    m = part.membership(z, bridge, subset)
+    s, scale, inside = m
+    if subset is None:
+        cands = [int(q) for q in np.flatnonzero(inside)]
+    else:               # the same tests, on the subset's rows only
+        cands, vals = m.cands, m.vals
     if not cands:
         return Outside()
     info = {}
     valid = []
     for q in cands:
         fq = field(q, t, z)
-        r, tol = part.entry_rate(q, fq, s, scale)
+        if subset is None:
+            r, tol = part.entry_rate(q, fq, s, scale)
+        else:
+            r, tol = part.subset_entry_rate(q, fq, subset, vals)
         info[q] = (r, fq, tol)
         if r >= -tol:
             valid.append((r, q, tol))
@@ -478,7 +628,7 @@ def one_sided(region, rtol=None):
 
     def inside(x):
         s = E @ x - f
-        d = rtol * max(1.0, float(np.linalg.norm(x)))
+        d = rtol * max(1.0, vnorm(x))
         act = s < d
         if not act.any():
             return x
