@@ -710,13 +710,18 @@ def _master_ipm(work, objp, N, lifted, lam, wscale, work1):
 
 def _multiplier_sdp(pd, Mb, solver):
     """With M fixed (``Mb``: the Mbar of the pair's (L3)), look for
-    W_p >= 0 making (L3) hold (the pair's own small SDP).  Returns W
+    W_p >= 0 making (L3) hold (the pair's own small SDP): maximise t with
+    -(L3(M) + E'WE) >= t blk, t <= mg, W >= 0, sum W <= cap.  Stated for
+    Clarabel directly (a few ms; through cvxpy its compilation took about
+    60 ms per pair), or through cvxpy with another ``solver``.  Returns W
     (bu x bu) or None."""
-    import cvxpy as cvx
-
     bu = len(pd.rows)
     if not bu:
         return None
+    if solver == "CLARABEL":
+        return _multiplier_sdp_clarabel(pd, Mb)
+    import cvxpy as cvx
+
     W = cvx.Variable((bu, bu), symmetric=True)
     t = cvx.Variable()
     L3c = pd.A3.T @ Mb + Mb @ pd.A3 + pd.Lam3 @ Mb
@@ -729,6 +734,52 @@ def _multiplier_sdp(pd, Mb, solver):
     if W.value is None:
         return None
     return np.clip(0.5 * (W.value + W.value.T), 0.0, None)
+
+
+def _multiplier_sdp_clarabel(pd, Mb):
+    """`_multiplier_sdp` on numpy-built data for Clarabel."""
+    import clarabel
+    import scipy.sparse as sps
+
+    bu = len(pd.rows)
+    L3c = pd.A3.T @ Mb + Mb @ pd.A3 + pd.Lam3 @ Mb
+    L3c = 0.5 * (L3c + L3c.T)
+    cap = 1e3 * max(1.0, _norm2(L3c))
+    sD = _Svec(pd.D3)
+    kk, ll = np.triu_indices(bu)
+    nw = len(kk)
+    # x = (w, t); PSD row: svec(-L3c) - sum_c w_c svec(G_c) - t svec(blk)
+    cols = []
+    for k, l in zip(kk, ll):
+        G = np.outer(pd.E3[k], pd.E3[l])
+        cols.append(sD.of(G + G.T if k != l else G))
+    cols.append(sD.of(pd.blk3))
+    A_psd = np.array(cols).T                           # (nsvec, nw + 1)
+    A_lin = np.zeros((nw + 2, nw + 1))
+    A_lin[:nw, :nw] = -np.eye(nw)                       # w >= 0
+    A_lin[nw, :nw] = 1.0                                # sum w <= cap
+    A_lin[nw + 1, nw] = 1.0                             # t <= mg
+    b = np.concatenate([np.zeros(nw), [cap, pd.mg], sD.of(-L3c)])
+    A = sps.csc_matrix(np.vstack([A_lin, A_psd]))
+    q = np.zeros(nw + 1)
+    q[nw] = -1.0
+    st = clarabel.DefaultSettings()
+    st.verbose = False
+    st.max_iter = _MAX_ITER
+    try:
+        sol = clarabel.DefaultSolver(
+            sps.csc_matrix((nw + 1, nw + 1)), q, A, b,
+            [clarabel.NonnegativeConeT(nw + 2),
+             clarabel.PSDTriangleConeT(pd.D3)], st).solve()
+    except Exception:  # noqa: BLE001 - any solver failure: no multipliers
+        return None
+    x = np.array(sol.x, dtype=float)
+    if not np.all(np.isfinite(x)) or x.size != nw + 1:
+        return None
+    W = np.zeros((bu, bu))
+    W[kk, ll] = x[:nw]
+    W[ll, kk] = x[:nw]
+    return np.clip(W, 0.0, None)
 
 
 # ---------------------------------------------------------------------------

@@ -207,3 +207,36 @@ def test_round_that_does_not_converge_falls_back_to_clarabel():
     independent_check(cert)
     assert objective(cert) == pytest.approx(objective(ref),
                                             rel=OBJECTIVE_RTOL)
+
+
+def test_multiplier_sdp_on_clarabel_data_matches_cvxpy():
+    """With M fixed, the pair's own multiplier SDP stated for Clarabel
+    directly finds multipliers as good as the cvxpy one (with cvxopt):
+    Case 2, whose affine cells' (L3) has no margin without W_p (its
+    last diagonal entry is -f'Wf)."""
+    from ctrl_pwa import constraint_generation as cg
+    case = cp.cases.case2()
+    asim = cp.ApproximateSimulation(case.concrete, case.abstraction,
+                                    K=case.K, L=case.L)
+    joints = {p: asim.joint(*p) for p in asim.pairs}
+    cert = cp.certify(list(joints.values()), lam=1.0)
+    lifted = cg._form(joints) == "lifted"
+    assert lifted
+    tried = 0
+    for p, J in joints.items():
+        pd = cg._Pair(J, 1.0, "lifted", cert.margin, 1.0, 1.0)
+        if not len(pd.rows):
+            continue
+        Mb = cg._mbar(cert.M[p], cert.m[p], True)
+        margins = []
+        for solver in ("CLARABEL", "CVXOPT"):
+            W = cg._multiplier_sdp(pd, pd.mb3(Mb, cert.M[p]), solver)
+            assert W is not None and W.min() >= 0
+            _, l3, _ = cg._check([pd], Mb, cert.M[p], cert.m[p], 1.0,
+                                 True, 0.0, W=[W])
+            margins.append(float(l3[0]))
+        # both maximise the same margin, capped at mg (~1e-7 relative)
+        assert min(margins) >= 0
+        assert abs(margins[0] - margins[1]) <= 0.1 * max(margins) + 1e-9
+        tried += 1
+    assert tried >= 2
