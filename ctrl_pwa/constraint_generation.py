@@ -421,6 +421,29 @@ def _lmi_map(Kvec, D_out, N):
     return out
 
 
+def _layout(work, objp, lifted, start):
+    """Where the master's variables after M live, from index ``start``:
+    m (lifted only), tau, t_c (when a pair has c_bound > 0), one t per
+    objective term of ``objp``, the W_p entries of ``work``.  Returns
+    (im, itau, itc, {key: t columns}, {key: W columns}, end)."""
+    col = start
+    im = itc = None
+    if lifted:
+        im, col = col, col + 1
+    itau, col = col, col + 1
+    if any(pd.cbound > 0 for pd in objp):
+        itc, col = col, col + 1
+    tcols, wcols = {}, {}
+    for pd in objp:
+        tcols[pd.key] = list(range(col, col + len(pd.terms)))
+        col += len(pd.terms)
+    for pd in work:
+        nw = len(pd.rows) * (len(pd.rows) + 1) // 2
+        wcols[pd.key] = np.arange(col, col + nw)
+        col += nw
+    return im, itau, itc, tcols, wcols, col
+
+
 def _master_clarabel(work, allp, N, lifted, lam, wscale, work1=None):
     """The master problem: (L3) on the working set ``work``, (L1) on
     ``work1`` (default ``work``), the objective terms of every pair in
@@ -433,26 +456,8 @@ def _master_clarabel(work, allp, N, lifted, lam, wscale, work1=None):
     sN = _Svec(N)
     nM = sN.n
     n = allp[0].n
-    col = nM
-    im = None
-    if lifted:
-        im, col = col, col + 1
-    itau, col = col, col + 1
-    any_c = any(pd.cbound > 0 for pd in allp)
-    itc = None
-    if any_c:
-        itc, col = col, col + 1
-    tcols = {}
-    for pd in allp:
-        tcols[pd.key] = list(range(col, col + len(pd.terms)))
-        col += len(pd.terms)
-    wcols = {}
-    for pd in work:
-        bu = len(pd.rows)
-        nw = bu * (bu + 1) // 2
-        wcols[pd.key] = np.arange(col, col + nw)
-        col += nw
-    nx = col
+    im, itau, itc, tcols, wcols, nx = _layout(work, allp, lifted, nM)
+    any_c = itc is not None
     blocks, rhs, cones = [], [], []
 
     def psd(TM, extra, b0, D):
@@ -585,25 +590,8 @@ def _master_ipm(work, objp, N, lifted, lam, wscale, work1):
     from .block_sdp import CongruenceSDP
 
     n = objp[0].n
-    # local variables: m, tau, t_c, one t per objective term, W entries
-    nl = 0
-    im = None
-    if lifted:
-        im, nl = nl, nl + 1
-    itau, nl = nl, nl + 1
-    any_c = any(pd.cbound > 0 for pd in objp)
-    itc = None
-    if any_c:
-        itc, nl = nl, nl + 1
-    tcols = {}
-    for pd in objp:
-        tcols[pd.key] = list(range(nl, nl + len(pd.terms)))
-        nl += len(pd.terms)
-    wcols = {}
-    for pd in work:
-        bu = len(pd.rows)
-        wcols[pd.key] = np.arange(nl, nl + bu * (bu + 1) // 2)
-        nl += bu * (bu + 1) // 2
+    im, itau, itc, tcols, wcols, nl = _layout(work, objp, lifted, 0)
+    any_c = itc is not None
     sdp = CongruenceSDP(N, nl)
     nM = sdp.nM
     # m, tau and t_c couple every pair; the t's and W's are eliminated

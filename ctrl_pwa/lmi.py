@@ -336,6 +336,18 @@ _ADAPTERS = {"picos": _Picos, "cvxpy": _Cvxpy}
 # ---------------------------------------------------------------------------
 # the problem, stated once
 # ---------------------------------------------------------------------------
+def _multiplier(be, name, E):
+    """An elementwise nonnegative symmetric multiplier X on the rows of E
+    and E' X E (the S-procedure term of eqs. (LMI_M), (LMI_stable));
+    (None, zeros) when E has no rows."""
+    b, D = E.shape
+    if not b:
+        return None, be.const(np.zeros((D, D)))
+    X = be.symmetric(name, b)
+    be.nonneg(X)
+    return X, be.congruence(E, X)
+
+
 def _state(d, be):
     """State the LMIs (L1)-(L3) of `d` (eqs. (LMI_M)/(LMI_Mij),
     (LMI_stable)/(LMI_stable_ij)) and the objective in backend ``be``.
@@ -365,31 +377,15 @@ def _state(d, be):
             Mb = M
             lamM = pd.lam * M
         mg, ID, blk = pd.mg, pd.ID, pd.blk
-        if pd.b:
-            U = be.symmetric(f"U{pd.tag}", pd.b)
-            be.nonneg(U)
-            EUE = be.congruence(mats.E, U)
-        else:
-            U = None
-            EUE = be.const(np.zeros((pd.D, pd.D)))
+        U, EUE = _multiplier(be, f"U{pd.tag}", mats.E)
         if pd.wrows is not None:
             # degenerate lifted cell: (L3) reduced (see _PairLMI)
-            bh = len(pd.wrows)
-            W = be.symmetric(f"W{pd.tag}", bh) if bh else None
             N_ = pd.D - 1
-            L3 = be.lyapunov(mats.A[:N_, :N_], M) + pd.lam * M
-            if W is not None:
-                be.nonneg(W)
-                L3 = L3 + be.congruence(pd.Eh, W)
+            W, EWE = _multiplier(be, f"W{pd.tag}", pd.Eh)
+            L3 = be.lyapunov(mats.A[:N_, :N_], M) + pd.lam * M + EWE
             blk3 = np.eye(N_)
         else:
-            if pd.b:
-                W = be.symmetric(f"W{pd.tag}", pd.b)
-                be.nonneg(W)
-                EWE = be.congruence(mats.E, W)
-            else:
-                W = None
-                EWE = be.const(np.zeros((pd.D, pd.D)))
+            W, EWE = _multiplier(be, f"W{pd.tag}", mats.E)
             L3 = be.lyapunov(mats.A, Mb) + EWE + lamM
             blk3 = pd.blk
         UW[p] = (U, W)
