@@ -71,8 +71,11 @@ MASTERS = ("ipm", "clarabel", "cvxpy")
 logger = logging.getLogger(__name__)
 
 #: ``certify(method="auto")`` uses constraint generation from this many
-#: pairs on (a count, measured with benchmarks/bench_scale.py: below it the
-#: monolithic problem is solved faster than two rounds of the loop).
+#: pairs on (a count, measured with benchmarks/bench_scale.py: below it one
+#: problem with every pair is solved faster than the rounds of the loop,
+#: 0.3-0.8x at 10-50 pairs).  Below it `certify` keeps its monolithic path,
+#: which also handles per-pair M, per-pair rates and badly scaled data
+#: (docs/solvers.md).
 AUTO_MIN_PAIRS = 40
 
 #: Weight of the trace regulariser, as in the monolithic objective of
