@@ -78,20 +78,19 @@ _INIT_SCALE = 10.0
 #: problem is infeasible or unbounded: the method stops ("diverged").
 _DIVERGE = 1e12
 
-#: The method stops as stalled when, below ``accept``, its best residual has not fallen below this fraction of its value
-#: _STALL_ITERS iterations before (a ratio and a count), or when both
-#: step lengths are below _MIN_STEP (a fraction of the full step).
+#: The method stops as stalled when, below ``accept``, its best residual
+#: has not fallen below this fraction of its value _STALL_ITERS iterations
+#: before (a ratio and a count), or when both step lengths are below
+#: _MIN_STEP (a fraction of the full step).
 _STALL_GAIN = 0.5
 _STALL_ITERS = 3
 _MIN_STEP = 1e-3
 
-#: A predictor whose longer step is below this (a fraction of the full
-#: step) is replaced by a centring step.
-_CENTRE_BELOW = 0.05
-
 #: The neighbourhood of the central path: eigenvalues of X S at least
 #: _CENTRAL times their mean (a ratio); steps are shortened by
-#: _BACKTRACK_FACTOR at most _BACKTRACK times to stay in it.
+#: _BACKTRACK_FACTOR at most _BACKTRACK times to stay in it.  A safeguard:
+#: on the benchmark masters the iterates stayed at 0.19-0.4 of the mean,
+#: and it never shortened a step.
 _CENTRAL = 1e-3
 _BACKTRACK = 6
 _BACKTRACK_FACTOR = 0.7
@@ -101,10 +100,8 @@ _BACKTRACK_FACTOR = 0.7
 #: below it one dense factorisation is cheaper).
 _ARROW_MIN_LOCALS = 64
 
-#: Iterative-refinement steps of each Schur-complement solve, and of a
-#: solve repeated because its predictor could not move (counts).
+#: Iterative-refinement steps of each Schur-complement solve (a count).
 _REFINE = 1
-_REFINE_RETRY = 4
 
 logger = logging.getLogger(__name__)
 
@@ -708,32 +705,20 @@ class CongruenceSDP:
                         dsl = dxl = np.zeros(0)
                     return dy, dS, dX, dsl, dxl
 
-                # predictor (sigma = 0); when it cannot move, the Schur
-                # solve was not accurate enough (H is ill-conditioned near
-                # the optimum): solve again with more refinement steps
+                # predictor (sigma = 0)
                 T0 = [-X for X in Xs]                  # (-X S) S^-1
-                for refine in (_REFINE, _REFINE_RETRY):
-                    dy, dS, dX, dsl, dxl = direction(T0, -xs * ss, refine)
-                    ap = _step(LiS, dS, ss, dsl)
-                    ad = _step(LiX, dX, xs, dxl)
-                    if max(ap, ad) >= _CENTRE_BELOW:
-                        break
+                dy, dS, dX, dsl, dxl = direction(T0, -xs * ss)
+                ap = _step(LiS, dS, ss, dsl)
+                ad = _step(LiX, dX, xs, dxl)
                 mu_aff = (sum(np.einsum("kij,kji->", X + ad * a, S + ap * b)
                               for X, a, S, b in zip(Xs, dX, Ss, dS))
                           + (xs + ad * dxl) @ (ss + ap * dsl)) / dims
                 sigma = min(1.0, max(0.0, mu_aff / mu)) ** 3
-                # corrector; a pure centring step (sigma = 1, no second-order
-                # term) when the predictor cannot move: the iterates have
-                # lost centrality, and Mehrotra's term would not help
-                centre = max(ap, ad) < _CENTRE_BELOW
-                if centre:
-                    sigma = 1.0
-                    dX = [0.0 * a for a in dX]
-                    dxl = 0.0 * dxl
+                # corrector (Mehrotra's second-order term)
                 Ts = [sigma * mu * Si - X - a @ b @ Si
                       for X, Si, a, b in zip(Xs, Sis, dX, dS)]
                 rc = sigma * mu - xs * ss - dxl * dsl
-                dy, dS, dX, dsl, dxl = direction(Ts, rc, refine)
+                dy, dS, dX, dsl, dxl = direction(Ts, rc)
                 ap = min(1.0, _STEP_FRACTION * _step(LiS, dS, ss, dsl,
                                                       cap=False))
                 ad = min(1.0, _STEP_FRACTION * _step(LiX, dX, xs, dxl,
@@ -755,8 +740,7 @@ class CongruenceSDP:
                     Xn = [0.5 * (X + np.swapaxes(X, 1, 2)) for X in Xn]
                     ssn = ss + ap * dsl
                     xsn = xs + ad * dxl
-                    if not _BACKTRACK or max(ap, ad) < _CENTRE_BELOW or \
-                            _central(Xn, Sn, xsn, ssn, dims):
+                    if not _BACKTRACK or _central(Xn, Sn, xsn, ssn, dims):
                         break
                     ap, ad = _BACKTRACK_FACTOR * ap, _BACKTRACK_FACTOR * ad
                 y = y + ap * dy
