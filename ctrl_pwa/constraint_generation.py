@@ -447,6 +447,24 @@ def _layout(work, objp, lifted, start):
     return im, itau, itc, tcols, wcols, col
 
 
+def _unpack_W(work, x, wcols):
+    """{key: (None, W_p)} from the upper-triangle entries of each W_p in
+    ``x`` (columns ``wcols``), projected onto W >= 0 (the verification
+    then decides on exactly these numbers)."""
+    vals = {}
+    for pd in work:
+        bu = len(pd.rows)
+        if not bu:
+            vals[pd.key] = (None, None)
+            continue
+        Wm = np.zeros((bu, bu))
+        kk, ll = np.triu_indices(bu)
+        Wm[kk, ll] = x[wcols[pd.key]]
+        Wm[ll, kk] = x[wcols[pd.key]]
+        vals[pd.key] = (None, np.clip(Wm, 0.0, None))
+    return vals
+
+
 def _master_clarabel(work, allp, N, lifted, lam, wscale, work1=None):
     """The master problem: (L3) on the working set ``work``, (L1) on
     ``work1`` (default ``work``), the objective terms of every pair in
@@ -570,18 +588,7 @@ def _master_clarabel(work, allp, N, lifted, lam, wscale, work1=None):
         return None, None, {}, status, sec
     M = sN.unvec(x[:nM])
     m = float(x[im]) if lifted else 0.0
-    vals = {}
-    for pd in work:
-        bu = len(pd.rows)
-        if not bu:
-            vals[pd.key] = (None, None)
-            continue
-        Wm = np.zeros((bu, bu))
-        kk, ll = np.triu_indices(bu)
-        Wm[kk, ll] = x[wcols[pd.key]]
-        Wm[ll, kk] = x[wcols[pd.key]]
-        vals[pd.key] = (None, np.clip(Wm, 0.0, None))
-    return M, m, vals, status, sec
+    return M, m, _unpack_W(work, x, wcols), status, sec
 
 
 def _master_ipm(work, objp, N, lifted, lam, wscale, work1):
@@ -685,18 +692,7 @@ def _master_ipm(work, objp, N, lifted, lam, wscale, work1):
     z = res.y[nM:]
     M = 0.5 * (res.M + res.M.T)
     m = float(z[im]) if lifted else 0.0
-    vals = {}
-    for pd in work:
-        bu = len(pd.rows)
-        if not bu:
-            vals[pd.key] = (None, None)
-            continue
-        Wm = np.zeros((bu, bu))
-        kk, ll = np.triu_indices(bu)
-        Wm[kk, ll] = z[wcols[pd.key]]
-        Wm[ll, kk] = z[wcols[pd.key]]
-        vals[pd.key] = (None, np.clip(Wm, 0.0, None))
-    return M, m, vals, status, res.seconds
+    return M, m, _unpack_W(work, z, wcols), status, res.seconds
 
 
 def _multiplier_sdp(pd, Mb, solver):

@@ -133,6 +133,7 @@ def test_certify_hook_and_identical_pairs_stated_once():
                      method="constraint_generation")
     assert via.backend == "cvxpy" and via.verify().ok
     assert "constraint generation" in via.status
+    assert "block_sdp" in via.status        # the default master
     with pytest.raises(cp.ModelError, match="method must be one of"):
         cp.certify(joints, lam=0.1, method="fast")
     with pytest.raises(cp.ModelError, match="structure='common'"):
