@@ -519,15 +519,51 @@ class RegionAdjacency:
         (0, 1, 1)
         """
         if hint is not None:
-            hint = int(hint)
-            if self._regions[hint].contains(x, tol):
-                return hint
-            for group in (self.neighbors(hint), self.contact_neighbors(hint)):
-                for k in group:
-                    if self._regions[k].contains(x, tol):
-                        return k
+            k = self.locate_near(x, hint, tol)
+            if k is not None:
+                return k
         inside = np.flatnonzero(self.contains_all(x, tol))
         return int(inside[0]) if len(inside) else None
+
+    def locate_near(self, x, hint, tol=None):
+        """``hint`` if its region contains ``x``, else the lowest-index
+        facet neighbour of ``hint`` that does, else the lowest-index
+        contact neighbour, else None: the part of `locate` whose cost does
+        not grow with the number of regions (regions of eq.
+        (PWA_concrete); an extension beyond the paper, see
+        ``docs/scale.md``).
+
+        Parameters
+        ----------
+        x : array_like (n,)
+            The point.
+        hint : int
+            The region to start from.
+        tol : float, optional
+            Relative membership tolerance, as in `Polyhedron.contains`.
+
+        Returns
+        -------
+        int or None
+
+        Examples
+        --------
+        >>> import ctrl_pwa as cp
+        >>> regs = [cp.Polyhedron([[-1.0]], [0.0]),             # x <= 0
+        ...         cp.Polyhedron([[1.0], [-1.0]], [0.0, -1.0]),  # 0..1
+        ...         cp.Polyhedron([[1.0]], [5.0])]               # x >= 5
+        >>> adj = cp.region_adjacency(regs)
+        >>> adj.locate_near([0.5], 0), adj.locate_near([9.0], 0)
+        (1, None)
+        """
+        hint = int(hint)
+        if self._regions[hint].contains(x, tol):
+            return hint
+        for group in (self.neighbors(hint), self.contact_neighbors(hint)):
+            for k in group:
+                if self._regions[k].contains(x, tol):
+                    return k
+        return None
 
 
 def region_adjacency(regions, tol=None):

@@ -448,18 +448,11 @@ class GriddedPWASystem(PWASystem):
         """
         tol = get_default("polyhedron.contains_rtol", tol)
         x = self._as_state(x)
+        hint = self._check_hint(hint)
         if hint is not None:
-            hint = int(hint)
-            if not 0 <= hint < self.nmodes:
-                raise DimensionError(
-                    f"hint {hint} is not a mode of {self.name}; it has "
-                    f"modes 0..{self.nmodes - 1}.")
-            adj = self._adjacency
-            for group in ([hint], adj.neighbors(hint),
-                          adj.contact_neighbors(hint)):
-                for k in group:
-                    if self._regions[k].contains(x, tol):
-                        return k
+            k = self._adjacency.locate_near(x, hint, tol)
+            if k is not None:
+                return k
         cell = self.cell_of(x)
         if cell is not None:
             k = int(np.ravel_multi_index(cell, self._shape))

@@ -641,12 +641,7 @@ class PWASystem(ct.NonlinearIOSystem):
         [3.]
         """
         x = self._as_state(x)
-        if hint is not None:
-            hint = int(hint)
-            if not 0 <= hint < self.nmodes:
-                raise DimensionError(
-                    f"hint {hint} is not a mode of {self.name}; it has "
-                    f"modes 0..{self.nmodes - 1}.")
+        hint = self._check_hint(hint)
         k = self._adjacency.locate(x, tol, hint)
         if k is not None:
             return k
@@ -661,6 +656,17 @@ class PWASystem(ct.NonlinearIOSystem):
         if best is not None:
             return best[1]
         raise self._outside_error(x)
+
+    def _check_hint(self, hint):
+        """``hint`` of `mode` as an int mode index (None stays None)."""
+        if hint is None:
+            return None
+        hint = int(hint)
+        if not 0 <= hint < self.nmodes:
+            raise DimensionError(
+                f"hint {hint} is not a mode of {self.name}; it has "
+                f"modes 0..{self.nmodes - 1}.")
+        return hint
 
     @property
     def adjacency(self):
