@@ -17,32 +17,27 @@ compared.
 import argparse
 import time
 
+import os
+import sys
+
 import numpy as np
-import control as ct
 from scipy.integrate import solve_ivp
 
-import ctrl_pwa as cp
+# the checkout's ctrl_pwa and tests/strip_partition.py
+_ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, _ROOT)
+sys.path.insert(0, os.path.join(_ROOT, "tests"))
+
+from strip_partition import A_DIAG, strips  # noqa: E402
 
 RTOL, ATOL = 1e-8, 1e-10
 
 
-def build(nmodes, width=0.01):
-    b = width * np.arange(nmodes + 1)
-    b[0], b[-1] = -np.inf, np.inf          # outer strips are half-planes
-    A = np.diag([-0.1, -1.0])
-    cs = [np.array([2.0 + 0.5 * np.sin(k), np.cos(k)]) for k in range(nmodes)]
-    modes = [ct.ss(A, np.zeros((2, 1)), np.eye(2), 0) for _ in range(nmodes)]
-    regions = []
-    for k in range(nmodes):
-        E, f = [], []
-        if np.isfinite(b[k]):
-            E.append([1.0, 0.0])
-            f.append(b[k])
-        if np.isfinite(b[k + 1]):
-            E.append([-1.0, 0.0])
-            f.append(-b[k + 1])
-        regions.append(cp.Polyhedron(E, f))
-    return cp.PWASystem(modes, regions, offsets=cs), A, cs, b
+def build(nmodes):
+    """The strips of tests/strip_partition.py (shared with the tests that
+    check the engine against the closed-form solution on them)."""
+    sys_, cs, b = strips(nmodes)
+    return sys_, np.diag(A_DIAG), cs, b
 
 
 def bare_loop(A, cs, b, T, x0, k0):
@@ -77,14 +72,14 @@ def main(argv=None):
     ap.add_argument("--T", type=float, default=4.0)
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
-    sys, A, cs, b = build(args.modes)
+    pwa, A, cs, b = build(args.modes)
     t_build = time.perf_counter() - t0
     x0 = np.array([0.005, 0.0])
-    k0 = sys.mode(x0)
+    k0 = pwa.mode(x0)
     best_lib = best_bare = np.inf
     for _ in range(args.repeat):
         t0 = time.perf_counter()
-        resp = sys.simulate(args.T, x0, rtol=RTOL, atol=ATOL)
+        resp = pwa.simulate(args.T, x0, rtol=RTOL, atol=ATOL)
         best_lib = min(best_lib, time.perf_counter() - t0)
         t0 = time.perf_counter()
         x_bare, n_bare = bare_loop(A, cs, b, args.T, x0, k0)

@@ -64,9 +64,11 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 # use the ctrl_pwa of the checkout this script lives in
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(
-    os.path.abspath(__file__))), "tests"))   # tests/matched_modes.py
+    os.path.abspath(__file__))), "tests"))   # matched_modes.py, checks.py
 
 import numpy as np  # noqa: E402
+
+from checks import certify_objective  # noqa: E402  (tests/checks.py)
 
 SIZES = "10x6,50x8,200x12,1000x20"
 BASELINES = ("mono-clarabel", "mono-ipm", "mono-cvxpy")
@@ -125,26 +127,6 @@ def _rss_mb():
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
-def _objective(cert):
-    """The certify objective recomputed in numpy (see certify)."""
-    taus, ws = [], []
-    for p in cert.pairs:
-        J = cert.joints[p]
-        M = cert.M[p]
-        tp = 0.0
-        for B, w in ((J.B2, cert.ubar_sup), (J.C_c, J.c_bound),
-                     (J.B1, cert.x2_sup)):
-            B = np.asarray(B, float)
-            if w > 0 and np.abs(B).max() > 0:
-                tp += w ** 2 * np.linalg.eigvalsh(B.T @ M @ B).max()
-                ws.append(w ** 2 * np.linalg.norm(B, 2) ** 2)
-        if cert.lifted[p]:
-            tp += (cert.lam / 2) ** 2 * cert.m[p]
-        taus.append(tp)
-    M = cert.M[cert.pairs[0]]
-    return (max(taus) + 1e-6 * max(ws) * np.trace(M) / M.shape[0]) / max(ws)
-
-
 # -- child processes -------------------------------------------------------------
 def _build(nmodes, n, layout):
     import ctrl_pwa as cp
@@ -183,7 +165,7 @@ def child_pipeline(nmodes, n, layout, simulate, profile):
     t_ver = time.perf_counter() - t0
     out = dict(construct=t_con, pairs=t_pairs, npairs=len(joints),
                certify=t_cert, verify=t_ver, verified=ok, bound=cert.bound,
-               objective=_objective(cert), rounds=info["rounds"],
+               objective=certify_objective(cert), rounds=info["rounds"],
                working=len(info["working_set"]), form=info["form"],
                facets=len(con.adjacency.facets))
     if simulate:
@@ -226,7 +208,7 @@ def child_mono(nmodes, n, layout, which):
         cert = cp.certify(joints, lam=LAM, backend="cvxpy",
                           method="monolithic")
     t = time.perf_counter() - t0
-    return dict(seconds=t, bound=cert.bound, objective=_objective(cert),
+    return dict(seconds=t, bound=cert.bound, objective=certify_objective(cert),
                 verified=cert.verify().ok, rss_mb=_rss_mb())
 
 

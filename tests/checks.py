@@ -105,3 +105,25 @@ def independent_check(cert, joints, tol=1e-9, scale="term"):
         Ms = [np.asarray(cert.M[p]) for p in cert.pairs]
         assert all(np.array_equal(Ms[0], X) for X in Ms)
         assert len({cert.m[p] for p in cert.pairs}) == 1
+
+
+def certify_objective(cert):
+    """The certify objective recomputed here from the joint matrices:
+    (tau + 1e-6 wscale tr(M)/N) / wscale, tau = max_p sum_k w_k^2
+    lambda_max(B_k' M B_k) + (lam/2)^2 m (shared by the
+    constraint-generation tests and benchmarks/bench_scale.py)."""
+    taus, ws = [], []
+    for p in cert.pairs:
+        J = cert.joints[p]
+        M = cert.M[p]
+        tp = 0.0
+        for B, w in ((J.B2, cert.ubar_sup), (J.C_c, J.c_bound),
+                     (J.B1, cert.x2_sup)):
+            B = np.asarray(B, float)
+            if w > 0 and np.abs(B).max() > 0:
+                tp += w ** 2 * np.linalg.eigvalsh(B.T @ M @ B).max()
+                ws.append(w ** 2 * np.linalg.norm(B, 2) ** 2)
+        tp += (cert.lam / 2) ** 2 * cert.m[p] if cert.lifted[p] else 0.0
+        taus.append(tp)
+    M = cert.M[cert.pairs[0]]
+    return (max(taus) + 1e-6 * max(ws) * np.trace(M) / M.shape[0]) / max(ws)

@@ -10,8 +10,9 @@ import scipy.sparse as sps
 import ctrl_pwa as cp
 from ctrl_pwa.block_sdp import CongruenceSDP
 from ctrl_pwa.constraint_generation import certify_constraint_generation
-from test_constraint_generation import (strips_system, objective,
-                                        independent_check, OBJECTIVE_RTOL)
+from checks import certify_objective as objective
+from test_constraint_generation import (strips_system, independent_check,
+                                        OBJECTIVE_RTOL)
 
 #: Agreement of two interior-point optima of the same SDP, relative: both
 #: stop at a relative gap of about 1e-7 (block_sdp.tol) / 1e-8 (Clarabel).

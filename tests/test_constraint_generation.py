@@ -14,6 +14,7 @@ import control as ct
 import ctrl_pwa as cp
 from ctrl_pwa.constraint_generation import certify_constraint_generation
 from matched_modes import matched_modes
+from checks import certify_objective as objective
 
 #: Agreement of the constraint-generation objective (and of the paper
 #: cases' bounds) with the monolithic optimum, relative.  Constraint
@@ -44,26 +45,6 @@ def strips_system(nmodes, n, seed, spread=0.1, width=3.0):
     asim = cp.ApproximateSimulation(con, ct.ss(F, np.eye(m), np.eye(m), 0),
                                     P=P)
     return asim, [asim.joint(*p) for p in asim.pairs]
-
-
-def objective(cert):
-    """The certify objective recomputed here: (tau + 1e-6 wscale tr(M)/N)
-    / wscale, tau = max_p sum_k w_k^2 lambda_max(B_k' M B_k) + (lam/2)^2 m."""
-    taus, ws = [], []
-    for p in cert.pairs:
-        J = cert.joints[p]
-        M = cert.M[p]
-        tp = 0.0
-        for B, w in ((J.B2, cert.ubar_sup), (J.C_c, J.c_bound),
-                     (J.B1, cert.x2_sup)):
-            B = np.asarray(B, float)
-            if w > 0 and np.abs(B).max() > 0:
-                tp += w ** 2 * np.linalg.eigvalsh(B.T @ M @ B).max()
-                ws.append(w ** 2 * np.linalg.norm(B, 2) ** 2)
-        tp += (cert.lam / 2) ** 2 * cert.m[p] if cert.lifted[p] else 0.0
-        taus.append(tp)
-    M = cert.M[cert.pairs[0]]
-    return (max(taus) + 1e-6 * max(ws) * np.trace(M) / M.shape[0]) / max(ws)
 
 
 def independent_check(cert):

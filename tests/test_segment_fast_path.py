@@ -13,7 +13,6 @@ row-by-row reference loop.
 
 import numpy as np
 import pytest
-import control as ct
 from scipy.integrate import RK23, RK45
 
 import ctrl_pwa as cp
@@ -22,33 +21,9 @@ from ctrl_pwa import switching
 from ctrl_pwa.hybrid import simulate_hybrid
 from ctrl_pwa.integrator import _point_evaluator
 from ctrl_pwa.switching import Partition, vnorm
+from strip_partition import A_DIAG, strips
 
 RTOL, ATOL = 1e-10, 1e-12
-A_DIAG = np.array([-0.1, -1.0])
-WIDTH = 0.01
-
-
-def strips(nmodes):
-    """The strips of benchmarks/bench_many_modes.py: b_k <= x0 <= b_k+1,
-    x' = A x + c_k, A = diag(-0.1, -1), c_k = (2 + 0.5 sin k, cos k)."""
-    b = WIDTH * np.arange(nmodes + 1)
-    b[0], b[-1] = -np.inf, np.inf
-    A = np.diag(A_DIAG)
-    cs = [np.array([2.0 + 0.5 * np.sin(k), np.cos(k)])
-          for k in range(nmodes)]
-    modes = [ct.ss(A, np.zeros((2, 1)), np.eye(2), 0)
-             for _ in range(nmodes)]
-    regions = []
-    for k in range(nmodes):
-        E, f = [], []
-        if np.isfinite(b[k]):
-            E.append([1.0, 0.0])
-            f.append(b[k])
-        if np.isfinite(b[k + 1]):
-            E.append([-1.0, 0.0])
-            f.append(-b[k + 1])
-        regions.append(Polyhedron(E, f))
-    return cp.PWASystem(modes, regions, offsets=cs), cs, b
 
 
 def closed_form_switches(cs, b, x0, k0, T):
