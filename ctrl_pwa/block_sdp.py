@@ -634,6 +634,7 @@ class CongruenceSDP:
         best = None
         scores = []
         limit = _DIVERGE * max(nG, nc)
+        cholX = None
         for it in range(1, max_iter + 1):
             if not (np.all(np.isfinite(y)) and np.abs(y).max(initial=0.0)
                     < limit and all(np.abs(X).max() < limit for X in Xs)):
@@ -670,9 +671,14 @@ class CongruenceSDP:
                 status = "stalled"
                 break
             try:
-                # inverse Cholesky factors, for S^-1 and the step lengths
+                # inverse Cholesky factors for the step lengths (X's from
+                # the centrality check of the last step when it ran).
+                # S^-1 from inv(S), not LiS' LiS: measured, the latter
+                # took 51/48 instead of 38/37 iterations on the 200x12
+                # masters at tol 1e-8.
                 LiS = [_inv_chol(S) for S in Ss]
-                LiX = [_inv_chol(X) for X in Xs]
+                LiX = [_inv_chol(X) for X in Xs] if cholX is None else \
+                    [np.linalg.inv(L) for L in cholX]
                 Sis = [np.linalg.inv(S) for S in Ss]
                 H = self._schur(Xs, Sis, xs, ss)
                 cf = _factor(H, structure)
@@ -728,20 +734,22 @@ class CongruenceSDP:
                 if max(ap, ad) < _MIN_STEP:
                     status = "stalled"
                     break
-                # keep the iterates in a neighbourhood of the central path:
-                # every eigenvalue of X S at least _CENTRAL * mu (shorter
-                # steps otherwise); far from it the HKM direction cannot
-                # move (observed: X S ~ 1e-6 mu in one block, then steps of
-                # 1e-3)
-                for _ in range(max(1, _BACKTRACK)):
+                # keep the iterates in a neighbourhood of the central path
+                # (every eigenvalue of X S at least _CENTRAL * mu), with
+                # shorter steps otherwise; a safeguard (see _CENTRAL)
+                cholX = None
+                for t in range(max(1, _BACKTRACK)):
                     Sn = [S + ap * d for S, d in zip(Ss, dS)]
                     Xn = [X + ad * d for X, d in zip(Xs, dX)]
                     Sn = [0.5 * (S + np.swapaxes(S, 1, 2)) for S in Sn]
                     Xn = [0.5 * (X + np.swapaxes(X, 1, 2)) for X in Xn]
                     ssn = ss + ap * dsl
                     xsn = xs + ad * dxl
-                    if not _BACKTRACK or _central(Xn, Sn, xsn, ssn, dims):
+                    if not _BACKTRACK:
                         break
+                    ok, cholX = _central(Xn, Sn, xsn, ssn, dims)
+                    if ok or t == _BACKTRACK - 1:
+                        break           # the last try is taken as it is
                     ap, ad = _BACKTRACK_FACTOR * ap, _BACKTRACK_FACTOR * ad
                 y = y + ap * dy
                 Ss, Xs, ss, xs = Sn, Xn, ssn, xsn
@@ -754,18 +762,19 @@ class CongruenceSDP:
 
 def _central(Xs, Ss, xs, ss, dims):
     """Whether every eigenvalue of X S (block by block) and every x_l s_l
-    is at least _CENTRAL times their mean mu."""
+    is at least _CENTRAL times their mean mu, and the Cholesky factors of
+    the X (None when one is not positive definite)."""
     try:
         Ls = [np.linalg.cholesky(X) for X in Xs]
     except np.linalg.LinAlgError:
-        return False
+        return False, None
     mu = (sum(np.einsum("kij,kji->", X, S) for X, S in zip(Xs, Ss))
           + xs @ ss) / dims
     lo = min([float(np.linalg.eigvalsh(np.swapaxes(L, 1, 2) @ S @ L).min())
               for L, S in zip(Ls, Ss)] + [float((xs * ss).min())
                                           if len(xs) else np.inf])
     logger.debug("block_sdp: centrality %.2e", lo / mu)
-    return lo >= _CENTRAL * mu
+    return lo >= _CENTRAL * mu, Ls
 
 
 def _blockdiag(B):
@@ -774,6 +783,16 @@ def _blockdiag(B):
     out = np.zeros((k, n, k, n))
     out[np.arange(k), :, np.arange(k), :] = B
     return out.reshape(k * n, k * n)
+
+
+def _unit_scale(H):
+    """d with D^-1 H D^-1 of unit diagonal, D = diag(d) (diagonal entries
+    floored at eps times the largest); LinAlgError for a non-finite H."""
+    if not np.all(np.isfinite(H)):
+        raise np.linalg.LinAlgError("Schur complement not finite")
+    dg = np.diag(H)
+    return np.sqrt(np.maximum(dg, np.finfo(float).eps
+                              * max(1e-300, dg.max())))
 
 
 def _factor(H, structure):
@@ -799,11 +818,7 @@ class _Arrow:
     numpy call."""
 
     def __init__(self, H, glob, comps):
-        if not np.all(np.isfinite(H)):
-            raise np.linalg.LinAlgError("Schur complement not finite")
-        dg = np.diag(H)
-        d = np.sqrt(np.maximum(dg, np.finfo(float).eps
-                               * max(1e-300, dg.max())))
+        d = _unit_scale(H)
         self.d, self.glob, self.comps = d, glob, comps
         dgl = d[glob]
         Sg = H[np.ix_(glob, glob)] / dgl[:, None] / dgl[None, :]
@@ -826,13 +841,11 @@ class _Arrow:
     def solve(self, b):
         bs = b / self.d
         bg = bs[self.glob].copy()
-        tmp = []
         for C, Lc, Hgc in zip(self.comps, self.Lcc, self.Hgc):
             # Hcc^-1 b_c with Hcc = L L'
             z = np.linalg.solve(Lc, bs[C][:, :, None])
             z = np.linalg.solve(np.swapaxes(Lc, 1, 2), z)[:, :, 0]
             bg -= np.einsum("kgs,ks->g", Hgc, z)
-            tmp.append(z)
         xg = sla.cho_solve(self.S, bg, check_finite=False)
         x = np.empty_like(bs)
         x[self.glob] = xg
@@ -849,10 +862,7 @@ def _cho(H):
     make it slightly indefinite, and an LU factorisation (with the
     refinement steps of the caller) is used instead of regularising it,
     which was observed to spoil the direction."""
-    if not np.all(np.isfinite(H)):
-        raise np.linalg.LinAlgError("Schur complement not finite")
-    dg = np.diag(H)
-    d = np.sqrt(np.maximum(dg, np.finfo(float).eps * max(1e-300, dg.max())))
+    d = _unit_scale(H)
     Hs = H / d[:, None] / d[None, :]          # unit diagonal
     try:
         return _Scaled(sla.cho_factor(Hs, check_finite=False), d, "cho")
