@@ -362,6 +362,19 @@ _R2 = math.sqrt(2.0)
 _CLARABEL_SETTINGS = {}
 
 
+def _clarabel_settings():
+    """Clarabel's settings for the master and the multiplier SDPs: quiet,
+    the iteration cap of `certify`, and `_CLARABEL_SETTINGS`."""
+    import clarabel
+
+    st = clarabel.DefaultSettings()
+    st.verbose = False
+    st.max_iter = _MAX_ITER
+    for key, val in _CLARABEL_SETTINGS.items():
+        setattr(st, key, val)
+    return st
+
+
 def _svec_ij(D):
     """Row/column indices (i <= j) of Clarabel's svec order: the upper
     triangle column by column, off-diagonals scaled by sqrt(2)."""
@@ -569,11 +582,7 @@ def _master_clarabel(work, allp, N, lifted, lam, wscale, work1=None):
     qv = np.zeros(nx)
     qv[itau] = 1.0 / wscale
     qv[np.flatnonzero(sN.diag)] = _TRACE_WEIGHT / N
-    st = clarabel.DefaultSettings()
-    st.verbose = False
-    st.max_iter = _MAX_ITER
-    for key, val in _CLARABEL_SETTINGS.items():
-        setattr(st, key, val)
+    st = _clarabel_settings()
     t0 = time.perf_counter()
     try:
         sol = clarabel.DefaultSolver(sps.csc_matrix((nx, nx)), qv, A_all,
@@ -750,9 +759,7 @@ def _multiplier_sdp_clarabel(pd, Mb):
     A = sps.csc_matrix(np.vstack([A_lin, A_psd]))
     q = np.zeros(nw + 1)
     q[nw] = -1.0
-    st = clarabel.DefaultSettings()
-    st.verbose = False
-    st.max_iter = _MAX_ITER
+    st = _clarabel_settings()
     try:
         sol = clarabel.DefaultSolver(
             sps.csc_matrix((nw + 1, nw + 1)), q, A, b,
@@ -1047,27 +1054,29 @@ def certify_constraint_generation(joints, lam, solver=None, ubar_sup=1.0,
     outside_W = {}
     cert = None
     status = ""
-    use_clarabel = False
+    active = master             # the master's solver this round
     try:
         for rnd in range(1, max_rounds + 1):
             in_work = set(work)
-            if master == "ipm" and not use_clarabel:
+            sec = 0.0
+            if active == "ipm":
                 M, m, vals, status, sec = _master_ipm(
                     [reps[k] for k in work], [reps[k] for k in workT], N,
                     lifted, lam, wscale, [reps[k] for k in work1])
                 if M is None:
-                    # not converged: this round is solved by Clarabel
+                    # not converged: this round and the next are solved by
+                    # Clarabel (which states every objective term)
                     logger.info("constraint generation round %d: %s, "
                                 "solved by Clarabel instead", rnd, status)
                     info["fallbacks"] += 1
                     workT = list(keys)
-                    use_clarabel = True
-            if master == "clarabel" or (master == "ipm" and use_clarabel):
+                    active = "clarabel"
+            if active == "clarabel":
                 M, m, vals, status, sec2 = _master_clarabel(
                     [reps[k] for k in work], [reps[k] for k in keys], N,
                     lifted, lam, wscale, [reps[k] for k in work1])
-                sec = sec2 if master == "clarabel" else sec + sec2
-            elif master == "cvxpy":
+                sec += sec2
+            elif active == "cvxpy":
                 M, m, vals, status, sec = _master(
                     [reps[k] for k in work], N, lifted, lam, wscale, solver)
             if M is None:
@@ -1161,14 +1170,14 @@ def certify_constraint_generation(joints, lam, solver=None, ubar_sup=1.0,
                 bad = {pr.pair for pr in rep.failures if pr.pair is not None}
                 add = [pds[p].key for p in bad if pds[p].key not in in_work
                        or pds[p].key not in in_work1]
-                if not add and master == "ipm" and not use_clarabel:
+                if not add and active == "ipm":
                     # the interior-point numbers fail on the working set:
                     # solve the rounds from here on with Clarabel
                     logger.info("constraint generation round %d: block_sdp "
                                 "numbers fail the verification, Clarabel "
                                 "instead", rnd)
                     info["fallbacks"] += 1
-                    use_clarabel = True
+                    active = "clarabel"
                     workT = list(keys)
                     cert = None
                     continue

@@ -455,7 +455,7 @@ def _solve(joints, lifted, lam, structure, ubar_sup, x2_sup, margin, solver,
         return np.array(v, dtype=float).reshape(shape)
 
     values = {"M": {}, "m": {}, "U": {}, "W": {}}
-    for p in d.pairs:
+    for p, pd in zip(d.pairs, d.data):
         Mv = val(Mvars[p], (N, N))
         if Mv is None:
             return None, status, elapsed
@@ -471,7 +471,7 @@ def _solve(joints, lifted, lam, structure, ubar_sup, x2_sup, margin, solver,
         else:
             values["m"][p] = 0.0
         b = np.asarray(joints[p].Ebar).shape[0]
-        rows = d.data[d.pairs.index(p)].wrows
+        rows = pd.wrows
         for key, X in zip("UW", UW[p]):
             r = np.arange(b) if key == "U" or rows is None else rows
             if X is None:
