@@ -16,8 +16,8 @@ imported here explicitly from the face of its subpackage.
 
 from . import tolerances
 from .config import (defaults, set_defaults, reset_defaults, get_default,
-                     default_range, DefaultsError)
-from .errors import (PWAError, PWATypeError, PWAImportError, ModelError,
+                     default_range)
+from .errors import (DefaultsError, FalsificationError, PWAError, PWATypeError, PWAImportError, ModelError,
                      DimensionError, RegionError, OutsideDomainError,
                      MatchingError, GainError, CertificateError,
                      SimulationError, SignalError, PlanningError, ReachError,
@@ -57,7 +57,7 @@ from .certification import (Certificate, VerificationReport, LMICheck,
                             PairRateSearch, optimise_pair_rates)
 from .synthesis import (CodesignResult, synthesize_gains, CODESIGN_ROUTES,
                         design_interface, is_hurwitz, GAIN_CONVENTIONS)
-from .hierarchy import (FalsificationResult, FalsificationError, falsify,
+from .hierarchy import (FalsificationResult, falsify,
                         adjoint_disturbance, support_value, GridDisturbance,
                         plot_falsification, FALSIFY_METHODS, Plan, plan,
                         ReachBound, ReachWindow, reach_bound,

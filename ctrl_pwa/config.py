@@ -21,10 +21,10 @@ import numbers
 import numpy as np
 
 from . import tolerances as _tol
-from .errors import PWAError
+from .errors import DefaultsError
 
 __all__ = ["defaults", "set_defaults", "reset_defaults", "get_default",
-           "DefaultsError", "default_range"]
+           "default_range"]
 
 #: The factory values, keyed ``"module.name"``.  Each key names the module
 #: that owns the check; the values live in :mod:`ctrl_pwa.tolerances`.
@@ -209,14 +209,6 @@ def _unknown(key):
     return f"unknown default {key!r}; {hint}"
 
 
-class DefaultsError(PWAError, KeyError):
-    """An unknown defaults key, or a value outside the key's allowed range
-    (see `ctrl_pwa.config.default_range`)."""
-
-    def __str__(self):  # KeyError would quote the message
-        return str(self.args[0]) if self.args else ""
-
-
 def _check_value(key, value):
     """``value`` checked against ``_RULES[key]``; returns it as float, int
     or bool, or raises DefaultsError naming the key, the value and the
@@ -341,7 +333,7 @@ def set_defaults(module, **keywords):
     >>> cp.set_defaults("certificate", verify_rtol=float("inf"))
     Traceback (most recent call last):
     ...
-    ctrl_pwa.config.DefaultsError: defaults['certificate.verify_rtol'] must be a real number with 0 < value < 1 ...
+    ctrl_pwa.errors.DefaultsError: defaults['certificate.verify_rtol'] must be a real number with 0 < value < 1 ...
     >>> cp.reset_defaults()
     """
     if not isinstance(module, str):

@@ -10,6 +10,7 @@ import functools
 import math
 import numbers
 import inspect
+import warnings
 
 import numpy as np
 
@@ -18,7 +19,7 @@ __all__ = [
     "DimensionError", "RegionError",
     "OutsideDomainError", "MatchingError", "GainError", "CertificateError",
     "SimulationError", "SignalError",
-    "PlanningError", "ReachError",
+    "PlanningError", "ReachError", "DefaultsError", "FalsificationError",
     "PWAWarning", "SwitchingLimitWarning", "SlidingWarning",
     "ChatteringWarning", "StiffnessWarning",
 ]
@@ -207,6 +208,18 @@ class PlanningError(PWAError):
         super().__init__(message)
         self.reason = reason
         self.margin = margin
+
+
+class DefaultsError(PWAError, KeyError):
+    """An unknown defaults key, or a value outside the key's allowed range
+    (see `ctrl_pwa.config.default_range`; raised by `ctrl_pwa.config`)."""
+
+    def __str__(self):  # KeyError would quote the message
+        return str(self.args[0]) if self.args else ""
+
+
+class FalsificationError(PWAError):
+    """Bad arguments to `falsify` (unknown method or backend, budgets)."""
 
 
 class PWAWarning(UserWarning):
@@ -450,4 +463,31 @@ def count_arg(func, name, value, minimum=1):
                          f"got {value!r}.")
     return int(value)
 
+
+#: The release in which every name deprecated in the 0.x series is
+#: removed (the one home of that number; `warn_deprecated` quotes it).
+REMOVAL_VERSION = "0.3"
+
+
+def warn_deprecated(old, new, *, stacklevel=3):
+    """Warn that ``old`` is deprecated in favour of ``new``.
+
+    The one deprecation helper of the package (an extension; not in the
+    paper): a `DeprecationWarning` whose message names the old spelling,
+    the replacement and the release that removes it (`REMOVAL_VERSION`).
+    ``stacklevel=3`` points at the caller of the deprecated function.
+
+    Examples
+    --------
+    >>> import warnings
+    >>> from ctrl_pwa.errors import warn_deprecated
+    >>> with warnings.catch_warnings(record=True) as w:
+    ...     warnings.simplefilter("always")
+    ...     warn_deprecated("Old.thing", "Old.new_thing (same value)")
+    >>> print(w[0].message)
+    Old.thing is deprecated and is removed in ctrl_pwa 0.3; use Old.new_thing (same value).
+    """
+    warnings.warn(f"{old} is deprecated and is removed in ctrl_pwa "
+                  f"{REMOVAL_VERSION}; use {new}.", DeprecationWarning,
+                  stacklevel=stacklevel)
 

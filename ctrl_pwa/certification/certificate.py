@@ -67,13 +67,12 @@ switching trajectories, so `ctrl_pwa.certification.bounds` refuses such a certif
 
 import math
 import numbers
-import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..config import get_default
-from ..errors import CertificateError, import_pandas
+from ..errors import CertificateError, import_pandas, warn_deprecated
 from .proof import (ProofReport, ProofRow,  # trusted: the floating-point proof
                     prove_certificate, proven_precision)
 
@@ -750,10 +749,8 @@ class Certificate:
         >>> value == cert.precision(), w[0].category.__name__
         (True, 'DeprecationWarning')
         """
-        warnings.warn("Certificate.corrected_bound is deprecated and will be "
-                      "removed in ctrl_pwa 0.3; use Certificate.precision "
-                      "(same arguments, same number).", DeprecationWarning,
-                      stacklevel=2)
+        warn_deprecated("Certificate.corrected_bound",
+                        "Certificate.precision (same arguments, same number)")
         return self.precision(S0, ubar_sup, x2_sup)
 
     def precision(self, S0=0.0, ubar_sup=None, x2_sup=None, u2_sup=None):

@@ -4,7 +4,7 @@ worst disturbance (`falsify`), and the reachable tube of the error
 (`reach_bound`).
 """
 
-from .falsification import (FalsificationResult, FalsificationError, falsify,
+from .falsification import (FalsificationResult, falsify,
                             adjoint_disturbance, support_value,
                             GridDisturbance, plot_falsification,
                             FALSIFY_METHODS)
@@ -13,7 +13,7 @@ from .reach import (ReachBound, ReachWindow, reach_bound, covering_directions,
                     COVERS)
 from .approx import ApproximateSimulation, ApproximateSimulationResponse
 
-__all__ = ["FalsificationResult", "FalsificationError", "falsify",
+__all__ = ["FalsificationResult", "falsify",
            "adjoint_disturbance", "support_value", "GridDisturbance",
            "plot_falsification", "FALSIFY_METHODS", "Plan", "plan",
            "ReachBound", "ReachWindow", "reach_bound", "covering_directions",

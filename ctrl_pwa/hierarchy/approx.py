@@ -27,7 +27,8 @@ import control as ct
 from ..certification import bounds as _bounds
 from ..config import get_default
 from ..errors import (CertificateError, DimensionError, MatchingError,
-                     ModelError, OutsideDomainError, PWAWarning, real_vector)
+                     ModelError, OutsideDomainError, PWAWarning, real_vector,
+                     warn_deprecated)
 from ..simulation.hybrid import one_sided, simulate_hybrid
 from ..simulation.integrator import io_rhs
 from ..systems.pwa_simulation import partition_neighbors
@@ -1318,10 +1319,10 @@ class ApproximateSimulationResponse(ct.TimeResponseData):
     # -- python-control conventions (docs: "Coming from python-control") --
     @property
     def modes(self):
-        """Deprecated name of `active_pairs` (removed in ctrl_pwa 0.3)."""
-        warnings.warn("ApproximateSimulationResponse.modes is deprecated; "
-                      "use .active_pairs (same (N, 2) array of pairs).",
-                      DeprecationWarning, stacklevel=2)
+        """Deprecated name of `active_pairs` (removed in ctrl_pwa 0.3,
+        `ctrl_pwa.errors.REMOVAL_VERSION`)."""
+        warn_deprecated("ApproximateSimulationResponse.modes",
+                        ".active_pairs (same (N, 2) array of pairs)")
         return self.active_pairs
 
     def to_pandas(self, kappa=1.0):

@@ -52,20 +52,16 @@ import numpy as np
 from scipy.linalg import expm
 
 from ..config import get_default
-from ..errors import ModelError, PWAError, is_count
+from ..errors import FalsificationError, ModelError, PWAError, is_count
 from ..simulation.signals import Signal
 
-__all__ = ["FalsificationResult", "FalsificationError", "falsify", "adjoint_disturbance",
+__all__ = ["FalsificationResult", "falsify", "adjoint_disturbance",
            "support_value", "GridDisturbance", "plot_falsification",
            "FALSIFY_METHODS"]
 
 #: Search methods of `falsify` (``cp.FALSIFY_METHODS``; `certify`'s are
 #: `~ctrl_pwa.certification.constraint_generation.CERTIFY_METHODS`).
 FALSIFY_METHODS = ("adjoint", "random")
-
-
-class FalsificationError(PWAError):
-    """Bad arguments to `falsify` (unknown method or backend, budgets)."""
 
 
 def _count(name, value, minimum=1):

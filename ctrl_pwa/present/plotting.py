@@ -19,12 +19,11 @@ labelled 1-based, as in the paper; ``index_base=0`` gives the code's
 """
 
 import logging
-import warnings
 
 import numpy as np
 import control as ct
 
-from ..errors import ModelError, reject_unknown_keywords
+from ..errors import ModelError, reject_unknown_keywords, warn_deprecated
 
 __all__ = ["plot_outputs", "plot_simulation_function", "plot_bounds",
            "plot_hybrid_response", "switch_times", "mode_colors"]
@@ -58,11 +57,10 @@ class _ControlPlot(ct.ControlPlot):
         if not hasattr(ax, name):
             raise AttributeError(
                 f"'ControlPlot' object has no attribute {name!r}")
-        warnings.warn(
-            "ctrl_pwa plot functions return a control.ControlPlot; using it "
-            f"as a matplotlib Axes ('.{name}') is deprecated and stops "
-            "working in ctrl_pwa 0.3: use cplt.axes[0, 0]." + name,
-            DeprecationWarning, stacklevel=2)
+        warn_deprecated(
+            f"Using the control.ControlPlot that ctrl_pwa plot functions "
+            f"return as a matplotlib Axes ('.{name}')",
+            "cplt.axes[0, 0]." + name)
         return getattr(ax, name)
 
 

@@ -7,12 +7,12 @@
 containers: nothing here integrates or decides anything.
 """
 
-import warnings
 from dataclasses import dataclass, field as _dc_field
 
 import numpy as np
 import control as ct
 
+from ..errors import warn_deprecated
 from ..present.plotting import plot_hybrid_response
 from ..present.tables import hybrid_table
 
@@ -204,9 +204,8 @@ class HybridResponse(ct.TimeResponseData):
     @property
     def modes(self):
         """Deprecated name of `active_modes` (removed in ctrl_pwa 0.3)."""
-        warnings.warn("HybridResponse.modes is deprecated; use "
-                      "HybridResponse.active_modes (same array).",
-                      DeprecationWarning, stacklevel=2)
+        warn_deprecated("HybridResponse.modes",
+                        "HybridResponse.active_modes (same array)")
         return self._active_modes
 
     @modes.setter
