@@ -61,7 +61,8 @@ from .hierarchy import (FalsificationResult, FalsificationError, falsify,
                         adjoint_disturbance, support_value, GridDisturbance,
                         plot_falsification, FALSIFY_METHODS, Plan, plan,
                         ReachBound, ReachWindow, reach_bound,
-                        covering_directions, COVERS,
+                        covering_directions, COVERS, ReachMargins,
+                        reach_margins, reach_guarantee,
                         ApproximateSimulation, ApproximateSimulationResponse)
 from .io import save, load, FORMAT_VERSION
 from . import cases
@@ -109,5 +110,6 @@ __all__ += ["defaults", "set_defaults", "reset_defaults", "get_default",
              "falsify", "adjoint_disturbance", "support_value",
              "GridDisturbance", "plot_falsification", "FALSIFY_METHODS",
              "Plan", "plan", "ReachBound", "ReachWindow", "reach_bound",
-             "covering_directions", "COVERS", "ApproximateSimulation",
+             "covering_directions", "COVERS", "ReachMargins",
+             "reach_margins", "reach_guarantee", "ApproximateSimulation",
              "ApproximateSimulationResponse", "save", "load", "FORMAT_VERSION"]

@@ -192,6 +192,10 @@ KWARG_TESTS = {
         lambda: cp.reach_bound(_asim_cert(), 0.1, np.zeros(6), np.zeros(2),
                                lambda t: np.zeros(2), bogus=1),
         cp.PWAError),
+    "ctrl_pwa.hierarchy.reach.reach_margins": (
+        lambda: cp.reach_margins(_asim_cert(), 0.1, np.zeros(6), np.zeros(2),
+                                 lambda t: np.zeros(2), 1, bogus=1),
+        cp.PWAError),
     "ctrl_pwa.hierarchy.approx.ApproximateSimulation.reach_bound": (
         lambda: _asim_cert().reach_bound(0.1, np.zeros(6), np.zeros(2),
                                          lambda t: np.zeros(2), bogus=1),

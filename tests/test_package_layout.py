@@ -95,6 +95,8 @@ ADDED = {
     # issue 22 (reach): the reachable tube of the error
     "ReachBound", "ReachWindow", "reach_bound", "covering_directions",
     "COVERS", "ReachError",
+    # issue 22 (reach2): the reach bound as planning margins
+    "ReachMargins", "reach_margins", "reach_guarantee",
     # issue 19 (trust): the range of every settable default
     "default_range",
 }

@@ -10,11 +10,12 @@ from .falsification import (FalsificationResult, FalsificationError, falsify,
                             FALSIFY_METHODS)
 from .planning import Plan, plan
 from .reach import (ReachBound, ReachWindow, reach_bound, covering_directions,
-                    COVERS)
+                    COVERS, ReachMargins, reach_margins, reach_guarantee)
 from .approx import ApproximateSimulation, ApproximateSimulationResponse
 
 __all__ = ["FalsificationResult", "FalsificationError", "falsify",
            "adjoint_disturbance", "support_value", "GridDisturbance",
            "plot_falsification", "FALSIFY_METHODS", "Plan", "plan",
            "ReachBound", "ReachWindow", "reach_bound", "covering_directions",
-           "COVERS", "ApproximateSimulation", "ApproximateSimulationResponse"]
+           "COVERS", "ReachMargins", "reach_margins", "reach_guarantee",
+           "ApproximateSimulation", "ApproximateSimulationResponse"]

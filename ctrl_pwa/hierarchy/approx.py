@@ -912,13 +912,13 @@ class ApproximateSimulation:
         T : float
             Horizon.
         obstacles : sequence of Polyhedron or (center, radius)
-        margin : float, "corrected" or "trajectory"
+        margin : float, "corrected", "trajectory" or "reach"
         steps : int, optional
             Piecewise-constant intervals (default 100).
         **options
             ``x1_0``, ``certificate``, ``bounds``, ``disc_sides``,
             ``settle``, ``max_iter``, ``nsub``, ``solver``,
-            ``raise_on_failure`` as in `ctrl_pwa.hierarchy.planning.plan`.
+            ``raise_on_failure``, ``reach_options`` as in `ctrl_pwa.hierarchy.planning.plan`.
 
         Returns
         -------

@@ -50,10 +50,11 @@ from ..config import get_default
 from ..errors import (DimensionError, ModelError, PlanningError,
                      count_arg, real_vector, reject_unknown_keywords)
 from ..geometry.polyhedron import Polyhedron
+from .reach import reach_guarantee, reach_margins
 
 __all__ = ["Plan", "plan"]
 
-_MARGIN_KINDS = ("trajectory", "corrected")
+_MARGIN_KINDS = ("trajectory", "corrected", "reach")
 
 #: Objective weights of the convex program (not tolerances): a tiny input
 #: energy term that makes the optimum unique, and, for "corrected", the
@@ -209,7 +210,7 @@ class Plan:
     obstacle_margin : ndarray, shape (steps,)
         The margin the obstacles were grown by on each interval.
     kind : str
-        "number", "corrected" or "trajectory".
+        "number", "corrected", "trajectory" or "reach".
     guarantee : str
         What is guaranteed, in one sentence (or why nothing is).
     response : control.TimeResponseData
@@ -242,6 +243,8 @@ class Plan:
         Wall-clock seconds spent in `plan`.
     reason : str or None
         Why there is no plan (``PlanningError.reason``) when not feasible.
+    reach : ReachBound or None
+        For ``margin="reach"``: the reach bound along the final plan.
     T : float
         The horizon.
     steps : int
@@ -280,6 +283,7 @@ class Plan:
     obstacle_hulls: list = field(default_factory=list)
     solve_time: float = 0.0
     reason: str = None
+    reach: object = None
 
     def plot(self, ax=None, response=None, bounds=None, partition=None,
              dims=(0, 1)):
@@ -896,7 +900,7 @@ def _fail(msg, reason, margin, raise_on_failure, ctx):
 def plan(asim, x2_0, target, T, *, obstacles=(), margin="trajectory",
          steps=None, x1_0=None, certificate=None, bounds=None,
          disc_sides=8, settle=0.3, max_iter=20, nsub=10, solver=None,
-         raise_on_failure=True):
+         raise_on_failure=True, reach_options=None):
     """Plan u~_2 on the abstraction so that the concrete output provably
     reaches ``target`` at T and avoids ``obstacles`` (an extension beyond
     the paper; method and proofs on the docs' page "Planning with a
@@ -921,7 +925,7 @@ def plan(asim, x2_0, target, T, *, obstacles=(), margin="trajectory",
         Sets in output space whose interior y_1 must never enter.  Disc
         obstacles (2-D outputs) are replaced by a circumscribed regular
         polygon with ``disc_sides`` sides.
-    margin : float, "corrected" or "trajectory"
+    margin : float, "corrected", "trajectory" or "reach"
         A number: shrink/grow by it (the guarantee then says whether the
         certified bound fits it).  "corrected": constrain sup ||u~_2|| and
         sup ||x_2|| in the program and minimise the constant corrected
@@ -929,7 +933,11 @@ def plan(asim, x2_0, target, T, *, obstacles=(), margin="trajectory",
         "trajectory" (default): iterate plan -> certified trajectory bound
         beta along the plan -> re-plan with the larger margins (per
         interval for the obstacles, beta(T) for the target) until the
-        plan's own bound fits.
+        plan's own bound fits.  "reach": the same iteration with the reach
+        bound (`ctrl_pwa.hierarchy.reach.reach_margins`, docs page
+        "Reachable tubes") along the plan from the point ``x1_0``, exact
+        where the switching is known and sound across it (an extension);
+        ``Plan.reach`` keeps the last bound.
     steps : int, optional
         Number of piecewise-constant intervals (default 100).
     x1_0 : array_like, optional
@@ -953,6 +961,9 @@ def plan(asim, x2_0, target, T, *, obstacles=(), margin="trajectory",
     raise_on_failure : bool
         Raise `PlanningError` (default) or return a `Plan` with
         ``feasible=False`` and the reason.
+    reach_options : dict, optional
+        For ``margin="reach"``: passed to `reach_margins` (``dt``,
+        ``n_dirs``, ``covers``, ``decay``, ``max_window``, solver options).
 
     Returns
     -------
@@ -1021,6 +1032,9 @@ def plan(asim, x2_0, target, T, *, obstacles=(), margin="trajectory",
             raise ModelError(f"a numeric margin must be finite and >= 0, "
                              f"got {margin!r}.")
     nsub = count_arg("plan", "nsub", nsub)
+    if reach_options is not None and not isinstance(reach_options, dict):
+        raise ModelError(f"plan: reach_options must be a dict of options "
+                         f"of reach_margins, got {reach_options!r}.")
     disc_sides = count_arg("plan", "disc_sides", disc_sides, 3)
     max_iter = count_arg("plan", "max_iter", max_iter)
     if isinstance(settle, bool) or not isinstance(settle, numbers.Real) \
@@ -1256,6 +1270,11 @@ def plan(asim, x2_0, target, T, *, obstacles=(), margin="trajectory",
             tf, xf, beta, bk = _beta((a, sqrt_m, pdata, cand), modes, jk, x,
                                      u, h, nsub, S0, proj=proj)
             bT = float(beta[-1])
+            if kind == "reach":
+                rm = reach_margins(asim, T, x1_0, x2_0, _PiecewiseConstant(
+                    np.arange(N + 1) * h, u), N, tf, certificate=cert,
+                    **(reach_options or {}))
+                beta, bk, bT = rm.at_times, rm.per_interval, rm.at_T
             prog_dk, prog_dT = dk, dT
         ok_prog, ok_guar, gT, gO, where = _check_program(
             modes, cells, path, assign, jk, x, vel, target, prog_dk, prog_dT,
@@ -1266,7 +1285,7 @@ def plan(asim, x2_0, target, T, *, obstacles=(), margin="trajectory",
                 "constraints (recomputed from u~_2 by the exact "
                 f"discretisation); target slack {gT:.3g}. Try another "
                 "solver.", "infeasible_program", dT, raise_on_failure, ctx)
-        if kind == "trajectory" and not ok_guar:
+        if kind in ("trajectory", "reach") and not ok_guar:
             if it >= max_iter:
                 return _fail(
                     f"the margin iteration did not converge in {max_iter} "
@@ -1288,7 +1307,7 @@ def plan(asim, x2_0, target, T, *, obstacles=(), margin="trajectory",
             f"({dT:.6g}) does not fit the program's constraints (solver "
             "accuracy); try another solver.", "infeasible_program", dT,
             raise_on_failure, ctx)
-    if certified and kind == "trajectory":
+    if certified and kind in ("trajectory", "reach"):
         # the check above held against the bound itself: report the
         # margins the guarantee uses (at least the plan's own bound)
         dT = max(dT, bT)
@@ -1304,7 +1323,7 @@ def plan(asim, x2_0, target, T, *, obstacles=(), margin="trajectory",
                                return_x=True)
     corridor = [(int(j), int(c)) for j, c in path]
     bound_name = {"number": "trajectory", "trajectory": "trajectory",
-                  "corrected": "corrected"}[kind]
+                  "corrected": "corrected", "reach": "reach"}[kind]
     obs_txt = " and y_1(t) avoids the obstacles for all t in [0, T]" \
         if obs else ""
     if certified:
@@ -1325,6 +1344,8 @@ def plan(asim, x2_0, target, T, *, obstacles=(), margin="trajectory",
             f"(up to {float(beta.max()):.4g}, {bT:.4g} at T) does not fit "
             "the margin; only if ||y_1 - y_2|| <= margin does y_1(T) reach "
             f"the target{obs_txt}.")
+    if certified and kind == "reach":
+        guarantee = reach_guarantee(rm, cbar, x1_0, dT, dk, bool(obs))
     return Plan(ubar=ub, samples=(ub.times[:-1].copy(), u.copy()),
                 margin=float(dT), obstacle_margin=np.asarray(dk, float),
                 kind=kind, guarantee=guarantee, response=resp,
@@ -1333,7 +1354,8 @@ def plan(asim, x2_0, target, T, *, obstacles=(), margin="trajectory",
                 T=T, steps=N, interval_modes=jk.copy(),
                 interval_cells=np.array([path[q][1] for q in assign]),
                 target=target, obstacles=obstacles,
-                obstacle_hulls=hulls, solve_time=_time.perf_counter() - t0)
+                obstacle_hulls=hulls, solve_time=_time.perf_counter() - t0,
+                reach=rm.reach if kind == "reach" else None)
 
 
 def _rest_floor(pdata, center, modes, a, sqrt_m, x2_0):

@@ -35,7 +35,7 @@ from ..errors import ReachError
 from ..relation.pairs import pair_region
 
 __all__ = ["ReachBound", "ReachWindow", "reach_bound", "covering_directions",
-           "COVERS"]
+           "COVERS", "ReachMargins", "reach_margins", "reach_guarantee"]
 
 #: Window covers of `reach_bound`, in the order they are tried.
 COVERS = ("mismatch", "trajectory")
@@ -1170,3 +1170,198 @@ def reach_bound(asim, T, x1_0, x2_0, ubar, *, dt=None, n_dirs=64,
                       node_bound=out["node"], sound=sound, windows=wins,
                       covers=covers_out, directions=run.Z, factor=run.cos,
                       nominal=resp, cost=cost, worst_index=out["worst"])
+
+
+# ---------------------------------------------------------------------------
+# the reach bound as planning margins
+# ---------------------------------------------------------------------------
+@dataclass
+class ReachMargins:
+    """The reach bound along a piecewise-constant plan, as the margins of
+    ``plan(..., margin="reach")`` (`reach_margins`; an extension beyond the
+    paper, docs page "Planning with a guarantee").
+
+    Attributes
+    ----------
+    reach : ReachBound
+        The bound itself, on a grid that refines the plan's intervals.
+    at_times : ndarray
+        The bound at the requested times (``inf`` where it is not sound).
+    per_interval : ndarray (steps,)
+        The largest step bound over each plan interval (``inf`` on an
+        interval with an unsound step): ||e(t)|| stays below it for every t
+        of the interval and every admissible disturbance.
+    at_T : float
+        The bound at T itself: the node bound there (no between-sample
+        margin) when the last step lies in an exact stretch, the step bound
+        when it lies in a covered window, ``inf`` when it is not sound.
+    sound : bool
+        The reach bound is sound on the whole horizon.
+    """
+
+    reach: ReachBound
+    at_times: np.ndarray
+    per_interval: np.ndarray
+    at_T: float
+    sound: bool
+
+
+def reach_margins(asim, T, x1_0, x2_0, ubar, steps, times=None, *, dt=None,
+                  **options):
+    """The reach bound along a plan of ``steps`` equal intervals on [0, T],
+    reduced to the margins the planner needs: per interval, at T and at
+    given times (an extension beyond the paper: the planning iteration of
+    the docs page "Planning with a guarantee" with the bound of the page
+    "Reachable tubes" in place of the comparison bound of D9).
+
+    The grid of `reach_bound` is the plan's grid refined ``r`` times, with
+    ``r`` the smallest integer for which the step ``T / (steps r)`` is at
+    most ``dt`` (default 0.005), so every plan interval is a union of whole
+    steps and its margin is the largest step bound in it (Lemma R3).
+    Unsound steps (windows no cover reached) give ``inf``.
+
+    Parameters
+    ----------
+    asim : ApproximateSimulation
+    T : float
+        Horizon of the plan.
+    x1_0, x2_0 : array_like
+        Initial states.
+    ubar : callable or (timepts, values)
+        The plan u~_2.
+    steps : int
+        Number of plan intervals.
+    times : array_like, optional
+        Times at which the bound is also wanted (``at_times``).
+    dt : float, optional
+        Largest grid step (default 0.005).
+    **options
+        Passed to `reach_bound` (``n_dirs``, ``initial_set``,
+        ``certificate``, ``decay``, ``covers``, ``max_window``, solver
+        options).
+
+    Returns
+    -------
+    ReachMargins
+
+    Examples
+    --------
+    >>> import numpy as np, ctrl_pwa as cp
+    >>> from ctrl_pwa.hierarchy.reach import reach_margins
+    >>> case = cp.cases.case1()
+    >>> asim = cp.ApproximateSimulation(case.concrete, case.abstraction,
+    ...                                 K=case.K, L=case.L)
+    >>> cert = asim.certify(lam=1.0)
+    >>> m = reach_margins(asim, 2.0, case.x1_0, case.x2_0, case.ubar, 4,
+    ...                   dt=0.02)
+    >>> m.per_interval.shape, m.sound, m.reach.step_bound.size
+    ((4,), True, 100)
+    >>> bool(m.at_T <= m.per_interval[-1])
+    True
+    """
+    try:
+        steps = int(steps)
+    except (TypeError, ValueError):
+        raise ReachError(f"steps must be a number of plan intervals >= 1, "
+                         f"got {steps!r}.") from None
+    if steps < 1:
+        raise ReachError(f"steps must be a number of plan intervals >= 1, "
+                         f"got {steps}.")
+    try:
+        T = float(T)
+    except (TypeError, ValueError):
+        raise ReachError(f"T must be a final time > 0, got {T!r}.") from None
+    if not (np.isfinite(T) and T > 0):
+        raise ReachError(f"T must be a final time > 0, got {T!r}.")
+    dmax = 0.005 if dt is None else float(dt)
+    if not (np.isfinite(dmax) and dmax > 0):
+        raise ReachError(f"dt must be a step > 0, got {dt!r}.")
+    h = T / steps
+    r = max(int(math.ceil(h / dmax - 1e-9)), 1)
+    rb = reach_bound(asim, T, x1_0, x2_0, ubar, dt=h / r, **options)
+    K = rb.step_bound.size
+    if K != steps * r:                                  # pragma: no cover
+        raise ReachError(f"internal: the grid has {K} steps, expected "
+                         f"{steps * r}.")
+    ok = rb.sound[:-1] | rb.sound[1:]        # node k sound => step k sound
+    sb = np.where(ok, rb.step_bound, np.inf)
+    per = sb.reshape(steps, r).max(axis=1)
+    tube_last = bool(np.isfinite(rb.covers["tube"][-1]))
+    if not ok[-1]:
+        at_T = math.inf
+    elif tube_last and bool(rb.sound[-1]):
+        at_T = float(rb.node_bound[-1])
+    else:
+        at_T = float(rb.step_bound[-1])
+    at = np.zeros(0)
+    if times is not None:
+        t = np.asarray(times, dtype=float).reshape(-1)
+        at = rb.at(t)
+        hs = T / K
+        s = t / hs
+        k = np.clip(np.floor(s).astype(int), 0, K - 1)
+        good = ok[k].copy()
+        node = np.isclose(s, np.round(s), rtol=0, atol=1e-9)
+        kn = np.clip(np.round(s).astype(int), 0, K)
+        good[node] = (ok[np.clip(kn[node] - 1, 0, K - 1)]
+                      & ok[np.clip(kn[node], 0, K - 1)])
+        at = np.where(good, at, np.inf)
+    return ReachMargins(reach=rb, at_times=at, per_interval=per,
+                        at_T=at_T, sound=bool(rb.sound_everywhere))
+
+
+def reach_guarantee(margins, cbar, x1_0, target_margin, obstacle_margins,
+                    obstacles=False):
+    """The sentence `Plan.guarantee` gives for ``margin="reach"`` (an
+    extension beyond the paper): which bound, from which initial state, and
+    whether it is sound everywhere or relies on covered windows.
+
+    Parameters
+    ----------
+    margins : ReachMargins
+    cbar : float
+        The disturbance bound.
+    x1_0 : array_like
+        The initial concrete state the reach bound starts from.
+    target_margin : float
+        The margin the target was shrunk by.
+    obstacle_margins : array_like
+        The margins the obstacles were grown by.
+    obstacles : bool
+        The task has obstacles.
+
+    Returns
+    -------
+    str
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from ctrl_pwa.hierarchy.reach import (ReachBound, ReachMargins,
+    ...                                       reach_guarantee)
+    >>> rb = ReachBound(np.array([0.0, 1.0]), np.ones(2), np.ones(1),
+    ...                 np.ones(2), np.ones(2, bool), [], {}, np.eye(2), 1.0,
+    ...                 None, {})
+    >>> m = ReachMargins(rb, np.ones(2), np.ones(1), 0.5, True)
+    >>> "reach bound" in reach_guarantee(m, 0.1, [0, 0], 0.6, [])
+    True
+    """
+    rb = margins.reach
+    x = np.asarray(x1_0, dtype=float).reshape(-1)
+    where = ("sound everywhere, exact along the nominal pairs"
+             if not rb.windows else
+             f"sound everywhere, exact along the nominal pairs outside "
+             f"{len(rb.windows)} window(s) covered by "
+             + ", ".join(sorted({str(w.cover) for w in rb.windows})))
+    om = np.asarray(obstacle_margins, dtype=float).reshape(-1)
+    obs = (f" and stays {float(om.min()):.4g} to {float(om.max()):.4g} away "
+           "from every obstacle" if obstacles and om.size else "")
+    avoid = (" and y_1(t) avoids the obstacles for all t in [0, T]"
+             if obstacles else "")
+    return (f"For every disturbance with ||c(t)|| <= cbar = {cbar:.4g} and "
+            f"the initial concrete state x1_0 = "
+            f"{np.array2string(x, precision=4, separator=', ')}, y_1(T) is "
+            f"in the target{avoid}: the abstraction reaches the target "
+            f"shrunk by {target_margin:.4g}{obs}, and the reach bound ("
+            f"{where}) keeps ||y_1 - y_2|| within those margins (at most "
+            f"{margins.at_T:.4g} at T).")
