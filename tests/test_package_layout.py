@@ -96,7 +96,7 @@ ADDED = {
     "ReachBound", "ReachWindow", "reach_bound", "covering_directions",
     "COVERS", "ReachError",
     # issue 22 (reach2): the reach bound as planning margins
-    "ReachMargins", "reach_margins", "reach_guarantee",
+    "ReachMargins", "reach_margins", "reach_guarantee", "reach_starts",
     # issue 19 (trust): the range of every settable default
     "default_range",
 }

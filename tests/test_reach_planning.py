@@ -88,3 +88,27 @@ def test_reach_margins_refine_the_plan_grid(reach_plan):
     with pytest.raises(cp.ModelError, match="reach_options"):
         asim.plan(x2_0, (c, RADIUS), T, steps=10, margin="reach",
                   reach_options=0.02)
+
+
+def test_falsify_seeded_from_the_reach_bound(reach_plan):
+    asim, c, x2_0, p = reach_plan
+    rb = p.reach
+    starts = cp.reach_starts(rb, 2)
+    k = int(np.argmax(rb.node_bound))
+    assert starts[0][0] == rb.time[k]
+    seeded = asim.falsify(T, p.x1_0, x2_0, p.ubar, n_starts=1, max_iter=2,
+                          seed_from=rb)
+    plain = asim.falsify(T, p.x1_0, x2_0, p.ubar, n_starts=1, max_iter=2,
+                         seed=0)
+    # the seeded search starts at the bound's peak with its worst
+    # direction: its run comes within 0.5 % of the bound's largest node
+    # value (an upper bound computed without simulation)
+    assert seeded.max_error >= 0.995 * float(np.max(rb.node_bound))
+    assert seeded.max_error >= plain.max_error - 1e-6
+    assert np.all(seeded.response.error_norm
+                  <= rb.at(seeded.response.time))
+    with pytest.raises(cp.FalsificationError, match="seed_from"):
+        asim.falsify(T, p.x1_0, x2_0, p.ubar, method="random",
+                     seed_from=rb)
+    with pytest.raises(cp.FalsificationError, match="seed_from"):
+        asim.falsify(T, p.x1_0, x2_0, p.ubar, seed_from=object())

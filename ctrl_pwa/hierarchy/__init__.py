@@ -7,7 +7,7 @@ worst disturbance (`falsify`), and the reachable tube of the error
 from .falsification import (FalsificationResult, FalsificationError, falsify,
                             adjoint_disturbance, support_value,
                             GridDisturbance, plot_falsification,
-                            FALSIFY_METHODS)
+                            FALSIFY_METHODS, reach_starts)
 from .planning import Plan, plan
 from .reach import (ReachBound, ReachWindow, reach_bound, covering_directions,
                     COVERS, ReachMargins, reach_margins, reach_guarantee)
@@ -15,7 +15,8 @@ from .approx import ApproximateSimulation, ApproximateSimulationResponse
 
 __all__ = ["FalsificationResult", "FalsificationError", "falsify",
            "adjoint_disturbance", "support_value", "GridDisturbance",
-           "plot_falsification", "FALSIFY_METHODS", "Plan", "plan",
+           "plot_falsification", "FALSIFY_METHODS", "reach_starts", "Plan",
+           "plan",
            "ReachBound", "ReachWindow", "reach_bound", "covering_directions",
            "COVERS", "ReachMargins", "reach_margins", "reach_guarantee",
            "ApproximateSimulation", "ApproximateSimulationResponse"]

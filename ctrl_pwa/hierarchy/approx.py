@@ -999,8 +999,8 @@ class ApproximateSimulation:
         seed : int, optional
         **options
             ``max_iter``, ``budget``, ``client``, ``kappa``, ``n_grid``,
-            ``n_pieces``, ``progress``, ``certificate``, ``settle_rtol``
-            and solver options of `simulate`.
+            ``n_pieces``, ``progress``, ``certificate``, ``settle_rtol``,
+            ``seed_from`` and solver options of `simulate`.
 
         Returns
         -------

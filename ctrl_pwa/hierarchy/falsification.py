@@ -57,7 +57,7 @@ from ..simulation.signals import Signal
 
 __all__ = ["FalsificationResult", "FalsificationError", "falsify", "adjoint_disturbance",
            "support_value", "GridDisturbance", "plot_falsification",
-           "FALSIFY_METHODS"]
+           "FALSIFY_METHODS", "reach_starts"]
 
 #: Search methods of `falsify` (``cp.FALSIFY_METHODS``; `certify`'s are
 #: `~ctrl_pwa.certification.constraint_generation.CERTIFY_METHODS`).
@@ -552,6 +552,74 @@ def _adjoint_start(asim, cert, job, solver_opts):
     return {"values": values, "best": best}
 
 
+def reach_starts(rb, n_starts, T=None):
+    """Adjoint starts ``(t*, z)`` from a reach bound: the times of the
+    ``n_starts`` largest local maxima of its node bound (at least
+    ``T / (4 n_starts)`` apart) with the output direction of largest support
+    there (`ReachBound.worst_direction`).  Along the bound's nominal pairs
+    the adjoint disturbance of such a start, ``w = cbar lambda_1 /
+    ||lambda_1||`` (Proposition F1 on the docs page "Tightness of the
+    bounds"), attains the support that gives the bound; an extension beyond
+    the paper.
+
+    Parameters
+    ----------
+    rb : ReachBound
+        Any object with ``time``, ``node_bound`` and ``worst_direction``.
+    n_starts : int
+    T : float, optional
+        Only times up to T are used (default the bound's horizon).
+
+    Returns
+    -------
+    list of (float, ndarray)
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from ctrl_pwa.hierarchy.reach import ReachBound
+    >>> from ctrl_pwa.hierarchy.falsification import reach_starts
+    >>> t = np.linspace(0.0, 4.0, 9)
+    >>> nb = np.array([0, 1, 3, 1, 0, 2, 0, 1, 0.5])
+    >>> rb = ReachBound(t, nb, nb[:-1], nb, np.ones(9, bool), [], {},
+    ...                 np.eye(2), 1.0, None, {}, worst_index=np.arange(9) % 2)
+    >>> [(ts, z.tolist()) for ts, z in reach_starts(rb, 2)]
+    [(1.0, [1.0, 0.0]), (2.5, [0.0, 1.0])]
+    """
+    missing = [a for a in ("time", "node_bound", "worst_direction")
+               if not hasattr(rb, a)]
+    if missing:
+        raise FalsificationError(
+            f"seed_from must be a ReachBound (asim.reach_bound(...)); the "
+            f"object given has no {', '.join(missing)}.")
+    n_starts = _count("n_starts", n_starts)
+    t = np.asarray(rb.time, dtype=float)
+    v = np.asarray(rb.node_bound, dtype=float)
+    T = float(t[-1]) if T is None else float(T)
+    keep = t <= T * (1 + 1e-12)
+    t, v = t[keep], v[keep]
+    if t.size == 0:
+        raise FalsificationError(
+            "seed_from: the reach bound has no node in [0, T]; compute it "
+            "for the horizon of the falsification.")
+    left = np.concatenate([[-np.inf], v[:-1]])
+    right = np.concatenate([v[1:], [-np.inf]])
+    peak = (v >= left) & (v >= right) & (v > 0)
+    cand = np.flatnonzero(peak)
+    if cand.size == 0:
+        cand = np.array([int(np.argmax(v))])
+    cand = cand[np.argsort(-v[cand], kind="stable")]
+    gap = T / (4.0 * n_starts)
+    chosen = []
+    for k in cand:
+        if all(abs(t[k] - t[j]) >= gap for j in chosen):
+            chosen.append(int(k))
+        if len(chosen) == n_starts:
+            break
+    return [(float(t[k]), np.asarray(rb.worst_direction(t[k]), float))
+            for k in chosen]
+
+
 def _random_job(asim, cert, job, solver_opts):
     resp = _run(asim, cert, job, solver_opts)
     return {"values": [float(np.max(resp.error_norm))],
@@ -744,7 +812,7 @@ def falsify(asim, T, x1_0, x2_0, ubar, *, method="adjoint", n_starts=4,
             max_iter=4, budget=None, n_jobs=None, backend=None, client=None,
             seed=None, kappa=1.0, n_grid=None, n_pieces=20, progress=None,
             certificate=None, settle_rtol=None, radius="min",
-            **solver_opts):
+            seed_from=None, **solver_opts):
     """Search the disturbances ``||w(t)|| <= cbar`` (for a structured
     disturbance, ``w = D_i c + r`` with ``||c|| <= cbar`` and
     ``||r|| <= c_perp``: only D xi and the remainder channel are searched)
@@ -807,6 +875,11 @@ def falsify(asim, T, x1_0, x2_0, ubar, *, method="adjoint", n_starts=4,
         ``disturbance_bound_i`` (`ModeScaledDisturbance`), still admissible
         and closer to the worst case when the bounds differ between modes
         (cells of a gridded nonlinear model).
+    seed_from : ReachBound, optional
+        For ``method="adjoint"``: take the starts from a reach bound along
+        the same run (`reach_starts`: its largest peaks and their worst
+        output directions) instead of the largest undisturbed error and
+        random starts (an extension; docs page "Reachable tubes").
     **solver_opts
         Passed to `ApproximateSimulation.simulate` (``rtol``, ``atol``,
         ``max_step``, ``event_tol``, ...).
@@ -832,6 +905,10 @@ def falsify(asim, T, x1_0, x2_0, ubar, *, method="adjoint", n_starts=4,
     if method not in FALSIFY_METHODS:
         raise FalsificationError(f"method must be one of "
                                  f"{FALSIFY_METHODS}, got {method!r}.")
+    if seed_from is not None and method != "adjoint":
+        raise FalsificationError(
+            f"seed_from seeds the adjoint starts; use method='adjoint' "
+            f"(got method={method!r}) or leave seed_from out.")
     n_starts = _count("n_starts", n_starts)
     max_iter = _count("max_iter", max_iter)
     T_given = T
@@ -916,11 +993,14 @@ def falsify(asim, T, x1_0, x2_0, ubar, *, method="adjoint", n_starts=4,
         seq0 = _pair_sequence(resp0)
         starts = []
         e0 = resp0.error[:, k0]
-        z0 = e0 / en0[k0] if en0[k0] > 0 else _unit(rng, e0.size)
-        starts.append((float(resp0.time[k0]), z0))
-        for _ in range(n_starts - 1):
-            starts.append((float(rng.uniform(0.1 * T, T)),
-                           _unit(rng, e0.size)))
+        if seed_from is not None:
+            starts = reach_starts(seed_from, n_starts, T)
+        else:
+            z0 = e0 / en0[k0] if en0[k0] > 0 else _unit(rng, e0.size)
+            starts.append((float(resp0.time[k0]), z0))
+            for _ in range(n_starts - 1):
+                starts.append((float(rng.uniform(0.1 * T, T)),
+                               _unit(rng, e0.size)))
         sched0 = _schedule(resp0)
         settle = max(10 * (grid[1] - grid[0]), 1e-9)
         jobs = [dict(base, z=z, t_star=ts, schedule=sched0, sequence=seq0,
