@@ -20,7 +20,9 @@ adjoint search, 8 starts, 4 iterations, seed 0):
   the tube and the windows;
 - the largest error under ``--runs`` random admissible disturbances
   (piecewise constant, bang-bang and state dependent, seeded) and whether
-  the reach bound held at every sample of every run.
+  the reach bound held at every sample of every run;
+- the falsification seeded from the reach bound (``falsify(...,
+  seed_from=rb)``, same starts and iterations) against the unseeded one.
 """
 
 import argparse
@@ -112,6 +114,17 @@ def main():
             print(f"  exact tube (outside windows) max {np.max(tube[ok]):.4f} "
                   f"over t < {rb.time[:-1][ok].max():.3f}; falsified max "
                   f"there {np.max(wr.error_norm[wr.time <= rb.time[:-1][ok].max()]):.4f}")
+        t = time.perf_counter()
+        fs = asim.falsify(T, case.x1_0, case.x2_0, case.ubar, n_starts=8,
+                          max_iter=4, seed_from=rb)
+        t_fs = time.perf_counter() - t
+        tf = fs.response.time
+        print(f"  falsify seeded from rb  {fs.max_error:8.4f} against "
+              f"{worst:.4f} unseeded ({fs.n_simulations} sims, {t_fs:.1f} s;"
+              f" relative difference {fs.max_error / worst - 1:+.2e}); "
+              f"reach / seeded worst x{reach / fs.max_error:6.3f}; the "
+              f"bound held on the seeded run: "
+              f"{bool(np.all(fs.response.error_norm <= rb.at(tf)))}")
         for w in rb.windows:
             mb = ", ".join(f"{k} {v:.4f}" for k, v in w.max_bound.items()
                            if np.isfinite(v))

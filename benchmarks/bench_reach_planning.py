@@ -93,7 +93,7 @@ def report(name, asim, case, steps, tol):
     print(f"{name}: floor {fl:.4f}; smallest certified radius {r:.4f} "
           f"(x{r / fl:.3f} the floor; {tried} plans, {dt:.0f} s, "
           f"{dt / tried:.1f} s per plan); margin {p.margin:.4f}, reach "
-          f"bound at T {p.reach.node_bound[-1]:.4f}, sound everywhere "
+          f"bound at T {float(p.bound[-1]):.4f}, sound everywhere "
           f"{p.reach.sound_everywhere}, {p.iterations} rounds")
     print(f"  adjoint worst at T: z'e(T) = {eT:.4f}; ||y_1(T) - centre|| = "
           f"{dist:.4f} <= {r:.4f}: {dist <= r}")

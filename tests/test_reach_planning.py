@@ -41,7 +41,7 @@ def test_reach_plan_is_certified_and_sound(reach_plan):
     assert rb.sound_everywhere and rb.windows == []
     # the margin covers the bound at T, and the plan's y_2(T) is inside the
     # target shrunk by it
-    assert rb.node_bound[-1] <= p.margin < RADIUS
+    assert rb.node_bound[-1] == p.bound[-1] <= p.margin < RADIUS
     yT = p.response.outputs[:, -1]
     assert np.linalg.norm(yT - c) <= RADIUS - p.margin + 1e-6
     assert "reach bound" in p.guarantee and "sound everywhere" in \
@@ -82,7 +82,8 @@ def test_reach_margins_refine_the_plan_grid(reach_plan):
     assert np.allclose(m.per_interval,
                        rb.step_bound.reshape(10, 5).max(axis=1))
     assert m.at_T == rb.node_bound[-1] <= m.per_interval[-1]
-    assert np.allclose(m.at_times, rb.at([0.0, 2.5, T]))
+    assert np.allclose(m.at_times[:2], rb.at([0.0, 2.5]))
+    assert m.at_times[2] == m.at_T
     with pytest.raises(cp.ReachError, match="steps"):
         reach_margins(asim, T, p.x1_0, x2_0, p.ubar, 0)
     with pytest.raises(cp.ModelError, match="reach_options"):

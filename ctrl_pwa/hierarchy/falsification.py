@@ -573,6 +573,8 @@ def reach_starts(rb, n_starts, T=None):
     Returns
     -------
     list of (float, ndarray)
+        At most ``n_starts`` starts (fewer when the bound has fewer peaks
+        that far apart).
 
     Examples
     --------

@@ -1186,7 +1186,8 @@ class ReachMargins:
     reach : ReachBound
         The bound itself, on a grid that refines the plan's intervals.
     at_times : ndarray
-        The bound at the requested times (``inf`` where it is not sound).
+        The bound at the requested times (``inf`` where it is not sound;
+        ``at_T`` at T).
     per_interval : ndarray (steps,)
         The largest step bound over each plan interval (``inf`` on an
         interval with an unsound step): ||e(t)|| stays below it for every t
@@ -1306,6 +1307,9 @@ def reach_margins(asim, T, x1_0, x2_0, ubar, steps, times=None, *, dt=None,
         good[node] = (ok[np.clip(kn[node] - 1, 0, K - 1)]
                       & ok[np.clip(kn[node], 0, K - 1)])
         at = np.where(good, at, np.inf)
+        # at T itself the node bound holds (no between-sample margin)
+        at = np.where(np.isclose(t, T, rtol=0, atol=1e-9 * T),
+                      np.minimum(at, at_T), at)
     return ReachMargins(reach=rb, at_times=at, per_interval=per,
                         at_T=at_T, sound=bool(rb.sound_everywhere))
 
