@@ -878,10 +878,13 @@ def falsify(asim, T, x1_0, x2_0, ubar, *, method="adjoint", n_starts=4,
         and closer to the worst case when the bounds differ between modes
         (cells of a gridded nonlinear model).
     seed_from : ReachBound, optional
-        For ``method="adjoint"``: take the starts from a reach bound along
-        the same run (`reach_starts`: its largest peaks and their worst
-        output directions) instead of the largest undisturbed error and
-        random starts (an extension; docs page "Reachable tubes").
+        For ``method="adjoint"``: add starts from a reach bound along the
+        same run (`reach_starts`: up to ``n_starts`` of its largest peaks
+        and their worst output directions) before the start at the
+        largest undisturbed error.  The random starts are kept only if the
+        bound has windows; without windows the bound is the support along
+        the nominal pairs, which its peak starts attain up to its margins
+        (an extension; docs page "Reachable tubes").
     **solver_opts
         Passed to `ApproximateSimulation.simulate` (``rtol``, ``atol``,
         ``max_step``, ``event_tol``, ...).
@@ -996,10 +999,14 @@ def falsify(asim, T, x1_0, x2_0, ubar, *, method="adjoint", n_starts=4,
         starts = []
         e0 = resp0.error[:, k0]
         if seed_from is not None:
+            # the bound's peaks; the undisturbed start too; and the random
+            # starts only if the bound has windows (where it is not the
+            # support along the nominal pairs, so its directions say
+            # nothing); the random draws are the unseeded search's
             starts = reach_starts(seed_from, n_starts, T)
-        else:
-            z0 = e0 / en0[k0] if en0[k0] > 0 else _unit(rng, e0.size)
-            starts.append((float(resp0.time[k0]), z0))
+        z0 = e0 / en0[k0] if en0[k0] > 0 else _unit(rng, e0.size)
+        starts.append((float(resp0.time[k0]), z0))
+        if seed_from is None or getattr(seed_from, "windows", None):
             for _ in range(n_starts - 1):
                 starts.append((float(rng.uniform(0.1 * T, T)),
                                _unit(rng, e0.size)))

@@ -31,7 +31,8 @@ The margin is a number, ``"corrected"`` (the program also bounds
 sup ||u~_2|| and sup ||x_2||, so the constant bound of decision D9 is known
 while planning and is minimised) or ``"trajectory"`` (plan, evaluate the
 certified comparison bound beta of D9 along the planned run, re-plan with
-the larger margins until the plan's own bound fits).
+the larger margins until the plan's own bound fits), or ``"reach"`` (the
+same iteration with the reach bound of `ctrl_pwa.hierarchy.reach`).
 """
 
 import heapq
@@ -1157,8 +1158,8 @@ def plan(asim, x2_0, target, T, *, obstacles=(), margin="trajectory",
         dsearch = float(dk.max() if retry_max else dk.min()) \
             if obs else 0.0
         if isinstance(target, _Disc) and dT >= target.radius:
-            floor = _rest_floor(pdata, target.center, modes, a, sqrt_m,
-                                x2_0)
+            floor = (None if kind == "reach" else _rest_floor(
+                pdata, target.center, modes, a, sqrt_m, x2_0))
             return _fail(
                 f"the margin {dT:.4g} ("
                 + ("the certified error bound at T" if kind != "number"
