@@ -15,9 +15,10 @@ For each case it prints
   distinct loop (bisection, 14 steps on [0, 20], Clarabel), and the same
   for each loop on its own (``2 decay(A_i + B_i K_i)``, attained).
 
-Any certificate of decision D9 contains such a function in its x-tilde
-block (its restriction to x_2 = 0), so lambda is below both caps; the
-smaller one binds.
+Without the S-procedure's cell terms, the x-tilde block of a certificate
+with one common M (its restriction to x_2 = 0) is such a function, so
+lambda is below both caps.  With the cell terms this is not a proof, only
+a measurement; the lambda search ends below it (about 2.06 in Case 2).
 """
 
 import sys
