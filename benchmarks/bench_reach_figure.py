@@ -59,12 +59,13 @@ def main(argv=None):
         traj = r.bound("trajectory")
         held = bool(np.all(r.error_norm <= rb.at(r.time)))
         w = fal.max_error
+        wins = [(round(v.t0, 2), round(v.t1, 2), v.cover) for v in rb.windows]
         print(f"{name}: lambda {cert.lam:.4g} ({t_c:.0f} s); falsified "
               f"worst {w:.4f} ({fal.n_simulations} sims, {t_f:.0f} s); "
               f"trajectory bound {traj.max():.4f} (x{traj.max() / w:.2f}); "
               f"reach bound {rb.max_bound:.4f} (x{rb.max_bound / w:.2f}, "
               f"{t_r:.1f} s, sound everywhere {rb.sound_everywhere}, "
-              f"windows {[(round(v.t0, 2), round(v.t1, 2), v.cover) for v in rb.windows]}); "
+              f"windows {wins}); "
               f"reach bound held on the worst run: {held}")
         ax.plot(r.time, traj, color="tab:orange", lw=1.4,
                 label="trajectory bound (D9)")
