@@ -59,9 +59,11 @@ from .synthesis import (CodesignResult, synthesize_gains, CODESIGN_ROUTES,
                         design_interface, is_hurwitz, GAIN_CONVENTIONS)
 from .hierarchy import (FalsificationResult, falsify,
                         adjoint_disturbance, support_value, GridDisturbance,
-                        plot_falsification, FALSIFY_METHODS, Plan, plan,
+                        plot_falsification, FALSIFY_METHODS, reach_starts,
+                        Plan, plan,
                         ReachBound, ReachWindow, reach_bound,
-                        covering_directions, COVERS,
+                        covering_directions, COVERS, ReachMargins,
+                        reach_margins, reach_guarantee,
                         ApproximateSimulation, ApproximateSimulationResponse)
 from .io import save, load, FORMAT_VERSION
 from . import cases
@@ -108,6 +110,8 @@ __all__ += ["defaults", "set_defaults", "reset_defaults", "get_default",
              "GAIN_CONVENTIONS", "FalsificationResult", "FalsificationError",
              "falsify", "adjoint_disturbance", "support_value",
              "GridDisturbance", "plot_falsification", "FALSIFY_METHODS",
+             "reach_starts",
              "Plan", "plan", "ReachBound", "ReachWindow", "reach_bound",
-             "covering_directions", "COVERS", "ApproximateSimulation",
+             "covering_directions", "COVERS", "ReachMargins",
+             "reach_margins", "reach_guarantee", "ApproximateSimulation",
              "ApproximateSimulationResponse", "save", "load", "FORMAT_VERSION"]
