@@ -190,8 +190,10 @@ class PlanningError(PWAError):
     reason : str
         A short code: ``"target_smaller_than_margin"``,
         ``"blocked_corridor"``, ``"start_in_obstacle"``,
-        ``"infeasible_program"``, ``"not_converged"`` or
-        ``"unsupported"``.
+        ``"infeasible_program"``, ``"not_converged"``, ``"unsupported"``
+        or ``"outside_error_box"`` (the plan cannot keep the concrete
+        state and the interface's input within the error boxes of the
+        cells it may visit, with the certified error bound as margin).
     margin : float or None
         The margin (error bound) that made the task impossible.
     """
@@ -368,6 +370,58 @@ class ChatteringWarning(SwitchingLimitWarning):
     """A simulation stopped because the right-hand side chatters inside one
     integrator call (a discontinuity of the field inside a region, e.g. a
     state-dependent disturbance with sign(); status ``"chattering"``)."""
+
+
+class HypothesisWarning(PWAWarning):
+    """A hypothesis of the certified bounds was violated in a run of the
+    true plant (`ApproximateSimulation.simulate` with ``plant=``): the
+    state or the interface's input left the active cell's error box
+    (where its linearisation bound holds), or the model error exceeded
+    the disturbance bound.  The bounds of that run are then not
+    guaranteed.  An extension beyond the paper (issue 21).
+
+    Attributes
+    ----------
+    hypothesis : str
+        ``"error_box"`` (state or input outside the box),
+        ``"disturbance"`` (||c|| above the bound) or
+        ``"disturbance_remainder"`` (the part outside range D above
+        c_perp).
+    time : float
+        The first sample time at which it was violated.
+    cell : int
+        The concrete mode (cell) active then.
+    field : str or None
+        For ``"error_box"``: the coordinate, e.g. ``"x[2]"`` or
+        ``"u[0]"``.
+    value : float or None
+        The offending value (coordinate or norm).
+    limit : tuple or float or None
+        The range ``(lower, upper)`` or the bound it violated.
+
+    Examples
+    --------
+    >>> import warnings
+    >>> from ctrl_pwa.errors import HypothesisWarning, PWAWarning
+    >>> w = HypothesisWarning("u[0] = 3 outside [0, 1] of cell 2 at t = 1",
+    ...                       hypothesis="error_box", time=1.0, cell=2,
+    ...                       field="u[0]", value=3.0, limit=(0.0, 1.0))
+    >>> isinstance(w, PWAWarning), w.cell, w.field
+    (True, 2, 'u[0]')
+    """
+
+    def __init__(self, message, hypothesis=None, time=None, cell=None,
+                 field=None, value=None, limit=None):
+        super().__init__(message)
+        self.hypothesis = hypothesis
+        self.time = time
+        self.cell = cell
+        self.field = field
+        self.value = value
+        self.limit = limit
+
+
+__all__ += ["HypothesisWarning"]
 
 
 class StiffnessWarning(PWAWarning):

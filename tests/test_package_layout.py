@@ -97,6 +97,8 @@ ADDED = {
     "COVERS", "ReachError",
     # issue 19 (trust): the range of every settable default
     "default_range",
+    # issue 21 (real plants): a violated hypothesis in a plant run
+    "HypothesisWarning",
 }
 
 #: The METHODS decision (module docstring).

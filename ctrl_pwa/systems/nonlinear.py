@@ -477,8 +477,16 @@ class GriddedPWASystem(PWASystem):
         self._bounded = bool(bounded)
         self._shape = tuple(e.size - 1 for e in self._edges)
         self.linearization = linearization
+        # the hypotheses of the cells' bounds (issue 21): each cell's error
+        # box and whether its bound is proven, kept on the PWASystem so a
+        # plain copy (save/load) still carries them
+        box = method = None
+        if linearization is not None:
+            box = [(c.box_lower, c.box_upper) for c in linearization.cells]
+            method = linearization.method
         super().__init__(modes, None, offsets=offsets,
-                         disturbance_bound=disturbance_bound, name=name)
+                         disturbance_bound=disturbance_bound, name=name,
+                         error_box=box, linearization_method=method)
 
     @property
     def edges(self):

@@ -273,6 +273,21 @@ class PWASystem(ct.NonlinearIOSystem):
         range D_i (default 0).  Needs ``disturbance_matrix``.
     name : str, optional
         System name (python-control).
+    error_box : sequence of (lower, upper), optional
+        Per mode, the box in (x, u) (n + p entries: the states, then the
+        inputs; ``-inf``/``inf`` for no limit) in which the mode's
+        disturbance bound holds, e.g. where a linearisation error was
+        bounded (an extension beyond the paper, issue 21).
+        `pwa_from_nonlinear` sets it from each cell's error box.  The
+        planner keeps the concrete state and the interface's input in it,
+        with the certified error bound as margin, and ``simulate(plant=)``
+        warns (`HypothesisWarning`) when a run leaves it.  Default None:
+        the model holds everywhere (the paper's cases).
+    linearization_method : {None, "rigorous", "sampled"}
+        How the disturbance bound was obtained: ``"rigorous"`` (a proven
+        bound), ``"sampled"`` (an estimate from samples, not a proof) or
+        None (given with the model).  Set by `pwa_from_nonlinear`; named in
+        `Plan.guarantee`.
 
     Attributes
     ----------
@@ -282,6 +297,8 @@ class PWASystem(ct.NonlinearIOSystem):
     disturbance_bound : ndarray (nmodes,)
     disturbance_matrix : list of ndarray (n, q_i), or None
     disturbance_remainder : ndarray (nmodes,)
+    error_box : tuple of (ndarray, ndarray) or None
+    linearization_method : str or None
     is_structured : bool
     nmodes, nstates, ninputs, noutputs : int
     As, Bs, Cs : list of ndarray
@@ -318,7 +335,8 @@ class PWASystem(ct.NonlinearIOSystem):
 
     def __init__(self, modes, regions, offsets=None, disturbance_bound=None,
                  name=None, *, disturbance_matrix=None,
-                 disturbance_remainder=None):
+                 disturbance_remainder=None, error_box=None,
+                 linearization_method=None):
         modes = self._check_modes(modes)
         n, q, p = modes[0].nstates, modes[0].ninputs, modes[0].noutputs
         self._modes = modes
@@ -341,6 +359,8 @@ class PWASystem(ct.NonlinearIOSystem):
                 "outside range D, but no disturbance_matrix was given; give "
                 "disturbance_matrix=D, or add the remainder to "
                 "disturbance_bound.")
+        self._ebox = check_error_box(error_box, len(modes), n + q)
+        self._lin_method = check_linearization_method(linearization_method)
         super().__init__(self._updfcn, self._outfcn, inputs=q, outputs=p,
                          states=n, name=name, dt=0)
 
@@ -573,6 +593,20 @@ class PWASystem(ct.NonlinearIOSystem):
         """Bounds c_perp on the disturbance outside range D_i, ndarray
         (nmodes,) (zeros without a ``disturbance_matrix``)."""
         return self._cperp
+
+    @property
+    def error_box(self):
+        """Per mode, the box ``(lower, upper)`` in (x, u) where the mode's
+        disturbance bound holds (tuple of read-only ndarrays of n + p
+        entries), or None: everywhere.  An extension beyond the paper
+        (issue 21); see the constructor."""
+        return self._ebox
+
+    @property
+    def linearization_method(self):
+        """``"rigorous"``, ``"sampled"`` or None: how the disturbance bound
+        was obtained (see the constructor)."""
+        return self._lin_method
 
     def with_disturbance_matrix(self, disturbance_matrix,
                                 disturbance_remainder=None):
@@ -1209,6 +1243,82 @@ class PWASystem(ct.NonlinearIOSystem):
                    f" along {self._dmatrix[k].shape[1]} directions D, "
                    f"remainder <= {self._cperp[k]:.3g}"))
         return "\n".join(lines)
+
+
+#: Values of `PWASystem.linearization_method` besides None.
+LINEARIZATION_METHODS = ("rigorous", "sampled")
+
+
+def check_linearization_method(method):
+    """``method`` if it is None, ``"rigorous"`` or ``"sampled"``, else
+    `ModelError` (an extension beyond the paper: the hypotheses of
+    issue 21).
+
+    Examples
+    --------
+    >>> from ctrl_pwa.systems.pwa import check_linearization_method
+    >>> check_linearization_method("sampled")
+    'sampled'
+    """
+    if method is None or (isinstance(method, str)
+                          and method in LINEARIZATION_METHODS):
+        return method
+    raise ModelError(
+        f"linearization_method must be None, 'rigorous' or 'sampled', got "
+        f"{method!r}; say whether the disturbance bound is proven "
+        "('rigorous') or estimated from samples ('sampled').")
+
+
+def check_error_box(box, nmodes, size):
+    """Per mode (lower, upper) of ``size`` entries each, lower <= upper,
+    no NaN (infinite entries allowed), as a tuple of read-only arrays; None
+    stays None (an extension beyond the paper: the error boxes of issue
+    21).
+
+    Examples
+    --------
+    >>> from ctrl_pwa.systems.pwa import check_error_box
+    >>> lo, hi = check_error_box([([0.0, -1.0], [1.0, float("inf")])], 1,
+    ...                          2)[0]
+    >>> lo.tolist(), hi.tolist()
+    ([0.0, -1.0], [1.0, inf])
+    """
+    if box is None:
+        return None
+    try:
+        rows = list(box)
+    except TypeError:
+        raise ModelError(f"error_box must be a list of (lower, upper) per "
+                         f"mode, got {box!r}.") from None
+    if len(rows) != nmodes:
+        raise DimensionError(f"error_box has {len(rows)} entries; give one "
+                             f"(lower, upper) per mode ({nmodes}).")
+    out = []
+    for i, row in enumerate(rows):
+        try:
+            lo, hi = row
+        except (TypeError, ValueError):
+            raise ModelError(f"error_box of mode {i} must be a pair "
+                             f"(lower, upper), got {row!r}.") from None
+        lo = real_array(f"error_box lower bound of mode {i}", lo).reshape(-1)
+        hi = real_array(f"error_box upper bound of mode {i}", hi).reshape(-1)
+        if lo.shape != (size,) or hi.shape != (size,):
+            raise DimensionError(
+                f"error_box of mode {i} has bounds of {lo.size} and "
+                f"{hi.size} entries; give {size} (the states, then the "
+                "inputs).")
+        if np.any(np.isnan(lo)) or np.any(np.isnan(hi)):
+            raise ModelError(f"error_box of mode {i} contains NaN; use "
+                             "-inf/inf for no limit.")
+        if np.any(lo > hi):
+            k = int(np.argmax(lo > hi))
+            raise ModelError(f"error_box of mode {i}: lower bound "
+                             f"{lo[k]:g} > upper bound {hi[k]:g} in entry "
+                             f"{k}; give lower <= upper.")
+        lo.setflags(write=False)
+        hi.setflags(write=False)
+        out.append((lo, hi))
+    return tuple(out)
 
 
 def _one_of(what, **named):
