@@ -26,8 +26,9 @@ import control as ct
 
 from ..certification import bounds as _bounds
 from ..config import get_default
-from ..errors import (CertificateError, DimensionError, MatchingError,
-                     ModelError, OutsideDomainError, PWAWarning, real_vector)
+from ..errors import (CertificateError, DimensionError, HypothesisWarning,
+                     MatchingError, ModelError, OutsideDomainError,
+                     real_vector)
 from ..simulation.hybrid import one_sided, simulate_hybrid
 from ..simulation.integrator import io_rhs
 from ..systems.pwa_simulation import partition_neighbors
@@ -41,6 +42,7 @@ from ..relation.matching_search import match_and_pair
 from ..certification.pair_decay import PairTrajectoryBound
 from ..relation.pairs import pair_region
 from .planning import plan as _plan
+from .hypotheses import error_box_check, warn_error_box
 from .reach import reach_bound as _reach
 from ..relation.matching import mode_data
 from ..geometry.polyhedron import Polyhedron
@@ -1174,14 +1176,16 @@ class ApproximateSimulationResponse(ct.TimeResponseData):
                               - As[i] @ x1[:, k] - Bs[i] @ u1[:, k]
                               + Bs[i] @ asim.u_offset[i])
         cn = np.linalg.norm(cvec, axis=0)
-        # For a model from pwa_from_nonlinear: did (x_1, u_1) stay in the
-        # box of the active cell, where its linearisation bound holds?
-        lin = getattr(asim.concrete, "linearization", None)
+        # For a model with error boxes (pwa_from_nonlinear): did
+        # (x_1, u_1) stay in the box of the active cell, where its
+        # linearisation bound holds?  With a plant, a violation is a
+        # HypothesisWarning naming the time, cell and coordinate.
         self.in_error_box = None
-        if lin is not None:
-            self.in_error_box = np.array([
-                lin[i].contains(x1[:, k], u1[:, k])
-                for k, (i, _) in enumerate(modes)], dtype=bool)
+        if asim.concrete.error_box is not None:
+            self.in_error_box, first = error_box_check(
+                asim.concrete.error_box, x1, u1, modes[:, 0])
+            if plant is not None and first is not None:
+                warn_error_box(first, t, asim.concrete.nstates)
         cb = np.empty(t.size)
         for p, idx in groups.items():
             cb[idx] = asim.joint(*p).c_bound
@@ -1210,27 +1214,35 @@ class ApproximateSimulationResponse(ct.TimeResponseData):
             cn = cD
             if not ok_perp:
                 k = int(np.argmax(cP - cpb))
-                warnings.warn(PWAWarning(
+                warnings.warn(HypothesisWarning(
                     "the disturbance has a part outside range D "
                     f"(disturbance_matrix) of norm {cP[k]:.4g} at t = "
                     f"{float(t[k]):.4g} (pair {tuple(modes[k])}), above "
                     f"the remainder bound c_perp = {cpb[k]:.4g}; the error "
                     "bounds are not guaranteed. Add the missing directions "
                     "to disturbance_matrix, or raise "
-                    "disturbance_remainder."), stacklevel=3)
+                    "disturbance_remainder.",
+                    hypothesis="disturbance_remainder", time=float(t[k]),
+                    cell=int(modes[k][0]), value=float(cP[k]),
+                    limit=float(cpb[k])), stacklevel=3)
         else:
             self.disturbance_ok = bool(np.all(cn <= cb * (1 + rtol) + rtol))
-        if np.any(cn > cb * (1 + rtol) + rtol):
-            warnings.warn(PWAWarning(
+        over = cn > cb * (1 + rtol) + rtol
+        if np.any(over):
+            k = int(np.argmax(over))
+            warnings.warn(HypothesisWarning(
                 "the disturbance exceeded the bound assumed by the "
                 f"certificate (max ||c|| = {cn.max():.4g} > "
-                f"{cb.max():.4g}); the error bounds are not guaranteed. "
+                f"{cb.max():.4g}; first at t = {float(t[k]):.4g} in cell "
+                f"{int(modes[k][0])}); the error bounds are not guaranteed. "
                 + ("Raise disturbance_bound in the PWASystem." if plant is None
                    else "The plant differs from its PWA model by more than "
                    "the model's bound: keep the state and the input inside "
                    "the cells' error boxes, refine the grid, or raise the "
-                   "bound (a sampled estimate may be too small).")),
-                stacklevel=3)
+                   "bound (a sampled estimate may be too small)."),
+                hypothesis="disturbance", time=float(t[k]),
+                cell=int(modes[k][0]), value=float(cn[k]),
+                limit=float(cb[k])), stacklevel=3)
 
     def bound(self, kind="trajectory", kappa=1.0):
         """Error bound at every sample: ``||e(t)|| <= bound(t)``.

@@ -50,6 +50,7 @@ from ..config import get_default
 from ..errors import (DimensionError, ModelError, PlanningError,
                      count_arg, real_vector, reject_unknown_keywords)
 from ..geometry.polyhedron import Polyhedron
+from .hypotheses import box_hypothesis, hypotheses_text
 
 __all__ = ["Plan", "plan"]
 
@@ -242,6 +243,15 @@ class Plan:
         Wall-clock seconds spent in `plan`.
     reason : str or None
         Why there is no plan (``PlanningError.reason``) when not feasible.
+    linearization_method : str or None
+        ``"rigorous"`` or ``"sampled"``: the status of the concrete model's
+        linearisation bound (`PWASystem.linearization_method`), which the
+        guarantee rests on; None for a PWA model given as such.
+    error_box_slack : float or None
+        For a model with error boxes (`PWASystem.error_box`): the smallest
+        slack, over the plan's intervals, of the state and input boxes
+        after the certified margin (> 0: every reachable (x_1, u_1) stays
+        in its cell's box); None without boxes.
     T : float
         The horizon.
     steps : int
@@ -280,6 +290,8 @@ class Plan:
     obstacle_hulls: list = field(default_factory=list)
     solve_time: float = 0.0
     reason: str = None
+    linearization_method: str = None
+    error_box_slack: float = None
 
     def plot(self, ax=None, response=None, bounds=None, partition=None,
              dims=(0, 1)):
@@ -599,7 +611,7 @@ class _Program:
     the margins are cvxpy Parameters so the iteration re-solves fast."""
 
     def __init__(self, modes, cells, path, assign, x0, target, pairs_k,
-                 weights, kind, corr, h, peak_weight=0.0):
+                 weights, kind, corr, h, peak_weight=0.0, hyp=None):
         import cvxpy as cvx
         N = assign.size
         m, q = modes[0].m, modes[0].q
@@ -693,6 +705,10 @@ class _Program:
                             * (g1 * self.Ubar + g2c + g3 * self.Xbar))
             cons.append(self.delta >= S0)
             obj = self.delta + _TIE_BREAK * obj
+        if hyp is not None:
+            # the error boxes of a model from pwa_from_nonlinear (issue 21)
+            cons += hyp.constraints(self, cvx, X, U, modes, jk,
+                                    dk_all if self.corrected else None)
         self.problem = cvx.Problem(cvx.Minimize(obj), cons)
         self.jk, self.ck = jk, ck
 
@@ -878,6 +894,24 @@ def _structure_text(cert):
             f"remainder outside range D of at most c_perp = {cperp:.4g})")
 
 
+def _box_failure(hyp, err):
+    """The message of `PlanningError` with reason ``"outside_error_box"``
+    (an extension beyond the paper, issue 21)."""
+    worst = "" if hyp.worst is None else (
+        f" The tightest row: {hyp.describe(hyp.worst[1])}, slack "
+        f"{hyp.worst[0]:.4g}.")
+    why = ("the program with the box constraints is infeasible "
+           f"({err})" if err else
+           "the box constraints are still violated after the last round")
+    return (f"the plan cannot keep the concrete state within x_range and "
+            "the interface's input u_1 = K_i x~ + ... within the u_range of "
+            "every cell it may visit, with the certified error bound as "
+            f"margin: {why}.{worst} These boxes are where the model's "
+            "linearisation bound holds. Allow more time (a slower plan), "
+            "move the target, widen u_range/x_range when building the "
+            "model, or use gentler gains K_i.")
+
+
 def _fail(msg, reason, margin, raise_on_failure, ctx):
     if raise_on_failure:
         raise PlanningError(msg, reason=reason, margin=margin)
@@ -1059,6 +1093,7 @@ def plan(asim, x2_0, target, T, *, obstacles=(), margin="trajectory",
                                        target=target, obstacles=obstacles,
                                        t0=t0))
     cert = asim.resolve_certificate(certificate)
+    hyp = box_hypothesis(asim, cert)        # None: no error boxes
 
     pair0 = asim.active_pair(x1_0, x2_0)
     S0 = float(_bounds.storage(cert, pair0, asim.joint_state(x1_0, x2_0)))
@@ -1191,6 +1226,8 @@ def plan(asim, x2_0, target, T, *, obstacles=(), margin="trajectory",
         assign = next(al for q, al in allocs if q == path)
         jk = np.array([path[q][0] for q in assign])
         key = (tuple(path), tuple(assign))
+        if hyp is not None:
+            key = key + hyp.signature()
         if key not in programs:
             cand, pairs_k = {}, {}
             for p in cert.pairs:
@@ -1218,13 +1255,19 @@ def plan(asim, x2_0, target, T, *, obstacles=(), margin="trajectory",
             programs[key] = (_Program(modes, cells, path, assign, x2_0,
                                       target, pairs_k, weights, kind, corr,
                                       h, peak_weight=(1.0 / a if obs
-                                                      else 0.0)), cand)
+                                                      else 0.0), hyp=hyp),
+                             cand)
         prog, cand = programs[key]
+        if hyp is not None:
+            hyp.prime(prog)
         u, err = prog.solve(dk, dT, solver)
         if u is None and not retry_max and obs and dk.max() > dk.min():
             retry_max, last_path = True, None
             continue
         retry_max = False
+        if u is None and hyp is not None and hyp.rows:
+            return _fail(_box_failure(hyp, err), "outside_error_box",
+                         max(dT, float(dk.max())), raise_on_failure, ctx)
         if u is None:
             return _fail(
                 f"no plan through the corridor {path} meets the task with "
@@ -1279,6 +1322,16 @@ def plan(asim, x2_0, target, T, *, obstacles=(), margin="trajectory",
             if obs:
                 dk = np.maximum(dk, bk * (1.0 + growth))
             continue
+        if hyp is not None:
+            # the error boxes with the certified bound as margin (issue 21)
+            bad = hyp.check(modes, jk, x, u, vel, bk)
+            if bad:
+                if it >= max_iter:
+                    return _fail(_box_failure(hyp, None), "outside_error_box",
+                                 float(bk.max()), raise_on_failure, ctx)
+                hyp.add(bad, bk, growth)
+                last_path = path
+                continue
         break
 
     certified = bool(ok_guar)
@@ -1317,14 +1370,15 @@ def plan(asim, x2_0, target, T, *, obstacles=(), margin="trajectory",
             + (f" and stays {float(dk.min()):.4g} to {float(dk.max()):.4g} "
                "away from every obstacle" if obs else "")
             + f", and the certified {bound_name} bound keeps "
-            f"||y_1 - y_2|| within those margins (at most {bT:.4g} at T).")
+            f"||y_1 - y_2|| within those margins (at most {bT:.4g} at T)."
+            + hypotheses_text(asim, hyp))
     else:
         guarantee = (
             f"Not guaranteed: the plan meets the task with margin "
             f"{fixed:.4g}, but the certified trajectory bound along it "
             f"(up to {float(beta.max()):.4g}, {bT:.4g} at T) does not fit "
             "the margin; only if ||y_1 - y_2|| <= margin does y_1(T) reach "
-            f"the target{obs_txt}.")
+            f"the target{obs_txt}." + hypotheses_text(asim, hyp))
     return Plan(ubar=ub, samples=(ub.times[:-1].copy(), u.copy()),
                 margin=float(dT), obstacle_margin=np.asarray(dk, float),
                 kind=kind, guarantee=guarantee, response=resp,
@@ -1333,7 +1387,10 @@ def plan(asim, x2_0, target, T, *, obstacles=(), margin="trajectory",
                 T=T, steps=N, interval_modes=jk.copy(),
                 interval_cells=np.array([path[q][1] for q in assign]),
                 target=target, obstacles=obstacles,
-                obstacle_hulls=hulls, solve_time=_time.perf_counter() - t0)
+                obstacle_hulls=hulls, solve_time=_time.perf_counter() - t0,
+                linearization_method=asim.concrete.linearization_method,
+                error_box_slack=(None if hyp is None or hyp.worst is None
+                                 else float(hyp.worst[0])))
 
 
 def _rest_floor(pdata, center, modes, a, sqrt_m, x2_0):
