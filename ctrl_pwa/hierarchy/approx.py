@@ -374,6 +374,25 @@ class ApproximateSimulation:
         return cert
 
     @property
+    def linearization_method(self):
+        """``"rigorous"``, ``"sampled"`` or None: the status of the
+        concrete model's disturbance bound, which every certificate of
+        this closed loop and every plan rests on (the concrete
+        `PWASystem.linearization_method`; an extension beyond the paper,
+        issue 21).
+
+        Examples
+        --------
+        >>> import ctrl_pwa as cp
+        >>> arm = cp.cases.two_link_arm(cells=2)
+        >>> asim = cp.ApproximateSimulation(arm.concrete, arm.abstraction,
+        ...                                 P=arm.P, K=arm.K, L=arm.L)
+        >>> asim.linearization_method
+        'sampled'
+        """
+        return self.concrete.linearization_method
+
+    @property
     def abstraction_modes(self):
         """The abstraction's modes F_j, G_j, H_j and regions as the matching
         code sees them (`ctrl_pwa.relation.matching.mode_data`; one mode j = 0 for

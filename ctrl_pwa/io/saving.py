@@ -24,10 +24,14 @@ refusal names the field by its JSON path:
   (``true`` and ``1.0`` are refused), an unknown ``content.kind``, NaN or
   Infinity literals, a content that no longer matches its checksum;
 * `ModelError` for the layout: exact keys (unknown keys refused; only
-  ``balance``, ``pair_lam``, ``compensate_offsets`` and the label lists
-  may be absent, as in older files), JSON types (numbers not bools or
-  strings, booleans JSON booleans, ``structure`` in
-  `~ctrl_pwa.certification.certificate.STRUCTURES`), rectangular finite float64 arrays
+  ``balance``, ``pair_lam``, ``compensate_offsets``, the label lists and
+  a system's optional ``disturbance_matrix``, ``disturbance_remainder``,
+  ``error_box`` and ``linearization_method`` may be absent, as in older
+  files), JSON types (numbers not bools or strings, booleans JSON
+  booleans, ``structure`` in
+  `~ctrl_pwa.certification.certificate.STRUCTURES`, ``linearization_method``
+  ``"rigorous"`` or ``"sampled"``, an ``error_box`` of one
+  ``(lower, upper)`` per mode with lower <= upper and no NaN), rectangular finite float64 arrays
   of the declared and expected shapes, nesting at most `MAX_DEPTH`;
 * `CertificateError` for the certificate's meaning: its pairs (at least
   one, each once) are the keys of every per-pair mapping; in an
@@ -57,7 +61,7 @@ from ..certification.certificate import STRUCTURES, Certificate
 from ..config import get_default
 from ..errors import CertificateError, ModelError, PWAError
 from ..relation.joint import JointSystem
-from ..systems.pwa import PWASystem
+from ..systems.pwa import LINEARIZATION_METHODS, PWASystem
 
 __all__ = ["save", "load", "FORMAT_VERSION"]
 
@@ -367,7 +371,8 @@ def _r_pwa(x, path):
     _keys(x, path, ("modes", "regions", "offsets", "disturbance_bound",
                     "name"),
           ("state_labels", "input_labels", "output_labels",
-           "disturbance_matrix", "disturbance_remainder"))
+           "disturbance_matrix", "disturbance_remainder", "error_box",
+           "linearization_method"))
     if not isinstance(x["modes"], list) or not x["modes"]:
         _fail(path + ".modes", "a non-empty list of modes", x["modes"])
     first = _r_ss(x["modes"][0], path + ".modes[0]")
@@ -399,12 +404,35 @@ def _r_pwa(x, path):
         out["disturbance_remainder"] = _array(
             x["disturbance_remainder"], path + ".disturbance_remainder",
             (nm,), low=0.0)
+    if "error_box" in x:                # where the bound holds (issue 21)
+        out["error_box"] = _list(x["error_box"], path + ".error_box",
+                                 lambda v, r: _box(v, r, n + p), nm)
+    if "linearization_method" in x:
+        out["linearization_method"] = _str(
+            x["linearization_method"], path + ".linearization_method",
+            choices=LINEARIZATION_METHODS)
     for attr, size in (("state_labels", n), ("input_labels", p),
                        ("output_labels", q)):
         if attr in x:
             out[attr] = _list(x[attr], f"{path}.{attr}",
                               lambda v, r: _str(v, r), size)
     return out
+
+
+def _box(x, path, size):
+    """One mode's error box ``(lower, upper)``: two lists of ``size``
+    numbers, infinite entries as ``{"__float__": "-inf"/"inf"}`` (not
+    NaN), lower <= upper entrywise."""
+    lo, hi = _tuple(x, path, 2, lambda v, q: _list(
+        v, q, lambda a, r: _float(a, r, allow_nonfinite=True), size))
+    for k, (a, b) in enumerate(zip(lo, hi)):
+        if math.isnan(a) or math.isnan(b):
+            _fail(f"{path}.__tuple__[{0 if math.isnan(a) else 1}][{k}]",
+                  "a number or -inf/inf (not NaN)", "nan")
+        if a > b:
+            _fail(f"{path}.__tuple__[0][{k}]",
+                  f"a lower bound <= the upper bound {b!r}", a)
+    return (np.array(lo), np.array(hi))
 
 
 def _r_joint(x, path, pair):
@@ -583,6 +611,13 @@ def _pwa_data(sys):
         out["disturbance_matrix"] = [np.asarray(D, float) for D in Ds]
         out["disturbance_remainder"] = np.asarray(sys.disturbance_remainder,
                                                   float)
+    # optional: where the disturbance bound holds and how it was obtained
+    # (issue 21); absent for a model given as such
+    if sys.error_box is not None:
+        out["error_box"] = [([float(v) for v in lo], [float(v) for v in hi])
+                            for lo, hi in sys.error_box]
+    if sys.linearization_method is not None:
+        out["linearization_method"] = sys.linearization_method
     return out
 
 
@@ -603,7 +638,9 @@ def _pwa_build(d):
                     [tuple(r) for r in d["regions"]], offsets=d["offsets"],
                     disturbance_bound=d["disturbance_bound"], name=d["name"],
                     disturbance_matrix=d.get("disturbance_matrix"),
-                    disturbance_remainder=d.get("disturbance_remainder"))
+                    disturbance_remainder=d.get("disturbance_remainder"),
+                    error_box=d.get("error_box"),
+                    linearization_method=d.get("linearization_method"))
     for attr in ("state_labels", "input_labels", "output_labels"):
         labels = d.get(attr)
         if labels is not None and len(labels) == len(getattr(sys, attr)):
