@@ -942,6 +942,18 @@ def plan(asim, x2_0, target, T, *, obstacles=(), margin="trajectory",
     (Theorems 1/2 as corrected by decision D9) the concrete output meets
     the task for every disturbance within the certified bound.
 
+    For a concrete model with error boxes (`PWASystem.error_box`, set by
+    `pwa_from_nonlinear`) the disturbance bound holds only while the
+    state stays in ``x_range`` and the interface's input
+    u_1 = K_i x~ + R_ij u~_2 + (Q_ij + R_ij L_j) x_2 + u_c,i in the
+    ``u_range`` of the active cell: the plan then keeps both, for every
+    cell the certified tube can enter, with the certified bound as
+    margin, or raises ``PlanningError(reason="outside_error_box")``
+    (docs' page "Planning with a guarantee", section "Hypotheses").
+    `Plan.guarantee` names every hypothesis: the disturbance set, the
+    initial set, the boxes and whether the linearisation bound is
+    rigorous or sampled.
+
     Parameters
     ----------
     asim : ApproximateSimulation
@@ -996,8 +1008,9 @@ def plan(asim, x2_0, target, T, *, obstacles=(), margin="trajectory",
     ------
     PlanningError
         No guaranteed plan: the margin is larger than the target, the
-        corridor is blocked, the program is infeasible, or the trajectory
-        iteration did not converge (``.reason`` says which).
+        corridor is blocked, the program is infeasible, the trajectory
+        iteration did not converge, or the plan cannot keep the error
+        boxes (``.reason`` says which).
 
     Examples
     --------
