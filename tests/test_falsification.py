@@ -217,3 +217,54 @@ def test_grid_disturbance_signal_is_the_grid_disturbance(kind):
             np.testing.assert_array_equal(s(t), values[k])
     if kind == "hold":
         np.testing.assert_array_equal(s.breakpoints, times[1:])
+
+
+# ---------------------------------------------------------------------------
+# issue 21, item 7: a run that stopped early is not a search result
+# ---------------------------------------------------------------------------
+def _pendulum_on_its_edge():
+    """A pendulum q'' = -sin q + u gridded on q in [-1, 1] (bounded), and
+    a plan that starts at rest on the grid's edge q = -1 and only then
+    accelerates inwards: a disturbance pushing outwards at t = 0 leaves
+    the partition at once (status "outside")."""
+    def pend(x, u):
+        return np.array([x[1], -np.sin(x[0]) + u[0]])
+
+    H = np.zeros((2, 3, 3))
+    H[1, 0, 0] = 1.0
+    sys = cp.pwa_from_nonlinear(
+        pend, [np.linspace(-1.0, 1.0, 5)], u_range=([-1.5], [1.5]),
+        x_range=([-1.0, -1.5], [1.0, 1.5]), bounded=True, hessian_bound=H,
+        C=np.array([[1.0, 0.0]]))
+    ab = ct.ss([[0, 1], [0, 0]], [[0], [1]], [[1, 0]], 0)
+    K = [np.array([[-sys.A(i)[1, 0] - 4.0, -4.0]])
+         for i in range(sys.nmodes)]
+    asim = cp.ApproximateSimulation(sys, ab, P=np.eye(2), K=K,
+                                    L=np.array([[-1.0, -2.0]]))
+    asim.certify(lam=1.0)
+    return asim
+
+
+def test_falsify_from_a_cell_edge_returns_a_real_worst_case():
+    asim = _pendulum_on_its_edge()
+    x0 = np.array([-1.0, 0.0])               # on the cell's (outer) edge
+
+    def ubar(t):
+        return np.array([-1.0 + t])
+
+    r0 = asim.simulate(3.0, x0, x0, ubar, outside="stop")
+    assert r0.status == "completed"
+    res = asim.falsify(3.0, x0, x0, ubar, n_starts=2, max_iter=2, seed=0,
+                       n_grid=301, outside="stop")
+    # the search result ran to T and is a real worst case
+    assert res.complete and res.response.status == "completed"
+    assert res.response.time[-1] == pytest.approx(3.0)
+    assert res.max_error > 100 * r0.error_norm.max() + 1e-3
+    assert res.holds["trajectory"]
+    # the history says which runs stopped and how they were restarted
+    assert len(res.history_status) == res.history.size == res.n_simulations
+    restarted = [s for s in res.history_status if s.startswith("restarted")]
+    assert restarted and all("outside at t =" in s and "nudged" in s
+                             for s in restarted)
+    assert not np.array_equal(res.x1_0, x0)      # nudged off the edge
+    assert res.response.x1[:, 0] == pytest.approx(res.x1_0)

@@ -498,6 +498,77 @@ def _run(asim, cert, job, solver_opts):
                          **solver_opts)
 
 
+#: Relative sizes (times max(1, ||x1_0||)) of the nudges off the boundary
+#: that `run_checked` tries, smallest first (issue 21, item 7).
+NUDGES = (1e-6, 1e-4, 1e-2)
+
+
+def stopped_early(resp):
+    """Whether a run ended before its final time (status ``"chattering"``,
+    ``"sliding_stop"``, ``"outside"`` or ``"max_switches"``)."""
+    return resp.status != "completed"
+
+
+def nudge_direction(asim, x1_0, x2_0):
+    """Unit direction from x1_0 into the interior of its start cell (the
+    sum of the inward unit normals of the cell's facets x1_0 lies on), or
+    None when x1_0 is on none of them."""
+    x = np.asarray(x1_0, dtype=float)
+    try:
+        i = asim.active_pair(x, x2_0)[0]
+    except PWAError:
+        return None
+    R = asim.concrete.regions[i]
+    E, f = np.atleast_2d(np.asarray(R.E, float)), np.asarray(R.f, float)
+    if E.shape[0] == 0:
+        return None
+    nrm = np.linalg.norm(E, axis=1)
+    ok = nrm > 0
+    E, f, nrm = E[ok], f[ok], nrm[ok]
+    gap = (E @ x - f) / nrm
+    on = gap <= 1e-9 * max(1.0, float(np.linalg.norm(x)))
+    if not on.any():
+        return None
+    d = (E[on] / nrm[on, None]).sum(axis=0)
+    dn = float(np.linalg.norm(d))
+    return None if dn == 0 else d / dn
+
+
+def run_checked(asim, cert, job, solver_opts):
+    """`_run`, but a run that stopped early (chattering, sliding_stop,
+    outside, max_switches) is not taken as it is: it is restarted from
+    x1_0 nudged off the boundary into its start cell (`NUDGES`), and the
+    first restart that completes is used (an extension beyond the paper,
+    issue 21, item 7).
+
+    Returns
+    -------
+    resp : ApproximateSimulationResponse
+    note : str
+        ``"completed"``, ``"restarted: ..."`` (what stopped, the nudge)
+        or ``"stopped: ..."`` (no restart completed; not a search result).
+    x1_0 : ndarray
+        The initial concrete state of ``resp``.
+    """
+    resp = _run(asim, cert, job, solver_opts)
+    x1 = np.asarray(job["x1_0"], dtype=float)
+    if not stopped_early(resp):
+        return resp, "completed", x1
+    why = f"{resp.status} at t = {float(resp.time[-1]):.3g}"
+    d = nudge_direction(asim, x1, job["x2_0"])
+    if d is not None:
+        scale = max(1.0, float(np.linalg.norm(x1)))
+        for rel in NUDGES:
+            xn = x1 + rel * scale * d
+            again = _run(asim, cert, dict(job, x1_0=xn), solver_opts)
+            if not stopped_early(again):
+                return again, (f"restarted: {why}; x1_0 nudged by "
+                               f"{rel * scale:.1e} off the cell boundary"), xn
+    return resp, (f"stopped: {why}" + ("" if d is not None else
+                  " (x1_0 is not on a cell boundary; no restart)")
+                  + "; not counted as a search result"), x1
+
+
 def _settled(seq_a, seq_b, sw_a, sw_b, tol):
     if seq_a != seq_b or len(sw_a) != len(sw_b):
         return False
@@ -523,20 +594,37 @@ def _adjoint_start(asim, cert, job, solver_opts):
     schedule = job["schedule"]
     z, t_star = np.asarray(job["z"], float), float(job["t_star"])
     seq_old, sw_old = job["sequence"]
-    values, best = [], None
+    values, best, notes = [], None, []
+    stopped_best = None
     rtol = job["rtol"]
     settle_tol = job["settle_tol"]
     for _ in range(job["max_iter"]):
         W, _ = adjoint_disturbance(asim, schedule, z, t_star, grid, cbar)
         w = GridDisturbance(grid, W, "linear")
-        resp = _run(asim, cert, dict(job, w=w), solver_opts)
+        resp, note, x1u = run_checked(asim, cert, dict(job, w=w), solver_opts)
+        notes.append(note)
+        job = dict(job, x1_0=x1u)
         en = resp.error_norm
         k = int(np.argmax(en))
         val = float(en[k])
+        if note.startswith("stopped"):
+            # a run that ended early is not a search result
+            values.append(-math.inf)
+            if stopped_best is None or val > stopped_best[0]:
+                stopped_best = (val, W, t_star, z.copy(),
+                                resp if job.get("keep_response") else None,
+                                x1u, False)
+            if best is None and len(values) == job["max_iter"]:
+                break
+            # the next round starts from this (partial) schedule
+            schedule = _schedule(resp)
+            new_z = resp.error[:, k] / val if val > 0 else z
+            z, t_star = new_z, float(resp.time[k])
+            continue
         values.append(val)
         if best is None or val > best[0]:
             best = (val, W, t_star, z.copy(),
-                    resp if job.get("keep_response") else None)
+                    resp if job.get("keep_response") else None, x1u, True)
         seq, sw = _pair_sequence(resp)
         new_t = float(resp.time[k])
         ek = resp.error[:, k]
@@ -549,12 +637,15 @@ def _adjoint_start(asim, cert, job, solver_opts):
         z, t_star = new_z, new_t
         if done:
             break
-    return {"values": values, "best": best}
+    return {"values": values, "best": best if best is not None
+            else stopped_best, "notes": notes}
 
 
 def _random_job(asim, cert, job, solver_opts):
-    resp = _run(asim, cert, job, solver_opts)
-    return {"values": [float(np.max(resp.error_norm))],
+    resp, note, x1u = run_checked(asim, cert, job, solver_opts)
+    val = float(np.max(resp.error_norm))
+    return {"values": [-math.inf if note.startswith("stopped") else val],
+            "raw": val, "notes": [note], "x1_0": x1u,
             "error_norm": np.interp(job["grid"], resp.time, resp.error_norm)}
 
 
@@ -691,7 +782,23 @@ class FalsificationResult:
         ``max_bound["trajectory"] / max_error``.
     history : ndarray
         The best max ||e|| after each simulation, in the order of the
-        starts (the same for every backend).
+        starts (the same for every backend).  A run that stopped early
+        (chattering, sliding_stop, outside, max_switches) and could not be
+        restarted is not a search result: it counts as ``-inf`` here.
+    history_status : tuple of str
+        One entry per simulation, aligned with ``history``:
+        ``"completed"``, ``"restarted: <status> at t = ...; x1_0 nudged
+        by ... off the cell boundary"`` (the run stopped early and was
+        run again from a start nudged into its cell, which completed), or
+        ``"stopped: <status> at t = ...; not counted as a search
+        result"`` (an extension beyond the paper, issue 21).
+    complete : bool
+        The reported run ran to T (False only when every run stopped
+        early; ``response`` is then the stopped run that went furthest in
+        error).
+    x1_0 : ndarray or None
+        The initial concrete state of ``response`` (``x1_0`` as given, or
+        nudged off a cell boundary, see ``history_status``).
     method : str
     n_simulations : int
         Simulations the search used (the budget to compare methods at).
@@ -723,6 +830,9 @@ class FalsificationResult:
     grid: np.ndarray = field(default_factory=lambda: np.zeros(0))
     cbar: float = 0.0
     kappa: float = 1.0
+    history_status: tuple = ()
+    complete: bool = True
+    x1_0: np.ndarray = None
 
     def __repr__(self):
         return (f"FalsificationResult(method={self.method!r}, max_error="
@@ -902,15 +1012,22 @@ def falsify(asim, T, x1_0, x2_0, ubar, *, method="adjoint", n_starts=4,
         outs = _map(_random_job, asim, cert, jobs, solver_opts,
                     desc="falsify (random)", **common)
         vals = [o["values"][0] for o in outs]
-        kbest = int(np.argmax(vals))
+        notes = [o["notes"][0] for o in outs]
+        complete = any(np.isfinite(vals))
+        kbest = int(np.argmax(vals if complete else [o["raw"] for o in outs]))
         w = jobs[kbest]["w"]
+        x1_used = outs[kbest]["x1_0"]
         en_all = np.array([o["error_norm"] for o in outs])
         n_sims = nsim
         history = np.maximum.accumulate(np.array(vals))
         t_star = None
+        resp = None
     else:
-        resp0 = _run(asim, cert, dict(base, w=GridDisturbance(
+        resp0, note0, x1u = run_checked(asim, cert, dict(base, w=GridDisturbance(
             grid[:1], np.zeros((1, n)))), solver_opts)
+        # every run of the search starts where the undisturbed one could
+        # (nudged off the boundary if it had to be)
+        base["x1_0"] = x1u
         en0 = resp0.error_norm
         k0 = int(np.argmax(en0))
         seq0 = _pair_sequence(resp0)
@@ -932,16 +1049,25 @@ def falsify(asim, T, x1_0, x2_0, ubar, *, method="adjoint", n_starts=4,
             job["keep_response"] = serial
         outs = _map(_adjoint_start, asim, cert, jobs, solver_opts,
                     desc="falsify (adjoint)", **common)
-        vals = [float(en0[k0])] + [v for o in outs for v in o["values"]]
+        v0 = -math.inf if note0.startswith("stopped") else float(en0[k0])
+        vals = [v0] + [v for o in outs for v in o["values"]]
+        notes = ["undisturbed run: " + note0] + [
+            v for o in outs for v in o["notes"]]
         history = np.maximum.accumulate(np.array(vals))
         n_sims = len(vals)
         bests = [o["best"] for o in outs]
-        kb = int(np.argmax([b[0] for b in bests]))
+        # a run that ended early is a search result only if no run
+        # completed (then the result says so: complete=False)
+        complete = any(b[6] for b in bests)
+        kb = int(np.argmax([b[0] if (b[6] or not complete) else -math.inf
+                            for b in bests]))
         w = GridDisturbance(grid, bests[kb][1], "linear")
+        x1_used = bests[kb][5]
         en_all = None
         resp = bests[kb][4]
-    if method == "random" or resp is None:
-        resp = _run(asim, cert, dict(base, w=w), solver_opts)
+    if resp is None:
+        resp, _, _ = run_checked(asim, cert, dict(base, w=w, x1_0=x1_used),
+                                 solver_opts)
     mb, holds = _summarise(resp, kappa)
     emax = float(np.max(resp.error_norm))
     k = int(np.argmax(resp.error_norm))
@@ -952,7 +1078,9 @@ def falsify(asim, T, x1_0, x2_0, ubar, *, method="adjoint", n_starts=4,
         tightness=(mb["trajectory"] / emax if emax > 0 else math.inf),
         history=history, method=method, n_simulations=n_sims,
         t_star=float(resp.time[k]), error_norms=en_all, grid=grid,
-        cbar=cbar, kappa=float(kappa))
+        cbar=cbar, kappa=float(kappa), history_status=tuple(notes),
+        complete=bool(complete and not stopped_early(resp)),
+        x1_0=np.asarray(x1_used, dtype=float).copy())
 
 
 def _unit(rng, k):
