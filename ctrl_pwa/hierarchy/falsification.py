@@ -505,14 +505,16 @@ NUDGES = (1e-6, 1e-4, 1e-2)
 
 def stopped_early(resp):
     """Whether a run ended before its final time (status ``"chattering"``,
-    ``"sliding_stop"``, ``"outside"`` or ``"max_switches"``)."""
+    ``"sliding_stop"``, ``"outside"`` or ``"max_switches"``; an extension
+    beyond the paper, issue 21)."""
     return resp.status != "completed"
 
 
 def nudge_direction(asim, x1_0, x2_0):
     """Unit direction from x1_0 into the interior of its start cell (the
     sum of the inward unit normals of the cell's facets x1_0 lies on), or
-    None when x1_0 is on none of them."""
+    None when x1_0 is on none of them (an extension beyond the paper,
+    issue 21)."""
     x = np.asarray(x1_0, dtype=float)
     try:
         i = asim.active_pair(x, x2_0)[0]

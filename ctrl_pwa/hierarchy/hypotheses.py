@@ -88,13 +88,15 @@ def error_box_check(boxes, x1, u1, cells, rtol=None):
 
 
 def coordinate_name(index, n):
-    """``"x[c]"`` or ``"u[c]"`` for coordinate ``index`` of z = (x, u)."""
+    """``"x[c]"`` or ``"u[c]"`` for coordinate ``index`` of z = (x, u)
+    (an extension beyond the paper, issue 21)."""
     return f"x[{index}]" if index < n else f"u[{index - n}]"
 
 
 def warn_error_box(first, t, n):
     """Warn (`HypothesisWarning`) about the first sample of a plant run
-    outside the active cell's error box, as found by `error_box_check`."""
+    outside the active cell's error box, as found by `error_box_check` (an
+    extension beyond the paper, issue 21)."""
     name = coordinate_name(first["index"], n)
     tk = float(t[first["sample"]])
     what = "state" if first["index"] < n else "interface's input"
@@ -353,7 +355,8 @@ def box_hypothesis(asim, cert):
 # the guarantee sentence
 # ---------------------------------------------------------------------------
 def method_text(method):
-    """How the guarantee names the linearisation bound's status."""
+    """How the guarantee names the linearisation bound's status (an
+    extension beyond the paper, issue 21)."""
     if method == "rigorous":
         return ("the disturbance bound includes a rigorous (proven) "
                 "linearisation bound")
