@@ -89,7 +89,14 @@ def error_box_check(boxes, x1, u1, cells, rtol=None):
 
 def coordinate_name(index, n):
     """``"x[c]"`` or ``"u[c]"`` for coordinate ``index`` of z = (x, u)
-    (an extension beyond the paper, issue 21)."""
+    (an extension beyond the paper, issue 21).
+
+    Examples
+    --------
+    >>> from ctrl_pwa.hierarchy.hypotheses import coordinate_name
+    >>> coordinate_name(1, 2), coordinate_name(2, 2)
+    ('x[1]', 'u[0]')
+    """
     return f"x[{index}]" if index < n else f"u[{index - n}]"
 
 
@@ -356,7 +363,15 @@ def box_hypothesis(asim, cert):
 # ---------------------------------------------------------------------------
 def method_text(method):
     """How the guarantee names the linearisation bound's status (an
-    extension beyond the paper, issue 21)."""
+    extension beyond the paper, issue 21).
+
+    Examples
+    --------
+    >>> from ctrl_pwa.hierarchy.hypotheses import method_text
+    >>> "not a proof" in method_text("sampled"), "proven" in method_text(
+    ...     "rigorous")
+    (True, True)
+    """
     if method == "rigorous":
         return ("the disturbance bound includes a rigorous (proven) "
                 "linearisation bound")
