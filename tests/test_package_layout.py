@@ -99,6 +99,8 @@ ADDED = {
     "ReachMargins", "reach_margins", "reach_guarantee", "reach_starts",
     # issue 19 (trust): the range of every settable default
     "default_range",
+    # issue 21 (real plants): a violated hypothesis in a plant run
+    "HypothesisWarning",
 }
 
 #: The METHODS decision (module docstring).

@@ -52,6 +52,7 @@ from ..errors import (DimensionError, ModelError, PlanningError,
                      count_arg, real_vector, reject_unknown_keywords)
 from ..geometry.polyhedron import Polyhedron
 from .reach import reach_guarantee, reach_margins
+from .hypotheses import box_hypothesis, hypotheses_text
 
 __all__ = ["Plan", "plan"]
 
@@ -246,6 +247,15 @@ class Plan:
         Why there is no plan (``PlanningError.reason``) when not feasible.
     reach : ReachBound or None
         For ``margin="reach"``: the reach bound along the final plan.
+    linearization_method : str or None
+        ``"rigorous"`` or ``"sampled"``: the status of the concrete model's
+        linearisation bound (`PWASystem.linearization_method`), which the
+        guarantee rests on; None for a PWA model given as such.
+    error_box_slack : float or None
+        For a model with error boxes (`PWASystem.error_box`): the smallest
+        slack, over the plan's intervals, of the state and input boxes
+        after the certified margin (> 0: every reachable (x_1, u_1) stays
+        in its cell's box); None without boxes.
     T : float
         The horizon.
     steps : int
@@ -285,6 +295,8 @@ class Plan:
     solve_time: float = 0.0
     reason: str = None
     reach: object = None
+    linearization_method: str = None
+    error_box_slack: float = None
 
     def plot(self, ax=None, response=None, bounds=None, partition=None,
              dims=(0, 1)):
@@ -604,7 +616,7 @@ class _Program:
     the margins are cvxpy Parameters so the iteration re-solves fast."""
 
     def __init__(self, modes, cells, path, assign, x0, target, pairs_k,
-                 weights, kind, corr, h, peak_weight=0.0):
+                 weights, kind, corr, h, peak_weight=0.0, hyp=None):
         import cvxpy as cvx
         N = assign.size
         m, q = modes[0].m, modes[0].q
@@ -698,6 +710,10 @@ class _Program:
                             * (g1 * self.Ubar + g2c + g3 * self.Xbar))
             cons.append(self.delta >= S0)
             obj = self.delta + _TIE_BREAK * obj
+        if hyp is not None:
+            # the error boxes of a model from pwa_from_nonlinear (issue 21)
+            cons += hyp.constraints(self, cvx, X, U, modes, jk,
+                                    dk_all if self.corrected else None)
         self.problem = cvx.Problem(cvx.Minimize(obj), cons)
         self.jk, self.ck = jk, ck
 
@@ -883,6 +899,24 @@ def _structure_text(cert):
             f"remainder outside range D of at most c_perp = {cperp:.4g})")
 
 
+def _box_failure(hyp, err):
+    """The message of `PlanningError` with reason ``"outside_error_box"``
+    (an extension beyond the paper, issue 21)."""
+    worst = "" if hyp.worst is None else (
+        f" The tightest row: {hyp.describe(hyp.worst[1])}, slack "
+        f"{hyp.worst[0]:.4g}.")
+    why = ("the program with the box constraints is infeasible "
+           f"({err})" if err else
+           "the box constraints are still violated after the last round")
+    return (f"the plan cannot keep the concrete state within x_range and "
+            "the interface's input u_1 = K_i x~ + ... within the u_range of "
+            "every cell it may visit, with the certified error bound as "
+            f"margin: {why}.{worst} These boxes are where the model's "
+            "linearisation bound holds. Allow more time (a slower plan), "
+            "move the target, widen u_range/x_range when building the "
+            "model, or use gentler gains K_i.")
+
+
 def _fail(msg, reason, margin, raise_on_failure, ctx):
     if raise_on_failure:
         raise PlanningError(msg, reason=reason, margin=margin)
@@ -912,6 +946,18 @@ def plan(asim, x2_0, target, T, *, obstacles=(), margin="trajectory",
     the samples); with the certified bound ||y_1 - y_2|| <= margin
     (Theorems 1/2 as corrected by decision D9) the concrete output meets
     the task for every disturbance within the certified bound.
+
+    For a concrete model with error boxes (`PWASystem.error_box`, set by
+    `pwa_from_nonlinear`) the disturbance bound holds only while the
+    state stays in ``x_range`` and the interface's input
+    u_1 = K_i x~ + R_ij u~_2 + (Q_ij + R_ij L_j) x_2 + u_c,i in the
+    ``u_range`` of the active cell: the plan then keeps both, for every
+    cell the certified tube can enter, with the certified bound as
+    margin, or raises ``PlanningError(reason="outside_error_box")``
+    (docs' page "Planning with a guarantee", section "Hypotheses").
+    `Plan.guarantee` names every hypothesis: the disturbance set, the
+    initial set, the boxes and whether the linearisation bound is
+    rigorous or sampled.
 
     Parameters
     ----------
@@ -974,8 +1020,9 @@ def plan(asim, x2_0, target, T, *, obstacles=(), margin="trajectory",
     ------
     PlanningError
         No guaranteed plan: the margin is larger than the target, the
-        corridor is blocked, the program is infeasible, or the trajectory
-        iteration did not converge (``.reason`` says which).
+        corridor is blocked, the program is infeasible, the trajectory
+        iteration did not converge, or the plan cannot keep the error
+        boxes (``.reason`` says which).
 
     Examples
     --------
@@ -1074,6 +1121,7 @@ def plan(asim, x2_0, target, T, *, obstacles=(), margin="trajectory",
                                        target=target, obstacles=obstacles,
                                        t0=t0))
     cert = asim.resolve_certificate(certificate)
+    hyp = box_hypothesis(asim, cert)        # None: no error boxes
 
     pair0 = asim.active_pair(x1_0, x2_0)
     S0 = float(_bounds.storage(cert, pair0, asim.joint_state(x1_0, x2_0)))
@@ -1206,6 +1254,8 @@ def plan(asim, x2_0, target, T, *, obstacles=(), margin="trajectory",
         assign = next(al for q, al in allocs if q == path)
         jk = np.array([path[q][0] for q in assign])
         key = (tuple(path), tuple(assign))
+        if hyp is not None:
+            key = key + hyp.signature()
         if key not in programs:
             cand, pairs_k = {}, {}
             for p in cert.pairs:
@@ -1233,13 +1283,19 @@ def plan(asim, x2_0, target, T, *, obstacles=(), margin="trajectory",
             programs[key] = (_Program(modes, cells, path, assign, x2_0,
                                       target, pairs_k, weights, kind, corr,
                                       h, peak_weight=(1.0 / a if obs
-                                                      else 0.0)), cand)
+                                                      else 0.0), hyp=hyp),
+                             cand)
         prog, cand = programs[key]
+        if hyp is not None:
+            hyp.prime(prog)
         u, err = prog.solve(dk, dT, solver)
         if u is None and not retry_max and obs and dk.max() > dk.min():
             retry_max, last_path = True, None
             continue
         retry_max = False
+        if u is None and hyp is not None and hyp.rows:
+            return _fail(_box_failure(hyp, err), "outside_error_box",
+                         max(dT, float(dk.max())), raise_on_failure, ctx)
         if u is None:
             return _fail(
                 f"no plan through the corridor {path} meets the task with "
@@ -1299,6 +1355,16 @@ def plan(asim, x2_0, target, T, *, obstacles=(), margin="trajectory",
             if obs:
                 dk = np.maximum(dk, bk * (1.0 + growth))
             continue
+        if hyp is not None:
+            # the error boxes with the certified bound as margin (issue 21)
+            bad = hyp.check(modes, jk, x, u, vel, bk)
+            if bad:
+                if it >= max_iter:
+                    return _fail(_box_failure(hyp, None), "outside_error_box",
+                                 float(bk.max()), raise_on_failure, ctx)
+                hyp.add(bad, bk, growth)
+                last_path = path
+                continue
         break
 
     certified = bool(ok_guar)
@@ -1337,16 +1403,18 @@ def plan(asim, x2_0, target, T, *, obstacles=(), margin="trajectory",
             + (f" and stays {float(dk.min()):.4g} to {float(dk.max()):.4g} "
                "away from every obstacle" if obs else "")
             + f", and the certified {bound_name} bound keeps "
-            f"||y_1 - y_2|| within those margins (at most {bT:.4g} at T).")
+            f"||y_1 - y_2|| within those margins (at most {bT:.4g} at T)."
+            + hypotheses_text(asim, hyp))
     else:
         guarantee = (
             f"Not guaranteed: the plan meets the task with margin "
             f"{fixed:.4g}, but the certified trajectory bound along it "
             f"(up to {float(beta.max()):.4g}, {bT:.4g} at T) does not fit "
             "the margin; only if ||y_1 - y_2|| <= margin does y_1(T) reach "
-            f"the target{obs_txt}.")
+            f"the target{obs_txt}." + hypotheses_text(asim, hyp))
     if certified and kind == "reach":
-        guarantee = reach_guarantee(rm, cbar, x1_0, dT, dk, bool(obs))
+        guarantee = (reach_guarantee(rm, cbar, x1_0, dT, dk, bool(obs))
+                     + hypotheses_text(asim, hyp))
     return Plan(ubar=ub, samples=(ub.times[:-1].copy(), u.copy()),
                 margin=float(dT), obstacle_margin=np.asarray(dk, float),
                 kind=kind, guarantee=guarantee, response=resp,
@@ -1356,7 +1424,10 @@ def plan(asim, x2_0, target, T, *, obstacles=(), margin="trajectory",
                 interval_cells=np.array([path[q][1] for q in assign]),
                 target=target, obstacles=obstacles,
                 obstacle_hulls=hulls, solve_time=_time.perf_counter() - t0,
-                reach=rm.reach if kind == "reach" else None)
+                reach=rm.reach if kind == "reach" else None,
+                linearization_method=asim.concrete.linearization_method,
+                error_box_slack=(None if hyp is None or hyp.worst is None
+                                 else float(hyp.worst[0])))
 
 
 def _rest_floor(pdata, center, modes, a, sqrt_m, x2_0):
