@@ -97,6 +97,9 @@ ADDED = {
     "COVERS", "ReachError",
     # issue 19 (trust): the range of every settable default
     "default_range",
+    # issue 24 (the first hour): which term of a bound dominates
+    "BoundTerm", "BoundExplanation", "explain", "explain_precision",
+    "explain_trajectory", "EXPLAIN_KINDS",
 }
 
 #: The METHODS decision (module docstring).

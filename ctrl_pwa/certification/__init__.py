@@ -19,6 +19,8 @@ from .backend_check import CrossCheckReport, cross_check
 from .bounds import (KINDS, storage, S_value, simulation_function, precision,
                      paper_b, paper_bound, corrected_bound, TrajectoryBound,
                      trajectory_rate, trajectory_bound_samples)
+from .explain import (BoundTerm, BoundExplanation, explain,
+                      explain_precision, explain_trajectory, EXPLAIN_KINDS)
 from .pair_decay import (PairDecay, pair_decay_rates, PairTrajectoryBound,
                          PairRateSearch, optimise_pair_rates)
 
@@ -34,4 +36,6 @@ __all__ = ["Certificate", "VerificationReport", "LMICheck", "LMIMatrices",
            "paper_bound", "corrected_bound", "TrajectoryBound",
            "trajectory_rate", "trajectory_bound_samples", "PairDecay",
            "pair_decay_rates", "PairTrajectoryBound", "PairRateSearch",
-           "optimise_pair_rates"]
+           "optimise_pair_rates", "BoundTerm", "BoundExplanation",
+           "explain", "explain_precision", "explain_trajectory",
+           "EXPLAIN_KINDS"]

@@ -39,6 +39,7 @@ from .falsification import falsify as _falsify
 from ..relation.joint import joint_system
 from ..relation.matching_search import match_and_pair
 from ..certification.pair_decay import PairTrajectoryBound
+from ..certification.explain import explain_precision, explain_trajectory
 from ..relation.pairs import pair_region
 from .planning import plan as _plan
 from .reach import reach_bound as _reach
@@ -617,6 +618,68 @@ class ApproximateSimulation:
         return _bounds.precision(cert, S0, ubar_sup, x2_sup, kind=kind,
                                  kappa=kappa, u2_sup=u2_sup)
 
+    def explain(self, x1_0=None, x2_0=None, ubar_sup=None, x2_sup=None,
+                kind="corrected", certificate=None, u2_sup=None):
+        """Take the a-priori precision apart: S(0), sqrt(m), and the plan
+        forcing, the disturbance and the abstraction-state term of the
+        worst pair, each as a share of the bound with the knob that moves
+        it (`ctrl_pwa.explain`; the corrected precision of D9, which
+        replaces paper eqs. (16) and (27); an extension beyond the paper).
+
+        Parameters
+        ----------
+        x1_0, x2_0 : array_like, optional
+            Initial states; S(0) is evaluated there.  Default: S(0) = 0.
+        ubar_sup, x2_sup : float, optional
+            sup ||u~_2|| and sup ||x_2||; default the weights of `certify`.
+        kind : {"corrected"}
+            The only a-priori bound with terms (a run's trajectory bound:
+            ``simulate(...).explain()``).
+        certificate : Certificate, optional
+            Default: the one of `certify`.
+        u2_sup : float, optional
+            As in `precision`.
+
+        Returns
+        -------
+        BoundExplanation
+            Its ``bound`` equals `precision` with the same numbers.
+
+        Examples
+        --------
+        Two scalar modes split at x = 0, tracked by an integrator:
+
+        >>> import control as ct, ctrl_pwa as cp
+        >>> modes = [ct.ss(-1.0, 1.0, 1.0, 0.0), ct.ss(1.0, 2.0, 1.0, 0.0)]
+        >>> conc = cp.PWASystem(modes, [([[-1.0]], [0.0]), ([[1.0]], [0.0])],
+        ...                     disturbance_bound=0.1)
+        >>> asim = cp.ApproximateSimulation(conc, ct.ss(0.0, 1.0, 1.0, 0.0),
+        ...                                 L=[[-1.0]])
+        >>> cert = asim.certify(lam=1.0)
+        >>> ex = asim.explain([-1.2], [-1.0], ubar_sup=0.8, x2_sup=1.0)
+        >>> bool(abs(ex.bound - asim.precision([-1.2], [-1.0], 0.8, 1.0))
+        ...      < 1e-12)
+        True
+        >>> ex.dominant.key              # B_i R = P G: no plan forcing
+        'disturbance'
+        """
+        if kind != "corrected":
+            raise ModelError(
+                f"ApproximateSimulation.explain: kind must be 'corrected', "
+                f"got {kind!r}; the trajectory bound needs a run: "
+                "simulate(...).explain().")
+        cert = self.resolve_certificate(certificate)
+        S0 = 0.0
+        if (x1_0 is None) != (x2_0 is None):
+            raise ModelError("explain: give both x1_0 and x2_0 (S(0) is "
+                             "evaluated at the initial joint state), or "
+                             "neither (S(0) = 0).")
+        if x1_0 is not None:
+            pair = self.active_pair(x1_0, x2_0)
+            S0 = float(_bounds.simulation_function(
+                cert, pair, self.joint_state(x1_0, x2_0), kappa=1.0))
+        return explain_precision(cert, S0, ubar_sup, x2_sup, u2_sup=u2_sup)
+
     # -- closed-loop simulation ---------------------------------------------
     def _closed_loop(self, pair, ubar, dist, tb):
         """Vector field of z = [x_1; x_2; beta] for one pair."""
@@ -786,6 +849,7 @@ class ApproximateSimulation:
                 state=z[:n], time=err.time) from err
         resp = ApproximateSimulationResponse(self, cert, traj, u_sig, w_sig,
                                              plant=fplant)
+        resp.decay = decay
         _log.info("closed loop of %s simulated to t = %.6g: %s, %d switches, "
                   "max ||e|| = %.4g", self.concrete.name,
                   float(resp.time[-1]), resp.status, len(resp.switches),
@@ -1088,6 +1152,9 @@ class ApproximateSimulationResponse(ct.TimeResponseData):
         For a concrete model from `pwa_from_nonlinear`: whether (x_1, u_1)
         lay in the active cell's error box (where its linearisation bound
         holds) at every sample; None otherwise.
+    decay : PairDecay, Certificate or None
+        The per-pair decay rates the trajectory bound used (``simulate``'s
+        ``decay``), or None: one lambda.
 
     Examples
     --------
@@ -1131,6 +1198,8 @@ class ApproximateSimulationResponse(ct.TimeResponseData):
         self.asim = asim
         self.certificate = cert
         self._ubar = ubar
+        self._u = u
+        self.decay = None
         self._reach = None
         self.trajectory = traj
         self.x1, self.x2, self.y1, self.y2 = x1, x2, y1, y2
@@ -1280,6 +1349,75 @@ class ApproximateSimulationResponse(ct.TimeResponseData):
                 cert, self.S, [tuple(p) for p in self.active_pairs], self.ubar_sup,
                 self.x2_sup, kappa))
         raise ModelError(f"kind must be one of {_KINDS}, got {kind!r}.")
+
+    def explain(self, kind="trajectory", at=None):
+        """Take this run's bound apart into its terms, each as a share of
+        the bound with the knob that moves it (`ctrl_pwa.explain`; an
+        extension beyond the paper).
+
+        ``kind="trajectory"``: the comparison bound of D9 at the time
+        ``at`` (default where it is largest) as the sum of S(0) decayed,
+        sqrt(m), the known signals (plan and abstraction state) and the
+        disturbance, the last two also per pair.  ``kind="corrected"``:
+        the a-priori precision at this run's S(0) and sup norms (as
+        ``bound("corrected")``; D9, replacing paper eqs. (16), (27)).
+
+        Parameters
+        ----------
+        kind : {"trajectory", "corrected"}
+        at : float, optional
+            The time to explain (nearest sample); only "trajectory".
+
+        Returns
+        -------
+        BoundExplanation
+            For "trajectory" the terms add up to the bound evaluated on the
+            samples (`trajectory_bound_samples`); ``reference`` is
+            ``bound("trajectory")`` at that time, integrated with the run.
+
+        Raises
+        ------
+        CertificateError
+            ``kind="trajectory"`` for a run with per-pair decay rates.
+
+        Examples
+        --------
+        >>> import numpy as np, control as ct, ctrl_pwa as cp
+        >>> modes = [ct.ss(-1.0, 1.0, 1.0, 0.0), ct.ss(1.0, 2.0, 1.0, 0.0)]
+        >>> conc = cp.PWASystem(modes, [([[-1.0]], [0.0]), ([[1.0]], [0.0])],
+        ...                     disturbance_bound=0.1)
+        >>> asim = cp.ApproximateSimulation(conc, ct.ss(0.0, 1.0, 1.0, 0.0),
+        ...                                 L=[[-1.0]])
+        >>> cert = asim.certify(lam=1.0)
+        >>> resp = asim.simulate(np.linspace(0, 4, 81), [-1.2], [-1.0], 0.8,
+        ...                      disturbance=lambda t: [0.1 * np.sin(3 * t)])
+        >>> ex = resp.explain()
+        >>> bool(abs(ex.bound - ex.reference) < 1e-3 * ex.reference)
+        True
+        >>> [t.key for t in ex.terms]
+        ['S0', 'sqrt_m', 'known', 'disturbance']
+        """
+        cert = self.certificate
+        if kind == "corrected":
+            if at is not None:
+                raise ModelError("explain: 'at' applies to the trajectory "
+                                 "bound; the corrected precision is one "
+                                 "number for the whole run.")
+            return explain_precision(cert, float(self.S[0]), self.ubar_sup,
+                                     self.x2_sup)
+        if kind != "trajectory":
+            raise ModelError(f"explain: kind must be 'trajectory' or "
+                             f"'corrected', got {kind!r}.")
+        if self.decay is not None:
+            raise CertificateError(
+                "explain(kind='trajectory') takes apart the bound with one "
+                "lambda, but this run used per-pair decay rates (simulate's "
+                "decay=...); simulate without decay, or use "
+                "kind='corrected'.")
+        return explain_trajectory(cert, self.time,
+                                  [tuple(p) for p in self.active_pairs],
+                                  self.x2, self._u, float(self.S[0]), at=at,
+                                  reference=self.beta)
 
     def reach_bound(self, **options):
         """The reach bound (`ApproximateSimulation.reach_bound`) for this

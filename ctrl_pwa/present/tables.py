@@ -7,7 +7,7 @@ and the reports of the partition check, the pair pruning (D4) and the
 certificate verification (eqs. (LMI_M)-(LMI_stable_ij)) into one row per
 item.  Each class's ``to_pandas()`` method calls its own table function
 here (`hybrid_table`, `approx_table`, `partition_table`,
-`pairs_table`; the trusted `VerificationReport` makes its own table, as
+`pairs_table`, `explanation_table`; the trusted `VerificationReport` makes its own table, as
 the trusted module imports only ``config`` and ``errors``), which reads attributes only: this module imports
 no ctrl_pwa class.  `to_pandas(obj)` calls ``obj.to_pandas()``.  This is an extension
 beyond the paper (docs page "Coming from python-control").
@@ -103,6 +103,43 @@ def pairs_table(rep):
                                        "reason"])
 
 
+def explanation_table(expl, per_pair=False):
+    """The table of a `BoundExplanation` (`ctrl_pwa.explain`): one row per
+    term, ``key``, ``term``, ``formula``, ``value``, ``share``, ``binding``,
+    ``knob``, ``pair``; with ``per_pair`` one row per term and pair."""
+    pd = _pandas()
+    rows = [(t.key, t.name, t.formula, float(t.value), float(t.share),
+             bool(t.binding), t.knob,
+             None if t.pair is None else tuple(int(k) for k in t.pair))
+            for t in (expl.per_pair if per_pair else expl.terms)]
+    return pd.DataFrame(rows, columns=["key", "term", "formula", "value",
+                                       "share",
+                                       "binding", "knob", "pair"])
+
+
+def explanation_text(expl):
+    """The text of a `BoundExplanation`: a head line with the bound, then
+    per term a line with its value and share (non-binding terms in
+    brackets) and a line with its knob."""
+    if expl.kind == "corrected":
+        head = (f"corrected a-priori precision {expl.bound:.4g} "
+                f"(lambda = {expl.lam:.4g}; worst pair {expl.pair})")
+    else:
+        head = (f"trajectory bound {expl.bound:.4g} at t = {expl.time:.4g} "
+                f"(lambda = {expl.lam:.4g}; active pair {expl.pair}")
+        if expl.reference is not None:
+            head += f"; integrated with the run: {expl.reference:.4g}"
+        head += ")"
+    width = max(len(t.name) for t in expl.terms)
+    lines = [head]
+    for t in expl.terms:
+        name = t.name if t.binding else f"({t.name})"
+        lines.append(f"  {name:<{width + 2}} {t.value:>10.4g} "
+                     f"{100 * t.share:>6.1f} %")
+        lines.append(f"      knob: {t.knob}")
+    return "\n".join(lines)
+
+
 def to_pandas(obj, kappa=1.0):
     """One pandas DataFrame for a response or a report.
 
@@ -112,12 +149,13 @@ def to_pandas(obj, kappa=1.0):
     and 2: error, simulation function, the three bounds of D9) give one
     row per sample; `PartitionReport` one row per problem found,
     `PairReport` one row per pair (i, j) considered (D4),
-    `VerificationReport` one row per LMI check of each pair.
+    `VerificationReport` one row per LMI check of each pair,
+    `BoundExplanation` (`ctrl_pwa.explain`) one row per term of a bound.
 
     Parameters
     ----------
     obj : HybridResponse, ApproximateSimulationResponse, PartitionReport,
-        PairReport or VerificationReport
+        PairReport, VerificationReport or BoundExplanation
     kappa : float
         For an approximate simulation: the kappa of the ``bound_paper``
         column (see `ApproximateSimulationResponse.bound`).
@@ -151,8 +189,9 @@ def to_pandas(obj, kappa=1.0):
             for c in type(obj).__mro__):
         raise PWATypeError(
             "to_pandas() takes a HybridResponse, an "
-            "ApproximateSimulationResponse, a PartitionReport, a PairReport "
-            f"or a VerificationReport, got {type(obj).__name__}.")
+            "ApproximateSimulationResponse, a PartitionReport, a PairReport, "
+            f"a VerificationReport or a BoundExplanation, got "
+            f"{type(obj).__name__}.")
     if "kappa" in inspect.signature(method).parameters:
         return method(kappa=kappa)
     return method()
@@ -161,4 +200,5 @@ def to_pandas(obj, kappa=1.0):
 # The classes whose ``to_pandas()`` `to_pandas` calls, by name: this module
 # reads attributes and imports no ctrl_pwa class (docs/architecture.md).
 _TYPES = ("HybridResponse", "ApproximateSimulationResponse",
-          "PartitionReport", "PairReport", "VerificationReport")
+          "PartitionReport", "PairReport", "VerificationReport",
+          "BoundExplanation")
