@@ -27,7 +27,8 @@ import control as ct
 from ..certification import bounds as _bounds
 from ..config import get_default
 from ..errors import (CertificateError, DimensionError, MatchingError,
-                     ModelError, OutsideDomainError, PWAWarning, real_vector)
+                     ModelError, OutsideDomainError, PWAWarning,
+                     SimulationError, real_vector)
 from ..simulation.hybrid import one_sided, simulate_hybrid
 from ..simulation.integrator import io_rhs
 from ..systems.pwa_simulation import partition_neighbors
@@ -54,6 +55,17 @@ __all__ = ["ApproximateSimulation", "ApproximateSimulationResponse"]
 _log = logging.getLogger(__name__)
 
 _KINDS = ("trajectory", "corrected", "paper", "reach")
+
+
+def _alias(what, **named):
+    """The one value given among a name and its python-control aliases
+    (None if none), as `PWASystem.simulate` reads them."""
+    given = {k: v for k, v in named.items() if v is not None}
+    if len(given) > 1:
+        raise SimulationError(
+            f"{what} was given as {' and '.join(given)}; these are aliases "
+            "(python-control's names), give only one.")
+    return next(iter(given.values()), None)
 
 
 def _as_abstraction(abstraction):
@@ -714,9 +726,13 @@ class ApproximateSimulation:
 
         return field
 
-    def simulate(self, T, x1_0, x2_0, ubar, disturbance=None,
-                 certificate=None, plant=None, input_hold="linear",
-                 decay=None, **solver_opts):
+    def simulate(self, T=None, x1_0=None, x2_0=None, ubar=None,
+                 disturbance=None, certificate=None, plant=None,
+                 input_hold="linear", decay=None, *, timepts=None,
+                 initial_state=None, X0=None, inputs=None, U=None,
+                 params=None, squeeze=None, return_x=None,
+                 return_states=None, solve_ivp_kwargs=None,
+                 solve_ivp_method=None, **solver_opts):
         """Simulate the hierarchical closed loop (paper Fig. 1).
 
         The concrete system runs under the interface (eq. (In_ij)), the
@@ -726,14 +742,28 @@ class ApproximateSimulation:
         state, so ``resp.bound("trajectory")`` is as accurate as the
         trajectory itself.
 
+        The keywords of `control.input_output_response` work with the
+        same meanings, as on `PWASystem.simulate`: ``timepts`` for ``T``,
+        ``inputs``/``U`` for the plan ``ubar`` (the input of the
+        response), ``initial_state``/``X0`` for the joint initial state
+        [x1_0; x2_0] (the state of the response), ``params``, ``squeeze``,
+        ``return_x``/``return_states``, ``solve_ivp_kwargs`` and
+        ``solve_ivp_method``; see the docs page "Coming from
+        python-control".  An extension beyond the paper.
+
         Parameters
         ----------
-        T : float or array_like
-            Final time, or output times.
-        x1_0, x2_0 : array_like
-            Initial concrete and abstraction states.
-        ubar : callable, array_like or (timepts, values)
-            The plan u~_2(t): a callable f(t), a constant, or samples.
+        T, timepts : float or array_like
+            Final time, or output times.  Give one of the two.
+        x1_0, x2_0 : array_like, optional
+            Initial concrete and abstraction states; default 0, as in
+            python-control.
+        ubar, inputs, U : callable, array_like or (timepts, values), optional
+            The plan u~_2(t): a callable f(t), a constant, or samples
+            (default 0).  As in python-control, an array of shape
+            ``(q, len(timepts))`` (or ``(len(timepts),)`` for one input)
+            holds samples of u~_2 at the output times ``timepts``.  Give
+            at most one of the three.
         disturbance : callable, array_like or (timepts, values), optional
             The additive term w(t) (or w(t, x_1)) on the concrete state.
             The bounds assume ||offset_i + B_i u_c,i + w|| <= c_bound_i
@@ -768,6 +798,22 @@ class ApproximateSimulation:
             it was certified with per-pair rates (``pair_lam``, the
             default then); the trajectory bound then uses the active
             pair's lambda_p (an extension beyond the paper).
+        initial_state, X0 : array_like (n + m,), optional
+            python-control's name for the joint initial state
+            [x1_0; x2_0]; not together with ``x1_0``/``x2_0``.
+        params : dict, optional
+            As in python-control; the closed loop has no parameters, so
+            only None or ``{}`` is accepted.
+        squeeze : bool, optional
+            As in `control.TimeResponseData` (outputs, states, inputs).
+        return_x, return_states : bool, optional
+            Whether ``t, y, x = resp`` unpacks the states (default True,
+            unlike python-control, as in ctrl_pwa 0.1).
+        solve_ivp_kwargs : dict, optional
+            ``method``, ``rtol``, ``atol``, ``max_step`` for
+            `scipy.integrate.solve_ivp`, as in python-control.
+        solve_ivp_method : str, optional
+            The solve_ivp method, as in python-control.
         **solver_opts
             ``event_tol``, ``max_switches``, ``sliding``, ``outside``,
             ``method``, ``rtol``, ``atol``, ``max_step`` as in
@@ -790,10 +836,74 @@ class ApproximateSimulation:
         ('completed', [0, 0])
         >>> bool((resp.error_norm <= resp.bound("trajectory")).all())
         True
+
+        python-control's names: the joint initial state and samples of the
+        plan at the output times:
+
+        >>> import numpy as np
+        >>> t = np.linspace(0.0, 0.5, 6)
+        >>> X0 = np.concatenate([case.x1_0, case.x2_0])
+        >>> r = asim.simulate(timepts=t, initial_state=X0,
+        ...                   inputs=np.ones((2, t.size)))
+        >>> r.states.shape, r.inputs[:, 0].tolist()
+        ((8, 6), [1.0, 1.0])
         """
         cert = self.resolve_certificate(certificate)
         n, m = self.concrete.nstates, self.P.shape[1]
         q = (self.abstraction.ninputs)
+        T = _alias("the time", T=T, timepts=timepts)
+        if T is None:
+            raise SimulationError(
+                "simulate() needs the time: a final time or output times, "
+                "as T (positional) or timepts=.")
+        joint0 = _alias("the joint initial state", initial_state=initial_state,
+                        X0=X0)
+        if joint0 is not None:
+            if x1_0 is not None or x2_0 is not None:
+                raise SimulationError(
+                    "the initial state was given as x1_0/x2_0 and as "
+                    "initial_state/X0 (python-control's name for the joint "
+                    "state [x1_0; x2_0]); give only one.")
+            joint0 = real_vector("initial_state", joint0, n + m)
+            x1_0, x2_0 = joint0[:n], joint0[n:]
+        x1_0 = np.zeros(n) if x1_0 is None else x1_0
+        x2_0 = np.zeros(m) if x2_0 is None else x2_0
+        ubar = _alias("the plan (the input)", ubar=ubar, inputs=inputs, U=U)
+        if params is not None and dict(params):
+            raise SimulationError(
+                f"params {sorted(dict(params))} are not parameters of the "
+                "closed loop: its dynamics (the modes, the interface and the "
+                "abstraction) have none.  Change the systems or the gains "
+                "instead.")
+        rx = _alias("return_x", return_x=return_x, return_states=return_states)
+        if solve_ivp_kwargs is not None:
+            for key, value in dict(solve_ivp_kwargs).items():
+                if key not in ("method", "rtol", "atol", "max_step"):
+                    raise SimulationError(
+                        f"solve_ivp_kwargs: {key!r} is not supported; the "
+                        "hybrid simulator passes method, rtol, atol and "
+                        "max_step to solve_ivp.")
+                if key in solver_opts:
+                    raise SimulationError(
+                        f"{key} was given in solve_ivp_kwargs and as a "
+                        "keyword; give it once.")
+                solver_opts[key] = value
+        if solve_ivp_method is not None:
+            if "method" in solver_opts:
+                raise SimulationError(
+                    "the solve_ivp method was given twice (solve_ivp_method "
+                    "and method); give it once.")
+            solver_opts["method"] = solve_ivp_method
+        tarr = np.asarray(T, dtype=float) if np.ndim(T) else None
+        if isinstance(ubar, (list, np.ndarray)) and tarr is not None and \
+                tarr.size >= 2:
+            arr = np.asarray(ubar, dtype=float)
+            N = tarr.size
+            if arr.shape == (q, N) or (q == 1 and arr.shape == (N,)):
+                # python-control's layout: u sampled at timepts
+                ubar = (tarr, arr.reshape(q, N).T)
+        if ubar is None:
+            ubar = np.zeros(q)
         x1_0 = real_vector("x1_0", x1_0, n)
         x2_0 = real_vector("x2_0", x2_0, m)
         u_sig = as_signal(ubar, q, "ubar", hold=input_hold)
@@ -847,8 +957,9 @@ class ApproximateSimulation:
                 "partition (x1 follows P x2), or pass outside='stop' to end "
                 "the run there and keep the data.",
                 state=z[:n], time=err.time) from err
-        resp = ApproximateSimulationResponse(self, cert, traj, u_sig, w_sig,
-                                             plant=fplant)
+        resp = ApproximateSimulationResponse(
+            self, cert, traj, u_sig, w_sig, plant=fplant, squeeze=squeeze,
+            return_x=True if rx is None else bool(rx))
         resp.decay = decay
         _log.info("closed loop of %s simulated to t = %.6g: %s, %d switches, "
                   "max ||e|| = %.4g", self.concrete.name,
@@ -1111,6 +1222,8 @@ class ApproximateSimulationResponse(ct.TimeResponseData):
         ``simulate(plant=...)``; then the deviation of the plant from the
         active mode, plus w, is measured at every sample
         (``disturbance_norm``).  None: the PWA model itself.
+    squeeze, return_x : bool, optional
+        As in `control.TimeResponseData`.
 
     Attributes
     ----------
@@ -1170,7 +1283,8 @@ class ApproximateSimulationResponse(ct.TimeResponseData):
     True
     """
 
-    def __init__(self, asim, cert, traj, ubar, disturbance, plant=None):
+    def __init__(self, asim, cert, traj, ubar, disturbance, plant=None,
+                 squeeze=None, return_x=True):
         n, m = asim.concrete.nstates, asim.P.shape[1]
         z = traj.states
         x1, x2, beta = z[:n], z[n:n + m], z[n + m]
@@ -1194,7 +1308,7 @@ class ApproximateSimulationResponse(ct.TimeResponseData):
             t, np.vstack([y1, y2]), states=z[:n + m], inputs=u,
             title=f"Approximate simulation of {asim.concrete.name}",
             sysname=asim.concrete.name, success=traj.status == "completed",
-            message=traj.message, return_x=True)
+            message=traj.message, return_x=return_x, squeeze=squeeze)
         self.asim = asim
         self.certificate = cert
         self._ubar = ubar
