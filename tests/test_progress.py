@@ -43,10 +43,10 @@ def test_no_bar_when_nobody_watches(monkeypatch):
 
 
 def test_bar_when_forced(monkeypatch):
-    tqdm_auto = pytest.importorskip("tqdm.auto")   # in the test extra
+    tqdm_std = pytest.importorskip("tqdm")         # in the test extra
     ticks = []
 
-    class Recorder(tqdm_auto.tqdm):
+    class Recorder(tqdm_std.tqdm):
         def close(self):
             if not self.disable:          # close() runs again from __del__
                 ticks.append((self.n, dict(self.postfix and
@@ -54,7 +54,7 @@ def test_bar_when_forced(monkeypatch):
                                         self.postfix.split(", ")] or [])))
             super().close()
 
-    monkeypatch.setattr(tqdm_auto, "tqdm", Recorder)
+    monkeypatch.setattr(tqdm_std, "tqdm", Recorder)
     err = io.StringIO()
     monkeypatch.setattr(sys, "stderr", err)
     cp.set_progress(True)
@@ -84,3 +84,77 @@ def test_set_progress_checks_its_argument():
     with pytest.raises(cp.ModelError, match="True, False or None"):
         cp.set_progress("yes")
     assert progress.progress_enabled() in (True, False)
+
+
+# -- issue 24, item 9: bars for simulations, falsify and constraint
+# generation; nothing imported or printed when they are off ---------------
+
+class FakeTerminal(io.StringIO):
+    """Standard error as a terminal."""
+
+    def isatty(self):
+        return True
+
+
+@pytest.fixture(scope="module")
+def tiny():
+    import control as ct
+    m0 = ct.ss([[-1.0]], [[1.0]], [[1.0]], [[0.0]])
+    m1 = ct.ss([[1.0]], [[2.0]], [[1.0]], [[0.0]])
+    sys_ = cp.PWASystem([m0, m1], [([[-1.0]], [0.0]), ([[1.0]], [0.0])],
+                        disturbance_bound=0.1)
+    asim = cp.ApproximateSimulation(
+        sys_, ct.ss([[0.0]], [[1.0]], [[1.0]], [[0.0]]), L=[[-1.0]])
+    asim.certify(lam=1.0)
+    return asim
+
+
+def _long_work(asim):
+    """One of each: a simulation, a falsification, constraint generation."""
+    asim.simulate(2.0, [-1.2], [-1.0], 0.8)
+    cp.falsify(asim, 1.0, [-1.2], [-1.0], 0.8, n_starts=1, max_iter=1,
+               seed=0)
+    asim.certify(lam=1.0, method="constraint_generation")
+
+
+def test_off_imports_and_prints_nothing(tiny, monkeypatch):
+    import builtins
+    real_import = builtins.__import__
+    asked = []
+
+    def spy(name, *args, **kwargs):
+        if name.split(".")[0] == "tqdm":
+            asked.append(name)
+        return real_import(name, *args, **kwargs)
+
+    from ctrl_pwa.simulation import hybrid
+    monkeypatch.setattr(hybrid, "SIMULATION_BAR_DELAY", 0.0)
+    err = FakeTerminal()
+    monkeypatch.setattr(sys, "stderr", err)
+    monkeypatch.setattr(builtins, "__import__", spy)
+    cp.set_progress(False)            # off, even at a terminal
+    _long_work(tiny)
+    assert asked == [] and err.getvalue() == ""
+
+
+def test_bars_at_a_terminal(tiny, monkeypatch):
+    pytest.importorskip("tqdm")
+    from ctrl_pwa.simulation import hybrid
+    monkeypatch.setattr(hybrid, "SIMULATION_BAR_DELAY", 0.0)
+    err = FakeTerminal()
+    monkeypatch.setattr(sys, "stderr", err)
+    assert cp.progress_enabled()      # the default: a person watches
+    _long_work(tiny)
+    text = err.getvalue()
+    for desc in ("simulate:", "falsify (", "working set:"):
+        assert desc in text, desc
+    # the simulation bar counts simulated seconds up to the horizon
+    assert "0/2.0" in text
+
+
+def test_short_simulation_shows_no_bar(tiny, monkeypatch):
+    pytest.importorskip("tqdm")
+    err = FakeTerminal()
+    monkeypatch.setattr(sys, "stderr", err)
+    tiny.simulate(0.5, [-1.2], [-1.0], 0.8)      # faster than the delay
+    assert err.getvalue() == ""

@@ -58,6 +58,7 @@ from .block_sdp import CongruenceSDP
 from .certificate import Certificate, norm2
 from ..config import get_default
 from ..errors import CertificateError, ModelError
+from ..progress import bar as progress_bar
 from .lam_search import check_positive, prove_or_repair, search_lambda
 from .lmi import OBJECTIVE_TRACE_WEIGHT, SOLVER_MAX_ITERATIONS
 
@@ -873,7 +874,7 @@ def certify_constraint_generation(joints, lam, solver=None, ubar_sup=1.0,
                                   x2_sup=1.0, margin=None, initial=None,
                                   batch=None, max_rounds=None,
                                   verify_rtol=None, objective_rtol=None,
-                                  return_info=False, progress=False,
+                                  return_info=False, progress=None,
                                   diagnose=True, master="ipm"):
     """Certify a common simulation function for many pairs by constraint
     generation (paper eqs. (LMI_M), (LMI_stable) / (LMI_Mij),
@@ -912,9 +913,12 @@ def certify_constraint_generation(joints, lam, solver=None, ubar_sup=1.0,
         ``defaults['constraint_generation.objective_rtol']``).
     return_info : bool
         Also return a `ConstraintGenerationInfo`.
-    progress : bool
-        Show a tqdm progress bar of the rounds (log lines go to the
-        ``ctrl_pwa.certification.constraint_generation`` logger either way).
+    progress : bool or None
+        Show a tqdm progress bar of the working set, one tick per pair
+        added in a round (True or False); default (None) as
+        `ctrl_pwa.set_progress`: only when standard error is a terminal.
+        Log lines go to the ``ctrl_pwa.certification.constraint_generation``
+        logger either way.
     master : {"ipm", "clarabel", "cvxpy"}
         How the master problem is solved: by the interior-point method of
         `ctrl_pwa.certification.block_sdp`, whose Schur complement is built from
@@ -1046,13 +1050,8 @@ def certify_constraint_generation(joints, lam, solver=None, ubar_sup=1.0,
                 work1.append(k)
     if max_rounds is None:
         max_rounds = 2 + 2 * int(math.ceil(nk / max(1, batch)))
-    bar = None
-    if progress:
-        try:
-            from tqdm.auto import tqdm
-            bar = tqdm(total=nk, desc="working set", leave=False)
-        except ImportError:  # pragma: no cover - tqdm is optional
-            bar = None
+    bar = progress_bar(nk, "working set", unit="pair", enabled=progress)
+    bar.update(len(work))
     outside_W = {}
     cert = None
     status = ""
@@ -1203,16 +1202,14 @@ def certify_constraint_generation(joints, lam, solver=None, ubar_sup=1.0,
                 work1 = work1 + [k for _, k in viol1[:batch]]
                 workT = workT + [k for _, k in violT[:batch]
                                  if k not in in_workT]
-            if bar is not None:
-                bar.update(len(new))
+            bar.update(len(new))
         else:
             raise CertificateError(
                 f"certify (constraint generation): no certificate after "
                 f"{max_rounds} rounds (working set {len(work)} of {nk}); "
                 "raise max_rounds.", pair=groups[work[-1]][0])
     finally:
-        if bar is not None:
-            bar.close()
+        bar.close()
     info["working_set"] = [groups[k][0] for k in work]
     info["seconds"] = time.perf_counter() - t_start
     cert.bound = cert.precision(0.0, ubar_sup, x2_sup)

@@ -45,7 +45,6 @@ gives the same result for the same ``seed``.
 
 import math
 import numbers
-import sys
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -53,6 +52,7 @@ from scipy.linalg import expm
 
 from ..config import get_default
 from ..errors import ModelError, PWAError, is_count
+from ..progress import bar as progress_bar
 from ..simulation.signals import Signal
 
 __all__ = ["FalsificationResult", "FalsificationError", "falsify", "adjoint_disturbance",
@@ -561,22 +561,6 @@ def _random_job(asim, cert, job, solver_opts):
 # ---------------------------------------------------------------------------
 # execution backends
 # ---------------------------------------------------------------------------
-def _interactive():
-    try:
-        return bool(sys.stderr.isatty())
-    except (AttributeError, ValueError):
-        return False
-
-
-def _progress(total, desc, progress):
-    show = _interactive() if progress is None else bool(progress)
-    try:
-        from tqdm.auto import tqdm
-    except ImportError:  # pragma: no cover - tqdm is optional
-        return None
-    return tqdm(total=total, desc=desc, disable=not show, leave=False)
-
-
 def _is_dask_client(obj):
     return type(obj).__name__ == "Client" and hasattr(obj, "submit")
 
@@ -584,7 +568,7 @@ def _is_dask_client(obj):
 def _map(fn, asim, cert, jobs, solver_opts, n_jobs, backend, client,
          progress, desc):
     """Run ``fn(asim, cert, job, solver_opts)`` for every job, in order."""
-    bar = _progress(len(jobs), desc, progress)
+    bar = progress_bar(len(jobs), desc, unit="run", enabled=progress)
     out = [None] * len(jobs)
     try:
         if backend is not None and (backend == "dask" or _is_dask_client(backend)
@@ -793,7 +777,8 @@ def falsify(asim, T, x1_0, x2_0, ubar, *, method="adjoint", n_starts=4,
     n_pieces : int
         Pieces of each random piecewise-constant disturbance.
     progress : bool, optional
-        Show a tqdm bar; default only when stderr is a terminal.
+        Show a tqdm bar of the runs (True or False); default (None) as
+        `ctrl_pwa.set_progress`: only when standard error is a terminal.
     certificate : Certificate, optional
         Defaults to the object's certificate.
     settle_rtol : float, optional

@@ -119,6 +119,7 @@ import time as _time
 import numpy as np
 
 from ..config import get_default
+from ..progress import SIMULATION_BAR_DELAY, bar as progress_bar
 from ..errors import (ChatteringWarning, DimensionError, ModelError,
                      OutsideDomainError, SimulationError, SlidingWarning,
                      SwitchingLimitWarning)
@@ -999,7 +1000,22 @@ class _Run:
         event locate it, decide and switch."""
         bp_i = 0
         t, z = self.t, self.z
+        # a bar of the simulated time, shown where a person watches and
+        # only once the run has lasted SIMULATION_BAR_DELAY seconds
+        shown = progress_bar(tf - t, "simulate", unit="s",
+                             delay=SIMULATION_BAR_DELAY)
+        try:
+            self._segments(tf, bp_list, bp_i, t, z, shown)
+        finally:
+            shown.close()
+
+    def _segments(self, tf, bp_list, bp_i, t, z, shown):
+        """The loop of `_loop`; ``shown`` is the progress bar."""
+        t_shown = t
         while t < tf:
+            if t > t_shown:
+                shown.update(t - t_shown)
+                t_shown = t
             if self.check_start:
                 self.check_start = False
                 d = self._start_check(t, z)
