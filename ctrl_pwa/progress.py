@@ -98,16 +98,16 @@ def progress_enabled():
     """
     if _state["enabled"] is False:
         return False                  # decided without looking for tqdm
-    if not _have_tqdm():
-        return False
-    if _state["enabled"] is not None:
-        return _state["enabled"]
+    if _state["enabled"]:
+        return _have_tqdm()
     stream = sys.stderr
     try:
         tty = bool(stream is not None and stream.isatty())
     except (AttributeError, ValueError):
         tty = False
-    return tty and not _in_doctest()
+    # the cheap checks first: most runs (CI, docs, redirected scripts)
+    # stop at the terminal test without looking for tqdm
+    return tty and not _in_doctest() and _have_tqdm()
 
 
 class NoBar:
