@@ -38,6 +38,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 import ctrl_pwa as cp  # noqa: E402
+from ctrl_pwa.present.plotting import place_legend  # noqa: E402
 
 
 def run_case(case, out, lam=None):
@@ -74,7 +75,10 @@ def run_case(case, out, lam=None):
                     target=case.target)
     ax.set_title(f"{name}: outputs of the concrete system and abstraction")
     fig.tight_layout()
-    fig.savefig(os.path.join(out, f"{name}_outputs.png"), dpi=120)
+    # bbox_inches="tight": a legend that found no free place inside the
+    # axes sits outside them (ctrl_pwa.present.plotting.place_legend)
+    fig.savefig(os.path.join(out, f"{name}_outputs.png"), dpi=120,
+                bbox_inches="tight")
     plt.close(fig)
 
     fig, ax = plt.subplots(figsize=(7, 4))
@@ -83,14 +87,15 @@ def run_case(case, out, lam=None):
                  f"(kappa = {case.kappa:g})")
     fig.tight_layout()
     fig.savefig(os.path.join(out, f"{name}_simulation_function.png"),
-                dpi=120)
+                dpi=120, bbox_inches="tight")
     plt.close(fig)
 
     fig, ax = plt.subplots(figsize=(7, 4))
     cp.plot_bounds(resp, kappa=case.kappa, ax=ax)
     ax.set_title(f"{name}: error bounds, paper's and ours")
     fig.tight_layout()
-    fig.savefig(os.path.join(out, f"{name}_bound.png"), dpi=120)
+    fig.savefig(os.path.join(out, f"{name}_bound.png"), dpi=120,
+                bbox_inches="tight")
     plt.close(fig)
 
     emax = float(np.max(resp.error_norm))
@@ -174,7 +179,8 @@ def planned_case(case, asim, out):
     ax.set_title(f"{case.name}: planned run (margin {plan.kind}, "
                  f"target radius {radius:g})")
     fig.tight_layout()
-    fig.savefig(os.path.join(out, f"{case.name}_planned.png"), dpi=120)
+    fig.savefig(os.path.join(out, f"{case.name}_planned.png"), dpi=120,
+                bbox_inches="tight")
     plt.close(fig)
     lines.append(f"  planned target radius {radius:g}, margin at T "
                  f"{plan.margin:.4f}, largest obstacle margin "
@@ -214,10 +220,12 @@ def pwa_figure(out):
     for t0, t1, *_ in resp.sliding_intervals:
         ax.annotate(f"sliding from t = {t0:.3f}", (0.0, 1.0), (0.2, 2.0),
                     arrowprops=dict(arrowstyle="->"))
+    ax.plot(*resp.states[:, 0], "o", color="k", mfc="w", label="start")
     ax.set_title("PWA trajectory with Filippov sliding")
-    ax.legend(loc="lower right")
+    place_legend(ax)
     fig.tight_layout()
-    fig.savefig(os.path.join(out, "pwa_sliding.png"), dpi=120)
+    fig.savefig(os.path.join(out, "pwa_sliding.png"), dpi=120,
+                bbox_inches="tight")
     plt.close(fig)
     return resp
 

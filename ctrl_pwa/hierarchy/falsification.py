@@ -52,6 +52,7 @@ from scipy.linalg import expm
 
 from ..config import get_default
 from ..errors import ModelError, PWAError, is_count
+from ..present.plotting import place_legend
 from ..progress import bar as progress_bar
 from ..simulation.signals import Signal
 
@@ -998,9 +999,9 @@ def plot_falsification(result, random=None, ax=None, kinds=("trajectory",
     for kind in kinds:
         ax.plot(resp.time, resp.bound(kind, kappa=result.kappa),
                 styles.get(kind, "-"), label=f"bound: {kind}")
-    ax.set_xlabel("t [s]")
-    ax.set_ylabel("||e(t)||")
-    ax.legend(loc="best", fontsize="small")
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel(r"$\|e(t)\|$")
+    place_legend(ax)
     ax.set_title(f"tightness {result.tightness:.2f} "
                  f"(trajectory bound / worst max ||e||)")
     return ax

@@ -50,6 +50,7 @@ from ..config import get_default
 from ..errors import (DimensionError, ModelError, PlanningError,
                      count_arg, real_vector, reject_unknown_keywords)
 from ..geometry.polyhedron import Polyhedron
+from ..present.plotting import place_legend, tube_path
 
 __all__ = ["Plan", "plan"]
 
@@ -285,10 +286,13 @@ class Plan:
              dims=(0, 1)):
         """Draw the task and the plan in output space, like the paper's
         Figs. 2 and 5: the target (gold) and the target shrunk by
-        ``margin`` (dashed), the obstacles (red) and the obstacles grown by
-        the largest ``obstacle_margin`` (dashed), the planned abstraction
-        output y_2 and, if given, the concrete output y_1 of a closed-loop
-        ``response``.
+        ``margin`` (dashed), the obstacles (red), the band of half-width
+        ``obstacle_margin[k]`` around the planned y_2 on each interval k
+        (the margin in force along the plan, which keeps clear of the
+        obstacles), the start, the planned abstraction output y_2 and, if
+        given, the closed-loop y_2 and the concrete output y_1 of a
+        ``response``.  The axes carry the outputs' signal names and the
+        legend is placed where it covers no data.
 
         Parameters
         ----------
@@ -319,6 +323,8 @@ class Plan:
         >>> fig, ax = plt.subplots()
         >>> ax = p.plot(ax=ax, bounds=case.bounds)
         >>> "planned $y_2$" in [ln.get_label() for ln in ax.lines]
+        True
+        >>> ax.get_xlabel().startswith("output")
         True
         >>> plt.close(fig)
         """
@@ -353,24 +359,43 @@ class Plan:
         draw(tgt, -self.margin, fill=False, edgecolor="darkgoldenrod",
              linestyle="--", lw=1.2,
              label=f"target shrunk by {self.margin:.3g}")
+        y = np.asarray(self.response.outputs, dtype=float).reshape(
+            -1, np.size(self.response.time))
         for q, o in enumerate(self.obstacles):
             ob = o if isinstance(o, Polyhedron) else _Disc(
                 np.asarray(o[0], float), float(o[1]))
             draw(ob, 0.0, facecolor="tab:red", alpha=0.6, edgecolor="k",
                  label="obstacle" if q == 0 else None)
-            draw(ob, grow, fill=False, edgecolor="tab:red", linestyle="--",
-                 lw=1.2, label=(f"grown by {grow:.3g}" if q == 0 else None))
+        if self.obstacles and self.obstacle_margin.size:
+            # the margin in force along the plan: y_1 stays within
+            # obstacle_margin[k] of the planned y_2 on interval k, and this
+            # band keeps clear of every obstacle
+            t = np.asarray(self.response.time, dtype=float)
+            k = np.clip((t / (self.T / self.steps)).astype(int), 0,
+                        self.steps - 1)
+            band = tube_path(y[d[0]], y[d[1]], self.obstacle_margin[k])
+            if band is not None:
+                ax.add_patch(mpatches.PathPatch(
+                    band, facecolor="tab:red", alpha=0.15, lw=0,
+                    label=f"obstacle margin along the plan "
+                          f"(up to {grow:.3g})"))
+        ax.plot(y[d[0]], y[d[1]], color="k", lw=3.0, alpha=0.35,
+                label="planned $y_2$")
         if response is not None:
             ax.plot(response.y2[d[0]], response.y2[d[1]], color="tab:orange",
-                    lw=1.0, alpha=0.7, label="abstraction $y_2$ (closed loop)")
+                    lw=1.2, label="abstraction $y_2$ (closed loop)")
             ax.plot(response.y1[d[0]], response.y1[d[1]], color="tab:blue",
                     lw=1.2, ls="--", label="concrete $y_1$")
-        y = self.response.outputs
-        ax.plot(y[d[0]], y[d[1]], color="k", lw=1.8, label="planned $y_2$")
+        ax.plot(y[d[0], 0], y[d[1], 0], "o", color="k", mfc="w",
+                label="start")
         ax.set_xlim(bounds[0])
         ax.set_ylim(bounds[1])
+        names = getattr(self.response, "output_labels", None) or []
+        for setter, k in ((ax.set_xlabel, d[0]), (ax.set_ylabel, d[1])):
+            name = names[k] if k < len(names) else f"y[{k}]"
+            setter(f"output {name}")
         ax.set_aspect("equal", adjustable="box")
-        ax.legend(loc="best", fontsize="small")
+        place_legend(ax)
         return ax
 
     def __repr__(self):

@@ -29,6 +29,21 @@ from ..errors import ModelError, reject_unknown_keywords
 __all__ = ["plot_outputs", "plot_simulation_function", "plot_bounds",
            "plot_hybrid_response", "switch_times", "mode_colors"]
 
+#: Where `place_legend` tries the legend, in this order, before it puts it
+#: outside the axes on the right.
+LEGEND_PLACES = ("upper right", "upper left", "lower left", "lower right",
+                 "center right", "center left", "upper center",
+                 "lower center", "center")
+
+#: A patch counts as plotted data (for `place_legend`) when its drawing
+#: covers less than this share of the axes: discs, obstacles and markers,
+#: not the regions of a partition or the shaded mode spans.
+DATA_PATCH_SHARE = 0.25
+
+#: The gid of the background patches (the regions of a partition, the
+#: shaded mode spans), which `place_legend` may cover whatever their size.
+BACKGROUND_GID = "ctrl_pwa.background"
+
 _log = logging.getLogger(__name__)
 
 _BOUND_STYLE = {
@@ -64,6 +79,199 @@ class _ControlPlot(ct.ControlPlot):
             "working in ctrl_pwa 0.3: use cplt.axes[0, 0]." + name,
             DeprecationWarning, stacklevel=2)
         return getattr(ax, name)
+
+
+def data_points(ax, step=4.0):
+    """The plotted data of ``ax`` as points in display coordinates: the
+    vertices of every visible line, with points added along each segment
+    at most ``step`` pixels apart, and the outline of every small patch
+    (`DATA_PATCH_SHARE`), inside the axes (the rest is clipped away).  Used by `place_legend`; an extension beyond the
+    paper.
+
+    Parameters
+    ----------
+    ax : matplotlib Axes
+        Drawn at least once (its transforms are final).
+    step : float
+        Largest gap, in pixels, between points along a line.
+
+    Returns
+    -------
+    ndarray (k, 2)
+    """
+    pts = [np.zeros((0, 2))]
+    box = ax.get_window_extent()
+    for line in ax.get_lines():
+        # vertical/horizontal reference lines (axvline: a blended
+        # transform) span the axes; they are guides, not data
+        if not line.get_visible() or line.get_transform() is not ax.transData:
+            continue
+        xy = np.column_stack(line.get_data()).astype(float)
+        xy = xy[np.all(np.isfinite(xy), axis=1)]
+        if not xy.size:
+            continue
+        d = line.get_transform().transform(xy)
+        seg = np.linalg.norm(np.diff(d, axis=0), axis=1)
+        parts = [d[:1]]
+        for k, L in enumerate(seg):
+            nk = max(1, int(np.ceil(L / step)))
+            s_ = np.linspace(0.0, 1.0, nk + 1)[1:, None]
+            parts.append(d[k] + s_ * (d[k + 1] - d[k]))
+        pts.append(np.vstack(parts))
+    for patch in ax.patches:
+        # axvspan (a blended transform) shades a time interval: a
+        # background, like the regions of a partition
+        if not patch.get_visible() or patch.get_gid() == BACKGROUND_GID \
+                or not _data_transform(patch, ax):
+            continue
+        ext = patch.get_window_extent()
+        if ext.width * ext.height >= DATA_PATCH_SHARE * box.width * box.height:
+            continue
+        path = patch.get_path()
+        if len(path.vertices) < 200:      # a disc or a polygon: its outline
+            path = path.interpolated(16)
+        pts.append(patch.get_transform().transform(path.vertices))
+    pts = np.vstack(pts)
+    # what the axes clip away is not drawn
+    inside = ((pts[:, 0] >= box.x0) & (pts[:, 0] <= box.x1)
+              & (pts[:, 1] >= box.y0) & (pts[:, 1] <= box.y1))
+    return pts[inside]
+
+
+def _data_transform(patch, ax):
+    """Whether a patch is drawn in data coordinates (a Circle's transform
+    is its own shape transform followed by ax.transData)."""
+    tr = patch.get_data_transform()
+    return tr is ax.transData or tr == ax.transData
+
+
+def legend_overlap(ax, legend, points=None):
+    """How many plotted data points (`data_points`) the legend's box
+    covers; 0 when it covers none (an extension beyond the paper).
+
+    Parameters
+    ----------
+    ax : matplotlib Axes
+    legend : matplotlib Legend
+    points : ndarray (k, 2), optional
+        Precomputed `data_points` of ``ax``.
+
+    Returns
+    -------
+    int
+    """
+    fig = ax.figure
+    box = legend.get_window_extent(fig.canvas.get_renderer())
+    pts = data_points(ax) if points is None else points
+    inside = ((pts[:, 0] >= box.x0) & (pts[:, 0] <= box.x1)
+              & (pts[:, 1] >= box.y0) & (pts[:, 1] <= box.y1))
+    return int(np.count_nonzero(inside))
+
+
+def place_legend(ax, handles=None, fontsize="small", **kwargs):
+    """A legend where it covers no plotted data: the first place of
+    `LEGEND_PLACES` whose box holds no data point (`legend_overlap`),
+    else outside the axes on the right.  An extension beyond the paper
+    (figures a reviewer accepts).
+
+    Parameters
+    ----------
+    ax : matplotlib Axes
+    handles : list of Artist, optional
+        The entries (default: every labelled artist).
+    fontsize : str or float
+    **kwargs
+        Passed to `matplotlib.axes.Axes.legend` (``title``, ``ncols``, ...).
+
+    Returns
+    -------
+    matplotlib Legend
+
+    Examples
+    --------
+    >>> import matplotlib; matplotlib.use("Agg")
+    >>> import matplotlib.pyplot as plt
+    >>> from ctrl_pwa.present.plotting import place_legend, legend_overlap
+    >>> fig, ax = plt.subplots()
+    >>> _ = ax.plot([0, 1], [0, 1], label="rising")  # fills the upper right
+    >>> leg = place_legend(ax)
+    >>> leg.get_loc() if hasattr(leg, "get_loc") else leg._loc
+    2
+    >>> legend_overlap(ax, leg)
+    0
+    >>> plt.close(fig)
+    """
+    fig = ax.figure
+    fig.canvas.draw()                 # final limits, aspect and transforms
+    pts = data_points(ax)
+    opts = dict(fontsize=fontsize, **kwargs)
+    if handles is not None:
+        opts["handles"] = handles
+    for loc in LEGEND_PLACES:
+        leg = ax.legend(loc=loc, **opts)
+        if legend_overlap(ax, leg, pts) == 0:
+            return leg
+    return ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0),
+                     borderaxespad=0.0, **opts)
+
+
+def tube_path(x, y, radius, samples=80):
+    """The band of half-width ``radius[k]`` around the path (x[k], y[k]),
+    as one compound path of discs centred on the path (at most
+    ``samples`` of them): filled with the nonzero rule it is their union,
+    shaded once (an extension beyond the paper; `Plan.plot` draws the
+    obstacle margin in force along a plan with it).
+
+    Parameters
+    ----------
+    x, y : array_like (k,)
+        The path.
+    radius : float or array_like (k,)
+        Half-width at each point.
+    samples : int
+        Largest number of discs.
+
+    Returns
+    -------
+    matplotlib.path.Path or None
+        None when every radius is 0.
+
+    Examples
+    --------
+    >>> from ctrl_pwa.present.plotting import tube_path
+    >>> p = tube_path([0.0, 1.0], [0.0, 0.0], 0.5)   # 4 discs, 0.33 apart
+    >>> float(p.vertices[:, 1].max()), float(p.vertices[:, 0].min())
+    (0.5, -0.5)
+    """
+    from matplotlib.path import Path
+    pts = np.column_stack([np.asarray(x, float), np.asarray(y, float)])
+    r = np.broadcast_to(np.asarray(radius, float), (pts.shape[0],))
+    # discs along the path: dense enough that neighbours overlap
+    lengths = np.concatenate([[0.0], np.cumsum(np.linalg.norm(
+        np.diff(pts, axis=0), axis=1))])
+    rmin = float(np.min(r[r > 0])) if np.any(r > 0) else 0.0
+    if rmin == 0.0:
+        return None
+    count = int(min(samples, max(2, np.ceil(lengths[-1] / (0.5 * rmin)))))
+    where = np.linspace(0.0, lengths[-1], count)
+    idx = np.searchsorted(lengths, where, side="right") - 1
+    idx = np.clip(idx, 0, len(pts) - 1)
+    discs = [Path.circle(pts[k], float(r[k])) for k in np.unique(idx)
+             if r[k] > 0]
+    return Path.make_compound_path(*discs)
+
+
+def signal_label(system, kind, index):
+    """The name of signal ``index`` of ``system`` (python-control's
+    ``output_labels`` / ``state_labels``), or ``kind[index]``; an
+    extension beyond the paper."""
+    names = getattr(system, f"{kind}_labels", None) if system is not None \
+        else None
+    short = {"output": "y", "state": "x", "input": "u"}[kind]
+    try:
+        return str(names[index])
+    except (TypeError, IndexError, KeyError):
+        return f"{short}[{index}]"
 
 
 def control_plot(ax, lines=None, legend=None):
@@ -185,6 +393,8 @@ def plot_outputs(resp, ax=None, bounds=None, start=None, target=None,
     ...                        start=case.start, target=case.target)
     >>> [line.get_label() for line in cplt.lines[0, 0]]
     ['abstraction $y_2$', 'concrete $y_1$']
+    >>> ax.get_xlabel(), ax.get_ylabel()      # python-control's signal names
+    ('output y[0]', 'output y[1]')
     >>> [t.get_text() for t in ax.texts]        # the paper's region numbers
     ['1', '2', '3']
     >>> plt.close(fig)
@@ -209,12 +419,20 @@ def plot_outputs(resp, ax=None, bounds=None, start=None, target=None,
                     lw=2, label="abstraction $y_2$")
     lines += ax.plot(resp.y1[dims[0]], resp.y1[dims[1]], color="tab:blue",
                      lw=1.2, ls="--", label="concrete $y_1$")
+    # where both runs start, and where the concrete one ends
+    ax.plot(resp.y2[dims[0], 0], resp.y2[dims[1], 0], "o",
+            color="tab:orange", mec="k", label="start of $y_2$")
+    ax.plot(resp.y1[dims[0], 0], resp.y1[dims[1], 0], "s",
+            color="tab:blue", mec="k", ms=5, label="start of $y_1$")
+    ax.plot(resp.y1[dims[0], -1], resp.y1[dims[1], -1], "X",
+            color="tab:blue", mec="k", label="end of $y_1$")
     ax.set_xlim(bounds[0])
     ax.set_ylim(bounds[1])
-    ax.set_xlabel(f"$y_{{{dims[0] + 1}}}$")
-    ax.set_ylabel(f"$y_{{{dims[1] + 1}}}$")
+    conc = asim.concrete
+    ax.set_xlabel(f"output {signal_label(conc, 'output', dims[0])}")
+    ax.set_ylabel(f"output {signal_label(conc, 'output', dims[1])}")
     ax.set_aspect("equal", adjustable="box")
-    legend = ax.legend(loc="best", fontsize="small")
+    legend = place_legend(ax)
     return control_plot(ax, lines, legend)
 
 
@@ -223,7 +441,8 @@ def plot_simulation_function(resp, kappa=1.0, ax=None):
 
     Draws ||y_1 - y_2||, kappa V = sqrt(w_bar' M_bar w_bar) (which bounds
     ||e|| for any kappa) and V itself for the given kappa (the paper's
-    curve).
+    curve).  For kappa > 1 the legend's title says that V may lie below
+    ||e||: only kappa V >= ||e|| is proven (the kappa slip of D9).
 
     Parameters
     ----------
@@ -266,8 +485,14 @@ def plot_simulation_function(resp, kappa=1.0, ax=None):
                      label=rf"$V$ with $\kappa = {kappa:g}$")
     _mark_switches(ax, resp)
     ax.set_xlabel("time [s]")
-    ax.set_ylabel("norm")
-    legend = ax.legend(loc="best", fontsize="small")
+    ax.set_ylabel("norm of the output error")
+    # the kappa slip of D9: only kappa V = S bounds ||e||; V itself may
+    # lie below ||e|| when kappa > 1, which is the point of the figure
+    title = None
+    if kappa > 1.0:
+        title = (rf"$V$ may lie below $\|e\|$: only $\kappa V \geq \|e\|$"
+                 "\nis proven (the kappa slip, D9)")
+    legend = place_legend(ax, title=title, title_fontsize="small")
     return control_plot(ax, lines, legend)
 
 
@@ -323,7 +548,7 @@ def plot_bounds(resp, kappa=1.0, ax=None,
         ax.set_yscale("log")
     ax.set_xlabel("time [s]")
     ax.set_ylabel("bound on $\\|e\\|$")
-    legend = ax.legend(loc="best", fontsize="small")
+    legend = place_legend(ax)
     return control_plot(ax, lines, legend)
 
 
@@ -395,18 +620,19 @@ def plot_hybrid_response(resp, ax=None, outputs=None, shade=True,
                 span = ax.axvspan(t[start], t[k - 1] if k == t.size else t[k],
                                   color=colors[mode], alpha=0.5, lw=0,
                                   label=None if mode in spans
-                                  else f"mode {mode + base}")
+                                  else f"mode {mode + base}",
+                                  gid=BACKGROUND_GID)
                 spans.setdefault(mode, span)
                 start = k
         for k, iv in enumerate(getattr(resp, "sliding_intervals", [])):
             slide.append(ax.axvspan(iv[0], iv[1], fill=False, hatch="//",
                                     lw=0, label="sliding" if k == 0
                                     else None))
-    ax.set_xlabel("time")
-    ax.set_ylabel("output")
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel(labels[idx[0]] if len(idx) == 1 else "outputs")
     leg = None
     if legend:
         # outputs, then the modes in their numbering order
         handles = lines + [spans[m] for m in sorted(spans)] + slide[:1]
-        leg = ax.legend(handles=handles, loc="best", fontsize="small")
+        leg = place_legend(ax, handles=handles)
     return control_plot(ax, lines, leg)

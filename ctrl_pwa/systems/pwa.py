@@ -26,7 +26,8 @@ from ..errors import (DimensionError, ModelError, OutsideDomainError,
 from ..config import get_default
 from ..geometry.adjacency import RegionAdjacency, RegionRows, candidate_pairs
 from ..geometry.polyhedron import Polyhedron
-from ..present.plotting import check_index_base, control_plot
+from ..present.plotting import (BACKGROUND_GID, check_index_base,
+                                control_plot, signal_label)
 from ..simulation.signals import HOLDS, Signal, as_signal
 from ..present.tables import partition_table
 
@@ -1000,6 +1001,8 @@ class PWASystem(ct.NonlinearIOSystem):
         (2, ['1', '2'])
         >>> isinstance(cplt, ct.ControlPlot), cplt.axes[0, 0] is ax
         (True, True)
+        >>> ax.get_xlabel()                   # the state's signal name
+        'state x[0]'
         """
         import matplotlib.pyplot as plt
         base = check_index_base(index_base)
@@ -1027,7 +1030,8 @@ class PWASystem(ct.NonlinearIOSystem):
             plt.get_cmap("Pastel2").colors
         for k, R in enumerate(self._regions):
             opts = dict(facecolor=colors[k % len(colors)], alpha=0.8,
-                        edgecolor="0.3", linestyle="--", linewidth=1.0)
+                        edgecolor="0.3", linestyle="--", linewidth=1.0,
+                        gid=BACKGROUND_GID)
             opts.update(kwargs)
             artist = R.plot(ax=ax, dims=dims, box=box, **opts)
             if labels and artist is not None:
@@ -1037,6 +1041,13 @@ class PWASystem(ct.NonlinearIOSystem):
                 cx, cy = _centroid(xy)
                 ax.text(cx, cy, str(k + base), ha="center", va="center",
                         transform=artist.get_transform())
+        # axes without labels get the state names (python-control's
+        # signal names) of the coordinates drawn
+        d = tuple(dims)
+        if not ax.get_xlabel():
+            ax.set_xlabel(f"state {signal_label(self, 'state', d[0])}")
+        if n > 1 and len(d) > 1 and not ax.get_ylabel():
+            ax.set_ylabel(f"state {signal_label(self, 'state', d[1])}")
         return control_plot(ax, [])
 
     # -- simulation ---------------------------------------------------------
