@@ -23,6 +23,7 @@ import warnings
 
 import numpy as np
 import control as ct
+from matplotlib.path import Path
 
 from ..errors import ModelError, reject_unknown_keywords
 
@@ -243,7 +244,6 @@ def tube_path(x, y, radius, samples=80):
     >>> float(p.vertices[:, 1].max()), float(p.vertices[:, 0].min())
     (0.5, -0.5)
     """
-    from matplotlib.path import Path
     pts = np.column_stack([np.asarray(x, float), np.asarray(y, float)])
     r = np.broadcast_to(np.asarray(radius, float), (pts.shape[0],))
     # discs along the path: dense enough that neighbours overlap
