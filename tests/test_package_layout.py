@@ -101,6 +101,9 @@ ADDED = {
     "default_range",
     # issue 21 (real plants): a violated hypothesis in a plant run
     "HypothesisWarning",
+    # issue 24 (the first hour): which term of a bound dominates
+    "BoundTerm", "BoundExplanation", "explain", "explain_precision",
+    "explain_trajectory", "EXPLAIN_KINDS",
 }
 
 #: The METHODS decision (module docstring).

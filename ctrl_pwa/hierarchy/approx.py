@@ -28,7 +28,8 @@ from ..certification import bounds as _bounds
 from ..config import get_default
 from ..errors import (CertificateError, DimensionError, HypothesisWarning,
                      MatchingError, ModelError, OutsideDomainError,
-                     real_vector, warn_deprecated)
+                     SimulationError, real_vector,
+                     warn_deprecated)
 from ..simulation.hybrid import one_sided, simulate_hybrid
 from ..simulation.integrator import io_rhs
 from ..systems.pwa_simulation import partition_neighbors
@@ -40,6 +41,7 @@ from .falsification import falsify as _falsify
 from ..relation.joint import joint_system
 from ..relation.matching_search import match_and_pair
 from ..certification.pair_decay import PairTrajectoryBound
+from ..certification.explain import explain_precision, explain_trajectory
 from ..relation.pairs import pair_region
 from .planning import plan as _plan
 from .hypotheses import error_box_check, warn_error_box
@@ -55,6 +57,17 @@ __all__ = ["ApproximateSimulation", "ApproximateSimulationResponse"]
 _log = logging.getLogger(__name__)
 
 _KINDS = ("trajectory", "corrected", "paper", "reach")
+
+
+def _alias(what, **named):
+    """The one value given among a name and its python-control aliases
+    (None if none), as `PWASystem.simulate` reads them."""
+    given = {k: v for k, v in named.items() if v is not None}
+    if len(given) > 1:
+        raise SimulationError(
+            f"{what} was given as {' and '.join(given)}; these are aliases "
+            "(python-control's names), give only one.")
+    return next(iter(given.values()), None)
 
 
 def _as_abstraction(abstraction):
@@ -638,6 +651,68 @@ class ApproximateSimulation:
         return _bounds.precision(cert, S0, ubar_sup, x2_sup, kind=kind,
                                  kappa=kappa, u2_sup=u2_sup)
 
+    def explain(self, x1_0=None, x2_0=None, ubar_sup=None, x2_sup=None,
+                kind="corrected", certificate=None, u2_sup=None):
+        """Take the a-priori precision apart: S(0), sqrt(m), and the plan
+        forcing, the disturbance and the abstraction-state term of the
+        worst pair, each as a share of the bound with the knob that moves
+        it (`ctrl_pwa.explain`; the corrected precision of D9, which
+        replaces paper eqs. (16) and (27); an extension beyond the paper).
+
+        Parameters
+        ----------
+        x1_0, x2_0 : array_like, optional
+            Initial states; S(0) is evaluated there.  Default: S(0) = 0.
+        ubar_sup, x2_sup : float, optional
+            sup ||u~_2|| and sup ||x_2||; default the weights of `certify`.
+        kind : {"corrected"}
+            The only a-priori bound with terms (a run's trajectory bound:
+            ``simulate(...).explain()``).
+        certificate : Certificate, optional
+            Default: the one of `certify`.
+        u2_sup : float, optional
+            As in `precision`.
+
+        Returns
+        -------
+        BoundExplanation
+            Its ``bound`` equals `precision` with the same numbers.
+
+        Examples
+        --------
+        Two scalar modes split at x = 0, tracked by an integrator:
+
+        >>> import control as ct, ctrl_pwa as cp
+        >>> modes = [ct.ss(-1.0, 1.0, 1.0, 0.0), ct.ss(1.0, 2.0, 1.0, 0.0)]
+        >>> conc = cp.PWASystem(modes, [([[-1.0]], [0.0]), ([[1.0]], [0.0])],
+        ...                     disturbance_bound=0.1)
+        >>> asim = cp.ApproximateSimulation(conc, ct.ss(0.0, 1.0, 1.0, 0.0),
+        ...                                 L=[[-1.0]])
+        >>> cert = asim.certify(lam=1.0)
+        >>> ex = asim.explain([-1.2], [-1.0], ubar_sup=0.8, x2_sup=1.0)
+        >>> bool(abs(ex.bound - asim.precision([-1.2], [-1.0], 0.8, 1.0))
+        ...      < 1e-12)
+        True
+        >>> ex.dominant.key              # B_i R = P G: no plan forcing
+        'disturbance'
+        """
+        if kind != "corrected":
+            raise ModelError(
+                f"ApproximateSimulation.explain: kind must be 'corrected', "
+                f"got {kind!r}; the trajectory bound needs a run: "
+                "simulate(...).explain().")
+        cert = self.resolve_certificate(certificate)
+        S0 = 0.0
+        if (x1_0 is None) != (x2_0 is None):
+            raise ModelError("explain: give both x1_0 and x2_0 (S(0) is "
+                             "evaluated at the initial joint state), or "
+                             "neither (S(0) = 0).")
+        if x1_0 is not None:
+            pair = self.active_pair(x1_0, x2_0)
+            S0 = float(_bounds.simulation_function(
+                cert, pair, self.joint_state(x1_0, x2_0), kappa=1.0))
+        return explain_precision(cert, S0, ubar_sup, x2_sup, u2_sup=u2_sup)
+
     # -- closed-loop simulation ---------------------------------------------
     def _closed_loop(self, pair, ubar, dist, tb):
         """Vector field of z = [x_1; x_2; beta] for one pair."""
@@ -672,9 +747,13 @@ class ApproximateSimulation:
 
         return field
 
-    def simulate(self, T, x1_0, x2_0, ubar, disturbance=None,
-                 certificate=None, plant=None, input_hold="linear",
-                 decay=None, **solver_opts):
+    def simulate(self, T=None, x1_0=None, x2_0=None, ubar=None,
+                 disturbance=None, certificate=None, plant=None,
+                 input_hold="linear", decay=None, *, timepts=None,
+                 initial_state=None, X0=None, inputs=None, U=None,
+                 params=None, squeeze=None, return_x=None,
+                 return_states=None, solve_ivp_kwargs=None,
+                 solve_ivp_method=None, **solver_opts):
         """Simulate the hierarchical closed loop (paper Fig. 1).
 
         The concrete system runs under the interface (eq. (In_ij)), the
@@ -684,14 +763,28 @@ class ApproximateSimulation:
         state, so ``resp.bound("trajectory")`` is as accurate as the
         trajectory itself.
 
+        The keywords of `control.input_output_response` work with the
+        same meanings, as on `PWASystem.simulate`: ``timepts`` for ``T``,
+        ``inputs``/``U`` for the plan ``ubar`` (the input of the
+        response), ``initial_state``/``X0`` for the joint initial state
+        [x1_0; x2_0] (the state of the response), ``params``, ``squeeze``,
+        ``return_x``/``return_states``, ``solve_ivp_kwargs`` and
+        ``solve_ivp_method``; see the docs page "Coming from
+        python-control".  An extension beyond the paper.
+
         Parameters
         ----------
-        T : float or array_like
-            Final time, or output times.
-        x1_0, x2_0 : array_like
-            Initial concrete and abstraction states.
-        ubar : callable, array_like or (timepts, values)
-            The plan u~_2(t): a callable f(t), a constant, or samples.
+        T, timepts : float or array_like
+            Final time, or output times.  Give one of the two.
+        x1_0, x2_0 : array_like, optional
+            Initial concrete and abstraction states; default 0, as in
+            python-control.
+        ubar, inputs, U : callable, array_like or (timepts, values), optional
+            The plan u~_2(t): a callable f(t), a constant, or samples
+            (default 0).  As in python-control, an array of shape
+            ``(q, len(timepts))`` (or ``(len(timepts),)`` for one input)
+            holds samples of u~_2 at the output times ``timepts``.  Give
+            at most one of the three.
         disturbance : callable, array_like or (timepts, values), optional
             The additive term w(t) (or w(t, x_1)) on the concrete state.
             The bounds assume ||offset_i + B_i u_c,i + w|| <= c_bound_i
@@ -726,6 +819,22 @@ class ApproximateSimulation:
             it was certified with per-pair rates (``pair_lam``, the
             default then); the trajectory bound then uses the active
             pair's lambda_p (an extension beyond the paper).
+        initial_state, X0 : array_like (n + m,), optional
+            python-control's name for the joint initial state
+            [x1_0; x2_0]; not together with ``x1_0``/``x2_0``.
+        params : dict, optional
+            As in python-control; the closed loop has no parameters, so
+            only None or ``{}`` is accepted.
+        squeeze : bool, optional
+            As in `control.TimeResponseData` (outputs, states, inputs).
+        return_x, return_states : bool, optional
+            Whether ``t, y, x = resp`` unpacks the states (default True,
+            unlike python-control, as in ctrl_pwa 0.1).
+        solve_ivp_kwargs : dict, optional
+            ``method``, ``rtol``, ``atol``, ``max_step`` for
+            `scipy.integrate.solve_ivp`, as in python-control.
+        solve_ivp_method : str, optional
+            The solve_ivp method, as in python-control.
         **solver_opts
             ``event_tol``, ``max_switches``, ``sliding``, ``outside``,
             ``method``, ``rtol``, ``atol``, ``max_step`` as in
@@ -748,10 +857,74 @@ class ApproximateSimulation:
         ('completed', [0, 0])
         >>> bool((resp.error_norm <= resp.bound("trajectory")).all())
         True
+
+        python-control's names: the joint initial state and samples of the
+        plan at the output times:
+
+        >>> import numpy as np
+        >>> t = np.linspace(0.0, 0.5, 6)
+        >>> X0 = np.concatenate([case.x1_0, case.x2_0])
+        >>> r = asim.simulate(timepts=t, initial_state=X0,
+        ...                   inputs=np.ones((2, t.size)))
+        >>> r.states.shape, r.inputs[:, 0].tolist()
+        ((8, 6), [1.0, 1.0])
         """
         cert = self.resolve_certificate(certificate)
         n, m = self.concrete.nstates, self.P.shape[1]
         q = (self.abstraction.ninputs)
+        T = _alias("the time", T=T, timepts=timepts)
+        if T is None:
+            raise SimulationError(
+                "simulate() needs the time: a final time or output times, "
+                "as T (positional) or timepts=.")
+        joint0 = _alias("the joint initial state", initial_state=initial_state,
+                        X0=X0)
+        if joint0 is not None:
+            if x1_0 is not None or x2_0 is not None:
+                raise SimulationError(
+                    "the initial state was given as x1_0/x2_0 and as "
+                    "initial_state/X0 (python-control's name for the joint "
+                    "state [x1_0; x2_0]); give only one.")
+            joint0 = real_vector("initial_state", joint0, n + m)
+            x1_0, x2_0 = joint0[:n], joint0[n:]
+        x1_0 = np.zeros(n) if x1_0 is None else x1_0
+        x2_0 = np.zeros(m) if x2_0 is None else x2_0
+        ubar = _alias("the plan (the input)", ubar=ubar, inputs=inputs, U=U)
+        if params is not None and dict(params):
+            raise SimulationError(
+                f"params {sorted(dict(params))} are not parameters of the "
+                "closed loop: its dynamics (the modes, the interface and the "
+                "abstraction) have none.  Change the systems or the gains "
+                "instead.")
+        rx = _alias("return_x", return_x=return_x, return_states=return_states)
+        if solve_ivp_kwargs is not None:
+            for key, value in dict(solve_ivp_kwargs).items():
+                if key not in ("method", "rtol", "atol", "max_step"):
+                    raise SimulationError(
+                        f"solve_ivp_kwargs: {key!r} is not supported; the "
+                        "hybrid simulator passes method, rtol, atol and "
+                        "max_step to solve_ivp.")
+                if key in solver_opts:
+                    raise SimulationError(
+                        f"{key} was given in solve_ivp_kwargs and as a "
+                        "keyword; give it once.")
+                solver_opts[key] = value
+        if solve_ivp_method is not None:
+            if "method" in solver_opts:
+                raise SimulationError(
+                    "the solve_ivp method was given twice (solve_ivp_method "
+                    "and method); give it once.")
+            solver_opts["method"] = solve_ivp_method
+        tarr = np.asarray(T, dtype=float) if np.ndim(T) else None
+        if isinstance(ubar, (list, np.ndarray)) and tarr is not None and \
+                tarr.size >= 2:
+            arr = np.asarray(ubar, dtype=float)
+            N = tarr.size
+            if arr.shape == (q, N) or (q == 1 and arr.shape == (N,)):
+                # python-control's layout: u sampled at timepts
+                ubar = (tarr, arr.reshape(q, N).T)
+        if ubar is None:
+            ubar = np.zeros(q)
         x1_0 = real_vector("x1_0", x1_0, n)
         x2_0 = real_vector("x2_0", x2_0, m)
         u_sig = as_signal(ubar, q, "ubar", hold=input_hold)
@@ -805,8 +978,10 @@ class ApproximateSimulation:
                 "partition (x1 follows P x2), or pass outside='stop' to end "
                 "the run there and keep the data.",
                 state=z[:n], time=err.time) from err
-        resp = ApproximateSimulationResponse(self, cert, traj, u_sig, w_sig,
-                                             plant=fplant)
+        resp = ApproximateSimulationResponse(
+            self, cert, traj, u_sig, w_sig, plant=fplant, squeeze=squeeze,
+            return_x=True if rx is None else bool(rx))
+        resp.decay = decay
         _log.info("closed loop of %s simulated to t = %.6g: %s, %d switches, "
                   "max ||e|| = %.4g", self.concrete.name,
                   float(resp.time[-1]), resp.status, len(resp.switches),
@@ -1068,6 +1243,8 @@ class ApproximateSimulationResponse(ct.TimeResponseData):
         ``simulate(plant=...)``; then the deviation of the plant from the
         active mode, plus w, is measured at every sample
         (``disturbance_norm``).  None: the PWA model itself.
+    squeeze, return_x : bool, optional
+        As in `control.TimeResponseData`.
 
     Attributes
     ----------
@@ -1109,6 +1286,9 @@ class ApproximateSimulationResponse(ct.TimeResponseData):
         For a concrete model from `pwa_from_nonlinear`: whether (x_1, u_1)
         lay in the active cell's error box (where its linearisation bound
         holds) at every sample; None otherwise.
+    decay : PairDecay, Certificate or None
+        The per-pair decay rates the trajectory bound used (``simulate``'s
+        ``decay``), or None: one lambda.
 
     Examples
     --------
@@ -1124,7 +1304,8 @@ class ApproximateSimulationResponse(ct.TimeResponseData):
     True
     """
 
-    def __init__(self, asim, cert, traj, ubar, disturbance, plant=None):
+    def __init__(self, asim, cert, traj, ubar, disturbance, plant=None,
+                 squeeze=None, return_x=True):
         n, m = asim.concrete.nstates, asim.P.shape[1]
         z = traj.states
         x1, x2, beta = z[:n], z[n:n + m], z[n + m]
@@ -1148,10 +1329,12 @@ class ApproximateSimulationResponse(ct.TimeResponseData):
             t, np.vstack([y1, y2]), states=z[:n + m], inputs=u,
             title=f"Approximate simulation of {asim.concrete.name}",
             sysname=asim.concrete.name, success=traj.status == "completed",
-            message=traj.message, return_x=True)
+            message=traj.message, return_x=return_x, squeeze=squeeze)
         self.asim = asim
         self.certificate = cert
         self._ubar = ubar
+        self._u = u
+        self.decay = None
         self._reach = None
         self.trajectory = traj
         self.x1, self.x2, self.y1, self.y2 = x1, x2, y1, y2
@@ -1311,6 +1494,75 @@ class ApproximateSimulationResponse(ct.TimeResponseData):
                 cert, self.S, [tuple(p) for p in self.active_pairs], self.ubar_sup,
                 self.x2_sup, kappa))
         raise ModelError(f"kind must be one of {_KINDS}, got {kind!r}.")
+
+    def explain(self, kind="trajectory", at=None):
+        """Take this run's bound apart into its terms, each as a share of
+        the bound with the knob that moves it (`ctrl_pwa.explain`; an
+        extension beyond the paper).
+
+        ``kind="trajectory"``: the comparison bound of D9 at the time
+        ``at`` (default where it is largest) as the sum of S(0) decayed,
+        sqrt(m), the known signals (plan and abstraction state) and the
+        disturbance, the last two also per pair.  ``kind="corrected"``:
+        the a-priori precision at this run's S(0) and sup norms (as
+        ``bound("corrected")``; D9, replacing paper eqs. (16), (27)).
+
+        Parameters
+        ----------
+        kind : {"trajectory", "corrected"}
+        at : float, optional
+            The time to explain (nearest sample); only "trajectory".
+
+        Returns
+        -------
+        BoundExplanation
+            For "trajectory" the terms add up to the bound evaluated on the
+            samples (`trajectory_bound_samples`); ``reference`` is
+            ``bound("trajectory")`` at that time, integrated with the run.
+
+        Raises
+        ------
+        CertificateError
+            ``kind="trajectory"`` for a run with per-pair decay rates.
+
+        Examples
+        --------
+        >>> import numpy as np, control as ct, ctrl_pwa as cp
+        >>> modes = [ct.ss(-1.0, 1.0, 1.0, 0.0), ct.ss(1.0, 2.0, 1.0, 0.0)]
+        >>> conc = cp.PWASystem(modes, [([[-1.0]], [0.0]), ([[1.0]], [0.0])],
+        ...                     disturbance_bound=0.1)
+        >>> asim = cp.ApproximateSimulation(conc, ct.ss(0.0, 1.0, 1.0, 0.0),
+        ...                                 L=[[-1.0]])
+        >>> cert = asim.certify(lam=1.0)
+        >>> resp = asim.simulate(np.linspace(0, 4, 81), [-1.2], [-1.0], 0.8,
+        ...                      disturbance=lambda t: [0.1 * np.sin(3 * t)])
+        >>> ex = resp.explain()
+        >>> bool(abs(ex.bound - ex.reference) < 1e-3 * ex.reference)
+        True
+        >>> [t.key for t in ex.terms]
+        ['S0', 'sqrt_m', 'known', 'disturbance']
+        """
+        cert = self.certificate
+        if kind == "corrected":
+            if at is not None:
+                raise ModelError("explain: 'at' applies to the trajectory "
+                                 "bound; the corrected precision is one "
+                                 "number for the whole run.")
+            return explain_precision(cert, float(self.S[0]), self.ubar_sup,
+                                     self.x2_sup)
+        if kind != "trajectory":
+            raise ModelError(f"explain: kind must be 'trajectory' or "
+                             f"'corrected', got {kind!r}.")
+        if self.decay is not None:
+            raise CertificateError(
+                "explain(kind='trajectory') takes apart the bound with one "
+                "lambda, but this run used per-pair decay rates (simulate's "
+                "decay=...); simulate without decay, or use "
+                "kind='corrected'.")
+        return explain_trajectory(cert, self.time,
+                                  [tuple(p) for p in self.active_pairs],
+                                  self.x2, self._u, float(self.S[0]), at=at,
+                                  reference=self.beta)
 
     def reach_bound(self, **options):
         """The reach bound (`ApproximateSimulation.reach_bound`) for this
