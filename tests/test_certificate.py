@@ -102,7 +102,7 @@ def test_case1_lam1_verifies(c1):
     joints, cert = c1
     assert isinstance(cert, Certificate)
     assert cert.lam == 1.0 and cert.structure == "common"
-    assert cert.pairs == [(0, 0), (1, 0), (2, 0)]
+    assert list(cert.pairs) == [(0, 0), (1, 0), (2, 0)]
     rep = cert.verify()
     assert rep.ok and bool(rep)
     assert rep.worst[1] in ("L1", "L2", "L3") and rep.worst[2] > 0
@@ -111,7 +111,7 @@ def test_case1_lam1_verifies(c1):
     assert all(cert.m[p] == 0.0 for p in cert.pairs)
     # the same array for every pair (common structure)
     assert cert.M[(0, 0)] is cert.M[(2, 0)]
-    assert cert.search == [(1.0, cert.bound)]
+    assert list(cert.search) == [(1.0, cert.bound)]
 
 
 def test_case1_bound_matches_hand_computation(c1):
@@ -316,18 +316,28 @@ def test_random_systems_sound(backend):
 # ---------------------------------------------------------------------------
 # tampering
 # ---------------------------------------------------------------------------
-def _copy(cert):
-    return Certificate(
-        cert.lam, list(cert.pairs), dict(cert.M), dict(cert.m),
-        {p: u.copy() for p, u in cert.U.items()},
-        {p: w.copy() for p, w in cert.W.items()}, dict(cert.lifted),
-        cert.structure, cert.solver, cert.status, cert.solve_time,
-        dict(cert.joints))
+def _copy(cert, **changes):
+    """A new certificate with the same numbers and ``changes`` (a
+    certificate is immutable, issue 19: tampering builds a new one)."""
+    kw = dict(lam=cert.lam, pairs=list(cert.pairs), M=dict(cert.M),
+              m=dict(cert.m), U=dict(cert.U), W=dict(cert.W),
+              lifted=dict(cert.lifted), structure=cert.structure,
+              solver=cert.solver, status=cert.status,
+              solve_time=cert.solve_time, joints=dict(cert.joints))
+    kw.update(changes)
+    return Certificate(**kw)
 
 
-def _all(cert, X):
-    for p in cert.pairs:
-        cert.M[p] = X
+def _all(cert, X, **changes):
+    return _copy(cert, M={p: X for p in cert.pairs}, **changes)
+
+
+def _edit(X, *entries):
+    """A writeable copy of X with ``(index, value)`` entries set."""
+    X = np.array(X, dtype=float)
+    for idx, val in entries:
+        X[idx] = val
+    return X
 
 
 @pytest.mark.parametrize("how, lmi", [
@@ -335,24 +345,23 @@ def _all(cert, X):
     ("W", "W>=0"), ("lam", "L3"), ("common", "common")])
 def test_tampering_is_detected(c1, how, lmi):
     _, cert = c1
-    bad = _copy(cert)
     M = cert.M[(0, 0)]
     if how == "scale":
-        _all(bad, 0.5 * M)
+        bad = _all(cert, 0.5 * M)
     elif how == "flip":
-        _all(bad, -M)
+        bad = _all(cert, -M)
     elif how == "asym":
-        X = M.copy()
-        X[0, 1] += 1e-3
-        _all(bad, X)
+        bad = _all(cert, _edit(M, ((0, 1), M[0, 1] + 1e-3)))
     elif how == "U":
-        bad.U[(1, 0)][0, 1] = bad.U[(1, 0)][1, 0] = -0.5
+        bad = _copy(cert, U={**cert.U, (1, 0): _edit(
+            cert.U[(1, 0)], ((0, 1), -0.5), ((1, 0), -0.5))})
     elif how == "W":
-        bad.W[(2, 0)][0, 0] = -1e-3
+        bad = _copy(cert, W={**cert.W, (2, 0): _edit(
+            cert.W[(2, 0)], ((0, 0), -1e-3))})
     elif how == "lam":
-        bad.lam = 3.0
+        bad = _copy(cert, lam=3.0)
     elif how == "common":
-        bad.M[(1, 0)] = M * (1 + 1e-3)
+        bad = _copy(cert, M={**cert.M, (1, 0): M * (1 + 1e-3)})
     rep = bad.verify(raise_on_failure=False)
     assert not rep.ok
     assert lmi in {r.lmi for r in rep.failures}
@@ -365,27 +374,19 @@ def test_tampering_is_detected(c1, how, lmi):
 
 def test_tampering_affine_m(c2):
     _, cert = c2
-    bad = _copy(cert)
-    for p in bad.pairs:
-        bad.m[p] = -1e-3
+    bad = _copy(cert, m={p: -1e-3 for p in cert.pairs})
     rep = bad.verify(raise_on_failure=False)
     assert {"m", "L2"} <= {r.lmi for r in rep.failures}
-    bad = _copy(cert)
-    for p in bad.pairs:
-        bad.m[p] = 0.0
+    bad = _copy(cert, m={p: 0.0 for p in cert.pairs})
     assert not bad.verify(raise_on_failure=False).ok
 
 
 def test_verify_catches_nonfinite_and_shape(c1):
     _, cert = c1
-    bad = _copy(cert)
-    X = cert.M[(0, 0)].copy()
-    X[0, 0] = np.nan
-    _all(bad, X)
+    bad = _all(cert, _edit(cert.M[(0, 0)], ((0, 0), np.nan)))
     assert "finite" in {r.lmi for r in bad.verify(raise_on_failure=False)
                         .failures}
-    bad = _copy(cert)
-    _all(bad, np.eye(3))
+    bad = _all(cert, np.eye(3))
     assert "shape" in {r.lmi for r in bad.verify(raise_on_failure=False)
                        .failures}
 
@@ -440,14 +441,15 @@ def test_reduced_form_on_an_affine_cell_needs_zero_multipliers(c1):
     Ebar[k, -1] = -1.0                                    # now affine
     affine = JointSystem(J.pair, J.n, J.m, J.A_prime, J.B1, J.B2,
                          J.C_prime, Ebar, J.Delta, J.c_bound)
-    bad = _copy(cert)
-    bad.joints[p] = affine
+    bad = _copy(cert, joints={**cert.joints, p: affine})
     report = bad.verify(raise_on_failure=False)
     assert [(r.pair, r.lmi) for r in report.failures] == [(p, "affine rows")]
     # the same certificate with the multipliers of that row removed is
     # only refused by the LMIs themselves, if at all: the check is on the
     # multipliers, not on the cell
-    bad.U[p][k, :] = bad.U[p][:, k] = 0.0
-    bad.W[p][k, :] = bad.W[p][:, k] = 0.0
+    U, W = np.array(bad.U[p]), np.array(bad.W[p])
+    U[k, :] = U[:, k] = 0.0
+    W[k, :] = W[:, k] = 0.0
+    bad = _copy(bad, U={**bad.U, p: U}, W={**bad.W, p: W})
     assert all(r.lmi != "affine rows"
                for r in bad.verify(raise_on_failure=False).failures)

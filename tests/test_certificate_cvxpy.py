@@ -67,13 +67,13 @@ def test_case1_cvxpy_verifies(c1):
     assert isinstance(cert, Certificate)
     assert cert.backend == "cvxpy" and cert.solver == "CLARABEL"
     assert ref.backend == "picos" and ref.solver == "cvxopt"
-    assert cert.lam == 1.0 and cert.pairs == [(0, 0), (1, 0), (2, 0)]
+    assert cert.lam == 1.0 and list(cert.pairs) == [(0, 0), (1, 0), (2, 0)]
     rep = cert.verify()
     assert rep.ok and rep.worst[2] > 0
     independent_check(cert, joints)
     assert all(cert.m[p] == 0.0 and not cert.lifted[p] for p in cert.pairs)
     assert cert.M[(0, 0)] is cert.M[(2, 0)]
-    assert cert.search == [(1.0, cert.bound)]
+    assert list(cert.search) == [(1.0, cert.bound)]
     assert np.isclose(cert.bound, bound_by_hand(cert, joints, 1.0, 1.0),
                       rtol=1e-8)
     assert "backend='cvxpy'" in repr(cert)

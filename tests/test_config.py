@@ -1,5 +1,7 @@
 """Settable defaults: read at call time, validated, restorable."""
 
+import dataclasses
+
 import pytest
 
 import ctrl_pwa as cp
@@ -109,7 +111,7 @@ def test_verify_rtol_is_read_at_call_time():
             lo = mid
         else:
             hi = mid
-    cert.W[(0, 0)] = W0 + hi
+    cert = dataclasses.replace(cert, W={(0, 0): W0 + hi})
     assert not cert.verify(raise_on_failure=False).ok
     assert cert.verify(rtol=1e-6, raise_on_failure=False).ok
     cp.set_defaults("certificate", verify_rtol=1e-6)

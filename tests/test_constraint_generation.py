@@ -88,7 +88,7 @@ def test_needs_several_rounds_and_matches_monolithic(caplog):
     assert len(info["working_set"]) < len(joints)
     assert sum("constraint generation round" in r.message
                for r in caplog.records) == info["rounds"]
-    assert cert.pairs == asim.pairs and cert.structure == "common"
+    assert list(cert.pairs) == asim.pairs and cert.structure == "common"
     assert cert.verify().ok
     independent_check(cert)
     mono = cp.certify(joints, lam=0.1, backend="cvxpy", method="monolithic")

@@ -480,7 +480,7 @@ def test_genuine_files_still_load(saved, tmp_path, case1):
     back = cp.load(_write(saved["asim"], tmp_path, checksum=False))
     assert back.pairs == asim.pairs
     assert back.certificate.precision() == asim.certificate.precision()
-    assert cp.load(_write(saved["cert"], tmp_path)).pairs == asim.pairs
+    assert list(cp.load(_write(saved["cert"], tmp_path)).pairs) == asim.pairs
     assert cp.load(_write(saved["pwa"], tmp_path)).nmodes == 3
 
 

@@ -5,7 +5,7 @@ rate, a tampered rate fails `Certificate.verify`, every bound holds with the
 jointly chosen rates (under the falsified disturbance and on a sliding run),
 and the search never returns a worse bound than its start."""
 
-import copy
+import dataclasses
 
 import numpy as np
 import pytest
@@ -44,9 +44,7 @@ def test_per_pair_certificate_passes_independent_check(case2):
     independent_check(cert, _joints(asim))
     # the same numbers at one lambda = max lambda_p fail the check: the
     # per-pair rates are what makes them a certificate
-    one = copy.copy(cert)
-    one.pair_lam = None
-    one.lam = max(lam.values())
+    one = dataclasses.replace(cert, pair_lam=None, lam=max(lam.values()))
     assert not one.verify(raise_on_failure=False).ok
     # the search's certificate too
     independent_check(res.cert, _joints(asim))
@@ -57,24 +55,21 @@ def test_tampered_pair_rate_fails_verify(case2):
     cert = res.cert
     assert cert.pair_lam is not None and cert.verify().ok
     fast = max(cert.pair_lam, key=cert.pair_lam.get)
-    bad = copy.copy(cert)
-    bad.pair_lam = dict(cert.pair_lam)
-    bad.pair_lam[fast] = 3.0 * cert.pair_lam[fast]
+    bad = dataclasses.replace(cert, pair_lam={
+        **cert.pair_lam, fast: 3.0 * cert.pair_lam[fast]})
     rep = bad.verify(raise_on_failure=False)
     assert not rep.ok and rep.worst[:2] == (fast, "L3")
     with pytest.raises(cp.CertificateError, match="L3"):
         bad.verify()
     # lam above a pair's rate: the constant bound would use a rate no pair
     # was certified at
-    bad = copy.copy(cert)
-    bad.lam = 1.01 * max(cert.pair_lam.values())
+    bad = dataclasses.replace(cert, lam=1.01 * max(cert.pair_lam.values()))
     assert bad.verify(raise_on_failure=False).worst[1] == "pair lam"
     # a missing pair, a non-positive rate
-    bad = copy.copy(cert)
-    bad.pair_lam = dict(list(cert.pair_lam.items())[1:])
+    bad = dataclasses.replace(
+        cert, pair_lam=dict(list(cert.pair_lam.items())[1:]))
     assert not bad.verify(raise_on_failure=False).ok
-    bad.pair_lam = dict(cert.pair_lam, **{})
-    bad.pair_lam[fast] = -1.0
+    bad = dataclasses.replace(cert, pair_lam={**cert.pair_lam, fast: -1.0})
     assert not bad.verify(raise_on_failure=False).ok
 
 

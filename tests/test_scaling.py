@@ -7,6 +7,8 @@ original coordinates; `Certificate.verify` checks the original LMIs
 through the congruence by the balancing (Sylvester's law of inertia).
 """
 
+from dataclasses import replace
+
 import control as ct
 import numpy as np
 import pytest
@@ -86,14 +88,10 @@ def test_simulation_function_is_the_same_in_both_units(both):
 def test_tampered_balance_is_refused(both):
     _, _, _, c1 = both
     saved = c1.balance
-    try:
-        c1.balance = -saved
-        rep = c1.verify(raise_on_failure=False)
-        assert not rep.ok and rep.worst[1] == "balance"
-        c1.balance = saved[:-1]
-        assert not c1.verify(raise_on_failure=False).ok
-    finally:
-        c1.balance = saved
+    rep = replace(c1, balance=-saved).verify(raise_on_failure=False)
+    assert not rep.ok and rep.worst[1] == "balance"
+    assert not replace(c1, balance=saved[:-1]).verify(
+        raise_on_failure=False).ok
     assert c1.verify().ok
 
 
@@ -121,7 +119,6 @@ def test_rounding_noise_matrix_does_not_steer_the_balancing():
     to the balancing: the balancing and the scaling diagnosis are those of
     the same pair with B1 = 0 exactly (before, the noise set the scale
     and T spread by ~1e13)."""
-    from dataclasses import replace
     from ctrl_pwa.certification.certificate import scale_spread as _spread
     from ctrl_pwa.certification.lmi import balance_scales as _balance
     for asim in (_case1_in_units(np.eye(6)), _case1_in_units(SCALE)):
@@ -146,7 +143,7 @@ def test_shared_lmi_certificate_in_other_units():
     c0 = orig.certify(lam=1.0, s_procedure=False)
     c1 = scaled.certify(lam=1.0, s_procedure=False)
     assert c0.balance is None and c1.balance is not None
-    assert c1.verify().ok and c1.pairs == scaled.pairs
+    assert c1.verify().ok and list(c1.pairs) == scaled.pairs
     independent_check(c1, {p: scaled.joint(*p) for p in c1.pairs})
     assert c1.bound == pytest.approx(c0.bound, rel=SAME_BOUND_RTOL)
 
@@ -162,13 +159,12 @@ def test_a_balance_cannot_hide_a_wrong_certificate(shrink):
     asim = _case1_in_units(np.eye(6))
     cert = asim.certify(lam=1.0)
     N = cert.M[cert.pairs[0]].shape[0]
-    for p in cert.pairs:
-        cert.M[p] = 0.5 * cert.M[p]
+    cert = replace(cert, M={p: 0.5 * cert.M[p] for p in cert.pairs})
     assert not cert.verify(raise_on_failure=False).ok
     T = np.full(N, 2.0 ** -20) if shrink == "uniform" else np.ones(N)
     if shrink == "positions":
         T[:2] = 2.0 ** -20
-    cert.balance = T
+    cert = replace(cert, balance=T)
     rep = cert.verify(raise_on_failure=False)
     assert not rep.ok
     with pytest.raises(cp.CertificateError):

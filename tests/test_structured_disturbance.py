@@ -6,7 +6,7 @@ Model: dx = A_i x + B_i u + a_i + D_i c + r, ||c|| <= cbar_i, ||r|| <= c_perp_i
 numbers computed along two paths, or checks a bound against a run.
 """
 
-import copy
+import dataclasses
 import warnings
 
 import numpy as np
@@ -80,8 +80,8 @@ def test_orthogonal_square_D_gives_the_same_gains_to_rounding(paper_pair):
     n = case.concrete.nstates
     Q = np.linalg.qr(np.random.default_rng(3).standard_normal((n, n)))[0]
     aQ = _asim(case, _with_D(case.concrete, Q))
-    cQ = copy.copy(c0)
-    cQ.joints = {p: aQ.joint(*p) for p in c0.pairs}
+    cQ = dataclasses.replace(
+        c0, joints={p: aQ.joint(*p) for p in c0.pairs})
     for p in c0.pairs:
         assert aQ.joint(*p).D is not None
         assert cQ.disturbance_term(p) == pytest.approx(
@@ -111,8 +111,8 @@ def test_structured_bound_never_larger_and_holds_under_falsified(
         np.testing.assert_array_equal(aD.joint(*p).C_c[:6], D)
     # the same (L1)-(L3): the unstructured certificate's M also serves the
     # structured model, and it gives a smaller disturbance term
-    c0D = copy.copy(c0)
-    c0D.joints = {p: aD.joint(*p) for p in c0.pairs}
+    c0D = dataclasses.replace(
+        c0, joints={p: aD.joint(*p) for p in c0.pairs})
     assert c0D.verify().ok
     for p in c0.pairs:
         assert c0D.disturbance_term(p) <= c0.disturbance_term(p)
@@ -170,8 +170,8 @@ def test_disturbance_ok_checks_the_part_outside_range_D():
 def test_remainder_channel_enters_every_bound(case1_structured):
     case, D, _, aD, _, cD = case1_structured
     aR = _asim(case, _with_D(case.concrete, D, remainder=0.05))
-    cR = copy.copy(cD)
-    cR.joints = {p: aR.joint(*p) for p in cD.pairs}
+    cR = dataclasses.replace(
+        cD, joints={p: aR.joint(*p) for p in cD.pairs})
     for p in cD.pairs:
         R = cD.factor(p)
         extra = np.linalg.norm(R @ np.vstack([np.eye(6), np.zeros((2, 6))]),

@@ -198,11 +198,12 @@ def paper_b(cert, pair, ubar_sup, x2_sup):
     >>> from ctrl_pwa.certification.certificate import Certificate
     >>> from ctrl_pwa.relation.joint import JointSystem
     >>> from ctrl_pwa.certification.bounds import paper_b
-    >>> J = JointSystem((0, 0), 1, 1, -np.eye(2), [[1.0], [0.0]],
-    ...                 [[0.0], [1.0]], [[1.0, 0.0]], np.zeros((0, 3)),
+    >>> J = JointSystem((0, 0), 1, 1, -2 * np.eye(2), [[1.0], [0.0]],
+    ...                 [[0.0], [1.0]], [[0.5, 0.0]], np.zeros((0, 3)),
     ...                 np.zeros((1, 1)), 0.5)
+    >>> E = {(0, 0): np.zeros((0, 0))}     # no cell rows: U, W are 0 x 0
     >>> c = Certificate(2.0, [(0, 0)], {(0, 0): np.eye(2)}, {(0, 0): 0.0},
-    ...                 {}, {}, {(0, 0): False}, "common", "cvxopt",
+    ...                 E, E, {(0, 0): False}, "common", "cvxopt",
     ...                 "optimal", 0.0, {(0, 0): J})
     >>> paper_b(c, (0, 0), 1.0, 1.0)              # (1 + 0.5 + 1) * 2 / 2
     2.5
@@ -254,11 +255,12 @@ def precision(cert, S0, ubar_sup, x2_sup, kind="corrected", kappa=1.0,
     >>> from ctrl_pwa.certification.certificate import Certificate
     >>> from ctrl_pwa.relation.joint import JointSystem
     >>> from ctrl_pwa.certification.bounds import precision
-    >>> J = JointSystem((0, 0), 1, 1, -np.eye(2), [[1.0], [0.0]],
-    ...                 [[0.0], [1.0]], [[1.0, 0.0]], np.zeros((0, 3)),
+    >>> J = JointSystem((0, 0), 1, 1, -2 * np.eye(2), [[1.0], [0.0]],
+    ...                 [[0.0], [1.0]], [[0.5, 0.0]], np.zeros((0, 3)),
     ...                 np.zeros((1, 1)), 0.5)
+    >>> E = {(0, 0): np.zeros((0, 0))}     # no cell rows: U, W are 0 x 0
     >>> c = Certificate(2.0, [(0, 0)], {(0, 0): np.eye(2)}, {(0, 0): 0.0},
-    ...                 {}, {}, {(0, 0): False}, "common", "cvxopt",
+    ...                 E, E, {(0, 0): False}, "common", "cvxopt",
     ...                 "optimal", 0.0, {(0, 0): J})
     >>> precision(c, 0.3, 1.0, 1.0)
     2.5
@@ -314,11 +316,12 @@ def paper_bound(cert, S, pairs_t, ubar_sup, x2_sup, kappa):
     >>> from ctrl_pwa.certification.certificate import Certificate
     >>> from ctrl_pwa.relation.joint import JointSystem
     >>> from ctrl_pwa.certification.bounds import paper_bound
-    >>> J = JointSystem((0, 0), 1, 1, -np.eye(2), [[1.0], [0.0]],
-    ...                 [[0.0], [1.0]], [[1.0, 0.0]], np.zeros((0, 3)),
+    >>> J = JointSystem((0, 0), 1, 1, -2 * np.eye(2), [[1.0], [0.0]],
+    ...                 [[0.0], [1.0]], [[0.5, 0.0]], np.zeros((0, 3)),
     ...                 np.zeros((1, 1)), 0.5)
+    >>> E = {(0, 0): np.zeros((0, 0))}     # no cell rows: U, W are 0 x 0
     >>> c = Certificate(2.0, [(0, 0)], {(0, 0): np.eye(2)}, {(0, 0): 0.0},
-    ...                 {}, {}, {(0, 0): False}, "common", "cvxopt",
+    ...                 E, E, {(0, 0): False}, "common", "cvxopt",
     ...                 "optimal", 0.0, {(0, 0): J})
     >>> paper_bound(c, [30.0, 1.0], [(0, 0)] * 2, 1.0, 1.0, 2).tolist()
     [30.0, 5.0]
@@ -359,11 +362,12 @@ def corrected_bound(cert, S, ubar_sup, x2_sup):
     >>> from ctrl_pwa.certification.certificate import Certificate
     >>> from ctrl_pwa.relation.joint import JointSystem
     >>> from ctrl_pwa.certification.bounds import corrected_bound
-    >>> J = JointSystem((0, 0), 1, 1, -np.eye(2), [[1.0], [0.0]],
-    ...                 [[0.0], [1.0]], [[1.0, 0.0]], np.zeros((0, 3)),
+    >>> J = JointSystem((0, 0), 1, 1, -2 * np.eye(2), [[1.0], [0.0]],
+    ...                 [[0.0], [1.0]], [[0.5, 0.0]], np.zeros((0, 3)),
     ...                 np.zeros((1, 1)), 0.5)
+    >>> E = {(0, 0): np.zeros((0, 0))}     # no cell rows: U, W are 0 x 0
     >>> c = Certificate(2.0, [(0, 0)], {(0, 0): np.eye(2)}, {(0, 0): 0.0},
-    ...                 {}, {}, {(0, 0): False}, "common", "cvxopt",
+    ...                 E, E, {(0, 0): False}, "common", "cvxopt",
     ...                 "optimal", 0.0, {(0, 0): J})
     >>> corrected_bound(c, [3.0, 1.0, 0.5], 1.0, 1.0).tolist()
     [3.0, 3.0, 3.0]
@@ -398,11 +402,12 @@ class TrajectoryBound:
     >>> from ctrl_pwa.certification.certificate import Certificate
     >>> from ctrl_pwa.relation.joint import JointSystem
     >>> from ctrl_pwa.certification.bounds import TrajectoryBound
-    >>> J = JointSystem((0, 0), 1, 1, -np.eye(2), [[1.0], [0.0]],
-    ...                 [[0.0], [1.0]], [[1.0, 0.0]], np.zeros((0, 3)),
+    >>> J = JointSystem((0, 0), 1, 1, -2 * np.eye(2), [[1.0], [0.0]],
+    ...                 [[0.0], [1.0]], [[0.5, 0.0]], np.zeros((0, 3)),
     ...                 np.zeros((1, 1)), 0.5)
+    >>> E = {(0, 0): np.zeros((0, 0))}     # no cell rows: U, W are 0 x 0
     >>> c = Certificate(2.0, [(0, 0)], {(0, 0): np.eye(2)}, {(0, 0): 0.0},
-    ...                 {}, {}, {(0, 0): False}, "common", "cvxopt",
+    ...                 E, E, {(0, 0): False}, "common", "cvxopt",
     ...                 "optimal", 0.0, {(0, 0): J})
     >>> tb = TrajectoryBound(c, check=False)
     >>> tb.beta0(1.5), tb.rate((0, 0), 1.0, np.zeros(1), np.zeros(1))
@@ -448,11 +453,12 @@ class TrajectoryBound:
         >>> from ctrl_pwa.certification.certificate import Certificate
         >>> from ctrl_pwa.relation.joint import JointSystem
         >>> from ctrl_pwa.certification.bounds import TrajectoryBound, storage
-        >>> J = JointSystem((0, 0), 1, 1, -np.eye(2), [[1.0], [0.0]],
-        ...                 [[0.0], [1.0]], [[1.0, 0.0]], np.zeros((0, 3)),
+        >>> J = JointSystem((0, 0), 1, 1, -2 * np.eye(2), [[1.0], [0.0]],
+        ...                 [[0.0], [1.0]], [[0.5, 0.0]], np.zeros((0, 3)),
         ...                 np.zeros((1, 1)), 0.5)
+        >>> E = {(0, 0): np.zeros((0, 0))}     # no cell rows: U, W are 0 x 0
         >>> c = Certificate(2.0, [(0, 0)], {(0, 0): np.diag([4.0, 1.0])},
-        ...                 {(0, 0): 0.0}, {}, {}, {(0, 0): False}, "common",
+        ...                 {(0, 0): 0.0}, E, E, {(0, 0): False}, "common",
         ...                 "cvxopt", "optimal", 0.0, {(0, 0): J})
         >>> tb = TrajectoryBound(c, check=False)
         >>> b0 = tb.beta0(storage(c, (0, 0), np.array([1.0, 3.0])))
@@ -549,11 +555,12 @@ def trajectory_rate(cert, pair, beta, x2, ubar):
     >>> from ctrl_pwa.certification.certificate import Certificate
     >>> from ctrl_pwa.relation.joint import JointSystem
     >>> from ctrl_pwa.certification.bounds import trajectory_rate
-    >>> J = JointSystem((0, 0), 1, 1, -np.eye(2), [[1.0], [0.0]],
-    ...                 [[0.0], [1.0]], [[1.0, 0.0]], np.zeros((0, 3)),
+    >>> J = JointSystem((0, 0), 1, 1, -2 * np.eye(2), [[1.0], [0.0]],
+    ...                 [[0.0], [1.0]], [[0.5, 0.0]], np.zeros((0, 3)),
     ...                 np.zeros((1, 1)), 0.5)
+    >>> E = {(0, 0): np.zeros((0, 0))}     # no cell rows: U, W are 0 x 0
     >>> c = Certificate(2.0, [(0, 0)], {(0, 0): np.eye(2)}, {(0, 0): 0.0},
-    ...                 {}, {}, {(0, 0): False}, "common", "cvxopt",
+    ...                 E, E, {(0, 0): False}, "common", "cvxopt",
     ...                 "optimal", 0.0, {(0, 0): J})
     >>> trajectory_rate(c, (0, 0), 0.0, np.array([3.0]), np.array([4.0]))
     5.5
@@ -609,11 +616,12 @@ def trajectory_bound_samples(cert, time, pairs_t, x2, ubar, S0):
     >>> from ctrl_pwa.certification.certificate import Certificate
     >>> from ctrl_pwa.relation.joint import JointSystem
     >>> from ctrl_pwa.certification.bounds import trajectory_bound_samples
-    >>> J = JointSystem((0, 0), 1, 1, -np.eye(2), [[1.0], [0.0]],
-    ...                 [[0.0], [1.0]], [[1.0, 0.0]], np.zeros((0, 3)),
+    >>> J = JointSystem((0, 0), 1, 1, -2 * np.eye(2), [[1.0], [0.0]],
+    ...                 [[0.0], [1.0]], [[0.5, 0.0]], np.zeros((0, 3)),
     ...                 np.zeros((1, 1)), 0.5)
+    >>> E = {(0, 0): np.zeros((0, 0))}     # no cell rows: U, W are 0 x 0
     >>> c = Certificate(2.0, [(0, 0)], {(0, 0): np.eye(2)}, {(0, 0): 0.0},
-    ...                 {}, {}, {(0, 0): False}, "common", "cvxopt",
+    ...                 E, E, {(0, 0): False}, "common", "cvxopt",
     ...                 "optimal", 0.0, {(0, 0): J})
     >>> t = np.linspace(0, 20, 5)
     >>> b = trajectory_bound_samples(c, t, [(0, 0)] * 5, np.zeros((1, 5)),

@@ -65,20 +65,23 @@ switching trajectories, so `ctrl_pwa.certification.bounds` refuses such a certif
 (CertificateError) for every bound except the paper's formula.
 """
 
+import dataclasses
 import math
 import numbers
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
 from ..config import get_default
-from ..errors import CertificateError, import_pandas
+from ..errors import CertificateError, ModelError, import_pandas
 from .proof import (ProofReport, ProofRow,  # trusted: the floating-point proof
-                    prove_certificate, proven_precision)
+                    next_up, prove_certificate, proven_norms,
+                    proven_precision)
 
 __all__ = ["Certificate", "VerificationReport", "LMICheck", "LMIMatrices",
-           "lmi_matrices", "STRUCTURES"]
+           "lmi_matrices", "STRUCTURES", "FrozenDict", "frozen_array",
+           "ANNOTATIONS"]
 # ProofReport / ProofRow are importable from here too; they are exported
 # (once) by ctrl_pwa.certification.proof
 
@@ -87,6 +90,111 @@ STRUCTURES = ("common", "per_pair")
 
 INFEASIBLE_HINT = ("try a smaller lam, faster gains K (place poles further "
                    "left), or check that the cells are correct")
+
+#: The fields `Certificate.annotated` may change (they enter no LMI).
+ANNOTATIONS = ("bound", "search", "lam_max", "status", "solve_time",
+               "repair", "meta_groups")
+
+
+# ---------------------------------------------------------------------------
+# immutable containers (issue 19, item 3)
+# ---------------------------------------------------------------------------
+class FrozenDict(dict):
+    """A dict that refuses every change after construction: the mappings
+    of a `Certificate` (M, m, U, W, lifted, joints, pair_lam).  A `dict`
+    subclass, so reading, ``dict(d)``, ``{**d}`` and JSON encoding work as
+    before.  An extension beyond the paper (issue 19).
+
+    Examples
+    --------
+    >>> from ctrl_pwa.certification.certificate import FrozenDict
+    >>> d = FrozenDict({"a": 1})
+    >>> try:
+    ...     d["a"] = 2
+    ... except Exception as err:
+    ...     print(type(err).__name__)
+    CertificateError
+    >>> {**d, "a": 2}["a"], d["a"]
+    (2, 1)
+    """
+
+    __slots__ = ()
+
+    def _refuse(self, *args, **kwargs):
+        raise CertificateError(
+            "a certificate's mappings (M, m, U, W, lifted, joints, pair_lam) "
+            "cannot be changed: build a new dict and a new certificate, e.g. "
+            "dataclasses.replace(cert, W={**cert.W, pair: W_new}); it is "
+            "proven again on first use.")
+
+    __setitem__ = __delitem__ = __ior__ = _refuse
+    clear = pop = popitem = setdefault = update = _refuse
+
+    def __reduce__(self):
+        return (type(self), (dict(self),))
+
+    def copy(self):
+        """A plain (mutable) dict with the same items."""
+        return dict(self)
+
+
+def frozen_array(a):
+    """A read-only copy of the array ``a``: its memory is an immutable
+    bytes object, so not even ``setflags(write=True)`` makes it writeable
+    (an extension beyond the paper, issue 19).
+
+    Parameters
+    ----------
+    a : array_like
+
+    Returns
+    -------
+    ndarray
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from ctrl_pwa.certification.certificate import frozen_array
+    >>> X = frozen_array(np.eye(2))
+    >>> X.flags.writeable
+    False
+    >>> try:
+    ...     X.setflags(write=True)
+    ... except ValueError:
+    ...     print("read-only")
+    read-only
+    """
+    a = np.asarray(a)
+    if not a.flags.writeable and isinstance(a.base, bytes):
+        return a
+    out = np.frombuffer(np.ascontiguousarray(a).tobytes(), dtype=a.dtype)
+    return out.reshape(a.shape)
+
+
+def _frozen_value(v, memo=None):
+    """``v`` as stored in a `Certificate`: numeric arrays (and nested lists
+    of numbers) become `frozen_array` copies, dicts `FrozenDict`, anything
+    else (numbers, joint systems, or malformed data that `verify` and
+    `prove` then report) is kept.  ``memo`` maps id(v) to the frozen
+    value, so an array shared by several pairs stays one array."""
+    key = id(v)
+    if memo is not None and key in memo:
+        return memo[key][1]
+    out = v
+    if isinstance(v, np.ndarray) or (isinstance(v, (list, tuple))
+                                     and not isinstance(v, str)):
+        try:
+            a = np.array(v)
+        except (ValueError, TypeError):
+            a = None
+        if a is not None and a.dtype.kind in "biuf":
+            out = frozen_array(a)
+    elif isinstance(v, dict):
+        out = FrozenDict({k: _frozen_value(x, memo) for k, x in v.items()})
+    if memo is not None:
+        memo[key] = (v, out)                 # keep v alive: ids stay unique
+    return out
+
 
 # ---------------------------------------------------------------------------
 # result types
@@ -289,6 +397,54 @@ def maxabs(X):
     return float(np.max(np.abs(X))) if X.size else 0.0
 
 
+def _nonneg_real(name, value):
+    """A bound's argument as a float, finite and >= 0 (else ModelError)."""
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        v = float("nan")
+    if isinstance(value, (bool, np.bool_)) or not (math.isfinite(v)
+                                                   and v >= 0):
+        raise ModelError(f"{name} must be a finite real number >= 0, got "
+                         f"{value!r}.")
+    return v
+
+
+def _bound_of(pair, name, value):
+    """A joint system's disturbance bound, finite and >= 0."""
+    v = float(value)
+    if not (math.isfinite(v) and v >= 0):
+        raise CertificateError(f"pair {pair}: the joint system's {name} is "
+                               f"{v!r}, not finite and >= 0; rebuild the "
+                               "joint system with a finite disturbance "
+                               "bound.", pair=pair)
+    return v
+
+
+def _plan_blocks(J):
+    """[B_iR - PG; 0], [Delta; 0], [0; G_j] of `Certificate.plan_gains`,
+    or None when the pair has no u2_sup form."""
+    L = (getattr(J, "meta", None) or {}).get("L")
+    if L is None:
+        return None
+    n, m = int(J.n), int(J.m)
+    B1 = np.asarray(J.B1, float)
+    B2 = np.asarray(J.B2, float)
+    Dm, G = B2[:n], B2[n:]
+    Delta = np.asarray(J.Delta, float)
+    L = np.asarray(L, float)
+    if L.shape != (B2.shape[1], B1.shape[1]):
+        return None
+    expect = Dm @ L + Delta
+    tol = 1e-12 * max(1.0, float(np.max(np.abs(expect), initial=0.0)))
+    if np.any(B1[n:] != 0) or \
+            float(np.max(np.abs(B1[:n] - expect), initial=0.0)) > tol:
+        return None
+    return (np.vstack([Dm, np.zeros((m, Dm.shape[1]))]),
+            np.vstack([Delta, np.zeros((m, Delta.shape[1]))]),
+            np.vstack([np.zeros((n, G.shape[1])), G]))
+
+
 @dataclass(eq=False)
 class Certificate:
     """A verified simulation-function certificate (docs: "The certificate:
@@ -395,6 +551,98 @@ class Certificate:
     backend: str = "picos"
     balance: object = None
     pair_lam: object = None
+    repair: object = None
+    meta_groups: object = None
+    #: the cached ProofReport of a passed proof (never one that failed)
+    proof_cache: object = field(default=None, init=False, repr=False,
+                                compare=False)
+    #: the cached proven norms ||Mbar^1/2 B|| (`proven_norms`), by key
+    norm_cache: object = field(default=None, init=False, repr=False,
+                               compare=False)
+
+    def __post_init__(self):
+        # a certificate cannot change once made (issue 19, item 3): every
+        # array is copied into read-only memory that cannot be made
+        # writeable again, every mapping is a FrozenDict, every list a tuple;
+        # an M shared by the pairs (structure "common") stays shared
+        memo = {}
+        put = object.__setattr__
+        for name in ("M", "m", "U", "W", "lifted", "joints", "pair_lam"):
+            val = getattr(self, name)
+            if isinstance(val, dict):
+                put(self, name, FrozenDict(
+                    {k: _frozen_value(v, memo) for k, v in val.items()}))
+        if isinstance(self.pairs, (list, tuple)):
+            put(self, "pairs", tuple(tuple(p) if isinstance(p, list) else p
+                                     for p in self.pairs))
+        if isinstance(self.search, (list, tuple)):
+            put(self, "search", tuple(tuple(s) if isinstance(s, list) else s
+                                      for s in self.search))
+        if self.balance is not None:
+            put(self, "balance", _frozen_value(self.balance, memo))
+        put(self, "norm_cache", {})
+        put(self, "_sealed", True)
+
+    def __setattr__(self, name, value):
+        if not self.__dict__.get("_sealed", False):      # in __init__
+            object.__setattr__(self, name, value)
+            return
+        raise CertificateError(
+            f"Certificate.{name} cannot be set: a certificate is immutable "
+            "once made, so that what was proven stays proven.  Build a new "
+            f"one instead, e.g. dataclasses.replace(cert, {name}=...); it is "
+            "proven again on first use.")
+
+    def __delattr__(self, name):
+        self.__setattr__(name, None)
+
+    def __reduce__(self):
+        # pickling and copying go through the constructor (read-only
+        # arrays again); the caches are not carried
+        return (type(self), tuple(getattr(self, f.name)
+                                  for f in fields(self) if f.init))
+
+    def annotated(self, **changes):
+        """A copy with informative fields changed (``bound``, ``search``,
+        ``lam_max``, ``status``, ``solve_time``, ``repair``,
+        ``meta_groups``) that keeps this certificate's proof: none of these
+        fields enters the LMIs (paper eqs. (LMI_M), (LMI_stable)) or the
+        gains, so the cached `ProofReport` and proven gains stay valid.
+        Any other field needs ``dataclasses.replace`` and a new proof (an
+        extension beyond the paper, issue 19).
+
+        Parameters
+        ----------
+        **changes
+            The new values.
+
+        Returns
+        -------
+        Certificate
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from ctrl_pwa.relation.joint import JointSystem
+        >>> from ctrl_pwa import certify
+        >>> J = JointSystem((0, 0), 1, 1, np.diag([-2.0, -1.0]),
+        ...                 [[1.0], [0.0]], [[-1.0], [1.0]], [[1.0, 0.0]],
+        ...                 np.array([[1.0, 1, 0]]), np.zeros((1, 1)), 0.1)
+        >>> cert = certify([J], lam=1.0)
+        >>> new = cert.annotated(status="checked")
+        >>> new.status, new.proof_cache is cert.proof_cache
+        ('checked', True)
+        """
+        bad = sorted(set(changes) - set(ANNOTATIONS))
+        if bad:
+            raise CertificateError(
+                f"Certificate.annotated: {bad} enter the LMIs or the gains; "
+                f"only {ANNOTATIONS} can be changed this way.  Use "
+                "dataclasses.replace and prove the new certificate.")
+        new = dataclasses.replace(self, **changes)
+        object.__setattr__(new, "proof_cache", self.proof_cache)
+        object.__setattr__(new, "norm_cache", self.norm_cache)
+        return new
 
     def lam_of(self, pair):
         """The decay rate of ``pair``'s (L3): its lambda_p if the
@@ -553,10 +801,89 @@ class Certificate:
         Ms = np.asarray(self.M[pair], dtype=float) * T[:, None] * T[None, :]
         return _sym_sqrt(Ms) / T[None, :]
 
+    # -- gains: proven upper bounds (issue 19) ------------------------------
+    def require_proof(self):
+        """The `ProofReport` of this certificate, proving it on first use
+        and caching the proof (a certificate is immutable, so a proof once
+        passed stays valid).  Every bound computed from a certificate
+        (`gains`, `precision`, `d_bar`, the three bound kinds of D9) calls
+        it first.  An extension beyond the paper (issue 19).
+
+        Returns
+        -------
+        ProofReport
+
+        Raises
+        ------
+        CertificateError
+            When the stored numbers are not proven to satisfy paper eqs.
+            (LMI_M), (LMI_stable) / (LMI_Mij), (LMI_stable_ij): names the
+            pair and the LMI.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from ctrl_pwa.certification.certificate import Certificate
+        >>> from ctrl_pwa.relation.joint import JointSystem
+        >>> J = JointSystem((0, 0), 1, 1, -np.eye(2), [[1.0], [0.0]],
+        ...                 [[0.0], [2.0]], [[1.0, 0.0]],
+        ...                 np.zeros((0, 3)), np.zeros((1, 1)), 0.1)
+        >>> none = {(0, 0): np.zeros((0, 0))}
+        >>> c = Certificate(1.0, [(0, 0)], {(0, 0): np.diag([0.5, 1.0])},
+        ...                 {(0, 0): 0.0}, none, none, {(0, 0): False},
+        ...                 "common", "by hand", "", 0.0, {(0, 0): J})
+        >>> try:                                   # M < C'C: (L1) fails
+        ...     c.precision()
+        ... except Exception as err:
+        ...     print(type(err).__name__, err.pair)
+        CertificateError (0, 0)
+        """
+        if self.proof_cache is None:
+            self.prove(raise_on_failure=True, bounds=False)
+        return self.proof_cache
+
+    def _norm_table(self, kind):
+        """Proven ||Mbar^1/2 B|| for every pair, cached: kind "gains" ->
+        pair -> (g1, g2, g3, g_perp); kind "plan" -> pair -> (h_u, h_x,
+        h_G) or None."""
+        table = self.norm_cache.get(kind)
+        if table is not None:
+            return table
+        self.require_proof()
+        mats = {}
+        if kind == "gains":
+            for p in self.pairs:
+                J = self.joints[p]
+                mats[(p, 0)] = (p, J.B2)
+                mats[(p, 1)] = (p, J.C_c)
+                mats[(p, 2)] = (p, J.B1)
+                if float(getattr(J, "c_perp", 0.0) or 0.0) > 0:
+                    mats[(p, 3)] = (p, J.C_perp)
+            g = proven_norms(self, mats)
+            table = {p: tuple(g.get((p, k), 0.0) for k in range(4))
+                     for p in self.pairs}
+        else:
+            have = {}
+            for p in self.pairs:
+                blocks = _plan_blocks(self.joints[p])
+                have[p] = blocks is not None
+                if blocks is not None:
+                    for k, B in enumerate(blocks):
+                        mats[(p, k)] = (p, B)
+            h = proven_norms(self, mats)
+            table = {p: (tuple(h[(p, k)] for k in range(3)) if have[p]
+                         else None) for p in self.pairs}
+        self.norm_cache[kind] = table
+        return table
+
     def gains(self, pair):
         """(g1, g2, g3) = (||Mbar^½ B2bar||, ||Mbar^½ C_c_bar||,
         ||Mbar^½ B1bar||), spectral norms (D9; the paper's gamma_1..3
-        times lambda/2, proof of Theorem 1).
+        times lambda/2, proof of Theorem 1), as PROVEN upper bounds: the
+        certificate is proven first (`require_proof`) and each g^2 is
+        bounded by a Cholesky proof (`ctrl_pwa.certification.proof.proven_norms`;
+        the proof is an extension beyond the paper, issue 19).  They
+        exceed the float norms by about 1e-12 relative.
 
         Parameters
         ----------
@@ -571,18 +898,16 @@ class Certificate:
         >>> J = JointSystem((0, 0), 1, 1, -np.eye(2), [[1.0], [0.0]],
         ...                 [[0.0], [2.0]], [[1.0, 0.0]],
         ...                 np.zeros((0, 3)), np.zeros((1, 1)), 0.1)
+        >>> none = {(0, 0): np.zeros((0, 0))}
         >>> c = Certificate(1.0, [(0, 0)], {(0, 0): np.diag([4.0, 1.0])},
-        ...                 {(0, 0): 0.0}, {}, {}, {(0, 0): False},
+        ...                 {(0, 0): 0.0}, none, none, {(0, 0): False},
         ...                 "common", "cvxopt", "optimal", 0.0, {(0, 0): J})
-        >>> [round(g, 6) for g in c.gains((0, 0))]
-        [2.0, 2.0, 2.0]
+        >>> g = c.gains((0, 0))
+        >>> all(2.0 <= v <= 2.0 * (1 + 1e-9) for v in g)
+        True
         """
         pair = self.check_pair(pair)
-        J = self.joints[pair]
-        R = self.factor(pair)
-        return (norm2(R @ np.asarray(J.B2, float)),
-                norm2(R @ J.C_c),
-                norm2(R @ np.asarray(J.B1, float)))
+        return self._norm_table("gains")[pair][:3]
 
     def plan_gains(self, pair):
         """(h_u, h_x, h_G) = (||Mbar^½ [B_iR - PG; 0]||,
@@ -591,6 +916,7 @@ class Certificate:
         not record the abstraction's L_j (``meta["L"]``) or its B'_1 is
         not [(B_iR - PG) L_j + Delta; 0] (an extension beyond the paper,
         docs/theory/bound_corrected.md, "Bounding the plan by sup ||u_2||").
+        Proven upper bounds, like `gains`.
 
         With u_2 = L_j x_2 + u~_2, D2 gives B'_1 x_2 + B'_2 u~_2 =
         [(B_iR - PG) u_2 + Delta x_2; G_j u~_2], so by the triangle
@@ -603,29 +929,9 @@ class Certificate:
             A certified pair (0-based mode indices).
         """
         pair = self.check_pair(pair)
-        J = self.joints[pair]
-        L = (getattr(J, "meta", None) or {}).get("L")
-        if L is None:
+        if _plan_blocks(self.joints[pair]) is None:
             return None
-        n = int(J.n)
-        B1 = np.asarray(J.B1, float)
-        B2 = np.asarray(J.B2, float)
-        Dm, G = B2[:n], B2[n:]
-        Delta = np.asarray(J.Delta, float)
-        L = np.asarray(L, float)
-        if L.shape != (B2.shape[1], B1.shape[1]):
-            return None
-        expect = Dm @ L + Delta
-        tol = 1e-12 * max(1.0, float(np.max(np.abs(expect), initial=0.0)))
-        if np.any(B1[n:] != 0) or \
-                float(np.max(np.abs(B1[:n] - expect), initial=0.0)) > tol:
-            return None
-        R = self.factor(pair)
-        Z = np.zeros((int(J.m), Dm.shape[1]))
-        return (norm2(R @ np.vstack([Dm, Z])),
-                norm2(R @ np.vstack([Delta, np.zeros((int(J.m),
-                                                      Delta.shape[1]))])),
-                norm2(R @ np.vstack([np.zeros((n, G.shape[1])), G])))
+        return self._norm_table("plan")[pair]
 
     def disturbance_term(self, pair):
         """sup ||Mbar^½ v_c|| over the admissible disturbances of the pair:
@@ -633,7 +939,7 @@ class Certificate:
         disturbance with a remainder (the joint system's
         ``disturbance_channels``; triangle inequality, extension beyond
         the paper, docs/theory/structured.md).  With C_c = [I; 0] it is
-        the g2 c_bar of D9.
+        the g2 c_bar of D9.  A proven upper bound, rounded up.
 
         Parameters
         ----------
@@ -649,22 +955,21 @@ class Certificate:
         ...                 np.zeros((3, 1)), [[1.0, 0, 0]],
         ...                 np.zeros((0, 4)), np.zeros((2, 1)), 0.5,
         ...                 D=np.array([[0.0], [1.0]]), c_perp=0.1)
+        >>> none = {(0, 0): np.zeros((0, 0))}
         >>> c = Certificate(1.0, [(0, 0)], {(0, 0): np.diag([4.0, 1, 1])},
-        ...                 {(0, 0): 0.0}, {}, {}, {(0, 0): False},
+        ...                 {(0, 0): 0.0}, none, none, {(0, 0): False},
         ...                 "common", "cvxopt", "optimal", 0.0, {(0, 0): J})
         >>> round(c.disturbance_term((0, 0)), 12)       # 1*0.5 + 2*0.1
         0.7
         """
         pair = self.check_pair(pair)
         J = self.joints[pair]
-        channels = getattr(J, "disturbance_channels", None)
-        if channels is None:
-            return norm2(self.factor(pair) @ J.C_c) * float(J.c_bound)
-        R = self.factor(pair)
-        out = None
-        for C, b in channels:
-            t = norm2(R @ C) * float(b)
-            out = t if out is None else out + t
+        _, g2, _, gp = self._norm_table("gains")[pair]
+        out = next_up(g2 * _bound_of(pair, "c_bound", J.c_bound))
+        cperp = float(getattr(J, "c_perp", 0.0) or 0.0)
+        if cperp > 0:
+            out = next_up(out + next_up(gp * _bound_of(pair, "c_perp",
+                                                       cperp)))
         return out
 
     @property
@@ -677,7 +982,9 @@ class Certificate:
         (D9; the sup of the disturbance term in the proof of Theorem 1),
         with c_sup_p = ``J_p.c_bound`` (g2 c_sup_p is
         `disturbance_term`, which adds the remainder channel of a
-        structured disturbance); only ``pair`` if given.
+        structured disturbance); only ``pair`` if given.  From the proven
+        gains, every operation rounded up: an upper bound of the exact
+        dbar of the stored numbers (issue 19).
 
         Parameters
         ----------
@@ -701,26 +1008,33 @@ class Certificate:
         >>> from ctrl_pwa.certification.certificate import Certificate
         >>> from ctrl_pwa.relation.joint import JointSystem
         >>> J = JointSystem((0, 0), 1, 1, -np.eye(2), [[1.0], [0.0]],
-        ...                 [[0.0], [1.0]], [[1.0, 0.0]], np.zeros((0, 3)),
+        ...                 [[0.0], [1.0]], [[0.5, 0.0]], np.zeros((0, 3)),
         ...                 np.zeros((1, 1)), 0.5)
+        >>> none = {(0, 0): np.zeros((0, 0))}
         >>> c = Certificate(1.0, [(0, 0)], {(0, 0): np.eye(2)},
-        ...                 {(0, 0): 0.0}, {}, {}, {(0, 0): False},
+        ...                 {(0, 0): 0.0}, none, none, {(0, 0): False},
         ...                 "common", "cvxopt", "optimal", 0.0, {(0, 0): J})
-        >>> c.d_bar(2.0, 1.0)                    # 1*2 + 1*0.5 + 1*1
-        3.5
+        >>> d = c.d_bar(2.0, 1.0)                # 1*2 + 1*0.5 + 1*1
+        >>> bool(3.5 <= d <= 3.5 * (1 + 1e-9))
+        True
         """
         pairs = self.pairs if pair is None else [self.check_pair(pair)]
+        u = _nonneg_real("ubar_sup", ubar_sup)
+        x = _nonneg_real("x2_sup", x2_sup)
+        u2 = None if u2_sup is None else _nonneg_real("u2_sup", u2_sup)
+        gains = self._norm_table("gains")
         out = 0.0
         for p in pairs:
-            g1, g2, g3 = self.gains(p)
-            term = g1 * float(ubar_sup) + self.disturbance_term(p) \
-                + g3 * float(x2_sup)
-            h = None if u2_sup is None else self.plan_gains(p)
+            g1, _, g3, _ = gains[p]
+            dist = self.disturbance_term(p)
+            term = next_up(next_up(next_up(g1 * u) + dist)
+                           + next_up(g3 * x))
+            h = None if u2 is None else self.plan_gains(p)
             if h is not None:
                 hu, hx, hG = h
-                term = min(term, hG * float(ubar_sup)
-                           + self.disturbance_term(p)
-                           + hx * float(x2_sup) + hu * float(u2_sup))
+                alt = next_up(next_up(next_up(next_up(hG * u) + dist)
+                                      + next_up(hx * x)) + next_up(hu * u2))
+                term = min(term, alt)
             out = max(out, term)
         return out
 
@@ -759,7 +1073,12 @@ class Certificate:
     def precision(self, S0=0.0, ubar_sup=None, x2_sup=None, u2_sup=None):
         """The corrected a-priori precision of D9 (replacing eq.
         (error_bound) of Theorem 1),
-        max(S0, sqrt(m) + 2 dbar / lam) (defaults: the certify weights).
+        max(S0, sqrt(m) + 2 dbar / lam) (defaults: the certify weights),
+        as a rigorous upper bound for the stored numbers: the certificate
+        is proven first (`require_proof`, `CertificateError` naming the
+        pair and the LMI if it is not), the gains are proven (`gains`)
+        and every operation is rounded up (issue 19; an extension beyond
+        the paper).  `precision_estimate` is the plain float formula.
 
         Parameters
         ----------
@@ -784,16 +1103,61 @@ class Certificate:
         ...                 [[1.0], [0.0]], [[-1.0], [1.0]], [[1.0, 0.0]],
         ...                 np.array([[1.0, 1, 0]]), np.zeros((1, 1)), 0.1)
         >>> cert = certify([J], lam=1.0)
-        >>> bool(np.isclose(cert.precision(), cert.bound))
+        >>> est = cert.precision_estimate()
+        >>> bool(est <= cert.precision() <= est * (1 + 1e-9))
         True
         """
         u = self.ubar_sup if ubar_sup is None else ubar_sup
         x = self.x2_sup if x2_sup is None else x2_sup
-        if u2_sup is None:
-            return max(float(S0), math.sqrt(self.m_max)
-                       + 2.0 * self.d_bar(u, x) / self.lam)
-        return max(float(S0), math.sqrt(self.m_max)
-                   + 2.0 * self.d_bar(u, x, u2_sup=u2_sup) / self.lam)
+        S0 = _nonneg_real("S0", S0)
+        dbar = self.d_bar(u, x, u2_sup=u2_sup)
+        val = next_up(next_up(math.sqrt(self.m_max))
+                      + next_up(next_up(2.0 * dbar) / float(self.lam)))
+        return max(S0, val)
+
+    def precision_estimate(self, S0=0.0, ubar_sup=None, x2_sup=None):
+        """The corrected precision of D9, max(S0, sqrt(m) + 2 dbar / lam),
+        evaluated in plain floating point from float gains, with no proof:
+        the objective the lambda search compares before a candidate is
+        proven, NOT a bound (use `precision`).  Paper eq. (error_bound) as
+        corrected by D9.
+
+        Parameters
+        ----------
+        S0, ubar_sup, x2_sup : float, optional
+            As for `precision`.
+
+        Returns
+        -------
+        float
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from ctrl_pwa.certification.certificate import Certificate
+        >>> from ctrl_pwa.relation.joint import JointSystem
+        >>> J = JointSystem((0, 0), 1, 1, -np.eye(2), [[1.0], [0.0]],
+        ...                 [[0.0], [1.0]], [[1.0, 0.0]], np.zeros((0, 3)),
+        ...                 np.zeros((1, 1)), 0.5)
+        >>> c = Certificate(2.0, [(0, 0)], {(0, 0): np.eye(2)},
+        ...                 {(0, 0): 0.0}, {}, {}, {(0, 0): False}, "common",
+        ...                 "cvxopt", "optimal", 0.0, {(0, 0): J})
+        >>> c.precision_estimate(0.0, 1.0, 1.0)     # (1 + 0.5 + 1) * 2 / 2
+        2.5
+        """
+        u = float(self.ubar_sup if ubar_sup is None else ubar_sup)
+        x = float(self.x2_sup if x2_sup is None else x2_sup)
+        dbar = 0.0
+        for p in self.pairs:
+            J = self.joints[p]
+            R = self.factor(p)
+            dist = 0.0
+            for C, b in (getattr(J, "disturbance_channels", None)
+                         or [(J.C_c, J.c_bound)]):
+                dist += norm2(R @ C) * float(b)
+            dbar = max(dbar, norm2(R @ np.asarray(J.B2, float)) * u + dist
+                       + norm2(R @ np.asarray(J.B1, float)) * x)
+        return max(float(S0), math.sqrt(self.m_max) + 2.0 * dbar / self.lam)
 
     # -- proof ---------------------------------------------------------------
     def prove(self, raise_on_failure=True, bounds=True):
@@ -802,6 +1166,7 @@ class Certificate:
         (L1), (L2) strictly, (L3), and the exact side conditions (an
         extension beyond the paper; theorem and error bounds in
         `ctrl_pwa.certification.proof`).  `verify` stays the float diagnostic.
+        A passed proof is cached (`require_proof`).
 
         Parameters
         ----------
@@ -818,6 +1183,7 @@ class Certificate:
 
         Examples
         --------
+        >>> import dataclasses
         >>> import numpy as np
         >>> from ctrl_pwa.relation.joint import JointSystem
         >>> from ctrl_pwa import certify
@@ -827,20 +1193,23 @@ class Certificate:
         >>> cert = certify([J], lam=1.0)
         >>> cert.prove().ok
         True
-        >>> cert.M[(0, 0)] = 0.5 * cert.M[(0, 0)]      # tamper
-        >>> rep = cert.prove(raise_on_failure=False)
+        >>> bad = dataclasses.replace(cert, M={(0, 0): 0.5 * cert.M[(0, 0)]})
+        >>> rep = bad.prove(raise_on_failure=False)
         >>> rep.ok, rep.worst[:2]
         (False, ((0, 0), 'L1'))
         """
-        return prove_certificate(self, raise_on_failure=raise_on_failure,
-                                 bounds=bounds)
+        rep = prove_certificate(self, raise_on_failure=raise_on_failure,
+                                bounds=bounds)
+        if rep.ok and self.proof_cache is None:
+            object.__setattr__(self, "proof_cache", rep)
+        return rep
 
     def proven_precision(self, S0=0.0, ubar_sup=None, x2_sup=None):
-        """A rigorous upper bound of `precision` (D9): the LMIs are proven
-        (`prove`; `CertificateError` if not), every gain is bounded by a
-        proof and the formula is evaluated rounded up
-        (`ctrl_pwa.certification.proof.proven_precision`; an extension beyond the
-        paper).  `precision` itself is unchanged.
+        """A rigorous upper bound of the corrected precision of D9, by the
+        proof module's own evaluation
+        (`ctrl_pwa.certification.proof.proven_precision`; an extension
+        beyond the paper): the same number as `precision` up to the last
+        bits, kept as an independent second evaluation.
 
         Parameters
         ----------
@@ -860,11 +1229,12 @@ class Certificate:
         ...                 [[1.0], [0.0]], [[-1.0], [1.0]], [[1.0, 0.0]],
         ...                 np.array([[1.0, 1, 0]]), np.zeros((1, 1)), 0.1)
         >>> cert = certify([J], lam=1.0)
-        >>> bool(cert.precision() <= cert.proven_precision()
-        ...      <= cert.precision() * (1 + 1e-9))
+        >>> est = cert.precision_estimate()
+        >>> bool(est <= cert.proven_precision() <= est * (1 + 1e-9))
         True
         """
-        return proven_precision(self, S0, ubar_sup, x2_sup)
+        return proven_precision(self, S0, ubar_sup, x2_sup,
+                                report=self.require_proof())
 
     # -- verification -------------------------------------------------------
     def verify(self, rtol=None, raise_on_failure=True):
@@ -907,6 +1277,7 @@ class Certificate:
 
         Examples
         --------
+        >>> import dataclasses
         >>> import numpy as np
         >>> from ctrl_pwa.relation.joint import JointSystem
         >>> from ctrl_pwa import certify
@@ -914,8 +1285,8 @@ class Certificate:
         ...                 [[1.0], [0.0]], [[-1.0], [1.0]], [[1.0, 0.0]],
         ...                 np.array([[1.0, 1, 0]]), np.zeros((1, 1)), 0.1)
         >>> cert = certify([J], lam=1.0)
-        >>> cert.M[(0, 0)] = 0.5 * cert.M[(0, 0)]      # tamper
-        >>> rep = cert.verify(raise_on_failure=False)
+        >>> bad = dataclasses.replace(cert, M={(0, 0): 0.5 * cert.M[(0, 0)]})
+        >>> rep = bad.verify(raise_on_failure=False)
         >>> rep.ok, rep.worst[1]
         (False, 'L1')
         """

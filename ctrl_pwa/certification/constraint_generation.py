@@ -46,6 +46,7 @@ S-procedure on that cone holds on the cell; an affine row's multipliers
 are zero.
 """
 
+import dataclasses
 import hashlib
 import logging
 import math
@@ -1215,8 +1216,8 @@ def certify_constraint_generation(joints, lam, solver=None, ubar_sup=1.0,
             bar.close()
     info["working_set"] = [groups[k][0] for k in work]
     info["seconds"] = time.perf_counter() - t_start
-    cert.bound = cert.precision(0.0, ubar_sup, x2_sup)
-    cert.search = [(lam, cert.bound)]
+    est = cert.precision_estimate(0.0, ubar_sup, x2_sup)
+    cert = dataclasses.replace(cert, bound=est, search=[(lam, est)])
     return (cert, info) if return_info else cert
 
 

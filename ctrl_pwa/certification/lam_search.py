@@ -108,6 +108,9 @@ def search_lambda(attempt, joints, lam_range, lam_rtol, infeasible):
     >>> class C:                      # a stand-in: bound (lam - 1)^2 + 1
     ...     def __init__(self, lam):
     ...         self.lam, self.bound = lam, (lam - 1.0) ** 2 + 1.0
+    ...     def annotated(self, **changes):
+    ...         vars(self).update(changes)
+    ...         return self
     >>> best = search_lambda(lambda lam: C(lam) if lam < 3 else None, {},
     ...                      (0.0, 4.0), 1e-3, None)
     >>> round(best.lam, 2), round(best.lam_max, 2)
@@ -186,10 +189,7 @@ def search_lambda(attempt, joints, lam_range, lam_rtol, infeasible):
         a = pts[k - 1][0] if k > 0 else lo_b
         b = pts[k + 1][0] if k + 1 < len(pts) else lam_max
     golden_section(f, a, b, width=lam_rtol * lam_max)
-    cert = best[0]
-    cert.search = log
-    cert.lam_max = float(lam_max)
-    return cert
+    return best[0].annotated(search=log, lam_max=float(lam_max))
 
 
 def golden_section(f, a, b, width=0.0, steps=None):
@@ -262,11 +262,12 @@ def prove_or_repair(cert):
     (True, 0.0)
     """
     out, info = repair_certificate(cert, return_info=True)
-    if out is not cert:
-        out.bound = out.precision(0.0, out.ubar_sup, out.x2_sup)
-        out.search, out.lam_max = list(cert.search), cert.lam_max
+    # the bound becomes the PROVEN precision (gains proven, rounded up)
+    out = out.annotated(bound=out.precision(0.0, out.ubar_sup, out.x2_sup),
+                        search=cert.search, lam_max=cert.lam_max,
+                        repair=info)
+    if info.eps > 0 or info.eta > 0:
         _log.info("certify: the raw proof failed (%s); repaired with eps=%g, "
                   "eta=%g: bound %.6g -> %.6g", info.report.worst,
                   info.eps, info.eta, cert.bound, out.bound)
-    out.repair = info
     return out

@@ -18,6 +18,7 @@ margins are computed once in numpy (`_ProblemData`), so both backends
 solve literally the same problem.
 """
 
+import dataclasses
 import logging
 import time
 import warnings
@@ -540,7 +541,10 @@ def attempt_lmis(joints, lifted, lam, structure, ubar_sup, x2_sup, margin,
     report = cert.verify(raise_on_failure=False)
     if not report.ok:
         return None, {"status": status, "report": report}
-    cert.bound = cert.precision(0.0, ubar_sup, x2_sup)
+    # the float estimate ranks candidates; prove_or_repair replaces it by
+    # the proven precision once the candidate is proven
+    cert = dataclasses.replace(
+        cert, bound=cert.precision_estimate(0.0, ubar_sup, x2_sup))
     return cert, {"status": status, "report": report}
 
 

@@ -146,7 +146,7 @@ from ..errors import CertificateError
 
 __all__ = ["ProofRow", "ProofReport", "prove_certificate", "prove_psd",
            "proven_gains", "proven_precision", "repair_certificate",
-           "RepairInfo", "REPAIR_LADDER"]
+           "RepairInfo", "REPAIR_LADDER", "proven_norms", "next_up"]
 
 #: Unit roundoff of float64 (round to nearest).
 UNIT = 2.0 ** -53
@@ -190,6 +190,29 @@ def _dn(x):
 def _sup(x):
     """Python-float version of `_up`."""
     return math.nextafter(float(x), math.inf)
+
+
+def next_up(x):
+    """The float just above ``x`` (`math.nextafter` towards +inf): for the
+    correctly rounded result x of ONE floating-point operation, a float
+    >= the exact result.  How the bounds of a certificate are evaluated
+    rounded up (an extension beyond the paper, issue 19).
+
+    Parameters
+    ----------
+    x : float
+
+    Returns
+    -------
+    float
+
+    Examples
+    --------
+    >>> from ctrl_pwa.certification.proof import next_up
+    >>> next_up(1.0) - 1.0 == 2.0 ** -52
+    True
+    """
+    return _sup(x)
 
 
 def _gamma(k):
@@ -1031,54 +1054,106 @@ def proven_gains(cert):
         return _proven_gains(cert)[0]
 
 
+def proven_norms(cert, mats):
+    """Proven upper bounds of ||M_p^1/2 B|| (spectral norm) for the
+    matrices ``mats``: key -> (pair, B) with B of N rows (the last row of
+    Bbar is zero, so ||Mbar^1/2 Bbar|| = ||M^1/2 B||).  Each g^2 =
+    lambda_max(B' M B) < t with t I - B' M B > 0 proven by the Cholesky
+    test of this module (t from a float estimate, inflated by 2^-40 ...
+    1 relative until the proof passes).  Valid as norms only once (L1) is
+    proven (M >= 0): `Certificate.gains` proves the certificate first.
+    The gains of D9 (proof of Theorem 1); the proof is an extension beyond
+    the paper (issue 19).
+
+    Parameters
+    ----------
+    cert : Certificate
+    mats : dict
+        key -> (pair, B).
+
+    Returns
+    -------
+    dict
+        key -> float, >= the exact norm (0.0 for a zero B).
+
+    Raises
+    ------
+    CertificateError
+        When a norm cannot be bounded (names the pair).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from ctrl_pwa.certification.certificate import Certificate
+    >>> from ctrl_pwa.certification.proof import proven_norms
+    >>> c = Certificate(1.0, [(0, 0)], {(0, 0): np.diag([4.0, 1.0])},
+    ...                 {(0, 0): 0.0}, {}, {}, {(0, 0): False}, "common",
+    ...                 "cvxopt", "optimal", 0.0, {(0, 0): None})
+    >>> g = proven_norms(c, {"a": ((0, 0), np.array([[1.0], [0.0]]))})
+    >>> bool(2.0 <= g["a"] <= 2.0 * (1 + 1e-9))
+    True
+    """
+    out = {}
+    jobs = {}
+    cache = {}
+    for key, (p, B) in mats.items():
+        Mraw = cert.M[p]
+        if id(Mraw) not in cache:
+            cache[id(Mraw)] = np.array(Mraw, dtype=float)
+        M = cache[id(Mraw)]
+        B = np.asarray(B, dtype=float)
+        if B.size and np.any(B != 0):
+            jobs.setdefault((M.shape[0], B.shape[1]), []).append(
+                (key, p, M, B))
+        else:
+            out[key] = 0.0
+    with np.errstate(all="ignore"):
+        for items in jobs.values():
+            Ms = np.stack([it[2] for it in items])
+            Bs = np.stack([it[3] for it in items])
+            G = np.matmul(np.matmul(np.swapaxes(Bs, -1, -2), Ms), Bs)
+            G = 0.5 * (G + np.swapaxes(G, -1, -2))
+            est = np.linalg.eigvalsh(G)[:, -1]
+            scale = np.max(np.abs(np.diagonal(G, axis1=-2, axis2=-1)),
+                           axis=-1)
+            t_final = np.full(len(items), np.nan)
+            todo = np.ones(len(items), bool)
+            for f in _GAIN_LADDER:
+                if not np.any(todo):
+                    break
+                t = _up(np.maximum(est, 0.0) * (1.0 + f) + f * scale
+                        + 1e-300)
+                X, R = _form_gain(Ms[todo], Bs[todo], t[todo])
+                ok, _, _, _, _ = _psd_batch(X, R, np.ones(X.shape[:2], bool))
+                idx = np.flatnonzero(todo)
+                t_final[idx[ok]] = t[todo][ok]
+                todo[idx[ok]] = False
+            for i, (key, p, _, _) in enumerate(items):
+                if not np.isfinite(t_final[i]):
+                    raise CertificateError(
+                        f"pair {p}: the gain {key!r} (lambda_max(B'MB)) "
+                        "could not be bounded by a proof; certify again.",
+                        pair=p)
+                out[key] = _sup(math.sqrt(float(t_final[i])))
+    return out
+
+
 def _proven_gains(cert):
     """Proven (g1, g2, g3) per pair, and the proven gain ||Mbar^1/2 C_perp||
     of a structured disturbance's remainder channel per pair (0 where the
     pair has none), as two dicts."""
-    out = {p: [0.0, 0.0, 0.0, 0.0] for p in cert.pairs}
-    jobs = {}
+    mats = {}
     for p in cert.pairs:
         J = cert.joints[p]
-        M = np.array(cert.M[p], dtype=float)
-        mats = [np.asarray(J.B2, float), np.asarray(J.C_c, float),
-                np.asarray(J.B1, float)]
+        mats[(p, 0)] = (p, J.B2)
+        mats[(p, 1)] = (p, J.C_c)
+        mats[(p, 2)] = (p, J.B1)
         if float(getattr(J, "c_perp", 0.0) or 0.0) > 0:
-            mats.append(np.asarray(J.C_perp, float))
-        for k, B in enumerate(mats):
-            if B.size and np.any(B != 0):
-                jobs.setdefault((M.shape[0], B.shape[1]), []).append(
-                    (p, k, M, B))
-    for key, items in jobs.items():
-        Ms = np.stack([it[2] for it in items])
-        Bs = np.stack([it[3] for it in items])
-        with np.errstate(all="ignore"):
-            G = np.matmul(np.matmul(np.swapaxes(Bs, -1, -2), Ms), Bs)
-            G = 0.5 * (G + np.swapaxes(G, -1, -2))
-            est = np.linalg.eigvalsh(G)[:, -1]
-        scale = np.max(np.abs(np.diagonal(G, axis1=-2, axis2=-1)), axis=-1)
-        t_final = np.full(len(items), np.nan)
-        todo = np.ones(len(items), bool)
-        for f in _GAIN_LADDER:
-            if not np.any(todo):
-                break
-            t = _up(np.maximum(est, 0.0) * (1.0 + f) + f * scale
-                    + 1e-300)
-            with np.errstate(over="ignore", invalid="ignore",
-                             under="ignore"):
-                X, R = _form_gain(Ms[todo], Bs[todo], t[todo])
-                ok, _, _, _, _ = _psd_batch(
-                    X, R, np.ones(X.shape[:2], bool))
-            idx = np.flatnonzero(todo)
-            t_final[idx[ok]] = t[todo][ok]
-            todo[idx[ok]] = False
-        for i, (p, k, _, _) in enumerate(items):
-            if not np.isfinite(t_final[i]):
-                raise CertificateError(
-                    f"pair {p}: gain {k + 1} (lambda_max(B'MB)) could not "
-                    "be bounded by a proof.", pair=p)
-            out[p][k] = _sup(math.sqrt(float(t_final[i])))
-    return ({p: tuple(v[:3]) for p, v in out.items()},
-            {p: v[3] for p, v in out.items()})
+            mats[(p, 3)] = (p, J.C_perp)
+    g = proven_norms(cert, mats)
+    return ({p: tuple(g.get((p, k), 0.0) for k in range(3))
+             for p in cert.pairs},
+            {p: g.get((p, 3), 0.0) for p in cert.pairs})
 
 
 def proven_precision(cert, S0=0.0, ubar_sup=None, x2_sup=None, report=None):
@@ -1176,7 +1251,7 @@ class RepairInfo:
         sqrt(1 + eps) / (1 - eta), the largest possible growth of the
         precision.
     precision_before, precision_after : float
-        The float `Certificate.precision` before and after.
+        The float `Certificate.precision_estimate` before and after.
     tried : int
         How many rungs of the ladder were tried.
     report : ProofReport
@@ -1238,7 +1313,7 @@ def _repaired(cert, eps, eta):
                               status=f"{cert.status}; repaired "
                                      f"(eps={eps:g}, eta={eta:g})")
     try:
-        new = dataclasses.replace(new, bound=new.precision())
+        new = dataclasses.replace(new, bound=new.precision_estimate())
     except Exception:                      # noqa: BLE001 - informative only
         pass
     return new
@@ -1288,9 +1363,10 @@ def repair_certificate(cert, ladder=REPAIR_LADDER, return_info=False):
     >>> info.eps, info.growth_limit
     (0.0, 1.0)
     """
-    rep = prove_certificate(cert, raise_on_failure=False, bounds=False)
+    # cert.prove caches a passed proof in the (immutable) certificate
+    rep = cert.prove(raise_on_failure=False, bounds=False)
     try:
-        before = float(cert.precision())
+        before = float(cert.precision_estimate())
     except Exception:                      # noqa: BLE001 - informative only
         before = float("nan")
     if rep.ok:
@@ -1299,7 +1375,7 @@ def repair_certificate(cert, ladder=REPAIR_LADDER, return_info=False):
     last = rep
     for k, (eps, eta) in enumerate(ladder, start=1):
         new = _repaired(cert, float(eps), float(eta))
-        last = prove_certificate(new, raise_on_failure=False, bounds=False)
+        last = new.prove(raise_on_failure=False, bounds=False)
         if last.ok:
             info = RepairInfo(float(eps), float(eta),
                               _sup(math.sqrt(1.0 + eps) / (1.0 - eta)),

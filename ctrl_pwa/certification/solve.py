@@ -357,7 +357,7 @@ def certify(joints, lam=None, solver=None, structure="common", ubar_sup=1.0,
         if cert is None:
             _diagnose(joints, lifted, lam, structure, margin, solver, info,
                       backend, kw["balance"])
-        cert.search = [(cert.lam, cert.bound)]
+        cert = cert.annotated(search=[(cert.lam, cert.bound)])
         _progress.step(__name__, "certified lam=%s: bound %.6g, %d pairs, "
                        "%.3g s", _fmt(lam), cert.bound, len(cert.pairs),
                        cert.solve_time)

@@ -366,10 +366,8 @@ class ApproximateSimulation:
             lam_max=sub.lam_max, backend=sub.backend,
             balance=sub.balance)        # verify all pairs the way sub was
         cert.verify()                   # raises CertificateError on failure
-        cert.bound = cert.precision()
-        cert = prove_or_repair(cert)    # the floating-point proof
-        cert.meta_groups = len(reps)
-        return cert
+        cert = prove_or_repair(cert)    # the proof; bound = proven precision
+        return cert.annotated(meta_groups=len(reps))
 
     @property
     def abstraction_modes(self):

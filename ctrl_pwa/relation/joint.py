@@ -105,6 +105,23 @@ class JointSystem:
     D: object = None
     c_perp: float = 0.0
 
+    def __post_init__(self):
+        # read-only copies: a certificate proven for this joint system must
+        # not see its data change afterwards (issue 19, item 3); the memory
+        # is an immutable bytes object, so setflags(write=True) fails too
+        for name in ("A_prime", "B1", "B2", "C_prime", "Ebar", "Delta", "D"):
+            val = getattr(self, name)
+            if val is None:
+                continue
+            try:
+                a = np.asarray(val, dtype=float)
+            except (TypeError, ValueError):
+                continue                       # reported where it is used
+            if a.flags.writeable or not isinstance(a.base, bytes):
+                a = np.frombuffer(np.ascontiguousarray(a).tobytes(),
+                                  dtype=float).reshape(a.shape)
+            object.__setattr__(self, name, a)
+
     @property
     def N(self):
         """Dimension of omega, n + m."""
