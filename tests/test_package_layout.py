@@ -97,6 +97,9 @@ ADDED = {
     "COVERS", "ReachError",
     # issue 19 (trust): the range of every settable default
     "default_range",
+    # issue 19 (trust): immutable certificates, proven bounds
+    "FrozenDict", "frozen_array", "ANNOTATIONS", "proven_norms", "next_up",
+    "rated_certificate",
 }
 
 #: The METHODS decision (module docstring).

@@ -5,10 +5,11 @@ backend cross-check, and the bounds that a verified certificate gives.
 """
 
 from .certificate import (Certificate, VerificationReport, LMICheck,
-                          LMIMatrices, lmi_matrices, STRUCTURES)
+                          LMIMatrices, lmi_matrices, STRUCTURES, FrozenDict,
+                          frozen_array, ANNOTATIONS)
 from .proof import (ProofRow, ProofReport, prove_certificate, prove_psd,
                     proven_gains, proven_precision, repair_certificate,
-                    RepairInfo, REPAIR_LADDER)
+                    RepairInfo, REPAIR_LADDER, proven_norms, next_up)
 from .lmi import BACKENDS
 from .block_sdp import CongruenceSDP, SDPResult
 from .constraint_generation import (certify_constraint_generation,
@@ -20,7 +21,8 @@ from .bounds import (KINDS, storage, S_value, simulation_function, precision,
                      paper_b, paper_bound, corrected_bound, TrajectoryBound,
                      trajectory_rate, trajectory_bound_samples)
 from .pair_decay import (PairDecay, pair_decay_rates, PairTrajectoryBound,
-                         PairRateSearch, optimise_pair_rates)
+                         PairRateSearch, optimise_pair_rates,
+                         rated_certificate)
 
 __all__ = ["Certificate", "VerificationReport", "LMICheck", "LMIMatrices",
            "lmi_matrices", "STRUCTURES", "ProofRow", "ProofReport",
@@ -34,4 +36,5 @@ __all__ = ["Certificate", "VerificationReport", "LMICheck", "LMIMatrices",
            "paper_bound", "corrected_bound", "TrajectoryBound",
            "trajectory_rate", "trajectory_bound_samples", "PairDecay",
            "pair_decay_rates", "PairTrajectoryBound", "PairRateSearch",
-           "optimise_pair_rates"]
+           "optimise_pair_rates", "FrozenDict", "frozen_array",
+           "ANNOTATIONS", "proven_norms", "next_up", "rated_certificate"]

@@ -43,6 +43,7 @@ import math
 import numpy as np
 
 from .certificate import Certificate
+from .proof import next_up
 from ..errors import CertificateError, DimensionError, ModelError
 
 __all__ = ["KINDS", "storage", "S_value", "simulation_function",
@@ -51,13 +52,6 @@ __all__ = ["KINDS", "storage", "S_value", "simulation_function",
 
 #: The three bound kinds of D9.
 KINDS = ("trajectory", "corrected", "paper")
-
-
-def _channels(J):
-    """The disturbance channels [(C, bound), ...] of a joint system (a
-    joint without the attribute has the one channel (C_c, c_bound))."""
-    ch = getattr(J, "disturbance_channels", None)
-    return ch if ch is not None else [(J.C_c, J.c_bound)]
 
 
 def _check_cert(cert):
@@ -212,9 +206,11 @@ def paper_b(cert, pair, ubar_sup, x2_sup):
     pair = cert.check_pair(pair)
     u = _nonneg("ubar_sup", ubar_sup)
     x = _nonneg("x2_sup", x2_sup)
-    b = 2.0 * cert.d_bar(u, x, pair=pair) / cert.lam
+    # proven gains (d_bar proves the certificate), every step rounded up
+    b = next_up(next_up(2.0 * cert.d_bar(u, x, pair=pair))
+                / float(cert.lam))
     if cert.lifted[pair]:
-        b += math.sqrt(max(float(cert.m[pair]), 0.0))
+        b = next_up(b + next_up(math.sqrt(max(float(cert.m[pair]), 0.0))))
     return b
 
 
@@ -284,7 +280,8 @@ def precision(cert, S0, ubar_sup, x2_sup, kind="corrected", kappa=1.0,
                 "paper's formula is not a proven bound (its derivation "
                 "divides the decay rate by kappa, see the docs' page on the "
                 "paper's bound). Use kind='corrected'.")
-        return max(S0, k * max(paper_b(cert, p, u, x) for p in cert.pairs))
+        return max(S0, next_up(k * max(paper_b(cert, p, u, x)
+                                       for p in cert.pairs)))
     raise ModelError(f"kind must be 'corrected' or 'paper' for an a-priori "
                      f"precision, got {kind!r} (the 'trajectory' bound needs "
                      "signals: use TrajectoryBound or "
@@ -333,9 +330,10 @@ def paper_bound(cert, S, pairs_t, ubar_sup, x2_sup, kappa):
         raise DimensionError(f"paper_bound: {S.size} values of S but "
                              f"{len(pairs_t)} pairs.")
     k = _kappa(kappa)
-    bs = {p: paper_b(cert, p, ubar_sup, x2_sup) for p in set(pairs_t)}
+    bs = {p: next_up(k * paper_b(cert, p, ubar_sup, x2_sup))
+          for p in set(pairs_t)}
     b = np.array([bs[p] for p in pairs_t], dtype=float)
-    return np.maximum(S, k * b)
+    return np.maximum(S, b)
 
 
 def corrected_bound(cert, S, ubar_sup, x2_sup):
@@ -394,7 +392,12 @@ class TrajectoryBound:
     cert : Certificate
         Common structure (or a single pair).
     check : bool
-        Re-verify the certificate first (cheap; default True).
+        Also run the float diagnostic `Certificate.verify` (default
+        True).  The certificate is PROVEN in any case (cached after the
+        first proof, `Certificate.require_proof`; issue 19), and the
+        constant terms (g2 c_sup_p, sqrt(m)) are proven and rounded up;
+        the float evaluation of ||Mbar^½ (B1bar x_2 + B2bar u~_2)|| along
+        the run, like the ODE integration, is not covered by the proof.
 
     Examples
     --------
@@ -417,11 +420,14 @@ class TrajectoryBound:
     def __init__(self, cert, check=True):
         cert = _check_cert(cert)
         _require_common(cert, "the trajectory bound")
+        # the bound needs a proven certificate (cached after the first
+        # proof; CertificateError naming the pair and the LMI if not)
+        cert.require_proof()
         if check:
-            cert.verify()
+            cert.verify()               # the float diagnostic, as before
         self.cert = cert
         self.half_lam = 0.5 * float(cert.lam)
-        self.sqrt_m = math.sqrt(cert.m_max)
+        self.sqrt_m = next_up(math.sqrt(cert.m_max))
         self._data = {}
         for p in cert.pairs:
             J = cert.joints[p]
@@ -429,12 +435,8 @@ class TrajectoryBound:
             F1 = R @ np.asarray(J.B1, dtype=float)
             F2 = R @ np.asarray(J.B2, dtype=float)
             # g2 c_bound, plus the remainder channel of a structured
-            # disturbance (docs/theory/structured.md)
-            dist = None
-            for C, b in _channels(J):
-                t = float(np.linalg.norm(R @ C, 2)) * float(b)
-                dist = t if dist is None else dist + t
-            self._data[p] = (F1, F2, dist)
+            # disturbance (docs/theory/structured.md): proven, rounded up
+            self._data[p] = (F1, F2, cert.disturbance_term(p))
 
     def beta0(self, S0):
         """beta(0) = S(0) (a float); D9.

@@ -28,6 +28,7 @@ pair's (L3) at its own rate, and ``asim.simulate`` then integrates the
 per-pair trajectory bound by default.
 """
 
+import dataclasses
 import math
 import warnings
 from dataclasses import dataclass, field
@@ -41,7 +42,7 @@ from ..errors import CertificateError, ModelError
 from .solve import certify as _certify
 
 __all__ = ["PairDecay", "pair_decay_rates", "PairTrajectoryBound",
-           "PairRateSearch", "optimise_pair_rates"]
+           "PairRateSearch", "optimise_pair_rates", "rated_certificate"]
 
 
 @dataclass
@@ -97,6 +98,65 @@ def _l3(mats, Mb, W, lam):
     if mats.E.shape[0]:
         X = X + mats.E.T @ W @ mats.E
     return 0.5 * (X + X.T), blk
+
+
+def rated_certificate(cert, lam, W):
+    """The certificate ``cert`` with per-pair decay rates ``lam`` (pair ->
+    lambda_p) and multipliers ``W`` in its (L3) (paper eq. (LMI_stable)
+    with lambda per pair; an extension beyond the paper, Proposition P1
+    on the docs page "Tightness of the bounds"), proven: a pair whose
+    rate the floating-point proof does not pass falls back to the
+    certificate's own lambda and W_p (which are proven).  Raises
+    `CertificateError` naming the pair and the LMI if even that fails.
+
+    Parameters
+    ----------
+    cert : Certificate
+        A certificate with one common M.
+    lam, W : dict
+        pair -> lambda_p (>= cert.lam) and pair -> W_p.
+
+    Returns
+    -------
+    Certificate
+        With ``pair_lam`` = the kept rates; its proof is cached.
+
+    Examples
+    --------
+    >>> import ctrl_pwa as cp
+    >>> from ctrl_pwa.certification.pair_decay import rated_certificate
+    >>> case = cp.cases.case2()
+    >>> asim = cp.ApproximateSimulation(case.concrete, case.abstraction,
+    ...                                 K=case.K, L=case.L)
+    >>> cert = asim.certify(lam=1.0)
+    >>> fast = {p: 10.0 * cert.lam for p in cert.pairs}   # too fast
+    >>> rated_certificate(cert, fast, dict(cert.W)).pair_lam == {
+    ...     p: 1.0 for p in cert.pairs}
+    True
+    >>> some = rated_certificate(cert, {p: 2.0 for p in cert.pairs},
+    ...                          dict(cert.W))
+    >>> some.pair_lam[(0, 0)], some.pair_lam[(4, 2)]
+    (2.0, 1.0)
+    """
+    def build(rates, mults):
+        return dataclasses.replace(
+            cert, pair_lam={p: float(rates[p]) for p in cert.pairs},
+            W={p: mults[p] for p in cert.pairs}, lam=float(cert.lam))
+
+    lam = {p: float(lam.get(p, cert.lam_of(p))) for p in cert.pairs}
+    W = {p: W.get(p, cert.W[p]) for p in cert.pairs}
+    new = build(lam, W)
+    rep = new.prove(raise_on_failure=False, bounds=False)
+    if rep.ok:
+        return new
+    bad = {r.pair for r in rep.failures}
+    if None in bad:                           # a global check: all pairs
+        bad = set(cert.pairs)
+    lam = {p: (cert.lam_of(p) if p in bad else v) for p, v in lam.items()}
+    W = {p: (cert.W[p] if p in bad else v) for p, v in W.items()}
+    new = build(lam, W)
+    new.require_proof()
+    return new
 
 
 def _passes(mats, Mb, W, lam, rtol):
@@ -210,6 +270,11 @@ def pair_decay_rates(cert, solver=None, rtol=None, margin=None):
                 pair=p)
         lam[p], Ws[p] = best
         margins[p] = _passes(mats, Mb, best[1], best[0], rtol)[1]
+    # keep a rate only where the floating-point proof passes (issue 19:
+    # a float check within rtol let a false (L3) through on Case 2)
+    rated = rated_certificate(cert, lam, Ws)
+    lam = dict(rated.pair_lam)
+    Ws = {p: rated.W[p] for p in cert.pairs}
     return PairDecay(cert=cert, lam=lam, W=Ws, margin=margins)
 
 
@@ -248,9 +313,16 @@ class PairTrajectoryBound(TrajectoryBound):
                     "PairTrajectoryBound: the certificate has one lambda "
                     "(pair_lam is None); pass pair_decay_rates(cert), or "
                     "certify with per-pair lam.")
-            decay.verify()
+            decay.require_proof()        # cached; CertificateError if not
             decay = PairDecay(cert=decay, lam=dict(decay.pair_lam),
                               W=dict(decay.W))
+        else:
+            # the rates must be proven with the certificate's M (a
+            # PairDecay can be built by hand): CertificateError if not
+            rated = dataclasses.replace(
+                decay.cert, pair_lam=dict(decay.lam),
+                W={**decay.cert.W, **decay.W}, lam=float(decay.cert.lam))
+            rated.require_proof()
         super().__init__(decay.cert, check=False)
         self.decay = decay
         self._half = {p: 0.5 * float(v) for p, v in decay.lam.items()}

@@ -850,20 +850,20 @@ def _check_program(modes, cells, path, assign, jk, x, vel, target, dk, dT,
 # ---------------------------------------------------------------------------
 def _pair_data(asim, cert):
     """Per pair: (F1 = Mbar^½ B1bar, F2 = Mbar^½ B2bar, g2 c_bound,
-    ||F1||) and the corrected-bound gains (g1, g2 c_bound, g3)."""
+    ||F1||) and the corrected-bound gains (g1, g2 c_bound, g3).  The
+    scalars are the certificate's PROVEN, rounded-up gains (the
+    certificate is proven on first use, issue 19); F1 and F2 are float
+    products for the along-the-plan evaluation."""
     out, gains = {}, {}
     for p in cert.pairs:
         J = cert.joints[p]
         R = cert.Mhalf(p)
         F1 = R @ np.asarray(J.B1, dtype=float)
         F2 = R @ np.asarray(J.B2, dtype=float)
-        c = None          # g2 c_bound (+ the remainder channel)
-        for C, b in J.disturbance_channels:
-            t = float(np.linalg.norm(R @ C, 2)) * float(b)
-            c = t if c is None else c + t
-        out[p] = (F1, F2, c, float(np.linalg.norm(F1, 2)))
-        g1, g2, g3 = cert.gains(p)
-        gains[p] = (g1, cert.disturbance_term(p), g3)
+        g1, _, g3 = cert.gains(p)
+        dist = cert.disturbance_term(p)   # g2 c_bound (+ the remainder)
+        out[p] = (F1, F2, dist, g3)
+        gains[p] = (g1, dist, g3)
     return out, gains
 
 
