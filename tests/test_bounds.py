@@ -324,7 +324,12 @@ def test_trajectory_bound_checks_certificate(cone_cert):
                       dict(cert.joints))
     with pytest.raises(CertificateError):
         TrajectoryBound(bad)
-    assert TrajectoryBound(bad, check=False).half_lam == 0.5
+    # issue 19: check=False skips only the float verify; the bound still
+    # needs a proof, and the error names the pair and the LMI
+    with pytest.raises(CertificateError, match=r"pair \(0, 0\), L1") as err:
+        TrajectoryBound(bad, check=False)
+    assert err.value.pair == (0, 0)
+    assert TrajectoryBound(cert, check=False).half_lam == 0.5
 
 
 # ---------------------------------------------------------------------------
