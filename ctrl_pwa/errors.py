@@ -140,9 +140,21 @@ class MatchingError(PWAError):
 
 class GainError(PWAError):
     """A gain does not stabilise: A_i + B_i K_i or F_j + G_j L_j is not
-    Hurwitz, or a gain cannot be designed."""
+    Hurwitz, or a gain cannot be designed.
+
+    Attributes
+    ----------
+    factor : float or None
+        For a co-design whose ``gain_bound`` is too tight: the smallest
+        multiple of it found feasible (None: none found, or not a
+        co-design error).
+    """
 
     doc_section = "gainerror"
+
+    def __init__(self, message, factor=None):
+        super().__init__(message)
+        self.factor = factor
 
 
 class CertificateError(PWAError):

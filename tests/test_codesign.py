@@ -2,6 +2,9 @@
 limit, the usual certificate of them passes an independent eigenvalue
 check, and the bound is no larger than with LQR gains of the same size."""
 
+import time
+
+import control as ct
 import numpy as np
 import pytest
 
@@ -48,3 +51,40 @@ def test_codesign_routes_and_errors():
     with pytest.raises(cp.PWAError, match="route"):
         cp.ApproximateSimulation(conc, absys, K="lmi", L=-I, gain_bound=5.0,
                                  codesign=dict(route="magic"))
+
+
+# ---------------------------------------------------------------------------
+# issue 19, item 7: a gain bound that is too tight
+# ---------------------------------------------------------------------------
+def _unstable_plant():
+    """x' = a_i x + u with a = 1 (x <= 0) and a = 2 (x >= 0), tracking an
+    integrator.  Mode 1 is stabilised only by |K| > 2 (A + BK = 2 + K),
+    so ||K_i|| <= 1.5 is infeasible for ANY design, certificate or not."""
+    modes = [ct.ss([[1.0]], [[1.0]], [[1.0]], 0),
+             ct.ss([[2.0]], [[1.0]], [[1.0]], 0)]
+    regions = [cp.Polyhedron([[-1.0]], [0.0]), cp.Polyhedron([[1.0]], [0.0])]
+    return (cp.PWASystem(modes, regions, disturbance_bound=0.1),
+            ct.ss([[0.0]], [[1.0]], [[1.0]], 0))
+
+
+def test_too_tight_gain_bound_raises_gain_error_naming_a_feasible_one():
+    conc, abst = _unstable_plant()
+    opts = dict(n_lam=2, n_golden=0, refine=0, select="proxy")
+    t0 = time.perf_counter()
+    with pytest.raises(cp.GainError, match="too tight") as err:
+        cp.ApproximateSimulation(conc, abst, K="lmi", L=[[-1.0]],
+                                 gain_bound=1.5, codesign=opts)
+    assert time.perf_counter() - t0 < 10.0        # no lambda -> 0 search
+    fac = err.value.factor
+    assert fac is not None
+    # independent: a bound below 2 cannot stabilise mode 1 at all, so the
+    # named bound must exceed 2; and the named bound is enough to design
+    # stabilising gains within it
+    assert 1.5 * fac > 2.0
+    assert f"{1.5 * fac:g}" in str(err.value)
+    asim = cp.ApproximateSimulation(conc, abst, K="lmi", L=[[-1.0]],
+                                    gain_bound=1.5 * fac, codesign=opts)
+    for i, K in enumerate(asim.K):
+        assert np.linalg.norm(K, 2) <= 1.5 * fac * (1 + 1e-9)
+        a = float(conc.As[i][0, 0])
+        assert a + float(np.asarray(K)[0, 0]) < 0

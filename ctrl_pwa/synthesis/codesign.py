@@ -46,6 +46,7 @@ comparison baseline.
 """
 
 import math
+import time
 import warnings
 from dataclasses import dataclass, field
 
@@ -60,7 +61,8 @@ from ..certification.lam_search import golden_section
 from ..certification.solve import certify
 from ..relation.matching import mode_data
 
-__all__ = ["CodesignResult", "synthesize_gains", "CODESIGN_ROUTES"]
+__all__ = ["CodesignResult", "synthesize_gains", "CODESIGN_ROUTES",
+           "GAIN_FACTORS", "smallest_feasible_factor"]
 
 #: Synthesis routes of `synthesize_gains`.
 CODESIGN_ROUTES = ("convex", "alternating", "lqr")
@@ -415,10 +417,18 @@ def synthesize_gains(concrete, abstraction, P, Q, R, L, pairs, *, gain_bound,
     Fcl = [abs_.As[j] + abs_.Bs[j] @ L[j] for j in range(abs_.nmodes)]
     used_j = sorted({j for _, j in pairs})
     Fcl_used = [Fcl[j] for j in used_j]
-    lqr = _lqr_route(con, glim)
+    try:
+        lqr = _lqr_route(con, glim)
+    except GainError:
+        if route != "convex":
+            raise
+        # the LQR gains are only a start of the convex route: a gain of
+        # norm <= gain_bound may stabilise where no LQR gain that small
+        # exists (an unstable mode a needs ||K|| > a, weak LQR gives 2a)
+        lqr = None
     if route == "lqr":
         return lqr
-    starts = [lqr.K]
+    starts = [] if lqr is None else [lqr.K]
     if K0 is not None:
         K0 = [np.asarray(k, float) for k in K0]
         if all(np.linalg.norm(k, 2) <= g * (1 + 1e-9)
@@ -454,10 +464,24 @@ def synthesize_gains(concrete, abstraction, P, Q, R, L, pairs, *, gain_bound,
         evaluate(lm)
     feas = [(v, lm) for lm, (v, _) in cache.items() if v is not None]
     if not feas:
+        # a gain bound that is too tight: name the smallest larger bound
+        # for which the same SDP is feasible (a few feasibility SDPs at the
+        # smallest lambda, within a time budget), never search lambda -> 0
+        fac = smallest_feasible_factor(
+            lambda g: _ConvexSDP(con, abs_, Fcl_used, terms, g, margin,
+                                 solver), glim, min(lams))
+        hint = (f"the smallest bound found feasible is {fac:g} x "
+                f"gain_bound = {[round(fac * g, 6) for g in glim]}"
+                if fac is not None else
+                f"no bound up to {GAIN_FACTORS[-1]:g} x gain_bound was "
+                "feasible within the time budget: check that every mode "
+                "(A_i, B_i) is stabilisable")
         raise GainError(
-            f"the co-design SDP is infeasible for gain_bound={glim} at every "
-            f"lambda tried ({[round(v, 4) for v in lams]}); raise gain_bound "
-            "or check that every mode (A_i, B_i) is stabilisable.")
+            f"gain_bound={[round(g, 6) for g in glim]} is too tight: the "
+            "co-design SDP (common M, ||K_i|| <= gain_bound_i) is infeasible"
+            f" at every lambda tried "
+            f"({[round(float(v), 4) for v in lams]}); "
+            f"{hint}.  Raise gain_bound.", factor=fac)
     if lam is None and len(lams) > 2:
         _, lbest = min(feas)
         k = lams.index(lbest)
@@ -502,6 +526,55 @@ def synthesize_gains(concrete, abstraction, P, Q, R, L, pairs, *, gain_bound,
     return CodesignResult(K=K, lam=lbest, bound=val, gain_bound=glim,
                           route="convex", log=sorted(log), M=M,
                           chosen=chosen, certified=certified)
+
+
+#: The multiples of a too tight gain bound that `smallest_feasible_factor`
+#: tries, smallest first.
+GAIN_FACTORS = (1.25, 1.5, 2.0, 3.0, 5.0, 10.0, 30.0, 100.0)
+
+
+def smallest_feasible_factor(make_sdp, glim, lam, budget=5.0):
+    """The smallest f of `GAIN_FACTORS` for which the co-design SDP with
+    gain limits f * ``glim`` is feasible at ``lam`` (its "mu" problem: a
+    common M and gains within the limits satisfying (L1)-(L3) with a
+    block-diagonal M and no S-procedure, a sufficient condition for the
+    certificate's LMIs of paper eqs. (LMI_M), (LMI_stable)); None when
+    none is within ``budget`` seconds.  Used to name the bound to ask for
+    when ``gain_bound`` is too tight (an extension beyond the paper).
+
+    Parameters
+    ----------
+    make_sdp : callable
+        ``make_sdp(limits)`` returns the co-design SDP for those limits.
+    glim : sequence of float
+        The gain limits that were too tight.
+    lam : float
+        The decay rate at which feasibility is tested.
+    budget : float
+        Seconds; the search stops (returning None) once they are spent.
+
+    Returns
+    -------
+    float or None
+
+    Examples
+    --------
+    >>> from ctrl_pwa.synthesis.codesign import smallest_feasible_factor
+    >>> class SDP:                       # a stand-in: feasible for g >= 3
+    ...     def __init__(self, g):
+    ...         self.g = g
+    ...     def solve(self, kind, lam):
+    ...         return () if self.g[0] >= 3.0 else None
+    >>> smallest_feasible_factor(SDP, [1.0], 1.0)
+    3.0
+    """
+    t0 = time.perf_counter()
+    for f in GAIN_FACTORS:
+        if time.perf_counter() - t0 > budget:
+            return None
+        if make_sdp([f * g for g in glim]).solve("mu", lam) is not None:
+            return f
+    return None
 
 
 def _joints_factory(concrete, abstraction, P, Q, R, L, pairs, switching):
