@@ -206,6 +206,9 @@ KWARG_TESTS = {
                                 lambda t: np.zeros(2), n_starts=1,
                                 max_iter=1, bogus=1),
         cp.PWAError),
+    "ctrl_pwa.certification.certificate.Certificate.annotated": (
+        lambda: cp.certify([_joint()], lam=1.0).annotated(bogus=1),
+        cp.CertificateError),
 }
 
 

@@ -98,7 +98,7 @@ ADDED = {
     # issue 19 (trust): the range of every settable default
     "default_range",
     # issue 19 (trust): immutable certificates, proven bounds
-    "FrozenDict", "frozen_array", "ANNOTATIONS", "proven_norms", "next_up",
+    "frozen_array", "ANNOTATIONS", "proven_norms", "next_up",
     "rated_certificate",
     # issue 19 (trust): a too tight co-design gain bound names a feasible one
     "GAIN_FACTORS", "smallest_feasible_factor",

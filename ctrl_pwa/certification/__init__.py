@@ -5,7 +5,7 @@ backend cross-check, and the bounds that a verified certificate gives.
 """
 
 from .certificate import (Certificate, VerificationReport, LMICheck,
-                          LMIMatrices, lmi_matrices, STRUCTURES, FrozenDict,
+                          LMIMatrices, lmi_matrices, STRUCTURES,
                           frozen_array, ANNOTATIONS)
 from .proof import (ProofRow, ProofReport, prove_certificate, prove_psd,
                     proven_gains, proven_precision, repair_certificate,
@@ -36,5 +36,5 @@ __all__ = ["Certificate", "VerificationReport", "LMICheck", "LMIMatrices",
            "paper_bound", "corrected_bound", "TrajectoryBound",
            "trajectory_rate", "trajectory_bound_samples", "PairDecay",
            "pair_decay_rates", "PairTrajectoryBound", "PairRateSearch",
-           "optimise_pair_rates", "FrozenDict", "frozen_array",
+           "optimise_pair_rates", "frozen_array",
            "ANNOTATIONS", "proven_norms", "next_up", "rated_certificate"]

@@ -80,8 +80,7 @@ from .proof import (ProofReport, ProofRow,  # trusted: the floating-point proof
                     proven_precision)
 
 __all__ = ["Certificate", "VerificationReport", "LMICheck", "LMIMatrices",
-           "lmi_matrices", "STRUCTURES", "FrozenDict", "frozen_array",
-           "ANNOTATIONS"]
+           "lmi_matrices", "STRUCTURES", "frozen_array", "ANNOTATIONS"]
 # ProofReport / ProofRow are importable from here too; they are exported
 # (once) by ctrl_pwa.certification.proof
 
@@ -99,7 +98,7 @@ ANNOTATIONS = ("bound", "search", "lam_max", "status", "solve_time",
 # ---------------------------------------------------------------------------
 # immutable containers (issue 19, item 3)
 # ---------------------------------------------------------------------------
-class FrozenDict(dict):
+class _FrozenDict(dict):
     """A dict that refuses every change after construction: the mappings
     of a `Certificate` (M, m, U, W, lifted, joints, pair_lam).  A `dict`
     subclass, so reading, ``dict(d)``, ``{**d}`` and JSON encoding work as
@@ -107,8 +106,8 @@ class FrozenDict(dict):
 
     Examples
     --------
-    >>> from ctrl_pwa.certification.certificate import FrozenDict
-    >>> d = FrozenDict({"a": 1})
+    >>> from ctrl_pwa.certification.certificate import _FrozenDict
+    >>> d = _FrozenDict({"a": 1})
     >>> try:
     ...     d["a"] = 2
     ... except Exception as err:
@@ -173,7 +172,7 @@ def frozen_array(a):
 
 def _frozen_value(v, memo=None):
     """``v`` as stored in a `Certificate`: numeric arrays (and nested lists
-    of numbers) become `frozen_array` copies, dicts `FrozenDict`, anything
+    of numbers) become `frozen_array` copies, dicts `_FrozenDict`, anything
     else (numbers, joint systems, or malformed data that `verify` and
     `prove` then report) is kept.  ``memo`` maps id(v) to the frozen
     value, so an array shared by several pairs stays one array."""
@@ -190,7 +189,7 @@ def _frozen_value(v, memo=None):
         if a is not None and a.dtype.kind in "biuf":
             out = frozen_array(a)
     elif isinstance(v, dict):
-        out = FrozenDict({k: _frozen_value(x, memo) for k, x in v.items()})
+        out = _FrozenDict({k: _frozen_value(x, memo) for k, x in v.items()})
     if memo is not None:
         memo[key] = (v, out)                 # keep v alive: ids stay unique
     return out
@@ -512,6 +511,16 @@ class Certificate:
         ``lam`` is min_p lambda_p, which the constant bound `precision`
         uses; `verify` checks each pair's (L3) at its lambda_p.  None: one
         lambda for all pairs (the paper).
+    repair : RepairInfo or None
+        What `prove_or_repair` did when `certify` made the certificate
+        (eps = eta = 0: the raw proof passed); None when built otherwise.
+    meta_groups : int or None
+        ``certify(s_procedure=False)``: the number of groups of identical
+        joint systems that were solved (None otherwise).
+
+    A certificate is immutable (issue 19): its attributes refuse
+    assignment, its mappings are read-only dicts and its arrays read-only
+    copies, so the proof cached by `require_proof` stays valid.
 
     Examples
     --------
@@ -563,14 +572,14 @@ class Certificate:
     def __post_init__(self):
         # a certificate cannot change once made (issue 19, item 3): every
         # array is copied into read-only memory that cannot be made
-        # writeable again, every mapping is a FrozenDict, every list a tuple;
+        # writeable again, every mapping is a _FrozenDict, every list a tuple;
         # an M shared by the pairs (structure "common") stays shared
         memo = {}
         put = object.__setattr__
         for name in ("M", "m", "U", "W", "lifted", "joints", "pair_lam"):
             val = getattr(self, name)
             if isinstance(val, dict):
-                put(self, name, FrozenDict(
+                put(self, name, _FrozenDict(
                     {k: _frozen_value(v, memo) for k, v in val.items()}))
         if isinstance(self.pairs, (list, tuple)):
             put(self, "pairs", tuple(tuple(p) if isinstance(p, list) else p

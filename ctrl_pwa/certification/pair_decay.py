@@ -159,6 +159,23 @@ def rated_certificate(cert, lam, W):
     return new
 
 
+def _zero_affine_rows(W, J, lifted):
+    """W with the rows the LMIs forbid zeroed: every affine row of a
+    reduced pair, and the affine rows of a lifted cell whose affine
+    entries have one sign ((L3)'s last diagonal entry -f'Wf must be
+    >= 0, so W vanishes there; docs/scale.md)."""
+    W = np.array(W, dtype=float)
+    if not W.size:
+        return W
+    g = np.asarray(J.Ebar, float)[:, -1]
+    aff = g != 0
+    if np.any(aff) and (not lifted or not (np.any(g > 0)
+                                           and np.any(g < 0))):
+        W[aff, :] = 0.0
+        W[:, aff] = 0.0
+    return W
+
+
 def _passes(mats, Mb, W, lam, rtol):
     X, _ = _l3(mats, Mb, W, lam)
     ev = float(np.linalg.eigvalsh(X).max())
@@ -222,7 +239,7 @@ def pair_decay_rates(cert, solver=None, rtol=None, margin=None):
     if solver is None:
         solver = "CLARABEL" if "CLARABEL" in cpy.installed_solvers() \
             else "SCS"
-    lam, Ws, margins = {}, {}, {}
+    lam, Ws, margins, raw = {}, {}, {}, {}
     for p in cert.pairs:
         mats = cert.matrices(p)
         Mb = cert.Mbar(p)
@@ -256,6 +273,8 @@ def pair_decay_rates(cert, solver=None, rtol=None, margin=None):
             lp = float(lv.value)
             W = (np.clip(0.5 * (Wv.value + Wv.value.T), 0.0, None)
                  if Wv is not None else np.zeros((0, 0)))
+            W = _zero_affine_rows(W, cert.joints[p], mats.lifted)
+            raw[p] = (lp, W)
             # back off a little from the solver's edge, then decide in numpy
             for shrink in (1e-6, 1e-4, 1e-2):
                 cand = lp * (1.0 - shrink)
@@ -271,8 +290,20 @@ def pair_decay_rates(cert, solver=None, rtol=None, margin=None):
         lam[p], Ws[p] = best
         margins[p] = _passes(mats, Mb, best[1], best[0], rtol)[1]
     # keep a rate only where the floating-point proof passes (issue 19:
-    # a float check within rtol let a false (L3) through on Case 2)
+    # a float check within rtol let a false (L3) through on Case 2); a
+    # pair whose rate does not prove backs off further from the solver's
+    # edge, down to the certificate's own (proven) lambda and W_p
     rated = rated_certificate(cert, lam, Ws)
+    for shrink in (1e-4, 1e-3, 1e-2, 5e-2):
+        short = [p for p in raw if rated.pair_lam[p] < lam[p]
+                 and raw[p][0] * (1.0 - shrink) > cert.lam_of(p)]
+        if not short:
+            break
+        for p in short:
+            lam[p], Ws[p] = raw[p][0] * (1.0 - shrink), raw[p][1]
+        rated = rated_certificate(cert, {**rated.pair_lam, **{
+            p: lam[p] for p in short}}, {**rated.W, **{
+                p: Ws[p] for p in short}})
     lam = dict(rated.pair_lam)
     Ws = {p: rated.W[p] for p in cert.pairs}
     return PairDecay(cert=cert, lam=lam, W=Ws, margin=margins)

@@ -114,12 +114,16 @@ class JointSystem:
             if val is None:
                 continue
             try:
-                a = np.asarray(val, dtype=float)
+                a = np.asarray(val)
             except (TypeError, ValueError):
                 continue                       # reported where it is used
+            if a.dtype.kind in "biuf":
+                a = a.astype(float, copy=False)
+            if a.dtype.kind not in "fc":       # complex: refused by certify
+                continue
             if a.flags.writeable or not isinstance(a.base, bytes):
                 a = np.frombuffer(np.ascontiguousarray(a).tobytes(),
-                                  dtype=float).reshape(a.shape)
+                                  dtype=a.dtype).reshape(a.shape)
             object.__setattr__(self, name, a)
 
     @property
