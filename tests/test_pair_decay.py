@@ -3,6 +3,8 @@ each lambda_p passes an independent eigenvalue check of (L3), and every
 bound holds with them, under the falsified disturbance and on a run that
 slides."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -19,6 +21,24 @@ def case2():
                                     K=case.K, L=case.L)
     cert = asim.certify(lam=1.0, ubar_sup=5.1, x2_sup=2.6)
     return case, asim, cert, cp.pair_decay_rates(cert)
+
+
+def test_pair_rates_are_proven(case2):
+    """Issue 19, item 6 / issue 20, item 9: the rates are kept only where
+    the floating-point proof of (L3) at lambda_p passes (on d9dfeab the
+    rates of pairs (0, 0) and (4, 2) verified in floats but did not
+    prove), and some pair still decays faster than the certificate."""
+    case, asim, cert, dec = case2
+    rated = dataclasses.replace(cert, pair_lam=dict(dec.lam),
+                                W={**cert.W, **dec.W})
+    assert rated.prove(raise_on_failure=False).ok
+    assert max(dec.lam.values()) > 2.0 * cert.lam
+    # a hand-made PairDecay with a rate that does not prove is refused
+    fast = max(dec.lam, key=dec.lam.get)
+    bad = cp.PairDecay(cert=cert, lam={**dec.lam, fast: 3 * dec.lam[fast]},
+                       W=dict(dec.W))
+    with pytest.raises(cp.CertificateError, match="L3"):
+        cp.PairTrajectoryBound(bad)
 
 
 def test_pair_rates_pass_independent_check(case2):
