@@ -104,6 +104,11 @@ ADDED = {
     # issue 24 (the first hour): which term of a bound dominates
     "BoundTerm", "BoundExplanation", "explain", "explain_precision",
     "explain_trajectory", "EXPLAIN_KINDS",
+    # issue 19 (trust): immutable certificates, proven bounds
+    "frozen_array", "ANNOTATIONS", "proven_norms", "next_up",
+    "rated_certificate",
+    # issue 19 (trust): a too tight co-design gain bound names a feasible one
+    "GAIN_FACTORS", "smallest_feasible_factor",
 }
 
 #: The METHODS decision (module docstring).

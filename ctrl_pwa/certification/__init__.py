@@ -5,10 +5,11 @@ backend cross-check, and the bounds that a verified certificate gives.
 """
 
 from .certificate import (Certificate, VerificationReport, LMICheck,
-                          LMIMatrices, lmi_matrices, STRUCTURES)
+                          LMIMatrices, lmi_matrices, STRUCTURES,
+                          frozen_array, ANNOTATIONS)
 from .proof import (ProofRow, ProofReport, prove_certificate, prove_psd,
                     proven_gains, proven_precision, repair_certificate,
-                    RepairInfo, REPAIR_LADDER)
+                    RepairInfo, REPAIR_LADDER, proven_norms, next_up)
 from .lmi import BACKENDS
 from .block_sdp import CongruenceSDP, SDPResult
 from .constraint_generation import (certify_constraint_generation,
@@ -22,7 +23,8 @@ from .bounds import (KINDS, storage, S_value, simulation_function, precision,
 from .explain import (BoundTerm, BoundExplanation, explain,
                       explain_precision, explain_trajectory, EXPLAIN_KINDS)
 from .pair_decay import (PairDecay, pair_decay_rates, PairTrajectoryBound,
-                         PairRateSearch, optimise_pair_rates)
+                         PairRateSearch, optimise_pair_rates,
+                         rated_certificate)
 
 __all__ = ["Certificate", "VerificationReport", "LMICheck", "LMIMatrices",
            "lmi_matrices", "STRUCTURES", "ProofRow", "ProofReport",
@@ -38,4 +40,5 @@ __all__ = ["Certificate", "VerificationReport", "LMICheck", "LMIMatrices",
            "pair_decay_rates", "PairTrajectoryBound", "PairRateSearch",
            "optimise_pair_rates", "BoundTerm", "BoundExplanation",
            "explain", "explain_precision", "explain_trajectory",
-           "EXPLAIN_KINDS"]
+           "EXPLAIN_KINDS", "frozen_array",
+           "ANNOTATIONS", "proven_norms", "next_up", "rated_certificate"]

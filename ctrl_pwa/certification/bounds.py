@@ -43,6 +43,7 @@ import math
 import numpy as np
 
 from .certificate import Certificate
+from .proof import next_up
 from ..errors import CertificateError, DimensionError, ModelError
 
 __all__ = ["KINDS", "storage", "S_value", "simulation_function",
@@ -51,13 +52,6 @@ __all__ = ["KINDS", "storage", "S_value", "simulation_function",
 
 #: The three bound kinds of D9.
 KINDS = ("trajectory", "corrected", "paper")
-
-
-def _channels(J):
-    """The disturbance channels [(C, bound), ...] of a joint system (a
-    joint without the attribute has the one channel (C_c, c_bound))."""
-    ch = getattr(J, "disturbance_channels", None)
-    return ch if ch is not None else [(J.C_c, J.c_bound)]
 
 
 def _check_cert(cert):
@@ -198,11 +192,12 @@ def paper_b(cert, pair, ubar_sup, x2_sup):
     >>> from ctrl_pwa.certification.certificate import Certificate
     >>> from ctrl_pwa.relation.joint import JointSystem
     >>> from ctrl_pwa.certification.bounds import paper_b
-    >>> J = JointSystem((0, 0), 1, 1, -np.eye(2), [[1.0], [0.0]],
-    ...                 [[0.0], [1.0]], [[1.0, 0.0]], np.zeros((0, 3)),
+    >>> J = JointSystem((0, 0), 1, 1, -2 * np.eye(2), [[1.0], [0.0]],
+    ...                 [[0.0], [1.0]], [[0.5, 0.0]], np.zeros((0, 3)),
     ...                 np.zeros((1, 1)), 0.5)
+    >>> E = {(0, 0): np.zeros((0, 0))}     # no cell rows: U, W are 0 x 0
     >>> c = Certificate(2.0, [(0, 0)], {(0, 0): np.eye(2)}, {(0, 0): 0.0},
-    ...                 {}, {}, {(0, 0): False}, "common", "cvxopt",
+    ...                 E, E, {(0, 0): False}, "common", "cvxopt",
     ...                 "optimal", 0.0, {(0, 0): J})
     >>> paper_b(c, (0, 0), 1.0, 1.0)              # (1 + 0.5 + 1) * 2 / 2
     2.5
@@ -211,9 +206,11 @@ def paper_b(cert, pair, ubar_sup, x2_sup):
     pair = cert.check_pair(pair)
     u = _nonneg("ubar_sup", ubar_sup)
     x = _nonneg("x2_sup", x2_sup)
-    b = 2.0 * cert.d_bar(u, x, pair=pair) / cert.lam
+    # proven gains (d_bar proves the certificate), every step rounded up
+    b = next_up(next_up(2.0 * cert.d_bar(u, x, pair=pair))
+                / float(cert.lam))
     if cert.lifted[pair]:
-        b += math.sqrt(max(float(cert.m[pair]), 0.0))
+        b = next_up(b + next_up(math.sqrt(max(float(cert.m[pair]), 0.0))))
     return b
 
 
@@ -254,11 +251,12 @@ def precision(cert, S0, ubar_sup, x2_sup, kind="corrected", kappa=1.0,
     >>> from ctrl_pwa.certification.certificate import Certificate
     >>> from ctrl_pwa.relation.joint import JointSystem
     >>> from ctrl_pwa.certification.bounds import precision
-    >>> J = JointSystem((0, 0), 1, 1, -np.eye(2), [[1.0], [0.0]],
-    ...                 [[0.0], [1.0]], [[1.0, 0.0]], np.zeros((0, 3)),
+    >>> J = JointSystem((0, 0), 1, 1, -2 * np.eye(2), [[1.0], [0.0]],
+    ...                 [[0.0], [1.0]], [[0.5, 0.0]], np.zeros((0, 3)),
     ...                 np.zeros((1, 1)), 0.5)
+    >>> E = {(0, 0): np.zeros((0, 0))}     # no cell rows: U, W are 0 x 0
     >>> c = Certificate(2.0, [(0, 0)], {(0, 0): np.eye(2)}, {(0, 0): 0.0},
-    ...                 {}, {}, {(0, 0): False}, "common", "cvxopt",
+    ...                 E, E, {(0, 0): False}, "common", "cvxopt",
     ...                 "optimal", 0.0, {(0, 0): J})
     >>> precision(c, 0.3, 1.0, 1.0)
     2.5
@@ -282,7 +280,8 @@ def precision(cert, S0, ubar_sup, x2_sup, kind="corrected", kappa=1.0,
                 "paper's formula is not a proven bound (its derivation "
                 "divides the decay rate by kappa, see the docs' page on the "
                 "paper's bound). Use kind='corrected'.")
-        return max(S0, k * max(paper_b(cert, p, u, x) for p in cert.pairs))
+        return max(S0, next_up(k * max(paper_b(cert, p, u, x)
+                                       for p in cert.pairs)))
     raise ModelError(f"kind must be 'corrected' or 'paper' for an a-priori "
                      f"precision, got {kind!r} (the 'trajectory' bound needs "
                      "signals: use TrajectoryBound or "
@@ -314,11 +313,12 @@ def paper_bound(cert, S, pairs_t, ubar_sup, x2_sup, kappa):
     >>> from ctrl_pwa.certification.certificate import Certificate
     >>> from ctrl_pwa.relation.joint import JointSystem
     >>> from ctrl_pwa.certification.bounds import paper_bound
-    >>> J = JointSystem((0, 0), 1, 1, -np.eye(2), [[1.0], [0.0]],
-    ...                 [[0.0], [1.0]], [[1.0, 0.0]], np.zeros((0, 3)),
+    >>> J = JointSystem((0, 0), 1, 1, -2 * np.eye(2), [[1.0], [0.0]],
+    ...                 [[0.0], [1.0]], [[0.5, 0.0]], np.zeros((0, 3)),
     ...                 np.zeros((1, 1)), 0.5)
+    >>> E = {(0, 0): np.zeros((0, 0))}     # no cell rows: U, W are 0 x 0
     >>> c = Certificate(2.0, [(0, 0)], {(0, 0): np.eye(2)}, {(0, 0): 0.0},
-    ...                 {}, {}, {(0, 0): False}, "common", "cvxopt",
+    ...                 E, E, {(0, 0): False}, "common", "cvxopt",
     ...                 "optimal", 0.0, {(0, 0): J})
     >>> paper_bound(c, [30.0, 1.0], [(0, 0)] * 2, 1.0, 1.0, 2).tolist()
     [30.0, 5.0]
@@ -330,9 +330,10 @@ def paper_bound(cert, S, pairs_t, ubar_sup, x2_sup, kappa):
         raise DimensionError(f"paper_bound: {S.size} values of S but "
                              f"{len(pairs_t)} pairs.")
     k = _kappa(kappa)
-    bs = {p: paper_b(cert, p, ubar_sup, x2_sup) for p in set(pairs_t)}
+    bs = {p: next_up(k * paper_b(cert, p, ubar_sup, x2_sup))
+          for p in set(pairs_t)}
     b = np.array([bs[p] for p in pairs_t], dtype=float)
-    return np.maximum(S, k * b)
+    return np.maximum(S, b)
 
 
 def corrected_bound(cert, S, ubar_sup, x2_sup):
@@ -359,11 +360,12 @@ def corrected_bound(cert, S, ubar_sup, x2_sup):
     >>> from ctrl_pwa.certification.certificate import Certificate
     >>> from ctrl_pwa.relation.joint import JointSystem
     >>> from ctrl_pwa.certification.bounds import corrected_bound
-    >>> J = JointSystem((0, 0), 1, 1, -np.eye(2), [[1.0], [0.0]],
-    ...                 [[0.0], [1.0]], [[1.0, 0.0]], np.zeros((0, 3)),
+    >>> J = JointSystem((0, 0), 1, 1, -2 * np.eye(2), [[1.0], [0.0]],
+    ...                 [[0.0], [1.0]], [[0.5, 0.0]], np.zeros((0, 3)),
     ...                 np.zeros((1, 1)), 0.5)
+    >>> E = {(0, 0): np.zeros((0, 0))}     # no cell rows: U, W are 0 x 0
     >>> c = Certificate(2.0, [(0, 0)], {(0, 0): np.eye(2)}, {(0, 0): 0.0},
-    ...                 {}, {}, {(0, 0): False}, "common", "cvxopt",
+    ...                 E, E, {(0, 0): False}, "common", "cvxopt",
     ...                 "optimal", 0.0, {(0, 0): J})
     >>> corrected_bound(c, [3.0, 1.0, 0.5], 1.0, 1.0).tolist()
     [3.0, 3.0, 3.0]
@@ -390,7 +392,12 @@ class TrajectoryBound:
     cert : Certificate
         Common structure (or a single pair).
     check : bool
-        Re-verify the certificate first (cheap; default True).
+        Also run the float diagnostic `Certificate.verify` (default
+        True).  The certificate is PROVEN in any case (cached after the
+        first proof, `Certificate.require_proof`; issue 19), and the
+        constant terms (g2 c_sup_p, sqrt(m)) are proven and rounded up;
+        the float evaluation of ||Mbar^½ (B1bar x_2 + B2bar u~_2)|| along
+        the run, like the ODE integration, is not covered by the proof.
 
     Examples
     --------
@@ -398,11 +405,12 @@ class TrajectoryBound:
     >>> from ctrl_pwa.certification.certificate import Certificate
     >>> from ctrl_pwa.relation.joint import JointSystem
     >>> from ctrl_pwa.certification.bounds import TrajectoryBound
-    >>> J = JointSystem((0, 0), 1, 1, -np.eye(2), [[1.0], [0.0]],
-    ...                 [[0.0], [1.0]], [[1.0, 0.0]], np.zeros((0, 3)),
+    >>> J = JointSystem((0, 0), 1, 1, -2 * np.eye(2), [[1.0], [0.0]],
+    ...                 [[0.0], [1.0]], [[0.5, 0.0]], np.zeros((0, 3)),
     ...                 np.zeros((1, 1)), 0.5)
+    >>> E = {(0, 0): np.zeros((0, 0))}     # no cell rows: U, W are 0 x 0
     >>> c = Certificate(2.0, [(0, 0)], {(0, 0): np.eye(2)}, {(0, 0): 0.0},
-    ...                 {}, {}, {(0, 0): False}, "common", "cvxopt",
+    ...                 E, E, {(0, 0): False}, "common", "cvxopt",
     ...                 "optimal", 0.0, {(0, 0): J})
     >>> tb = TrajectoryBound(c, check=False)
     >>> tb.beta0(1.5), tb.rate((0, 0), 1.0, np.zeros(1), np.zeros(1))
@@ -412,11 +420,14 @@ class TrajectoryBound:
     def __init__(self, cert, check=True):
         cert = _check_cert(cert)
         _require_common(cert, "the trajectory bound")
+        # the bound needs a proven certificate (cached after the first
+        # proof; CertificateError naming the pair and the LMI if not)
+        cert.require_proof()
         if check:
-            cert.verify()
+            cert.verify()               # the float diagnostic, as before
         self.cert = cert
         self.half_lam = 0.5 * float(cert.lam)
-        self.sqrt_m = math.sqrt(cert.m_max)
+        self.sqrt_m = next_up(math.sqrt(cert.m_max))
         self._data = {}
         for p in cert.pairs:
             J = cert.joints[p]
@@ -424,12 +435,8 @@ class TrajectoryBound:
             F1 = R @ np.asarray(J.B1, dtype=float)
             F2 = R @ np.asarray(J.B2, dtype=float)
             # g2 c_bound, plus the remainder channel of a structured
-            # disturbance (docs/theory/structured.md)
-            dist = None
-            for C, b in _channels(J):
-                t = float(np.linalg.norm(R @ C, 2)) * float(b)
-                dist = t if dist is None else dist + t
-            self._data[p] = (F1, F2, dist)
+            # disturbance (docs/theory/structured.md): proven, rounded up
+            self._data[p] = (F1, F2, cert.disturbance_term(p))
 
     def beta0(self, S0):
         """beta(0) = S(0) (a float); D9.
@@ -448,11 +455,12 @@ class TrajectoryBound:
         >>> from ctrl_pwa.certification.certificate import Certificate
         >>> from ctrl_pwa.relation.joint import JointSystem
         >>> from ctrl_pwa.certification.bounds import TrajectoryBound, storage
-        >>> J = JointSystem((0, 0), 1, 1, -np.eye(2), [[1.0], [0.0]],
-        ...                 [[0.0], [1.0]], [[1.0, 0.0]], np.zeros((0, 3)),
+        >>> J = JointSystem((0, 0), 1, 1, -2 * np.eye(2), [[1.0], [0.0]],
+        ...                 [[0.0], [1.0]], [[0.5, 0.0]], np.zeros((0, 3)),
         ...                 np.zeros((1, 1)), 0.5)
+        >>> E = {(0, 0): np.zeros((0, 0))}     # no cell rows: U, W are 0 x 0
         >>> c = Certificate(2.0, [(0, 0)], {(0, 0): np.diag([4.0, 1.0])},
-        ...                 {(0, 0): 0.0}, {}, {}, {(0, 0): False}, "common",
+        ...                 {(0, 0): 0.0}, E, E, {(0, 0): False}, "common",
         ...                 "cvxopt", "optimal", 0.0, {(0, 0): J})
         >>> tb = TrajectoryBound(c, check=False)
         >>> b0 = tb.beta0(storage(c, (0, 0), np.array([1.0, 3.0])))
@@ -549,11 +557,12 @@ def trajectory_rate(cert, pair, beta, x2, ubar):
     >>> from ctrl_pwa.certification.certificate import Certificate
     >>> from ctrl_pwa.relation.joint import JointSystem
     >>> from ctrl_pwa.certification.bounds import trajectory_rate
-    >>> J = JointSystem((0, 0), 1, 1, -np.eye(2), [[1.0], [0.0]],
-    ...                 [[0.0], [1.0]], [[1.0, 0.0]], np.zeros((0, 3)),
+    >>> J = JointSystem((0, 0), 1, 1, -2 * np.eye(2), [[1.0], [0.0]],
+    ...                 [[0.0], [1.0]], [[0.5, 0.0]], np.zeros((0, 3)),
     ...                 np.zeros((1, 1)), 0.5)
+    >>> E = {(0, 0): np.zeros((0, 0))}     # no cell rows: U, W are 0 x 0
     >>> c = Certificate(2.0, [(0, 0)], {(0, 0): np.eye(2)}, {(0, 0): 0.0},
-    ...                 {}, {}, {(0, 0): False}, "common", "cvxopt",
+    ...                 E, E, {(0, 0): False}, "common", "cvxopt",
     ...                 "optimal", 0.0, {(0, 0): J})
     >>> trajectory_rate(c, (0, 0), 0.0, np.array([3.0]), np.array([4.0]))
     5.5
@@ -609,11 +618,12 @@ def trajectory_bound_samples(cert, time, pairs_t, x2, ubar, S0):
     >>> from ctrl_pwa.certification.certificate import Certificate
     >>> from ctrl_pwa.relation.joint import JointSystem
     >>> from ctrl_pwa.certification.bounds import trajectory_bound_samples
-    >>> J = JointSystem((0, 0), 1, 1, -np.eye(2), [[1.0], [0.0]],
-    ...                 [[0.0], [1.0]], [[1.0, 0.0]], np.zeros((0, 3)),
+    >>> J = JointSystem((0, 0), 1, 1, -2 * np.eye(2), [[1.0], [0.0]],
+    ...                 [[0.0], [1.0]], [[0.5, 0.0]], np.zeros((0, 3)),
     ...                 np.zeros((1, 1)), 0.5)
+    >>> E = {(0, 0): np.zeros((0, 0))}     # no cell rows: U, W are 0 x 0
     >>> c = Certificate(2.0, [(0, 0)], {(0, 0): np.eye(2)}, {(0, 0): 0.0},
-    ...                 {}, {}, {(0, 0): False}, "common", "cvxopt",
+    ...                 E, E, {(0, 0): False}, "common", "cvxopt",
     ...                 "optimal", 0.0, {(0, 0): J})
     >>> t = np.linspace(0, 20, 5)
     >>> b = trajectory_bound_samples(c, t, [(0, 0)] * 5, np.zeros((1, 5)),
