@@ -56,6 +56,7 @@ import numpy as np
 
 from .block_sdp import CongruenceSDP
 from .certificate import Certificate, norm2
+from ..cluster import as_client, chunks_for, map_chunks, scatter_chunks
 from ..config import get_default
 from ..errors import CertificateError, ModelError
 from .lam_search import check_positive, prove_or_repair, search_lambda
@@ -782,6 +783,22 @@ def _multiplier_sdp_clarabel(pd, Mb):
 # ---------------------------------------------------------------------------
 # checks with M fixed (numpy, batched)
 # ---------------------------------------------------------------------------
+def _multipliers(pds, Mb, M, m, lam, lifted, rtol, solver):
+    """`_multiplier_sdp` of each pair of ``pds`` with M fixed, and the
+    pair's (L3) margin with the multipliers found: a list of (W or None,
+    margin or None), in the order of ``pds`` (one chunk of the work that
+    `certify_constraint_generation` hands to a Dask client)."""
+    out = []
+    for pd in pds:
+        Wp = _multiplier_sdp(pd, pd.mb3(Mb, M), solver)
+        if Wp is None:
+            out.append((None, None))
+            continue
+        _, l3w, _ = _check([pd], Mb, M, m, lam, lifted, rtol, W=[Wp])
+        out.append((Wp, float(l3w[0])))
+    return out
+
+
 def _mbar(M, m, lifted):
     if not lifted:
         return M
@@ -874,7 +891,7 @@ def certify_constraint_generation(joints, lam, solver=None, ubar_sup=1.0,
                                   batch=None, max_rounds=None,
                                   verify_rtol=None, objective_rtol=None,
                                   return_info=False, progress=False,
-                                  diagnose=True, master="ipm"):
+                                  diagnose=True, master="ipm", client=None):
     """Certify a common simulation function for many pairs by constraint
     generation (paper eqs. (LMI_M), (LMI_stable) / (LMI_Mij),
     (LMI_stable_ij) with one M; an extension beyond the paper, see
@@ -929,6 +946,15 @@ def certify_constraint_generation(joints, lam, solver=None, ubar_sup=1.0,
         worst pair (default); False names the slowest-decaying pair of the
         working set without that extra solve (used inside the lambda
         search).
+    client : dask.distributed.Client, optional
+        Run the per-pair work on its workers (an extension beyond the
+        paper, docs/scale.md): the pairs' data are sent once, in
+        contiguous chunks (`ctrl_pwa.cluster.chunk_bounds`); each round
+        sends M, m and gets back the chunks' (L1), (L3) margins and
+        objective terms, combined in pair order; the multiplier SDPs of
+        the failing outside pairs are solved there too.  The master
+        problem stays here.  The certificate is bit for bit the one
+        without a client.  None (default): everything in this process.
 
     Returns
     -------
@@ -962,6 +988,7 @@ def certify_constraint_generation(joints, lam, solver=None, ubar_sup=1.0,
     """
     t_start = time.perf_counter()
     joints = _as_joints(joints)
+    client = as_client(client, "certify")
     lam = check_positive("lam", lam, allow_zero=False)
     margin = check_positive("margin", get_default("certificate.lmi_margin",
                                                    margin), allow_zero=False)
@@ -1046,6 +1073,12 @@ def certify_constraint_generation(joints, lam, solver=None, ubar_sup=1.0,
                 work1.append(k)
     if max_rounds is None:
         max_rounds = 2 + 2 * int(math.ceil(nk / max(1, batch)))
+    shared = None
+    if client is not None:
+        # every pair's data travel once; each round only M, m
+        allpd = [reps[k] for k in keys]
+        shared = scatter_chunks(client, [allpd[i:j] for i, j in
+                                         chunks_for(client, nk)])
     bar = None
     if progress:
         try:
@@ -1095,7 +1128,15 @@ def certify_constraint_generation(joints, lam, solver=None, ubar_sup=1.0,
             # every pair with M, m fixed: (L1), (L3) without multipliers,
             # the objective term (batched eigenvalues)
             allpd = [reps[k] for k in keys]
-            l1, l3, term = _check(allpd, Mb, M, m, lam, lifted, verify_rtol)
+            if client is None:
+                l1, l3, term = _check(allpd, Mb, M, m, lam, lifted,
+                                      verify_rtol)
+            else:
+                # the same per-pair numbers, chunk by chunk on the workers
+                parts = map_chunks(client, _check, shared, Mb, M, m, lam,
+                                   lifted, verify_rtol)
+                l1, l3, term = (np.concatenate([q[j] for q in parts])
+                                for j in range(3))
             in_workT = set(workT)
             widx = [a for a, k in enumerate(keys) if k in in_workT]
             # objective level of the master, recomputed in numpy
@@ -1111,17 +1152,21 @@ def certify_constraint_generation(joints, lam, solver=None, ubar_sup=1.0,
                     if k not in in_work and l3[a] < acc]
             # the pair's own multiplier SDP, if few enough fail
             if bad3 and len(bad3) <= 2 * batch:
-                for a in bad3:
-                    pd = allpd[a]
-                    Wp = _multiplier_sdp(pd, pd.mb3(Mb, M), solver)
-                    nsdp += 1
-                    if Wp is None:
-                        continue
-                    _, l3w, _ = _check([pd], Mb, M, m, lam, lifted,
-                                       verify_rtol, W=[Wp])
-                    if l3w[0] >= acc:
+                sdp_pds = [allpd[a] for a in bad3]
+                args = (Mb, M, m, lam, lifted, verify_rtol, solver)
+                if client is None:
+                    found = _multipliers(sdp_pds, *args)
+                else:
+                    found = [r for part in map_chunks(
+                        client, _multipliers,
+                        [sdp_pds[i:j] for i, j in
+                         chunks_for(client, len(sdp_pds))], *args)
+                        for r in part]
+                nsdp += len(bad3)
+                for a, (Wp, l3w) in zip(bad3, found):
+                    if Wp is not None and l3w >= acc:
                         outside_W[keys[a]] = Wp
-                        l3[a] = l3w[0]
+                        l3[a] = l3w
             for a, k in enumerate(keys):
                 if k not in in_work1 and l1[a] < acc:
                     viol1.append((-l1[a], k))
@@ -1213,6 +1258,8 @@ def certify_constraint_generation(joints, lam, solver=None, ubar_sup=1.0,
     finally:
         if bar is not None:
             bar.close()
+        if shared is not None:
+            client.cancel(shared)
     info["working_set"] = [groups[k][0] for k in work]
     info["seconds"] = time.perf_counter() - t_start
     cert.bound = cert.precision(0.0, ubar_sup, x2_sup)
@@ -1309,12 +1356,14 @@ def use_constraint_generation(method, joints, structure):
 
 
 def certify_search(joints, lam, solver, ubar_sup, x2_sup, margin, lam_range,
-                   lam_rtol, verbose):
+                   lam_rtol, verbose, client=None):
     """`certify` by constraint generation, with the lambda search of the
     monolithic path (bisection for the feasibility limit, then golden
     section on the corrected bound; paper Theorems 1 and 2) when ``lam``
     is None.  Every lambda starts from the union of the working sets found
-    so far, which do not depend on lambda much.
+    so far, which do not depend on lambda much.  A Dask ``client`` runs
+    the per-pair work and the proofs on its workers (bit for bit the same
+    certificate; `certify_constraint_generation`).
 
     Examples
     --------
@@ -1332,16 +1381,17 @@ def certify_search(joints, lam, solver, ubar_sup, x2_sup, margin, lam_range,
     lam_rtol = get_default("certificate.lam_search_rtol", lam_rtol)
     work = []
     opts = dict(solver=solver, ubar_sup=ubar_sup, x2_sup=x2_sup,
-                margin=margin, return_info=True)
+                margin=margin, return_info=True, client=client)
     if lam is not None:
         cert, info = certify_constraint_generation(joints, lam, **opts)
-        return prove_or_repair(cert)      # no proof: not a certificate
+        # no proof: not a certificate
+        return prove_or_repair(cert, client)
 
     def attempt(lv):
         try:
             cert, info = certify_constraint_generation(
                 joints, lv, initial=work or None, diagnose=False, **opts)
-            cert = prove_or_repair(cert)    # no proof: not a certificate
+            cert = prove_or_repair(cert, client)  # no proof: no certificate
         except CertificateError:
             logger.info("certify: lam=%.6g -> infeasible", lv)
             return None

@@ -13,12 +13,14 @@ beyond the paper (docs/solvers.md).
 import logging
 import math
 import numbers
+import time
 
 import numpy as np
 
+from ..cluster import chunks_for, map_chunks
 from ..config import get_default
 from ..errors import CertificateError, ModelError
-from .proof import repair_certificate
+from .proof import proof_parts, proof_report, prove_part, repair_certificate
 
 __all__ = []
 
@@ -239,7 +241,35 @@ def golden_section(f, a, b, width=0.0, steps=None):
     return a, b
 
 
-def prove_or_repair(cert):
+def cluster_proof(client):
+    """``prove(cert) -> ProofReport`` for `repair_certificate`: the proof
+    of `~ctrl_pwa.certification.proof.prove_certificate` (``bounds=False``,
+    no raise) with the pairs' part run on the workers of the Dask
+    ``client`` in contiguous chunks (`~ctrl_pwa.certification.proof.
+    proof_parts`), the rows combined in pair order: the same report, row
+    for row (an extension beyond the paper; docs/scale.md).
+
+    Examples
+    --------
+    Dask is not in the base test environment, so this example is skipped
+    there (``# doctest: +SKIP``); tests/test_cluster.py runs it:
+
+    >>> from dask.distributed import Client                # doctest: +SKIP
+    >>> with Client(processes=False) as client:            # doctest: +SKIP
+    ...     cluster_proof(client)(cert).ok
+    True
+    """
+    def prove(cert):
+        t0 = time.perf_counter()
+        rows, parts = proof_parts(cert, chunks_for(client, len(cert.pairs)))
+        if parts is not None:
+            for chunk in map_chunks(client, prove_part, parts, False):
+                rows.extend(chunk)
+        return proof_report(rows, t0, raise_on_failure=False)
+    return prove
+
+
+def prove_or_repair(cert, client=None):
     """The certificate `certify` returns: ``cert`` once its floating-point
     proof passes (`Certificate.prove`, the trusted kernel
     `ctrl_pwa.certification.proof`; an extension beyond the paper, issue
@@ -247,7 +277,8 @@ def prove_or_repair(cert):
     scaled by 1 + eps, lambda by 1 - eta), with its bound recomputed.
     ``cert.repair`` records what was done (a `RepairInfo`; eps = eta = 0
     when the raw proof passed).  Raises `CertificateError` naming the pair
-    and the LMI when no repair proves.
+    and the LMI when no repair proves.  With a Dask ``client`` the proofs
+    run on its workers (`cluster_proof`), with the same outcome.
 
     Examples
     --------
@@ -261,7 +292,9 @@ def prove_or_repair(cert):
     >>> cert.prove().ok, cert.repair.eps
     (True, 0.0)
     """
-    out, info = repair_certificate(cert, return_info=True)
+    out, info = repair_certificate(
+        cert, return_info=True,
+        prove=None if client is None else cluster_proof(client))
     if out is not cert:
         out.bound = out.precision(0.0, out.ubar_sup, out.x2_sup)
         out.search, out.lam_max = list(cert.search), cert.lam_max

@@ -902,6 +902,170 @@ def _prove(cert, raise_on_failure, bounds, t0):
     rows, lam_ok, pairs = _global_checks(cert)
     if not all(r.ok for r in rows):
         return _finish(rows, t0, raise_on_failure)
+    rows.extend(_pair_rows(cert, pairs, _reference(cert, pairs), bounds))
+    return _finish(rows, t0, raise_on_failure)
+
+
+def _reference(cert, pairs):
+    """(lifted, data) of the first well-formed pair, whose M (and m) every
+    pair of a common certificate must equal bit for bit; None when the
+    structure is not common or no pair is well-formed."""
+    if cert.structure != "common":
+        return None
+    cache = {}
+    for p in pairs:
+        key, d = _collect(cert, p, cache)
+        if key is not None:
+            return key[0], d
+    return None
+
+
+@dataclass(eq=False)
+class ProofPart:
+    """The data of some pairs of a certificate, enough to prove their
+    LMIs (`prove_part`) in another process: one chunk of the proof that
+    ``certify(client=...)`` hands to a Dask worker (an extension beyond
+    the paper; docs/scale.md).  Made by `proof_parts`.
+
+    Attributes
+    ----------
+    pairs : list
+        The pairs of this part, in the certificate's order.
+    joints, lifted, M, m, U, W : dict
+        The certificate's entries of these pairs.
+    lam, pair_lam, balance, structure
+        The certificate's (``pair_lam`` restricted to these pairs).
+    ref : tuple or None
+        The reference pair's (lifted, data) of a common certificate.
+    """
+
+    pairs: list
+    joints: dict
+    lifted: dict
+    M: dict
+    m: dict
+    U: dict
+    W: dict
+    lam: object
+    pair_lam: object
+    balance: object
+    structure: str
+    ref: object
+
+
+def proof_parts(cert, chunks):
+    """Cut the proof of ``cert`` (`prove_certificate`) into parts: the
+    rows of the global checks, and one `ProofPart` per (start, stop) of
+    ``chunks`` over ``cert.pairs`` (None when a global check fails: then
+    the rows are the whole report).  ``global rows + [prove_part(q) for
+    q in parts]`` concatenated is the report of `prove_certificate`, row
+    for row (an extension beyond the paper: the proof of paper eqs.
+    (LMI_M), (LMI_stable) in pieces, for ``certify(client=...)``).
+
+    Parameters
+    ----------
+    cert : Certificate
+    chunks : list of (int, int)
+        Contiguous ranges of pair indices covering ``cert.pairs``.
+
+    Returns
+    -------
+    (list of ProofRow, list of ProofPart or None)
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from ctrl_pwa.relation.joint import JointSystem
+    >>> from ctrl_pwa import certify
+    >>> from ctrl_pwa.certification.proof import (proof_parts, prove_part,
+    ...                                           prove_certificate)
+    >>> J = [JointSystem((i, 0), 1, 1, np.diag([-2.0 - i, -1.0]),
+    ...                  [[1.0], [0.0]], [[-1.0], [1.0]], [[1.0, 0.0]],
+    ...                  np.array([[1.0, 1, 0]]), np.zeros((1, 1)), 0.1)
+    ...      for i in range(3)]
+    >>> cert = certify(J, lam=1.0)
+    >>> rows, parts = proof_parts(cert, [(0, 2), (2, 3)])
+    >>> rows += [r for q in parts for r in prove_part(q)]
+    >>> whole = prove_certificate(cert).rows
+    >>> [repr(r) for r in rows] == [repr(r) for r in whole]
+    True
+    """
+    rows, _, pairs = _global_checks(cert)
+    if not all(r.ok for r in rows):
+        return rows, None
+    ref = _reference(cert, pairs)
+    parts = []
+    for a, b in chunks:
+        ps = pairs[a:b]
+
+        def pick(d, ps=ps):
+            try:
+                return {p: d[p] for p in ps if p in d}
+            except TypeError:            # malformed: _collect reports it
+                return {}
+        pl = cert.pair_lam
+        parts.append(ProofPart(
+            pairs=ps, joints=pick(cert.joints), lifted=pick(cert.lifted),
+            M=pick(cert.M), m=pick(cert.m), U=pick(cert.U), W=pick(cert.W),
+            lam=cert.lam, pair_lam=None if pl is None else pick(pl),
+            balance=cert.balance, structure=cert.structure, ref=ref))
+    return rows, parts
+
+
+def prove_part(part, bounds=True):
+    """The proof rows of one `ProofPart` (see `proof_parts`; an extension
+    beyond the paper): the same rows, in the same order, as those pairs
+    get in `prove_certificate`.
+
+    Parameters
+    ----------
+    part : ProofPart
+    bounds : bool
+        As in `prove_certificate`.
+
+    Returns
+    -------
+    list of ProofRow
+
+    Examples
+    --------
+    See `proof_parts`.
+    """
+    with np.errstate(all="ignore"):
+        return _pair_rows(part, part.pairs, part.ref, bounds)
+
+
+def proof_report(rows, t0, raise_on_failure=True):
+    """The `ProofReport` of ``rows`` (raising `CertificateError` naming
+    the first failing pair and LMI with ``raise_on_failure``), as
+    `prove_certificate` makes it; for a proof assembled from
+    `proof_parts` (an extension beyond the paper).
+
+    Parameters
+    ----------
+    rows : list of ProofRow
+    t0 : float
+        ``time.perf_counter()`` when the proof started (for
+        ``ProofReport.seconds``).
+    raise_on_failure : bool
+
+    Returns
+    -------
+    ProofReport
+
+    Examples
+    --------
+    >>> from ctrl_pwa.certification.proof import proof_report, ProofRow
+    >>> proof_report([ProofRow(None, "lam", True, 0.0, 0.0, 0.0, 0, "")],
+    ...              0.0).ok
+    True
+    """
+    return _finish(list(rows), t0, raise_on_failure)
+
+
+def _pair_rows(cert, pairs, ref, bounds):
+    """The rows of ``pairs`` (every row after the global checks), in pair
+    order; ``cert`` is a `Certificate` or a `ProofPart`."""
     T = None if cert.balance is None else np.asarray(cert.balance, float)
     cache, groups, prow = {}, {}, {}
     for p in pairs:
@@ -910,15 +1074,7 @@ def _prove(cert, raise_on_failure, bounds, t0):
             prow[p] = [d]
         else:
             groups.setdefault(key, []).append((p, d))
-    ref = None
     common = cert.structure == "common"
-    if common:
-        for p in pairs:                      # the first well-formed pair
-            for key, items in groups.items():
-                if items[0][0] == p:
-                    ref = (key[0], items[0][1])
-            if ref is not None:
-                break
     for (lifted, N, kC, b), items in groups.items():
         ps = [it[0] for it in items]
         st = {k: np.stack([it[1][k] for it in items])
@@ -976,9 +1132,10 @@ def _prove(cert, raise_on_failure, bounds, t0):
                 prow[p].append(ProofRow(
                     p, lmi, bool(ok[k]), float(lower[k]), float(margin[k]),
                     float(sh[k]), int(removed[k]), "" if ok[k] else fail))
+    rows = []
     for p in pairs:
         rows.extend(prow.get(p, ()))
-    return _finish(rows, t0, raise_on_failure)
+    return rows
 
 
 def _finish(rows, t0, raise_on_failure):
@@ -1244,7 +1401,8 @@ def _repaired(cert, eps, eta):
     return new
 
 
-def repair_certificate(cert, ladder=REPAIR_LADDER, return_info=False):
+def repair_certificate(cert, ladder=REPAIR_LADDER, return_info=False,
+                       prove=None):
     """A certificate that is proven: ``cert`` itself when its raw proof
     passes, else a NEW one with M, m, W scaled by (1 + eps), U and W
     symmetrised and clipped at 0, W (and U on reduced pairs) zeroed on the
@@ -1264,6 +1422,12 @@ def repair_certificate(cert, ladder=REPAIR_LADDER, return_info=False):
         Default `REPAIR_LADDER`, 1e-12 ... 1e-6.
     return_info : bool
         Also return a `RepairInfo`.
+    prove : callable, optional
+        ``prove(cert) -> ProofReport``, the proof of each candidate;
+        default ``prove_certificate(cert, raise_on_failure=False,
+        bounds=False)``.  ``certify(client=...)`` passes the same proof
+        run in parts on a Dask cluster (`proof_parts`), row for row the
+        same report.
 
     Returns
     -------
@@ -1288,7 +1452,10 @@ def repair_certificate(cert, ladder=REPAIR_LADDER, return_info=False):
     >>> info.eps, info.growth_limit
     (0.0, 1.0)
     """
-    rep = prove_certificate(cert, raise_on_failure=False, bounds=False)
+    if prove is None:
+        def prove(c):
+            return prove_certificate(c, raise_on_failure=False, bounds=False)
+    rep = prove(cert)
     try:
         before = float(cert.precision())
     except Exception:                      # noqa: BLE001 - informative only
@@ -1299,7 +1466,7 @@ def repair_certificate(cert, ladder=REPAIR_LADDER, return_info=False):
     last = rep
     for k, (eps, eta) in enumerate(ladder, start=1):
         new = _repaired(cert, float(eps), float(eta))
-        last = prove_certificate(new, raise_on_failure=False, bounds=False)
+        last = prove(new)
         if last.ok:
             info = RepairInfo(float(eps), float(eta),
                               _sup(math.sqrt(1.0 + eps) / (1.0 - eta)),

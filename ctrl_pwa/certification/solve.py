@@ -18,6 +18,7 @@ import numpy as np
 from . import constraint_generation as _cg
 from .. import progress as _progress
 from .certificate import INFEASIBLE_HINT, STRUCTURES, scale_spread
+from ..cluster import as_client
 from ..config import get_default
 from ..errors import (CertificateError, DimensionError, ModelError,
                      real_array, reject_unknown_keywords)
@@ -184,7 +185,7 @@ def _pair_lams(joints, lam):
 @reject_unknown_keywords
 def certify(joints, lam=None, solver=None, structure="common", ubar_sup=1.0,
             x2_sup=1.0, lam_range=None, margin=None, verbose=False,
-            lam_rtol=None, backend="picos", method="auto"):
+            lam_rtol=None, backend="picos", method="auto", client=None):
     """Certify a simulation function for all pairs (paper Theorems 1, 2).
 
     Solves paper eqs. (LMI_M) and (LMI_stable) (Theorem 1) or (LMI_Mij)
@@ -283,6 +284,17 @@ def certify(joints, lam=None, solver=None, structure="common", ubar_sup=1.0,
         (`ctrl_pwa.certification.constraint_generation`, Clarabel; common structure only);
         "auto" uses constraint generation from
         `~ctrl_pwa.certification.constraint_generation.AUTO_MIN_PAIRS` pairs on.
+    client : dask.distributed.Client, optional
+        Run the per-pair work on the client's workers, in contiguous
+        chunks of pairs (an extension beyond the paper; docs/scale.md,
+        "On a cluster"): on the constraint-generation path the batched
+        eigenvalue screens of every round and the multiplier SDPs of the
+        outside pairs, and on every path the proof of each pair's LMIs
+        (`prove_certificate`).  The master problem (and the monolithic
+        problem) is solved here.  The certificate is bit for bit the one
+        of the serial run (each pair's numbers are computed by the same
+        code; the chunks are combined in pair order).  None (default):
+        everything in this process.  Needs the ``parallel`` extra.
 
     Returns
     -------
@@ -296,7 +308,8 @@ def certify(joints, lam=None, solver=None, structure="common", ubar_sup=1.0,
     ModelError, DimensionError
         Bad arguments (including an unknown backend) or joint systems.
     PWATypeError
-        An unknown keyword, or a wrong number of arguments.
+        An unknown keyword, a wrong number of arguments, or a ``client``
+        that is not a `dask.distributed.Client`.
 
     Examples
     --------
@@ -321,6 +334,7 @@ def certify(joints, lam=None, solver=None, structure="common", ubar_sup=1.0,
     True
     """
     joints = _check_joints(joints, structure)
+    client = as_client(client, "certify")
     fallback = solver is None
     backend, solver = backend_solver(backend, solver)
     ubar_sup = check_positive("ubar_sup", ubar_sup)
@@ -344,7 +358,7 @@ def certify(joints, lam=None, solver=None, structure="common", ubar_sup=1.0,
     elif _cg.use_constraint_generation(method, joints, structure):
         return _cg.certify_search(
             joints, lam, solver if backend == "cvxpy" else None, ubar_sup,
-            x2_sup, margin, lam_range, lam_rtol, verbose)
+            x2_sup, margin, lam_range, lam_rtol, verbose, client)
     lifted = _lifted_flags(joints, structure)
     kw = dict(structure=structure, ubar_sup=ubar_sup, x2_sup=x2_sup,
               margin=margin, solver=solver, verbose=verbose, backend=backend,
@@ -353,7 +367,8 @@ def certify(joints, lam=None, solver=None, structure="common", ubar_sup=1.0,
     if lam is not None:
         if not isinstance(lam, dict):
             lam = check_positive("lam", lam, allow_zero=False)
-        cert, info = attempt_or_fallback(joints, lifted, lam, kw, fallback)
+        cert, info = attempt_or_fallback(joints, lifted, lam, kw, fallback,
+                                         client)
         if cert is None:
             _diagnose(joints, lifted, lam, structure, margin, solver, info,
                       backend, kw["balance"])
@@ -365,7 +380,8 @@ def certify(joints, lam=None, solver=None, structure="common", ubar_sup=1.0,
 
     with _progress.task("lambda search", __name__, verbose=verbose,
                         unit="solve"):
-        return _search(joints, lifted, lam_range, lam_rtol, kw, fallback)
+        return _search(joints, lifted, lam_range, lam_rtol, kw, fallback,
+                       client)
 
 
 def solver_failed(info):
@@ -376,7 +392,7 @@ def solver_failed(info):
     return info.get("report") is not None or "infeasible" not in status
 
 
-def attempt_or_fallback(joints, lifted, lam, kw, fallback):
+def attempt_or_fallback(joints, lifted, lam, kw, fallback, client=None):
     """`attempt_lmis` on the monolithic LMIs; when the solver *fails* (not
     infeasible, see `solver_failed`), the same problem (common structure,
     one lambda) is re-solved by the other path, constraint generation
@@ -386,12 +402,13 @@ def attempt_or_fallback(joints, lifted, lam, kw, fallback):
     with co-designed gains whose cross-coupling entries are 1e-11 SDP
     noise, under OpenBLAS's Haswell kernel; block_sdp certified the same
     data at lam = 1.9).  Only when the user named no solver
-    (``fallback``): a named solver is what `cross_check` compares.
+    (``fallback``): a named solver is what `cross_check` compares.  A Dask
+    ``client`` runs the proofs and the re-solve's per-pair work there.
     Returns (cert or None, info)."""
     cert, info = attempt_lmis(joints, lifted, lam, **kw)
     if cert is not None:
         try:
-            cert = prove_or_repair(cert)
+            cert = prove_or_repair(cert, client)
         except CertificateError as err:
             # verified in floats, but no proof: a failed solve, not a
             # certificate (measured: lam = 2 x the x_2 rate, L3 +1.8e-10)
@@ -404,8 +421,8 @@ def attempt_or_fallback(joints, lifted, lam, kw, fallback):
         cert, _ = _cg.certify_constraint_generation(
             joints, lam, solver=None, ubar_sup=kw["ubar_sup"],
             x2_sup=kw["x2_sup"], margin=kw["margin"], return_info=True,
-            diagnose=False)
-        cert = prove_or_repair(cert)
+            diagnose=False, client=client)
+        cert = prove_or_repair(cert, client)
     except CertificateError as err:
         _log.info("lam=%.6g: %s failed (status %r), the "
                   "constraint-generation re-solve too: %s", lam,
@@ -417,14 +434,15 @@ def attempt_or_fallback(joints, lifted, lam, kw, fallback):
     return cert, {"status": cert.status, "report": None, "fallback": True}
 
 
-def _search(joints, lifted, lam_range, lam_rtol, kw, fallback):
+def _search(joints, lifted, lam_range, lam_rtol, kw, fallback, client):
     """The lambda search of the monolithic path: `search_lambda` over
     `attempt_or_fallback`, with `_diagnose` naming the tightest pair when
     no lambda is feasible."""
     fails = {}
 
     def attempt(lam):
-        cert, info = attempt_or_fallback(joints, lifted, lam, kw, fallback)
+        cert, info = attempt_or_fallback(joints, lifted, lam, kw, fallback,
+                                         client)
         _progress.step(__name__, "lambda search: lam=%.6g -> %s", lam,
                        "infeasible" if cert is None else f"{cert.bound:.6g}",
                        lam=f"{lam:.4g}", bound="infeasible" if cert is None

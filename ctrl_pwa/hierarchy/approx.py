@@ -296,7 +296,9 @@ class ApproximateSimulation:
             re-verified in numpy as usual.
         **options
             Passed to `ctrl_pwa.certify` (e.g. ``backend="cvxpy"``,
-            ``structure``, ``margin``).
+            ``structure``, ``margin``, or ``client=`` a
+            `dask.distributed.Client` to run the per-pair work on a
+            cluster: docs/scale.md, "On a cluster").
 
         Returns
         -------
@@ -367,7 +369,8 @@ class ApproximateSimulation:
             balance=sub.balance)        # verify all pairs the way sub was
         cert.verify()                   # raises CertificateError on failure
         cert.bound = cert.precision()
-        cert = prove_or_repair(cert)    # the floating-point proof
+        # the floating-point proof (on the cluster, if certify had one)
+        cert = prove_or_repair(cert, kw.get("client"))
         cert.meta_groups = len(reps)
         return cert
 
