@@ -27,6 +27,7 @@ import numpy as np
 import control as ct
 
 from ..geometry.adjacency import RegionAdjacency
+from ..cluster import as_client, chunks_for, map_chunks
 from ..config import get_default
 from ..errors import (DimensionError, LinearizationError, ModelError,
                      OutsideDomainError)
@@ -852,7 +853,7 @@ def pwa_from_nonlinear(f, edges, *, coords=None, u_range=None,
                        safety=SAMPLED_SAFETY, C=None, nstates=None,
                        ninputs=None, vectorized=False, seed=0, name=None,
                        independent_of=None, disturbance_rows=None,
-                       disturbance_matrix=None):
+                       disturbance_matrix=None, client=None):
     """Build a PWA model of dx/dt = f(x, u) on a box grid, with a
     certified or estimated linearisation-error bound per cell.
 
@@ -970,6 +971,17 @@ def pwa_from_nonlinear(f, edges, *, coords=None, u_range=None,
     disturbance_matrix : array_like (n, q), optional
         The physical disturbance channel: the external disturbance w,
         ||w|| <= ``disturbance_bound``, lies in its range.
+    client : dask.distributed.Client, optional
+        Compute the cells' values, Jacobians and error bounds (the
+        samples, or the Taylor bounds) on the client's workers, in
+        contiguous chunks of cells combined in mode order (an extension
+        beyond the paper; docs/scale.md, "On a cluster").  ``f``,
+        ``jacobian`` and ``hessian_bound`` travel to the workers (Dask
+        pickles closures with cloudpickle).  The model is bit for bit the
+        one of the serial run, and so is an error (each stage, the
+        values, the Jacobians, the bounds, runs on every chunk before the
+        next; the first failing chunk's error is raised).  None
+        (default): in this process.
 
     Returns
     -------
@@ -1052,6 +1064,7 @@ def pwa_from_nonlinear(f, edges, *, coords=None, u_range=None,
     >>> bool(np.all(kc.A(2)[:, :2] == 0)), kc.linearization.independent_of
     (True, (0, 1))
     """
+    client = as_client(client, "pwa_from_nonlinear")
     point, fvec, p_sys, n_sys, out = _plant_functions(f, vectorized)
     if isinstance(f, ct.InputOutputSystem) and name is None:
         name = f"{f.name}_pwa"
@@ -1140,36 +1153,33 @@ def pwa_from_nonlinear(f, edges, *, coords=None, u_range=None,
             clo_u, chi_u = ulo, uhi
         blo[k, n:], bhi[k, n:] = clo_u, chi_u
         pts[k, n:] = _centre(clo_u, chi_u, 0.0)
-    # -- values and Jacobians at the points -------------------------------
-    f0 = np.empty((len(cells), n))
-    for k, cell in enumerate(cells):
-        try:
-            val = point(pts[k, :n], pts[k, n:])
-        except Exception as exc:
-            if not guessed:
-                raise
-            raise LinearizationError(
-                f"f(x, u) failed when called with a state of length {n} "
-                f"(a guess from the {len(edges)} gridded coordinates: no "
-                f"nstates, x_range or system gives the size): "
-                f"{type(exc).__name__}: {exc}. Pass nstates= (the length "
-                "of x).", cell=cell) from exc
-        if val.shape != (n,):
-            hint = (f" The state size {n} is a guess from the gridded "
-                    f"coordinates: pass nstates={val.size} if x has "
-                    f"{val.size} entries." if guessed else "")
-            raise LinearizationError(
-                f"f returned {val.size} values at the centre of cell {cell} "
-                f"(mode {k}); dx/dt needs {n}.{hint}", cell=cell)
-        if not np.all(np.isfinite(val)):
-            raise LinearizationError(
-                f"f returned NaN/inf at the centre of cell {cell} (mode {k}),"
-                f" x = {_fmt(pts[k, :n])}, u = {_fmt(pts[k, n:])}; f must be "
-                "finite on every cell (change the edges or x_range).",
-                cell=cell)
-        f0[k] = val
-    As, Bs, dJ = _jacobians(point, fvec, jacobian, pts, n, p, cells,
-                            (blo, bhi), indep)
+    # -- values, Jacobians and error bounds, cell by cell ------------------
+    # (in one piece here, or in contiguous chunks on a Dask client's
+    # workers: each cell's numbers come from the same code either way)
+    K = len(cells)
+    ctx = dict(point=point, fvec=fvec, jacobian=jacobian, n=n, p=p,
+               guessed=guessed, ngrid=len(edges), indep=indep, free=free,
+               method=method, coords=coords,
+               hessian_bound=hessian_bound if method == "rigorous" else None,
+               H0=H0 if method == "rigorous" and not callable(hessian_bound)
+               else None, safety=safety,
+               unit=_unit_samples(int(free.sum()), samples, seed)
+               if method == "sampled" else None)
+    bounds = [(0, K)] if client is None else chunks_for(client, K)
+
+    def parts(**arrays):
+        return [dict(first=a, cells=cells[a:b],
+                     **{k: v[a:b] for k, v in arrays.items()})
+                for a, b in bounds]
+
+    def run(fn, chunked):
+        if client is None:
+            return [fn(q, ctx) for q in chunked]
+        return map_chunks(client, fn, chunked, ctx)
+
+    f0 = np.concatenate(run(_centre_values, parts(pts=pts)))
+    jac = run(_cell_jacobians, parts(pts=pts, blo=blo, bhi=bhi))
+    As, Bs, dJ = (np.concatenate([q[j] for q in jac]) for j in range(3))
     jerr = np.linalg.norm(dJ.reshape(len(cells), -1), axis=1)
     offsets = f0 - np.einsum("kij,kj->ki", As, pts[:, :n]) \
         - np.einsum("kij,kj->ki", Bs, pts[:, n:])
@@ -1181,55 +1191,14 @@ def pwa_from_nonlinear(f, edges, *, coords=None, u_range=None,
     radius = np.where(np.all(np.isfinite(rho), axis=1),
                       np.linalg.norm(np.where(np.isfinite(rho), rho, 0.0),
                                      axis=1), np.inf)
+    per_cell = [r for q in run(_cell_errors, parts(
+        pts=pts, blo=blo, bhi=bhi, As=As, Bs=Bs, offsets=offsets, dJ=dJ,
+        jerr=jerr, rho=rho, radius=radius)) for r in q]
     reports = []
     row_sig = np.zeros((len(cells), n), dtype=bool)
-    unit = None
-    if method == "sampled":
-        unit = _unit_samples(int(free.sum()), samples, seed)
-    for k, cell in enumerate(cells):
-        info = dict(samples=0, sampled_max=None, safety=None,
-                    hessian_bound=None)
-        if method == "rigorous":
-            H = _as_hessian(hessian_bound(blo[k].copy(), bhi[k].copy()), n,
-                            d, cell, k) if callable(hessian_bound) else H0
-            if np.ndim(H) == 0:
-                if H == 0:
-                    # f affine on the box: its central differences are
-                    # exact up to rounding (the error estimate is rounding
-                    # noise)
-                    bound, rows = 0.0, np.zeros(n)
-                else:
-                    _need_finite(blo[k], bhi[k], n, cell, k, "rigorous",
-                                 free, coords=coords)
-                    bound = 0.5 * H * radius[k] ** 2 + jerr[k] * radius[k]
-                    rows = 0.5 * H * radius[k] ** 2 \
-                        + np.linalg.norm(dJ[k], axis=1) * radius[k]
-            else:
-                rows = _row_bounds(H, dJ[k], rho[k], n, cell, k)
-                bound = float(np.linalg.norm(rows))
-            row_sig[k] = rows > 0
-            info["hessian_bound"] = H
-        else:
-            _need_finite(blo[k], bhi[k], n, cell, k, "sampled", free,
-                         coords=coords)
-            Z = np.repeat(pts[k][:, None], unit.shape[0], axis=1)
-            Z[free] = (blo[k][free][:, None]
-                       + (bhi[k] - blo[k])[free][:, None] * unit.T)
-            vals = _columns(point, fvec, n, Z)
-            bad = ~np.all(np.isfinite(vals), axis=0)
-            if np.any(bad):
-                z = Z[:, int(np.argmax(bad))]
-                raise LinearizationError(
-                    f"f returned NaN/inf in cell {cell} (mode {k}) at x = "
-                    f"{_fmt(z[:n])}, u = {_fmt(z[n:])}; f must be finite on "
-                    "the whole cell and input range.", cell=cell)
-            lin = As[k] @ Z[:n] + Bs[k] @ Z[n:] + offsets[k][:, None]
-            smax = float(np.max(np.linalg.norm(vals - lin, axis=0)))
-            bound = safety * smax
-            rows = safety * np.max(np.abs(vals - lin), axis=1)
-            scale = np.max(np.abs(vals) + np.abs(lin), axis=1)
-            row_sig[k] = rows > ROW_NOISE_RTOL * scale
-            info.update(samples=Z.shape[1], sampled_max=smax, safety=safety)
+    for k, (cell, (bound, rows, sig, info)) in enumerate(zip(cells,
+                                                             per_cell)):
+        row_sig[k] = sig
         reports.append(CellLinearization(
             mode=k, cell=cell, lower=_cell_bounds(edges, cell, bounded)[0],
             upper=_cell_bounds(edges, cell, bounded)[1],
@@ -1262,6 +1231,112 @@ def pwa_from_nonlinear(f, edges, *, coords=None, u_range=None,
         sys = sys.with_disturbance_matrix(
             structure.matrix, disturbance_remainder=structure.remainder)
     return sys
+
+
+def _centre_values(part, ctx):
+    """f at the linearisation point of each cell of ``part`` (a chunk of
+    the grid: ``first`` is its first mode number), checked: (K, n)."""
+    point, n, guessed = ctx["point"], ctx["n"], ctx["guessed"]
+    pts = part["pts"]
+    f0 = np.empty((len(part["cells"]), n))
+    for j, cell in enumerate(part["cells"]):
+        k = part["first"] + j
+        try:
+            val = point(pts[j, :n], pts[j, n:])
+        except Exception as exc:
+            if not guessed:
+                raise
+            raise LinearizationError(
+                f"f(x, u) failed when called with a state of length {n} "
+                f"(a guess from the {ctx['ngrid']} gridded coordinates: no "
+                f"nstates, x_range or system gives the size): "
+                f"{type(exc).__name__}: {exc}. Pass nstates= (the length "
+                "of x).", cell=cell) from exc
+        if val.shape != (n,):
+            hint = (f" The state size {n} is a guess from the gridded "
+                    f"coordinates: pass nstates={val.size} if x has "
+                    f"{val.size} entries." if guessed else "")
+            raise LinearizationError(
+                f"f returned {val.size} values at the centre of cell {cell} "
+                f"(mode {k}); dx/dt needs {n}.{hint}", cell=cell)
+        if not np.all(np.isfinite(val)):
+            raise LinearizationError(
+                f"f returned NaN/inf at the centre of cell {cell} (mode {k}),"
+                f" x = {_fmt(pts[j, :n])}, u = {_fmt(pts[j, n:])}; f must be "
+                "finite on every cell (change the edges or x_range).",
+                cell=cell)
+        f0[j] = val
+    return f0
+
+
+def _cell_jacobians(part, ctx):
+    """`_jacobians` of the cells of ``part``: (A, B, dJ)."""
+    return _jacobians(ctx["point"], ctx["fvec"], ctx["jacobian"],
+                      part["pts"], ctx["n"], ctx["p"], part["cells"],
+                      (part["blo"], part["bhi"]), ctx["indep"],
+                      first=part["first"])
+
+
+def _cell_errors(part, ctx):
+    """The linearisation-error bound of each cell of ``part``: a list of
+    (bound, row bounds, significant rows, report fields)."""
+    n, d, method = ctx["n"], ctx["n"] + ctx["p"], ctx["method"]
+    free, coords = ctx["free"], ctx["coords"]
+    point, fvec = ctx["point"], ctx["fvec"]
+    hessian_bound, H0 = ctx["hessian_bound"], ctx["H0"]
+    safety, unit = ctx["safety"], ctx["unit"]
+    blo, bhi, pts = part["blo"], part["bhi"], part["pts"]
+    As, Bs, offsets = part["As"], part["Bs"], part["offsets"]
+    dJ, jerr = part["dJ"], part["jerr"]
+    rho, radius = part["rho"], part["radius"]
+    out = []
+    for j, cell in enumerate(part["cells"]):
+        k = part["first"] + j
+        info = dict(samples=0, sampled_max=None, safety=None,
+                    hessian_bound=None)
+        if method == "rigorous":
+            H = _as_hessian(hessian_bound(blo[j].copy(), bhi[j].copy()), n,
+                            d, cell, k) if callable(hessian_bound) else H0
+            if np.ndim(H) == 0:
+                if H == 0:
+                    # f affine on the box: its central differences are
+                    # exact up to rounding (the error estimate is rounding
+                    # noise)
+                    bound, rows = 0.0, np.zeros(n)
+                else:
+                    _need_finite(blo[j], bhi[j], n, cell, k, "rigorous",
+                                 free, coords=coords)
+                    bound = 0.5 * H * radius[j] ** 2 + jerr[j] * radius[j]
+                    rows = 0.5 * H * radius[j] ** 2 \
+                        + np.linalg.norm(dJ[j], axis=1) * radius[j]
+            else:
+                rows = _row_bounds(H, dJ[j], rho[j], n, cell, k)
+                bound = float(np.linalg.norm(rows))
+            sig = rows > 0
+            info["hessian_bound"] = H
+        else:
+            _need_finite(blo[j], bhi[j], n, cell, k, "sampled", free,
+                         coords=coords)
+            Z = np.repeat(pts[j][:, None], unit.shape[0], axis=1)
+            Z[free] = (blo[j][free][:, None]
+                       + (bhi[j] - blo[j])[free][:, None] * unit.T)
+            vals = _columns(point, fvec, n, Z)
+            bad = ~np.all(np.isfinite(vals), axis=0)
+            if np.any(bad):
+                z = Z[:, int(np.argmax(bad))]
+                raise LinearizationError(
+                    f"f returned NaN/inf in cell {cell} (mode {k}) at x = "
+                    f"{_fmt(z[:n])}, u = {_fmt(z[n:])}; f must be finite on "
+                    "the whole cell and input range.", cell=cell)
+            lin = As[j] @ Z[:n] + Bs[j] @ Z[n:] + offsets[j][:, None]
+            smax = float(np.max(np.linalg.norm(vals - lin, axis=0)))
+            bound = safety * smax
+            rows = safety * np.max(np.abs(vals - lin), axis=1)
+            scale = np.max(np.abs(vals) + np.abs(lin), axis=1)
+            sig = rows > ROW_NOISE_RTOL * scale
+            info.update(samples=Z.shape[1], sampled_max=smax, safety=safety)
+        out.append((bound, rows, sig, info))
+    return out
 
 
 def _need_finite(lo, hi, n, cell, k, method, free=None, coords=None):
@@ -1469,7 +1544,8 @@ def _structure(row_errors, sig, rows, phys, dist, method, cells, n):
         row_method=tuple(method for _ in range(n)), remainder=remainder)
 
 
-def _jacobians(point, fvec, jacobian, pts, n, p, cells, boxes, indep=()):
+def _jacobians(point, fvec, jacobian, pts, n, p, cells, boxes, indep=(),
+               first=0):
     """A_i, B_i per cell and the error bound dJ (K, n, n + p) of each entry.
 
     A numerical Jacobian is cleaned with its own error estimate e (from
@@ -1480,7 +1556,9 @@ def _jacobians(point, fvec, jacobian, pts, n, p, cells, boxes, indep=()):
     row), and the sampled estimate is measured against the cleaned model
     itself.  The columns of ``indep`` are exactly 0 (f does not depend on
     those coordinates) with dJ = 0; a column that is not noise there
-    raises `LinearizationError` naming the row and coordinate."""
+    raises `LinearizationError` naming the row and coordinate.  ``cells``
+    may be a chunk of the grid: ``first`` is the mode number of its first
+    cell (for the messages)."""
     K = len(cells)
     d = n + p
     As, Bs = np.empty((K, n, n)), np.empty((K, n, p))
@@ -1492,7 +1570,7 @@ def _jacobians(point, fvec, jacobian, pts, n, p, cells, boxes, indep=()):
             except (TypeError, ValueError) as exc:
                 raise LinearizationError(
                     f"jacobian(x, u) failed at the centre of cell {cell} "
-                    f"(mode {k}): {exc}; it must return (A, B).",
+                    f"(mode {first + k}): {exc}; it must return (A, B).",
                     cell=cell) from exc
             A = np.asarray(A, dtype=float)
             B = np.asarray(B, dtype=float)
@@ -1502,20 +1580,20 @@ def _jacobians(point, fvec, jacobian, pts, n, p, cells, boxes, indep=()):
                 B = B.reshape(n, p)
             if A.shape != (n, n) or B.shape != (n, p):
                 raise LinearizationError(
-                    f"jacobian(x, u) at the centre of cell {cell} (mode {k}) "
+                    f"jacobian(x, u) at the centre of cell {cell} (mode {first + k}) "
                     f"returned A of shape {A.shape} and B of shape "
                     f"{B.shape}; expected ({n}, {n}) and ({n}, {p}).",
                     cell=cell)
             if not (np.all(np.isfinite(A)) and np.all(np.isfinite(B))):
                 raise LinearizationError(
                     f"jacobian(x, u) returned NaN/inf at the centre of cell "
-                    f"{cell} (mode {k}).", cell=cell)
+                    f"{cell} (mode {first + k}).", cell=cell)
             for c in indep:
                 if np.any(A[:, c] != 0):
                     r = int(np.argmax(np.abs(A[:, c])))
                     raise LinearizationError(
                         f"jacobian(x, u) at the centre of cell {cell} (mode "
-                        f"{k}) has A[{r}, {c}] = {A[r, c]:.3g}, but "
+                        f"{first + k}) has A[{r}, {c}] = {A[r, c]:.3g}, but "
                         f"independent_of says f does not depend on x[{c}]; "
                         f"remove {c} from independent_of or fix the "
                         "Jacobian.", cell=cell, row=r, coordinate=c)
@@ -1541,7 +1619,7 @@ def _jacobians(point, fvec, jacobian, pts, n, p, cells, boxes, indep=()):
         if not np.all(np.isfinite(J)):
             raise LinearizationError(
                 f"the numerical Jacobian of f at the centre of cell {cell} "
-                f"(mode {k}), x = {_fmt(pts[k, :n])}, u = "
+                f"(mode {first + k}), x = {_fmt(pts[k, :n])}, u = "
                 f"{_fmt(pts[k, n:])}, is not finite (f returns NaN/inf "
                 "near that point).", cell=cell)
         e = err[:, :, k]
@@ -1552,7 +1630,7 @@ def _jacobians(point, fvec, jacobian, pts, n, p, cells, boxes, indep=()):
                 r = int(np.argmax(np.abs(J[:, c]) * ~noise[:, c]))
                 raise LinearizationError(
                     f"f depends on x[{c}] at the centre of cell {cell} (mode "
-                    f"{k}): df_{r}/dx_{c} = {J[r, c]:.3g} (estimated error "
+                    f"{first + k}): df_{r}/dx_{c} = {J[r, c]:.3g} (estimated error "
                     f"{e[r, c]:.2g}), but independent_of says it does not; "
                     f"remove {c} from independent_of and give x[{c}] a finite "
                     "range (x_range).", cell=cell, row=r, coordinate=c)
