@@ -206,3 +206,17 @@ def _bad(x, u):
     if -0.75 < x[0] < 0.0 and 0.33 < x[2] < 1.0:
         out[0] = np.nan
     return out
+
+
+@pytest.mark.parallel
+def test_pair_decay_rates_on_a_cluster_are_the_serial_rates(client):
+    case = cp.cases.case2()
+    asim = cp.ApproximateSimulation(case.concrete, case.abstraction,
+                                    K=case.K, L=case.L)
+    cert = asim.certify(lam=1.0)
+    a = cp.pair_decay_rates(cert)
+    b = cp.pair_decay_rates(cert, client=client)
+    assert a.lam == b.lam and a.margin == b.margin
+    assert all(np.array_equal(a.W[p], b.W[p]) for p in cert.pairs)
+    with pytest.raises(cp.PWATypeError, match="client"):
+        cp.pair_decay_rates(cert, client="tcp://127.0.0.1:8786")

@@ -34,6 +34,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..cluster import as_client, chunks_for, map_chunks
 from .bounds import TrajectoryBound
 from .certificate import Certificate
 from ..config import get_default
@@ -107,65 +108,14 @@ def _passes(mats, Mb, W, lam, rtol):
     return ev <= rtol * scale and wmin >= 0.0, ev / scale
 
 
-def pair_decay_rates(cert, solver=None, rtol=None, margin=None):
-    """The largest decay rate lambda_p of every pair for the certificate's
-    Mbar (its (L3), paper eqs. (LMI_stable), (LMI_stable_ij), with lambda
-    per pair; an extension beyond the paper, docs page "Tightness of the
-    bounds", Proposition P1).
-
-    For each pair: maximise lambda_p subject to
-    Abar' Mbar + Mbar Abar + Ebar' W_p Ebar + lambar_p Mbar <= -margin I,
-    W_p >= 0 elementwise, Mbar fixed (cvxpy); then recompute (L3) at
-    lambda_p in numpy and keep it only if lambda_max <= rtol * ||L3||
-    (``defaults["certificate.verify_rtol"]``) and lambda_p >= cert.lam;
-    otherwise the certificate's lambda and W_p.
-
-    Parameters
-    ----------
-    cert : Certificate
-        A verified certificate with one common M.
-    solver : str, optional
-        cvxpy solver (default Clarabel if installed, else SCS).
-    rtol : float, optional
-    margin : float, optional
-        Strictness margin of the SDP relative to max(1, ||Abar||,
-        ||Cbar||^2); ``defaults["pair_decay.margin"]``
-        (`~ctrl_pwa.tolerances.PAIR_DECAY_MARGIN`).  It only steers the
-        solver: numpy decides.
-
-    Returns
-    -------
-    PairDecay
-
-    Examples
-    --------
-    >>> import ctrl_pwa as cp
-    >>> case = cp.cases.case2()
-    >>> asim = cp.ApproximateSimulation(case.concrete, case.abstraction,
-    ...                                 K=case.K, L=case.L)
-    >>> cert = asim.certify(lam=1.0)
-    >>> dec = cp.pair_decay_rates(cert)
-    >>> all(dec.lam[p] >= cert.lam for p in cert.pairs)
-    True
-    """
+def _pair_rates(items, solver, rtol, margin):
+    """The largest lambda_p of each pair of ``items`` ((pair, matrices,
+    Mbar, the certificate's lambda_p, W_p)) with Mbar fixed: a list of
+    (lambda_p, W_p, relative margin), in the order of ``items`` (one
+    chunk of the work `pair_decay_rates` hands to a Dask client)."""
     import cvxpy as cpy
-    if not isinstance(cert, Certificate):
-        raise CertificateError("pair_decay_rates needs a ctrl_pwa "
-                               f"Certificate, got {type(cert).__name__}.")
-    if cert.structure != "common" and len(cert.pairs) > 1:
-        raise CertificateError(
-            "per-pair decay rates need one common M (S continuous across "
-            "switches); certify with structure='common'.")
-    cert.verify()
-    rtol = get_default("certificate.verify_rtol", rtol)
-    margin = get_default("pair_decay.margin", margin)
-    if solver is None:
-        solver = "CLARABEL" if "CLARABEL" in cpy.installed_solvers() \
-            else "SCS"
-    lam, Ws, margins = {}, {}, {}
-    for p in cert.pairs:
-        mats = cert.matrices(p)
-        Mb = cert.Mbar(p)
+    out = []
+    for p, mats, Mb, lam0, W0 in items:
         D = Mb.shape[0]
         blk = np.eye(D)
         if mats.lifted:
@@ -183,7 +133,7 @@ def pair_decay_rates(cert, solver=None, rtol=None, margin=None):
                     float(np.linalg.norm(mats.C, 2)) ** 2)
         cons.append(0.5 * (expr + expr.T) << -margin * scale * blk)
         prob = cpy.Problem(cpy.Maximize(lv), cons)
-        best = (cert.lam_of(p), np.asarray(cert.W[p], dtype=float))
+        best = (lam0, W0)
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", UserWarning)
@@ -208,8 +158,85 @@ def pair_decay_rates(cert, solver=None, rtol=None, margin=None):
             raise CertificateError(  # pragma: no cover - cert was verified
                 f"pair {p}: (L3) fails at the certificate's own lambda.",
                 pair=p)
-        lam[p], Ws[p] = best
-        margins[p] = _passes(mats, Mb, best[1], best[0], rtol)[1]
+        out.append((best[0], best[1],
+                    _passes(mats, Mb, best[1], best[0], rtol)[1]))
+    return out
+
+
+def pair_decay_rates(cert, solver=None, rtol=None, margin=None,
+                     client=None):
+    """The largest decay rate lambda_p of every pair for the certificate's
+    Mbar (its (L3), paper eqs. (LMI_stable), (LMI_stable_ij), with lambda
+    per pair; an extension beyond the paper, docs page "Tightness of the
+    bounds", Proposition P1).
+
+    For each pair: maximise lambda_p subject to
+    Abar' Mbar + Mbar Abar + Ebar' W_p Ebar + lambar_p Mbar <= -margin I,
+    W_p >= 0 elementwise, Mbar fixed (cvxpy); then recompute (L3) at
+    lambda_p in numpy and keep it only if lambda_max <= rtol * ||L3||
+    (``defaults["certificate.verify_rtol"]``) and lambda_p >= cert.lam;
+    otherwise the certificate's lambda and W_p.
+
+    Parameters
+    ----------
+    cert : Certificate
+        A verified certificate with one common M.
+    solver : str, optional
+        cvxpy solver (default Clarabel if installed, else SCS).
+    rtol : float, optional
+    margin : float, optional
+        Strictness margin of the SDP relative to max(1, ||Abar||,
+        ||Cbar||^2); ``defaults["pair_decay.margin"]``
+        (`~ctrl_pwa.tolerances.PAIR_DECAY_MARGIN`).  It only steers the
+        solver: numpy decides.
+    client : dask.distributed.Client, optional
+        Solve the pairs' SDPs on its workers, in contiguous chunks of
+        pairs combined in pair order (an extension beyond the paper;
+        docs/scale.md, "On a cluster"): the same rates bit for bit.
+        None (default): in this process.
+
+    Returns
+    -------
+    PairDecay
+
+    Examples
+    --------
+    >>> import ctrl_pwa as cp
+    >>> case = cp.cases.case2()
+    >>> asim = cp.ApproximateSimulation(case.concrete, case.abstraction,
+    ...                                 K=case.K, L=case.L)
+    >>> cert = asim.certify(lam=1.0)
+    >>> dec = cp.pair_decay_rates(cert)
+    >>> all(dec.lam[p] >= cert.lam for p in cert.pairs)
+    True
+    """
+    import cvxpy as cpy
+    client = as_client(client, "pair_decay_rates")
+    if not isinstance(cert, Certificate):
+        raise CertificateError("pair_decay_rates needs a ctrl_pwa "
+                               f"Certificate, got {type(cert).__name__}.")
+    if cert.structure != "common" and len(cert.pairs) > 1:
+        raise CertificateError(
+            "per-pair decay rates need one common M (S continuous across "
+            "switches); certify with structure='common'.")
+    cert.verify()
+    rtol = get_default("certificate.verify_rtol", rtol)
+    margin = get_default("pair_decay.margin", margin)
+    if solver is None:
+        solver = "CLARABEL" if "CLARABEL" in cpy.installed_solvers() \
+            else "SCS"
+    items = [(p, cert.matrices(p), cert.Mbar(p), cert.lam_of(p),
+              np.asarray(cert.W[p], dtype=float)) for p in cert.pairs]
+    if client is None:
+        found = _pair_rates(items, solver, rtol, margin)
+    else:
+        found = [r for part in map_chunks(
+            client, _pair_rates,
+            [items[a:b] for a, b in chunks_for(client, len(items))],
+            solver, rtol, margin) for r in part]
+    lam, Ws, margins = {}, {}, {}
+    for (p, *_), (lp, W, mg) in zip(items, found):
+        lam[p], Ws[p], margins[p] = lp, W, mg
     return PairDecay(cert=cert, lam=lam, W=Ws, margin=margins)
 
 
