@@ -141,7 +141,16 @@ def map_chunks(client, fn, chunks, *args):
     ...     map_chunks(client, sum, [[1, 2], [3]])
     [3, 3]
     """
-    futures = [client.submit(fn, c, *args, pure=False) for c in chunks]
+    return map_calls(client, fn, [(c,) + args for c in chunks])
+
+
+def map_calls(client, fn, calls):
+    """``[fn(*a) for a in calls]``, each call a task on the workers, in
+    order (`map_chunks` with other arguments per call; futures inside
+    the arguments, e.g. of `scatter_chunks`, are resolved on the
+    workers).  The first exception in call order is raised and the
+    remaining tasks are cancelled."""
+    futures = [client.submit(fn, *a, pure=False) for a in calls]
     try:
         return [f.result() for f in futures]
     finally:

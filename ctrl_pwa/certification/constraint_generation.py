@@ -56,7 +56,8 @@ import numpy as np
 
 from .block_sdp import CongruenceSDP
 from .certificate import Certificate, norm2
-from ..cluster import as_client, chunks_for, map_chunks, scatter_chunks
+from ..cluster import (as_client, chunks_for, map_calls, map_chunks,
+                       scatter_chunks)
 from ..config import get_default
 from ..errors import CertificateError, ModelError
 from .lam_search import check_positive, prove_or_repair, search_lambda
@@ -799,6 +800,11 @@ def _multipliers(pds, Mb, M, m, lam, lifted, rtol, solver):
     return out
 
 
+def _multipliers_of(chunk, idx, *args):
+    """`_multipliers` of the pairs ``idx`` (local indices) of a chunk."""
+    return _multipliers([chunk[a] for a in idx], *args)
+
+
 def _mbar(M, m, lifted):
     if not lifted:
         return M
@@ -1077,8 +1083,8 @@ def certify_constraint_generation(joints, lam, solver=None, ubar_sup=1.0,
     if client is not None:
         # every pair's data travel once; each round only M, m
         allpd = [reps[k] for k in keys]
-        shared = scatter_chunks(client, [allpd[i:j] for i, j in
-                                         chunks_for(client, nk)])
+        cuts = chunks_for(client, nk)
+        shared = scatter_chunks(client, [allpd[i:j] for i, j in cuts])
     bar = None
     if progress:
         try:
@@ -1152,16 +1158,19 @@ def certify_constraint_generation(joints, lam, solver=None, ubar_sup=1.0,
                     if k not in in_work and l3[a] < acc]
             # the pair's own multiplier SDP, if few enough fail
             if bad3 and len(bad3) <= 2 * batch:
-                sdp_pds = [allpd[a] for a in bad3]
                 args = (Mb, M, m, lam, lifted, verify_rtol, solver)
                 if client is None:
-                    found = _multipliers(sdp_pds, *args)
+                    found = _multipliers([allpd[a] for a in bad3], *args)
                 else:
-                    found = [r for part in map_chunks(
-                        client, _multipliers,
-                        [sdp_pds[i:j] for i, j in
-                         chunks_for(client, len(sdp_pds))], *args)
-                        for r in part]
+                    # on the workers that hold the pairs' data: only the
+                    # indices travel, and the multipliers back
+                    calls = []
+                    for fut, (i, j) in zip(shared, cuts):
+                        loc = [a - i for a in bad3 if i <= a < j]
+                        if loc:
+                            calls.append((fut, loc) + args)
+                    found = [r for part in map_calls(
+                        client, _multipliers_of, calls) for r in part]
                 nsdp += len(bad3)
                 for a, (Wp, l3w) in zip(bad3, found):
                     if Wp is not None and l3w >= acc:

@@ -1580,7 +1580,8 @@ def _jacobians(point, fvec, jacobian, pts, n, p, cells, boxes, indep=(),
                 B = B.reshape(n, p)
             if A.shape != (n, n) or B.shape != (n, p):
                 raise LinearizationError(
-                    f"jacobian(x, u) at the centre of cell {cell} (mode {first + k}) "
+                    f"jacobian(x, u) at the centre of cell {cell} "
+                    f"(mode {first + k}) "
                     f"returned A of shape {A.shape} and B of shape "
                     f"{B.shape}; expected ({n}, {n}) and ({n}, {p}).",
                     cell=cell)
@@ -1630,7 +1631,8 @@ def _jacobians(point, fvec, jacobian, pts, n, p, cells, boxes, indep=(),
                 r = int(np.argmax(np.abs(J[:, c]) * ~noise[:, c]))
                 raise LinearizationError(
                     f"f depends on x[{c}] at the centre of cell {cell} (mode "
-                    f"{first + k}): df_{r}/dx_{c} = {J[r, c]:.3g} (estimated error "
+                    f"{first + k}): df_{r}/dx_{c} = {J[r, c]:.3g} "
+                    f"(estimated error "
                     f"{e[r, c]:.2g}), but independent_of says it does not; "
                     f"remove {c} from independent_of and give x[{c}] a finite "
                     "range (x_range).", cell=cell, row=r, coordinate=c)
