@@ -90,6 +90,11 @@ def _sizes(joints, cert, info):
                 working=len(info["working_set"]), rounds=info["rounds"])
 
 
+def _worker_cpu(client):
+    """The CPU seconds the worker processes have used so far."""
+    return sum(client.run(time.process_time).values())
+
+
 def bench_certify(nmodes, n, client, workers):
     import bench_scale as bs
     import ctrl_pwa as cp
@@ -99,12 +104,16 @@ def bench_certify(nmodes, n, client, workers):
     _, asim, _, _ = bs._build(nmodes, n, "strips")
     joints = [asim.joint(*p) for p in asim.pairs]
     t_build = time.perf_counter() - t0
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     serial = cp.certify(joints, lam=LAM)
     t_serial = time.perf_counter() - t0
-    t0 = time.perf_counter()
+    cpu_serial = time.process_time() - c0
+    w0 = _worker_cpu(client)
+    t0, c0 = time.perf_counter(), time.process_time()
     viadask = cp.certify(joints, lam=LAM, client=client)
     t_dask = time.perf_counter() - t0
+    cpu_master = time.process_time() - c0
+    cpu_workers = _worker_cpu(client) - w0
     same = _same(serial, viadask)
     # the working set and rounds of the same run (info is not kept by
     # certify): one more serial constraint-generation call
@@ -114,6 +123,10 @@ def bench_certify(nmodes, n, client, workers):
           f"serial {t_serial:.2f} s, cluster ({workers} workers) "
           f"{t_dask:.2f} s, ratio {t_dask / t_serial:.2f}, same {same}",
           flush=True)
+    print(f"    CPU: serial {cpu_serial:.1f} s; cluster run: this process "
+          f"{cpu_master:.1f} s + workers {cpu_workers:.1f} s (wall times "
+          "on a shared machine also reflect how many processes compete "
+          "for its cores)", flush=True)
     print(f"    travels: {sz['pair_bytes']:.0f} B per pair once (screens), "
           f"{sz['proof_bytes']:.0f} B per pair per proof, "
           f"{sz['round_send']} B per chunk and {sz['round_back']} B per "
