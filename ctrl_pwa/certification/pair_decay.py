@@ -35,6 +35,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..cluster import as_client, chunks_for, map_chunks
 from .bounds import TrajectoryBound
 from .certificate import Certificate
 from ..config import get_default
@@ -184,7 +185,68 @@ def _passes(mats, Mb, W, lam, rtol):
     return ev <= rtol * scale and wmin >= 0.0, ev / scale
 
 
-def pair_decay_rates(cert, solver=None, rtol=None, margin=None):
+def _pair_rates(items, solver, rtol, margin):
+    """The largest lambda_p of each pair of ``items`` ((pair, matrices,
+    Mbar, the certificate's lambda_p, W_p, joint system)) with Mbar fixed:
+    a list of (lambda_p, W_p, relative margin, raw) in the order of
+    ``items``, raw the solver's (lambda_p, W_p) before the back-off or
+    None (one chunk of the work `pair_decay_rates` hands to a Dask
+    client)."""
+    import cvxpy as cpy
+    out = []
+    for p, mats, Mb, lam0, W0, J in items:
+        D = Mb.shape[0]
+        blk = np.eye(D)
+        if mats.lifted:
+            blk[-1, -1] = 0.0
+        b = mats.E.shape[0]
+        lv = cpy.Variable()
+        expr = mats.A.T @ Mb + Mb @ mats.A + lv * (blk @ Mb)
+        cons = []
+        Wv = None
+        if b:
+            Wv = cpy.Variable((b, b), symmetric=True)
+            cons.append(Wv >= 0)
+            expr = expr + mats.E.T @ Wv @ mats.E
+        scale = max(1.0, float(np.linalg.norm(mats.A, 2)),
+                    float(np.linalg.norm(mats.C, 2)) ** 2)
+        cons.append(0.5 * (expr + expr.T) << -margin * scale * blk)
+        prob = cpy.Problem(cpy.Maximize(lv), cons)
+        best = (lam0, W0)
+        raw = None
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", UserWarning)
+                prob.solve(solver=solver)
+            ok = prob.status in ("optimal", "optimal_inaccurate") \
+                and lv.value is not None
+        except cpy.error.SolverError:
+            ok = False
+        if ok:
+            lp = float(lv.value)
+            W = (np.clip(0.5 * (Wv.value + Wv.value.T), 0.0, None)
+                 if Wv is not None else np.zeros((0, 0)))
+            W = _zero_affine_rows(W, J, mats.lifted)
+            raw = (lp, W)
+            # back off a little from the solver's edge, then decide in numpy
+            for shrink in (1e-6, 1e-4, 1e-2):
+                cand = lp * (1.0 - shrink)
+                if cand <= best[0]:
+                    break
+                if _passes(mats, Mb, W, cand, rtol)[0]:
+                    best = (cand, W)
+                    break
+        if not _passes(mats, Mb, best[1], best[0], rtol)[0]:
+            raise CertificateError(  # pragma: no cover - cert was verified
+                f"pair {p}: (L3) fails at the certificate's own lambda.",
+                pair=p)
+        out.append((best[0], best[1],
+                    _passes(mats, Mb, best[1], best[0], rtol)[1], raw))
+    return out
+
+
+def pair_decay_rates(cert, solver=None, rtol=None, margin=None,
+                     client=None):
     """The largest decay rate lambda_p of every pair for the certificate's
     Mbar (its (L3), paper eqs. (LMI_stable), (LMI_stable_ij), with lambda
     per pair; an extension beyond the paper, docs page "Tightness of the
@@ -209,6 +271,11 @@ def pair_decay_rates(cert, solver=None, rtol=None, margin=None):
         ||Cbar||^2); ``defaults["pair_decay.margin"]``
         (`~ctrl_pwa.tolerances.PAIR_DECAY_MARGIN`).  It only steers the
         solver: numpy decides.
+    client : dask.distributed.Client, optional
+        Solve the pairs' SDPs on its workers, in contiguous chunks of
+        pairs combined in pair order (an extension beyond the paper;
+        docs/scale.md, "On a cluster"): the same rates bit for bit.
+        None (default): in this process.
 
     Returns
     -------
@@ -226,6 +293,7 @@ def pair_decay_rates(cert, solver=None, rtol=None, margin=None):
     True
     """
     import cvxpy as cpy
+    client = as_client(client, "pair_decay_rates")
     if not isinstance(cert, Certificate):
         raise CertificateError("pair_decay_rates needs a ctrl_pwa "
                                f"Certificate, got {type(cert).__name__}.")
@@ -239,56 +307,21 @@ def pair_decay_rates(cert, solver=None, rtol=None, margin=None):
     if solver is None:
         solver = "CLARABEL" if "CLARABEL" in cpy.installed_solvers() \
             else "SCS"
+    items = [(p, cert.matrices(p), cert.Mbar(p), cert.lam_of(p),
+              np.asarray(cert.W[p], dtype=float), cert.joints[p])
+             for p in cert.pairs]
+    if client is None:
+        found = _pair_rates(items, solver, rtol, margin)
+    else:
+        found = [r for part in map_chunks(
+            client, _pair_rates,
+            [items[a:b] for a, b in chunks_for(client, len(items))],
+            solver, rtol, margin) for r in part]
     lam, Ws, margins, raw = {}, {}, {}, {}
-    for p in cert.pairs:
-        mats = cert.matrices(p)
-        Mb = cert.Mbar(p)
-        D = Mb.shape[0]
-        blk = np.eye(D)
-        if mats.lifted:
-            blk[-1, -1] = 0.0
-        b = mats.E.shape[0]
-        lv = cpy.Variable()
-        expr = mats.A.T @ Mb + Mb @ mats.A + lv * (blk @ Mb)
-        cons = []
-        Wv = None
-        if b:
-            Wv = cpy.Variable((b, b), symmetric=True)
-            cons.append(Wv >= 0)
-            expr = expr + mats.E.T @ Wv @ mats.E
-        scale = max(1.0, float(np.linalg.norm(mats.A, 2)),
-                    float(np.linalg.norm(mats.C, 2)) ** 2)
-        cons.append(0.5 * (expr + expr.T) << -margin * scale * blk)
-        prob = cpy.Problem(cpy.Maximize(lv), cons)
-        best = (cert.lam_of(p), np.asarray(cert.W[p], dtype=float))
-        try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", UserWarning)
-                prob.solve(solver=solver)
-            ok = prob.status in ("optimal", "optimal_inaccurate") \
-                and lv.value is not None
-        except cpy.error.SolverError:
-            ok = False
-        if ok:
-            lp = float(lv.value)
-            W = (np.clip(0.5 * (Wv.value + Wv.value.T), 0.0, None)
-                 if Wv is not None else np.zeros((0, 0)))
-            W = _zero_affine_rows(W, cert.joints[p], mats.lifted)
-            raw[p] = (lp, W)
-            # back off a little from the solver's edge, then decide in numpy
-            for shrink in (1e-6, 1e-4, 1e-2):
-                cand = lp * (1.0 - shrink)
-                if cand <= best[0]:
-                    break
-                if _passes(mats, Mb, W, cand, rtol)[0]:
-                    best = (cand, W)
-                    break
-        if not _passes(mats, Mb, best[1], best[0], rtol)[0]:
-            raise CertificateError(  # pragma: no cover - cert was verified
-                f"pair {p}: (L3) fails at the certificate's own lambda.",
-                pair=p)
-        lam[p], Ws[p] = best
-        margins[p] = _passes(mats, Mb, best[1], best[0], rtol)[1]
+    for (p, *_), (lp, W, mg, r) in zip(items, found):
+        lam[p], Ws[p], margins[p] = lp, W, mg
+        if r is not None:
+            raw[p] = r
     # keep a rate only where the floating-point proof passes (issue 19:
     # a float check within rtol let a false (L3) through on Case 2); a
     # pair whose rate does not prove backs off further from the solver's

@@ -311,7 +311,9 @@ class ApproximateSimulation:
             re-verified in numpy as usual.
         **options
             Passed to `ctrl_pwa.certify` (e.g. ``backend="cvxpy"``,
-            ``structure``, ``margin``).
+            ``structure``, ``margin``, or ``client=`` a
+            `dask.distributed.Client` to run the per-pair work on a
+            cluster: docs/scale.md, "On a cluster").
 
         Returns
         -------
@@ -381,7 +383,9 @@ class ApproximateSimulation:
             lam_max=sub.lam_max, backend=sub.backend,
             balance=sub.balance)        # verify all pairs the way sub was
         cert.verify()                   # raises CertificateError on failure
-        cert = prove_or_repair(cert)    # the proof; bound = proven precision
+        # the proof (on the cluster, if certify had one); bound = proven
+        # precision
+        cert = prove_or_repair(cert, kw.get("client"))
         return cert.annotated(meta_groups=len(reps))
 
     @property
