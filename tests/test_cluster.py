@@ -69,8 +69,9 @@ def test_proof_in_parts_is_the_proof_row_for_row(strips200):
         assert _rows(rows) == _rows(whole.rows)
     # and a tampered pair fails in its part exactly as in the whole proof
     p = cert.pairs[37]
-    cert.W[p] = cert.W[p].copy()
-    cert.W[p][0, 0] = -1.0
+    W = cert.W[p].copy()
+    W[0, 0] = -1.0
+    cert = dataclasses.replace(cert, W={**cert.W, p: W})   # immutable
     whole = cp.prove_certificate(cert, raise_on_failure=False, bounds=False)
     assert not whole.ok and whole.failures[0].pair == p
     rows, parts = proof_parts(cert, chunk_bounds(60, 4))
