@@ -105,7 +105,6 @@ ADDED = {
     "BoundTerm", "BoundExplanation", "explain", "explain_precision",
     "explain_trajectory", "EXPLAIN_KINDS",
     # issue 19 (trust): immutable certificates, proven bounds
-    "frozen_array", "ANNOTATIONS", "proven_norms", "next_up",
     "rated_certificate",
     # issue 19 (trust): a too tight co-design gain bound names a feasible one
     "GAIN_FACTORS", "smallest_feasible_factor",

@@ -5,11 +5,10 @@ backend cross-check, and the bounds that a verified certificate gives.
 """
 
 from .certificate import (Certificate, VerificationReport, LMICheck,
-                          LMIMatrices, lmi_matrices, STRUCTURES,
-                          frozen_array, ANNOTATIONS)
+                          LMIMatrices, lmi_matrices, STRUCTURES)
 from .proof import (ProofRow, ProofReport, prove_certificate, prove_psd,
                     proven_gains, proven_precision, repair_certificate,
-                    RepairInfo, REPAIR_LADDER, proven_norms, next_up)
+                    RepairInfo, REPAIR_LADDER)
 from .lmi import BACKENDS
 from .block_sdp import CongruenceSDP, SDPResult
 from .constraint_generation import (certify_constraint_generation,
@@ -40,5 +39,4 @@ __all__ = ["Certificate", "VerificationReport", "LMICheck", "LMIMatrices",
            "pair_decay_rates", "PairTrajectoryBound", "PairRateSearch",
            "optimise_pair_rates", "BoundTerm", "BoundExplanation",
            "explain", "explain_precision", "explain_trajectory",
-           "EXPLAIN_KINDS", "frozen_array",
-           "ANNOTATIONS", "proven_norms", "next_up", "rated_certificate"]
+           "EXPLAIN_KINDS", "rated_certificate"]

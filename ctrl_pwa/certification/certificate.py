@@ -79,7 +79,7 @@ from .proof import (ProofReport, ProofRow,  # trusted: the floating-point proof
                     proven_precision)
 
 __all__ = ["Certificate", "VerificationReport", "LMICheck", "LMIMatrices",
-           "lmi_matrices", "STRUCTURES", "frozen_array", "ANNOTATIONS"]
+           "lmi_matrices", "STRUCTURES"]
 # ProofReport / ProofRow are importable from here too; they are exported
 # (once) by ctrl_pwa.certification.proof
 

@@ -146,7 +146,7 @@ from ..errors import CertificateError
 
 __all__ = ["ProofRow", "ProofReport", "prove_certificate", "prove_psd",
            "proven_gains", "proven_precision", "repair_certificate",
-           "RepairInfo", "REPAIR_LADDER", "proven_norms", "next_up"]
+           "RepairInfo", "REPAIR_LADDER"]
 
 #: Unit roundoff of float64 (round to nearest).
 UNIT = 2.0 ** -53
