@@ -67,6 +67,8 @@ _factory = {
     "block_sdp.tol": _tol.BLOCK_SDP_TOL,
     "block_sdp.accept": _tol.BLOCK_SDP_ACCEPT,
     "block_sdp.max_iter": _tol.BLOCK_SDP_MAX_ITER,
+    "interface.lqr_batch_min": _tol.LQR_BATCH_MIN,
+    "interface.lqr_residual_rtol": _tol.LQR_RESIDUAL_RTOL,
 }
 
 #: Allowed values of every key, the one table `set_defaults` checks against:
@@ -150,6 +152,10 @@ _RULES = {
     "block_sdp.accept": ("rtol", 0.0, 1.0,
                          "interior-point acceptance tolerance"),
     "block_sdp.max_iter": ("count", 1, None, "iteration cap"),
+    "interface.lqr_batch_min": ("count", 1, None,
+                                "distinct modes for the batched LQR"),
+    "interface.lqr_residual_rtol": ("rtol", 0.0, 1.0,
+                                    "batched Riccati residual"),
 }
 
 

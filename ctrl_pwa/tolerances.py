@@ -218,3 +218,15 @@ BLOCK_SDP_ACCEPT = 1e-5
 #: Iteration cap of that solver (a count); when it is reached the loop
 #: solves the round's master with Clarabel instead.
 BLOCK_SDP_MAX_ITER = 80
+
+#: The default LQR gains of a system with at least LQR_BATCH_MIN distinct
+#: modes (A_i, B_i) are solved together, by the matrix sign function of
+#: the stacked Hamiltonians (`ctrl_pwa.synthesis.interface_design`); with
+#: fewer, each mode is solved by `control.lqr` (a count).
+LQR_BATCH_MIN = 32
+#: A Riccati solution X of that batch is accepted when its residual
+#: ||A'X + XA - XGX + Q||_F is at most this fraction of
+#: ||Q||_F + 2 ||A'X||_F + ||XGX||_F (the sizes of the terms it cancels);
+#: a mode above it is solved again by `control.lqr`.
+LQR_RESIDUAL_RTOL = 1e-10
+__all__ += ["LQR_BATCH_MIN", "LQR_RESIDUAL_RTOL"]

@@ -97,6 +97,8 @@ ADDED = {
     "COVERS", "ReachError",
     # issue 19 (trust): the range of every settable default
     "default_range",
+    # issue 23 (scale): the joint systems of many pairs at once
+    "joint_systems",
 }
 
 #: The METHODS decision (module docstring).
@@ -143,8 +145,15 @@ def test_all_is_unchanged_but_for_methods():
     assert cp.FALSIFY_METHODS == ("adjoint", "random")
 
 
+#: Keys added since, by the issue that added them.
+DEFAULTS_ADDED = [
+    # issue 23 (scale): the batched default LQR gains
+    "interface.lqr_batch_min", "interface.lqr_residual_rtol",
+]
+
+
 def test_defaults_keys_are_unchanged():
-    assert sorted(cp.defaults) == DEFAULTS_BEFORE
+    assert sorted(cp.defaults) == sorted(DEFAULTS_BEFORE + DEFAULTS_ADDED)
 
 
 def test_no_public_name_is_exported_by_two_modules():

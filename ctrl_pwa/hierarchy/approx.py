@@ -36,13 +36,13 @@ from ..certification.solve import certify as _certify
 from ..certification.lam_search import prove_or_repair
 from ..certification.certificate import Certificate
 from .falsification import falsify as _falsify
-from ..relation.joint import joint_system
+from ..relation.joint import joint_systems
 from ..relation.matching_search import match_and_pair
 from ..certification.pair_decay import PairTrajectoryBound
 from ..relation.pairs import pair_region
 from .planning import plan as _plan
 from .reach import reach_bound as _reach
-from ..relation.matching import mode_data
+from ..relation.matching import mode_data, pinv_each
 from ..geometry.polyhedron import Polyhedron
 from ..systems.pwa import PWASystem
 from ..simulation.signals import as_signal
@@ -212,16 +212,16 @@ class ApproximateSimulation:
         # normalise the modes once: the builders would redo it per pair
         self._con_modes = mode_data(concrete, "concrete")
         self._joints = {
-            p: joint_system(self._con_modes, self._abs_modes,
-                            self.interface, p,
-                            switching=self.abstraction_switching,
-                            compensate_offsets=self.compensate_offsets)
-            for p in self.pairs}
+            J.pair: J for J in joint_systems(
+                self._con_modes, self._abs_modes, self.interface, self.pairs,
+                switching=self.abstraction_switching,
+                compensate_offsets=self.compensate_offsets)}
         # u_c,i = -pinv(B_i) offset_i and the residual (I - B_i B_i^+) c_i
         self.u_offset, self._residual_offsets = [], []
+        Bp = (pinv_each(concrete.Bs) if self.compensate_offsets else None)
         for i in range(concrete.nmodes):
             B, c = concrete.Bs[i], np.asarray(concrete.offsets[i], float)
-            uc = (-np.linalg.pinv(B) @ c if self.compensate_offsets
+            uc = (-Bp[i] @ c if self.compensate_offsets
                   else np.zeros(B.shape[1]))
             self.u_offset.append(uc)
             self._residual_offsets.append(c + B @ uc)

@@ -7,13 +7,14 @@ joint systems of the pairs (eq. (entire_under_In_ij)).
 from .matching import MatchingSolution, solve_matching, matching_residual
 from .interface import Interface
 from .pairs import pair_region, abstraction_cells, PairReport, admissible_pairs
-from .joint import JointSystem, joint_system
+from .joint import JointSystem, joint_system, joint_systems
 from .matching_search import (match_and_pair, MatchingCandidate,
                               MatchingSearch, find_matching,
                               MAX_SEARCH_PAIRINGS, MAX_SEARCH_CHECKS)
 
 __all__ = ["MatchingSolution", "solve_matching", "matching_residual",
            "Interface", "pair_region", "abstraction_cells", "PairReport",
-           "admissible_pairs", "JointSystem", "joint_system", "match_and_pair",
+           "admissible_pairs", "JointSystem", "joint_system", "joint_systems",
+           "match_and_pair",
            "MatchingCandidate", "MatchingSearch", "find_matching",
            "MAX_SEARCH_PAIRINGS", "MAX_SEARCH_CHECKS"]

@@ -27,11 +27,11 @@ import numpy as np
 
 from ..errors import PWATypeError
 from .interface import Interface
-from .matching import check_compatible, check_pairs, mode_data
+from .matching import check_compatible, check_pairs, mode_data, pinv_each
 from .pairs import as_P, check_switching, ebar_rows
 from ..geometry.polyhedron import Polyhedron
 
-__all__ = ["JointSystem", "joint_system"]
+__all__ = ["JointSystem", "joint_system", "joint_systems"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -247,6 +247,54 @@ def joint_system(concrete, abstraction, interface, pair,
     >>> J.B2.ravel().tolist(), J.Ebar.shape, J.is_cone
     ([-1.0, 0.0, 1.0], (0, 4), True)
     """
+    return joint_systems(concrete, abstraction, interface, [pair],
+                         switching=switching,
+                         compensate_offsets=compensate_offsets)[0]
+
+
+def joint_systems(concrete, abstraction, interface, pairs,
+                  switching="projected", compensate_offsets=False):
+    """`joint_system` of many pairs (paper eq. (entire_under_In_ij)),
+    sharing what pairs have in common.
+
+    The same joint systems, bit for bit, as `joint_system` pair by pair;
+    pinv(P), pinv(B_i), ||A_i||_2 and ||F_j||_2 (the scale of the matching
+    residual) are computed once instead of once per pair, the spectral
+    norms by one batched SVD (which gives the values of
+    `numpy.linalg.norm` matrix by matrix).
+
+    Parameters
+    ----------
+    concrete : PWASystem (or control.StateSpace)
+    abstraction : control.StateSpace or PWASystem
+    interface : Interface
+        From `~ctrl_pwa.design_interface`; must cover every pair.
+    pairs : sequence of tuple (i, j)
+        0-based concrete and abstraction modes (a repeated pair is built
+        once).
+    switching : {"projected", "own"}
+    compensate_offsets : bool
+        As for `joint_system`.
+
+    Returns
+    -------
+    list of JointSystem
+        One per distinct pair, in the order given.
+
+    Examples
+    --------
+    >>> import ctrl_pwa as cp
+    >>> from ctrl_pwa import joint_systems
+    >>> case = cp.cases.case1()
+    >>> asim = cp.ApproximateSimulation(case.concrete, case.abstraction,
+    ...                                 K=case.K, L=case.L)
+    >>> Js = joint_systems(case.concrete, case.abstraction, asim.interface,
+    ...                    asim.pairs)
+    >>> [J.pair for J in Js] == asim.pairs
+    True
+    >>> bool((Js[1].A_prime == asim.joint(1, 0).A_prime).all())
+    True
+    """
     check_switching(switching)
     con = mode_data(concrete, "concrete")
     abs_ = mode_data(abstraction, "abstraction")
@@ -255,9 +303,35 @@ def joint_system(concrete, abstraction, interface, pair,
         raise PWATypeError("interface must be an Interface from "
                            "design_interface(), got "
                            f"{type(interface).__name__}.")
-    (i, j), = check_pairs([pair], con, abs_)
+    pairs = check_pairs(pairs, con, abs_)
     n, m = con.nstates, abs_.nstates
     P = as_P(interface.P, n, m)
+    Pp = np.linalg.pinv(P) if switching == "projected" and any(
+        abs_.regions[j].nconstraints for _, j in pairs) else None
+    nP = np.linalg.norm(P)
+    used_i = sorted({i for i, _ in pairs})
+    used_j = sorted({j for _, j in pairs})
+    nA = dict(zip(used_i, _norms2([con.As[i] for i in used_i])))
+    nF = dict(zip(used_j, _norms2([abs_.As[j] for j in used_j])))
+    Bp = (dict(zip(used_i, pinv_each([con.Bs[i] for i in used_i])))
+          if compensate_offsets else {})
+    return [_joint(con, abs_, interface, pr, switching, P, Pp,
+                   Bp.get(pr[0]), max(1.0, nA[pr[0]] * nP, nP * nF[pr[1]]))
+            for pr in pairs]
+
+
+def _norms2(mats):
+    """||X||_2 of each matrix (0 for an empty one), by one batched SVD."""
+    if not mats or mats[0].size == 0:
+        return [0.0] * len(mats)
+    return list(np.linalg.norm(np.stack(mats), 2, axis=(1, 2)))
+
+
+def _joint(con, abs_, interface, pair, switching, P, Pp, Bp, scale):
+    """The joint system of one pair, given the shared P, pinv(P),
+    pinv(B_i) (None: offsets not compensated) and residual scale."""
+    i, j = pair
+    n, m = con.nstates, abs_.nstates
     K, L, R, Q = interface.gains((i, j))
     A, B, C = con.As[i], con.Bs[i], con.Cs[i]
     F, G = abs_.As[j], abs_.Bs[j]
@@ -272,11 +346,11 @@ def joint_system(concrete, abstraction, interface, pair,
     B2 = np.vstack([D, G]).reshape(n + m, q)
     # e = C_i x1 - H_j x2 = C_i x~ + (C_i P - H_j) x2
     C_prime = np.hstack([C, C @ P - abs_.Cs[j]])
-    Ebar, Ec, fc = ebar_rows(con, abs_, P, (i, j), switching)
+    Ebar, Ec, fc = ebar_rows(con, abs_, P, (i, j), switching, Pp=Pp)
     off = np.asarray(con.offsets[i], dtype=float)
     u_offset = np.zeros(B.shape[1])
-    if compensate_offsets:
-        u_offset = -np.linalg.pinv(B) @ off
+    if Bp is not None:
+        u_offset = -Bp @ off
         off = off + B @ u_offset          # (I - B_i pinv(B_i)) offset_i
     Dm = None if con.dmatrix is None else np.asarray(con.dmatrix[i], float)
     if Dm is not None and Dm.shape == (n, n) and np.array_equal(Dm,
@@ -293,8 +367,6 @@ def joint_system(concrete, abstraction, interface, pair,
         off_D = Dm.T @ off
         c_bound = float(np.linalg.norm(off_D) + con.dbound[i])
         c_perp = float(np.linalg.norm(off - Dm @ off_D) + con.cperp[i])
-    scale = max(1.0, np.linalg.norm(A, 2) * np.linalg.norm(P),
-                np.linalg.norm(P) * np.linalg.norm(F, 2))
     meta = {
         "switching": switching,
         "u_offset": u_offset,
@@ -307,7 +379,8 @@ def joint_system(concrete, abstraction, interface, pair,
         "L": np.asarray(L, dtype=float).copy(),
         "output_residual": C @ P - abs_.Cs[j],
         "x1_region": (con.regions[i].intersect(Polyhedron(Ec, fc, dim=n))
-                      if switching == "projected" else con.regions[i]),
+                      if switching == "projected" and Ec.shape[0]
+                      else con.regions[i]),
     }
     return JointSystem(pair=(i, j), n=n, m=m, A_prime=A_prime, B1=B1, B2=B2,
                        C_prime=C_prime, Ebar=Ebar, Delta=Delta,

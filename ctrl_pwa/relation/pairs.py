@@ -88,14 +88,16 @@ def abstraction_cells(abstraction, P):
     Pp = np.linalg.pinv(P)
     return [Polyhedron(X.E @ Pp, X.f, dim=P.shape[0]) for X in abs_.regions]
 
-def ebar_rows(con, abs_, P, pair, switching):
-    """Rows of Ebar (D4) and the abstraction rows (E_c, f_c) in x_1-space."""
+def ebar_rows(con, abs_, P, pair, switching, Pp=None):
+    """Rows of Ebar (D4) and the abstraction rows (E_c, f_c) in x_1-space
+    (``Pp``: pinv(P) if the caller has it)."""
     i, j = pair
     n, m = con.nstates, abs_.nstates
     Xi, Xj = con.regions[i], abs_.regions[j]
     rows = [np.hstack([Xi.E, Xi.E @ P, -Xi.f[:, None]])]
     if switching == "projected":
-        Ec = Xj.E @ np.linalg.pinv(P)
+        Ec = (Xj.E @ (np.linalg.pinv(P) if Pp is None else Pp)
+              if Xj.nconstraints else np.zeros((0, n)))
         fc = Xj.f.copy()
         rows.append(np.hstack([Ec, Ec @ P, -fc[:, None]]))
     else:

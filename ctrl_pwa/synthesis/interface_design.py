@@ -15,7 +15,7 @@ from .codesign import synthesize_gains
 from ..config import get_default
 from ..errors import DimensionError, GainError, ModelError, PWATypeError
 from ..relation.interface import Interface
-from ..relation.matching import MatchingSolution, mode_data
+from ..relation.matching import MatchingSolution, mode_data, pinv_each
 
 __all__ = ["design_interface", "is_hurwitz", "GAIN_CONVENTIONS"]
 
@@ -51,6 +51,27 @@ def is_hurwitz(A, margin=None):
     margin = get_default("interface.hurwitz_margin", margin)
     ev = np.linalg.eigvals(A)
     return bool(ev.real.max() < -margin * max(1.0, np.linalg.norm(A, 2)))
+
+
+def _hurwitz_flags(mats, margin=None):
+    """`is_hurwitz` of each of a list of (n, n) matrices, the same
+    decisions: the eigenvalues by one batched call (the values of
+    `numpy.linalg.eigvals` matrix by matrix), and ||A||_2 only where the
+    bound ||A||_2 <= ||A||_F does not already decide."""
+    if not mats:
+        return np.zeros(0, dtype=bool)
+    if mats[0].size == 0:
+        return np.ones(len(mats), dtype=bool)
+    margin = get_default("interface.hurwitz_margin", margin)
+    stack = np.stack(mats)
+    worst = np.linalg.eigvals(stack).real.max(axis=1)
+    fro = np.sqrt(np.einsum("kij,kij->k", stack, stack)) * (1 + 1e-12)
+    ok = worst < -margin * np.maximum(1.0, fro)
+    unsure = np.flatnonzero(~ok & (worst < 0))
+    if unsure.size:
+        two = np.linalg.norm(stack[unsure], 2, axis=(1, 2))
+        ok[unsure] = worst[unsure] < -margin * np.maximum(1.0, two)
+    return ok
 
 
 def _worst_eig(A):
@@ -101,6 +122,179 @@ def _per_mode(value, nmodes, shape, what):
                 for k, v in enumerate(value)]
     M = _as_matrix(value, shape, what)
     return [M.copy() for _ in range(nmodes)]
+
+
+#: Iteration cap of the batched matrix-sign iteration; its convergence is
+#: quadratic, so a mode that needs more is solved by `control.lqr`.
+_SIGN_MAX_ITER = 50
+#: The sign iteration of a mode stops after an iteration that changed it
+#: by at most this, relative (Frobenius norm): the convergence is
+#: quadratic, so the iterate it returns is within about the square of this
+#: (times ||Z^-1||) of the sign, at the level of rounding.
+_SIGN_STEP_RTOL = 1e-8
+
+
+def _care_batch(A, B, Qw, Rw):
+    """Stabilising solutions of A'X + XA - X B Rw^-1 B' X + Qw = 0 for a
+    stack of modes, by the matrix sign function of the Hamiltonians.
+
+    The sign S of H = [[A, -G], [-Qw, -A']] (G = B Rw^-1 B') is computed by
+    the scaled Newton iteration Z <- (c Z + Z^-1 / c) / 2, c =
+    sqrt(||Z^-1||_F / ||Z||_F) (Byers 1987), batched over the modes, until
+    a step changes Z by at most 1e-8 relative (quadratic convergence).  The
+    stable invariant subspace of H is the null space of S + I, spanned by
+    [I; X]: X solves [S_12; S_22 + I] X = -[S_11 + I; S_21] (least
+    squares, by a QR).  This is the Riccati equation `control.lqr` solves
+    one mode at a time (by `scipy.linalg.solve_continuous_are`, or
+    slycot); the solutions agree to rounding, relative to the conditioning
+    of the equation.
+
+    Parameters
+    ----------
+    A : ndarray (S, n, n)
+    B : ndarray (S, n, p)
+    Qw : ndarray (n, n)
+    Rw : ndarray (p, p)
+
+    Returns
+    -------
+    X : ndarray (S, n, n)
+        Symmetrised solutions (NaN where the iteration did not converge).
+    ok : ndarray of bool (S,)
+        Whether the iteration converged, X is finite and its residual is
+        within ``defaults["interface.lqr_residual_rtol"]`` of the sizes of
+        the terms it cancels.
+    """
+    S, n = A.shape[0], A.shape[1]
+    At = np.swapaxes(A, 1, 2)
+    G = B @ np.linalg.solve(Rw, np.swapaxes(B, 1, 2))
+    Z = np.empty((S, 2 * n, 2 * n))
+    Z[:, :n, :n], Z[:, :n, n:] = A, -G
+    Z[:, n:, :n], Z[:, n:, n:] = -Qw, -At
+    sign = np.full_like(Z, np.nan)
+    todo = np.arange(S)
+    with np.errstate(all="ignore"):
+        znorm = np.sqrt(np.einsum("kij,kij->k", Z, Z))
+        for _ in range(_SIGN_MAX_ITER):
+            try:
+                Zi = np.linalg.inv(Z)
+            except np.linalg.LinAlgError:   # some H singular: one by one
+                Zi = np.stack([_inv_or_nan(Zk) for Zk in Z])
+            c = np.sqrt(np.sqrt(np.einsum("kij,kij->k", Zi, Zi)) / znorm)
+            Zi *= (0.5 / c)[:, None, None]
+            Zi += (0.5 * c)[:, None, None] * Z       # the next iterate
+            Z -= Zi
+            step = np.sqrt(np.einsum("kij,kij->k", Z, Z))
+            znorm = np.sqrt(np.einsum("kij,kij->k", Zi, Zi))
+            step /= znorm
+            done = step <= _SIGN_STEP_RTOL
+            sign[todo[done]] = Zi[done]
+            keep = ~done & np.isfinite(step)
+            if keep.all():
+                Z = Zi
+            else:
+                Z, znorm, todo = Zi[keep], znorm[keep], todo[keep]
+            if not todo.size:
+                break
+        eye = np.eye(n)
+        lhs = np.concatenate([sign[:, :n, n:], sign[:, n:, n:] + eye], axis=1)
+        rhs = np.concatenate([sign[:, :n, :n] + eye, sign[:, n:, :n]], axis=1)
+        ok = np.all(np.isfinite(lhs), axis=(1, 2))
+        X = np.full((S, n, n), np.nan)
+        if ok.any():
+            q, r = np.linalg.qr(lhs[ok])
+            try:
+                Xo = -np.linalg.solve(r, np.swapaxes(q, 1, 2) @ rhs[ok])
+            except np.linalg.LinAlgError:
+                Xo = np.stack([_solve_or_nan(rk, -qk.T @ hk) for rk, qk, hk
+                               in zip(r, q, rhs[ok])])
+            X[ok] = 0.5 * (Xo + np.swapaxes(Xo, 1, 2))
+        AtX = At @ X
+        XGX = X @ G @ X
+        res = np.linalg.norm(AtX + np.swapaxes(AtX, 1, 2) - XGX + Qw,
+                             axis=(1, 2))
+        size = (np.linalg.norm(Qw) + 2 * np.linalg.norm(AtX, axis=(1, 2))
+                + np.linalg.norm(XGX, axis=(1, 2)))
+        rtol = get_default("interface.lqr_residual_rtol")
+        ok &= np.all(np.isfinite(X), axis=(1, 2)) & (res <= rtol * size)
+    return X, ok
+
+
+def _inv_or_nan(Z):
+    try:
+        return np.linalg.inv(Z)
+    except np.linalg.LinAlgError:
+        return np.full_like(Z, np.nan)
+
+
+def _solve_or_nan(r, b):
+    try:
+        return np.linalg.solve(r, b)
+    except np.linalg.LinAlgError:
+        return np.full_like(b, np.nan)
+
+
+def _lqr_gains(As, Bs, Qw, Rw, what, margin=None):
+    """Default LQR gains K_i = -control.lqr(A_i, B_i, Qw, Rw)[0] of many
+    modes, and whether each closed loop A_i + B_i K_i is Hurwitz.
+
+    Modes with identical (A_i, B_i) share one solve.  With at least
+    ``defaults["interface.lqr_batch_min"]`` distinct modes, all but the
+    first (which also checks the weights) are solved together by
+    `_care_batch` (K = Rw^-1 B' X, as `control.lqr` forms it); a mode
+    whose solution that check rejects, or whose closed loop is not
+    Hurwitz, is solved by `control.lqr`, so the batch never turns a mode
+    that `control.lqr` stabilises into an error.  With fewer, every
+    distinct mode is solved by `control.lqr`, so small systems get exactly
+    its gains.
+
+    Parameters
+    ----------
+    As, Bs : list of ndarray
+        The modes' (A_i, B_i).
+    Qw, Rw : ndarray
+        The weights.
+    what : callable
+        ``what(i)`` names mode i in error messages.
+    margin : float, optional
+        Hurwitz margin of `is_hurwitz`.
+
+    Returns
+    -------
+    gains : list of ndarray
+        K_i in the paper's sign (u = K_i x).
+    hurwitz : ndarray of bool
+        `is_hurwitz` (A_i + B_i K_i, margin) per mode.
+    """
+    first = {}
+    for i, (A, B) in enumerate(zip(As, Bs)):
+        first.setdefault((A.shape, B.shape, A.tobytes(), B.tobytes()), i)
+    reps = list(first.values())
+    # the first mode by control.lqr: it also checks the weights (symmetric)
+    gains = {reps[0]: _lqr_gain(As[reps[0]], Bs[reps[0]], Qw, Rw,
+                                what(reps[0]))}
+    rest = reps[1:]
+    batched = set()
+    if len(reps) >= get_default("interface.lqr_batch_min"):
+        A = np.stack([As[i] for i in rest])
+        B = np.stack([Bs[i] for i in rest])
+        X, ok = _care_batch(A, B, Qw, Rw)
+        K = np.linalg.solve(Rw, np.swapaxes(B, 1, 2) @ X)
+        batched = {i for k, i in enumerate(rest) if ok[k]}
+        gains.update({i: -K[k] for k, i in enumerate(rest) if ok[k]})
+    for i in rest:
+        if i not in gains:
+            gains[i] = _lqr_gain(As[i], Bs[i], Qw, Rw, what(i))
+    flags = dict(zip(reps, _hurwitz_flags(
+        [As[i] + Bs[i] @ gains[i] for i in reps], margin)))
+    for i in reps:
+        if not flags[i] and i in batched:
+            gains[i] = _lqr_gain(As[i], Bs[i], Qw, Rw, what(i))
+            flags[i] = is_hurwitz(As[i] + Bs[i] @ gains[i], margin)
+    keys = [first[(A.shape, B.shape, A.tobytes(), B.tobytes())]
+            for A, B in zip(As, Bs)]
+    return ([gains[k].copy() for k in keys],
+            np.array([flags[k] for k in keys], dtype=bool))
 
 
 def _lqr_gain(A, B, Qw, Rw, what):
@@ -242,21 +436,24 @@ def design_interface(concrete, abstraction, matching, K=None, L=None,
 
     # -- K per concrete mode (K="lmi": after L and R, see below) ----------
     lmi = isinstance(K, str) and K == "lmi"
-    Ks = [] if lmi else _design_K(con, K, poles, lqr_weights)
+    Ks, hurwitz = ([], None) if lmi else _design_K(con, K, poles,
+                                                   lqr_weights, margin)
     if flip and not (K is None or isinstance(K, str)):
         Ks = [-Ki for Ki in Ks]
-    for i, Ki in enumerate(Ks):
-        Acl = con.As[i] + con.Bs[i] @ Ki
-        if not is_hurwitz(Acl, margin):
-            z = _worst_eig(Acl)
-            raise GainError(
-                f"A_i + B_i K_i is not Hurwitz for concrete mode i = {i} "
-                f"(paper mode {i + 1}): eigenvalue {_fmt_eig(z)} has the "
-                "largest real part.  "
-                + (_sign_hint("K", gain_convention)
-                   if is_hurwitz(con.As[i] - con.Bs[i] @ Ki, margin) else
-                   "Use K='place' with poles=[...] in the open left "
-                   "half-plane, or an LQR gain (K=None)."))
+    if hurwitz is None:
+        hurwitz = _hurwitz_flags(
+            [con.As[i] + con.Bs[i] @ Ki for i, Ki in enumerate(Ks)], margin)
+    for i in np.flatnonzero(~hurwitz):
+        i, Ki = int(i), Ks[int(i)]
+        z = _worst_eig(con.As[i] + con.Bs[i] @ Ki)
+        raise GainError(
+            f"A_i + B_i K_i is not Hurwitz for concrete mode i = {i} "
+            f"(paper mode {i + 1}): eigenvalue {_fmt_eig(z)} has the "
+            "largest real part.  "
+            + (_sign_hint("K", gain_convention)
+               if is_hurwitz(con.As[i] - con.Bs[i] @ Ki, margin) else
+               "Use K='place' with poles=[...] in the open left "
+               "half-plane, or an LQR gain (K=None)."))
 
     # -- L per abstraction mode ------------------------------------------
     if L is None or (isinstance(L, str) and L == "lqr"):
@@ -295,13 +492,17 @@ def design_interface(concrete, abstraction, matching, K=None, L=None,
                 f"{pairs}.")
     elif R is not None:
         Rall = _as_matrix(R, (p, q), "R")
+    Bp = {}
+    if R is None or isinstance(R, dict):
+        used = sorted({i for i, _ in pairs})
+        Bp = dict(zip(used, pinv_each([con.Bs[i] for i in used])))
     for pr in pairs:
         i, j = pr
         if isinstance(R, dict) and pr in given:
             Rs[pr] = _as_matrix(given[pr], (p, q),
                                 f"R of pair {pr} (paper {(i + 1, j + 1)})")
         elif R is None or isinstance(R, dict):
-            Rs[pr] = np.linalg.pinv(con.Bs[i]) @ P @ abs_.Bs[j]
+            Rs[pr] = Bp[i] @ P @ abs_.Bs[j]
         else:
             Rs[pr] = Rall.copy()
 
@@ -336,7 +537,9 @@ def _sign_hint(name, convention):
             "gain_convention='paper' (u = K x).")
 
 
-def _design_K(con, K, poles, lqr_weights):
+def _design_K(con, K, poles, lqr_weights, margin):
+    """K_i per mode, and `is_hurwitz` of each closed loop where it was
+    decided on the way (LQR gains), else None."""
     n, p = con.nstates, con.ninputs
     s = con.nmodes
     if K is None or (isinstance(K, str) and K == "lqr"):
@@ -346,9 +549,9 @@ def _design_K(con, K, poles, lqr_weights):
             Qw, Rw = lqr_weights
             Qw = _as_matrix(Qw, (n, n), "lqr_weights[0] (state weight)")
             Rw = _as_matrix(Rw, (p, p), "lqr_weights[1] (input weight)")
-        return [_lqr_gain(con.As[i], con.Bs[i], Qw, Rw,
-                          f"concrete mode i = {i} (paper {i + 1})")
-                for i in range(s)]
+        return _lqr_gains(con.As, con.Bs, Qw, Rw,
+                          lambda i: f"concrete mode i = {i} (paper {i + 1})",
+                          margin)
     if isinstance(K, str):
         if K != "place":
             raise GainError(
@@ -378,5 +581,5 @@ def _design_K(con, K, poles, lqr_weights):
             pl = pl.real if np.all(pl.imag == 0) else pl
             out.append(_place_gain(con.As[i], con.Bs[i], pl,
                                    f"concrete mode i = {i} (paper {i + 1})"))
-        return out
-    return _per_mode(K, s, (p, n), "K")
+        return out, None
+    return _per_mode(K, s, (p, n), "K"), None
