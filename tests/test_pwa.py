@@ -467,3 +467,32 @@ def test_mode_hint_must_be_a_mode():
     for bad in (-1, 2):
         with pytest.raises(cp.DimensionError, match=f"hint {bad} is not"):
             sys.mode([0.0], hint=bad)
+
+
+def test_simulate_checks_the_model_once_and_gives_the_same_run():
+    # issue 23: the per-mode arrays, regions and neighbour lists are kept
+    # in sys.simulation_cache; a duck-typed copy (no cache) is the
+    # independent run
+    from types import SimpleNamespace
+    m0 = ct.ss([[-1.0, 0.0], [0.0, -2.0]], [[1.0], [0.0]], np.eye(2), 0)
+    m1 = ct.ss([[-1.0, 1.0], [0.0, -2.0]], [[2.0], [1.0]], np.eye(2), 0)
+    sys_ = cp.PWASystem([m0, m1], [([[-1.0, 0.0]], [0.0]),
+                                   ([[1.0, 0.0]], [0.0])],
+                        offsets=[[1.0, 0.0], [0.5, 0.0]])
+    assert sys_.simulation_cache == {}
+    first = sys_.simulate(3.0, [-1.0, 0.5], inputs=lambda t: [np.sin(t)])
+    model = sys_.simulation_cache["model"]
+    again = sys_.simulate(3.0, [-1.0, 0.5], inputs=lambda t: [np.sin(t)])
+    assert sys_.simulation_cache["model"] is model
+    duck = SimpleNamespace(
+        As=sys_.As, Bs=sys_.Bs, Cs=sys_.Cs, offsets=sys_.offsets,
+        regions=list(sys_.regions), nstates=2, ninputs=1, noutputs=2,
+        name="duck")
+    fresh = cp.simulate_pwa(duck, 3.0, [-1.0, 0.5],
+                         inputs=lambda t: [np.sin(t)])
+    assert len(first.switches) >= 1
+    for r in (again, fresh):
+        assert np.array_equal(r.time, first.time)
+        assert np.array_equal(r.states, first.states)
+        assert [s.time for s in r.switches] == [s.time for s in
+                                                first.switches]

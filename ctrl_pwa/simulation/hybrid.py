@@ -435,10 +435,17 @@ class _Engine:
 # ---------------------------------------------------------------------------
 # public driver
 # ---------------------------------------------------------------------------
+#: The last tuple of Polyhedra `as_regions` read, and its result (both
+#: immutable: the same tuple needs no second pass).
+_LAST_REGIONS = [None, None]
+
+
 def as_regions(regions, nq):
     """Regions as Polyhedra without repeated rows: a facet given twice
     (e.g. by an intersection of two partitions) is one facet, not a corner,
     for the crossing and sliding logic."""
+    if regions is _LAST_REGIONS[0] and len(regions) == nq:
+        return list(_LAST_REGIONS[1])
     out = []
     for q, r in enumerate(regions):
         if isinstance(r, (tuple, list)) and len(r) == 2:
@@ -450,6 +457,9 @@ def as_regions(regions, nq):
     if len(out) != nq:
         raise DimensionError(f"{nq} fields but {len(out)} regions; give one "
                              "region per mode.")
+    if isinstance(regions, tuple) and all(
+            isinstance(r, Polyhedron) for r in regions):
+        _LAST_REGIONS[:] = [regions, list(out)]
     return out
 
 
@@ -708,11 +718,19 @@ def _time_grid(T):
     return t0, tf, requested
 
 
+#: The last tuple of tuples `_check_neighbors` accepted, and its result:
+#: immutable, so the same object needs no second check (a system's
+#: cached `partition_neighbors`, simulated again and again).
+_LAST_NEIGHBORS = [None, None]
+
+
 def _check_neighbors(neighbors, nq):
     """The candidate lists of `simulate_hybrid` as lists of mode indices
     (or None)."""
     if neighbors is None:
         return None
+    if neighbors is _LAST_NEIGHBORS[0] and len(neighbors) == nq:
+        return list(_LAST_NEIGHBORS[1])
     try:
         lists = [list(nb) for nb in neighbors]
     except TypeError:
@@ -731,7 +749,11 @@ def _check_neighbors(neighbors, nq):
                     f"neighbors[{q}] (the candidates of mode {q}) contains "
                     f"{j!r}, not a mode index in 0..{nq - 1}.")
     # tuples of ints: the garbage collector stops tracking them
-    return [tuple(int(j) for j in nb) for nb in lists]
+    out = [tuple(int(j) for j in nb) for nb in lists]
+    if isinstance(neighbors, tuple) and all(
+            type(nb) is tuple for nb in neighbors):
+        _LAST_NEIGHBORS[:] = [neighbors, out]
+    return out
 
 
 class _RowEvent:

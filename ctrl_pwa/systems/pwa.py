@@ -343,6 +343,9 @@ class PWASystem(ct.NonlinearIOSystem):
                 "disturbance_bound.")
         super().__init__(self._updfcn, self._outfcn, inputs=q, outputs=p,
                          states=n, name=name, dt=0)
+        #: What `simulate` checks once and reuses (its modes and regions
+        #: are read-only): see `ctrl_pwa.systems.pwa_simulation.simulation_model`.
+        self.simulation_cache = {}
 
     # -- validation -------------------------------------------------------
     @staticmethod

@@ -55,6 +55,54 @@ def partition_neighbors(sys):
     return [list(nb(q)) for q in range(len(sys.regions))]
 
 
+def simulation_model(sys):
+    """The per-mode data `simulate_pwa` reads: ``(As, Bs, Cs, cs,
+    neighbors, regions)``, checked and shaped, `partition_neighbors` and
+    the regions as tuples (the engine then checks each only once).
+
+    A system with a ``simulation_cache`` dict (`PWASystem`, whose modes
+    and regions are read-only) keeps them there, so only its first
+    simulation pays for them (with 1000 modes, 4000 array checks and 1000
+    neighbour lists per call); any other (duck-typed) system is read
+    afresh on every call.
+
+    Parameters
+    ----------
+    sys : PWASystem
+        Or any object with the attributes `simulate_pwa` reads.
+
+    Returns
+    -------
+    tuple
+        ``(As, Bs, Cs, cs, neighbors, regions)``: lists of (n, n), (n, m),
+        (p, n) arrays and (n,) offsets; ``neighbors`` a tuple of tuples of
+        mode indices, or None; ``regions`` a tuple.
+    """
+    cache = getattr(sys, "simulation_cache", None)
+    if isinstance(cache, dict) and "model" in cache:
+        return cache["model"]
+    n, m, p = int(sys.nstates), int(sys.ninputs), int(sys.noutputs)
+    As = [_model_array(f"A of mode {q}", A)
+          for q, A in enumerate(sys.As)]
+    Bs = [_model_array(f"B of mode {q}", B).reshape(n, m)
+          for q, B in enumerate(sys.Bs)]
+    Cs = [_model_array(f"C of mode {q}", C).reshape(p, n)
+          for q, C in enumerate(sys.Cs)]
+    offsets = getattr(sys, "offsets", None)
+    if offsets is None:
+        offsets = [np.zeros(n)] * len(As)
+    cs = [_model_array(f"offset of mode {q}", c,
+                       elementwise=True).reshape(n)
+          for q, c in enumerate(offsets)]
+    nbs = partition_neighbors(sys)
+    if nbs is not None:
+        nbs = tuple(tuple(int(j) for j in nb) for nb in nbs)
+    model = (As, Bs, Cs, cs, nbs, tuple(sys.regions))
+    if isinstance(cache, dict):
+        cache["model"] = model
+    return model
+
+
 def _pwa_field(A, B, k, u, w, has_u, has_w, w_state, inside=None):
     """f(t, x) = A x + B u(t) + k + w(t, x) with the constant parts folded
     into k; a state-dependent w is evaluated at ``inside(x)`` (the
@@ -134,18 +182,7 @@ def simulate_pwa(sys, T, x0, inputs=None, disturbance=None, *, squeeze=None,
     """
     n, m, p = int(sys.nstates), int(sys.ninputs), int(sys.noutputs)
     name = getattr(sys, "name", None) or "pwa"
-    As = [_model_array(f"A of mode {q}", A)
-          for q, A in enumerate(sys.As)]
-    Bs = [_model_array(f"B of mode {q}", B).reshape(n, m)
-          for q, B in enumerate(sys.Bs)]
-    Cs = [_model_array(f"C of mode {q}", C).reshape(p, n)
-          for q, C in enumerate(sys.Cs)]
-    offsets = getattr(sys, "offsets", None)
-    if offsets is None:
-        offsets = [np.zeros(n)] * len(As)
-    cs = [_model_array(f"offset of mode {q}", c,
-                       elementwise=True).reshape(n)
-          for q, c in enumerate(offsets)]
+    As, Bs, Cs, cs, nbs, regions = simulation_model(sys)
     x0 = real_array("x0", x0, error=SimulationError)
     if x0.ndim > 1 and x0.size == n and 1 in x0.shape:
         x0 = x0.reshape(n)
@@ -163,7 +200,7 @@ def simulate_pwa(sys, T, x0, inputs=None, disturbance=None, *, squeeze=None,
     if "mode_labels" in opts:
         raise SimulationError("mode_labels is set by simulate_pwa.")
     if opts.get("neighbors") is None:
-        opts["neighbors"] = partition_neighbors(sys)
+        opts["neighbors"] = nbs
 
     u = as_signal(inputs, m, "inputs")
     w = as_signal(disturbance, n, "disturbance", allow_state=True)
@@ -183,7 +220,7 @@ def simulate_pwa(sys, T, x0, inputs=None, disturbance=None, *, squeeze=None,
     extra = opts.pop("breakpoints", ())
     bps = np.union1d(bps, real_array("breakpoints", extra,
                                      error=SimulationError).reshape(-1))
-    tr = simulate_hybrid(fields, list(sys.regions), T, x0, breakpoints=bps,
+    tr = simulate_hybrid(fields, regions, T, x0, breakpoints=bps,
                          **opts)
 
     N = tr.time.size
