@@ -212,6 +212,182 @@ def child_mono(nmodes, n, layout, which):
                 verified=cert.verify().ok, rss_mb=_rss_mb())
 
 
+# -- 10,000 modes (issue 23, item 3) -------------------------------------------
+class _Stages:
+    """CPU seconds (``time.process_time``) spent in named library calls,
+    by wrapping them where their callers look them up; a call inside
+    another timed call counts for both (the table says which nest)."""
+
+    def __init__(self):
+        self.cpu = {}
+
+    def wrap(self, module, name, key):
+        import functools
+        f = getattr(module, name)
+
+        @functools.wraps(f)
+        def timed(*a, **k):
+            c0 = time.process_time()
+            try:
+                return f(*a, **k)
+            finally:
+                self.cpu[key] = self.cpu.get(key, 0.0) + \
+                    time.process_time() - c0
+        setattr(module, name, timed)
+
+    def block(self, key):
+        stages = self
+
+        class _Block:
+            def __enter__(self):
+                self.c0 = time.process_time()
+
+            def __exit__(self, *exc):
+                stages.cpu[key] = stages.cpu.get(key, 0.0) + \
+                    time.process_time() - self.c0
+        return _Block()
+
+
+def _instrument():
+    """Wrap the stages of the many-mode path: adjacency, pairs, matching,
+    interface (gains), joints, certify's solve, the floating-point proof."""
+    from ctrl_pwa.systems import pwa as pwa_mod
+    from ctrl_pwa.hierarchy import approx as approx_mod
+    from ctrl_pwa.relation import matching_search as ms_mod
+    from ctrl_pwa.certification import lam_search, solve as solve_mod
+    from ctrl_pwa.certification import constraint_generation as cg_mod
+    st = _Stages()
+    st.wrap(pwa_mod, "RegionAdjacency", "adjacency")
+    st.wrap(ms_mod, "admissible_pairs", "pairs")
+    st.wrap(ms_mod, "solve_matching", "matching")
+    st.wrap(approx_mod, "design_interface", "gains")
+    st.wrap(approx_mod, "joint_systems", "joints")
+    for mod in (approx_mod, solve_mod, cg_mod):
+        if hasattr(mod, "prove_or_repair"):
+            st.wrap(mod, "prove_or_repair", "prove")
+    del lam_search
+    return st
+
+
+def _quintic_leg(qa, qb, T, t):
+    """q, q', q'' of a rest-to-rest quintic from qa to qb in time T."""
+    s = min(max(t / T, 0.0), 1.0)
+    p = 10 * s ** 3 - 15 * s ** 4 + 6 * s ** 5
+    dp = (30 * s ** 2 - 60 * s ** 3 + 30 * s ** 4) / T
+    ddp = (60 * s - 180 * s ** 2 + 120 * s ** 3) / T ** 2
+    if t < 0 or t > T:
+        dp = ddp = 0.0
+    return qa + (qb - qa) * p, (qb - qa) * dp, (qb - qa) * ddp
+
+
+def huge_arm(cells=100, legs=2, seed=5):
+    """`pwa_from_nonlinear` of the two-link arm on a cells x cells grid
+    (n = 4, cells**2 modes), certified with s_procedure=False (the
+    feedback-linearising gains of `cases.two_link_arm` make every closed
+    loop the same, so the LMIs are one group), and the PWA model simulated
+    along a joint-space path across the grid and back (``legs`` quintic
+    legs of 5 s), pushed by a sign-switching disturbance of the stated
+    size."""
+    import ctrl_pwa as cp
+    st = _instrument()
+    with st.block("grid"):
+        arm = cp.cases.two_link_arm(cells=cells, q_start=(-0.95, 0.64),
+                                    q_end=(0.95, 2.16))
+    con = arm.concrete
+    with st.block("asim"):
+        asim = cp.ApproximateSimulation(con, arm.abstraction, P=arm.P,
+                                        K=arm.K, L=arm.L)
+    with st.block("certify"):
+        cert = asim.certify(lam=arm.lam, ubar_sup=arm.ubar_sup,
+                            x2_sup=arm.x2_sup, s_procedure=False)
+    qa, qb = np.asarray(arm.q_start), np.asarray(arm.q_end)
+    Tleg = 5.0
+    kp2, kd2 = 16.0, 8.0          # the case's abstraction loop L
+
+    def ubar(t):
+        k = min(int(t // Tleg), legs - 1)
+        a, b = (qa, qb) if k % 2 == 0 else (qb, qa)
+        q, dq, ddq = _quintic_leg(a, b, Tleg, t - k * Tleg)
+        return kp2 * q + kd2 * dq + ddq
+    T = legs * Tleg + 1.0
+    times = np.arange(0.0, T, 0.4)
+    rng = np.random.default_rng(seed)
+    vals = np.zeros((times.size, 4))
+    vals[:, 2:] = rng.choice([-1.0, 1.0], size=(times.size, 2)) * \
+        arm.disturbance_bound / np.sqrt(2)
+    with st.block("simulate"):
+        resp = asim.simulate(T, arm.x1_0, arm.x2_0, ubar,
+                             disturbance=(times, vals), max_switches=20000)
+    return con, asim, cert, resp, st
+
+
+def huge_strips(nmodes=10000, n=8, seed=0):
+    """``nmodes`` random matched strips in R^n (bench_scale's generator,
+    P given), certified by constraint generation, and simulated along x_0
+    across the strips and back."""
+    import ctrl_pwa as cp
+    st = _instrument()
+    with st.block("grid"):
+        modes, regs, absys, P = random_matched(nmodes, n, "strips",
+                                               seed=seed)
+    with st.block("construct"):
+        con = cp.PWASystem(modes, regs, disturbance_bound=0.1)
+    with st.block("asim"):
+        asim = cp.ApproximateSimulation(con, absys, P=P)
+    with st.block("certify"):
+        cert = asim.certify(lam=LAM, method="constraint_generation")
+    P = asim.P
+    d = np.linalg.pinv(P)[:, 0]
+    d /= np.linalg.norm(d)
+    x2_0 = -2.9 * d / np.linalg.norm(P[0])
+
+    def ubar(t):
+        return 20.0 * d * np.cos(0.5 * t)
+    with st.block("simulate"):
+        resp = asim.simulate(12.0, P @ x2_0, x2_0, ubar, outside="stop",
+                             max_switches=50000)
+    return con, asim, cert, resp, st
+
+
+def child_huge(which):
+    import ctrl_pwa  # noqa: F401  (import time is not a stage)
+    c0 = time.process_time()
+    con, asim, cert, resp, st = (huge_arm() if which == "arm"
+                                 else huge_strips())
+    total = time.process_time() - c0
+    switches = int(np.count_nonzero(np.diff(resp.active_pairs[:, 0]) != 0))
+    e = resp.error_norm
+    holds = {k: bool(np.all(e <= resp.bound(k, kappa=1.0) * (1 + 1e-9)))
+             for k in ("trajectory", "corrected", "paper")}
+    return dict(which=which, modes=con.nmodes, n=con.nstates,
+                pairs=len(asim.pairs), cpu=st.cpu, total=total,
+                switches=switches, status=str(resp.status),
+                max_e=float(e.max()),
+                bounds={k: float(resp.bound(k, kappa=1.0).max())
+                        for k in holds},
+                holds=holds, verified=bool(cert.verify().ok),
+                groups=getattr(cert, "meta_groups", None),
+                rss_mb=_rss_mb())
+
+
+HUGE_STAGES = ("grid", "construct", "adjacency", "asim", "pairs", "matching",
+               "gains", "joints", "certify", "prove", "simulate")
+
+
+def print_huge(r):
+    print(f"{r['which']:<7}{r['modes']:>7} modes, n = {r['n']}, "
+          f"{r['pairs']} pairs: {r['total']:.1f} s CPU end to end, "
+          f"peak RSS {r['rss_mb']:.0f} MB")
+    print("  CPU s: " + ", ".join(f"{k} {r['cpu'][k]:.2f}"
+                                  for k in HUGE_STAGES if k in r['cpu']))
+    print(f"  simulate: {r['switches']} switches, status {r['status']}, "
+          f"max ||e|| {r['max_e']:.4g}; " + ", ".join(
+              f"{k} {r['bounds'][k]:.4g} ({'holds' if r['holds'][k] else 'VIOLATED'})"
+              for k in r["bounds"])
+          + f"; verified {r['verified']}"
+          + (f", {r['groups']} LMI group(s)" if r["groups"] else ""))
+
+
 def run_child(args, timeout):
     cmd = [sys.executable, os.path.abspath(__file__), "--child",
            json.dumps(args)]
@@ -243,17 +419,40 @@ def main(argv=None):
     ap.add_argument("--no-simulate", action="store_true")
     ap.add_argument("--profile", action="store_true",
                     help="cProfile of the constraint-generation certify")
+    ap.add_argument("--huge", action="store_true",
+                    help="the 10,000-mode rows (issue 23): the two-link arm "
+                         "on a 100x100 grid and 10,000 strips in R^8, "
+                         "stage by stage (CPU seconds)")
+    ap.add_argument("--huge-only", default=None,
+                    help="with --huge: 'arm' or 'strips' only")
     ap.add_argument("--child", default=None, help=argparse.SUPPRESS)
     a = ap.parse_args(argv)
     if a.child is not None:
         args = json.loads(a.child)
-        if args["kind"] == "pipeline":
+        if args["kind"] == "huge":
+            out = child_huge(args["which"])
+        elif args["kind"] == "pipeline":
             out = child_pipeline(args["modes"], args["n"], args["layout"],
                                  args["simulate"], args.get("profile"))
         else:
             out = child_mono(args["modes"], args["n"], args["layout"],
                              args["kind"])
         print(json.dumps(out))
+        return
+    if a.huge:
+        print(f"bench_scale --huge: OPENBLAS_NUM_THREADS="
+              f"{os.environ.get('OPENBLAS_NUM_THREADS')}, "
+              f"{os.cpu_count()} cores; stages in CPU seconds (nested: "
+              "asim holds pairs, matching, gains, joints; certify holds "
+              "prove)")
+        for which in ("arm", "strips"):
+            if a.huge_only and which != a.huge_only:
+                continue
+            r, err = run_child(dict(kind="huge", which=which), None)
+            if r is None:
+                print(f"{which}: failed: {err}")
+                continue
+            print_huge(r)
         return
     sizes = [tuple(int(v) for v in s.lower().split("x"))
              for s in a.sizes.split(",") if s]
