@@ -323,8 +323,8 @@ def huge_arm(cells=100, legs=2, seed=5):
 
 def huge_strips(nmodes=10000, n=8, seed=0):
     """``nmodes`` random matched strips in R^n (bench_scale's generator,
-    P given), certified by constraint generation, and simulated along x_0
-    across the strips and back."""
+    P given), certified by constraint generation at lam = 0.01, and
+    simulated along x_0 across the strips and back."""
     import ctrl_pwa as cp
     st = _instrument()
     with st.block("grid"):
@@ -335,7 +335,11 @@ def huge_strips(nmodes=10000, n=8, seed=0):
     with st.block("asim"):
         asim = cp.ApproximateSimulation(con, absys, P=P)
     with st.block("certify"):
-        cert = asim.certify(lam=LAM, method="constraint_generation")
+        # lam = 0.1 (LAM) is infeasible with one M at 10,000 strips: the
+        # B_i are scaled by +-20 % per mode, and the more modes the closer
+        # the extremes (measured: working set of 431 pairs primal
+        # infeasible after 178 s CPU)
+        cert = asim.certify(lam=0.01, method="constraint_generation")
     P = asim.P
     d = np.linalg.pinv(P)[:, 0]
     d /= np.linalg.norm(d)
