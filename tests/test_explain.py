@@ -31,7 +31,9 @@ def two_pair_certificate():
     M = np.array([[2.0, 0.3], [0.3, 1.0]])
     pairs = [J.pair for J in Jp]
     return Certificate(0.8, pairs, {p: M for p in pairs},
-                       {p: 0.0 for p in pairs}, {}, {},
+                       {p: 0.0 for p in pairs},
+                       {p: np.zeros((0, 0)) for p in pairs},
+                       {p: np.zeros((0, 0)) for p in pairs},
                        {p: False for p in pairs}, "common", "cvxopt",
                        "optimal", 0.0, {J.pair: J for J in Jp})
 

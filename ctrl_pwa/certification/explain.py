@@ -194,11 +194,12 @@ class BoundExplanation:
     >>> from ctrl_pwa.certification.certificate import Certificate
     >>> from ctrl_pwa.relation.joint import JointSystem
     >>> from ctrl_pwa import explain
-    >>> J = JointSystem((0, 0), 1, 1, -np.eye(2), [[1.0], [0.0]],
-    ...                 [[0.0], [1.0]], [[1.0, 0.0]], np.zeros((0, 3)),
+    >>> J = JointSystem((0, 0), 1, 1, -1.5 * np.eye(2), [[1.0], [0.0]],
+    ...                 [[0.0], [1.0]], [[0.5, 0.0]], np.zeros((0, 3)),
     ...                 np.zeros((1, 1)), 0.5)
     >>> c = Certificate(2.0, [(0, 0)], {(0, 0): np.eye(2)}, {(0, 0): 0.0},
-    ...                 {}, {}, {(0, 0): False}, "common", "cvxopt",
+    ...                 {(0, 0): np.zeros((0, 0))}, {(0, 0): np.zeros((0, 0))},
+    ...                 {(0, 0): False}, "common", "cvxopt",
     ...                 "optimal", 0.0, {(0, 0): J})
     >>> ex = explain(c, ubar_sup=1.0, x2_sup=1.0)
     >>> ex.bound, ex.dominant.key
@@ -255,12 +256,13 @@ class BoundExplanation:
         >>> from ctrl_pwa.certification.certificate import Certificate
         >>> from ctrl_pwa.relation.joint import JointSystem
         >>> from ctrl_pwa import explain
-        >>> J = JointSystem((0, 0), 1, 1, -np.eye(2), [[1.0], [0.0]],
-        ...                 [[0.0], [1.0]], [[1.0, 0.0]], np.zeros((0, 3)),
+        >>> J = JointSystem((0, 0), 1, 1, -1.5 * np.eye(2), [[1.0], [0.0]],
+        ...                 [[0.0], [1.0]], [[0.5, 0.0]], np.zeros((0, 3)),
         ...                 np.zeros((1, 1)), 0.5)
         >>> c = Certificate(2.0, [(0, 0)], {(0, 0): np.eye(2)},
-        ...                 {(0, 0): 0.0}, {}, {}, {(0, 0): False}, "common",
-        ...                 "cvxopt", "optimal", 0.0, {(0, 0): J})
+        ...                 {(0, 0): 0.0}, {(0, 0): np.zeros((0, 0))},
+        ...                 {(0, 0): np.zeros((0, 0))}, {(0, 0): False},
+        ...                 "common", "cvxopt", "optimal", 0.0, {(0, 0): J})
         >>> explain(c, ubar_sup=1.0, x2_sup=1.0).to_pandas()["value"].tolist()
         [0.0, 0.0, 1.0, 0.5, 1.0]
         """
@@ -445,11 +447,12 @@ def explain_trajectory(cert, time, pairs_t, x2, ubar, S0, at=None,
     >>> from ctrl_pwa.certification.certificate import Certificate
     >>> from ctrl_pwa.relation.joint import JointSystem
     >>> from ctrl_pwa.certification.explain import explain_trajectory
-    >>> J = JointSystem((0, 0), 1, 1, -np.eye(2), [[1.0], [0.0]],
-    ...                 [[0.0], [1.0]], [[1.0, 0.0]], np.zeros((0, 3)),
+    >>> J = JointSystem((0, 0), 1, 1, -1.5 * np.eye(2), [[1.0], [0.0]],
+    ...                 [[0.0], [1.0]], [[0.5, 0.0]], np.zeros((0, 3)),
     ...                 np.zeros((1, 1)), 0.5)
     >>> c = Certificate(2.0, [(0, 0)], {(0, 0): np.eye(2)}, {(0, 0): 0.0},
-    ...                 {}, {}, {(0, 0): False}, "common", "cvxopt",
+    ...                 {(0, 0): np.zeros((0, 0))}, {(0, 0): np.zeros((0, 0))},
+    ...                 {(0, 0): False}, "common", "cvxopt",
     ...                 "optimal", 0.0, {(0, 0): J})
     >>> t = np.linspace(0.0, 20.0, 201)
     >>> ex = explain_trajectory(c, t, [(0, 0)] * 201, np.zeros((1, 201)),
