@@ -74,7 +74,7 @@ import numpy as np
 
 from ..config import get_default
 from ..errors import CertificateError, ModelError, import_pandas, warn_deprecated
-from .proof import (ProofReport, ProofRow,  # trusted: the floating-point proof
+from .proof import (gain_matrices,  # trusted: the floating-point proof
                     next_up, prove_certificate, proven_norms,
                     proven_precision)
 
@@ -860,14 +860,7 @@ class Certificate:
         self.require_proof()
         mats = {}
         if kind == "gains":
-            for p in self.pairs:
-                J = self.joints[p]
-                mats[(p, 0)] = (p, J.B2)
-                mats[(p, 1)] = (p, J.C_c)
-                mats[(p, 2)] = (p, J.B1)
-                if float(getattr(J, "c_perp", 0.0) or 0.0) > 0:
-                    mats[(p, 3)] = (p, J.C_perp)
-            g = proven_norms(self, mats)
+            g = proven_norms(self, gain_matrices(self))
             table = {p: tuple(g.get((p, k), 0.0) for k in range(4))
                      for p in self.pairs}
         else:

@@ -1295,10 +1295,12 @@ def proven_norms(cert, mats):
     return out
 
 
-def _proven_gains(cert):
-    """Proven (g1, g2, g3) per pair, and the proven gain ||Mbar^1/2 C_perp||
-    of a structured disturbance's remainder channel per pair (0 where the
-    pair has none), as two dicts."""
+def gain_matrices(cert):
+    """The matrices whose ||Mbar^1/2 B|| are the gains of D9, keyed
+    (pair, k) -> (pair, B): k = 0, 1, 2 for B2, C_c, B1 (g1, g2, g3) and
+    k = 3 for the remainder channel C_perp of a structured disturbance
+    where the pair has one (the one list of what a gain is, for
+    `proven_norms`; used by `Certificate.gains` and `proven_gains`)."""
     mats = {}
     for p in cert.pairs:
         J = cert.joints[p]
@@ -1307,7 +1309,14 @@ def _proven_gains(cert):
         mats[(p, 2)] = (p, J.B1)
         if float(getattr(J, "c_perp", 0.0) or 0.0) > 0:
             mats[(p, 3)] = (p, J.C_perp)
-    g = proven_norms(cert, mats)
+    return mats
+
+
+def _proven_gains(cert):
+    """Proven (g1, g2, g3) per pair, and the proven gain ||Mbar^1/2 C_perp||
+    of a structured disturbance's remainder channel per pair (0 where the
+    pair has none), as two dicts."""
+    g = proven_norms(cert, gain_matrices(cert))
     return ({p: tuple(g.get((p, k), 0.0) for k in range(3))
              for p in cert.pairs},
             {p: g.get((p, 3), 0.0) for p in cert.pairs})
