@@ -282,3 +282,65 @@ def test_chebyshev_center_is_inside(data):
         assert r == -np.inf and P.is_empty()
     else:
         assert bool(P.contains(c, tol=1e-7)) and r >= 0
+
+
+# -- closed-form Chebyshev ball of products of orthogonal intervals ----------
+def _random_product(rng, n):
+    """A product of intervals in a random orthonormal frame, with rows
+    scaled, repeated looser (redundant parallel rows) and shuffled; some
+    directions bounded on one side only."""
+    Q, _ = np.linalg.qr(rng.standard_normal((n, n)))
+    rows, rhs = [], []
+    for d in range(int(rng.integers(1, n + 1))):
+        u = Q[:, d]
+        lo = rng.uniform(-3, 1)
+        hi = lo + rng.uniform(0.05, 4)
+        kind = rng.integers(3)          # two-sided, lower only, upper only
+        for copy in range(int(rng.integers(1, 3))):
+            s = rng.uniform(0.1, 10)
+            loose = 0.0 if copy == 0 else rng.uniform(0.1, 1)
+            if kind in (0, 1):          # u'x >= lo (a copy: >= lo - loose)
+                rows.append(s * u)
+                rhs.append(s * (lo - loose))
+            if kind in (0, 2):          # u'x <= hi
+                rows.append(-s * u)
+                rhs.append(-s * (hi + loose))
+    perm = rng.permutation(len(rows))
+    return cp.Polyhedron(np.array(rows)[perm], np.array(rhs)[perm])
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_product_chebyshev_equals_the_lp(seed):
+    rng = np.random.default_rng(seed)
+    P = _random_product(rng, int(rng.integers(1, 6)))
+    fast = P.product_chebyshev()
+    assert fast is not None
+    c, r = fast
+    c_lp, r_lp = P.chebyshev_center()          # the LP
+    if np.isinf(r_lp):
+        assert np.isinf(r)
+        r_in = 1.0                             # the cap's ball
+    else:
+        assert r == pytest.approx(r_lp, rel=1e-9, abs=1e-12)
+        r_in = r
+    # the ball of that radius around the closed-form centre is inside
+    slack = P.E @ c - np.linalg.norm(P.E, axis=1) * r_in - P.f
+    assert np.all(slack >= -1e-9 * (1 + np.abs(P.f)))
+    # and the interior decision is the LP's
+    assert (P.interior_witness()[0] is not None) == (r_lp > 1e-9)
+
+
+def test_product_chebyshev_leaves_other_sets_to_the_lp():
+    rng = np.random.default_rng(7)
+    for _ in range(20):                       # generic polytopes
+        E = rng.standard_normal((5, 3))
+        assert cp.Polyhedron(E, -np.ones(5)).product_chebyshev() is None
+    # empty and thin boxes: None, and the LP says empty / no interior
+    empty = cp.Polyhedron([[1.0, 0], [-1.0, 0]], [1.0, 0.0])
+    assert empty.product_chebyshev() is None and empty.is_empty()
+    thin = cp.Polyhedron.box([0, 0], [1, 0])
+    assert thin.product_chebyshev() is None
+    assert thin.interior_witness()[0] is None
+    # a zero row is left to the LP
+    assert cp.Polyhedron([[0.0, 0.0], [1.0, 0.0]], [-1.0, 0.0]) \
+        .product_chebyshev() is None

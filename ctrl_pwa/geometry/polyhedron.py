@@ -377,6 +377,77 @@ class Polyhedron:
             r = 0.0
         return x, r
 
+    def product_chebyshev(self):
+        """Chebyshev centre and radius in closed form when the set is a
+        product of intervals along mutually orthogonal directions (a box,
+        a strip, a grid cell, a joint cell of a linear abstraction), and
+        clearly has interior; None otherwise (then `chebyshev_center`'s LP
+        decides).  An extension beyond the paper: it removes the one LP per
+        region that dominated the construction of partitions with
+        thousands of boxes (issue 23).
+
+        With u_k = E_k / ||E_k|| and every pair of rows either parallel
+        (|u_k' u_l| = 1) or orthogonal (u_k' u_l = 0) to 1e-12, the set is
+        {x : lo_d <= d' x <= hi_d} over the distinct directions d, so the
+        largest inscribed ball has radius min_d (hi_d - lo_d) / 2 (infinite
+        when no direction is bounded on both sides) and its centre is the
+        midpoint along each two-sided direction; a one-sided direction puts
+        the centre at the ball's radius (or 1 when it is infinite) inside
+        its bound, as `chebyshev_center` does with its cap.  Empty and thin
+        sets (some hi_d - lo_d <= 1e-9 max(1, |lo_d|, |hi_d|)) return None.
+
+        Returns
+        -------
+        (center, radius) or None
+
+        Examples
+        --------
+        >>> import ctrl_pwa as cp
+        >>> c, r = cp.Polyhedron.box([0, 0], [2, 4]).product_chebyshev()
+        >>> c.tolist(), r
+        ([1.0, 2.0], 1.0)
+        >>> cp.Polyhedron([[1, 0], [0, 1]], [0, 0]).product_chebyshev()[1]
+        inf
+        >>> wedge = cp.Polyhedron([[1, 1], [1, -1], [-1, 0]], [0, 0, -1])
+        >>> wedge.product_chebyshev() is None     # not a product: the LP
+        True
+        """
+        E, f, norms = self.E, self.f, self._row_norms
+        k, n = E.shape
+        if k == 0 or not np.all(norms > 0):
+            return None
+        U = E / norms[:, None]
+        g = f / norms
+        G = U @ U.T
+        absG = np.abs(G)
+        par = np.abs(1.0 - absG) <= 1e-12
+        if not np.all(par | (absG <= 1e-12)):
+            return None
+        rep = np.argmax(par, axis=1)         # first row parallel to each row
+        center = np.zeros(n)
+        radius = np.inf
+        groups = []
+        for d in np.unique(rep):
+            rows = np.flatnonzero(rep == d)
+            sign = np.sign(G[rows, d])
+            lo = np.max(g[rows[sign > 0]]) if np.any(sign > 0) else -np.inf
+            hi = np.min(-g[rows[sign < 0]]) if np.any(sign < 0) else np.inf
+            if np.isfinite(lo) and np.isfinite(hi):
+                if hi - lo <= 1e-9 * max(1.0, abs(lo), abs(hi)):
+                    return None
+                radius = min(radius, 0.5 * (hi - lo))
+            groups.append((U[d], lo, hi))
+        step = 1.0 if np.isinf(radius) else radius
+        for u, lo, hi in groups:
+            if np.isfinite(lo) and np.isfinite(hi):
+                t = 0.5 * (lo + hi)
+            elif np.isfinite(lo):
+                t = lo + step
+            else:
+                t = hi - step
+            center = center + t * u
+        return center, float(radius)
+
     def is_empty(self):
         """True when no x satisfies E x >= f (LP feasibility).
 
@@ -446,6 +517,10 @@ class Polyhedron:
         True
         """
         tol = get_default("polyhedron.interior_rtol", tol)
+        fast = self.product_chebyshev()
+        if fast is not None and fast[1] > tol * max(
+                1.0, float(np.linalg.norm(fast[0]))):
+            return fast
         center, r = self.chebyshev_center()
         if center is None:
             return None, r

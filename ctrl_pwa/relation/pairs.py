@@ -226,7 +226,11 @@ class PairReport:
 
 
 def _classify(X, tol):
-    """None when X has interior, else the reason it has none."""
+    """None when X has interior, else the reason it has none (a product
+    of orthogonal intervals is decided in closed form,
+    `Polyhedron.interior_witness`, else by the Chebyshev LP)."""
+    if X.interior_witness(tol)[0] is not None:
+        return None
     center, r = X.chebyshev_center()
     if center is None or (r < 0 and not X.contains(center)):
         return "cell is empty"
