@@ -255,7 +255,7 @@ def _instrument():
     from ctrl_pwa.hierarchy import approx as approx_mod
     from ctrl_pwa.relation import matching_search as ms_mod
     from ctrl_pwa.certification import lam_search, solve as solve_mod
-    from ctrl_pwa.certification import constraint_generation as cg_mod
+    from ctrl_pwa.certification.constraint_generation import loop as cg_mod
     st = _Stages()
     st.wrap(pwa_mod, "RegionAdjacency", "adjacency")
     st.wrap(ms_mod, "admissible_pairs", "pairs")

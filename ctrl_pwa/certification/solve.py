@@ -15,7 +15,7 @@ import logging
 
 import numpy as np
 
-from . import constraint_generation as _cg
+from .constraint_generation import loop as _cg
 from .. import progress as _progress
 from .certificate import INFEASIBLE_HINT, STRUCTURES, scale_spread
 from ..cluster import as_client

@@ -55,15 +55,15 @@ import warnings
 
 import numpy as np
 
-from .block_sdp import CongruenceSDP
-from .certificate import Certificate, norm2
-from ..cluster import (as_client, chunks_for, map_calls, map_chunks,
+from ..block_sdp import CongruenceSDP
+from ..certificate import Certificate, norm2
+from ...cluster import (as_client, chunks_for, map_calls, map_chunks,
                        scatter_chunks)
-from ..config import get_default
-from ..errors import CertificateError, ModelError
-from ..progress import bar as progress_bar
-from .lam_search import check_positive, prove_or_repair, search_lambda
-from .lmi import OBJECTIVE_TRACE_WEIGHT, SOLVER_MAX_ITERATIONS
+from ...config import get_default
+from ...errors import CertificateError, ModelError
+from ...progress import bar as progress_bar
+from ..lam_search import check_positive, prove_or_repair, search_lambda
+from ..lmi import OBJECTIVE_TRACE_WEIGHT, SOLVER_MAX_ITERATIONS
 
 __all__ = ["certify_constraint_generation", "ConstraintGenerationInfo",
            "AUTO_MIN_PAIRS", "CERTIFY_METHODS", "MASTERS"]
@@ -76,7 +76,8 @@ CERTIFY_METHODS = ("auto", "monolithic", "constraint_generation")
 #: `certify_constraint_generation`).
 MASTERS = ("ipm", "clarabel", "cvxpy")
 
-logger = logging.getLogger(__name__)
+# the logger of the subpackage, named as before the split
+logger = logging.getLogger(__package__)
 
 #: ``certify(method="auto")`` uses constraint generation from this many
 #: pairs on (a count, measured with benchmarks/bench_scale.py: below it one
