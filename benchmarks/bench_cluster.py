@@ -72,11 +72,11 @@ def _same(a, b):
 def _sizes(joints, cert, info):
     """Pickled sizes (bytes) of what travels, per pair and per round."""
     import cloudpickle
-    from ctrl_pwa.certification.constraint_generation import _Pair
+    from ctrl_pwa.certification.constraint_generation.packing import PairData
     from ctrl_pwa.certification.proof import proof_parts
     k = min(50, len(joints))
     form = info["form"]
-    pds = [_Pair(J, LAM, form, cert.margin, 1.0, 1.0) for J in joints[:k]]
+    pds = [PairData(J, LAM, form, cert.margin, 1.0, 1.0) for J in joints[:k]]
     pair_bytes = len(pickle.dumps(pds)) / k
     _, parts = proof_parts(cert, [(0, k)])
     proof_bytes = len(cloudpickle.dumps(parts[0])) / k

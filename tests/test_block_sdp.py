@@ -10,6 +10,10 @@ import scipy.sparse as sps
 import ctrl_pwa as cp
 from ctrl_pwa.certification.block_sdp import CongruenceSDP
 from ctrl_pwa.certification.constraint_generation import certify_constraint_generation
+from ctrl_pwa.certification.constraint_generation.multipliers import (
+    check_margins, multiplier_sdp)
+from ctrl_pwa.certification.constraint_generation.packing import (
+    PairData, lmi_form, mbar)
 from checks import certify_objective as objective
 from test_constraint_generation import (strips_system, independent_check,
                                         OBJECTIVE_RTOL)
@@ -215,25 +219,24 @@ def test_multiplier_sdp_on_clarabel_data_matches_cvxpy():
     directly finds multipliers as good as the cvxpy one (with cvxopt):
     Case 2, whose affine cells' (L3) has no margin without W_p (its
     last diagonal entry is -f'Wf)."""
-    from ctrl_pwa.certification import constraint_generation as cg
     case = cp.cases.case2()
     asim = cp.ApproximateSimulation(case.concrete, case.abstraction,
                                     K=case.K, L=case.L)
     joints = {p: asim.joint(*p) for p in asim.pairs}
     cert = cp.certify(list(joints.values()), lam=1.0)
-    lifted = cg._form(joints) == "lifted"
+    lifted = lmi_form(joints) == "lifted"
     assert lifted
     tried = 0
     for p, J in joints.items():
-        pd = cg._Pair(J, 1.0, "lifted", cert.margin, 1.0, 1.0)
+        pd = PairData(J, 1.0, "lifted", cert.margin, 1.0, 1.0)
         if not len(pd.rows):
             continue
-        Mb = cg._mbar(cert.M[p], cert.m[p], True)
+        Mb = mbar(cert.M[p], cert.m[p], True)
         margins = []
         for solver in ("CLARABEL", "CVXOPT"):
-            W = cg._multiplier_sdp(pd, pd.mb3(Mb, cert.M[p]), solver)
+            W = multiplier_sdp(pd, pd.mb3(Mb, cert.M[p]), solver)
             assert W is not None and W.min() >= 0
-            _, l3, _ = cg._check([pd], Mb, cert.M[p], cert.m[p], 1.0,
+            _, l3, _ = check_margins([pd], Mb, cert.M[p], cert.m[p], 1.0,
                                  True, 0.0, W=[W])
             margins.append(float(l3[0]))
         # both maximise the same margin, capped at mg (~1e-7 relative)

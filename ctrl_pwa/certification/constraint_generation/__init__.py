@@ -16,8 +16,9 @@ The modules, by concept:
   once) and the form of the LMIs.
 """
 
-from .loop import (AUTO_MIN_PAIRS, CERTIFY_METHODS, MASTERS,
+from .loop import (AUTO_MIN_PAIRS, CERTIFY_METHODS,
                    ConstraintGenerationInfo, certify_constraint_generation)
+from .masters import MASTERS
 
 __all__ = ["certify_constraint_generation", "ConstraintGenerationInfo",
            "AUTO_MIN_PAIRS", "CERTIFY_METHODS", "MASTERS"]

@@ -1,0 +1,136 @@
+"""The numpy data of one pair's LMIs in constraint generation
+(`PairData`: its matrices, rows, weights and the hash that states pairs
+with identical data once) and the form of the LMIs (`lmi_form`); see
+`ctrl_pwa.certification.constraint_generation.loop` for the method."""
+
+import hashlib
+
+import numpy as np
+
+from ..certificate import norm2
+
+__all__ = []
+
+
+# ---------------------------------------------------------------------------
+# per-pair data
+# ---------------------------------------------------------------------------
+class PairData:
+    """Numpy data of one pair's LMIs in the chosen form.
+
+    (L1), (L2) live in dimension ``D`` (N + 1 when lifted, else N) with
+    rows ``E2``; (L3) lives in dimension ``D3`` with ``A3``, ``Lam3``,
+    ``E3``, ``blk3``.  ``D3 == D`` except for a degenerate cell in the
+    lifted form, whose (L3) is stated in omega only (``D3 = N``): its
+    multipliers live on the homogeneous rows, so the lifted (L3) is the
+    reduced one bordered by a zero row and column, and stating the reduced
+    one keeps the problem strictly feasible.
+    """
+
+    __slots__ = ("pair", "J", "D", "D3", "CtC", "E2", "A3", "Lam3", "E3",
+                 "blk3", "rows", "mg", "terms", "b", "key", "decay",
+                 "weight", "degenerate", "cbound", "n", "ckey")
+
+    def __init__(self, J, lam, form, margin, ubar_sup, x2_sup):
+        N = J.N
+        self.pair = tuple(int(k) for k in J.pair)
+        self.J = J
+        Ebar = np.asarray(J.Ebar, dtype=float)
+        self.b = Ebar.shape[0]
+        g = Ebar[:, -1]
+        Ap = np.asarray(J.A_prime, dtype=float)
+        Cp = np.asarray(J.C_prime, dtype=float)
+        self.degenerate = bool(np.any(g != 0)
+                               and not (np.any(g > 0) and np.any(g < 0)))
+        homog = np.flatnonzero(g == 0)
+        if form == "lifted":
+            self.D = N + 1
+            C = np.hstack([Cp, np.zeros((Cp.shape[0], 1))])
+            if self.degenerate:
+                self.rows = homog
+                self.E2 = Ebar[homog]
+                self.D3 = N
+                self.A3, self.E3 = Ap, Ebar[homog, :N]
+                self.Lam3, self.blk3 = lam * np.eye(N), np.eye(N)
+            else:
+                self.rows = np.arange(self.b)
+                self.E2 = Ebar
+                self.D3 = N + 1
+                A = np.zeros((N + 1, N + 1))
+                A[:N, :N] = Ap
+                self.A3, self.E3 = A, Ebar
+                self.Lam3 = np.diag([lam] * N + [0.0])
+                self.blk3 = np.diag([1.0] * N + [0.0])
+        else:
+            # cone form: all rows are homogeneous; reduced form (m = 0):
+            # multipliers only on the homogeneous rows (f_k = 0)
+            self.D = self.D3 = N
+            C = Cp
+            self.rows = homog
+            self.E2 = self.E3 = Ebar[homog, :N]
+            self.A3, self.Lam3, self.blk3 = Ap, lam * np.eye(N), np.eye(N)
+        self.CtC = C.T @ C
+        self.mg = margin * max(1.0, norm2(Ap), norm2(Cp) ** 2)
+        # the three D9 gain terms (B, w); C_c = [I_n; 0] is the same for
+        # every pair, so its term c_bound^2 lambda_max(M_11) shares one
+        # epigraph variable in the master (``cbound``, not in ``terms``)
+        # A structured disturbance (C_c = [D_i; 0], maybe a remainder
+        # channel) is not the shared [I_n; 0]: its channels become
+        # ordinary terms and the shared variable is not used for the pair.
+        structured = getattr(J, "D", None) is not None or \
+            float(getattr(J, "c_perp", 0.0)) > 0
+        dist = J.disturbance_channels if structured else []
+        self.terms = []
+        for B, w in ((np.asarray(J.B2, float), ubar_sup), *dist,
+                     (np.asarray(J.B1, float), x2_sup)):
+            w = float(w)
+            if w > 0 and B.size and float(np.max(np.abs(B))) > 0:
+                self.terms.append((np.asarray(B, float), w))
+        self.cbound = 0.0 if structured else float(J.c_bound)
+        self.n = J.n
+        self.decay = -float(np.max(np.linalg.eigvals(Ap).real))
+        self.weight = sum(w ** 2 * norm2(B) ** 2 for B, w in self.terms) \
+            + self.cbound ** 2
+        h = hashlib.sha1()
+        for X in (self.A3, self.CtC, self.E2, self.E3,
+                  np.array([self.mg, lam])):
+            h.update(np.ascontiguousarray(X).tobytes())
+            h.update(str(X.shape).encode())
+        for B, w in self.terms:
+            h.update(np.ascontiguousarray(B).tobytes())
+            h.update(str((B.shape, w)).encode())
+        h.update(str(self.cbound).encode())
+        self.key = h.hexdigest()
+        # (L1) depends on C' only: pairs with equal C'C share it
+        hc = hashlib.sha1(np.ascontiguousarray(self.CtC).tobytes())
+        hc.update(str((self.CtC.shape, self.mg)).encode())
+        self.ckey = hc.hexdigest()
+
+    def mb3(self, Mb, M):
+        """The Mbar of (L3): Mbar itself, or M on a degenerate lifted
+        cell."""
+        return Mb if self.D3 == self.D else M
+
+
+def lmi_form(joints):
+    """"cone" (every cell a cone), "lifted" (some affine cell has affine
+    rows with right-hand sides of both signs, so the S-procedure can use
+    them) or "reduced" (every affine cell is degenerate: the lifted form
+    would only add m > 0 to the bound, so m = 0)."""
+    affine = [np.asarray(J.Ebar, dtype=float)[:, -1] for J in joints.values()
+              if np.any(np.asarray(J.Ebar)[:, -1] != 0)]
+    if not affine:
+        return "cone"
+    if any(np.any(g > 0) and np.any(g < 0) for g in affine):
+        return "lifted"
+    return "reduced"
+
+
+def mbar(M, m, lifted):
+    if not lifted:
+        return M
+    N = M.shape[0]
+    out = np.zeros((N + 1, N + 1))
+    out[:N, :N] = M
+    out[N, N] = m
+    return out
