@@ -683,48 +683,11 @@ class CongruenceSDP:
                 H = self._schur(Xs, Sis, xs, ss)
                 cf = _factor(H, structure)
 
-                def direction(Ts, rc, refine=_REFINE):
-                    # Ts: the complementarity right-hand sides times S^-1,
-                    # Rc S^-1, formed without the product X S (which loses
-                    # the small eigenvalues near the optimum)
-                    rhs = self._adjoint([T - X @ R @ Si for T, X, R, Si in
-                                         zip(Ts, Xs, Rp, Sis)],
-                                        ((rc - xs * rp) / ss) if nlp else None)
-                    dy = cf.solve(rhs - Rd)
-                    for _ in range(refine):
-                        # iterative refinement through the operator itself
-                        # (H is ill-conditioned near the optimum)
-                        dA = self._apply(dy)
-                        Hdy = self._adjoint(
-                            [X @ a @ Si for X, a, Si in zip(Xs, dA, Sis)],
-                            (xs / ss) * (self._A @ dy) if nlp else None)
-                        dy = dy + cf.solve(rhs - Rd - Hdy)
-                    dA = self._apply(dy)
-                    dS = [a + r for a, r in zip(dA, Rp)]
-                    dX = [T - X @ d @ Si for T, X, d, Si in
-                          zip(Ts, Xs, dS, Sis)]
-                    dX = [0.5 * (D + np.swapaxes(D, 1, 2)) for D in dX]
-                    if nlp:
-                        dsl = self._A @ dy + rp
-                        dxl = (rc - xs * dsl) / ss
-                    else:
-                        dsl = dxl = np.zeros(0)
-                    return dy, dS, dX, dsl, dxl
-
-                # predictor (sigma = 0)
-                T0 = [-X for X in Xs]                  # (-X S) S^-1
-                dy, dS, dX, dsl, dxl = direction(T0, -xs * ss)
-                ap = _step(LiS, dS, ss, dsl)
-                ad = _step(LiX, dX, xs, dxl)
-                mu_aff = (sum(np.einsum("kij,kji->", X + ad * a, S + ap * b)
-                              for X, a, S, b in zip(Xs, dX, Ss, dS))
-                          + (xs + ad * dxl) @ (ss + ap * dsl)) / dims
-                sigma = min(1.0, max(0.0, mu_aff / mu)) ** 3
-                # corrector (Mehrotra's second-order term)
-                Ts = [sigma * mu * Si - X - a @ b @ Si
-                      for X, Si, a, b in zip(Xs, Sis, dX, dS)]
-                rc = sigma * mu - xs * ss - dxl * dsl
-                dy, dS, dX, dsl, dxl = direction(Ts, rc)
+                lin = (Xs, Sis, xs, ss, Rp, rp, Rd, cf)
+                sigma, dX, dS, dxl, dsl = self._predictor(lin, LiS, LiX, Ss,
+                                                          mu, dims)
+                dy, dS, dX, dsl, dxl = self._corrector(lin, sigma, mu, dX,
+                                                       dS, dxl, dsl)
                 ap = min(1.0, _STEP_FRACTION * _step(LiS, dS, ss, dsl,
                                                       cap=False))
                 ad = min(1.0, _STEP_FRACTION * _step(LiX, dX, xs, dxl,
@@ -734,30 +697,93 @@ class CongruenceSDP:
                 if max(ap, ad) < _MIN_STEP:
                     status = "stalled"
                     break
-                # keep the iterates in a neighbourhood of the central path
-                # (every eigenvalue of X S at least _CENTRAL * mu), with
-                # shorter steps otherwise; a safeguard (see _CENTRAL)
-                cholX = None
-                for t in range(max(1, _BACKTRACK)):
-                    Sn = [S + ap * d for S, d in zip(Ss, dS)]
-                    Xn = [X + ad * d for X, d in zip(Xs, dX)]
-                    Sn = [0.5 * (S + np.swapaxes(S, 1, 2)) for S in Sn]
-                    Xn = [0.5 * (X + np.swapaxes(X, 1, 2)) for X in Xn]
-                    ssn = ss + ap * dsl
-                    xsn = xs + ad * dxl
-                    if not _BACKTRACK:
-                        break
-                    ok, cholX = _central(Xn, Sn, xsn, ssn, dims)
-                    if ok or t == _BACKTRACK - 1:
-                        break           # the last try is taken as it is
-                    ap, ad = _BACKTRACK_FACTOR * ap, _BACKTRACK_FACTOR * ad
+                ap, Ss, Xs, ss, xs, cholX = _step_to(Ss, Xs, ss, xs, dS, dX,
+                                                     dsl, dxl, ap, ad, dims)
                 y = y + ap * dy
-                Ss, Xs, ss, xs = Sn, Xn, ssn, xsn
             except (np.linalg.LinAlgError, ValueError):
                 # lost definiteness to rounding near the optimum
                 status = "stalled"
                 break
         return y, status, it, gap, pinf, dinf, best
+
+    def _direction(self, lin, Ts, rc, refine=_REFINE):
+        """The Newton direction (dy, dS, dX, dsl, dxl) of one iteration
+        for the complementarity right-hand sides ``Ts`` (times S^-1, Rc
+        S^-1, formed without the product X S, which loses the small
+        eigenvalues near the optimum) and ``rc`` of the rows; ``lin`` is
+        the iteration's (Xs, Sis, xs, ss, Rp, rp, Rd, factored H)."""
+        Xs, Sis, xs, ss, Rp, rp, Rd, cf = lin
+        nlp = len(xs)
+        rhs = self._adjoint([T - X @ R @ Si for T, X, R, Si in
+                             zip(Ts, Xs, Rp, Sis)],
+                            ((rc - xs * rp) / ss) if nlp else None)
+        dy = cf.solve(rhs - Rd)
+        for _ in range(refine):
+            # iterative refinement through the operator itself
+            # (H is ill-conditioned near the optimum)
+            dA = self._apply(dy)
+            Hdy = self._adjoint(
+                [X @ a @ Si for X, a, Si in zip(Xs, dA, Sis)],
+                (xs / ss) * (self._A @ dy) if nlp else None)
+            dy = dy + cf.solve(rhs - Rd - Hdy)
+        dA = self._apply(dy)
+        dS = [a + r for a, r in zip(dA, Rp)]
+        dX = [T - X @ d @ Si for T, X, d, Si in
+              zip(Ts, Xs, dS, Sis)]
+        dX = [0.5 * (D + np.swapaxes(D, 1, 2)) for D in dX]
+        if nlp:
+            dsl = self._A @ dy + rp
+            dxl = (rc - xs * dsl) / ss
+        else:
+            dsl = dxl = np.zeros(0)
+        return dy, dS, dX, dsl, dxl
+
+    def _predictor(self, lin, LiS, LiX, Ss, mu, dims):
+        """The affine-scaling step (sigma = 0) and the centring parameter
+        sigma it gives (Mehrotra): (sigma, dX, dS, dxl, dsl)."""
+        Xs, _, xs, ss = lin[:4]
+        T0 = [-X for X in Xs]                  # (-X S) S^-1
+        dy, dS, dX, dsl, dxl = self._direction(lin, T0, -xs * ss)
+        ap = _step(LiS, dS, ss, dsl)
+        ad = _step(LiX, dX, xs, dxl)
+        mu_aff = (sum(np.einsum("kij,kji->", X + ad * a, S + ap * b)
+                      for X, a, S, b in zip(Xs, dX, Ss, dS))
+                  + (xs + ad * dxl) @ (ss + ap * dsl)) / dims
+        sigma = min(1.0, max(0.0, mu_aff / mu)) ** 3
+        return sigma, dX, dS, dxl, dsl
+
+    def _corrector(self, lin, sigma, mu, dX, dS, dxl, dsl):
+        """The centred direction with Mehrotra's second-order term of the
+        predictor's (dX, dS, dxl, dsl): (dy, dS, dX, dsl, dxl)."""
+        Xs, Sis, xs, ss = lin[:4]
+        Ts = [sigma * mu * Si - X - a @ b @ Si
+              for X, Si, a, b in zip(Xs, Sis, dX, dS)]
+        rc = sigma * mu - xs * ss - dxl * dsl
+        return self._direction(lin, Ts, rc)
+
+
+def _step_to(Ss, Xs, ss, xs, dS, dX, dsl, dxl, ap, ad, dims):
+    """The next iterate along (dS, dX, dsl, dxl) with step lengths
+    (ap, ad), kept in a neighbourhood of the central path (every
+    eigenvalue of X S at least _CENTRAL * mu), with shorter steps
+    otherwise; a safeguard (see _CENTRAL).  Returns (ap, Ss, Xs, ss, xs,
+    cholX): the primal step length taken, the iterate and X's Cholesky
+    factors from the centrality check (None when it did not run)."""
+    cholX = None
+    for t in range(max(1, _BACKTRACK)):
+        Sn = [S + ap * d for S, d in zip(Ss, dS)]
+        Xn = [X + ad * d for X, d in zip(Xs, dX)]
+        Sn = [0.5 * (S + np.swapaxes(S, 1, 2)) for S in Sn]
+        Xn = [0.5 * (X + np.swapaxes(X, 1, 2)) for X in Xn]
+        ssn = ss + ap * dsl
+        xsn = xs + ad * dxl
+        if not _BACKTRACK:
+            break
+        ok, cholX = _central(Xn, Sn, xsn, ssn, dims)
+        if ok or t == _BACKTRACK - 1:
+            break           # the last try is taken as it is
+        ap, ad = _BACKTRACK_FACTOR * ap, _BACKTRACK_FACTOR * ad
+    return ap, Sn, Xn, ssn, xsn, cholX
 
 
 def _central(Xs, Ss, xs, ss, dims):
