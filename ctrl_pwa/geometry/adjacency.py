@@ -1,5 +1,5 @@
 """Which regions of a partition can meet: candidate filtering and the
-facet adjacency of the regions X^i = {E_i x >= f_i} of eq. (PWA_concrete).
+facet adjacency of the regions X^i = {E_i x >= f_i} of paper eq. (1).
 
 The paper's method is meant for PWA systems "with a great number of
 partitions".  Deciding for every pair of regions with a linear program
@@ -189,7 +189,7 @@ def candidate_pairs(rows, tol):
 
 class RegionAdjacency:
     """Facet adjacency and overlaps of a family of regions, computed once
-    (paper eq. (PWA_concrete): the regions X^i of a PWA system).
+    (paper eq. (1): the regions X^i of a PWA system).
 
     Built by `region_adjacency`; `ctrl_pwa.PWASystem` keeps one (its
     ``adjacency`` property) and uses it for its overlap check, for
@@ -393,7 +393,7 @@ class RegionAdjacency:
 
     def neighbors(self, i):
         """Regions sharing a facet with region ``i`` (sorted list) among
-        the regions X^i of eq. (PWA_concrete); an extension beyond the
+        the regions X^i of paper eq. (1); an extension beyond the
         paper, see ``docs/scale.md``.
 
         Parameters
@@ -419,7 +419,7 @@ class RegionAdjacency:
     def contact_neighbors(self, i):
         """Regions that may share any boundary point with region ``i``
         (a superset of `neighbors`, corners included; no LP).  An
-        extension beyond the paper (regions of eq. (PWA_concrete)); see
+        extension beyond the paper (regions of paper eq. (1)); see
         ``docs/scale.md``.
 
         Parameters
@@ -449,7 +449,7 @@ class RegionAdjacency:
         return list(self._contact_nbrs[int(i)])
 
     def contains_all(self, x, tol=None):
-        """Boolean array: which regions X^i of eq. (PWA_concrete) contain
+        """Boolean array: which regions X^i of paper eq. (1) contain
         ``x`` (the test of `Polyhedron.contains`, vectorised over all rows
         at once; an extension beyond the paper, see ``docs/scale.md``).
 
@@ -492,7 +492,7 @@ class RegionAdjacency:
         neighbour of ``hint`` that does, else the lowest-index contact
         neighbour, else the lowest index overall; the cost then does not
         grow with the number of regions when ``x`` is near ``hint``.
-        The region of eq. (PWA_concrete) that `ctrl_pwa.PWASystem.mode`
+        The region of paper eq. (1) that `ctrl_pwa.PWASystem.mode`
         returns; an extension beyond the paper, see ``docs/scale.md``.
 
         Parameters
@@ -529,8 +529,8 @@ class RegionAdjacency:
         """``hint`` if its region contains ``x``, else the lowest-index
         facet neighbour of ``hint`` that does, else the lowest-index
         contact neighbour, else None: the part of `locate` whose cost does
-        not grow with the number of regions (regions of eq.
-        (PWA_concrete); an extension beyond the paper, see
+        not grow with the number of regions (regions of paper eq.
+        (1); an extension beyond the paper, see
         ``docs/scale.md``).
 
         Parameters
@@ -569,7 +569,7 @@ class RegionAdjacency:
 def region_adjacency(regions, tol=None):
     """Facet adjacency and overlaps of ``regions`` without an LP for every
     pair (see the module docs; an extension beyond the paper, for the
-    regions of eq. (PWA_concrete)).
+    regions of paper eq. (1)).
 
     Parameters
     ----------

@@ -1,7 +1,7 @@
 """Polyhedral sets {x : E x >= f}, the regions X_1^i and X_2^j of the paper.
 
-The paper writes every region as X = {x : E x >= f} (eq. (PWA_concrete) and
-(PWA_abstraction)); `Polyhedron` keeps exactly that convention.
+The paper writes every region as X = {x : E x >= f} (paper eq. (1) and
+(3)); `Polyhedron` keeps exactly that convention.
 """
 
 import itertools
@@ -54,7 +54,7 @@ def _as_finite(name, value, ndim):
 
 class Polyhedron:
     """Polyhedron {x in R^n : E x >= f} (paper, region X_1^i in
-    eq. (PWA_concrete)).
+    paper eq. (1)).
 
     Parameters
     ----------
@@ -152,7 +152,7 @@ class Polyhedron:
     def universe(cls, dim):
         """The whole space R^dim (a polyhedron with no constraints).
 
-        A region X^i of eq. (PWA_concrete) that covers the whole space.
+        A region X^i of paper eq. (1) that covers the whole space.
 
         Parameters
         ----------
@@ -172,7 +172,7 @@ class Polyhedron:
     def box(cls, lo, hi):
         """The box {lo <= x <= hi} (rows [I; -I], right-hand side [lo; -hi]).
 
-        A helper to state regions of eq. (PWA_concrete) and domains for
+        A helper to state regions of paper eq. (1) and domains for
         `PWASystem.check`.
 
         ``lo`` and ``hi`` are arrays of length n, or scalars with ``hi``
@@ -207,8 +207,8 @@ class Polyhedron:
     def slack(self, x):
         """Constraint values E x - f (>= 0 inside), shape (b,) or (N, b).
 
-        The slacks of the region inequalities E x >= f of eq.
-        (PWA_concrete).
+        The slacks of the region inequalities E x >= f of paper eq.
+        (1).
 
         Parameters
         ----------
@@ -243,7 +243,7 @@ class Polyhedron:
 
         A row k may be violated by ``tol * max(1, |f_k|, ||E_k|| ||x||)``
         (a relative tolerance; default ``defaults['polyhedron.contains_rtol']``).  This
-        is membership in the region X^i of eq. (PWA_concrete).
+        is membership in the region X^i of paper eq. (1).
 
         Parameters
         ----------
@@ -273,7 +273,7 @@ class Polyhedron:
         """Boolean mask of the rows that hold with equality at ``x``
         (within the tolerance of `contains`).
 
-        The facets of a region X^i of eq. (PWA_concrete) that a trajectory
+        The facets of a region X^i of paper eq. (1) that a trajectory
         touches.
 
         Parameters
@@ -299,8 +299,8 @@ class Polyhedron:
     def chebyshev_center(self, max_radius=None):
         """Centre and radius of the largest inscribed Euclidean ball.
 
-        Used to decide whether a region of eq. (PWA_concrete) or a cell of
-        eq. (partition_ij) has an interior.
+        Used to decide whether a region of paper eq. (1) or a cell of
+        paper eq. (20) has an interior.
 
         Solves the LP  max r  s.t.  E_k x - ||E_k|| r >= f_k  with
         `scipy.optimize.linprog`.
@@ -380,7 +380,7 @@ class Polyhedron:
     def is_empty(self):
         """True when no x satisfies E x >= f (LP feasibility).
 
-        Regions of eq. (PWA_concrete) and cells of eq. (partition_ij) must
+        Regions of paper eq. (1) and cells of paper eq. (20) must
         not be empty.
 
         Examples
@@ -398,7 +398,7 @@ class Polyhedron:
         """True when the Chebyshev radius exceeds
         ``tol * max(1, ||centre||)`` (default ``defaults['polyhedron.interior_rtol']``).
 
-        The regions of eq. (PWA_concrete) must have interior.
+        The regions of paper eq. (1) must have interior.
 
         Parameters
         ----------
@@ -420,7 +420,7 @@ class Polyhedron:
         """A point deep inside the set: the Chebyshev centre when the
         interior is non-empty (the test of `has_interior`), else None.
 
-        The regions of eq. (PWA_concrete) must have interior; the witness
+        The regions of paper eq. (1) must have interior; the witness
         is the point that error messages about empty or overlapping
         regions name.
 
@@ -490,7 +490,7 @@ class Polyhedron:
     def remove_duplicate_rows(self, tol=None):
         """The same set without repeated constraints.
 
-        Used on the pair regions of eq. (partition_ij).
+        Used on the pair regions of paper eq. (20).
 
         Rows are compared after scaling each (E_k, f_k) to a unit normal;
         two rows that agree within ``tol`` describe the same half-space
@@ -565,7 +565,7 @@ class Polyhedron:
     def intersect(self, other):
         """Intersection with another `Polyhedron` (rows stacked).
 
-        Used to form the cells of eq. (partition_ij).
+        Used to form the cells of paper eq. (20).
 
         Parameters
         ----------
@@ -649,8 +649,8 @@ class Polyhedron:
 
         Examples
         --------
-        The triangle {x >= 0, y >= 0, x + y <= 1} (a region of eq.
-        (PWA_concrete)):
+        The triangle {x >= 0, y >= 0, x + y <= 1} (a region of paper eq.
+        (1)):
 
         >>> import ctrl_pwa as cp
         >>> T = cp.Polyhedron([[1, 0], [0, 1], [-1, -1]], [0, 0, -1])
@@ -726,8 +726,8 @@ class Polyhedron:
     def plot(self, ax=None, dims=(0, 1), box=None, **kwargs):
         """Draw the projection of the set on the coordinates ``dims``.
 
-        An extension beyond the paper (drawing the regions of eq.
-        (PWA_concrete), as in the paper's figures).
+        An extension beyond the paper (drawing the regions of paper eq.
+        (1), as in the paper's figures).
 
         Unbounded sets are first clipped to ``box``.  The vertices of the
         clipped set are projected on ``dims`` and their convex hull is drawn
