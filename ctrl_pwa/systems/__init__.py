@@ -1,4 +1,4 @@
-"""The concrete systems: `PWASystem` (paper eq. (PWA_concrete)), its
+"""The concrete systems: `PWASystem` (paper eq. (1)), its
 simulation, and PWA models of nonlinear plants (`pwa_from_nonlinear`).
 """
 

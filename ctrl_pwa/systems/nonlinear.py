@@ -1,7 +1,7 @@
 """From a nonlinear model dx/dt = f(x, u) to a PWA model on a box grid.
 
 The paper motivates PWA systems as approximations of nonlinear ones on a
-partition, with the affine term c_i(t) of eq. (PWA_concrete) covering the
+partition, with the affine term c_i(t) of paper eq. (1) covering the
 approximation error.  `pwa_from_nonlinear` builds that approximation
 (an extension beyond the paper; the derivation is on the docs page
 "From a nonlinear model", ``docs/theory.md``):
@@ -70,7 +70,7 @@ _MAX_CORNER_DIM = 12
 @dataclass(frozen=True, eq=False)
 class CellLinearization:
     """How one mode of a `GriddedPWASystem` was obtained: the mode
-    (A_i, B_i, offset_i) of eq. (PWA_concrete) on one cell and the bound of
+    (A_i, B_i, offset_i) of paper eq. (1) on one cell and the bound of
     its linearisation error, which enters the certificate as the
     disturbance bound of that mode (an extension beyond the paper, see
     the theory page, "From a nonlinear model").
@@ -269,8 +269,8 @@ class DisturbanceStructure:
 @dataclass(eq=False)
 class Linearization:
     """Per-mode report of `pwa_from_nonlinear` (the ``linearization``
-    attribute of a `GriddedPWASystem`): how each mode of eq.
-    (PWA_concrete) was linearised and its error bound (an extension beyond
+    attribute of a `GriddedPWASystem`): how each mode of paper eq.
+    (1) was linearised and its error bound (an extension beyond
     the paper, see the theory page, "From a nonlinear model").
 
     ``report[i]`` is the `CellLinearization` of mode i.
@@ -378,7 +378,7 @@ class Linearization:
 
     def mode_of_cell(self, cell):
         """Mode index of the grid cell ``cell`` (C order): the region of
-        eq. (PWA_concrete) that the cell is.
+        paper eq. (1) that the cell is.
 
         Parameters
         ----------
@@ -437,7 +437,7 @@ class Linearization:
 # ---------------------------------------------------------------------------
 class GriddedPWASystem(PWASystem):
     """A `~ctrl_pwa.PWASystem` whose regions are the boxes of a grid
-    (paper eq. (PWA_concrete) on a box partition).
+    (paper eq. (1) on a box partition).
 
     Returned by `pwa_from_nonlinear`.  The boxes of a grid with strictly
     increasing edges are full-dimensional and meet only on faces by
@@ -527,8 +527,8 @@ class GriddedPWASystem(PWASystem):
 
     def cell_of(self, x):
         """Grid index of the cell containing ``x`` (lowest on a face), or
-        None when ``x`` is outside a bounded grid: the region of eq.
-        (PWA_concrete), found by bisection in the edges.
+        None when ``x`` is outside a bounded grid: the region of paper eq.
+        (1), found by bisection in the edges.
 
         Parameters
         ----------
@@ -558,8 +558,8 @@ class GriddedPWASystem(PWASystem):
         return tuple(idx)
 
     def mode(self, x, tol=None, hint=None):
-        """Index of the first grid cell containing ``x`` (eq.
-        (PWA_concrete)); on a shared face the lower cell.
+        """Index of the first grid cell containing ``x`` (paper eq.
+        (1)); on a shared face the lower cell.
 
         Found by bisection in the edges; points just outside a bounded
         grid (within the membership tolerance) fall back to
@@ -610,7 +610,7 @@ class GriddedPWASystem(PWASystem):
 
     def simulate(self, T=None, x0=None, inputs=None, disturbance=None,
                  **options):
-        """`PWASystem.simulate` (eq. (PWA_concrete)), after checking that
+        """`PWASystem.simulate` (paper eq. (1)), after checking that
         the grid covers the initial state (`OutsideDomainError` naming the
         nearest cell otherwise).
 
@@ -865,8 +865,8 @@ def pwa_from_nonlinear(f, edges, *, coords=None, u_range=None,
     """Build a PWA model of dx/dt = f(x, u) on a box grid, with a
     certified or estimated linearisation-error bound per cell.
 
-    An extension beyond the paper, which motivates PWA systems (eq.
-    (PWA_concrete)) as approximations of nonlinear ones; the derivation is
+    An extension beyond the paper, which motivates PWA systems (paper eq.
+    (1)) as approximations of nonlinear ones; the derivation is
     in the docs (theory page, section "From a nonlinear model").  On each
     cell i (C order of the grid index), f is linearised at the centre
     (x_i, u_i) of the cell's box, like `control.linearize`::

@@ -1,6 +1,6 @@
 """Continuous-time piecewise-affine (PWA) systems.
 
-A `PWASystem` is the concrete system of the paper, eq. (PWA_concrete):
+A `PWASystem` is the concrete system of the paper, eq. (1):
 
     dx/dt = A_i x + B_i u + c_i,  y = C_i x,  while x in X^i = {E_i x >= f_i},
 
@@ -8,7 +8,7 @@ for modes i = 0, ..., nmodes - 1 (the paper counts from 1).  The affine term
 is split into a constant ``offsets[i]`` and an additive disturbance w(t)
 whose Euclidean norm is bounded by ``disturbance_bound[i]`` (D8,
 docs/decisions.md), so that the paper's c_i(t) is ``offsets[i] + w(t)``.  It also serves as the
-PWA abstraction of eq. (PWA_abstraction).
+PWA abstraction of paper eq. (3).
 """
 
 import copy
@@ -140,7 +140,7 @@ def _find_gaps(domain, regions, tol=None):
 
 @dataclass
 class PartitionReport:
-    """Result of `PWASystem.check`: does the partition of eq. (PWA_concrete)
+    """Result of `PWASystem.check`: does the partition of paper eq. (1)
     consist of full-dimensional, non-overlapping regions covering a domain?
 
     Attributes
@@ -195,7 +195,7 @@ class PartitionReport:
         """One row per problem: ``problem`` ("empty", "overlap", "gap"),
         ``region``, ``other_region``, ``witness``
         (`ctrl_pwa.present.tables.to_pandas`): the partition check of the regions
-        X_i of eq. (PWA_concrete) as a table.
+        X_i of paper eq. (1) as a table.
 
         Examples
         --------
@@ -233,7 +233,7 @@ def _fmt(x):
 
 # ---------------------------------------------------------------------------
 class PWASystem(ct.NonlinearIOSystem):
-    """Continuous-time piecewise-affine system, paper eq. (PWA_concrete).
+    """Continuous-time piecewise-affine system, paper eq. (1).
 
     dx/dt = A_i x + B_i u + c_i, y = C_i x while x is in the region
     X^i = {x : E_i x >= f_i}.  ``c_i`` is the constant ``offsets[i]``; the
@@ -680,7 +680,7 @@ class PWASystem(ct.NonlinearIOSystem):
         return list(self._Cs)
 
     def A(self, i):
-        """State matrix A_i of mode ``i`` (paper eq. (PWA_concrete)).
+        """State matrix A_i of mode ``i`` (paper eq. (1)).
 
         Parameters
         ----------
@@ -699,7 +699,7 @@ class PWASystem(ct.NonlinearIOSystem):
         return self._As[i]
 
     def B(self, i):
-        """Input matrix B_i of mode ``i`` (paper eq. (PWA_concrete)).
+        """Input matrix B_i of mode ``i`` (paper eq. (1)).
 
         Parameters
         ----------
@@ -718,7 +718,7 @@ class PWASystem(ct.NonlinearIOSystem):
         return self._Bs[i]
 
     def C(self, i):
-        """Output matrix C_i of mode ``i`` (paper eq. (PWA_concrete)).
+        """Output matrix C_i of mode ``i`` (paper eq. (1)).
 
         Parameters
         ----------
@@ -754,8 +754,8 @@ class PWASystem(ct.NonlinearIOSystem):
     def modes_of(self, x, tol=None):
         """All regions containing ``x`` (several on shared boundaries).
 
-        Membership as in `Polyhedron.contains` (regions of eq.
-        (PWA_concrete)).
+        Membership as in `Polyhedron.contains` (regions of paper eq.
+        (1)).
 
         Parameters
         ----------
@@ -777,7 +777,7 @@ class PWASystem(ct.NonlinearIOSystem):
         return np.flatnonzero(self._adjacency.contains_all(x, tol)).tolist()
 
     def mode(self, x, tol=None, hint=None):
-        """Index of the first region of eq. (PWA_concrete) containing ``x``.
+        """Index of the first region of paper eq. (1) containing ``x``.
 
         On a boundary shared by several regions the lowest index is
         returned; the hybrid simulator (`simulate`) instead chooses the next
@@ -856,7 +856,7 @@ class PWASystem(ct.NonlinearIOSystem):
     def adjacency(self):
         """The `~ctrl_pwa.geometry.adjacency.RegionAdjacency` of the regions,
         computed once (an extension beyond the paper, for partitions with
-        many regions X^i of eq. (PWA_concrete)).
+        many regions X^i of paper eq. (1)).
 
         Examples
         --------
@@ -869,8 +869,8 @@ class PWASystem(ct.NonlinearIOSystem):
         return self._adjacency
 
     def neighbors(self, i):
-        """Modes whose regions share a facet with region ``i`` of eq.
-        (PWA_concrete) (sorted; from `adjacency`, computed once).
+        """Modes whose regions share a facet with region ``i`` of paper eq.
+        (1) (sorted; from `adjacency`, computed once).
 
         Parameters
         ----------
@@ -941,7 +941,7 @@ class PWASystem(ct.NonlinearIOSystem):
     def check(self, domain=None, tol=None):
         """Check the partition: empty regions, overlaps and gaps.
 
-        The regions X^i of eq. (PWA_concrete) should be full-dimensional,
+        The regions X^i of paper eq. (1) should be full-dimensional,
         overlap at most on boundaries and cover the state space (or a
         ``domain``).  Gaps are computed exactly, by the recursive polyhedral
         set difference ``domain - X^0 - X^1 - ...`` keeping pieces with
@@ -997,7 +997,7 @@ class PWASystem(ct.NonlinearIOSystem):
     # -- plotting -----------------------------------------------------------
     def plot_partition(self, ax=None, dims=(0, 1), bounds=None, labels=True,
                        index_base=1, **kwargs):
-        """Draw the regions X^i of eq. (PWA_concrete) projected on ``dims``.
+        """Draw the regions X^i of paper eq. (1) projected on ``dims``.
 
         Parameters
         ----------
@@ -1091,7 +1091,7 @@ class PWASystem(ct.NonlinearIOSystem):
     def simulate(self, T=None, x0=None, inputs=None, disturbance=None, *,
                  timepts=None, initial_state=None, X0=None, U=None,
                  params=None, input_hold="linear", **solver_opts):
-        """Event-based hybrid simulation of eq. (PWA_concrete).
+        """Event-based hybrid simulation of paper eq. (1).
 
         dx/dt = A_i x + B_i u(t) + c_i + w(t, x) while x is in X^i, with
         exact switching: each mode segment is integrated as

@@ -2,7 +2,7 @@
 hybrid engine.
 
 `simulate_pwa` (behind `PWASystem.simulate`) builds, for every mode i of
-paper eq. (PWA_concrete), the vector field ``A_i x + B_i u(t) + c_i +
+paper eq. (1), the vector field ``A_i x + B_i u(t) + c_i +
 w(t)`` (or ``w(t, x)``, evaluated at the one-sided limit of the mode, see
 `ctrl_pwa.simulation.switching.one_sided`), runs the generic switched-system engine
 `ctrl_pwa.simulation.hybrid.simulate_hybrid` on the regions X_i, and returns the
@@ -129,7 +129,7 @@ def simulate_pwa(sys, T, x0, inputs=None, disturbance=None, *, squeeze=None,
                  **opts):
     """Simulate a PWA system x' = A_i x + B_i u + c_i + w, x in X_i.
 
-    Paper eq. (PWA_concrete), with the lumped affine term split into the
+    Paper eq. (1), with the lumped affine term split into the
     constant offset c_i and the disturbance w(t) (or w(t, x)).  Uses only
     the public attributes ``As, Bs, Cs, offsets, regions, nstates, ninputs,
     noutputs, name`` of the system (duck typing).
