@@ -1,7 +1,7 @@
 """The relation between a concrete system and its abstraction, as data:
-the matching P, Q (paper eqs. (approximate_relation_ij)), the
+the matching P, Q (paper eq. (9)), the
 `Interface` gains, the admissible pairs and cells (D4, D5) and the
-joint systems of the pairs (eq. (entire_under_In_ij)).
+joint systems of the pairs (paper eq. (22)).
 """
 
 from .matching import MatchingSolution, solve_matching, matching_residual

@@ -1,12 +1,12 @@
 """The interface u_v that makes the concrete system track the abstraction.
 
-Paper eqs. (In) and (In_ij): for the pair (i, j) of the active concrete
+Paper eqs. (10) and (21): for the pair (i, j) of the active concrete
 mode i and abstraction mode j,
 
     u_v = R_ij u~_2 + (Q_ij + R_ij L_j) x_2 + K_i x~,     x~ = x_1 - P x_2,
 
 with the abstraction input transformation u_2 = L_j x_2 + u~_2 (paper eq.
-(abstraction_ioft)).  K_i must make A_i + B_i K_i Hurwitz, L_j must make
+(4)).  K_i must make A_i + B_i K_i Hurwitz, L_j must make
 F_j + G_j L_j Hurwitz; R_ij is free.
 
 Design decision D1: the paper's R = B^T (B B^T)^-1 P G needs B B^T to be
@@ -28,7 +28,7 @@ __all__ = ["Interface"]
 
 @dataclass(frozen=True, eq=False)
 class Interface:
-    """Interface gains of paper eqs. (In) and (In_ij).
+    """Interface gains of paper eqs. (10) and (21).
 
     ``u_v = R_ij u~_2 + (Q_ij + R_ij L_j) x_2 + K_i x~``.
 
@@ -80,7 +80,7 @@ class Interface:
 
     def gains(self, pair):
         """``(K_i, L_j, R_ij, Q_ij)`` of ``pair = (i, j)`` (paper eq.
-        (In_ij)).
+        (21)).
 
         Parameters
         ----------
@@ -101,7 +101,7 @@ class Interface:
         return self.K[i], self.L[j], self.R[pair], self.Q[pair]
 
     def u(self, pair, x_tilde, x2, ubar):
-        """Concrete input u_v of paper eq. (In_ij) for the pair (i, j).
+        """Concrete input u_v of paper eq. (21) for the pair (i, j).
 
         Parameters
         ----------

@@ -1,16 +1,16 @@
 """The joint system of a pair (i, j): the error state omega = [x~; x_2].
 
-Paper eqs. (entire_system), (entire_under_In) and (entire_under_In_ij),
-with the cell bounding of eqs. (entire_system_partition_1) and
-(partition_ij).  The matrices are derived, not copied from the typeset
-blocks (design decision D2): with the interface (In_ij)::
+Paper eqs. (5), (11) and (22),
+with the cell bounding of paper eqs. (8) and
+(20).  The matrices are derived, not copied from the typeset
+blocks (design decision D2): with the interface of paper eq. (21)::
 
     x~'  = (A_i + B_i K_i) x~ + (B_i R_ij - P G_j)(L_j x_2 + u~_2)
            + Delta_ij x_2 + c_i
     x_2' = (F_j + G_j L_j) x_2 + G_j u~_2
 
 where Delta_ij = A_i P + B_i Q_ij - P F_j is the matching residual (zero
-when the matching equations (approximate_relation_ij) hold exactly), and
+when the matching equations of paper eq. (9) hold exactly), and
 e = y_1 - y_2 = C_i x~ + (C_i P - H_j) x_2 (the second term vanishes when
 H_j = C_i P).
 
@@ -36,7 +36,7 @@ __all__ = ["JointSystem", "joint_system", "joint_systems"]
 
 @dataclass(frozen=True, eq=False)
 class JointSystem:
-    """Joint system of the pair ``(i, j)`` (paper eq. (entire_under_In_ij)).
+    """Joint system of the pair ``(i, j)`` (paper eq. (22)).
 
     With N = n + m and omega_bar = [omega; 1]:
 
@@ -201,7 +201,7 @@ class JointSystem:
 def joint_system(concrete, abstraction, interface, pair,
                  switching="projected", compensate_offsets=False):
     """Joint system of the pair (i, j) under the interface (paper eqs.
-    (entire_under_In), (entire_under_In_ij); cell bounding (partition_ij)).
+    (11), (22); cell bounding of paper eq. (20)).
 
     Derived as in D2 (omega = [x~; x_2], x~ = x_1 - P x_2)::
 
@@ -275,7 +275,7 @@ def joint_system(concrete, abstraction, interface, pair,
 
 def joint_systems(concrete, abstraction, interface, pairs,
                   switching="projected", compensate_offsets=False):
-    """`joint_system` of many pairs (paper eq. (entire_under_In_ij)),
+    """`joint_system` of many pairs (paper eq. (22)),
     sharing what pairs have in common.
 
     The same joint systems, bit for bit, as `joint_system` pair by pair;

@@ -2,7 +2,7 @@
 
 For every pair ``(i, j)`` of a concrete mode i and an abstraction mode j
 the paper asks for matrices P and Q with (paper eqs.
-(approximate_relation_i) and (approximate_relation_ij))
+(6) and (9))
 
     H_j = C_i P,        P F_j = A_i P + B_i Q_ij.
 
@@ -115,7 +115,7 @@ def mode_data(sys, what="system"):
     A `control.StateSpace` becomes one mode whose region is
     ``Polyhedron.universe(n)``; a PWA system (duck-typed: ``modes`` and
     ``regions`` attributes) gives one entry per mode.  The one reader of
-    a system's per-mode matrices (A_i, B_i, C_i of eq. (PWA_concrete), or
+    a system's per-mode matrices (A_i, B_i, C_i of paper eq. (1), or
     F_j, G_j, H_j of the abstraction) for the other modules of ctrl_pwa;
     not re-exported at the top level.
 
@@ -349,7 +349,7 @@ def _lstsq_joint(con, abs_, pairs, info=None):
         min_{P, Q}  sum_(i,j) ||C_i P - H_j||_F^2
                               + ||A_i P - P F_j + B_i Q_ij||_F^2
 
-    (paper eqs. (approximate_relation_i), (approximate_relation_ij) in
+    (paper eqs. (6), (9) in
     least squares), without the dense Kronecker matrix of
     sum (k + n) m rows and n m + N p m columns.
 
@@ -556,7 +556,7 @@ def _solve_Q(con, abs_, P, pair):
 @dataclass(frozen=True, eq=False)
 class MatchingSolution:
     """Solution of the matching equations (paper eq.
-    (approximate_relation_ij)) with one common P (D3).
+    (9)) with one common P (D3).
 
     Attributes
     ----------
@@ -603,7 +603,7 @@ class MatchingSolution:
 def solve_matching(concrete, abstraction, P=None, pairs=None,
                    rtol=None, *, exact=True, injective_rtol=None):
     """Solve the matching equations with one common P (paper eqs.
-    (approximate_relation_i), (approximate_relation_ij); D3).
+    (6), (9); D3).
 
     For each pair ``(i, j)``: ``H_j = C_i P`` and
     ``P F_j = A_i P + B_i Q_ij``.  With ``P=None`` all equations are solved
@@ -789,7 +789,7 @@ def _failure_message(con, abs_, P, pair, r, rtol, joint, pairs, Q):
 
 def matching_residual(concrete, abstraction, P, Q, pair):
     """Residuals of the matching equations (paper eq.
-    (approximate_relation_ij)) for one pair.
+    (9)) for one pair.
 
     Parameters
     ----------

@@ -499,7 +499,7 @@ def find_matching(concrete, abstraction, *, rtol=None, tol=None,
     Searches the pairings ``sigma`` (one abstraction mode per concrete
     mode) for a common injective P that satisfies the matching equations
     of paper eq. (9), label (approximate_relation_ij) (eq. (6),
-    (approximate_relation_i), for a linear abstraction)::
+    paper eq. (6), for a linear abstraction)::
 
         H_j = C_i P,        P F_j = A_i P + B_i Q_ij,
 
@@ -655,7 +655,7 @@ def match_and_pair(concrete, abstraction, P=None, switching="projected",
     """Find P, the admissible pairs and the matching together.
 
     With D5 the admissible pairs depend on P (through E_cj = E_aj pinv(P))
-    and P depends on the pairs (paper eq. (approximate_relation_ij) is
+    and P depends on the pairs (paper eq. (9) is
     solved on the admissible pairs only).  This helper resolves the loop:
 
     1. With P given: pairs = `admissible_pairs` (P); Q on those pairs.

@@ -3,7 +3,7 @@ together: the cell bounding of design decision D4 and the pair pruning.
 
 With the projected abstraction switching (D5) abstraction mode j is active
 when pinv(P) x_1 lies in its region, so the pair (i, j) needs a point of
-X_1^i whose projection lies in X_2^j (paper eq. (partition_ij),
+X_1^i whose projection lies in X_2^j (paper eq. (20),
 `abstraction_cells`); with the abstraction switching on its own state the
 pair's cell is the product of both regions.  `admissible_pairs` keeps the
 pairs whose cell has an interior point (`PairReport`), and `pair_region`
@@ -30,7 +30,7 @@ __all__ = ["pair_region", "abstraction_cells", "PairReport",
 _SWITCHING = ("projected", "own")
 
 # ---------------------------------------------------------------------------
-# builders (paper eqs. (entire_under_In_ij), (partition_ij); D2, D4, D5)
+# builders (paper eqs. (22), (20); D2, D4, D5)
 # ---------------------------------------------------------------------------
 def check_switching(switching):
     if switching not in _SWITCHING:
@@ -53,7 +53,7 @@ def as_P(P, n, m):
 def abstraction_cells(abstraction, P):
     """Regions of the abstraction written in the state space of x_1 (D5).
 
-    Paper eq. (partition_ij) uses E_cj x_1 >= f_cj for the partition of
+    Paper eq. (20) uses E_cj x_1 >= f_cj for the partition of
     x_2 seen from x_1.  Design decision D5 takes E_cj = E_aj pinv(P) and
     f_cj = f_aj: abstraction mode j is active when pinv(P) x_1 lies in
     X_2^j.  Since pinv(P) P = I for injective P, E_cj P = E_aj.
@@ -111,7 +111,7 @@ def pair_region(concrete, abstraction, P, pair, switching="projected"):
     """Region of the pair (i, j) in the closed-loop state z = [x_1; x_2].
 
     This is where the simulator keeps the pair active (the cell of paper
-    eq. (partition_ij) written in (x_1, x_2) instead of omega):
+    eq. (20) written in (x_1, x_2) instead of omega):
 
     * ``"projected"`` (D5): ``{E_i x_1 >= f_i, E_cj x_1 >= f_cj}`` with
       ``E_cj = E_aj pinv(P)``, ``f_cj = f_aj`` (no x_2 columns);
@@ -173,7 +173,7 @@ class PairReport:
         Discarded pairs with the reason.
     cells : dict
         ``(i, j) -> Polyhedron`` in omega-space (every pair, admissible or
-        not), the cell {Ebar omega_bar >= 0} of paper eq. (partition_ij).
+        not), the cell {Ebar omega_bar >= 0} of paper eq. (20).
     switching : str
         "projected" or "own".
 
@@ -241,7 +241,7 @@ def admissible_pairs(concrete, abstraction, P, switching="projected",
                      tol=None):
     """Admissible pairs (i, j): joint cells with non-empty interior (D4).
 
-    The joint cell of paper eq. (partition_ij) is
+    The joint cell of paper eq. (20) is
     ``Omega_ij = {omega : Ebar_ij omega_bar >= 0}``.  Only pairs whose cell
     has an interior (LP: Chebyshev radius > ``tol * max(1, ||centre||)``)
     get an LMI.  The cell is the image of a set in z = [x_1; x_2] under the
@@ -389,7 +389,7 @@ class _PrunedPairs(Sequence):
 
 class _PairCells(Mapping):
     """``(i, j) -> Polyhedron`` cell of every pair in omega-space, built on
-    access (paper eq. (partition_ij))."""
+    access (paper eq. (20))."""
 
     def __init__(self, con, abs_, P, switching):
         self._con, self._abs, self._P, self._sw = con, abs_, P, switching
