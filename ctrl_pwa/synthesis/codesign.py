@@ -334,7 +334,7 @@ def synthesize_gains(concrete, abstraction, P, Q, R, L, pairs, *, gain_bound,
                      select="certify"):
     """Synthesise interface gains K_i that make the D9 bound small under
     ``||K_i|| <= gain_bound_i`` (an extension beyond the paper: it chooses
-    the K_i of eqs. (In), (In_ij) by an SDP instead of by hand; docs page
+    the K_i of paper eqs. (10), (21) by an SDP instead of by hand; docs page
     "Tightness of the bounds").
 
     Parameters
@@ -538,7 +538,7 @@ def smallest_feasible_factor(make_sdp, glim, lam, budget=5.0):
     gain limits f * ``glim`` is feasible at ``lam`` (its "mu" problem: a
     common M and gains within the limits satisfying (L1)-(L3) with a
     block-diagonal M and no S-procedure, a sufficient condition for the
-    certificate's LMIs of paper eqs. (LMI_M), (LMI_stable)); None when
+    certificate's LMIs of paper eqs. (14), (15)); None when
     none is within ``budget`` seconds.  Used to name the bound to ask for
     when ``gain_bound`` is too tight (an extension beyond the paper).
 

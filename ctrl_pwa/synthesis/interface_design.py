@@ -1,4 +1,4 @@
-"""Design of the interface gains K, L, R of paper eqs. (In) / (In_ij).
+"""Design of the interface gains K, L, R of paper eqs. (10) / (21).
 
 `design_interface` fills an `~ctrl_pwa.relation.interface.Interface` (the data, in
 the relation layer) from the matching solution: K_i per concrete mode
@@ -29,7 +29,7 @@ def is_hurwitz(A, margin=None):
     ``-margin * max(1, ||A||_2)``.
 
     This is the stability requirement on A_i + B_i K_i and F_j + G_j L_j
-    stated with paper eqs. (In) and (abstraction_ioft).
+    stated with paper eqs. (10) and (4).
 
     Parameters
     ----------
@@ -323,7 +323,7 @@ def design_interface(concrete, abstraction, matching, K=None, L=None,
                      R=None, poles=None, lqr_weights=None,
                      margin=None, gain_convention="paper", gain_bound=None,
                      codesign=None):
-    """Design the interface of paper eqs. (In) / (In_ij).
+    """Design the interface of paper eqs. (10) / (21).
 
     Parameters
     ----------
@@ -360,7 +360,7 @@ def design_interface(concrete, abstraction, matching, K=None, L=None,
         (`~ctrl_pwa.tolerances.HURWITZ_MARGIN`), read at call time.
     gain_convention : {"paper", "python-control"}
         Sign of the given matrices ``K`` and ``L``.  "paper" (default):
-        u = K x as in eqs. (In_ij) and (abstraction_ioft).
+        u = K x as in paper eqs. (21) and (4).
         "python-control": u = -K x, the sign of `control.lqr` and
         `control.place`, so their gains can be passed as they are; they
         are negated before use.  Designed gains (None, "lqr", "place")
