@@ -1,16 +1,16 @@
 """`ApproximateSimulation`: the façade that ties the method together.
 
-Given a concrete PWA system Sigma (paper eq. (PWA_concrete)) and an
-abstraction, a linear `control.StateSpace` Sigma' (eq.
-(linear_abstraction), Theorem 1) or a `PWASystem` Sigma'' (eq.
-(PWA_abstraction), Theorem 2), it
+Given a concrete PWA system Sigma (paper eq. (1)) and an
+abstraction, a linear `control.StateSpace` Sigma' (paper eq.
+(2), Theorem 1) or a `PWASystem` Sigma'' (paper eq.
+(3), Theorem 2), it
 
 1. finds the admissible pairs (i, j) and solves the matching equations
-   (eqs. (approximate_relation_i), (approximate_relation_ij)) for one
+   (paper eqs. (6), (9)) for one
    common P and a Q_ij per pair (decisions D3, D4, D5);
-2. designs the interface gains K_i, L_j, R_ij (eqs. (In), (In_ij), D1);
-3. certifies a simulation function with the LMIs (eqs. (LMI_M),
-   (LMI_stable), (LMI_Mij), (LMI_stable_ij)) through picos, re-verified
+2. designs the interface gains K_i, L_j, R_ij (paper eqs. (10), (21), D1);
+3. certifies a simulation function with the LMIs (paper eqs. (14),
+   (15), (25), (26)) through picos, re-verified
    in numpy;
 4. simulates the hierarchical closed loop (paper Fig. 1) with exact
    event-based switching of both systems, and returns the output error
@@ -88,8 +88,8 @@ def _as_abstraction(abstraction):
 class ApproximateSimulation:
     """Robust approximate simulation of a PWA system by an abstraction.
 
-    Implements the interface (paper eqs. (In), (In_ij)), the joint system
-    (eqs. (entire_under_In), (entire_under_In_ij)) and the simulation
+    Implements the interface (paper eqs. (10), (21)), the joint system
+    (paper eqs. (11), (22)) and the simulation
     function of Theorems 1 and 2.
 
     Parameters
@@ -109,7 +109,7 @@ class ApproximateSimulation:
         co-designed with a common M under ``||K_i|| <= gain_bound``
         (`ctrl_pwa.synthesis.codesign`); a matrix for all modes or a list per mode.
     L : None, array_like or list, optional
-        Abstraction input transformation L_j (eq. (abstraction_ioft));
+        Abstraction input transformation L_j (paper eq. (4));
         None gives an LQR gain for (F_j, G_j).
     R : None, array_like or dict, optional
         R_ij; None gives the least-squares choice pinv(B_i) P G_j (D1).
@@ -258,7 +258,7 @@ class ApproximateSimulation:
         return list(self.matching.pairs)
 
     def joint(self, i, j=0):
-        """The joint system of pair ``(i, j)`` (eq. (entire_under_In_ij)).
+        """The joint system of pair ``(i, j)`` (paper eq. (22)).
 
         Parameters
         ----------
@@ -286,8 +286,8 @@ class ApproximateSimulation:
 
     def certify(self, lam=None, solver=None, ubar_sup=1.0, x2_sup=1.0,
                 s_procedure=True, **options):
-        """Certify a simulation function with the LMIs (eqs. (LMI_M),
-        (LMI_stable), (LMI_Mij), (LMI_stable_ij)).
+        """Certify a simulation function with the LMIs (paper eqs. (14),
+        (15), (25), (26)).
 
         Parameters
         ----------
@@ -471,21 +471,21 @@ class ApproximateSimulation:
     @property
     def concrete_modes(self):
         """The concrete modes A_i, B_i, C_i and regions of paper eq.
-        (PWA_concrete) as the matching code sees them
+        (1) as the matching code sees them
         (`ctrl_pwa.relation.matching.mode_data`), read-only."""
         return self._con_modes
 
     @property
     def residual_offsets(self):
         """Per concrete mode i, the affine offset a_i + B_i u_i^c of paper
-        eq. (PWA_concrete) that the interface's constant input leaves in
+        eq. (1) that the interface's constant input leaves in
         the error dynamics (the forcing of the joint system's affine
         column; an extension beyond the paper), read-only."""
         return tuple(self._residual_offsets)
 
     def trajectory_bound_of(self, cert):
         """`TrajectoryBound` of ``cert``, the comparison bound of D9 (an
-        extension beyond the paper's eq. (error_bound); it re-verifies the
+        extension beyond the paper's eq. (16); it re-verifies the
         certificate when built, so it is built once per certificate and
         cached).
 
@@ -505,7 +505,7 @@ class ApproximateSimulation:
 
     def joint_state(self, x1, x2):
         """The joint state omega = [x~; x_2] = [x_1 - P x_2; x_2] of paper
-        eq. (entire_system).
+        eq. (5).
 
         Parameters
         ----------
@@ -525,7 +525,7 @@ class ApproximateSimulation:
     def active_pair(self, x1, x2):
         """The pair (i, j) active at (x_1, x_2).
 
-        The pair of eq. (partition_ij) whose cell holds the state.
+        The pair of paper eq. (20) whose cell holds the state.
 
         i is the concrete region of x_1; j is the abstraction region of
         pinv(P) x_1 (projected switching, D5) or of x_2 (own switching).
@@ -564,7 +564,7 @@ class ApproximateSimulation:
     def simulation_function(self, x1, x2, kappa=1.0, certificate=None):
         """Simulation function V = sqrt(w_bar' M_bar w_bar) / kappa.
 
-        Paper eqs. (SF_0), (SF_1), (SF_ij_0), (SF_ij_1), with
+        Paper eqs. (12), (13), (23), (24), with
         w = [x_1 - P x_2; x_2].  ``kappa * V >= ||y_1 - y_2||``.
 
         Parameters
@@ -600,8 +600,8 @@ class ApproximateSimulation:
         """A-priori precision delta with ||e(t)|| <= delta for all t.
 
         ``kind="corrected"`` (default) is max(S(0), sqrt(m) + 2 d/lambda)
-        (D9); ``kind="paper"`` is Theorem 1/2's formula (eqs.
-        (error_bound), (error_bound_ij)), conservative by about kappa.
+        (D9); ``kind="paper"`` is Theorem 1/2's formula (paper eqs.
+        (16), (27)), conservative by about kappa.
         ``ubar_sup`` and ``x2_sup`` bound sup ||u~_2|| and sup ||x_2||.
 
         Parameters
@@ -758,8 +758,8 @@ class ApproximateSimulation:
                  solve_ivp_method=None, **solver_opts):
         """Simulate the hierarchical closed loop (paper Fig. 1).
 
-        The concrete system runs under the interface (eq. (In_ij)), the
-        abstraction under u_2 = L_j x_2 + u~_2 (eq. (abstraction_ioft)).
+        The concrete system runs under the interface (paper eq. (21)), the
+        abstraction under u_2 = L_j x_2 + u~_2 (paper eq. (4)).
         Both switch exactly at located events; sliding follows Filippov's
         solution.  The comparison bound beta of D9 is integrated with the
         state, so ``resp.bound("trajectory")`` is as accurate as the
@@ -1012,7 +1012,7 @@ class ApproximateSimulation:
     # -- the interface input and a nonlinear plant ----------------------------
     def interface_input(self, x1, x2, ubar, pair=None):
         """The concrete input u_1 the interface applies (paper eq.
-        (In_ij), plus the offset compensation u_c,i of the theory page).
+        (21), plus the offset compensation u_c,i of the theory page).
 
         u_1 = R_ij u~_2 + (Q_ij + R_ij L_j) x_2 + K_i (x_1 - P x_2) + u_c,i
         with u_c,i = -pinv(B_i) offset_i (zero with
@@ -1460,7 +1460,7 @@ class ApproximateSimulationResponse(ct.TimeResponseData):
             samples, so pass a dense ``T`` for fast signals, or use
             `ApproximateSimulation.precision` with your own sup norms);
             "paper": Theorem 1/2's formula max(S(t), kappa b_p(t))
-            (eqs. (error_bound), (error_bound_ij)).
+            (paper eqs. (16), (27)).
         kappa : float
             Only used by "paper".
 
@@ -1612,7 +1612,7 @@ class ApproximateSimulationResponse(ct.TimeResponseData):
     def to_pandas(self, kappa=1.0):
         """Table of the run: time, plan, outputs, states, pair, error norm,
         S and the three bounds (`ctrl_pwa.present.tables.to_pandas`; the paper's
-        bound is eq. (error_bound_ij)).
+        bound is paper eq. (27)).
 
         Parameters
         ----------

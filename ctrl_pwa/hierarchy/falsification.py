@@ -169,7 +169,7 @@ class GridDisturbance:
     def as_signal(self, n):
         """The `~ctrl_pwa.simulation.signals.Signal` to pass to ``simulate`` (with the
         jump times of a ``hold`` signal as breakpoints): the disturbance
-        c_i(t) of eq. (PWA_concrete) that `falsify` searches (an extension
+        c_i(t) of paper eq. (1) that `falsify` searches (an extension
         beyond the paper; docs page "Tightness of the bounds").
 
         Parameters
@@ -865,7 +865,7 @@ class FalsificationResult:
     cbar : float
         Radius of the disturbance ball searched.
     kappa : float
-        The paper's kappa of eq. (error_bound_ij) used for the bound kind
+        The paper's kappa of paper eq. (27) used for the bound kind
         "paper" in ``max_bound`` and ``holds`` (default 1).
     """
 
