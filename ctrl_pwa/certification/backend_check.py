@@ -61,7 +61,7 @@ def _objective_value(cert):
 @dataclass
 class CrossCheckReport:
     """Outcome of `cross_check`: one certificate problem (paper eqs.
-    (LMI_M)/(LMI_Mij), (LMI_stable)/(LMI_stable_ij) at one lambda) solved
+    (14)/(25), (15)/(26) at one lambda) solved
     by two modelling backends / solvers, each result re-verified in numpy.
 
     Attributes
@@ -174,8 +174,8 @@ class CrossCheckReport:
 def cross_check(joints_or_cert, lam=None, backend=None, solver=None,
                 rtol=None, **certify_options):
     """Solve one certificate problem with a second modelling backend and
-    solver, and compare (paper eqs. (LMI_M)/(LMI_Mij),
-    (LMI_stable)/(LMI_stable_ij); an extension beyond the paper, see the
+    solver, and compare (paper eqs. (14)/(25),
+    (15)/(26); an extension beyond the paper, see the
     docs page "Solvers and accuracy").
 
     The reference certificate is re-verified in numpy, the same LMIs are

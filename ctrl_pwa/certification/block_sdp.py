@@ -4,7 +4,7 @@ paper; see ``docs/scale.md``, "The master problem").
 
 The master problem of constraint generation (`ctrl_pwa.certification.constraint_generation`)
 states, for each pair of its working set, the LMIs (L1)-(L3) of paper
-eqs. (LMI_M), (LMI_stable) with one common M.  In every block M appears
+eqs. (14), (15) with one common M.  In every block M appears
 only through maps of the form
 
     lyap:  M -> L' M R + R' M L          (e.g. -(A'M + MA + lam M))
@@ -381,7 +381,7 @@ class CongruenceSDP:
 
     def add_lyap(self, L, R, G, idx=None, F=None):
         """Add k blocks L_j' M R_j + R_j' M L_j + sum_i z_idx[j,i] F_ji -
-        G_j >= 0 (paper eq. (LMI_stable): -(A'M + MA + lam M) is L = -E,
+        G_j >= 0 (paper eq. (15): -(A'M + MA + lam M) is L = -E,
         R = (A + lam/2 I) E).
 
         Parameters
@@ -411,7 +411,7 @@ class CongruenceSDP:
 
     def add_cong(self, L, sgn, G, idx=None, F=None):
         """Add k blocks s_j L_j' M L_j + sum_i z_idx[j,i] F_ji - G_j >= 0
-        (paper eq. (LMI_M): Mbar - C'C is L = E, s = 1).
+        (paper eq. (14): Mbar - C'C is L = E, s = 1).
 
         Parameters
         ----------

@@ -1,16 +1,16 @@
 """The simulation function and the three error bounds of decision D9.
 
-Paper eqs. (SF_0), (SF_1), (SF_ij_0), (SF_ij_1) (the simulation function),
-the inequality labelled (error_bound) in the proof of Theorem 1
-(S >= ||e||), and eqs. (error_bound), (error_bound_ij) (the precisions of
+Paper eqs. (12), (13), (23), (24) (the simulation function),
+the inequality of paper eq. (17) in the proof of Theorem 1
+(S >= ||e||), and paper eqs. (16), (27) (the precisions of
 Theorems 1 and 2), as corrected by decision D9 (docs/decisions.md).
 With a `~ctrl_pwa.certification.certificate.Certificate` (Mbar = blkdiag(M, m), lambda) and
 omega_bar = [omega; 1]::
 
     S(omega_bar) = sqrt(omega_bar' Mbar omega_bar) >= ||e||       (by L1)
-    V            = S / kappa                                    (SF_*)
+    V            = S / kappa                  (paper eqs. (12), (13), (23), (24))
 
-and, along the joint system (eq. (entire_under_In_ij)) in a certified
+and, along the joint system (paper eq. (22)) in a certified
 cell, for almost every t::
 
     S' <= -(lam/2) S + (lam/2) sqrt(m) + d(t),
@@ -88,9 +88,9 @@ def _kappa(kappa):
 
 def storage(cert, pair, omega):
     """S = sqrt(omega_bar' Mbar omega_bar), the simulation function with
-    kappa = 1 (paper eqs. (SF_0)/(SF_1)/(SF_ij_0)/(SF_ij_1) times kappa;
-    D9).  ``S >= ||C' omega|| = ||e||`` by (L1), the inequality labelled
-    (error_bound) in the proof of Theorem 1.
+    kappa = 1 (paper eqs. (12)/(13)/(23)/(24) times kappa;
+    D9).  ``S >= ||C' omega|| = ||e||`` by (L1), the inequality of
+    paper eq. (17) in the proof of Theorem 1.
 
     Parameters
     ----------
@@ -141,8 +141,8 @@ S_value = storage
 
 
 def simulation_function(cert, pair, omega, kappa=1.0):
-    """V = S / kappa, paper eqs. (SF_0), (SF_1) (Theorem 1) and (SF_ij_0),
-    (SF_ij_1) (Theorem 2); ``kappa * V >= ||e||``.
+    """V = S / kappa, paper eqs. (12), (13) (Theorem 1) and paper eqs. (23),
+    (24) (Theorem 2); ``kappa * V >= ||e||``.
 
     Parameters
     ----------
@@ -171,8 +171,8 @@ def simulation_function(cert, pair, omega, kappa=1.0):
 
 
 def paper_b(cert, pair, ubar_sup, x2_sup):
-    """The paper's b_0 (cone cells) / b_1 (affine cells) of eqs.
-    (error_bound), (error_bound_ij): 2 (g1 ubar_sup + g2 c_sup_p + g3
+    """The paper's b_0 (cone cells) / b_1 (affine cells) of paper eqs.
+    (16), (27): 2 (g1 ubar_sup + g2 c_sup_p + g3
     x2_sup) / lam (+ sqrt(m_p) when the pair is lifted).
 
     Parameters
@@ -220,7 +220,7 @@ def precision(cert, S0, ubar_sup, x2_sup, kind="corrected", kappa=1.0,
 
     ``kind="corrected"`` (D9): max(S0, sqrt(m) + 2 dbar / lam), dbar =
     max_p (g1 ubar_sup + g2 c_sup_p + g3 x2_sup); independent of kappa.
-    ``kind="paper"``: Theorem 1/2 (eqs. (error_bound), (error_bound_ij)),
+    ``kind="paper"``: Theorem 1/2 (paper eqs. (16), (27)),
     max(S0, kappa max_p b_p) with `paper_b`.
 
     Parameters
@@ -290,7 +290,7 @@ def precision(cert, S0, ubar_sup, x2_sup, kind="corrected", kappa=1.0,
 
 def paper_bound(cert, S, pairs_t, ubar_sup, x2_sup, kappa):
     """The paper's bound along a run, max(S(t), kappa b_p(t)) (Theorem 1/2,
-    eqs. (error_bound), (error_bound_ij)), with the active pair's b_0 / b_1
+    paper eqs. (16), (27)), with the active pair's b_0 / b_1
     (`paper_b`).
 
     Parameters
@@ -337,8 +337,8 @@ def paper_bound(cert, S, pairs_t, ubar_sup, x2_sup, kappa):
 
 
 def corrected_bound(cert, S, ubar_sup, x2_sup):
-    """The corrected precision of D9 (replacing eqs. (error_bound),
-    (error_bound_ij)) as a constant time series (uses S[0]):
+    """The corrected precision of D9 (replacing paper eqs. (16),
+    (27)) as a constant time series (uses S[0]):
     ``np.full(len(S), precision(cert, S[0], ubar_sup, x2_sup))``.
 
     Parameters
@@ -384,7 +384,7 @@ class TrajectoryBound:
                 + ||Mbar^½ (B1bar x_2 + B2bar u~_2)|| + g2_p c_sup_p,
 
     beta(0) = S(0), with the active pair p.  Then ||e(t)|| <= S(t) <=
-    beta(t) (D9; refines paper eqs. (error_bound), (error_bound_ij)).
+    beta(t) (D9; refines paper eqs. (16), (27)).
     ``Mbar^½ B1bar`` and ``Mbar^½ B2bar`` are precomputed per pair.
 
     Parameters
@@ -587,7 +587,7 @@ def _psi(x):
 
 def trajectory_bound_samples(cert, time, pairs_t, x2, ubar, S0):
     """Offline comparison bound beta(t) of D9 for sampled signals (the
-    trajectory version of eqs. (error_bound), (error_bound_ij)).
+    trajectory version of paper eqs. (16), (27)).
 
     Integrates beta' = -(lam/2) beta + (lam/2) sqrt(m) + d_p(t) exactly
     (closed form of the linear ODE) with d_p linearly interpolated between

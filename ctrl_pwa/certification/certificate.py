@@ -25,8 +25,8 @@ Whatever the untrusted modules return becomes a `Certificate` only after
 `Certificate.verify` passed, so a wrong solver answer or a wrongly stated
 LMI can cost a certificate, never soundness.
 
-The LMIs (paper eqs. (LMI_M), (LMI_stable) for a linear abstraction,
-Theorem 1, and (LMI_Mij), (LMI_stable_ij) for a PWA abstraction,
+The LMIs (paper eqs. (14), (15) for a linear abstraction,
+Theorem 1, and paper eqs. (25), (26) for a PWA abstraction,
 Theorem 2), in the form fixed by decisions D7 and D9 (see
 ``docs/decisions.md`` and the theory page, "The certificate: LMIs
 (L1)-(L3)").  For every admissible pair p = (i, j) with joint system
@@ -58,8 +58,8 @@ of Ebar is zero, so the lifted LMIs are exactly the reduced ones plus
 m > 0, and nothing is lost, while S stays continuous across cone/affine
 switches.  With only cone cells m = 0 and every pair uses the reduced form.
 
-``structure="per_pair"`` is the paper's M_ij (eqs. (LMI_Mij),
-(LMI_stable_ij)): one (M_p, m_p) per pair, m_p = 0 on cone cells.  S then
+``structure="per_pair"`` is the paper's M_ij (paper eqs. (25),
+(26)): one (M_p, m_p) per pair, m_p = 0 on cone cells.  S then
 jumps at switches and the error bounds of D9 are not guaranteed along
 switching trajectories, so `ctrl_pwa.certification.bounds` refuses such a certificate
 (CertificateError) for every bound except the paper's formula.
@@ -201,7 +201,7 @@ def _frozen_value(v, memo=None):
 class LMIMatrices:
     """The constant matrices of one pair's LMIs, in the dimension the
     certificate uses for that pair (N on reduced cone pairs, N + 1 when
-    lifted).  Paper eqs. (LMI_M), (LMI_stable).
+    lifted).  Paper eqs. (14), (15).
 
     Attributes
     ----------
@@ -234,7 +234,7 @@ class LMIMatrices:
 @dataclass(frozen=True)
 class LMICheck:
     """One row of a `VerificationReport`: one check of paper eqs.
-    (LMI_M)/(LMI_Mij) or (LMI_stable)/(LMI_stable_ij) for one pair.
+    (14)/(25) or (15)/(26) for one pair.
 
     Attributes
     ----------
@@ -276,8 +276,8 @@ _EIG_CHECKS = ("L1", "L2", "L3")
 @dataclass
 class VerificationReport:
     """Outcome of `Certificate.verify`: every LMI of every pair recomputed
-    in numpy (paper eqs. (LMI_M), (LMI_stable), (LMI_Mij),
-    (LMI_stable_ij)).
+    in numpy (paper eqs. (14), (15), (25),
+    (26)).
 
     Attributes
     ----------
@@ -325,7 +325,7 @@ class VerificationReport:
     def margins(self, lmi):
         """Dict pair -> margin of one check, e.g. ``margins("L3")``.
 
-        The margins of the LMIs of eqs. (LMI_M), (LMI_stable).
+        The margins of the LMIs of paper eqs. (14), (15).
 
 
         Parameters
@@ -449,16 +449,16 @@ class Certificate:
     LMIs (L1)-(L3)"; decisions D7, D9).
 
     Holds Mbar = blkdiag(M, m), U_p, W_p and lambda satisfying paper eqs.
-    (LMI_M)/(LMI_Mij) and (LMI_stable)/(LMI_stable_ij) for every pair;
+    (14)/(25) and (15)/(26) for every pair;
     returned by `certify` only after `verify` passed.  The simulation
     function is S = sqrt(omega_bar' Mbar omega_bar) and V = S / kappa
-    (paper eqs. (SF_0), (SF_1), (SF_ij_0), (SF_ij_1)); see
+    (paper eqs. (12), (13), (23), (24)); see
     `ctrl_pwa.certification.bounds`.
 
     Attributes
     ----------
     lam : float
-        The decay parameter lambda of eq. (LMI_stable).
+        The decay parameter lambda of paper eq. (15).
     pairs : list of tuple
         The certified pairs (i, j).
     M : dict
@@ -614,7 +614,7 @@ class Certificate:
         """A copy with informative fields changed (``bound``, ``search``,
         ``lam_max``, ``status``, ``solve_time``, ``repair``,
         ``meta_groups``) that keeps this certificate's proof: none of these
-        fields enters the LMIs (paper eqs. (LMI_M), (LMI_stable)) or the
+        fields enters the LMIs (paper eqs. (14), (15)) or the
         gains, so the cached `ProofReport` and proven gains stay valid.
         Any other field needs ``dataclasses.replace`` and a new proof (an
         extension beyond the paper, issue 19).
@@ -655,7 +655,7 @@ class Certificate:
     def lam_of(self, pair):
         """The decay rate of ``pair``'s (L3): its lambda_p if the
         certificate has per-pair rates (``pair_lam``), else ``lam``
-        (paper eq. (LMI_stable); per-pair rates are an extension beyond
+        (paper eq. (15); per-pair rates are an extension beyond
         the paper, docs page "Tightness of the bounds").
 
         Parameters
@@ -708,7 +708,7 @@ class Certificate:
 
     def Mbar(self, pair):
         """Mbar = blkdiag(M, m), (N+1, N+1), or M (N, N) on a reduced cone
-        pair (D7; paper eqs. (SF_0), (SF_1)).
+        pair (D7; paper eqs. (12), (13)).
 
         Parameters
         ----------
@@ -738,7 +738,7 @@ class Certificate:
     def matrices(self, pair):
         """The constant data of the pair's LMIs in the dimension the
         certificate uses (`LMIMatrices`), for independent checks of
-        eqs. (LMI_M), (LMI_stable).
+        paper eqs. (14), (15).
 
         Parameters
         ----------
@@ -791,7 +791,7 @@ class Certificate:
         solved as stated, Mhalf(T M T) T^-1 when it was balanced (the
         symmetric root of the badly scaled M itself is inaccurate; any
         factor gives the same norms ||R v|| = sqrt(v' M v), the paper's
-        simulation function of eq. (SF_0)).
+        simulation function of paper eq. (12)).
 
         Parameters
         ----------
@@ -825,7 +825,7 @@ class Certificate:
         ------
         CertificateError
             When the stored numbers are not proven to satisfy paper eqs.
-            (LMI_M), (LMI_stable) / (LMI_Mij), (LMI_stable_ij): names the
+            (14), (15) / (25), (26): names the
             pair and the LMI.
 
         Examples
@@ -1070,8 +1070,8 @@ class Certificate:
         return self.precision(S0, ubar_sup, x2_sup)
 
     def precision(self, S0=0.0, ubar_sup=None, x2_sup=None, u2_sup=None):
-        """The corrected a-priori precision of D9 (replacing eq.
-        (error_bound) of Theorem 1),
+        """The corrected a-priori precision of D9 (replacing paper eq.
+        (16) of Theorem 1),
         max(S0, sqrt(m) + 2 dbar / lam) (defaults: the certify weights),
         as a rigorous upper bound for the stored numbers: the certificate
         is proven first (`require_proof`, `CertificateError` naming the
@@ -1118,7 +1118,7 @@ class Certificate:
         """The corrected precision of D9, max(S0, sqrt(m) + 2 dbar / lam),
         evaluated in plain floating point from float gains, with no proof:
         the objective the lambda search compares before a candidate is
-        proven, NOT a bound (use `precision`).  Paper eq. (error_bound) as
+        proven, NOT a bound (use `precision`).  Paper eq. (16) as
         corrected by D9.
 
         Parameters
@@ -1161,7 +1161,7 @@ class Certificate:
     # -- proof ---------------------------------------------------------------
     def prove(self, raise_on_failure=True, bounds=True):
         """Prove in floating point that the stored numbers satisfy paper
-        eqs. (LMI_M), (LMI_stable) / (LMI_Mij), (LMI_stable_ij) exactly:
+        eqs. (14), (15) / (25), (26) exactly:
         (L1), (L2) strictly, (L3), and the exact side conditions (an
         extension beyond the paper; theorem and error bounds in
         `ctrl_pwa.certification.proof`).  `verify` stays the float diagnostic.
@@ -1238,8 +1238,8 @@ class Certificate:
     # -- verification -------------------------------------------------------
     def verify(self, rtol=None, raise_on_failure=True):
         """Recompute every LMI's eigenvalues in numpy from the stored
-        numbers (paper eqs. (LMI_M), (LMI_stable),
-        (LMI_Mij), (LMI_stable_ij)).
+        numbers (paper eqs. (14), (15),
+        (25), (26)).
 
         Checks per pair: M symmetric; (L1) lambda_min(Mbar - Cbar'Cbar) >=
         -rtol*scale; (L2) lambda_min(Mbar - Ebar'U Ebar) > 0 (strict);
@@ -1473,7 +1473,7 @@ class Certificate:
 # ---------------------------------------------------------------------------
 def lmi_matrices(J, lam, lifted):
     """The constant matrices of one pair's LMIs (L1)-(L3) (paper eqs.
-    (LMI_M), (LMI_stable); reduced on cone cells by decision D7).
+    (14), (15); reduced on cone cells by decision D7).
 
     Parameters
     ----------

@@ -1,8 +1,8 @@
 """Certificates for many pairs by constraint generation (an extension
 beyond the paper; see ``docs/scale.md``).
 
-The LMIs of paper eqs. (LMI_M) and (LMI_stable) (Theorem 1) or (LMI_Mij)
-and (LMI_stable_ij) (Theorem 2) with one common M (``structure="common"``)
+The LMIs of paper eqs. (14) and (15) (Theorem 1) or paper eqs. (25)
+and (26) (Theorem 2) with one common M (``structure="common"``)
 are, for every pair p,
 
     (L1)  Mbar - Cbar' Cbar                          >= 0
@@ -901,8 +901,8 @@ def certify_constraint_generation(joints, lam, solver=None, ubar_sup=1.0,
                                   return_info=False, progress=None,
                                   diagnose=True, master="ipm", client=None):
     """Certify a common simulation function for many pairs by constraint
-    generation (paper eqs. (LMI_M), (LMI_stable) / (LMI_Mij),
-    (LMI_stable_ij) with one M; an extension beyond the paper, see
+    generation (paper eqs. (14), (15) / (25),
+    (26) with one M; an extension beyond the paper, see
     ``docs/scale.md`` and the module docs).
 
     Usually called through ``certify(..., method="constraint_generation")``

@@ -65,7 +65,7 @@ def decay_rate(J):
 
 
 def search_lambda(attempt, joints, lam_range, lam_rtol, infeasible):
-    """Search the decay rate lambda of (LMI_stable)/(LMI_stable_ij) that
+    """Search the decay rate lambda of paper eqs. (15)/(26) that
     gives the smallest corrected bound (paper Theorems 1 and 2; the
     search itself is an extension beyond the paper, see docs/solvers.md).
 
@@ -199,7 +199,7 @@ def golden_section(f, a, b, width=0.0, steps=None):
     [a, b]: shrink the bracket until it is at most ``width`` wide, or for
     ``steps`` steps when given.  Only the calls of ``f`` matter (callers
     cache them and keep the best point); returns the final bracket.
-    Used by the lambda search of (LMI_stable) and by the gain co-design's
+    Used by the lambda search of paper eq. (15) and by the gain co-design's
     lambda search (extensions beyond the paper, docs/solvers.md).
 
     Parameters

@@ -6,8 +6,8 @@ accepted only if `~ctrl_pwa.certification.certificate.Certificate.verify` (numpy
 `ctrl_pwa.certification.certificate`) passes.  A mistake here costs a certificate (an
 infeasible problem or a failed verification), never soundness.
 
-The problem (paper eqs. (LMI_M), (LMI_stable), (LMI_Mij),
-(LMI_stable_ij), with the margins and the D9 objective documented in
+The problem (paper eqs. (14), (15), (25),
+(26), with the margins and the D9 objective documented in
 `~ctrl_pwa.certification.solve.certify`) is stated ONCE, in `_state`, through a
 small backend adapter with the operations it needs: a symmetric or scalar
 variable, a constant, the congruence T' X T, the Lyapunov term
@@ -342,7 +342,7 @@ _ADAPTERS = {"picos": _Picos, "cvxpy": _Cvxpy}
 # ---------------------------------------------------------------------------
 def _multiplier(be, name, E):
     """An elementwise nonnegative symmetric multiplier X on the rows of E
-    and E' X E (the S-procedure term of eqs. (LMI_M), (LMI_stable));
+    and E' X E (the S-procedure term of paper eqs. (14), (15));
     (None, zeros) when E has no rows."""
     b, D = E.shape
     if not b:
@@ -353,8 +353,8 @@ def _multiplier(be, name, E):
 
 
 def _state(d, be):
-    """State the LMIs (L1)-(L3) of `d` (eqs. (LMI_M)/(LMI_Mij),
-    (LMI_stable)/(LMI_stable_ij)) and the objective in backend ``be``.
+    """State the LMIs (L1)-(L3) of `d` (paper eqs. (14)/(25),
+    (15)/(26)) and the objective in backend ``be``.
     Returns ((Mvars, mvars, UW, s), objective)."""
     pairs, N, lam = d.pairs, d.N, d.lam
     Mvars, mvars = {}, {}
@@ -393,7 +393,7 @@ def _state(d, be):
             L3 = be.lyapunov(mats.A, Mb) + EWE + lamM
             blk3 = pd.blk
         UW[p] = (U, W)
-        # (L1), eqs. (LMI_M)/(LMI_Mij), with a margin
+        # (L1), paper eqs. (14)/(25), with a margin
         be.psd(Mb - be.const(pd.CtC), mg * ID)
         if d.relax:
             be.psd(Mb - EUE + s * be.const(ID), mg * ID)

@@ -103,7 +103,7 @@ def _l3(mats, Mb, W, lam):
 
 def rated_certificate(cert, lam, W):
     """The certificate ``cert`` with per-pair decay rates ``lam`` (pair ->
-    lambda_p) and multipliers ``W`` in its (L3) (paper eq. (LMI_stable)
+    lambda_p) and multipliers ``W`` in its (L3) (paper eq. (15)
     with lambda per pair; an extension beyond the paper, Proposition P1
     on the docs page "Tightness of the bounds"), proven: a pair whose
     rate the floating-point proof does not pass falls back to the
@@ -248,7 +248,7 @@ def _pair_rates(items, solver, rtol, margin):
 def pair_decay_rates(cert, solver=None, rtol=None, margin=None,
                      client=None):
     """The largest decay rate lambda_p of every pair for the certificate's
-    Mbar (its (L3), paper eqs. (LMI_stable), (LMI_stable_ij), with lambda
+    Mbar (its (L3), paper eqs. (15), (26), with lambda
     per pair; an extension beyond the paper, docs page "Tightness of the
     bounds", Proposition P1).
 
@@ -468,8 +468,8 @@ def optimise_pair_rates(asim, run=None, *, cert=None, fraction=None,
                         max_iter=None, kappa=None, disturbance=None,
                         solver=None):
     """Choose per-pair decay rates lambda_p together with the one common
-    M to make the bound smaller (paper eqs. (LMI_stable),
-    (LMI_stable_ij) with lambda per pair; an extension beyond the paper,
+    M to make the bound smaller (paper eqs. (15),
+    (26) with lambda per pair; an extension beyond the paper,
     docs page "Tightness of the bounds", section "Per-pair decay rates
     chosen with M").
 

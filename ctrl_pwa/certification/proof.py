@@ -6,8 +6,8 @@ matrices are formed with rounding, the eigenvalues are computed with
 rounding, and the tolerance lets a false certificate through, issue 19).
 This module proves, in float64 arithmetic with round-to-nearest only (no
 switching of rounding modes, no dependency beyond numpy), that the numbers
-stored in a `Certificate` satisfy the paper's LMIs (eqs. (LMI_M),
-(LMI_stable) of Theorem 1 and (LMI_Mij), (LMI_stable_ij) of Theorem 2, in
+stored in a `Certificate` satisfy the paper's LMIs (paper eqs. (14),
+(15) of Theorem 1 and paper eqs. (25), (26) of Theorem 2, in
 the form (L1)-(L3) of decisions D7 and D9; see `ctrl_pwa.certification.certificate`)
 exactly, as real-number inequalities.  It is an extension beyond the
 paper, which states the LMIs but not how to check them.
@@ -547,8 +547,8 @@ class ProofRow:
     pair : tuple or None
         The pair, or None for a global check.
     lmi : str
-        "L1", "L2", "L3" (the Cholesky proofs of paper eqs. (LMI_M),
-        (LMI_stable)); "exact" (all exact side conditions of the pair
+        "L1", "L2", "L3" (the Cholesky proofs of paper eqs. (14),
+        (15)); "exact" (all exact side conditions of the pair
         hold); or the exact check that failed: "lam", "pair lam",
         "balance", "pairs", "shape", "finite", "M sym", "U sym", "W sym",
         "U>=0", "W>=0", "m", "affine rows", "common".
@@ -596,8 +596,8 @@ _PROOF_LMIS = ("L1", "L2", "L3")
 @dataclass(frozen=True)
 class ProofReport:
     """Outcome of `Certificate.prove`: a floating-point proof of every LMI
-    of every pair (paper eqs. (LMI_M), (LMI_stable), (LMI_Mij),
-    (LMI_stable_ij); an extension beyond the paper, see
+    of every pair (paper eqs. (14), (15), (25),
+    (26); an extension beyond the paper, see
     `ctrl_pwa.certification.proof`).
 
     Attributes
@@ -650,7 +650,7 @@ class ProofReport:
 
     def lower_bounds(self, lmi):
         """Dict pair -> proven lower bound of one LMI, e.g. ``"L3"``
-        (eqs. (LMI_M), (LMI_stable)).
+        (paper eqs. (14), (15)).
 
         Parameters
         ----------
@@ -983,7 +983,7 @@ def proof_parts(cert, chunks):
     the rows are the whole report).  ``global rows + [prove_part(q) for
     q in parts]`` concatenated is the report of `prove_certificate`, row
     for row (an extension beyond the paper: the proof of paper eqs.
-    (LMI_M), (LMI_stable) in pieces, for ``certify(client=...)``).
+    (14), (15) in pieces, for ``certify(client=...)``).
 
     Parameters
     ----------
@@ -1406,7 +1406,7 @@ def proven_precision(cert, S0=0.0, ubar_sup=None, x2_sup=None, report=None):
 @dataclass(frozen=True)
 class RepairInfo:
     """What `repair_certificate` did (an extension beyond the paper: the
-    LMIs of eqs. (LMI_M), (LMI_stable) made provable by a small scaling).
+    LMIs of paper eqs. (14), (15) made provable by a small scaling).
 
     Attributes
     ----------

@@ -188,8 +188,8 @@ def certify(joints, lam=None, solver=None, structure="common", ubar_sup=1.0,
             lam_rtol=None, backend="picos", method="auto", client=None):
     """Certify a simulation function for all pairs (paper Theorems 1, 2).
 
-    Solves paper eqs. (LMI_M) and (LMI_stable) (Theorem 1) or (LMI_Mij)
-    and (LMI_stable_ij) (Theorem 2) with picos or cvxpy (``backend``) for
+    Solves paper eqs. (14) and (15) (Theorem 1) or paper eqs. (25)
+    and (26) (Theorem 2) with picos or cvxpy (``backend``) for
     every joint system, then rebuilds the certificate from the returned
     numbers and re-verifies it in numpy (`Certificate.verify`); the
     solver's status is never trusted.
@@ -232,7 +232,7 @@ def certify(joints, lam=None, solver=None, structure="common", ubar_sup=1.0,
         One per admissible pair (a dict pair -> JointSystem also works).
     lam : float or dict, optional
         Decay parameter lambda > 0.  A dict pair -> lambda_p certifies
-        every pair's (L3) (eq. (LMI_stable)) at its own rate with the one
+        every pair's (L3) (paper eq. (15)) at its own rate with the one
         common M and m (structure "common", monolithic; an extension
         beyond the paper, docs page "Tightness of the bounds"):
         ``cert.pair_lam`` records the rates, ``cert.lam`` is their
