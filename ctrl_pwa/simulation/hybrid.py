@@ -1,8 +1,8 @@
 """Event-based simulation of switched (piecewise) vector fields.
 
 This is the simulation engine behind `PWASystem.simulate` (the concrete
-system of paper eq. (PWA_concrete)) and behind the closed-loop simulation
-of the joint system (paper eq. (entire_under_In)).  It knows nothing about
+system of paper eq. (1)) and behind the closed-loop simulation
+of the joint system (paper eq. (11)).  It knows nothing about
 PWA matrices: it integrates a list of vector fields ``fields[q](t, z)``, mode
 ``q`` being active while ``z`` lies in the polyhedron ``regions[q]``.
 
@@ -475,7 +475,7 @@ def simulate_hybrid(fields, regions, T, x0, *, mode0=None, breakpoints=(),
     """Simulate a switched system z' = f_q(t, z), q active while z in X_q.
 
     The generic engine behind the concrete system of paper
-    eq. (PWA_concrete) and the joint system of eq. (entire_under_In); see
+    eq. (1) and the joint system of paper eq. (11); see
     the module docstring and the simulation-semantics section of
     docs/decisions.md for the event, sliding and sampling semantics.
 

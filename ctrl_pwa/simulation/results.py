@@ -22,7 +22,7 @@ __all__ = ["Switch", "HybridTrajectory", "HybridResponse"]
 @dataclass(frozen=True)
 class Switch:
     """One discrete transition of a hybrid run: the active mode i of paper
-    eq. (PWA_concrete) (or pair (i, j)) changes, or a sliding motion starts
+    eq. (1) (or pair (i, j)) changes, or a sliding motion starts
     or ends.
 
     Attributes
@@ -55,8 +55,8 @@ class Switch:
 
 @dataclass
 class HybridTrajectory:
-    """Result of `simulate_hybrid` (a run of paper eq. (PWA_concrete) or of
-    the joint system eq. (entire_under_In)).
+    """Result of `simulate_hybrid` (a run of paper eq. (1) or of
+    the joint system of paper eq. (11)).
 
     Attributes
     ----------
@@ -120,7 +120,7 @@ class HybridResponse(ct.TimeResponseData):
     """Time response of a PWA system (`simulate_pwa`), a
     `control.TimeResponseData` with the discrete information of the run.
 
-    Simulates paper eq. (PWA_concrete).  ``time``, ``outputs``, ``states``,
+    Simulates paper eq. (1).  ``time``, ``outputs``, ``states``,
     ``inputs`` behave as in python-control; ``outputs`` are ``C_i x`` with
     the active mode ``i`` at each sample.
 

@@ -1,7 +1,7 @@
 """Input and disturbance signals for the hybrid simulator.
 
 The plan ubar_2(t) and the disturbance c_i(t) of the paper (the lumped
-affine term of eq. (PWA_concrete)) enter the right-hand side of every mode.
+affine term of paper eq. (1)) enter the right-hand side of every mode.
 `as_signal` turns the forms a user may give -- nothing, a constant, a
 callable ``f(t)`` (a disturbance also ``f(t, x)``), or samples
 ``(timepts, values)`` -- into one `Signal` object whose ``__call__`` is
@@ -41,8 +41,8 @@ def _shape_msg(name, got, size):
 class Signal:
     """A vector signal s(t) or s(t, x) of fixed size.
 
-    Used for the plan ubar_2(t) and the disturbance c_i(t) (paper,
-    eq. (PWA_concrete) and eq. (interface)); `as_signal` is the usual way to
+    Used for the plan ubar_2(t) and the disturbance c_i(t) (paper
+    eqs. (1) and (4)); `as_signal` is the usual way to
     build one.
 
     Parameters
@@ -439,7 +439,7 @@ def as_signal(value, size, name, *, allow_state=False, hold="linear"):
     """Convert an input or disturbance specification to a `Signal`.
 
     This is how the plan ubar_2(t) and the disturbance c_i(t) of the paper
-    (eq. (PWA_concrete), eq. (interface)) are given to the simulators.
+    (paper eqs. (1), (4)) are given to the simulators.
 
     Parameters
     ----------
