@@ -1,11 +1,11 @@
 """Save and load PWA systems, approximate-simulation set-ups and
 certificates in one portable JSON file.
 
-`save` writes a `~ctrl_pwa.systems.pwa.PWASystem` (paper eq. (PWA_concrete)), an
+`save` writes a `~ctrl_pwa.systems.pwa.PWASystem` (paper eq. (1)), an
 `~ctrl_pwa.hierarchy.approx.ApproximateSimulation` set-up (concrete system,
-abstraction, P, K_i, L_j, R_ij of eqs. (In), (In_ij), and its certificate
+abstraction, P, K_i, L_j, R_ij of paper eqs. (10), (21), and its certificate
 if it has one) or a `~ctrl_pwa.certification.certificate.Certificate` (Mbar, U_p, W_p,
-lambda of eqs. (LMI_M)-(LMI_stable_ij) with the joint systems it was
+lambda of paper eqs. (14)-(26) with the joint systems it was
 computed for).  This is an extension beyond the paper; the file format is
 described on the docs page "Coming from python-control".
 
@@ -845,11 +845,11 @@ def save(obj, path):
 
     An extension beyond the paper (see the docs page "Coming from
     python-control").  For an `~ctrl_pwa.hierarchy.approx.ApproximateSimulation` the
-    file holds the concrete system (eq. (PWA_concrete)), the abstraction,
-    P, the gains K_i, L_j, R_ij of eq. (In_ij) (paper sign) and the
+    file holds the concrete system (paper eq. (1)), the abstraction,
+    P, the gains K_i, L_j, R_ij of paper eq. (21) (paper sign) and the
     certificate if one was computed; a
     `~ctrl_pwa.certification.certificate.Certificate` is saved with its joint systems
-    (eq. (entire_under_In_ij)).
+    (paper eq. (22)).
 
     Parameters
     ----------
@@ -907,7 +907,7 @@ def load(path, rtol=None):
 
     An extension beyond the paper.  A certificate (alone, or inside an
     `~ctrl_pwa.hierarchy.approx.ApproximateSimulation` set-up) is re-verified in
-    numpy (`Certificate.verify`, paper eqs. (LMI_M)-(LMI_stable_ij))
+    numpy (`Certificate.verify`, paper eqs. (14)-(26))
     against the joint systems it is loaded with; for a set-up those are
     rebuilt from the loaded systems and gains and must equal the ones the
     certificate was computed for.
