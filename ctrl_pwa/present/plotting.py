@@ -285,7 +285,7 @@ def control_plot(ax, lines=None, legend=None):
 def mode_colors(count):
     """The colours of regions / modes 0..count-1 (as `plot_partition` uses).
 
-    The regions X_i of paper eq. (PWA_concrete) get the same colour in the
+    The regions X_i of paper eq. (1) get the same colour in the
     partition plot and in the shading of a response (an extension beyond
     the paper, whose figures are not coloured by mode).
 
@@ -556,7 +556,7 @@ def plot_hybrid_response(resp, ax=None, outputs=None, shade=True,
     """Outputs of a PWA system's run over time, the active mode shaded.
 
     Draws each output y(t) of a `~ctrl_pwa.simulation.results.HybridResponse`
-    (paper eq. (PWA_concrete); y = C_i x in the active mode i) and shades every
+    (paper eq. (1); y = C_i x in the active mode i) and shades every
     time interval by the mode active on it, in the colours of
     `PWASystem.plot_partition`, so the two figures read together.  Sliding
     intervals are hatched.  An extension beyond the paper.

@@ -1,10 +1,10 @@
 """Results as pandas tables, like `control.TimeResponseData.to_pandas`.
 
 `to_pandas` turns the responses of the hybrid simulator (paper eq.
-(PWA_concrete)) and of the hierarchical closed loop (paper Fig. 1, eqs.
-(entire_under_In), (entire_under_In_ij)) into one row per output sample,
+(1)) and of the hierarchical closed loop (paper Fig. 1, paper eqs.
+(11), (22)) into one row per output sample,
 and the reports of the partition check, the pair pruning (D4) and the
-certificate verification (eqs. (LMI_M)-(LMI_stable_ij)) into one row per
+certificate verification (paper eqs. (14)-(26)) into one row per
 item.  Each class's ``to_pandas()`` method calls its own table function
 here (`hybrid_table`, `approx_table`, `partition_table`,
 `pairs_table`, `explanation_table`; the trusted `VerificationReport` makes its own table, as
@@ -145,7 +145,7 @@ def to_pandas(obj, kappa=1.0):
 
     An extension beyond the paper; the columns are listed in the module
     documentation (`ctrl_pwa.present.tables`).  Responses of the hybrid simulator
-    (eq. (PWA_concrete)) and of the approximate simulation (Theorems 1
+    (paper eq. (1)) and of the approximate simulation (Theorems 1
     and 2: error, simulation function, the three bounds of D9) give one
     row per sample; `PartitionReport` one row per problem found,
     `PairReport` one row per pair (i, j) considered (D4),
