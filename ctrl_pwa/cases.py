@@ -64,14 +64,14 @@ class PaperCase:
     ----------
     name : str
     concrete : PWASystem
-        The concrete system Sigma (paper eq. (PWA_concrete_simulation)).
+        The concrete system Sigma (paper eq. (28)).
     abstraction : control.StateSpace or PWASystem
-        Sigma' (eq. (PWA_abstract_simulation)) or Sigma''
-        (eq. (PWA_abstract_simulation_1)).
+        Sigma' (paper eq. (29)) or Sigma''
+        (paper eq. (30)).
     K : list of ndarray
         Interface gains K_i per concrete mode.
     L : list of ndarray
-        Abstraction input transformations L_j (eq. (abstraction_ioft)).
+        Abstraction input transformations L_j (paper eq. (4)).
     kappa : float
         The kappa used in the paper's figures.
     disturbance : callable
