@@ -28,7 +28,8 @@ from ctrl_pwa.relation.joint import JointSystem
 PKG = pathlib.Path(cp.__file__).parent
 
 
-#: A citation of the paper: an equation label, a theorem / lemma /
+#: A citation of the paper: an equation ("paper eq. (14)", numbered as
+#: in docs/glossary.md), a theorem / lemma /
 #: section / figure, a design decision (D1-D9, docs/decisions.md), or the
 #: statement that this is an extension beyond the paper.
 CITATION = re.compile(
