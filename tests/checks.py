@@ -1,7 +1,7 @@
 """The independent certificate check shared by the tests.
 
-`independent_check` re-derives the LMIs (L1)-(L3) of paper eqs. (LMI_M),
-(LMI_stable), (LMI_Mij), (LMI_stable_ij) from the raw joint matrices
+`independent_check` re-derives the LMIs (L1)-(L3) of paper eqs. (14),
+(15), (25), (26) from the raw joint matrices
 (A', C', Ebar, not ctrl_pwa's `lmi_matrices`) and checks the
 certificate's numbers with eigenvalues computed here, not by
 `Certificate.verify`.

@@ -4,7 +4,7 @@ An abstraction on R^m is cut into 2-4 parallel strips along a direction
 d; the concrete partition of R^n takes the same strips seen from x_1
 (D5: the strip of pinv(P) x_1) and splits each one into one or two
 concrete strips.  Every concrete mode i lying in abstraction strip j is
-built so that the matching equations (paper eq. (approximate_relation_ij))
+built so that the matching equations (paper eq. (9))
 
     C_i P = H_j,        A_i P + B_i Q_i = P F_j
 

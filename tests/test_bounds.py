@@ -1,5 +1,5 @@
-"""Tests of ctrl_pwa.certification.bounds: the simulation function (paper eqs. (SF_0),
-(SF_1)) and the three bounds of D9, checked against simulations of a
+"""Tests of ctrl_pwa.certification.bounds: the simulation function (paper eqs. (12),
+(13)) and the three bounds of D9, checked against simulations of a
 single (non-switching) joint system under bounded disturbances, including
 adversarial ones.
 """

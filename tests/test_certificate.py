@@ -1,5 +1,5 @@
 """Tests of ctrl_pwa.certification.certificate: the LMIs (L1)-(L3) of docs/theory.md
-(paper eqs. (LMI_M), (LMI_stable), (LMI_Mij), (LMI_stable_ij)).
+(paper eqs. (14), (15), (25), (26)).
 
 Joint systems are built here directly from matrices (D2, D4, D5), so the
 tests do not depend on the builders in joint.py.  Every certificate the

@@ -1,6 +1,6 @@
 """Tests of the cvxpy backend of ctrl_pwa.certification.certificate and of cross_check:
-the same LMIs (L1)-(L3) of docs/theory.md (paper eqs. (LMI_M),
-(LMI_stable), (LMI_Mij), (LMI_stable_ij)) stated in a second modelling
+the same LMIs (L1)-(L3) of docs/theory.md (paper eqs. (14),
+(15), (25), (26)) stated in a second modelling
 layer and solved by a second solver (Clarabel), then re-verified in numpy.
 
 Every certificate is re-checked with eigenvalues computed in the test

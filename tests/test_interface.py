@@ -1,4 +1,4 @@
-"""Tests of ctrl_pwa.relation.interface: paper eqs. (In), (In_ij); D1."""
+"""Tests of ctrl_pwa.relation.interface: paper eqs. (10), (21); D1."""
 
 import numpy as np
 import pytest

@@ -1,5 +1,5 @@
 """Tests of the joint-system builders in ctrl_pwa.relation.joint: paper eqs.
-(entire_under_In_ij), (partition_ij); D2, D4, D5."""
+(22), (20); D2, D4, D5."""
 
 import numpy as np
 import pytest

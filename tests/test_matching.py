@@ -1,4 +1,4 @@
-"""Tests of ctrl_pwa.relation.matching: paper eq. (approximate_relation_ij), D3."""
+"""Tests of ctrl_pwa.relation.matching: paper eq. (9), D3."""
 
 import numpy as np
 import pytest

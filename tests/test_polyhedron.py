@@ -1,5 +1,5 @@
 """Tests of ctrl_pwa.geometry.polyhedron (regions {x : E x >= f}, paper eq.
-(PWA_concrete))."""
+(1))."""
 
 import matplotlib
 

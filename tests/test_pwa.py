@@ -1,4 +1,4 @@
-"""Tests of ctrl_pwa.systems.pwa.PWASystem (paper eq. (PWA_concrete))."""
+"""Tests of ctrl_pwa.systems.pwa.PWASystem (paper eq. (1))."""
 
 import matplotlib
 
