@@ -387,14 +387,15 @@ class Polyhedron:
         thousands of boxes (issue 23).
 
         With u_k = E_k / ||E_k|| and every pair of rows either parallel
-        (|u_k' u_l| = 1) or orthogonal (u_k' u_l = 0) to 1e-12, the set is
+        (``abs(u_k' u_l) = 1``) or orthogonal (``u_k' u_l = 0``) to 1e-12, the set is
         {x : lo_d <= d' x <= hi_d} over the distinct directions d, so the
         largest inscribed ball has radius min_d (hi_d - lo_d) / 2 (infinite
         when no direction is bounded on both sides) and its centre is the
         midpoint along each two-sided direction; a one-sided direction puts
         the centre at the ball's radius (or 1 when it is infinite) inside
         its bound, as `chebyshev_center` does with its cap.  Empty and thin
-        sets (some hi_d - lo_d <= 1e-9 max(1, |lo_d|, |hi_d|)) return None.
+        sets (some ``hi_d - lo_d <= 1e-9 max(1, abs(lo_d), abs(hi_d))``) return
+        None.
 
         Returns
         -------
