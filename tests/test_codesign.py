@@ -2,13 +2,13 @@
 limit, the usual certificate of them passes an independent eigenvalue
 check, and the bound is no larger than with LQR gains of the same size."""
 
-import time
 
 import control as ct
 import numpy as np
 import pytest
 
 import ctrl_pwa as cp
+from ctrl_pwa.synthesis import codesign as codesign_mod
 from checks import independent_check
 from test_falsification import one_mode_case
 
@@ -67,14 +67,24 @@ def _unstable_plant():
             ct.ss([[0.0]], [[1.0]], [[1.0]], 0))
 
 
-def test_too_tight_gain_bound_raises_gain_error_naming_a_feasible_one():
+def test_too_tight_gain_bound_raises_gain_error_naming_a_feasible_one(
+        monkeypatch):
     conc, abst = _unstable_plant()
     opts = dict(n_lam=2, n_golden=0, refine=0, select="proxy")
-    t0 = time.perf_counter()
+    tried = []                     # every lambda the co-design solves at
+    convex_at = codesign_mod._convex_at
+
+    def recording(sdp, terms, lam, *args):
+        tried.append(lam)
+        return convex_at(sdp, terms, lam, *args)
+
+    monkeypatch.setattr(codesign_mod, "_convex_at", recording)
     with pytest.raises(cp.GainError, match="too tight") as err:
         cp.ApproximateSimulation(conc, abst, K="lmi", L=[[-1.0]],
                                  gain_bound=1.5, codesign=opts)
-    assert time.perf_counter() - t0 < 10.0        # no lambda -> 0 search
+    # no lambda -> 0 search: only the n_lam = 2 grid points were solved
+    assert len(tried) == 2 and min(tried) > 0
+    monkeypatch.undo()
     fac = err.value.factor
     assert fac is not None
     # independent: a bound below 2 cannot stabilise mode 1 at all, so the
