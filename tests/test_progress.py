@@ -127,8 +127,8 @@ def test_off_imports_and_prints_nothing(tiny, monkeypatch):
             asked.append(name)
         return real_import(name, *args, **kwargs)
 
-    from ctrl_pwa.simulation import hybrid
-    monkeypatch.setattr(hybrid, "SIMULATION_BAR_DELAY", 0.0)
+    from ctrl_pwa.simulation import run as hybrid_run
+    monkeypatch.setattr(hybrid_run, "SIMULATION_BAR_DELAY", 0.0)
     err = FakeTerminal()
     monkeypatch.setattr(sys, "stderr", err)
     monkeypatch.setattr(builtins, "__import__", spy)
@@ -139,8 +139,8 @@ def test_off_imports_and_prints_nothing(tiny, monkeypatch):
 
 def test_bars_at_a_terminal(tiny, monkeypatch):
     pytest.importorskip("tqdm")
-    from ctrl_pwa.simulation import hybrid
-    monkeypatch.setattr(hybrid, "SIMULATION_BAR_DELAY", 0.0)
+    from ctrl_pwa.simulation import run as hybrid_run
+    monkeypatch.setattr(hybrid_run, "SIMULATION_BAR_DELAY", 0.0)
     err = FakeTerminal()
     monkeypatch.setattr(sys, "stderr", err)
     assert cp.progress_enabled()      # the default: a person watches

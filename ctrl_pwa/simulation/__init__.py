@@ -1,6 +1,7 @@
 """Exact event-based hybrid simulation: signals, the pure-numpy switching
 logic, the one adapter to scipy's and python-control's private API
-(``integrator``), the run loop (``hybrid``) and its results.
+(``integrator``), `simulate_hybrid` (``hybrid``), its run loop (``run``)
+on the engine of a run (``engine``), and its results.
 """
 
 from .signals import Signal, as_signal, HOLDS
