@@ -184,7 +184,7 @@ KWARG_TESTS = {
         lambda: _asim().simulate(0.1, np.zeros(6), np.zeros(2),
                                  lambda t: np.zeros(2), bogus=1),
         cp.PWAError),
-    "ctrl_pwa.hierarchy.falsification.falsify": (
+    "ctrl_pwa.hierarchy.falsification.search.falsify": (
         lambda: cp.falsify(_asim(), 0.1, np.zeros(6), np.zeros(2),
                            lambda t: np.zeros(2), n_starts=1, max_iter=1,
                            bogus=1),
