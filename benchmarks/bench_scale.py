@@ -252,7 +252,8 @@ def _instrument():
     """Wrap the stages of the many-mode path: adjacency, pairs, matching,
     interface (gains), joints, certify's solve, the floating-point proof."""
     from ctrl_pwa.systems import pwa as pwa_mod
-    from ctrl_pwa.hierarchy import approx as approx_mod
+    from ctrl_pwa.hierarchy.approx import facade as approx_mod
+    from ctrl_pwa.hierarchy.approx import certified as certified_mod
     from ctrl_pwa.relation import matching_search as ms_mod
     from ctrl_pwa.certification import lam_search, solve as solve_mod
     from ctrl_pwa.certification.constraint_generation import loop as cg_mod
@@ -262,7 +263,7 @@ def _instrument():
     st.wrap(ms_mod, "solve_matching", "matching")
     st.wrap(approx_mod, "design_interface", "gains")
     st.wrap(approx_mod, "joint_systems", "joints")
-    for mod in (approx_mod, solve_mod, cg_mod):
+    for mod in (certified_mod, solve_mod, cg_mod):
         if hasattr(mod, "prove_or_repair"):
             st.wrap(mod, "prove_or_repair", "prove")
     del lam_search

@@ -168,9 +168,9 @@ KWARG_TESTS = {
     "ctrl_pwa.certification.backend_check.cross_check": (
         lambda: cp.cross_check([_joint()], lam=1.0, bogus=1),
         cp.PWATypeError),
-    "ctrl_pwa.hierarchy.approx.ApproximateSimulation.certify": (
+    "ctrl_pwa.hierarchy.approx.facade.ApproximateSimulation.certify": (
         lambda: _asim().certify(lam=1.0, bogus=1), cp.PWATypeError),
-    "ctrl_pwa.hierarchy.approx.ApproximateSimulation.plan": (
+    "ctrl_pwa.hierarchy.approx.facade.ApproximateSimulation.plan": (
         lambda: _asim().plan(np.zeros(2), ([3.0, 0.5], 1.0), 20.0,
                              bogus=1), cp.PWATypeError),
     "ctrl_pwa.simulation.results.HybridResponse.plot": (
@@ -180,7 +180,7 @@ KWARG_TESTS = {
         lambda: cp.GriddedPWASystem(
             [ct.ss(0, 1, 1, 0)] * 2, [[0.0, 1.0, 2.0]], coords=(0,),
             bounded=True).simulate(1.0, [0.5], bogus=1), cp.PWAError),
-    "ctrl_pwa.hierarchy.approx.ApproximateSimulation.simulate": (
+    "ctrl_pwa.hierarchy.approx.facade.ApproximateSimulation.simulate": (
         lambda: _asim().simulate(0.1, np.zeros(6), np.zeros(2),
                                  lambda t: np.zeros(2), bogus=1),
         cp.PWAError),
@@ -197,16 +197,16 @@ KWARG_TESTS = {
         lambda: cp.reach_margins(_asim_cert(), 0.1, np.zeros(6), np.zeros(2),
                                  lambda t: np.zeros(2), 1, bogus=1),
         cp.PWAError),
-    "ctrl_pwa.hierarchy.approx.ApproximateSimulation.reach_bound": (
+    "ctrl_pwa.hierarchy.approx.facade.ApproximateSimulation.reach_bound": (
         lambda: _asim_cert().reach_bound(0.1, np.zeros(6), np.zeros(2),
                                          lambda t: np.zeros(2), bogus=1),
         cp.PWAError),
-    "ctrl_pwa.hierarchy.approx.ApproximateSimulationResponse.reach_bound": (
+    "ctrl_pwa.hierarchy.approx.response.ApproximateSimulationResponse.reach_bound": (
         lambda: _asim_cert().simulate(0.1, np.zeros(6), np.zeros(2),
                                       lambda t: np.zeros(2)).reach_bound(
             bogus=1),
         cp.PWAError),
-    "ctrl_pwa.hierarchy.approx.ApproximateSimulation.falsify": (
+    "ctrl_pwa.hierarchy.approx.facade.ApproximateSimulation.falsify": (
         lambda: _asim().falsify(0.1, np.zeros(6), np.zeros(2),
                                 lambda t: np.zeros(2), n_starts=1,
                                 max_iter=1, bogus=1),

@@ -1,0 +1,366 @@
+"""The methods of `~ctrl_pwa.hierarchy.approx.ApproximateSimulation` that
+certify its closed loop and evaluate the bounds of Theorems 1 and 2 (paper
+eqs. (14)-(16), (25)-(27); the corrected and trajectory bounds of decision
+D9): `certify` (with the LMIs on the whole space for
+``s_procedure=False``), the certificate a bound uses and its check, the
+trajectory bound of a certificate, the simulation function, the a-priori
+precision and its explanation.
+
+Each is a function of the façade (``self``), bound in the class body of
+`ctrl_pwa.hierarchy.approx.facade.ApproximateSimulation`; this module is
+internal to `ctrl_pwa.hierarchy.approx`.
+"""
+
+import dataclasses
+
+import numpy as np
+
+from ...certification import bounds as _bounds
+from ...config import get_default
+from ...errors import CertificateError, ModelError
+from ...certification.solve import certify as _certify
+from ...certification.lam_search import prove_or_repair
+from ...certification.certificate import Certificate
+from ...certification.explain import explain_precision
+
+__all__ = []
+
+
+def certify(self, lam=None, solver=None, ubar_sup=1.0, x2_sup=1.0,
+            s_procedure=True, **options):
+    """Certify a simulation function with the LMIs (paper eqs. (14),
+    (15), (25), (26)).
+
+    Parameters
+    ----------
+    lam : float, optional
+        Decay rate lambda; None searches it for the smallest bound.
+    solver : str, optional
+        Solver name for the backend (picos: default cvxopt; cvxpy:
+        Clarabel or SCS).
+    ubar_sup, x2_sup : float
+        Expected sizes of ||u~_2|| and ||x_2||, used to weight the
+        objective (the bound of D9).
+    s_procedure : bool
+        True (default): the LMIs use each pair's cell through the
+        S-procedure multipliers U_p, W_p.  False (an extension for
+        many similar modes, see the theory page): U_p = W_p = 0, so
+        the LMIs must hold on the whole space, not only on the cell.
+        That is more demanding but sound on every cell, and pairs with
+        the same joint matrices (A', B'_1, B'_2, C') then share one
+        LMI: only the distinct ones are solved (with the largest
+        c_bound of each group), and the certificate for all pairs is
+        re-verified in numpy as usual.
+    **options
+        Passed to `ctrl_pwa.certify` (e.g. ``backend="cvxpy"``,
+        ``structure``, ``margin``, or ``client=`` a
+        `dask.distributed.Client` to run the per-pair work on a
+        cluster: docs/scale.md, "On a cluster").
+
+    Returns
+    -------
+    Certificate
+        Already re-verified in numpy; also kept as ``self.certificate``.
+
+    Examples
+    --------
+    >>> import ctrl_pwa as cp
+    >>> case = cp.cases.case1()
+    >>> asim = cp.ApproximateSimulation(case.concrete, case.abstraction,
+    ...                                 K=case.K, L=case.L)
+    >>> cert = asim.certify(lam=1.0)
+    >>> cert.lam, cert.verify().ok, asim.certificate is cert
+    (1.0, True, True)
+    """
+    joints = [self._joints[p] for p in self.pairs]
+    if not s_procedure:
+        self.certificate = self._certify_global(
+            joints, lam=lam, solver=solver, ubar_sup=ubar_sup,
+            x2_sup=x2_sup, **options)
+        return self.certificate
+    self.certificate = _certify(joints, lam=lam, solver=solver,
+                                ubar_sup=ubar_sup, x2_sup=x2_sup,
+                                **options)
+    return self.certificate
+
+
+def certify_global(self, joints, **kw):
+    """Certificate with U_p = W_p = 0 (LMIs on the whole space): solve
+    one LMI per group of identical joint matrices, then state it for
+    every pair and re-verify all of them in numpy."""
+    if kw.get("structure", "common") != "common":
+        raise ModelError("s_procedure=False needs structure='common'.")
+    rtol = get_default("approx.joint_group_rtol",
+                       kw.pop("group_rtol", None))
+    names = ("A_prime", "B1", "B2", "C_prime", "C_c")
+    groups = []                     # [(reference matrices, members)]
+    for J in joints:
+        mats = [np.asarray(getattr(J, a), dtype=float) for a in names]
+        for ref, members in groups:
+            if all(X.shape == Y.shape and np.max(
+                    np.abs(X - Y), initial=0.0) <= rtol * max(
+                    1.0, np.max(np.abs(Y), initial=0.0))
+                   for X, Y in zip(mats, ref)):
+                members.append(J)
+                break
+        else:
+            groups.append((mats, [J]))
+    reps = []
+    for k, (_, members) in enumerate(groups):
+        J0 = max(members, key=lambda J: J.c_bound)
+        # the same C_c in a group; the largest remainder bound too
+        reps.append(dataclasses.replace(J0, pair=(k, 0),
+                            Ebar=np.zeros((0, J0.N + 1)),
+                            c_perp=max(J.c_perp for J in members)))
+    sub = _certify(reps, **kw)
+    M = np.asarray(sub.M[reps[0].pair], dtype=float)
+    pairs = [J.pair for J in joints]
+    zeros = {J.pair: np.zeros((J.Ebar.shape[0],) * 2) for J in joints}
+    cert = Certificate(
+        lam=sub.lam, pairs=pairs, M={p: M for p in pairs},
+        m={p: 0.0 for p in pairs}, U=zeros, W=dict(zeros),
+        lifted={p: False for p in pairs}, structure="common",
+        solver=sub.solver, status=sub.status, solve_time=sub.solve_time,
+        joints={J.pair: J for J in joints}, ubar_sup=sub.ubar_sup,
+        x2_sup=sub.x2_sup, margin=sub.margin, search=list(sub.search),
+        lam_max=sub.lam_max, backend=sub.backend,
+        balance=sub.balance)        # verify all pairs the way sub was
+    cert.verify()                   # raises CertificateError on failure
+    # the proof (on the cluster, if certify had one); bound = proven
+    # precision
+    cert = prove_or_repair(cert, kw.get("client"))
+    return cert.annotated(meta_groups=len(reps))
+
+
+def resolve_certificate(self, certificate=None):
+    """The certificate of Theorems 1 and 2 that a bound, plan or search
+    uses: ``certificate`` once checked to be for this closed loop, or
+    ``self.certificate``, certifying with the defaults first when
+    there is none.
+
+    Parameters
+    ----------
+    certificate : Certificate, optional
+        A certificate for this closed loop's joint systems.
+
+    Returns
+    -------
+    Certificate
+
+    Raises
+    ------
+    CertificateError
+        ``certificate`` was made for other joint systems.
+    """
+    if certificate is not None:
+        self._check_certificate(certificate)
+        return certificate
+    if self.certificate is None:
+        self.certify()
+    return self.certificate
+
+
+def check_certificate(self, cert):
+    """Refuse a certificate that was made for other joint systems: its
+    M_bar says nothing about this closed loop."""
+    pairs = list(getattr(cert, "pairs", []))
+    if pairs != self.pairs:
+        raise CertificateError(
+            f"the certificate covers pairs {pairs}, this approximate "
+            f"simulation has {self.pairs}; certify this object "
+            "(asim.certify()) instead.")
+    for p in pairs:
+        mine, theirs = self._joints[p], cert.joints[p]
+        same = all(
+            np.array_equal(np.asarray(getattr(mine, a)),
+                           np.asarray(getattr(theirs, a)))
+            for a in ("A_prime", "B1", "B2", "C_prime", "Ebar", "Delta"))
+        Dm, Dt = getattr(mine, "D", None), getattr(theirs, "D", None)
+        same = same and (Dm is None) == (Dt is None) and (
+            Dm is None or np.array_equal(np.asarray(Dm), np.asarray(Dt)))
+        same = same and float(getattr(mine, "c_perp", 0.0)) == \
+            float(getattr(theirs, "c_perp", 0.0))
+        if not same or mine.c_bound != theirs.c_bound:
+            raise CertificateError(
+                f"the certificate was made for another joint system at "
+                f"pair {p} (different gains, matrices, cells or "
+                "disturbance bound); certify this object "
+                "(asim.certify()) instead.", pair=p)
+
+
+def trajectory_bound_of(self, cert):
+    """`TrajectoryBound` of ``cert``, the comparison bound of D9 (an
+    extension beyond the paper's eq. (16); it re-verifies the
+    certificate when built, so it is built once per certificate and
+    cached).
+
+    Parameters
+    ----------
+    cert : Certificate
+        A certificate of this closed loop (`resolve_certificate`).
+
+    Returns
+    -------
+    TrajectoryBound
+    """
+    cached = getattr(self, "_tb", None)
+    if cached is None or cached[0] is not cert:
+        self._tb = (cert, _bounds.TrajectoryBound(cert))
+    return self._tb[1]
+
+
+def simulation_function(self, x1, x2, kappa=1.0, certificate=None):
+    """Simulation function V = sqrt(w_bar' M_bar w_bar) / kappa.
+
+    Paper eqs. (12), (13), (23), (24), with
+    w = [x_1 - P x_2; x_2].  ``kappa * V >= ||y_1 - y_2||``.
+
+    Parameters
+    ----------
+    x1 : array_like (n,) or (n, T)
+        Concrete state(s).
+    x2 : array_like (m,) or (m, T)
+        Abstraction state(s).
+    kappa : float
+        The paper's kappa (V = S / kappa).
+    certificate : Certificate, optional
+        Default: the one of `certify`.
+
+    Examples
+    --------
+    >>> import ctrl_pwa as cp
+    >>> case = cp.cases.case1()
+    >>> asim = cp.ApproximateSimulation(case.concrete, case.abstraction,
+    ...                                 K=case.K, L=case.L)
+    >>> cert = asim.certify(lam=1.0)
+    >>> V = asim.simulation_function(case.x1_0, case.x2_0, kappa=8.0)
+    >>> e0 = case.x1_0[:2] - case.x2_0
+    >>> bool(8.0 * V >= (e0 @ e0) ** 0.5)
+    True
+    """
+    cert = self.resolve_certificate(certificate)
+    pair = self.active_pair(x1, x2)
+    return _bounds.simulation_function(cert, pair, self.joint_state(x1, x2),
+                                       kappa=kappa)
+
+
+def precision(self, x1_0, x2_0, ubar_sup, x2_sup, kind="corrected",
+              kappa=1.0, certificate=None, u2_sup=None):
+    """A-priori precision delta with ||e(t)|| <= delta for all t.
+
+    ``kind="corrected"`` (default) is max(S(0), sqrt(m) + 2 d/lambda)
+    (D9); ``kind="paper"`` is Theorem 1/2's formula (paper eqs.
+    (16), (27)), conservative by about kappa.
+    ``ubar_sup`` and ``x2_sup`` bound sup ||u~_2|| and sup ||x_2||.
+
+    Parameters
+    ----------
+    x1_0 : array_like (n,)
+        Initial concrete state.
+    x2_0 : array_like (m,)
+        Initial abstraction state.
+    ubar_sup : float
+        Bound on sup ||u~_2|| (the plan).
+    x2_sup : float
+        Bound on sup ||x_2|| (the abstraction state).
+    kind : {'corrected', 'paper'}
+        Which bound (see above).
+    kappa : float
+        The paper's kappa (only the paper's formula uses it).
+    certificate : Certificate, optional
+        Default: the one of `certify`.
+    u2_sup : float, optional
+        Bound on sup ||L_j x_2 + u~_2||, the abstraction's commanded
+        input u_2 (for example ``max ||L x_2(t) + ubar(t)||`` of the
+        plan).  ``kind="corrected"`` then bounds each pair's plan
+        forcing by the smaller of its x2_sup and its u2_sup forms
+        (`Certificate.d_bar`; an extension beyond the paper,
+        docs/theory/bound_corrected.md).
+
+    Examples
+    --------
+    >>> import ctrl_pwa as cp
+    >>> case = cp.cases.case1()
+    >>> asim = cp.ApproximateSimulation(case.concrete, case.abstraction,
+    ...                                 K=case.K, L=case.L)
+    >>> cert = asim.certify(lam=1.0)
+    >>> ours = asim.precision(case.x1_0, case.x2_0, 3.5, 3.1)
+    >>> paper = asim.precision(case.x1_0, case.x2_0, 3.5, 3.1,
+    ...                        kind="paper", kappa=8.0)
+    >>> bool(ours < paper)
+    True
+    """
+    if kind not in ("corrected", "paper"):
+        raise ModelError(
+            f"kind must be 'corrected' or 'paper' for an a-priori "
+            f"precision, got {kind!r} (the 'trajectory' bound needs a "
+            "simulation: use simulate(...).bound('trajectory')).")
+    cert = self.resolve_certificate(certificate)
+    pair = self.active_pair(x1_0, x2_0)
+    S0 = _bounds.simulation_function(cert, pair,
+                                     self.joint_state(x1_0, x2_0), kappa=1.0)
+    return _bounds.precision(cert, S0, ubar_sup, x2_sup, kind=kind,
+                             kappa=kappa, u2_sup=u2_sup)
+
+
+def explain(self, x1_0=None, x2_0=None, ubar_sup=None, x2_sup=None,
+            kind="corrected", certificate=None, u2_sup=None):
+    """Take the a-priori precision apart: S(0), sqrt(m), and the plan
+    forcing, the disturbance and the abstraction-state term of the
+    worst pair, each as a share of the bound with the knob that moves
+    it (`ctrl_pwa.explain`; the corrected precision of D9, which
+    replaces paper eqs. (16) and (27); an extension beyond the paper).
+
+    Parameters
+    ----------
+    x1_0, x2_0 : array_like, optional
+        Initial states; S(0) is evaluated there.  Default: S(0) = 0.
+    ubar_sup, x2_sup : float, optional
+        sup ||u~_2|| and sup ||x_2||; default the weights of `certify`.
+    kind : {"corrected"}
+        The only a-priori bound with terms (a run's trajectory bound:
+        ``simulate(...).explain()``).
+    certificate : Certificate, optional
+        Default: the one of `certify`.
+    u2_sup : float, optional
+        As in `precision`.
+
+    Returns
+    -------
+    BoundExplanation
+        Its ``bound`` equals `precision` with the same numbers.
+
+    Examples
+    --------
+    Two scalar modes split at x = 0, tracked by an integrator:
+
+    >>> import control as ct, ctrl_pwa as cp
+    >>> modes = [ct.ss(-1.0, 1.0, 1.0, 0.0), ct.ss(1.0, 2.0, 1.0, 0.0)]
+    >>> conc = cp.PWASystem(modes, [([[-1.0]], [0.0]), ([[1.0]], [0.0])],
+    ...                     disturbance_bound=0.1)
+    >>> asim = cp.ApproximateSimulation(conc, ct.ss(0.0, 1.0, 1.0, 0.0),
+    ...                                 L=[[-1.0]])
+    >>> cert = asim.certify(lam=1.0)
+    >>> ex = asim.explain([-1.2], [-1.0], ubar_sup=0.8, x2_sup=1.0)
+    >>> bool(abs(ex.bound - asim.precision([-1.2], [-1.0], 0.8, 1.0))
+    ...      < 1e-12)
+    True
+    >>> ex.dominant.key              # B_i R = P G: no plan forcing
+    'disturbance'
+    """
+    if kind != "corrected":
+        raise ModelError(
+            f"ApproximateSimulation.explain: kind must be 'corrected', "
+            f"got {kind!r}; the trajectory bound needs a run: "
+            "simulate(...).explain().")
+    cert = self.resolve_certificate(certificate)
+    S0 = 0.0
+    if (x1_0 is None) != (x2_0 is None):
+        raise ModelError("explain: give both x1_0 and x2_0 (S(0) is "
+                         "evaluated at the initial joint state), or "
+                         "neither (S(0) = 0).")
+    if x1_0 is not None:
+        pair = self.active_pair(x1_0, x2_0)
+        S0 = float(_bounds.simulation_function(
+            cert, pair, self.joint_state(x1_0, x2_0), kappa=1.0))
+    return explain_precision(cert, S0, ubar_sup, x2_sup, u2_sup=u2_sup)
