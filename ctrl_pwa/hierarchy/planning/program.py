@@ -1,0 +1,329 @@
+"""The convex program of a planning task and the numpy checks of its plan
+(an extension beyond the paper; docs page "Planning with a guarantee"):
+each closed-loop abstraction mode discretised exactly with its
+inter-sample constants, the program over one corridor (cvxpy, an SOCP),
+the rollout of a plan, the plan's own trajectory bound (D9 along the
+planned run) and the re-check of the program's constraints in numpy.
+"""
+
+import math
+
+import numpy as np
+from scipy.linalg import expm
+
+from .sets import Disc, normalised
+
+__all__ = []
+
+#: Objective weights of the convex program (not tolerances): a tiny input
+#: energy term that makes the optimum unique, and, for "corrected", the
+#: weight of the bound's plan terms next to the margin being minimised.
+_EFFORT_WEIGHT = 1e-6
+_TIE_BREAK = 1e-3
+
+
+# ---------------------------------------------------------------------------
+# Abstraction data
+# ---------------------------------------------------------------------------
+def _E_int(a, h):
+    """int_0^h e^{a t} dt (expm1 keeps it accurate for small a h)."""
+    if a == 0.0:
+        return h
+    return math.expm1(a * h) / a
+
+
+class Mode:
+    """Closed-loop abstraction mode j: x' = A x + G u, y = H x, with
+    A = F_j + G_j L_j; its exact discretisation for step h and the
+    inter-sample constants."""
+
+    def __init__(self, A, G, H, region, h, nsub):
+        self.A, self.G, self.H = A, G, H
+        m, q = G.shape
+        self.m, self.q = m, q
+        Z = np.zeros((m + q, m + q))
+        Z[:m, :m], Z[:m, m:] = A, G
+        Phi = expm(Z * h)
+        self.Ad, self.Bd = Phi[:m, :m], Phi[:m, m:]
+        # chord deviation: A = a0 I + D, ||x(t) - chord|| <= eps ||v_k||
+        a0 = float(np.trace(A)) / m
+        b = float(np.linalg.norm(A - a0 * np.eye(m), 2))
+        eps = 0.0 if b == 0.0 else 2.0 * (_E_int(a0 + b, h) - _E_int(a0, h))
+        self.eps_x = eps
+        self.eps_y = eps * float(np.linalg.norm(H, 2))
+        # Psi(s) = int_0^s e^{A t} dt on the sub-grid (x(s) = x_k + Psi v_k)
+        W = np.zeros((2 * m, 2 * m))
+        W[:m, :m], W[:m, m:] = A, np.eye(m)
+        hs = h / nsub
+        step = expm(W * hs)
+        Psi, cur = [np.zeros((m, m))], np.eye(2 * m)
+        for _ in range(nsub):
+            cur = cur @ step
+            Psi.append(cur[:m, m:].copy())
+        self.Psi = np.array(Psi)                     # (nsub+1, m, m)
+        mu = float(np.linalg.eigvalsh(0.5 * (A + A.T)).max())
+        self.psi_sub = _E_int(mu, hs)                # >= ||Psi(s)||, s<=hs
+        if region is None:
+            self.Ex, self.fx = np.zeros((0, m)), np.zeros(0)
+        else:
+            self.Ex, self.fx = normalised(region.E, region.f)
+
+
+# ---------------------------------------------------------------------------
+# The convex program
+# ---------------------------------------------------------------------------
+class Program:
+    """One SOCP for a fixed assignment of intervals to corridor nodes;
+    the margins are cvxpy Parameters so the iteration re-solves fast."""
+
+    def __init__(self, modes, cells, path, assign, x0, target, pairs_k,
+                 weights, kind, corr, h, peak_weight=0.0, hyp=None):
+        import cvxpy as cvx
+        N = assign.size
+        m, q = modes[0].m, modes[0].q
+        self.cvx = cvx
+        X = cvx.Variable((m, N + 1))
+        U = cvx.Variable((q, N))
+        self.X, self.U = X, U
+        self.dk = cvx.Parameter(N, nonneg=True)
+        self.dT = cvx.Parameter(nonneg=True)
+        cons = [X[:, 0] == x0]
+        jk = np.array([path[a][0] for a in assign])
+        ck = np.array([path[a][1] for a in assign])
+        nv = {}
+        self.corrected = kind == "corrected"
+        if self.corrected:
+            self.delta = cvx.Variable(nonneg=True)
+            self.Ubar = cvx.Variable(nonneg=True)
+            self.Xbar = cvx.Variable(nonneg=True)
+            # a relative reserve so that the numpy re-check of the
+            # guarantee (no tolerance) passes despite the solver's accuracy
+            g_, sqrt_m_, lam_, S0_, rtol_ = corr
+            dk_all = self.delta * (1.0 + rtol_) + rtol_
+            dT = dk_all
+        else:
+            dT = self.dT
+        for j in np.unique(jk):
+            idx = np.flatnonzero(jk == j)
+            md = modes[j]
+            Xa, Xb, Ua = X[:, idx], X[:, idx + 1], U[:, idx]
+            cons.append(Xb == md.Ad @ Xa + md.Bd @ Ua)
+            if md.eps_x > 0:
+                nv[j] = cvx.norm(md.A @ Xa + md.G @ Ua, axis=0)
+            if md.Ex.shape[0]:
+                for Z in (Xa, Xb):
+                    lhs = md.Ex @ Z - md.fx[:, None]
+                    if md.eps_x > 0:
+                        lhs = lhs - md.eps_x * cvx.reshape(
+                            nv[j], (1, idx.size), order="C")
+                    cons.append(lhs >= 0)
+            if self.corrected:
+                for Z in (Xa, Xb):
+                    lhs = cvx.norm(Z, axis=0)
+                    if md.eps_x > 0:
+                        lhs = lhs + md.eps_x * nv[j]
+                    cons.append(lhs <= self.Xbar)
+        for a in np.unique(assign):
+            idx = np.flatnonzero(assign == a)
+            j, c = path[a]
+            md = modes[j]
+            Eo, fo, Eb, fb, _ = cells[c]
+            for Z in (X[:, idx], X[:, idx + 1]):
+                Y = md.H @ Z
+                if Eb.shape[0]:
+                    cons.append(Eb @ Y >= fb[:, None])
+                if Eo.shape[0]:
+                    if self.corrected:
+                        marg = dk_all
+                    else:
+                        marg = cvx.reshape(self.dk[idx], (1, idx.size),
+                                           order="C")
+                    lhs = Eo @ Y - fo[:, None] - marg
+                    if md.eps_y > 0:
+                        sel = np.searchsorted(np.flatnonzero(jk == j), idx)
+                        lhs = lhs - md.eps_y * cvx.reshape(
+                            nv[j][sel], (1, idx.size), order="C")
+                    cons.append(lhs >= 0)
+        jN = jk[-1]
+        yN = modes[jN].H @ X[:, N]
+        if isinstance(target, Disc):
+            cons.append(cvx.norm(yN - target.center) <= target.radius - dT)
+        else:
+            E, f = normalised(target.E, target.f)
+            cons.append(E @ yN >= f + dT)
+        # objective: the plan terms of the trajectory bound (D9),
+        # t_k >= ||Mbar^½ (B1 x_k + B2 u_k)|| for every candidate pair
+        t = cvx.Variable(N)
+        for key, (F1, F2, idx) in pairs_k.items():
+            cons.append(cvx.norm(F1 @ X[:, idx] + F2 @ U[:, idx], axis=0)
+                        <= t[idx])
+        obj = weights @ t + _EFFORT_WEIGHT * h * cvx.sum_squares(U)
+        if peak_weight:
+            # the obstacle margins follow the peak of the bound: keep the
+            # largest plan term small too (beta ~ d / (lam/2))
+            obj = obj + peak_weight * cvx.max(t)
+        if self.corrected:
+            g, sqrt_m, lam, S0, _ = corr
+            cons.append(cvx.norm(U, axis=0) <= self.Ubar)
+            cons.append(cvx.norm(X[:, N]) <= self.Xbar)
+            for g1, g2c, g3 in g:
+                cons.append(self.delta >= sqrt_m + 2.0 / lam
+                            * (g1 * self.Ubar + g2c + g3 * self.Xbar))
+            cons.append(self.delta >= S0)
+            obj = self.delta + _TIE_BREAK * obj
+        if hyp is not None:
+            # the error boxes of a model from pwa_from_nonlinear (issue 21)
+            cons += hyp.constraints(self, cvx, X, U, modes, jk,
+                                    dk_all if self.corrected else None)
+        self.problem = cvx.Problem(cvx.Minimize(obj), cons)
+        self.jk, self.ck = jk, ck
+
+    def solve(self, dk, dT, solver):
+        if not self.corrected:
+            self.dk.value = np.asarray(dk, dtype=float)
+            self.dT.value = float(dT)
+        try:
+            self.problem.solve(solver=solver)
+        except self.cvx.error.SolverError as err:
+            return None, f"the solver failed ({err})"
+        status = self.problem.status
+        if status not in ("optimal", "optimal_inaccurate") or \
+                self.U.value is None:
+            return None, f"the convex program is {status}"
+        return np.asarray(self.U.value, dtype=float).T.copy(), None
+
+
+# ---------------------------------------------------------------------------
+# The plan's own bound (D9 along the planned run), and the numpy checks
+# ---------------------------------------------------------------------------
+def rollout(modes, jk, x0, u):
+    N = jk.size
+    x = np.empty((N + 1, x0.size))
+    x[0] = x0
+    for k in range(N):
+        md = modes[jk[k]]
+        x[k + 1] = md.Ad @ x[k] + md.Bd @ u[k]
+    return x
+
+
+def fine_grid(modes, jk, x, u, h, nsub):
+    """The exact abstraction run on the sub-grid: times (N*nsub+1,),
+    x2 (m, N*nsub+1), and per sample the velocity v and interval index."""
+    N = jk.size
+    ts, xs, vs, ks = [], [], [], []
+    for k in range(N):
+        md = modes[jk[k]]
+        v = md.A @ x[k] + md.G @ u[k]
+        pts = x[k][None, :] + md.Psi[:-1] @ v          # (nsub, m)
+        ts.append(k * h + np.arange(nsub) * h / nsub)
+        xs.append(pts)
+        vs.append((md.A @ pts.T).T + (md.G @ u[k])[None, :])
+        ks.append(np.full(nsub, k))
+    ts.append([N * h])
+    xs.append(x[N][None, :])
+    md = modes[jk[-1]]
+    vs.append((md.A @ x[N] + md.G @ u[-1])[None, :])
+    ks.append([N - 1])
+    return (np.concatenate(ts), np.vstack(xs).T, np.vstack(vs).T,
+            np.concatenate(ks).astype(int))
+
+
+def plan_bound(data, modes, jk, x, u, h, nsub, S0, proj=None):
+    """Rigorous upper bound of the comparison bound beta of D9 along the
+    planned run (module docs and theory page): on each sub-interval the
+    plan term is bounded by its value at the left end plus
+    ||Mbar^½ B1|| times the motion bound, then the linear ODE is solved
+    exactly.  Returns (times, x2, beta, beta_max per interval).
+
+    ``proj = (rho, growth)`` (PWA abstraction, projected switching): the
+    abstraction mode j of the closed loop is the region of
+    pinv(P) x_1 = x_2 + pinv(P) x~, and ||pinv(P) x~|| <= rho S; so on a
+    sub-interval where beta <= B only the pairs whose region j lies within
+    rho B (+ the motion) of x_2 can be active.  B is guessed, checked
+    (beta cannot reach B on the sub-interval) and enlarged if needed."""
+    t, xf, vf, kf = fine_grid(modes, jk, x, u, h, nsub)
+    a, sqrt_m, pair_data, cand = data
+    hs = h / nsub
+    e = math.exp(-a * hs)
+    phi = -math.expm1(-a * hs) / a
+    M = t.size
+    uf = u[kf]                                           # (M, q)
+    psi = np.array([modes[jk[k]].psi_sub for k in kf])
+    vn = np.linalg.norm(vf, axis=0)
+    keys = list(pair_data)
+    D = np.full((len(keys), M), -np.inf)
+    for r, key in enumerate(keys):
+        F1, F2, c, n1 = pair_data[key]
+        ok = cand[key][kf]
+        val = np.linalg.norm(F1 @ xf + F2 @ uf.T, axis=0) + c + n1 * psi * vn
+        D[r] = np.where(ok, val, -np.inf)
+    dall = np.maximum(D.max(axis=0), 0.0)
+    beta = np.empty(M)
+    beta[0] = S0
+    if proj is None:
+        for i in range(M - 1):
+            beta[i + 1] = e * beta[i] + phi * (a * sqrt_m + dall[i])
+    else:
+        rho, growth = proj
+        # necessary distance from x_2 to each abstraction region j
+        gap = np.array([np.max(md.fx[:, None] - md.Ex @ xf, axis=0)
+                        if md.Ex.shape[0] else np.full(M, -np.inf)
+                        for md in modes])                 # (J, M)
+        jkey = np.array([key[1] for key in keys])
+        reach = psi * vn
+        for i in range(M - 1):
+            B = beta[i] * (1.0 + growth)
+            d = dall[i]
+            for _ in range(8):
+                near = gap[:, i] <= rho * B + reach[i]
+                rows = near[jkey]
+                di = max(float(D[rows, i].max()) if rows.any() else 0.0, 0.0)
+                top = max(beta[i], sqrt_m + di / a)
+                if top < B:
+                    d = di
+                    break
+                B = top * (1.0 + growth)
+            beta[i + 1] = e * beta[i] + phi * (a * sqrt_m + d)
+    bk = np.maximum(beta[:-1], beta[1:]).reshape(-1, nsub).max(axis=1)
+    return t, xf, beta, bk
+
+
+def check_program(modes, cells, path, assign, jk, x, vel, target, dk, dT,
+                   bound_k, bound_T, rtol):
+    """Numpy check of the recomputed plan: every linear constraint holds to
+    ``rtol``; and the guarantee itself (with the certified bound, no
+    tolerance).  Returns (ok_program, ok_guarantee, message)."""
+    N = jk.size
+    worst_prog, worst_guar, where = 0.0, np.inf, ""
+    for k in range(N):
+        j, c = path[assign[k]]
+        md = modes[j]
+        Eo, fo, Eb, fb, _ = cells[c]
+        for z in (x[k], x[k + 1]):
+            y = md.H @ z
+            scale = max(1.0, float(np.linalg.norm(z)))
+            if md.Ex.shape[0]:
+                s = md.Ex @ z - md.fx - md.eps_x * vel[k]
+                worst_prog = min(worst_prog, float(s.min()) / scale)
+            if Eb.shape[0]:
+                s = Eb @ y - fb
+                worst_prog = min(worst_prog, float(s.min()) / scale)
+            if Eo.shape[0]:
+                s = Eo @ y - fo - md.eps_y * vel[k]
+                worst_prog = min(worst_prog, float((s - dk[k]).min()) / scale)
+                g = float((s - bound_k[k]).min())
+                if g < worst_guar:
+                    worst_guar, where = g, f"interval {k} (cell {c})"
+    yN = modes[jk[-1]].H @ x[N]
+    if isinstance(target, Disc):
+        dist = float(np.linalg.norm(yN - target.center))
+        sT = target.radius - dist
+    else:
+        E, f = normalised(target.E, target.f)
+        sT = float((E @ yN - f).min())
+    worst_prog = min(worst_prog, (sT - dT) / max(1.0, float(np.linalg.norm(yN))))
+    gT = sT - bound_T
+    ok_prog = worst_prog >= -rtol
+    return ok_prog, min(worst_guar, gT) >= 0, gT, worst_guar, where
+
+
