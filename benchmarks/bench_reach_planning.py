@@ -77,7 +77,7 @@ def worst_at_T(asim, case, p):
     sched = (rb.nominal.time, rb.nominal.active_pairs[:, 0])
     W, _ = adjoint_disturbance(asim, sched, z, T, rb.time)
     r = asim.simulate(rb.time, p.x1_0, case.x2_0, p.ubar,
-                      disturbance=GridDisturbance(rb.time, W, "linear")
+                      disturbance=GridDisturbance(rb.time, W, kind="linear")
                       .as_signal(W.shape[1]))
     return (float(z @ r.error[:, -1]),
             float(np.linalg.norm(r.y1[:, -1] - case.target[0])))

@@ -59,7 +59,7 @@ def test_reach_plan_ends_in_target_under_the_worst_disturbances(reach_plan):
     sched = (rb.nominal.time, rb.nominal.active_pairs[:, 0])
     W, _ = adjoint_disturbance(asim, sched, z, T, grid)
     r = asim.simulate(grid, p.x1_0, x2_0, p.ubar, disturbance=GridDisturbance(
-        grid, W, "linear").as_signal(W.shape[1]))
+        grid, W, kind="linear").as_signal(W.shape[1]))
     assert r.disturbance_ok
     assert z @ r.error[:, -1] >= 0.98 * rb.node_bound[-1]
     assert np.linalg.norm(r.y1[:, -1] - c) <= RADIUS

@@ -220,7 +220,7 @@ def save(obj, path):
     return path
 
 
-def load(path, rtol=None):
+def load(path, *, rtol=None):
     """Load what `save` wrote; a certificate is verified again.
 
     An extension beyond the paper.  A certificate (alone, or inside an

@@ -26,7 +26,7 @@ from ...certification.explain import explain_precision
 __all__ = []
 
 
-def certify(self, lam=None, solver=None, ubar_sup=1.0, x2_sup=1.0,
+def certify(self, lam=None, *, solver=None, ubar_sup=1.0, x2_sup=1.0,
             s_procedure=True, **options):
     """Certify a simulation function with the LMIs (paper eqs. (14),
     (15), (25), (26)).
@@ -209,7 +209,7 @@ def trajectory_bound_of(self, cert):
     return self._tb[1]
 
 
-def simulation_function(self, x1, x2, kappa=1.0, certificate=None):
+def simulation_function(self, x1, x2, *, kappa=1.0, certificate=None):
     """Simulation function V = sqrt(w_bar' M_bar w_bar) / kappa.
 
     Paper eqs. (12), (13), (23), (24), with
@@ -244,7 +244,7 @@ def simulation_function(self, x1, x2, kappa=1.0, certificate=None):
                                        kappa=kappa)
 
 
-def precision(self, x1_0, x2_0, ubar_sup, x2_sup, kind="corrected",
+def precision(self, x1_0, x2_0, ubar_sup, x2_sup, *, kind="corrected",
               kappa=1.0, certificate=None, u2_sup=None):
     """A-priori precision delta with ||e(t)|| <= delta for all t.
 
@@ -303,7 +303,7 @@ def precision(self, x1_0, x2_0, ubar_sup, x2_sup, kind="corrected",
                              kappa=kappa, u2_sup=u2_sup)
 
 
-def explain(self, x1_0=None, x2_0=None, ubar_sup=None, x2_sup=None,
+def explain(self, x1_0=None, x2_0=None, ubar_sup=None, x2_sup=None, *,
             kind="corrected", certificate=None, u2_sup=None):
     """Take the a-priori precision apart: S(0), sqrt(m), and the plan
     forcing, the disturbance and the abstraction-state term of the

@@ -82,8 +82,8 @@ def closed_loop_field(self, pair, ubar, dist, tb):
 
 
 def simulate(self, T=None, x1_0=None, x2_0=None, ubar=None,
-             disturbance=None, certificate=None, plant=None,
-             input_hold="linear", decay=None, *, timepts=None,
+             disturbance=None, *, certificate=None, plant=None,
+             input_hold="linear", decay=None, timepts=None,
              initial_state=None, X0=None, inputs=None, U=None,
              params=None, squeeze=None, return_x=None,
              return_states=None, solve_ivp_kwargs=None,
@@ -343,7 +343,7 @@ def pair_neighbors(self):
     return out
 
 
-def interface_input(self, x1, x2, ubar, pair=None):
+def interface_input(self, x1, x2, ubar, *, pair=None):
     """The concrete input u_1 the interface applies (paper eq.
     (21), plus the offset compensation u_c,i of the theory page).
 

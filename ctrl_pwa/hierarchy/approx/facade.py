@@ -136,8 +136,8 @@ class ApproximateSimulation:
     [[1.0, 0.0], [0.0, 1.0], [0.0, 0.0]]
     """
 
-    def __init__(self, concrete, abstraction, P=None, K=None, L=None, R=None,
-                 poles=None, lqr_weights=None,
+    def __init__(self, concrete, abstraction, *, P=None, K=None, L=None,
+                 R=None, poles=None, lqr_weights=None,
                  abstraction_switching="projected", compensate_offsets=True,
                  gain_convention="paper", gain_bound=None, codesign=None):
         if not isinstance(concrete, PWASystem):

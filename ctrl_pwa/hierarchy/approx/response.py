@@ -107,7 +107,7 @@ class ApproximateSimulationResponse(ct.TimeResponseData):
     True
     """
 
-    def __init__(self, asim, cert, traj, ubar, disturbance, plant=None,
+    def __init__(self, asim, cert, traj, ubar, disturbance, *, plant=None,
                  squeeze=None, return_x=True):
         n, m = asim.concrete.nstates, asim.P.shape[1]
         z = traj.states
@@ -249,7 +249,7 @@ class ApproximateSimulationResponse(ct.TimeResponseData):
                 cell=int(modes[k][0]), value=float(cn[k]),
                 limit=float(cb[k])), stacklevel=3)
 
-    def bound(self, kind="trajectory", kappa=1.0):
+    def bound(self, kind="trajectory", *, kappa=1.0):
         """Error bound at every sample: ``||e(t)|| <= bound(t)``.
 
         Parameters
@@ -298,7 +298,7 @@ class ApproximateSimulationResponse(ct.TimeResponseData):
                 self.x2_sup, kappa))
         raise ModelError(f"kind must be one of {_KINDS}, got {kind!r}.")
 
-    def explain(self, kind="trajectory", at=None):
+    def explain(self, kind="trajectory", *, at=None):
         """Take this run's bound apart into its terms, each as a share of
         the bound with the knob that moves it (`ctrl_pwa.explain`; an
         extension beyond the paper).
@@ -410,7 +410,7 @@ class ApproximateSimulationResponse(ct.TimeResponseData):
                         ".active_pairs (same (N, 2) array of pairs)")
         return self.active_pairs
 
-    def to_pandas(self, kappa=1.0):
+    def to_pandas(self, *, kappa=1.0):
         """Table of the run: time, plan, outputs, states, pair, error norm,
         S and the three bounds (`ctrl_pwa.present.tables.to_pandas`; the paper's
         bound is paper eq. (27)).

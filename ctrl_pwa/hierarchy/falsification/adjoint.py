@@ -60,7 +60,7 @@ def schedule_of(resp):
             np.asarray(resp.active_pairs[:, 0], dtype=int))
 
 
-def adjoint_disturbance(asim, schedule, z, t_star, grid, cbar=None):
+def adjoint_disturbance(asim, schedule, z, t_star, grid, *, cbar=None):
     """The disturbance that maximises z' e(t*) for a fixed sequence of
     pairs (Proposition F1 on the docs page "Tightness of the bounds"; an
     extension beyond the paper).
@@ -165,7 +165,7 @@ def adjoint_disturbance(asim, schedule, z, t_star, grid, cbar=None):
     return W, nl
 
 
-def support_value(asim, resp0, z, t_star, grid, cbar=None):
+def support_value(asim, resp0, z, t_star, grid, *, cbar=None):
     """The predicted maximum of z' e(t*) over ``||w|| <= cbar`` for the
     sequence of pairs of ``resp0`` (a run with w = 0):
     ``z' e_0(t*) + cbar int_0^t* ||lambda_1(s)|| ds`` (trapezoidal rule on
@@ -208,7 +208,8 @@ def support_value(asim, resp0, z, t_star, grid, cbar=None):
     True
     """
     cbar = cbar_of(asim) if cbar is None else float(cbar)
-    _, nl = adjoint_disturbance(asim, schedule_of(resp0), z, t_star, grid, cbar)
+    _, nl = adjoint_disturbance(asim, schedule_of(resp0), z, t_star, grid,
+                                cbar=cbar)
     grid = np.asarray(grid, dtype=float)
     k = np.searchsorted(grid, t_star, side="right")
     integral = float(np.trapezoid(nl[:k], grid[:k])) if k > 1 else 0.0

@@ -47,7 +47,7 @@ class GridDisturbance:
     array([1.])
     """
 
-    def __init__(self, times, values, kind="linear"):
+    def __init__(self, times, values, *, kind="linear"):
         self.times = np.asarray(times, dtype=float).reshape(-1)
         self.values = np.asarray(values, dtype=float).reshape(
             self.times.size, -1)

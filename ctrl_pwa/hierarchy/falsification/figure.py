@@ -13,8 +13,8 @@ __all__ = ["plot_falsification"]
 # ---------------------------------------------------------------------------
 # figure
 # ---------------------------------------------------------------------------
-def plot_falsification(result, random=None, ax=None, kinds=("trajectory",
-                                                            "corrected")):
+def plot_falsification(result, random=None, *, ax=None,
+                       kinds=("trajectory", "corrected")):
     """||e(t)|| under the worst disturbance found, the random runs as a
     band, and the bounds along the worst run (an extension beyond the
     paper; docs page "Tightness of the bounds").

@@ -292,7 +292,7 @@ def falsify(asim, T, x1_0, x2_0, ubar, *, method="adjoint", n_starts=4,
                     r = rng.standard_normal((tp.size, n))
                     v = v + cperp * r / np.linalg.norm(r, axis=1,
                                                        keepdims=True)
-            jobs.append(dict(base, w=GridDisturbance(tp, v, "hold")))
+            jobs.append(dict(base, w=GridDisturbance(tp, v, kind="hold")))
         outs = map_jobs(random_job, asim, cert, jobs, solver_opts,
                     desc="falsify (random)", **common)
         vals = [o["values"][0] for o in outs]
@@ -322,7 +322,7 @@ def falsify(asim, T, x1_0, x2_0, ubar, *, method="adjoint", n_starts=4,
             # starts only if the bound has windows (where it is not the
             # support along the nominal pairs, so its directions say
             # nothing); the random draws are the unseeded search's
-            starts = reach_starts(seed_from, n_starts, T)
+            starts = reach_starts(seed_from, n_starts, T=T)
         z0 = e0 / en0[k0] if en0[k0] > 0 else _unit(rng, e0.size)
         starts.append((float(resp0.time[k0]), z0))
         if seed_from is None or getattr(seed_from, "windows", None):
@@ -352,7 +352,7 @@ def falsify(asim, T, x1_0, x2_0, ubar, *, method="adjoint", n_starts=4,
         complete = any(b[6] for b in bests)
         kb = int(np.argmax([b[0] if (b[6] or not complete) else -math.inf
                             for b in bests]))
-        w = GridDisturbance(grid, bests[kb][1], "linear")
+        w = GridDisturbance(grid, bests[kb][1], kind="linear")
         x1_used = bests[kb][5]
         en_all = None
         resp = bests[kb][4]

@@ -139,8 +139,9 @@ def adjoint_start(asim, cert, job, solver_opts):
     rtol = job["rtol"]
     settle_tol = job["settle_tol"]
     for _ in range(job["max_iter"]):
-        W, _ = adjoint_disturbance(asim, schedule, z, t_star, grid, cbar)
-        w = GridDisturbance(grid, W, "linear")
+        W, _ = adjoint_disturbance(asim, schedule, z, t_star, grid,
+                                   cbar=cbar)
+        w = GridDisturbance(grid, W, kind="linear")
         resp, note, x1u = run_checked(asim, cert, dict(job, w=w), solver_opts)
         notes.append(note)
         job = dict(job, x1_0=x1u)
@@ -181,7 +182,7 @@ def adjoint_start(asim, cert, job, solver_opts):
             else stopped_best, "notes": notes}
 
 
-def reach_starts(rb, n_starts, T=None):
+def reach_starts(rb, n_starts, *, T=None):
     """Adjoint starts ``(t*, z)`` from a reach bound: the times of the
     ``n_starts`` largest local maxima of its node bound (at least
     ``T / (4 n_starts)`` apart) with the output direction of largest support

@@ -143,7 +143,7 @@ class Plan:
     linearization_method: str = None
     error_box_slack: float = None
 
-    def plot(self, ax=None, response=None, bounds=None, partition=None,
+    def plot(self, ax=None, *, response=None, bounds=None, partition=None,
              dims=(0, 1)):
         """Draw the task and the plan in output space, like the paper's
         Figs. 2 and 5: the target (gold) and the target shrunk by
