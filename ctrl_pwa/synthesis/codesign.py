@@ -46,7 +46,6 @@ comparison baseline.
 """
 
 import math
-import time
 import warnings
 from dataclasses import dataclass, field
 
@@ -190,7 +189,6 @@ class _ConvexSDP:
         import cvxpy as cpy
         con, abs_, Fcl, terms, glim, eps = self.args
         n, m, p = con.nstates, abs_.nstates, con.ninputs
-        s = con.nmodes
         modes = sorted({i for (i, _) in terms})
         lam = cpy.Parameter(nonneg=True)
         X = cpy.Variable((n, n), symmetric=True)
@@ -466,7 +464,8 @@ def synthesize_gains(concrete, abstraction, P, Q, R, L, pairs, *, gain_bound,
     if not feas:
         # a gain bound that is too tight: name the smallest larger bound
         # for which the same SDP is feasible (a few feasibility SDPs at the
-        # smallest lambda, within a time budget), never search lambda -> 0
+        # smallest lambda, one per factor of GAIN_FACTORS), never search
+        # lambda -> 0
         fac = smallest_feasible_factor(
             lambda g: _ConvexSDP(con, abs_, Fcl_used, terms, g, margin,
                                  solver), glim, min(lams))
@@ -474,7 +473,7 @@ def synthesize_gains(concrete, abstraction, P, Q, R, L, pairs, *, gain_bound,
                 f"gain_bound = {[round(fac * g, 6) for g in glim]}"
                 if fac is not None else
                 f"no bound up to {GAIN_FACTORS[-1]:g} x gain_bound was "
-                "feasible within the time budget: check that every mode "
+                "feasible: check that every mode "
                 "(A_i, B_i) is stabilisable")
         raise GainError(
             f"gain_bound={[round(g, 6) for g in glim]} is too tight: the "
@@ -533,14 +532,16 @@ def synthesize_gains(concrete, abstraction, P, Q, R, L, pairs, *, gain_bound,
 GAIN_FACTORS = (1.25, 1.5, 2.0, 3.0, 5.0, 10.0, 30.0, 100.0)
 
 
-def smallest_feasible_factor(make_sdp, glim, lam, budget=5.0):
+def smallest_feasible_factor(make_sdp, glim, lam, *, max_solves=None):
     """The smallest f of `GAIN_FACTORS` for which the co-design SDP with
     gain limits f * ``glim`` is feasible at ``lam`` (its "mu" problem: a
     common M and gains within the limits satisfying (L1)-(L3) with a
     block-diagonal M and no S-procedure, a sufficient condition for the
     certificate's LMIs of paper eqs. (14), (15)); None when
-    none is within ``budget`` seconds.  Used to name the bound to ask for
-    when ``gain_bound`` is too tight (an extension beyond the paper).
+    none of the first ``max_solves`` factors is.  Used to name the bound
+    to ask for when ``gain_bound`` is too tight (an extension beyond the
+    paper).  The work is a count of SDPs, not a time budget, so the answer
+    does not depend on the machine's speed or load.
 
     Parameters
     ----------
@@ -550,8 +551,9 @@ def smallest_feasible_factor(make_sdp, glim, lam, budget=5.0):
         The gain limits that were too tight.
     lam : float
         The decay rate at which feasibility is tested.
-    budget : float
-        Seconds; the search stops (returning None) once they are spent.
+    max_solves : int, optional
+        At most this many SDPs are solved (the factors are tried smallest
+        first); default: every factor of `GAIN_FACTORS` (8 SDPs).
 
     Returns
     -------
@@ -567,11 +569,14 @@ def smallest_feasible_factor(make_sdp, glim, lam, budget=5.0):
     ...         return () if self.g[0] >= 3.0 else None
     >>> smallest_feasible_factor(SDP, [1.0], 1.0)
     3.0
+    >>> smallest_feasible_factor(SDP, [1.0], 1.0, max_solves=2) is None
+    True
     """
-    t0 = time.perf_counter()
-    for f in GAIN_FACTORS:
-        if time.perf_counter() - t0 > budget:
-            return None
+    n = len(GAIN_FACTORS) if max_solves is None else int(max_solves)
+    if n < 1:
+        raise GainError(f"max_solves={max_solves!r}: give a positive number "
+                        "of SDPs to try (or None for every factor)")
+    for f in GAIN_FACTORS[:n]:
         if make_sdp([f * g for g in glim]).solve("mu", lam) is not None:
             return f
     return None
@@ -653,7 +658,6 @@ def _k_step(cert, K, glim, n, Bs, solver, margin):
                               [Kv[i].T, glim[i] * np.eye(n_)]]) >> 0)
     for pr in cert.pairs:
         i = pr[0]
-        J = cert.joints[pr]
         mats = cert.matrices(pr)
         D = mats.A.shape[0]
         Mb = cert.Mbar(pr)
