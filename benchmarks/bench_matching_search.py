@@ -48,8 +48,8 @@ sys.path.insert(0, os.path.join(HERE, ".."))
 import ctrl_pwa as cp  # noqa: E402
 from ctrl_pwa.relation.matching_search import _alternate  # noqa: E402
 from ctrl_pwa.relation.pairs import admissible_pairs  # noqa: E402
-from ctrl_pwa.relation.matching import (_lstsq_joint, mode_data,  # noqa: E402
-                               solve_matching)
+from ctrl_pwa.relation.matching import _lstsq_joint, solve_matching  # noqa: E402
+from ctrl_pwa.relation.modes import mode_data  # noqa: E402
 from refined_partitions import (matching_residuals,  # noqa: E402
                                 refined_partition)
 

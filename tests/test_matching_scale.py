@@ -30,7 +30,7 @@ from hypothesis import given, settings, strategies as st
 import ctrl_pwa as cp
 from ctrl_pwa import MatchingError
 from ctrl_pwa.relation import matching
-from ctrl_pwa.relation.matching import ModeData, mode_data
+from ctrl_pwa.relation.modes import ModeData, mode_data
 
 from matched_modes import matched_modes
 from paper_cases import PAIRS2

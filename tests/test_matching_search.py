@@ -8,7 +8,7 @@ from hypothesis import given, settings, strategies as st
 
 import ctrl_pwa as cp
 from ctrl_pwa.relation.matching_search import _alternate
-from ctrl_pwa.relation.matching import mode_data
+from ctrl_pwa.relation.modes import mode_data
 
 from paper_cases import I2, Z2, PAIRS2
 from refined_partitions import matching_residuals, refined_partition

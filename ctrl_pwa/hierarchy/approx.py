@@ -46,7 +46,7 @@ from ..relation.pairs import pair_region
 from .planning import plan as _plan
 from .hypotheses import error_box_check, warn_error_box
 from .reach import reach_bound as _reach
-from ..relation.matching import mode_data, pinv_each
+from ..relation.modes import mode_data, pinv_each
 from ..geometry.polyhedron import Polyhedron
 from ..systems.pwa import PWASystem
 from ..simulation.signals import as_signal

@@ -27,7 +27,7 @@ import numpy as np
 
 from ..errors import PWATypeError
 from .interface import Interface
-from .matching import check_compatible, check_pairs, mode_data, pinv_each
+from .modes import check_compatible, check_pairs, mode_data, pinv_each
 from .pairs import as_P, check_switching, ebar_rows
 from ..geometry.polyhedron import Polyhedron
 

@@ -42,8 +42,8 @@ import numpy as np
 from ..config import get_default
 from ..errors import MatchingError, PWAError
 from .pairs import admissible_pairs, as_P, check_switching
-from .matching import (MatchingSolution, check_compatible, mode_data,
-                       solve_matching)
+from .matching import MatchingSolution, solve_matching
+from .modes import check_compatible, mode_data
 from ..geometry.polyhedron import Polyhedron
 
 __all__ = ["match_and_pair", "MatchingCandidate", "MatchingSearch",

@@ -20,7 +20,7 @@ import numpy as np
 from ..geometry.adjacency import RegionRows, candidate_pairs
 from ..config import get_default
 from ..errors import DimensionError, ModelError, PairKeyError
-from .matching import check_compatible, check_pairs, mode_data
+from .modes import check_compatible, check_pairs, mode_data
 from ..geometry.polyhedron import Polyhedron
 from ..present.tables import pairs_table
 

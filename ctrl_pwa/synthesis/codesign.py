@@ -59,7 +59,7 @@ from ..relation.interface import Interface
 from ..relation.joint import joint_system
 from ..certification.lam_search import golden_section
 from ..certification.solve import certify
-from ..relation.matching import mode_data
+from ..relation.modes import mode_data
 
 __all__ = ["CodesignResult", "synthesize_gains", "CODESIGN_ROUTES",
            "GAIN_FACTORS", "smallest_feasible_factor"]

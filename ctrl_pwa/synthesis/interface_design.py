@@ -15,7 +15,8 @@ from .codesign import synthesize_gains
 from ..config import get_default
 from ..errors import DimensionError, GainError, ModelError, PWATypeError
 from ..relation.interface import Interface
-from ..relation.matching import MatchingSolution, mode_data, pinv_each
+from ..relation.matching import MatchingSolution
+from ..relation.modes import mode_data, pinv_each
 
 __all__ = ["design_interface", "is_hurwitz", "GAIN_CONVENTIONS"]
 
