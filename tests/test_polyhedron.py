@@ -12,7 +12,7 @@ from hypothesis import given, strategies as st  # noqa: E402
 from matplotlib.patches import Polygon  # noqa: E402
 
 import ctrl_pwa as cp  # noqa: E402
-from ctrl_pwa.geometry import polyhedron as poly_mod  # noqa: E402
+from ctrl_pwa.geometry import vertices as poly_mod  # noqa: E402
 from ctrl_pwa.tolerances import CONTAINS_RTOL  # noqa: E402
 
 

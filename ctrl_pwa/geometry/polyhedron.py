@@ -4,23 +4,16 @@ The paper writes every region as X = {x : E x >= f} (paper eq. (1) and
 (3)); `Polyhedron` keeps exactly that convention.
 """
 
-import itertools
-import math
-
 import numpy as np
 from scipy.optimize import linprog
 
 from ..errors import (DimensionError, ModelError, PWATypeError, RegionError,
                      real_array)
 from ..config import get_default
+from .chebyshev import chebyshev_lp, product_ball
+from .vertices import dedup, order_along_line, vertex_points
 
 __all__ = ["Polyhedron"]
-
-#: Largest number of n-row subsets that `Polyhedron.vertices` enumerates
-#: before switching to scipy's HalfspaceIntersection (a count, not a
-#: tolerance).
-_MAX_VERTEX_SUBSETS = 200_000
-
 
 #: Default half-width of the clipping box of `Polyhedron.plot`.
 _PLOT_HALF_WIDTH = 10.0
@@ -343,39 +336,8 @@ class Polyhedron:
         return self._chebyshev_center(max_radius)
 
     def _chebyshev_center(self, max_radius):
-        n = self.dim
-        if self.nconstraints == 0:
-            return np.zeros(n), np.inf
-        cap = 1.0 if max_radius is None else float(max_radius)
-        c = np.zeros(n + 1)
-        c[-1] = -1.0
-        A_ub = np.hstack([-self.E, self._row_norms[:, None]])
-        b_ub = -self.f
-        bounds = [(None, None)] * n + [(None, cap)]
-        res = linprog(c, A_ub=A_ub, b_ub=b_ub, bounds=bounds,
-                      method="highs")
-        if res.status == 2:
-            return None, -np.inf
-        if res.status != 0:
-            raise RegionError(f"Chebyshev LP failed: {res.message}")
-        x, r = res.x[:n], float(res.x[-1])
-        if r >= cap * (1 - get_default("polyhedron.radius_cap_rtol")):
-            # Test whether the radius is really unbounded.
-            res2 = linprog(c, A_ub=A_ub, b_ub=b_ub,
-                           bounds=[(None, None)] * n + [(None, None)],
-                           method="highs")
-            if res2.status == 3:
-                return x, np.inf
-            if res2.status == 0 and max_radius is None:
-                x, r = res2.x[:n], float(res2.x[-1])
-        if r < 0:
-            # No ball fits: the set is empty, unless the best point still
-            # satisfies every row within CONTAINS_RTOL (lower-dimensional
-            # set, radius 0 up to round-off).
-            if not self.contains(x):
-                return None, -np.inf
-            r = 0.0
-        return x, r
+        return chebyshev_lp(self.E, self.f, self._row_norms, max_radius,
+                            self.contains)
 
     def product_chebyshev(self):
         """Chebyshev centre and radius in closed form when the set is a
@@ -413,41 +375,7 @@ class Polyhedron:
         >>> wedge.product_chebyshev() is None     # not a product: the LP
         True
         """
-        E, f, norms = self.E, self.f, self._row_norms
-        k, n = E.shape
-        if k == 0 or not np.all(norms > 0):
-            return None
-        U = E / norms[:, None]
-        g = f / norms
-        G = U @ U.T
-        absG = np.abs(G)
-        par = np.abs(1.0 - absG) <= 1e-12
-        if not np.all(par | (absG <= 1e-12)):
-            return None
-        rep = np.argmax(par, axis=1)         # first row parallel to each row
-        center = np.zeros(n)
-        radius = np.inf
-        groups = []
-        for d in np.unique(rep):
-            rows = np.flatnonzero(rep == d)
-            sign = np.sign(G[rows, d])
-            lo = np.max(g[rows[sign > 0]]) if np.any(sign > 0) else -np.inf
-            hi = np.min(-g[rows[sign < 0]]) if np.any(sign < 0) else np.inf
-            if np.isfinite(lo) and np.isfinite(hi):
-                if hi - lo <= 1e-9 * max(1.0, abs(lo), abs(hi)):
-                    return None
-                radius = min(radius, 0.5 * (hi - lo))
-            groups.append((U[d], lo, hi))
-        step = 1.0 if np.isinf(radius) else radius
-        for u, lo, hi in groups:
-            if np.isfinite(lo) and np.isfinite(hi):
-                t = 0.5 * (lo + hi)
-            elif np.isfinite(lo):
-                t = lo + step
-            else:
-                t = hi - step
-            center = center + t * u
-        return center, float(radius)
+        return product_ball(self.E, self.f, self._row_norms)
 
     def is_empty(self):
         """True when no x satisfies E x >= f (LP feasibility).
@@ -751,40 +679,8 @@ class Polyhedron:
         keep_rows = P._row_norms > 0
         E = P.E[keep_rows] / P._row_norms[keep_rows, None]
         f = P.f[keep_rows] / P._row_norms[keep_rows]
-        b = E.shape[0]
-        if b < n:
-            return np.zeros((0, n))
-        if math.comb(b, n) > _MAX_VERTEX_SUBSETS and r > 0:
-            V = _halfspace_vertices(E, f, center)
-        else:
-            V = []
-            rank_rtol = get_default("polyhedron.vertex_rank_rtol")
-            combos = itertools.combinations(range(b), n)
-            while True:
-                idx = np.array(list(itertools.islice(combos, 20000)),
-                               dtype=int)
-                if idx.size == 0:
-                    break
-                M = E[idx]                      # (K, n, n)
-                rhs = f[idx]                    # (K, n)
-                sv = np.linalg.svd(M, compute_uv=False)
-                ok = sv[:, -1] > rank_rtol * sv[:, 0]
-                if not np.any(ok):
-                    continue
-                sol = np.linalg.solve(M[ok], rhs[ok][..., None])[..., 0]
-                V.append(sol[P.contains(sol, tol)])
-            V = np.vstack(V) if V else np.zeros((0, n))
-        V = _dedup(V)
-        if n == 1:
-            V = V[np.argsort(V[:, 0])]
-        elif n == 2 and len(V) > 2:
-            c = V.mean(axis=0)
-            ang = np.arctan2(V[:, 1] - c[1], V[:, 0] - c[0])
-            V = V[np.argsort(ang)]
-            # start at the lexicographically smallest vertex
-            k = int(np.lexsort((V[:, 1], V[:, 0]))[0])
-            V = np.roll(V, -k, axis=0)
-        return V
+        return vertex_points(E, f, center, r,
+                             lambda X: P.contains(X, tol))
 
     def _default_box(self, ax, dims):
         """Clipping box for `plot`: the axis limits on ``dims`` when the
@@ -872,47 +768,17 @@ class Polyhedron:
             patch = Polygon(xy, closed=True,
                             transform=ax.get_xaxis_transform(), **opts)
         else:
-            pts = _dedup(V[:, list(dims)])
+            pts = dedup(V[:, list(dims)])
             if len(pts) >= 3:
                 try:
                     hull = ConvexHull(pts)
                     pts = pts[hull.vertices]
                 except QhullError:      # collinear: draw a segment
-                    pts = _order_along_line(pts)
+                    pts = order_along_line(pts)
             else:
-                pts = _order_along_line(pts)
+                pts = order_along_line(pts)
             patch = Polygon(pts, closed=True, **opts)
         ax.add_patch(patch)
         ax.autoscale_view()
         return patch
 
-
-def _dedup(V):
-    """Remove points closer than defaults["polyhedron.vertex_dedup_rtol"] * max(1, ||v||)."""
-    kept = []
-    for v in V:
-        tol = get_default("polyhedron.vertex_dedup_rtol") * max(1.0, float(np.linalg.norm(v)))
-        if not any(np.linalg.norm(v - w) <= tol for w in kept):
-            kept.append(v)
-    return np.array(kept).reshape(-1, V.shape[1]) if kept \
-        else np.zeros((0, V.shape[1]))
-
-
-def _order_along_line(pts):
-    """Extreme points of (nearly) collinear points, as a 1- or 2-gon."""
-    if len(pts) <= 1:
-        return pts
-    d = pts - pts.mean(axis=0)
-    _, _, vt = np.linalg.svd(d)
-    t = d @ vt[0]
-    return pts[[int(np.argmin(t)), int(np.argmax(t))]]
-
-
-def _halfspace_vertices(E, f, center):
-    """Vertices of {E x >= f} (bounded, interior point ``center``) by
-    `scipy.spatial.HalfspaceIntersection`."""
-    from scipy.spatial import HalfspaceIntersection
-    # scipy form: A x + b <= 0  <=>  -E x + f <= 0
-    hs = np.hstack([-E, f[:, None]])
-    return HalfspaceIntersection(hs, np.asarray(center, dtype=float)
-                                 ).intersections
