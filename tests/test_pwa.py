@@ -348,12 +348,12 @@ def test_report_lists_empty_and_overlaps():
 
 
 def test_check_helpers_detect_empty_and_overlap():
-    from ctrl_pwa.systems import pwa
+    from ctrl_pwa.systems import partition as pwa
     regs = [cp.Polyhedron([[1.0], [-1.0]], [-1.0, -1.0]),
             cp.Polyhedron([[1.0], [-1.0]], [0.0, -2.0]),
             cp.Polyhedron([[1.0], [-1.0]], [1.0, 0.0])]
-    assert [k for k, _ in pwa._find_empty(regs)] == [2]
-    ov = pwa._find_overlaps(regs)
+    assert [k for k, _ in pwa.find_empty(regs)] == [2]
+    ov = pwa.find_overlaps(regs)
     assert [(i, j) for i, j, _ in ov] == [(0, 1)]
     assert 0 < ov[0][2][0] < 1
 

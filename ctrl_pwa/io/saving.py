@@ -61,7 +61,8 @@ from ..certification.certificate import STRUCTURES, Certificate
 from ..config import get_default
 from ..errors import CertificateError, ModelError, PWAError
 from ..relation.joint import JointSystem
-from ..systems.pwa import LINEARIZATION_METHODS, PWASystem
+from ..systems.pwa import PWASystem
+from ..systems.pwa_checks import LINEARIZATION_METHODS
 
 __all__ = ["save", "load", "FORMAT_VERSION"]
 

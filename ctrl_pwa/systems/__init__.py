@@ -3,7 +3,8 @@ simulation, and PWA models of nonlinear plants (`pwa_from_nonlinear`).
 """
 
 from .pwa_simulation import simulate_pwa
-from .pwa import PWASystem, PartitionReport
+from .pwa import PWASystem
+from .partition import PartitionReport
 from .nonlinear import (pwa_from_nonlinear, GriddedPWASystem, Linearization,
                         CellLinearization, SAMPLED_SAFETY, SAMPLES_PER_CELL)
 

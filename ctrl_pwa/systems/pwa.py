@@ -13,222 +13,24 @@ PWA abstraction of paper eq. (3).
 
 import copy
 import logging
-from dataclasses import dataclass, field
 
 import numpy as np
 import control as ct
 
-from .pwa_simulation import simulate_pwa
+from .pwa_simulation import simulate_arguments, simulate_pwa
 
-from ..errors import (DimensionError, ModelError, OutsideDomainError,
-                     PWAError, RegionError, SignalError,
-                     SimulationError, real_array)
+from ..errors import DimensionError, ModelError, OutsideDomainError
 from ..config import get_default
-from ..geometry.adjacency import RegionAdjacency, RegionRows, candidate_pairs
 from ..geometry.polyhedron import Polyhedron
-from ..present.plotting import (BACKGROUND_GID, check_index_base,
-                                control_plot, signal_label)
-from ..simulation.signals import HOLDS, Signal, as_signal
-from ..present.tables import partition_table
+from ..present.partition_plot import partition_figure
+from .partition import PartitionReport, find_empty, find_gaps, find_overlaps
+from .pwa_checks import (check_dbound, check_dmatrix, check_error_box,
+                         check_linearization_method, check_modes,
+                         check_offsets, check_regions, fmt_point)
 
-__all__ = ["PWASystem", "PartitionReport"]
-
-#: Largest max |D'D - I| accepted for a disturbance matrix: far above
-#: rounding (scipy.linalg.orth gives ~1e-15), far below anything that
-#: would change a bound visibly.
-ORTHONORMAL_TOL = 1e-9
+__all__ = ["PWASystem"]
 
 _log = logging.getLogger(__name__)
-
-
-# ---------------------------------------------------------------------------
-# partition helpers (shared by the constructor and PWASystem.check)
-# ---------------------------------------------------------------------------
-def _find_empty(regions, tol=None):
-    """Indices (and radii) of the regions without interior."""
-    out = []
-    for k, R in enumerate(regions):
-        c, r = R.interior_witness(tol)
-        if c is None:
-            out.append((k, r))
-    return out
-
-
-def _find_overlaps(regions, tol=None):
-    """Pairs (i, j, witness), i < j, whose intersection has interior.
-
-    Only candidate pairs (outer intervals overlapping along every row
-    direction, `ctrl_pwa.geometry.adjacency`) get an LP; the result is the one of
-    an LP for every pair.
-    """
-    return RegionAdjacency(regions, tol, facets=False).overlaps
-
-
-def _separated(P, Q, tol=None):
-    """True when P and Q cannot share interior because their outer
-    intervals along a common row direction overlap by at most ``tol``
-    (no LP; see `ctrl_pwa.geometry.adjacency`).  False means "maybe"."""
-    tol = get_default("polyhedron.interior_rtol", tol)
-    rows = RegionRows([P, Q])
-    return len(candidate_pairs(rows, tol)[0]) == 0
-
-
-def _tighten(P):
-    """P with only the tightest of each group of parallel rows of the same
-    orientation (the others are implied), or None when two opposite rows
-    leave no interior (an empty interval, decided without an LP)."""
-    rows = RegionRows([P])
-    keep = []
-    best = {}
-    for r in range(P.nconstraints):
-        d = int(rows.row_dir[r])
-        if d < 0:
-            keep.append(r)
-            continue
-        k = (d, rows.row_sign[r] > 0)
-        if k not in best or rows.row_off[r] > rows.row_off[best[k]]:
-            best[k] = r
-    for (d, pos), r in best.items():
-        if pos and (d, False) in best:
-            width = -rows.row_off[best[(d, False)]] - rows.row_off[r]
-            if width <= 0:
-                return None
-    keep = sorted(keep + list(best.values()))
-    return Polyhedron(P.E[keep], P.f[keep], dim=P.dim)
-
-
-def _difference(P, Q, tol=None):
-    """Pieces (closed polyhedra with interior) covering P minus Q.
-
-    With Q = {E x >= f} of rows k = 0..b-1, the k-th piece is
-    P and {E_l x >= f_l, l < k} and {E_k x <= f_k}; the pieces cover the
-    closure of P \\ Q and intersect only on boundaries.
-    """
-    if _separated(P, Q, tol) or \
-            P.intersect(Q).interior_witness(tol)[0] is None:
-        return [P]                 # Q does not cut P: keep P whole
-    pieces = []
-    E, f = P.E, P.f
-    for k in range(Q.nconstraints):
-        rows_E = np.vstack([E, Q.E[:k], -Q.E[k:k + 1]])
-        rows_f = np.concatenate([f, Q.f[:k], -Q.f[k:k + 1]])
-        piece = _tighten(Polyhedron(rows_E, rows_f, dim=P.dim))
-        if piece is not None and \
-                piece.interior_witness(tol)[0] is not None:
-            pieces.append(piece)
-    return pieces
-
-
-def _find_gaps(domain, regions, tol=None):
-    """Witness points of the parts of ``domain`` covered by no region.
-
-    Exact recursive polyhedral set difference ``domain - R_0 - R_1 - ...``,
-    keeping only pieces with non-empty interior; one witness (Chebyshev
-    centre) per remaining piece.
-    """
-    pieces = [domain] if domain.interior_witness(tol)[0] is not None \
-        else []
-    for R in regions:
-        new = []
-        for piece in pieces:
-            new.extend(_difference(piece, R, tol))
-        pieces = new
-        if not pieces:
-            break
-    return [p.interior_witness(tol)[0] for p in pieces]
-
-
-@dataclass
-class PartitionReport:
-    """Result of `PWASystem.check`: does the partition of paper eq. (1)
-    consist of full-dimensional, non-overlapping regions covering a domain?
-
-    Attributes
-    ----------
-    empty : list of int
-        Regions without interior.
-    overlaps : list of (int, int, ndarray)
-        Region pairs ``(i, j)`` whose intersection has interior, with a
-        witness point (Chebyshev centre of the intersection).
-    gaps : list of ndarray
-        Witness points of the domain covered by no region (one per piece of
-        the uncovered set); empty when no domain was given.
-    domain : Polyhedron or None
-        The domain the gaps were computed in.
-
-    Examples
-    --------
-    >>> import numpy as np, control as ct, ctrl_pwa as cp
-    >>> m = ct.ss([[-1.0]], [[1.0]], [[1.0]], [[0.0]])
-    >>> sys = cp.PWASystem([m, m], [([[-1.0]], [1.0]), ([[1.0]], [2.0])])
-    >>> rep = sys.check(domain=cp.Polyhedron([[1.0], [-1.0]], [-5.0, -5.0]))
-    >>> rep.ok, len(rep.gaps), round(float(rep.gaps[0][0]), 6)
-    (False, 1, 0.5)
-    """
-
-    empty: list = field(default_factory=list)
-    overlaps: list = field(default_factory=list)
-    gaps: list = field(default_factory=list)
-    domain: object = None
-
-    @property
-    def ok(self):
-        """True when there are no empty regions, overlaps or gaps."""
-        return not (self.empty or self.overlaps or self.gaps)
-
-    def __str__(self):
-        if self.ok:
-            tail = " covering the domain" if self.domain is not None else ""
-            return f"PartitionReport: ok (no empty regions, no overlaps{tail})"
-        lines = ["PartitionReport: problems found"]
-        for k in self.empty:
-            lines.append(f"  region {k} has no interior")
-        for i, j, w in self.overlaps:
-            lines.append(f"  regions {i} and {j} overlap, e.g. at "
-                         f"{np.array2string(np.asarray(w), precision=4)}")
-        for w in self.gaps:
-            lines.append(f"  gap: no region contains "
-                         f"{np.array2string(np.asarray(w), precision=4)}")
-        return "\n".join(lines)
-
-    def to_pandas(self):
-        """One row per problem: ``problem`` ("empty", "overlap", "gap"),
-        ``region``, ``other_region``, ``witness``
-        (`ctrl_pwa.present.tables.to_pandas`): the partition check of the regions
-        X_i of paper eq. (1) as a table.
-
-        Examples
-        --------
-        >>> import control as ct, ctrl_pwa as cp
-        >>> m = ct.ss([[-1.0]], [[1.0]], [[1.0]], [[0.0]])
-        >>> sys = cp.PWASystem([m, m], [([[-1.0]], [1.0]), ([[1.0]], [2.0])])
-        >>> sys.check().to_pandas().shape        # no domain: no gaps
-        (0, 4)
-        """
-        return partition_table(self)
-
-
-#: A polygon is degenerate (its label goes to the vertex mean) when its
-#: area is below this fraction of max(1, max |vertex|)^2 (plotting only).
-_DEGENERATE_AREA_RTOL = 1e-12
-
-
-def _centroid(xy):
-    """Area centroid of a polygon (vertex mean when degenerate)."""
-    x, y = xy[:, 0], xy[:, 1]
-    xn, yn = np.roll(x, -1), np.roll(y, -1)
-    cross = x * yn - xn * y
-    area = cross.sum() / 2.0
-    scale = max(1.0, float(np.max(np.abs(xy)))) ** 2
-    if abs(area) <= _DEGENERATE_AREA_RTOL * scale:
-        return xy.mean(axis=0)
-    return (np.sum((x + xn) * cross) / (6 * area),
-            np.sum((y + yn) * cross) / (6 * area))
-
-
-def _fmt(x):
-    return np.array2string(np.asarray(x, dtype=float), precision=4,
-                           separator=", ")
 
 
 # ---------------------------------------------------------------------------
@@ -338,7 +140,7 @@ class PWASystem(ct.NonlinearIOSystem):
                  name=None, *, disturbance_matrix=None,
                  disturbance_remainder=None, error_box=None,
                  linearization_method=None):
-        modes = self._check_modes(modes)
+        modes = check_modes(modes)
         n, q, p = modes[0].nstates, modes[0].ninputs, modes[0].noutputs
         self._modes = modes
         self._As = [np.array(m.A, dtype=float) for m in modes]
@@ -348,12 +150,11 @@ class PWASystem(ct.NonlinearIOSystem):
             M.setflags(write=False)
         self._regions, self._adjacency = self._check_regions(
             regions, len(modes), n)
-        self._offsets = self._check_offsets(offsets, len(modes), n)
-        self._dbound = self._check_dbound(disturbance_bound, len(modes))
-        self._dmatrix = self._check_dmatrix(disturbance_matrix, len(modes),
-                                            n)
-        self._cperp = self._check_dbound(disturbance_remainder, len(modes),
-                                         "disturbance_remainder")
+        self._offsets = check_offsets(offsets, len(modes), n)
+        self._dbound = check_dbound(disturbance_bound, len(modes))
+        self._dmatrix = check_dmatrix(disturbance_matrix, len(modes), n)
+        self._cperp = check_dbound(disturbance_remainder, len(modes),
+                                   "disturbance_remainder")
         if self._dmatrix is None and np.any(self._cperp > 0):
             raise ModelError(
                 "disturbance_remainder bounds the part of the disturbance "
@@ -368,202 +169,9 @@ class PWASystem(ct.NonlinearIOSystem):
         #: are read-only): see `ctrl_pwa.systems.pwa_simulation.simulation_model`.
         self.simulation_cache = {}
 
-    # -- validation -------------------------------------------------------
-    @staticmethod
-    def _check_modes(modes):
-        if isinstance(modes, ct.StateSpace):
-            modes = [modes]
-        try:
-            modes = list(modes)
-        except TypeError:
-            raise ModelError(
-                "modes must be a list of control.StateSpace, got "
-                f"{type(modes).__name__}.") from None
-        if not modes:
-            raise ModelError("PWASystem needs at least one mode.")
-        for k, m in enumerate(modes):
-            if not isinstance(m, ct.StateSpace):
-                raise ModelError(
-                    f"mode {k} is a {type(m).__name__}, not a "
-                    "control.StateSpace; convert it with control.ss(...).")
-            if not m.isctime():
-                raise ModelError(
-                    f"mode {k} is discrete-time (dt={m.dt}); give "
-                    "continuous-time StateSpace (dt=0).")
-            for nm in "ABCD":
-                M = real_array(f"mode {k}: {nm}", getattr(m, nm),
-                               error=ModelError)
-                if not np.all(np.isfinite(M)):
-                    raise ModelError(
-                        f"mode {k}: {nm} contains NaN/inf; give finite "
-                        "matrices.")
-            D = np.asarray(m.D, dtype=float)
-            if D.size and np.any(D != 0):
-                raise ModelError(
-                    f"mode {k} has D != 0 (max |D| = "
-                    f"{float(np.max(np.abs(D))):.3g}); PWA modes must be "
-                    "strictly proper (y = C_i x), set D = 0.")
-        m0 = modes[0]
-        size0 = (m0.nstates, m0.ninputs, m0.noutputs)
-        for k, m in enumerate(modes[1:], start=1):
-            size = (m.nstates, m.ninputs, m.noutputs)
-            if size != size0:
-                raise DimensionError(
-                    f"mode {k} has {size[0]} states, {size[1]} inputs, "
-                    f"{size[2]} outputs but mode 0 has {size0[0]} states, "
-                    f"{size0[1]} inputs, {size0[2]} outputs; all modes must "
-                    "have the same sizes.")
-        if m0.nstates == 0:
-            raise DimensionError("modes have no states; PWASystem needs "
-                                 "nstates >= 1.")
-        return modes
-
-    @staticmethod
-    def _check_regions(regions, nmodes, n):
-        if isinstance(regions, Polyhedron):
-            regions = [regions]
-        regions = list(regions)
-        if len(regions) != nmodes:
-            raise DimensionError(
-                f"got {len(regions)} regions for {nmodes} modes; give "
-                "exactly one region per mode.")
-        out = []
-        for k, R in enumerate(regions):
-            if not isinstance(R, Polyhedron):
-                if isinstance(R, (tuple, list)) and len(R) == 2:
-                    try:
-                        R = Polyhedron(R[0], R[1])
-                    except PWAError as err:
-                        raise type(err)(f"region {k}: {err}") from None
-                else:
-                    raise ModelError(
-                        f"region {k} is a {type(R).__name__}; give a "
-                        "Polyhedron or an (E, f) tuple meaning E x >= f.")
-            if R.dim != n:
-                raise DimensionError(
-                    f"region {k} lives in R^{R.dim} but the modes have "
-                    f"{n} states; give E with {n} columns.")
-            out.append(R)
-        for k, r in _find_empty(out):
-            raise RegionError(
-                f"region {k} has no interior (Chebyshev radius "
-                f"{r + 0.0:.3g}); it is empty or lower-dimensional. Check "
-                "the sign convention E x >= f (not E x <= f).")
-        adj = RegionAdjacency(out, None, facets=False)
-        for i, j, w in adj.overlaps:
-            raise RegionError(
-                f"regions {i} and {j} overlap (their intersection has "
-                f"interior, e.g. the point {_fmt(w)}); regions may share "
-                "boundaries only.")
-        return out, adj
-
-    @staticmethod
-    def _check_offsets(offsets, nmodes, n):
-        if offsets is None:
-            out = [np.zeros(n) for _ in range(nmodes)]
-        else:
-            if isinstance(offsets, np.ndarray) and offsets.ndim == 2:
-                offsets = list(offsets)
-            elif isinstance(offsets, np.ndarray) and offsets.ndim <= 1:
-                offsets = [offsets]
-            else:
-                offsets = list(offsets)
-            if len(offsets) != nmodes:
-                raise DimensionError(
-                    f"got {len(offsets)} offsets for {nmodes} modes; give "
-                    f"one vector of length {n} per mode.")
-            out = []
-            for k, c in enumerate(offsets):
-                c = real_array(f"offset {k} (mode {k})", c, error=ModelError)
-                c = c.reshape(-1) if c.size == n else c
-                if c.shape != (n,):
-                    raise DimensionError(
-                        f"offset {k} (mode {k}) has shape {c.shape}; give a "
-                        f"vector of length {n}.")
-                if not np.all(np.isfinite(c)):
-                    raise ModelError(f"offset {k} (mode {k}) contains "
-                                     "NaN/inf; give finite numbers.")
-                out.append(c)
-        for c in out:
-            c.setflags(write=False)
-        return out
-
-    @staticmethod
-    def _check_dmatrix(D, nmodes, n):
-        """None, or one (n, q_i) matrix with orthonormal columns per mode."""
-        if D is None:
-            return None
-        try:
-            arr = np.asarray(D, dtype=float)
-        except (TypeError, ValueError):
-            arr = None                    # ragged: one matrix per mode
-        if arr is not None and arr.ndim == 2:
-            D = [arr] * nmodes
-        elif arr is not None and arr.ndim == 3:
-            D = list(arr)
-        elif arr is not None:
-            raise DimensionError(
-                f"disturbance_matrix has shape {arr.shape}; give one n x q "
-                f"matrix (n = {n}) or a list of one per mode.")
-        else:
-            D = list(D)
-        if len(D) != nmodes:
-            raise DimensionError(
-                f"got {len(D)} disturbance matrices for {nmodes} modes; give "
-                "one matrix (n x q) for every mode, or one per mode.")
-        out = []
-        for k, Dk in enumerate(D):
-            Dk = real_array(f"disturbance_matrix of mode {k}", Dk,
-                            error=ModelError)
-            if Dk.ndim == 1 and Dk.size == n:
-                Dk = Dk.reshape(n, 1)
-            if Dk.ndim != 2 or Dk.shape[0] != n or not 1 <= Dk.shape[1] <= n:
-                raise DimensionError(
-                    f"disturbance_matrix of mode {k} has shape "
-                    f"{Dk.shape}; give an n x q matrix with n = {n} rows "
-                    f"and 1 <= q <= {n} columns.")
-            if not np.all(np.isfinite(Dk)):
-                raise ModelError(f"disturbance_matrix of mode {k} contains "
-                                 "NaN/inf; give finite numbers.")
-            q = Dk.shape[1]
-            err = float(np.max(np.abs(Dk.T @ Dk - np.eye(q))))
-            if err > ORTHONORMAL_TOL:
-                raise ModelError(
-                    f"disturbance_matrix of mode {k} does not have "
-                    f"orthonormal columns (max |D'D - I| = {err:.3g} > "
-                    f"{ORTHONORMAL_TOL:g}); give an orthonormal basis of the "
-                    "disturbance directions, e.g. "
-                    "scipy.linalg.orth(D), and put the size into "
-                    "disturbance_bound.")
-            Dk = Dk.copy()
-            Dk.setflags(write=False)
-            out.append(Dk)
-        return out
-
-    @staticmethod
-    def _check_dbound(bound, nmodes, what="disturbance_bound"):
-        if bound is None:
-            out = np.zeros(nmodes)
-        else:
-            arr = np.array(bound, dtype=float)
-            if arr.ndim == 0:
-                arr = np.full(nmodes, float(arr))
-            arr = arr.reshape(-1) if arr.ndim <= 1 else arr
-            if arr.shape != (nmodes,):
-                raise DimensionError(
-                    f"{what} has shape {np.shape(bound)}; give "
-                    f"a float or one bound per mode ({nmodes}).")
-            if not np.all(np.isfinite(arr)):
-                raise ModelError(f"{what} contains NaN/inf; give "
-                                 "finite bounds.")
-            if np.any(arr < 0):
-                k = int(np.argmax(arr < 0))
-                raise ModelError(
-                    f"{what} of mode {k} is {arr[k]:g} < 0; "
-                    "bounds on ||w|| must be >= 0.")
-            out = arr
-        out.setflags(write=False)
-        return out
+    # -- validation (ctrl_pwa.systems.pwa_checks); a GriddedPWASystem builds
+    # its regions from the grid instead
+    _check_regions = staticmethod(check_regions)
 
     # -- attributes -------------------------------------------------------
     @property
@@ -644,10 +252,10 @@ class PWASystem(ct.NonlinearIOSystem):
         [0.0, 1.0]
         """
         new = copy.copy(self)
-        new._dmatrix = self._check_dmatrix(disturbance_matrix, self.nmodes,
-                                           self.nstates)
-        new._cperp = self._check_dbound(disturbance_remainder, self.nmodes,
-                                        "disturbance_remainder")
+        new._dmatrix = check_dmatrix(disturbance_matrix, self.nmodes,
+                                     self.nstates)
+        new._cperp = check_dbound(disturbance_remainder, self.nmodes,
+                                  "disturbance_remainder")
         if new._dmatrix is None and np.any(new._cperp > 0):
             raise ModelError(
                 "disturbance_remainder needs a disturbance_matrix; give "
@@ -914,7 +522,7 @@ class PWASystem(ct.NonlinearIOSystem):
         _, k, r, v = best
         when = "" if time is None else f" at t={time:.6g}"
         return OutsideDomainError(
-            f"state {_fmt(x)}{when} lies in no region of {self.name}; the "
+            f"state {fmt_point(x)}{when} lies in no region of {self.name}; the "
             f"nearest is region {k}, whose row {r} (E x >= f) is violated "
             f"by {v:.3g}. Keep the state inside the partition or add a "
             "region.", state=x.copy(), time=time)
@@ -980,8 +588,8 @@ class PWASystem(ct.NonlinearIOSystem):
             # what the constructor checked with this tolerance
             empty, overlaps = [], list(self._adjacency.overlaps)
         else:
-            empty = [k for k, _ in _find_empty(regions, tol)]
-            overlaps = _find_overlaps(regions, tol)
+            empty = [k for k, _ in find_empty(regions, tol)]
+            overlaps = find_overlaps(regions, tol)
         gaps = []
         if domain is not None:
             if not isinstance(domain, Polyhedron):
@@ -990,7 +598,7 @@ class PWASystem(ct.NonlinearIOSystem):
                 raise DimensionError(
                     f"domain lives in R^{domain.dim} but {self.name} has "
                     f"{self.nstates} states.")
-            gaps = _find_gaps(domain, regions, tol)
+            gaps = find_gaps(domain, regions, tol)
         return PartitionReport(empty=empty, overlaps=overlaps, gaps=gaps,
                                domain=domain)
 
@@ -1041,51 +649,9 @@ class PWASystem(ct.NonlinearIOSystem):
         >>> ax.get_xlabel()                   # the state's signal name
         'state x[0]'
         """
-        import matplotlib.pyplot as plt
-        base = check_index_base(index_base)
-        if ax is None:
-            ax = plt.gca()
-        n = self.nstates
-        box = None
-        if bounds is not None:
-            b = [np.asarray(v, dtype=float) for v in bounds] \
-                if np.ndim(bounds) >= 1 and len(bounds) == 2 else None
-            if b is not None and all(v.shape == (2,) for v in b) and \
-                    not (n != 2 and all(v.shape == (n,) for v in b)):
-                # a window ((xlo, xhi), (ylo, yhi)) for dims
-                wide = 1e3 * max(10.0, float(np.max(np.abs(b))))
-                lo, hi = np.full(n, -wide), np.full(n, wide)
-                ds = tuple(dims)[:1] if n == 1 else tuple(dims)
-                for d, v in zip(ds, b):
-                    lo[d], hi[d] = v[0], v[1]
-                box = (lo, hi)
-                if n == 1:
-                    ax.set_ylim(*b[1])
-            else:
-                box = bounds
-        colors = plt.get_cmap("Pastel1").colors + \
-            plt.get_cmap("Pastel2").colors
-        for k, R in enumerate(self._regions):
-            opts = dict(facecolor=colors[k % len(colors)], alpha=0.8,
-                        edgecolor="0.3", linestyle="--", linewidth=1.0,
-                        gid=BACKGROUND_GID)
-            opts.update(kwargs)
-            artist = R.plot(ax=ax, dims=dims, box=box, **opts)
-            if labels and artist is not None:
-                xy = np.asarray(artist.get_xy(), dtype=float)
-                if len(xy) > 1 and np.allclose(xy[0], xy[-1]):
-                    xy = xy[:-1]
-                cx, cy = _centroid(xy)
-                ax.text(cx, cy, str(k + base), ha="center", va="center",
-                        transform=artist.get_transform())
-        # axes without labels get the state names (python-control's
-        # signal names) of the coordinates drawn
-        d = tuple(dims)
-        if not ax.get_xlabel():
-            ax.set_xlabel(f"state {signal_label(self, 'state', d[0])}")
-        if n > 1 and len(d) > 1 and not ax.get_ylabel():
-            ax.set_ylabel(f"state {signal_label(self, 'state', d[1])}")
-        return control_plot(ax, [])
+        return partition_figure(self, ax=ax, dims=dims, bounds=bounds,
+                                labels=labels, index_base=index_base,
+                                **kwargs)
 
     # -- simulation ---------------------------------------------------------
     def simulate(self, T=None, x0=None, inputs=None, disturbance=None, *,
@@ -1188,46 +754,10 @@ class PWASystem(ct.NonlinearIOSystem):
         >>> round(float(z.states[0, -1]), 6)
         0.5
         """
-        tname = "T" if timepts is None else "timepts"
-        T = _one_of("the time", T=T, timepts=timepts)
-        if T is None:
-            raise SimulationError(
-                "simulate() needs the time: a final time or output times, "
-                "as T (positional) or timepts=.")
-        x0 = _one_of("the initial state", x0=x0, initial_state=initial_state,
-                     X0=X0)
-        if x0 is None:
-            x0 = np.zeros(self.nstates)          # python-control's default
-        inputs = _one_of("the input", inputs=inputs, U=U)
-        if params is not None:
-            extra = sorted(set(dict(params)) - set(self.params))
-            if extra:
-                raise SimulationError(
-                    f"params {extra} are not parameters of PWASystem "
-                    f"'{self.name}': its dynamics A_i x + B_i u + c_i have "
-                    "none.  Change the modes or the offsets instead.")
-        if input_hold not in HOLDS:
-            raise SimulationError(
-                f"input_hold must be 'linear' (python-control's "
-                f"interpolation) or 'zoh' (piecewise constant), got "
-                f"{input_hold!r}.")
-        # typed errors (complex, non-numeric) before any float conversion
-        tarr = real_array(tname, T, error=SimulationError)
-        if isinstance(inputs, (list, np.ndarray)) and tarr.ndim == 1 and \
-                tarr.size >= 2:
-            arr = real_array("inputs", inputs, error=SignalError)
-            N, m = tarr.size, self.ninputs
-            if arr.shape == (m, N) or (m == 1 and arr.shape == (N,)):
-                # python-control's layout: u sampled at timepts
-                inputs = Signal((tarr, arr.reshape(m, N).T), m, "inputs",
-                                hold=input_hold)
-        # (times, values) samples: Signal's own default is "linear"
-        if _is_samples(inputs) and input_hold != "linear":
-            inputs = as_signal(inputs, self.ninputs, "inputs",
-                               hold=input_hold)
-        if _is_samples(disturbance) and input_hold != "linear":
-            disturbance = as_signal(disturbance, self.nstates, "disturbance",
-                                    allow_state=True, hold=input_hold)
+        T, x0, inputs, disturbance = simulate_arguments(
+            self, T, x0, inputs, disturbance, timepts=timepts,
+            initial_state=initial_state, X0=X0, U=U, params=params,
+            input_hold=input_hold)
         resp = simulate_pwa(self, T, x0, inputs=inputs,
                             disturbance=disturbance, **solver_opts)
         if _log.isEnabledFor(logging.INFO) and hasattr(resp, "stats"):
@@ -1258,94 +788,3 @@ class PWASystem(ct.NonlinearIOSystem):
                    f"remainder <= {self._cperp[k]:.3g}"))
         return "\n".join(lines)
 
-
-#: Values of `PWASystem.linearization_method` besides None.
-LINEARIZATION_METHODS = ("rigorous", "sampled")
-
-
-def check_linearization_method(method):
-    """``method`` if it is None, ``"rigorous"`` or ``"sampled"``, else
-    `ModelError` (an extension beyond the paper: the hypotheses of
-    issue 21).
-
-    Examples
-    --------
-    >>> from ctrl_pwa.systems.pwa import check_linearization_method
-    >>> check_linearization_method("sampled")
-    'sampled'
-    """
-    if method is None or (isinstance(method, str)
-                          and method in LINEARIZATION_METHODS):
-        return method
-    raise ModelError(
-        f"linearization_method must be None, 'rigorous' or 'sampled', got "
-        f"{method!r}; say whether the disturbance bound is proven "
-        "('rigorous') or estimated from samples ('sampled').")
-
-
-def check_error_box(box, nmodes, size):
-    """Per mode (lower, upper) of ``size`` entries each, lower <= upper,
-    no NaN (infinite entries allowed), as a tuple of read-only arrays; None
-    stays None (an extension beyond the paper: the error boxes of issue
-    21).
-
-    Examples
-    --------
-    >>> from ctrl_pwa.systems.pwa import check_error_box
-    >>> lo, hi = check_error_box([([0.0, -1.0], [1.0, float("inf")])], 1,
-    ...                          2)[0]
-    >>> lo.tolist(), hi.tolist()
-    ([0.0, -1.0], [1.0, inf])
-    """
-    if box is None:
-        return None
-    try:
-        rows = list(box)
-    except TypeError:
-        raise ModelError(f"error_box must be a list of (lower, upper) per "
-                         f"mode, got {box!r}.") from None
-    if len(rows) != nmodes:
-        raise DimensionError(f"error_box has {len(rows)} entries; give one "
-                             f"(lower, upper) per mode ({nmodes}).")
-    out = []
-    for i, row in enumerate(rows):
-        try:
-            lo, hi = row
-        except (TypeError, ValueError):
-            raise ModelError(f"error_box of mode {i} must be a pair "
-                             f"(lower, upper), got {row!r}.") from None
-        lo = real_array(f"error_box lower bound of mode {i}", lo).reshape(-1)
-        hi = real_array(f"error_box upper bound of mode {i}", hi).reshape(-1)
-        if lo.shape != (size,) or hi.shape != (size,):
-            raise DimensionError(
-                f"error_box of mode {i} has bounds of {lo.size} and "
-                f"{hi.size} entries; give {size} (the states, then the "
-                "inputs).")
-        if np.any(np.isnan(lo)) or np.any(np.isnan(hi)):
-            raise ModelError(f"error_box of mode {i} contains NaN; use "
-                             "-inf/inf for no limit.")
-        if np.any(lo > hi):
-            k = int(np.argmax(lo > hi))
-            raise ModelError(f"error_box of mode {i}: lower bound "
-                             f"{lo[k]:g} > upper bound {hi[k]:g} in entry "
-                             f"{k}; give lower <= upper.")
-        lo.setflags(write=False)
-        hi.setflags(write=False)
-        out.append((lo, hi))
-    return tuple(out)
-
-
-def _one_of(what, **named):
-    """The one value given among a name and its aliases (None if none)."""
-    given = {k: v for k, v in named.items() if v is not None}
-    if len(given) > 1:
-        raise SimulationError(
-            f"{what} was given as {' and '.join(given)}; these are aliases "
-            "(python-control's names), give only one.")
-    return next(iter(given.values()), None)
-
-
-def _is_samples(value):
-    """A ``(times, values)`` pair, as `ctrl_pwa.simulation.signals.Signal` reads it."""
-    return isinstance(value, tuple) and len(value) == 2 and \
-        np.ndim(value[0]) >= 1

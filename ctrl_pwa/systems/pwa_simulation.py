@@ -12,10 +12,10 @@ about PWA matrices; this module is the only place where they meet it.
 
 import numpy as np
 
-from ..errors import DimensionError, ModelError, SimulationError
+from ..errors import DimensionError, ModelError, SignalError, SimulationError
 from ..simulation.hybrid import SIMULATE_OPTIONS, as_regions, simulate_hybrid
 from ..simulation.results import HybridResponse
-from ..simulation.signals import as_signal
+from ..simulation.signals import HOLDS, Signal, as_signal
 from ..simulation.switching import one_sided
 
 __all__ = ["simulate_pwa"]
@@ -253,3 +253,69 @@ def simulate_pwa(sys, T, x0, inputs=None, disturbance=None, *, squeeze=None,
         state_labels=labels("state_labels", n),
         input_labels=labels("input_labels", m),
         title=f"Hybrid response of {name}", sysname=name, squeeze=squeeze)
+
+
+def simulate_arguments(sys, T, x0, inputs, disturbance, *, timepts,
+                       initial_state, X0, U, params, input_hold):
+    """``(T, x0, inputs, disturbance)`` of `PWASystem.simulate` (which
+    documents them) from its arguments and python-control's aliases
+    (``timepts``, ``initial_state``/``X0``, ``U``): one value per alias
+    group, no params, the input hold applied to sampled inputs and
+    disturbances."""
+    tname = "T" if timepts is None else "timepts"
+    T = _one_of("the time", T=T, timepts=timepts)
+    if T is None:
+        raise SimulationError(
+            "simulate() needs the time: a final time or output times, "
+            "as T (positional) or timepts=.")
+    x0 = _one_of("the initial state", x0=x0, initial_state=initial_state,
+                 X0=X0)
+    if x0 is None:
+        x0 = np.zeros(sys.nstates)          # python-control's default
+    inputs = _one_of("the input", inputs=inputs, U=U)
+    if params is not None:
+        extra = sorted(set(dict(params)) - set(sys.params))
+        if extra:
+            raise SimulationError(
+                f"params {extra} are not parameters of PWASystem "
+                f"'{sys.name}': its dynamics A_i x + B_i u + c_i have "
+                "none.  Change the modes or the offsets instead.")
+    if input_hold not in HOLDS:
+        raise SimulationError(
+            f"input_hold must be 'linear' (python-control's "
+            f"interpolation) or 'zoh' (piecewise constant), got "
+            f"{input_hold!r}.")
+    # typed errors (complex, non-numeric) before any float conversion
+    tarr = real_array(tname, T, error=SimulationError)
+    if isinstance(inputs, (list, np.ndarray)) and tarr.ndim == 1 and \
+            tarr.size >= 2:
+        arr = real_array("inputs", inputs, error=SignalError)
+        N, m = tarr.size, sys.ninputs
+        if arr.shape == (m, N) or (m == 1 and arr.shape == (N,)):
+            # python-control's layout: u sampled at timepts
+            inputs = Signal((tarr, arr.reshape(m, N).T), m, "inputs",
+                            hold=input_hold)
+    # (times, values) samples: Signal's own default is "linear"
+    if _is_samples(inputs) and input_hold != "linear":
+        inputs = as_signal(inputs, sys.ninputs, "inputs",
+                           hold=input_hold)
+    if _is_samples(disturbance) and input_hold != "linear":
+        disturbance = as_signal(disturbance, sys.nstates, "disturbance",
+                                allow_state=True, hold=input_hold)
+    return T, x0, inputs, disturbance
+
+
+def _one_of(what, **named):
+    """The one value given among a name and its aliases (None if none)."""
+    given = {k: v for k, v in named.items() if v is not None}
+    if len(given) > 1:
+        raise SimulationError(
+            f"{what} was given as {' and '.join(given)}; these are aliases "
+            "(python-control's names), give only one.")
+    return next(iter(given.values()), None)
+
+
+def _is_samples(value):
+    """A ``(times, values)`` pair, as `ctrl_pwa.simulation.signals.Signal` reads it."""
+    return isinstance(value, tuple) and len(value) == 2 and \
+        np.ndim(value[0]) >= 1
