@@ -176,7 +176,7 @@ KWARG_TESTS = {
     "ctrl_pwa.simulation.results.HybridResponse.plot": (
         lambda: _plot(lambda ax: _pwa().simulate(1.0, [0.5]).plot(
             ax=ax, bogus=1)), cp.PWATypeError),
-    "ctrl_pwa.systems.nonlinear.GriddedPWASystem.simulate": (
+    "ctrl_pwa.systems.gridded.GriddedPWASystem.simulate": (
         lambda: cp.GriddedPWASystem(
             [ct.ss(0, 1, 1, 0)] * 2, [[0.0, 1.0, 2.0]], coords=(0,),
             bounded=True).simulate(1.0, [0.5], bogus=1), cp.PWAError),
