@@ -23,8 +23,10 @@ from hypothesis import given, settings, strategies as st
 import ctrl_pwa as cp
 from checks import forged_M
 from ctrl_pwa.errors import CertificateError
-from ctrl_pwa.certification.proof import (prove_psd, proven_gains,
-                                          repair_certificate, ProofReport)
+from ctrl_pwa.certification.proof_bounds import proven_gains
+from ctrl_pwa.certification.proof_psd import prove_psd
+from ctrl_pwa.certification.proof_repair import repair_certificate
+from ctrl_pwa.certification.proof_report import ProofReport
 
 flint = pytest.importorskip("flint")
 

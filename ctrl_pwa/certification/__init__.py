@@ -6,9 +6,11 @@ backend cross-check, and the bounds that a verified certificate gives.
 
 from .certificate import (Certificate, VerificationReport, LMICheck,
                           LMIMatrices, lmi_matrices, STRUCTURES)
-from .proof import (ProofRow, ProofReport, prove_certificate, prove_psd,
-                    proven_gains, proven_precision, repair_certificate,
-                    RepairInfo, REPAIR_LADDER)
+from .proof_report import ProofRow, ProofReport
+from .proof import prove_certificate
+from .proof_psd import prove_psd
+from .proof_bounds import proven_gains, proven_precision
+from .proof_repair import repair_certificate, RepairInfo, REPAIR_LADDER
 from .lmi import BACKENDS
 from .block_sdp import CongruenceSDP, SDPResult
 from .constraint_generation import (certify_constraint_generation,

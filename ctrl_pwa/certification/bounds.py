@@ -43,7 +43,7 @@ import math
 import numpy as np
 
 from .certificate import Certificate
-from .proof import next_up
+from .proof_rounding import next_up
 from ..errors import CertificateError, DimensionError, ModelError
 
 __all__ = ["KINDS", "storage", "S_value", "simulation_function",

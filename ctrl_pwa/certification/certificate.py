@@ -74,14 +74,12 @@ import numpy as np
 
 from ..config import get_default
 from ..errors import CertificateError, ModelError, import_pandas, warn_deprecated
-from .proof import (gain_matrices,  # trusted: the floating-point proof
-                    next_up, prove_certificate, proven_norms,
-                    proven_precision)
+from .proof import prove_certificate  # trusted: the floating-point proof
+from .proof_bounds import gain_matrices, proven_norms, proven_precision
+from .proof_rounding import next_up
 
 __all__ = ["Certificate", "VerificationReport", "LMICheck", "LMIMatrices",
            "lmi_matrices", "STRUCTURES"]
-# ProofReport / ProofRow are importable from here too; they are exported
-# (once) by ctrl_pwa.certification.proof
 
 #: Allowed values of ``structure``.
 STRUCTURES = ("common", "per_pair")
@@ -882,7 +880,7 @@ class Certificate:
         ||Mbar^½ B1bar||), spectral norms (D9; the paper's gamma_1..3
         times lambda/2, proof of Theorem 1), as PROVEN upper bounds: the
         certificate is proven first (`require_proof`) and each g^2 is
-        bounded by a Cholesky proof (`ctrl_pwa.certification.proof.proven_norms`;
+        bounded by a Cholesky proof (`ctrl_pwa.certification.proof_bounds.proven_norms`;
         the proof is an extension beyond the paper, issue 19).  They
         exceed the float norms by about 1e-12 relative.
 
@@ -1206,7 +1204,7 @@ class Certificate:
     def proven_precision(self, S0=0.0, ubar_sup=None, x2_sup=None):
         """A rigorous upper bound of the corrected precision of D9, by the
         proof module's own evaluation
-        (`ctrl_pwa.certification.proof.proven_precision`; an extension
+        (`ctrl_pwa.certification.proof_bounds.proven_precision`; an extension
         beyond the paper): the same number as `precision` up to the last
         bits, kept as an independent second evaluation.
 

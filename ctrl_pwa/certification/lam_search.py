@@ -20,7 +20,8 @@ import numpy as np
 from ..cluster import chunks_for, map_chunks
 from ..config import get_default
 from ..errors import CertificateError, ModelError
-from .proof import proof_parts, proof_report, prove_part, repair_certificate
+from .proof import proof_parts, proof_report, prove_part
+from .proof_repair import repair_certificate
 
 __all__ = []
 
