@@ -119,7 +119,7 @@ def test_rounding_noise_matrix_does_not_steer_the_balancing():
     to the balancing: the balancing and the scaling diagnosis are those of
     the same pair with B1 = 0 exactly (before, the noise set the scale
     and T spread by ~1e13)."""
-    from ctrl_pwa.certification.certificate import scale_spread as _spread
+    from ctrl_pwa.certification.certificate_lmis import scale_spread as _spread
     from ctrl_pwa.certification.lmi import balance_scales as _balance
     for asim in (_case1_in_units(np.eye(6)), _case1_in_units(SCALE)):
         rng = np.random.default_rng(1)

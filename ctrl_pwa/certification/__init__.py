@@ -4,8 +4,9 @@ untrusted solvers that produce its input (the LMIs, the lambda search,
 backend cross-check, and the bounds that a verified certificate gives.
 """
 
-from .certificate import (Certificate, VerificationReport, LMICheck,
-                          LMIMatrices, lmi_matrices, STRUCTURES)
+from .certificate import Certificate, STRUCTURES
+from .certificate_verify import VerificationReport, LMICheck
+from .certificate_lmis import LMIMatrices, lmi_matrices
 from .proof_report import ProofRow, ProofReport
 from .proof import prove_certificate
 from .proof_psd import prove_psd

@@ -11,7 +11,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .certificate import Certificate, norm2
+from .certificate import Certificate
+from .certificate_lmis import norm2
 from ..config import get_default
 from ..errors import CertificateError, ModelError, reject_unknown_keywords
 from .solve import certify

@@ -1,18 +1,24 @@
 """The certificate and its verifier: the TRUSTED part of ctrl_pwa's LMI code.
 
-This module is the only LMI code a soundness reviewer has to read.  It
-holds the result types (`Certificate`, `VerificationReport`, `LMICheck`,
-`LMIMatrices`), the constant matrices of every pair's LMIs
-(`lmi_matrices`) and `Certificate.verify`, which recomputes every LMI in
-numpy from the stored numbers.  Nothing here calls a solver.
+This module and its trusted neighbours are the only LMI code a soundness
+reviewer has to read.  It holds `Certificate` and `Certificate.verify`,
+which recomputes every LMI in numpy from the stored numbers (through
+`ctrl_pwa.certification.certificate_verify`); the constant matrices of
+every pair's LMIs are `ctrl_pwa.certification.certificate_lmis`
+(`lmi_matrices`), the proven gains and precision of a certificate
+`ctrl_pwa.certification.certificate_bounds`, its read-only containers
+`ctrl_pwa.certification.certificate_frozen`, and the floating-point proof
+`ctrl_pwa.certification.proof` and its ``proof_*`` modules.  Nothing here
+calls a solver.
 
 Trusted / untrusted:
 
 ======================================= ==================================
 module                                  role
 ======================================= ==================================
-``certificate`` (here)                  trusted: result types, LMI data,
-                                        numpy check
+``certificate`` (here) and its          trusted: the certificate, its LMI
+``certificate_*`` and ``proof*``        data, the numpy check, the proof
+neighbours                              and the proven bounds
 `ctrl_pwa.certification.lmi`            untrusted: states the LMIs once,
                                         through a picos or cvxpy backend
                                         adapter, and solves
@@ -24,28 +30,6 @@ module                                  role
 Whatever the untrusted modules return becomes a `Certificate` only after
 `Certificate.verify` passed, so a wrong solver answer or a wrongly stated
 LMI can cost a certificate, never soundness.
-
-The LMIs (paper eqs. (14), (15) for a linear abstraction,
-Theorem 1, and paper eqs. (25), (26) for a PWA abstraction,
-Theorem 2), in the form fixed by decisions D7 and D9 (see
-``docs/decisions.md`` and the theory page, "The certificate: LMIs
-(L1)-(L3)").  For every admissible pair p = (i, j) with joint system
-`~ctrl_pwa.relation.joint.JointSystem` ``J_p`` and N = n + m:
-
-    (L1)  Mbar - Cbar' Cbar                          >= 0
-    (L2)  Mbar - Ebar' U_p Ebar                      >  0
-    (L3)  Abar' Mbar + Mbar Abar + Ebar' W_p Ebar + lambar Mbar <= 0
-
-with U_p, W_p symmetric and elementwise nonnegative, Mbar = blkdiag(M, m)
-and lambar = blkdiag(lam I_N, 0).  On cone cells (the paper's I_0,
-``J.is_cone``) the affine row and column are dropped (D7): the LMIs use M,
-``Ebar[:, :N]``, ``C_prime`` and ``A_prime``.
-
-Why the LMIs give a simulation function (stated here, proved in the docs):
-for omega_bar in the cell, Ebar omega_bar >= 0 and U_p, W_p >= 0 give
-omega_bar' Ebar' U_p Ebar omega_bar >= 0 (S-procedure), so (L1) gives
-S(omega_bar) = sqrt(omega_bar' Mbar omega_bar) >= ||C' omega|| = ||e||,
-(L2) gives S > 0 on the cell, and (L3) gives the decay used in D9.
 
 Structures
 ----------
@@ -63,382 +47,35 @@ switches.  With only cone cells m = 0 and every pair uses the reduced form.
 jumps at switches and the error bounds of D9 are not guaranteed along
 switching trajectories, so `ctrl_pwa.certification.bounds` refuses such a certificate
 (CertificateError) for every bound except the paper's formula.
+
+The LMIs themselves are stated in
+`ctrl_pwa.certification.certificate_verify`.
 """
 
 import dataclasses
-import math
 import numbers
 from dataclasses import dataclass, field, fields
 
 import numpy as np
 
 from ..config import get_default
-from ..errors import CertificateError, ModelError, import_pandas, warn_deprecated
+from ..errors import CertificateError
+from . import certificate_bounds
+from .certificate_frozen import FrozenDict, frozen_value
+from .certificate_lmis import lmi_matrices, scale_spread, sym_sqrt
+from .certificate_verify import (LMICheck, verification_report,
+                                 verify_pair)
 from .proof import prove_certificate  # trusted: the floating-point proof
-from .proof_bounds import gain_matrices, proven_norms, proven_precision
-from .proof_rounding import next_up
 
-__all__ = ["Certificate", "VerificationReport", "LMICheck", "LMIMatrices",
-           "lmi_matrices", "STRUCTURES"]
+__all__ = ["Certificate", "STRUCTURES"]
 
 #: Allowed values of ``structure``.
 STRUCTURES = ("common", "per_pair")
 
-INFEASIBLE_HINT = ("try a smaller lam, faster gains K (place poles further "
-                   "left), or check that the cells are correct")
 
 #: The fields `Certificate.annotated` may change (they enter no LMI).
 ANNOTATIONS = ("bound", "search", "lam_max", "status", "solve_time",
                "repair", "meta_groups")
-
-
-# ---------------------------------------------------------------------------
-# immutable containers (issue 19, item 3)
-# ---------------------------------------------------------------------------
-class _FrozenDict(dict):
-    """A dict that refuses every change after construction: the mappings
-    of a `Certificate` (M, m, U, W, lifted, joints, pair_lam).  A `dict`
-    subclass, so reading, ``dict(d)``, ``{**d}`` and JSON encoding work as
-    before.  An extension beyond the paper (issue 19).
-
-    Examples
-    --------
-    >>> from ctrl_pwa.certification.certificate import _FrozenDict
-    >>> d = _FrozenDict({"a": 1})
-    >>> try:
-    ...     d["a"] = 2
-    ... except Exception as err:
-    ...     print(type(err).__name__)
-    CertificateError
-    >>> {**d, "a": 2}["a"], d["a"]
-    (2, 1)
-    """
-
-    __slots__ = ()
-
-    def _refuse(self, *args, **kwargs):
-        raise CertificateError(
-            "a certificate's mappings (M, m, U, W, lifted, joints, pair_lam) "
-            "cannot be changed: build a new dict and a new certificate, e.g. "
-            "dataclasses.replace(cert, W={**cert.W, pair: W_new}); it is "
-            "proven again on first use.")
-
-    __setitem__ = __delitem__ = __ior__ = _refuse
-    clear = pop = popitem = setdefault = update = _refuse
-
-    def __reduce__(self):
-        return (type(self), (dict(self),))
-
-    def copy(self):
-        """A plain (mutable) dict with the same items."""
-        return dict(self)
-
-
-def frozen_array(a):
-    """A read-only copy of the array ``a``: its memory is an immutable
-    bytes object, so not even ``setflags(write=True)`` makes it writeable
-    (an extension beyond the paper, issue 19).
-
-    Parameters
-    ----------
-    a : array_like
-
-    Returns
-    -------
-    ndarray
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> from ctrl_pwa.certification.certificate import frozen_array
-    >>> X = frozen_array(np.eye(2))
-    >>> X.flags.writeable
-    False
-    >>> try:
-    ...     X.setflags(write=True)
-    ... except ValueError:
-    ...     print("read-only")
-    read-only
-    """
-    a = np.asarray(a)
-    if not a.flags.writeable and isinstance(a.base, bytes):
-        return a
-    out = np.frombuffer(np.ascontiguousarray(a).tobytes(), dtype=a.dtype)
-    return out.reshape(a.shape)
-
-
-def _frozen_value(v, memo=None):
-    """``v`` as stored in a `Certificate`: numeric arrays (and nested lists
-    of numbers) become `frozen_array` copies, dicts `_FrozenDict`, anything
-    else (numbers, joint systems, or malformed data that `verify` and
-    `prove` then report) is kept.  ``memo`` maps id(v) to the frozen
-    value, so an array shared by several pairs stays one array."""
-    key = id(v)
-    if memo is not None and key in memo:
-        return memo[key][1]
-    out = v
-    if isinstance(v, np.ndarray) or (isinstance(v, (list, tuple))
-                                     and not isinstance(v, str)):
-        try:
-            a = np.array(v)
-        except (ValueError, TypeError):
-            a = None
-        if a is not None and a.dtype.kind in "biuf":
-            out = frozen_array(a)
-    elif isinstance(v, dict):
-        out = _FrozenDict({k: _frozen_value(x, memo) for k, x in v.items()})
-    if memo is not None:
-        memo[key] = (v, out)                 # keep v alive: ids stay unique
-    return out
-
-
-# ---------------------------------------------------------------------------
-# result types
-# ---------------------------------------------------------------------------
-@dataclass(frozen=True)
-class LMIMatrices:
-    """The constant matrices of one pair's LMIs, in the dimension the
-    certificate uses for that pair (N on reduced cone pairs, N + 1 when
-    lifted).  Paper eqs. (14), (15).
-
-    Attributes
-    ----------
-    A : ndarray (D, D)
-        A' or Abar.
-    C : ndarray (k, D)
-        C' or Cbar.
-    E : ndarray (b, D)
-        Ebar[:, :N] or Ebar.
-    Lam : ndarray (D, D)
-        lambar = blkdiag(lam I_N, 0) (just lam I_N when reduced).
-    lifted : bool
-        True when the affine row and column are kept.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> from ctrl_pwa.certification.certificate import LMIMatrices
-    >>> LMIMatrices(np.eye(2), np.eye(2), np.eye(2), np.eye(2), False).lifted
-    False
-    """
-
-    A: np.ndarray
-    C: np.ndarray
-    E: np.ndarray
-    Lam: np.ndarray
-    lifted: bool
-
-
-@dataclass(frozen=True)
-class LMICheck:
-    """One row of a `VerificationReport`: one check of paper eqs.
-    (14)/(25) or (15)/(26) for one pair.
-
-    Attributes
-    ----------
-    pair : tuple or None
-        The pair, or None for a global check (lambda).
-    lmi : str
-        "L1", "L2", "L3" (the eigenvalue checks), "U>=0", "W>=0",
-        "U sym", "W sym", "M sym", "m", "common", "finite", "shape", "lam",
-        "pair lam" (per-pair rates: positive, one per pair, >= lam).
-    value : float
-        The raw number checked: lambda_min for L1/L2, -lambda_max for L3,
-        the smallest entry for U>=0/W>=0, minus the largest asymmetry for
-        the symmetry checks, m for "m".
-    scale : float
-        What ``value`` is divided by to give ``margin``.
-    margin : float
-        ``value / scale``; positive is good.
-    ok : bool
-        Whether the check passed.
-
-    Examples
-    --------
-    >>> from ctrl_pwa.certification.certificate import LMICheck
-    >>> LMICheck((0, 0), "L1", 0.5, 1.0, 0.5, True).ok
-    True
-    """
-
-    pair: object
-    lmi: str
-    value: float
-    scale: float
-    margin: float
-    ok: bool
-
-
-_EIG_CHECKS = ("L1", "L2", "L3")
-
-
-@dataclass
-class VerificationReport:
-    """Outcome of `Certificate.verify`: every LMI of every pair recomputed
-    in numpy (paper eqs. (14), (15), (25),
-    (26)).
-
-    Attributes
-    ----------
-    rows : list of LMICheck
-    ok : bool
-        True when every check passed.
-    worst : tuple
-        ``(pair, lmi, margin)``: the failed check with the smallest margin,
-        or, when all pass, the eigenvalue check (L1-L3) with the smallest
-        margin.
-    rtol : float
-        The tolerance used.
-
-    Examples
-    --------
-    >>> from ctrl_pwa.certification.certificate import LMICheck, VerificationReport
-    >>> rep = VerificationReport([LMICheck((0, 0), "L3", 0.1, 1.0, 0.1,
-    ...                                    True)], 1e-9)
-    >>> rep.ok, rep.worst
-    (True, ((0, 0), 'L3', 0.1))
-    """
-
-    rows: list
-    rtol: float
-    ok: bool = field(init=False)
-    worst: tuple = field(init=False)
-
-    def __post_init__(self):
-        self.ok = all(r.ok for r in self.rows)
-        bad = [r for r in self.rows if not r.ok]
-        pool = bad or [r for r in self.rows if r.lmi in _EIG_CHECKS] \
-            or self.rows
-        if pool:
-            r = min(pool, key=lambda r: (r.margin if np.isfinite(r.margin)
-                                         else -np.inf))
-            self.worst = (r.pair, r.lmi, r.margin)
-        else:
-            self.worst = (None, None, np.nan)
-
-    @property
-    def failures(self):
-        """The rows that failed."""
-        return [r for r in self.rows if not r.ok]
-
-    def margins(self, lmi):
-        """Dict pair -> margin of one check, e.g. ``margins("L3")``.
-
-        The margins of the LMIs of paper eqs. (14), (15).
-
-
-        Parameters
-        ----------
-        lmi : str
-            The check, e.g. 'L1', 'L2' or 'L3' (see `LMICheck`).
-        """
-        return {r.pair: r.margin for r in self.rows if r.lmi == lmi}
-
-    def __bool__(self):
-        return self.ok
-
-    def __str__(self):
-        head = (f"{'pair':<10} {'check':<7} {'value':>12} {'scale':>10} "
-                f"{'margin':>11}  ok")
-        lines = [head, "-" * len(head)]
-        for r in self.rows:
-            lines.append(f"{str(r.pair):<10} {r.lmi:<7} {r.value:>12.4e} "
-                         f"{r.scale:>10.3e} {r.margin:>11.3e}  "
-                         f"{'yes' if r.ok else 'NO'}")
-        p, lmi, mg = self.worst
-        lines.append(f"{'verified' if self.ok else 'FAILED'} "
-                     f"(rtol={self.rtol:g}); worst: pair {p}, {lmi}, "
-                     f"margin {mg:.3e}")
-        return "\n".join(lines)
-
-    def to_pandas(self):
-        """One row per check: ``pair``, ``check``, ``value``, ``scale``,
-        ``margin``, ``ok`` (`ctrl_pwa.present.tables.to_pandas`).
-
-        Returns
-        -------
-        pandas.DataFrame
-
-        Notes
-        -----
-        The rows are the checks of (L1)-(L3) of Theorems 1 and 2.
-
-        Examples
-        --------
-        >>> from ctrl_pwa.certification.certificate import LMICheck, VerificationReport
-        >>> VerificationReport([LMICheck((0, 0), "L3", 0.1, 1.0, 0.1, True)],
-        ...                    1e-9).to_pandas()["margin"].tolist()
-        [0.1]
-        """
-        pd = import_pandas()
-        rows = [(tuple(r.pair) if r.pair is not None else None, r.lmi,
-                 float(r.value), float(r.scale), float(r.margin), bool(r.ok))
-                for r in self.rows]
-        return pd.DataFrame(rows, columns=["pair", "check", "value", "scale",
-                                           "margin", "ok"])
-
-
-def _sym_sqrt(X):
-    """Symmetric PSD square root (negative eigenvalues clipped to 0)."""
-    X = 0.5 * (X + X.T)
-    w, V = np.linalg.eigh(X)
-    return (V * np.sqrt(np.clip(w, 0.0, None))) @ V.T
-
-
-def norm2(X):
-    """The spectral norm of ``X`` (0 for an empty matrix)."""
-    return float(np.linalg.norm(X, 2)) if np.size(X) else 0.0
-
-
-def maxabs(X):
-    return float(np.max(np.abs(X))) if X.size else 0.0
-
-
-def _nonneg_real(name, value):
-    """A bound's argument as a float, finite and >= 0 (else ModelError)."""
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        v = float("nan")
-    if isinstance(value, (bool, np.bool_)) or not (math.isfinite(v)
-                                                   and v >= 0):
-        raise ModelError(f"{name} must be a finite real number >= 0, got "
-                         f"{value!r}.")
-    return v
-
-
-def _bound_of(pair, name, value):
-    """A joint system's disturbance bound, finite and >= 0."""
-    v = float(value)
-    if not (math.isfinite(v) and v >= 0):
-        raise CertificateError(f"pair {pair}: the joint system's {name} is "
-                               f"{v!r}, not finite and >= 0; rebuild the "
-                               "joint system with a finite disturbance "
-                               "bound.", pair=pair)
-    return v
-
-
-def _plan_blocks(J):
-    """[B_iR - PG; 0], [Delta; 0], [0; G_j] of `Certificate.plan_gains`,
-    or None when the pair has no u2_sup form."""
-    L = (getattr(J, "meta", None) or {}).get("L")
-    if L is None:
-        return None
-    n, m = int(J.n), int(J.m)
-    B1 = np.asarray(J.B1, float)
-    B2 = np.asarray(J.B2, float)
-    Dm, G = B2[:n], B2[n:]
-    Delta = np.asarray(J.Delta, float)
-    L = np.asarray(L, float)
-    if L.shape != (B2.shape[1], B1.shape[1]):
-        return None
-    expect = Dm @ L + Delta
-    tol = 1e-12 * max(1.0, float(np.max(np.abs(expect), initial=0.0)))
-    if np.any(B1[n:] != 0) or \
-            float(np.max(np.abs(B1[:n] - expect), initial=0.0)) > tol:
-        return None
-    return (np.vstack([Dm, np.zeros((m, Dm.shape[1]))]),
-            np.vstack([Delta, np.zeros((m, Delta.shape[1]))]),
-            np.vstack([np.zeros((n, G.shape[1])), G]))
 
 
 @dataclass(eq=False)
@@ -569,15 +206,15 @@ class Certificate:
     def __post_init__(self):
         # a certificate cannot change once made (issue 19, item 3): every
         # array is copied into read-only memory that cannot be made
-        # writeable again, every mapping is a _FrozenDict, every list a tuple;
+        # writeable again, every mapping is a FrozenDict, every list a tuple;
         # an M shared by the pairs (structure "common") stays shared
         memo = {}
         put = object.__setattr__
         for name in ("M", "m", "U", "W", "lifted", "joints", "pair_lam"):
             val = getattr(self, name)
             if isinstance(val, dict):
-                put(self, name, _FrozenDict(
-                    {k: _frozen_value(v, memo) for k, v in val.items()}))
+                put(self, name, FrozenDict(
+                    {k: frozen_value(v, memo) for k, v in val.items()}))
         if isinstance(self.pairs, (list, tuple)):
             put(self, "pairs", tuple(tuple(p) if isinstance(p, list) else p
                                      for p in self.pairs))
@@ -585,7 +222,7 @@ class Certificate:
             put(self, "search", tuple(tuple(s) if isinstance(s, list) else s
                                       for s in self.search))
         if self.balance is not None:
-            put(self, "balance", _frozen_value(self.balance, memo))
+            put(self, "balance", frozen_value(self.balance, memo))
         put(self, "norm_cache", {})
         put(self, "_sealed", True)
 
@@ -782,7 +419,7 @@ class Certificate:
         [2.0, 3.0]
         """
         pair = self.check_pair(pair)
-        return _sym_sqrt(np.asarray(self.M[pair], dtype=float))
+        return sym_sqrt(np.asarray(self.M[pair], dtype=float))
 
     def factor(self, pair):
         """A factor R with R' R = M: `Mhalf` when the certificate was
@@ -805,356 +442,20 @@ class Certificate:
         pair = self.check_pair(pair)
         T = np.asarray(self.balance, dtype=float)
         Ms = np.asarray(self.M[pair], dtype=float) * T[:, None] * T[None, :]
-        return _sym_sqrt(Ms) / T[None, :]
+        return sym_sqrt(Ms) / T[None, :]
 
-    # -- gains: proven upper bounds (issue 19) ------------------------------
-    def require_proof(self):
-        """The `ProofReport` of this certificate, proving it on first use
-        and caching the proof (a certificate is immutable, so a proof once
-        passed stays valid).  Every bound computed from a certificate
-        (`gains`, `precision`, `d_bar`, the three bound kinds of D9) calls
-        it first.  An extension beyond the paper (issue 19).
-
-        Returns
-        -------
-        ProofReport
-
-        Raises
-        ------
-        CertificateError
-            When the stored numbers are not proven to satisfy paper eqs.
-            (14), (15) / (25), (26): names the
-            pair and the LMI.
-
-        Examples
-        --------
-        >>> import numpy as np
-        >>> from ctrl_pwa.certification.certificate import Certificate
-        >>> from ctrl_pwa.relation.joint import JointSystem
-        >>> J = JointSystem((0, 0), 1, 1, -np.eye(2), [[1.0], [0.0]],
-        ...                 [[0.0], [2.0]], [[1.0, 0.0]],
-        ...                 np.zeros((0, 3)), np.zeros((1, 1)), 0.1)
-        >>> none = {(0, 0): np.zeros((0, 0))}
-        >>> c = Certificate(1.0, [(0, 0)], {(0, 0): np.diag([0.5, 1.0])},
-        ...                 {(0, 0): 0.0}, none, none, {(0, 0): False},
-        ...                 "common", "by hand", "", 0.0, {(0, 0): J})
-        >>> try:                                   # M < C'C: (L1) fails
-        ...     c.precision()
-        ... except Exception as err:
-        ...     print(type(err).__name__, err.pair)
-        CertificateError (0, 0)
-        """
-        if self.proof_cache is None:
-            self.prove(raise_on_failure=True, bounds=False)
-        return self.proof_cache
-
-    def _norm_table(self, kind):
-        """Proven ||Mbar^1/2 B|| for every pair, cached: kind "gains" ->
-        pair -> (g1, g2, g3, g_perp); kind "plan" -> pair -> (h_u, h_x,
-        h_G) or None."""
-        table = self.norm_cache.get(kind)
-        if table is not None:
-            return table
-        self.require_proof()
-        mats = {}
-        if kind == "gains":
-            g = proven_norms(self, gain_matrices(self))
-            table = {p: tuple(g.get((p, k), 0.0) for k in range(4))
-                     for p in self.pairs}
-        else:
-            have = {}
-            for p in self.pairs:
-                blocks = _plan_blocks(self.joints[p])
-                have[p] = blocks is not None
-                if blocks is not None:
-                    for k, B in enumerate(blocks):
-                        mats[(p, k)] = (p, B)
-            h = proven_norms(self, mats)
-            table = {p: (tuple(h[(p, k)] for k in range(3)) if have[p]
-                         else None) for p in self.pairs}
-        self.norm_cache[kind] = table
-        return table
-
-    def gains(self, pair):
-        """(g1, g2, g3) = (||Mbar^½ B2bar||, ||Mbar^½ C_c_bar||,
-        ||Mbar^½ B1bar||), spectral norms (D9; the paper's gamma_1..3
-        times lambda/2, proof of Theorem 1), as PROVEN upper bounds: the
-        certificate is proven first (`require_proof`) and each g^2 is
-        bounded by a Cholesky proof (`ctrl_pwa.certification.proof_bounds.proven_norms`;
-        the proof is an extension beyond the paper, issue 19).  They
-        exceed the float norms by about 1e-12 relative.
-
-        Parameters
-        ----------
-        pair : tuple (i, j)
-            A certified pair (0-based mode indices).
-
-        Examples
-        --------
-        >>> import numpy as np
-        >>> from ctrl_pwa.certification.certificate import Certificate
-        >>> from ctrl_pwa.relation.joint import JointSystem
-        >>> J = JointSystem((0, 0), 1, 1, -np.eye(2), [[1.0], [0.0]],
-        ...                 [[0.0], [2.0]], [[1.0, 0.0]],
-        ...                 np.zeros((0, 3)), np.zeros((1, 1)), 0.1)
-        >>> none = {(0, 0): np.zeros((0, 0))}
-        >>> c = Certificate(1.0, [(0, 0)], {(0, 0): np.diag([4.0, 1.0])},
-        ...                 {(0, 0): 0.0}, none, none, {(0, 0): False},
-        ...                 "common", "cvxopt", "optimal", 0.0, {(0, 0): J})
-        >>> g = c.gains((0, 0))
-        >>> all(2.0 <= v <= 2.0 * (1 + 1e-9) for v in g)
-        True
-        """
-        pair = self.check_pair(pair)
-        return self._norm_table("gains")[pair][:3]
-
-    def plan_gains(self, pair):
-        """(h_u, h_x, h_G) = (||Mbar^½ [B_iR - PG; 0]||,
-        ||Mbar^½ [Delta; 0]||, ||Mbar^½ [0; G_j]||) for the u2_sup form
-        of the forcing bound, or None when the pair's joint system does
-        not record the abstraction's L_j (``meta["L"]``) or its B'_1 is
-        not [(B_iR - PG) L_j + Delta; 0] (an extension beyond the paper,
-        docs/theory/bound_corrected.md, "Bounding the plan by sup ||u_2||").
-        Proven upper bounds, like `gains`.
-
-        With u_2 = L_j x_2 + u~_2, D2 gives B'_1 x_2 + B'_2 u~_2 =
-        [(B_iR - PG) u_2 + Delta x_2; G_j u~_2], so by the triangle
-        inequality ||Mbar^½ (B'_1 x_2 + B'_2 u~_2)|| <= h_u ||u_2|| +
-        h_x ||x_2|| + h_G ||u~_2||.
-
-        Parameters
-        ----------
-        pair : tuple (i, j)
-            A certified pair (0-based mode indices).
-        """
-        pair = self.check_pair(pair)
-        if _plan_blocks(self.joints[pair]) is None:
-            return None
-        return self._norm_table("plan")[pair]
-
-    def disturbance_term(self, pair):
-        """sup ||Mbar^½ v_c|| over the admissible disturbances of the pair:
-        g2 c_bound, plus ||Mbar^½ [I; 0]|| c_perp for a structured
-        disturbance with a remainder (the joint system's
-        ``disturbance_channels``; triangle inequality, extension beyond
-        the paper, docs/theory/structured.md).  With C_c = [I; 0] it is
-        the g2 c_bar of D9.  A proven upper bound, rounded up.
-
-        Parameters
-        ----------
-        pair : tuple (i, j)
-            A certified pair (0-based mode indices).
-
-        Examples
-        --------
-        >>> import numpy as np
-        >>> from ctrl_pwa.certification.certificate import Certificate
-        >>> from ctrl_pwa.relation.joint import JointSystem
-        >>> J = JointSystem((0, 0), 2, 1, -np.eye(3), np.zeros((3, 1)),
-        ...                 np.zeros((3, 1)), [[1.0, 0, 0]],
-        ...                 np.zeros((0, 4)), np.zeros((2, 1)), 0.5,
-        ...                 D=np.array([[0.0], [1.0]]), c_perp=0.1)
-        >>> none = {(0, 0): np.zeros((0, 0))}
-        >>> c = Certificate(1.0, [(0, 0)], {(0, 0): np.diag([4.0, 1, 1])},
-        ...                 {(0, 0): 0.0}, none, none, {(0, 0): False},
-        ...                 "common", "cvxopt", "optimal", 0.0, {(0, 0): J})
-        >>> round(c.disturbance_term((0, 0)), 12)       # 1*0.5 + 2*0.1
-        0.7
-        """
-        pair = self.check_pair(pair)
-        J = self.joints[pair]
-        _, g2, _, gp = self._norm_table("gains")[pair]
-        out = next_up(g2 * _bound_of(pair, "c_bound", J.c_bound))
-        cperp = float(getattr(J, "c_perp", 0.0) or 0.0)
-        if cperp > 0:
-            out = next_up(out + next_up(gp * _bound_of(pair, "c_perp",
-                                                       cperp)))
-        return out
-
-    @property
-    def m_max(self):
-        """Largest m over the pairs (the m of the common structure)."""
-        return max([float(v) for v in self.m.values()] + [0.0])
-
-    def d_bar(self, ubar_sup, x2_sup, pair=None, u2_sup=None):
-        """dbar = max over pairs of g1 ubar_sup + g2 c_sup_p + g3 x2_sup
-        (D9; the sup of the disturbance term in the proof of Theorem 1),
-        with c_sup_p = ``J_p.c_bound`` (g2 c_sup_p is
-        `disturbance_term`, which adds the remainder channel of a
-        structured disturbance); only ``pair`` if given.  From the proven
-        gains, every operation rounded up: an upper bound of the exact
-        dbar of the stored numbers (issue 19).
-
-        Parameters
-        ----------
-        ubar_sup : float
-            Bound on sup ||u~_2|| (the plan).
-        x2_sup : float
-            Bound on sup ||x_2|| (the abstraction state).
-        pair : tuple (i, j), optional
-            Only this pair (default: the max over all pairs).
-        u2_sup : float, optional
-            Bound on sup ||u_2||, u_2 = L_j x_2 + u~_2 the abstraction's
-            commanded input.  Where a pair has `plan_gains`, its term is
-            the smaller of g1 ubar_sup + g3 x2_sup and
-            h_G ubar_sup + h_x x2_sup + h_u u2_sup (both are bounds of the
-            same forcing; an extension beyond the paper).  None: the
-            first (D9).
-
-        Examples
-        --------
-        >>> import numpy as np
-        >>> from ctrl_pwa.certification.certificate import Certificate
-        >>> from ctrl_pwa.relation.joint import JointSystem
-        >>> J = JointSystem((0, 0), 1, 1, -np.eye(2), [[1.0], [0.0]],
-        ...                 [[0.0], [1.0]], [[0.5, 0.0]], np.zeros((0, 3)),
-        ...                 np.zeros((1, 1)), 0.5)
-        >>> none = {(0, 0): np.zeros((0, 0))}
-        >>> c = Certificate(1.0, [(0, 0)], {(0, 0): np.eye(2)},
-        ...                 {(0, 0): 0.0}, none, none, {(0, 0): False},
-        ...                 "common", "cvxopt", "optimal", 0.0, {(0, 0): J})
-        >>> d = c.d_bar(2.0, 1.0)                # 1*2 + 1*0.5 + 1*1
-        >>> bool(3.5 <= d <= 3.5 * (1 + 1e-9))
-        True
-        """
-        pairs = self.pairs if pair is None else [self.check_pair(pair)]
-        u = _nonneg_real("ubar_sup", ubar_sup)
-        x = _nonneg_real("x2_sup", x2_sup)
-        u2 = None if u2_sup is None else _nonneg_real("u2_sup", u2_sup)
-        gains = self._norm_table("gains")
-        out = 0.0
-        for p in pairs:
-            g1, _, g3, _ = gains[p]
-            dist = self.disturbance_term(p)
-            term = next_up(next_up(next_up(g1 * u) + dist)
-                           + next_up(g3 * x))
-            h = None if u2 is None else self.plan_gains(p)
-            if h is not None:
-                hu, hx, hG = h
-                alt = next_up(next_up(next_up(next_up(hG * u) + dist)
-                                      + next_up(hx * x)) + next_up(hu * u2))
-                term = min(term, alt)
-            out = max(out, term)
-        return out
-
-    def corrected_bound(self, S0=0.0, ubar_sup=None, x2_sup=None):
-        """Deprecated alias of `precision` (a number; "bound" names a
-        series over time, see `ctrl_pwa.certification.bounds.corrected_bound`): the
-        corrected precision of D9.
-
-        Parameters
-        ----------
-        S0, ubar_sup, x2_sup : float, optional
-            As for `precision`.
-
-        Examples
-        --------
-        >>> import warnings
-        >>> import numpy as np
-        >>> from ctrl_pwa.relation.joint import JointSystem
-        >>> from ctrl_pwa import certify
-        >>> J = JointSystem((0, 0), 1, 1, np.diag([-2.0, -1.0]),
-        ...                 [[1.0], [0.0]], [[-1.0], [1.0]], [[1.0, 0.0]],
-        ...                 np.array([[1.0, 1, 0]]), np.zeros((1, 1)), 0.1)
-        >>> cert = certify([J], lam=1.0)
-        >>> with warnings.catch_warnings(record=True) as w:
-        ...     warnings.simplefilter("always")
-        ...     value = cert.corrected_bound()
-        >>> value == cert.precision(), w[0].category.__name__
-        (True, 'DeprecationWarning')
-        """
-        warn_deprecated("Certificate.corrected_bound",
-                        "Certificate.precision (same arguments, same number)")
-        return self.precision(S0, ubar_sup, x2_sup)
-
-    def precision(self, S0=0.0, ubar_sup=None, x2_sup=None, u2_sup=None):
-        """The corrected a-priori precision of D9 (replacing paper eq.
-        (16) of Theorem 1),
-        max(S0, sqrt(m) + 2 dbar / lam) (defaults: the certify weights),
-        as a rigorous upper bound for the stored numbers: the certificate
-        is proven first (`require_proof`, `CertificateError` naming the
-        pair and the LMI if it is not), the gains are proven (`gains`)
-        and every operation is rounded up (issue 19; an extension beyond
-        the paper).  `precision_estimate` is the plain float formula.
-
-        Parameters
-        ----------
-        S0 : float
-            S at the initial state (0 for the a-priori bound).
-        ubar_sup : float, optional
-            Bound on sup ||u~_2||; default the certify weight.
-        x2_sup : float, optional
-            Bound on sup ||x_2||; default the certify weight.
-        u2_sup : float, optional
-            Bound on sup ||u_2|| = sup ||L_j x_2 + u~_2||, the
-            abstraction's commanded input: each pair's plan term is then
-            the smaller of its x2_sup form and its u2_sup form (`d_bar`,
-            `plan_gains`; an extension beyond the paper).
-
-        Examples
-        --------
-        >>> import numpy as np
-        >>> from ctrl_pwa.relation.joint import JointSystem
-        >>> from ctrl_pwa import certify
-        >>> J = JointSystem((0, 0), 1, 1, np.diag([-2.0, -1.0]),
-        ...                 [[1.0], [0.0]], [[-1.0], [1.0]], [[1.0, 0.0]],
-        ...                 np.array([[1.0, 1, 0]]), np.zeros((1, 1)), 0.1)
-        >>> cert = certify([J], lam=1.0)
-        >>> est = cert.precision_estimate()
-        >>> bool(est <= cert.precision() <= est * (1 + 1e-9))
-        True
-        """
-        u = self.ubar_sup if ubar_sup is None else ubar_sup
-        x = self.x2_sup if x2_sup is None else x2_sup
-        S0 = _nonneg_real("S0", S0)
-        dbar = self.d_bar(u, x, u2_sup=u2_sup)
-        val = next_up(next_up(math.sqrt(self.m_max))
-                      + next_up(next_up(2.0 * dbar) / float(self.lam)))
-        return max(S0, val)
-
-    def precision_estimate(self, S0=0.0, ubar_sup=None, x2_sup=None):
-        """The corrected precision of D9, max(S0, sqrt(m) + 2 dbar / lam),
-        evaluated in plain floating point from float gains, with no proof:
-        the objective the lambda search compares before a candidate is
-        proven, NOT a bound (use `precision`).  Paper eq. (16) as
-        corrected by D9.
-
-        Parameters
-        ----------
-        S0, ubar_sup, x2_sup : float, optional
-            As for `precision`.
-
-        Returns
-        -------
-        float
-
-        Examples
-        --------
-        >>> import numpy as np
-        >>> from ctrl_pwa.certification.certificate import Certificate
-        >>> from ctrl_pwa.relation.joint import JointSystem
-        >>> J = JointSystem((0, 0), 1, 1, -np.eye(2), [[1.0], [0.0]],
-        ...                 [[0.0], [1.0]], [[1.0, 0.0]], np.zeros((0, 3)),
-        ...                 np.zeros((1, 1)), 0.5)
-        >>> c = Certificate(2.0, [(0, 0)], {(0, 0): np.eye(2)},
-        ...                 {(0, 0): 0.0}, {}, {}, {(0, 0): False}, "common",
-        ...                 "cvxopt", "optimal", 0.0, {(0, 0): J})
-        >>> c.precision_estimate(0.0, 1.0, 1.0)     # (1 + 0.5 + 1) * 2 / 2
-        2.5
-        """
-        u = float(self.ubar_sup if ubar_sup is None else ubar_sup)
-        x = float(self.x2_sup if x2_sup is None else x2_sup)
-        dbar = 0.0
-        for p in self.pairs:
-            J = self.joints[p]
-            R = self.factor(p)
-            dist = 0.0
-            for C, b in (getattr(J, "disturbance_channels", None)
-                         or [(J.C_c, J.c_bound)]):
-                dist += norm2(R @ C) * float(b)
-            dbar = max(dbar, norm2(R @ np.asarray(J.B2, float)) * u + dist
-                       + norm2(R @ np.asarray(J.B1, float)) * x)
-        return max(float(S0), math.sqrt(self.m_max) + 2.0 * dbar / self.lam)
+    # -- gains and precision: proven upper bounds (issue 19); methods
+    # defined in ctrl_pwa.certification.certificate_bounds ----------------
+    require_proof = certificate_bounds.require_proof
+    gains = certificate_bounds.gains
+    plan_gains = certificate_bounds.plan_gains
+    disturbance_term = certificate_bounds.disturbance_term
+    m_max = property(certificate_bounds.m_max)
+    d_bar = certificate_bounds.d_bar
+    corrected_bound = certificate_bounds.corrected_bound
+    precision = certificate_bounds.precision
+    precision_estimate = certificate_bounds.precision_estimate
+    proven_precision = certificate_bounds.proven_precision
 
     # -- proof ---------------------------------------------------------------
     def prove(self, raise_on_failure=True, bounds=True):
@@ -1200,38 +501,6 @@ class Certificate:
         if rep.ok and self.proof_cache is None:
             object.__setattr__(self, "proof_cache", rep)
         return rep
-
-    def proven_precision(self, S0=0.0, ubar_sup=None, x2_sup=None):
-        """A rigorous upper bound of the corrected precision of D9, by the
-        proof module's own evaluation
-        (`ctrl_pwa.certification.proof_bounds.proven_precision`; an extension
-        beyond the paper): the same number as `precision` up to the last
-        bits, kept as an independent second evaluation.
-
-        Parameters
-        ----------
-        S0, ubar_sup, x2_sup : float, optional
-            As for `precision`.
-
-        Returns
-        -------
-        float
-
-        Examples
-        --------
-        >>> import numpy as np
-        >>> from ctrl_pwa.relation.joint import JointSystem
-        >>> from ctrl_pwa import certify
-        >>> J = JointSystem((0, 0), 1, 1, np.diag([-2.0, -1.0]),
-        ...                 [[1.0], [0.0]], [[-1.0], [1.0]], [[1.0, 0.0]],
-        ...                 np.array([[1.0, 1, 0]]), np.zeros((1, 1)), 0.1)
-        >>> cert = certify([J], lam=1.0)
-        >>> est = cert.precision_estimate()
-        >>> bool(est <= cert.proven_precision() <= est * (1 + 1e-9))
-        True
-        """
-        return proven_precision(self, S0, ubar_sup, x2_sup,
-                                report=self.require_proof())
 
     # -- verification -------------------------------------------------------
     def verify(self, rtol=None, raise_on_failure=True):
@@ -1303,7 +572,7 @@ class Certificate:
                     f"certificate verification failed: lam must be a finite "
                     f"real number > 0, got {self.lam!r} (the file or the "
                     "object was changed); certify again.", margin=-np.inf)
-            return self._report(rows, rtol, raise_on_failure)
+            return verification_report(rows, rtol, raise_on_failure)
         if self.pair_lam is not None:
             # per-pair rates: one finite positive lambda_p per certified
             # pair, and lam (used by the constant bound) no larger than
@@ -1320,7 +589,7 @@ class Certificate:
                                  else np.nan, 1.0, 0.0 if pl_ok else -np.inf,
                                  pl_ok))
             if not pl_ok:
-                return self._report(rows, rtol, raise_on_failure)
+                return verification_report(rows, rtol, raise_on_failure)
         if self.balance is not None:
             T = np.asarray(self.balance, dtype=float)
             N = next(iter(self.joints.values())).N if self.joints else 0
@@ -1330,7 +599,7 @@ class Certificate:
                                  else np.nan, 1.0, 0.0 if bal_ok else -np.inf,
                                  bal_ok))
             if not bal_ok:
-                return self._report(rows, rtol, raise_on_failure)
+                return verification_report(rows, rtol, raise_on_failure)
             # the balancing is not trusted: it must really balance, i.e.
             # leave the data no more spread than it found them (a T that
             # shrinks some coordinates would make the relative checks
@@ -1341,10 +610,10 @@ class Certificate:
             rows.append(LMICheck(None, "balance spread", s1, s0,
                                  (s0 - s1) / s0, spread_ok))
             if not spread_ok:
-                return self._report(rows, rtol, raise_on_failure)
+                return verification_report(rows, rtol, raise_on_failure)
         ref = None
         for p in self.pairs:
-            rows.extend(self._verify_pair(p, rtol))
+            rows.extend(verify_pair(self, p, rtol))
             if self.structure == "common":
                 cur = (np.asarray(self.M[p], dtype=float), float(self.m[p]),
                        self.lifted[p])
@@ -1357,218 +626,9 @@ class Certificate:
                             and (cur[1] == ref[1] or not cur[2]))
                     rows.append(LMICheck(p, "common", 0.0 if same else -1.0,
                                          1.0, 0.0 if same else -1.0, same))
-        return self._report(rows, rtol, raise_on_failure)
-
-    @staticmethod
-    def _report(rows, rtol, raise_on_failure):
-        report = VerificationReport(rows, rtol)
-        if raise_on_failure and not report.ok:
-            p, lmi, mg = report.worst
-            raise CertificateError(
-                f"certificate verification failed: pair {p}, check {lmi}, "
-                f"margin {mg:.3e} (rtol {rtol:g}). The solver's numbers do "
-                f"not satisfy the LMIs; {INFEASIBLE_HINT}, or certify with a "
-                "larger margin.", pair=p, margin=mg)
-        return report
-
-    def _verify_pair(self, p, rtol):
-        rows = []
-        J = self.joints[p]
-        lifted = bool(self.lifted[p])
-        try:
-            M = np.array(self.M[p], dtype=float)
-            m = float(self.m[p])
-            U = np.array(self.U[p], dtype=float)
-            W = np.array(self.W[p], dtype=float)
-        except (TypeError, ValueError, KeyError):
-            return [LMICheck(p, "shape", np.nan, 1.0, -np.inf, False)]
-        N = J.N
-        b = np.asarray(J.Ebar).shape[0]
-        shapes_ok = (M.shape == (N, N) and U.shape == (b, b)
-                     and W.shape == (b, b))
-        if not shapes_ok:
-            return [LMICheck(p, "shape", np.nan, 1.0, -np.inf, False)]
-        finite = bool(np.all(np.isfinite(M)) and np.isfinite(m)
-                      and np.all(np.isfinite(U)) and np.all(np.isfinite(W)))
-        if not finite:
-            return [LMICheck(p, "finite", np.nan, 1.0, -np.inf, False)]
-        # symmetry of M (eigvalsh would silently use one triangle)
-        for name, X in (("M sym", M), ("U sym", U), ("W sym", W)):
-            asym = maxabs(X - X.T)
-            sc = max(1.0, maxabs(X))
-            rows.append(LMICheck(p, name, -asym, sc, -asym / sc,
-                                 asym <= rtol * sc))
-        # nonnegativity of the S-procedure multipliers
-        for name, X in (("U>=0", U), ("W>=0", W)):
-            lo = float(X.min()) if X.size else 0.0
-            sc = max(1.0, maxabs(X))
-            rows.append(LMICheck(p, name, lo, sc, lo / sc,
-                                 lo >= -rtol * sc))
-        # m
-        sc_m = max(1.0, maxabs(M))
-        rows.append(LMICheck(p, "m", m, sc_m, m / sc_m,
-                             (m > 0) if lifted else (m == 0.0)))
-        # the reduced form drops the affine column of Ebar, so its
-        # S-procedure terms (E_k w)(E_l w) >= 0 hold on the cell only for
-        # rows without an affine part: every multiplier touching a row
-        # with one must be exactly zero
-        if not lifted:
-            aff = np.asarray(J.Ebar, dtype=float)[:, N] != 0.0
-            if np.any(aff):
-                bad = max(maxabs(U[aff, :]), maxabs(U[:, aff]),
-                          maxabs(W[aff, :]), maxabs(W[:, aff]))
-                rows.append(LMICheck(p, "affine rows", -bad, 1.0, -bad,
-                                     bad == 0.0))
-        lam_p = (float(self.lam) if self.pair_lam is None
-                 else float(self.pair_lam[p]))
-        mats = lmi_matrices(J, lam_p, lifted)
-        Mb = self.Mbar(p)
-        Mb = 0.5 * (Mb + Mb.T)
-        # the unit floor of the scales below is in the user's coordinates;
-        # through the congruence by Tb it becomes min(Tb)^2 (so a balance
-        # of 2^-20 everywhere checks exactly what no balance checks)
-        unit = 1.0
-        if self.balance is not None:            # congruence by Tb
-            T = np.asarray(self.balance, dtype=float)
-            tb = np.append(T, 1.0) if lifted else T
-            mats = balanced_matrices(mats, T)
-            Mb = Mb * tb[:, None] * tb[None, :]
-            unit = float(np.min(tb)) ** 2
-        U = 0.5 * (U + U.T)
-        W = 0.5 * (W + W.T)
-        # (L1)
-        CtC = mats.C.T @ mats.C
-        X = Mb - CtC
-        e = float(np.linalg.eigvalsh(X).min())
-        sc = max(unit, norm2(Mb), norm2(CtC))
-        rows.append(LMICheck(p, "L1", e, sc, e / sc, e >= -rtol * sc))
-        # (L2), strict
-        EUE = mats.E.T @ U @ mats.E
-        X = Mb - EUE
-        e = float(np.linalg.eigvalsh(X).min())
-        sc = max(unit, norm2(Mb), norm2(EUE))
-        rows.append(LMICheck(p, "L2", e, sc, e / sc, e > 0))
-        # (L3)
-        AM = mats.A.T @ Mb + Mb @ mats.A
-        EWE = mats.E.T @ W @ mats.E
-        LM = mats.Lam @ Mb
-        X = AM + EWE + LM
-        X = 0.5 * (X + X.T)
-        e = -float(np.linalg.eigvalsh(X).max())
-        sc = max(unit, norm2(AM), norm2(EWE), norm2(LM))
-        rows.append(LMICheck(p, "L3", e, sc, e / sc, e >= -rtol * sc))
-        return rows
-
+        return verification_report(rows, rtol, raise_on_failure)
     def __repr__(self):
         return (f"Certificate(lam={self.lam:.4g}, pairs={len(self.pairs)}, "
                 f"structure={self.structure!r}, m={self.m_max:.3g}, "
                 f"bound={self.bound:.4g}, solver={self.solver!r}, "
                 f"backend={self.backend!r})")
-
-
-# ---------------------------------------------------------------------------
-# the constant data of the LMIs (trusted: the verifier uses it)
-# ---------------------------------------------------------------------------
-def lmi_matrices(J, lam, lifted):
-    """The constant matrices of one pair's LMIs (L1)-(L3) (paper eqs.
-    (14), (15); reduced on cone cells by decision D7).
-
-    Parameters
-    ----------
-    J : JointSystem
-        The pair's joint system.
-    lam : float
-        The decay parameter lambda.
-    lifted : bool
-        Keep the affine row and column (Abar, Cbar, Ebar, N + 1) or drop
-        them (A', C', Ebar[:, :N], N).
-
-    Returns
-    -------
-    LMIMatrices
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> from ctrl_pwa.relation.joint import JointSystem
-    >>> from ctrl_pwa.certification.certificate import lmi_matrices
-    >>> J = JointSystem((0, 0), 1, 1, np.diag([-2.0, -1.0]),
-    ...                 np.array([[1.0], [0.0]]), np.array([[-1.0], [1.0]]),
-    ...                 np.array([[1.0, 0.0]]), np.array([[1.0, 1, -1]]),
-    ...                 np.zeros((1, 1)), 0.1)
-    >>> lmi_matrices(J, 1.0, True).Lam.tolist()
-    [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 0.0]]
-    """
-    N = J.N
-    if lifted:
-        A, C, E = J.Abar, J.Cbar, np.asarray(J.Ebar, dtype=float)
-        Lam = np.zeros((N + 1, N + 1))
-        Lam[:N, :N] = lam * np.eye(N)
-    else:
-        A = np.asarray(J.A_prime, dtype=float)
-        C = np.asarray(J.C_prime, dtype=float)
-        E = np.asarray(J.Ebar, dtype=float)[:, :N]
-        Lam = lam * np.eye(N)
-    return LMIMatrices(A, C, E, Lam, bool(lifted))
-
-
-# ---------------------------------------------------------------------------
-# how well scaled the data are (trusted: verify judges a balancing by it)
-# ---------------------------------------------------------------------------
-def pair_scale(J):
-    """Largest |entry| of a pair's joint data A'_p, B1_p, B2_p, C'_p: the
-    reference against which `significant_entries` recognises rounding noise."""
-    return max(maxabs(np.asarray(X, dtype=float))
-               for X in (J.A_prime, J.B1, J.B2, J.C_prime))
-
-
-def significant_entries(X, scale=None):
-    """Indices of the entries of X that are not rounding noise: larger
-    than ``defaults["certificate.balance_zero_rtol"]`` times ``scale``,
-    the largest entry of the pair's joint data (`pair_scale`; default:
-    max |X|).
-
-    The reference is the pair, not X alone: a matrix that is nothing but
-    rounding noise (B1 = B R - P G ~ 1e-15 when the abstraction's input
-    matches the concrete one exactly) must count as zero, not as data
-    whose "scale" the balancing should equalise (that dragged the joint
-    state of the two-link arm to factors ~1e-13 and the solver failed).
-    """
-    X = np.abs(np.asarray(X, dtype=float))
-    if not X.size:
-        return tuple(() for _ in range(X.ndim))
-    ref = X.max() if scale is None else max(float(scale), X.max())
-    return np.nonzero(X > get_default("certificate.balance_zero_rtol")
-                      * ref)
-
-
-def scale_spread(joints, balance):
-    """How badly scaled the (balanced) data are: the ratio of the largest
-    to the smallest significant |entry| (not rounding noise, see
-    `significant_entries`) of A'_p, B_p and C'_p over all pairs,
-    after the balancing omega = T omega_s when there is one."""
-    T = np.ones(next(iter(joints.values())).N) if balance is None \
-        else np.asarray(balance, dtype=float)
-    vals = []
-    for J in joints.values():
-        scale = pair_scale(J)          # noise is judged on the user's data
-        for X, Xs in ((J.A_prime, lambda X: X / T[:, None] * T[None, :]),
-                      (J.C_prime, lambda X: X * T[None, :]),
-                      (J.B1, lambda X: X / T[:, None]),
-                      (J.B2, lambda X: X / T[:, None])):
-            X = np.asarray(X, float)
-            a = np.abs(Xs(X)[significant_entries(X, scale)])
-            if a.size:
-                vals += [a.min(), a.max()]
-    return max(vals) / min(vals) if vals else 1.0
-
-
-def balanced_matrices(mats, T):
-    """The LMI matrices of the balanced problem: Tb^-1 A Tb, C Tb, E Tb
-    with Tb = T (reduced) or blkdiag(T, 1) (lifted); Lam is diagonal and
-    unchanged.  (L1)-(L3) of the balanced problem are the congruences by
-    Tb of the original ones."""
-    tb = np.append(T, 1.0) if mats.lifted else T
-    return LMIMatrices(mats.A / tb[:, None] * tb[None, :],
-                       mats.C * tb[None, :], mats.E * tb[None, :],
-                       mats.Lam, mats.lifted)

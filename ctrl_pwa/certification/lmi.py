@@ -25,8 +25,9 @@ import warnings
 
 import numpy as np
 
-from .certificate import (Certificate, balanced_matrices, maxabs, norm2,
-                          pair_scale, significant_entries, lmi_matrices)
+from .certificate import Certificate
+from .certificate_lmis import (balanced_matrices, maxabs, norm2, pair_scale,
+                               significant_entries, lmi_matrices)
 from ..config import get_default
 from ..errors import CertificateError, ModelError
 

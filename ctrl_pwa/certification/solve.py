@@ -17,7 +17,9 @@ import numpy as np
 
 from .constraint_generation import loop as _cg
 from .. import progress as _progress
-from .certificate import INFEASIBLE_HINT, STRUCTURES, scale_spread
+from .certificate import STRUCTURES
+from .certificate_lmis import scale_spread
+from .certificate_verify import INFEASIBLE_HINT
 from ..cluster import as_client
 from ..config import get_default
 from ..errors import (CertificateError, DimensionError, ModelError,

@@ -59,7 +59,8 @@ import time
 
 import numpy as np
 
-from ..certificate import Certificate, norm2
+from ..certificate import Certificate
+from ..certificate_lmis import norm2
 from ...cluster import (as_client, chunks_for, map_calls, map_chunks,
                        scatter_chunks)
 from ...config import get_default

@@ -6,7 +6,7 @@ and the per-pair multiplier SDPs in W_p (`multiplier_sdp`,
 
 import numpy as np
 
-from ..certificate import norm2
+from ..certificate_lmis import norm2
 from .masters import Svec, clarabel_settings, solve_cvxpy
 
 __all__ = []

@@ -7,7 +7,7 @@ import hashlib
 
 import numpy as np
 
-from ..certificate import norm2
+from ..certificate_lmis import norm2
 
 __all__ = []
 
