@@ -15,7 +15,7 @@ import numpy as np
 
 from ..certification.certificate import STRUCTURES
 from ..errors import CertificateError, ModelError
-from ..systems.pwa import LINEARIZATION_METHODS
+from ..systems.pwa_checks import LINEARIZATION_METHODS
 
 __all__ = []
 

@@ -25,7 +25,7 @@ from ...relation.matching_search import match_and_pair
 from ...relation.pairs import pair_region
 from ..planning import plan as _plan
 from ..reach import reach_bound as _reach
-from ...relation.matching import mode_data, pinv_each
+from ...relation.modes import mode_data, pinv_each
 from ...systems.pwa import PWASystem
 from . import certified, closed_loop
 
