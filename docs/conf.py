@@ -103,6 +103,12 @@ myst_enable_extensions = ["dollarmath", "amsmath", "colon_fence",
 myst_heading_anchors = 3
 myst_dmath_double_inline = True
 nb_execution_mode = os.environ.get("CTRL_PWA_NB_EXECUTION", "force")
+# The executed pages show their figures: a kernel inherits MPLBACKEND from
+# this process, and with a non-interactive one (CI exports MPLBACKEND=Agg
+# for the tests) ipykernel keeps it instead of its inline backend, so
+# every figure cell would output nothing.  Unset, ipykernel chooses the
+# inline backend, and this process matplotlib's headless default.
+os.environ.pop("MPLBACKEND", None)
 nb_execution_timeout = 300          # seconds per cell
 nb_execution_raise_on_error = True  # a failing cell fails the build
 nb_execution_show_tb = True         # ... and its traceback is logged

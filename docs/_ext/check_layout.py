@@ -24,7 +24,10 @@ Chromium binary are needed (``apt-get install -y chromium`` on Debian).  The net
 ``.ci/check_docs_offline.py``.
 
 It also checks that every section that an error message links to
-(`ctrl_pwa.errors.PWAError.doc_url`) exists on ``troubleshooting.html``.
+(`ctrl_pwa.errors.PWAError.doc_url`) exists on ``troubleshooting.html``,
+and that every executed page whose code cells draw (``plt.``,
+``.plot(``, ``plot_...(``) shows at least one figure among its cell
+outputs (a kernel left on a non-inline matplotlib backend outputs none).
 
 Exit status 0 when every check passes, 1 otherwise.
 """
@@ -172,6 +175,35 @@ def check_anchors(root):
     return not missing
 
 
+#: a code cell that draws a figure
+DRAWS = re.compile(r"```\{code-cell\}[^\n]*\n(?:(?!```).)*?"
+                   r"(?:plt\.|\.plot\(|\bplot_\w+\()", re.S)
+
+
+def check_figures(root, pages):
+    """Every executed page whose code cells draw shows a figure."""
+    src_dir = Path(__file__).resolve().parents[1]
+    ok, n = True, 0
+    for page in pages:
+        rel = page.relative_to(root).with_suffix(".md")
+        src = src_dir / rel
+        if not src.is_file() or not DRAWS.search(src.read_text("utf-8")):
+            continue
+        n += 1
+        outputs = page.read_text("utf-8").split(
+            'class="cell_output docutils container"')[1:]
+        figs = sum(out.split('class="cell docutils container"')[0]
+                   .count("<img") for out in outputs)
+        if not figs:
+            print(f"FAILED: {rel.with_suffix('.html').as_posix()}: its code "
+                  "cells draw, but no figure is among the cell outputs (is "
+                  "the kernel's matplotlib backend inline?)")
+            ok = False
+    print(("ok" if ok else "FAILED") +
+          f": figures shown on the {n} executed pages that draw")
+    return ok
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("html_dir", nargs="?", default="docs/_build/html")
@@ -196,6 +228,7 @@ def main(argv=None):
                  and (args.all or not set(p.relative_to(root).parts)
                       & {"api", "_modules"})]
     ok = check_anchors(root)
+    ok &= check_figures(root, pages)
     bad = 0
     rels = [p.relative_to(root).as_posix() for p in pages]
     with tempfile.TemporaryDirectory(prefix="ctrl_pwa_layout_") as profile:
