@@ -168,14 +168,20 @@ class CertificateError(PWAError):
         The pair whose LMI is tightest (most violated).
     margin : float or None
         Its smallest eigenvalue margin (negative means violated).
+    reason : {"infeasible", "solver_failure"} or None
+        "infeasible": a solver reported the LMIs infeasible (or a rate
+        argument proves it); "solver_failure": every solver path failed
+        without such a claim, which is not infeasibility (issue 19);
+        None: not classified (e.g. a failed proof or bad data).
     """
 
     doc_section = "certificateerror"
 
-    def __init__(self, message, pair=None, margin=None):
+    def __init__(self, message, pair=None, margin=None, reason=None):
         super().__init__(message)
         self.pair = pair
         self.margin = margin
+        self.reason = reason
 
 
 class SimulationError(PWAError):
