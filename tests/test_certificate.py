@@ -158,7 +158,9 @@ def test_case1_lam_search_is_best():
     assert 0 < cert.lam <= cert.lam_max <= 2.0 + 1e-12
     assert cert.lam_max > 1.9                 # x_2 decays at rate 1
     feasible = [b for _, b in cert.search if b is not None]
-    assert any(b is None for _, b in cert.search)   # the bracket 2 fails
+    # the bracket 2 is not certified: infeasible (None) or, as the
+    # solvers report there, failed (inf)
+    assert any(b is None or b == np.inf for _, b in cert.search)
     assert cert.bound == min(feasible)
     for lam in (0.5, 1.0, 1.5):
         other = certify(joints, lam=lam)

@@ -170,7 +170,9 @@ def test_case1_lam_search_cvxpy():
     independent_check(cert, joints)
     assert cert.backend == "cvxpy"
     assert 1.9 < cert.lam_max <= 2.0 + 1e-12     # x_2 decays at rate 1
-    assert any(b is None for _, b in cert.search)   # the bracket 2 fails
+    # the bracket 2 is not certified: infeasible (None) or, as the
+    # solvers report there, failed (inf)
+    assert any(b is None or b == np.inf for _, b in cert.search)
     assert cert.bound == min(b for _, b in cert.search if b is not None)
     assert abs(cert.lam_max - ref.lam_max) <= \
         LAM_SEARCH_RTOL * ref.lam_max + 1e-12

@@ -64,6 +64,59 @@ def decay_rate(J):
                                                       float)).real))
 
 
+def claims_infeasible(status):
+    """Whether a solver ``status`` claims that the LMIs are infeasible
+    (picos/cvxpy "infeasible", Clarabel "PrimalInfeasible").  Weak or
+    other claims are not counted: "infeasible_inaccurate",
+    "AlmostPrimalInfeasible", a dual infeasibility, "infeasible or
+    unbounded", and every other status (a failure, issue 19 item 6).
+
+    Examples
+    --------
+    >>> from ctrl_pwa.certification.lam_search import claims_infeasible
+    >>> [claims_infeasible(s) for s in ("infeasible", "PrimalInfeasible",
+    ...  "infeasible_inaccurate", "DualInfeasible", "unknown", None)]
+    [True, True, False, False, False, False]
+    """
+    s = str(status).lower().replace("_", " ").replace("-", " ")
+    s = s.replace("primalinfeasible", "primal infeasible")
+    if "infeasible" not in s:
+        return False
+    weak = ("inaccurate", "almost", "dual", "unbounded", "or ")
+    return not any(w in s for w in weak)
+
+
+class SolveFailure:
+    """What an ``attempt(lam)`` of `search_lambda` returns when every
+    solver path failed at ``lam`` without a claim of infeasibility: no
+    information about lambda (a failure is not infeasibility, issue 19
+    item 6; an extension beyond the paper).
+
+    Parameters
+    ----------
+    status : str
+        The solvers' statuses, for the record and the messages.
+
+    Examples
+    --------
+    >>> from ctrl_pwa.certification.lam_search import SolveFailure
+    >>> SolveFailure("solver error").status
+    'solver error'
+    """
+
+    def __init__(self, status):
+        self.status = str(status)
+
+    def __repr__(self):
+        return f"SolveFailure({self.status!r})"
+
+
+#: The lambda search stops probing after this many failed solves (each
+#: one has already been re-solved by the other paths); lam_max is then the
+#: largest certified lambda, with the failures said in the record.
+MAX_FAILED_SOLVES = 4
+
+
 def search_lambda(attempt, joints, lam_range, lam_rtol, infeasible):
     """Search the decay rate lambda of paper eqs. (15)/(26) that
     gives the smallest corrected bound (paper Theorems 1 and 2; the
@@ -77,10 +130,22 @@ def search_lambda(attempt, joints, lam_range, lam_rtol, infeasible):
     step 1 (for a unimodal bound the minimiser lies between its
     neighbours).
 
+    Feasibility is monotone in lambda (a certificate at lambda is one at
+    every smaller lambda, since Mbar > 0 in (L3)), so an *infeasible*
+    lambda is an upper end of the bracket.  A *failed* one (`SolveFailure`:
+    every solver path failed, none claimed infeasibility) says nothing:
+    it never becomes an upper end.  The bisection then probes the widest
+    gap between the bracket's ends and the failures, upper gap first, at
+    most `MAX_FAILED_SOLVES` failures; failures are recorded in
+    ``search`` (bound inf: no bound is known there), in the returned
+    certificate's ``status`` and in the log.
+
     Parameters
     ----------
     attempt : callable
-        ``attempt(lam)`` returns a verified `Certificate` or None.
+        ``attempt(lam)`` returns a verified `Certificate`, None when the
+        LMIs are infeasible at lam (a solver claims it, see
+        `claims_infeasible`), or a `SolveFailure`.
     joints : dict
         The pairs' joint systems (for the initial bracket).
     lam_range : (lo, hi) or None
@@ -88,21 +153,26 @@ def search_lambda(attempt, joints, lam_range, lam_rtol, infeasible):
     lam_rtol : float
         Relative width of the final bracket (of lam_max).
     infeasible : callable
-        ``infeasible(lam)`` is called with the last lambda tried when no
-        lambda is feasible; it must raise `CertificateError`.
+        ``infeasible(lam)`` is called with the last infeasible (or failed)
+        lambda when no lambda is feasible; it must raise
+        `CertificateError`.  Below ``defaults["certificate.lam_search_floor"]``
+        times the upper bracket the search stops.
 
     Returns
     -------
     Certificate
         The best certificate, with ``search`` (every (lam, bound) tried,
-        bound None when infeasible) and ``lam_max``.
+        bound None when infeasible, inf when every solver path failed) and
+        ``lam_max``.
 
     Raises
     ------
     ModelError
         A malformed ``lam_range``.
     CertificateError
-        Raised by ``infeasible``.
+        No lambda certified: raised by ``infeasible``, or, when some
+        lambdas failed, with ``reason="solver_failure"`` and the failed
+        lambdas in the message.
 
     Examples
     --------
@@ -118,14 +188,26 @@ def search_lambda(attempt, joints, lam_range, lam_rtol, infeasible):
     >>> round(best.lam, 2), round(best.lam_max, 2)
     (1.0, 3.0)
     """
-    log, best, last = [], [None], [None]
+    log, best = [], [None]
+    outcome = {}                  # lam -> "feasible" | "infeasible" | "failed"
+    failed = {}                   # lam -> status
 
     def evaluate(lam):
+        lam = float(lam)
         cert = attempt(lam)
-        log.append((float(lam), None if cert is None else cert.bound))
-        if cert is None:
-            last[0] = lam
+        if isinstance(cert, SolveFailure):
+            outcome[lam] = "failed"
+            failed[lam] = cert.status
+            log.append((lam, math.inf))
+            _log.info("lambda search: every solver path failed at "
+                      "lam=%.6g (%s); not counted as infeasible", lam,
+                      cert.status)
             return None
+        log.append((lam, None if cert is None else cert.bound))
+        if cert is None:
+            outcome[lam] = "infeasible"
+            return None
+        outcome[lam] = "feasible"
         if best[0] is None or cert.bound < best[0].bound:
             best[0] = cert
         return cert
@@ -146,33 +228,17 @@ def search_lambda(attempt, joints, lam_range, lam_rtol, infeasible):
         expand = True
     # 1. feasibility limit
     floor = get_default("certificate.lam_search_floor")
-    lo, hi = lo_b, hi_b
-    top = evaluate(hi)
-    if top is not None:
-        lam_max = hi
+    if evaluate(hi_b) is not None:
+        lam_max = hi_b
         for _ in range(3 if expand else 0):   # S-procedure may allow more
             if evaluate(2.0 * lam_max) is None:
                 break
             lam_max *= 2.0
-        hi = lam_max
     else:
-        found = False
-        for _ in range(60):
-            mid = 0.5 * (lo + hi)
-            if evaluate(mid) is not None:
-                lo, found = mid, True
-            else:
-                hi = mid
-            if found and hi - lo <= lam_rtol * hi:
-                break
-            if not found and hi <= floor * hi_b:
-                break
-        if not found:
-            infeasible(last[0])
-            raise CertificateError(   # pragma: no cover - infeasible raises
-                f"certify: no feasible lambda found (last tried "
-                f"{last[0]:.6g}).")
-        lam_max = lo
+        lam_max = _feasibility_limit(evaluate, outcome, lo_b, hi_b,
+                                     lam_rtol, floor)
+        if lam_max is None:
+            _no_feasible_lambda(infeasible, outcome, failed, floor, hi_b)
     # 2. golden section on (lo_b, lam_max)
     cache = {float(lv): b for lv, b in log}
 
@@ -184,14 +250,93 @@ def search_lambda(attempt, joints, lam_range, lam_rtol, infeasible):
         return np.inf if b is None else b
 
     pts = sorted((lv, bv) for lv, bv in cache.items()
-                 if bv is not None and lo_b < lv <= lam_max)
+                 if bv is not None and bv < np.inf and lo_b < lv <= lam_max)
     a, b = lo_b, lam_max
     if pts:
         k = min(range(len(pts)), key=lambda q: pts[q][1])
         a = pts[k - 1][0] if k > 0 else lo_b
         b = pts[k + 1][0] if k + 1 < len(pts) else lam_max
     golden_section(f, a, b, width=lam_rtol * lam_max)
-    return best[0].annotated(search=log, lam_max=float(lam_max))
+    out = best[0].annotated(search=log, lam_max=float(lam_max))
+    if failed:
+        above = sorted(lv for lv in failed if lv > lam_max)
+        note = (f"lambda search: every solver path failed at lam="
+                f"{', '.join(f'{v:.6g}' for v in sorted(failed))} (not "
+                "counted as infeasible)")
+        hi_inf = min([v for v, o in outcome.items()
+                      if o == "infeasible" and v > lam_max]
+                     + [max(outcome)])
+        open_gap = [v for v in above if v < hi_inf] and \
+            hi_inf - lam_max > lam_rtol * hi_inf
+        if above:
+            note += (f"; lam_max {lam_max:.6g} is the largest certified "
+                     f"lambda, the failed ones above it are not known to "
+                     f"be infeasible")
+        _log.log(logging.WARNING if open_gap else logging.INFO, "%s", note)
+        out = out.annotated(status=f"{out.status}; {note}")
+    return out
+
+
+def _feasibility_limit(evaluate, outcome, lo_b, hi_b, lam_rtol, floor):
+    """Step 1 of `search_lambda` below a non-certified ``hi_b``: the
+    largest certified lambda to ``lam_rtol`` of the smallest infeasible
+    one, or None when none is found above ``floor * hi_b`` (or after
+    `MAX_FAILED_SOLVES` failures).  The bracket [lo, hi] has a certified
+    (or lo_b) lower end and an infeasible (or hi_b) upper end; failed
+    lambdas inside split it, and the widest gap is probed (ties: the
+    upper one), so a failure is never taken as an upper end."""
+    for _ in range(200):
+        feas = [v for v, o in outcome.items() if o == "feasible"]
+        lo = max(feas, default=lo_b)
+        hi = min([v for v, o in outcome.items() if o == "infeasible"
+                  and v > lo] + [hi_b])
+        fails = sorted(v for v, o in outcome.items()
+                       if o == "failed" and lo < v < hi)
+        ends = [lo] + fails + [hi]
+        gaps = [(ends[k + 1] - ends[k], k) for k in range(len(ends) - 1)]
+        width, k = max(gaps)
+        nfail = sum(o == "failed" for o in outcome.values())
+        if feas and width <= lam_rtol * hi:
+            return lo
+        if not feas and ends[1] <= floor * hi_b:
+            return None
+        if nfail >= MAX_FAILED_SOLVES:
+            return lo if feas else None
+        # ties go to the upper gap (max over (width, k))
+        evaluate(0.5 * (ends[k] + ends[k + 1]))
+    return lo if feas else None      # pragma: no cover - 200 probes
+
+
+def _no_feasible_lambda(infeasible, outcome, failed, floor, hi_b):
+    """Raise: no lambda certified.  All infeasible: ``infeasible`` names
+    the pair at the smallest lambda tried.  With failures: a
+    `CertificateError` with reason "solver_failure" that lists them."""
+    tried = sorted(outcome)
+    inf = [v for v in tried if outcome[v] == "infeasible"]
+    if not failed:
+        infeasible(inf[0])
+        raise CertificateError(   # pragma: no cover - infeasible raises
+            f"certify: no feasible lambda found (smallest tried "
+            f"{inf[0]:.6g}).", reason="infeasible")
+    pair = None
+    try:
+        infeasible(tried[0])
+    except CertificateError as err:
+        pair, why = err.pair, f" At lam={tried[0]:.6g}: {err}"
+    else:                                  # pragma: no cover
+        why = ""
+    stop = ("the failure cap was reached" if len(failed) >= MAX_FAILED_SOLVES
+            else f"the search floor {floor:g} x {hi_b:.4g} was reached")
+    raise CertificateError(
+        f"certify: no lambda certified, and this is not shown to be "
+        f"infeasibility: every solver path failed at lam="
+        f"{', '.join(f'{v:.6g}' for v in sorted(failed))} (status "
+        f"{failed[min(failed)]!r})"
+        + (f" and the LMIs are infeasible at lam="
+           f"{', '.join(f'{v:.6g}' for v in inf)}" if inf else "")
+        + f"; {stop}. Give the states in comparable units, name another "
+        f"solver, or give lam= or lam_range= explicitly.{why}",
+        pair=pair, reason="solver_failure")
 
 
 def golden_section(f, a, b, width=0.0, steps=None):

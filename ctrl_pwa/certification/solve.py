@@ -22,8 +22,8 @@ from ..cluster import as_client
 from ..config import get_default
 from ..errors import (CertificateError, DimensionError, ModelError,
                      real_array, reject_unknown_keywords)
-from .lam_search import (check_positive, decay_rate, prove_or_repair,
-                         search_lambda)
+from .lam_search import (SolveFailure, check_positive, claims_infeasible,
+                         decay_rate, prove_or_repair, search_lambda)
 from .lmi import (attempt_lmis, backend_solver, balance_scales,
                   make_certificate, solve_lmis)
 
@@ -130,7 +130,7 @@ def _diagnose(joints, lifted, lam, structure, margin, solver, info,
             f"certify: {who} (status {status!r}) returned numbers that "
             f"fail the numpy re-verification at lam={_fmt(lam)}: pair {p}, "
             f"check {lmi}, margin {mg:.3e}. {hint}, or use a larger "
-            "margin.", pair=p, margin=mg)
+            "margin.", pair=p, margin=mg, reason="solver_failure")
     values, rstatus, _ = solve_lmis(joints, lifted, lam, structure, 1.0,
                                     1.0, margin, solver, False, relax=True,
                                     backend=backend, balance=balance)
@@ -154,10 +154,19 @@ def _diagnose(joints, lifted, lam, structure, margin, solver, info,
         where = (f"tightest pair {worst_pair} (slowest decay rate "
                  f"{rates[worst_pair]:.4g}; the relaxed problem also failed: "
                  f"{rstatus})")
+    if info.get("kind") == "failed":
+        paths = "; ".join(f"{q}: {st}" for q, st in info.get("paths", []))
+        raise CertificateError(
+            f"certify: every solver path failed at lam={_fmt(lam)} without "
+            f"a claim of infeasibility ({paths or status!r}); this is not "
+            f"infeasibility; {where}. {hint}.", pair=worst_pair,
+            margin=worst, reason="solver_failure")
     raise CertificateError(
         f"certify: the LMIs (LMI_M), (LMI_stable) are infeasible or "
         f"{who} failed at lam={_fmt(lam)} (status {status!r}); {where}. "
-        f"{hint}.", pair=worst_pair, margin=worst)
+        f"{hint}.", pair=worst_pair, margin=worst,
+        reason="infeasible" if claims_infeasible(status) else
+        "solver_failure")
 
 
 def _fmt(lam):
@@ -386,25 +395,54 @@ def certify(joints, lam=None, solver=None, structure="common", ubar_sup=1.0,
 
 def solver_failed(info):
     """Whether a failed monolithic attempt is a solver failure rather than
-    an infeasibility the solver claims: no primal point without an
-    "infeasible" status, or numbers that fail the numpy verification."""
-    status = str(info.get("status")).lower()
-    return info.get("report") is not None or "infeasible" not in status
+    an infeasibility the solver claims (`claims_infeasible`): no primal
+    point without an "infeasible" status, numbers that fail the numpy
+    verification, or a certificate without a proof."""
+    return info.get("report") is not None or \
+        not claims_infeasible(info.get("status"))
+
+
+def _other_backend(joints, lifted, lam, kw, client):
+    """The monolithic LMIs by the other modelling layer and its default
+    solver (picos/cvxopt <-> cvxpy/Clarabel), proven; (cert or None,
+    info)."""
+    other = "cvxpy" if kw["backend"] == "picos" else "picos"
+    try:
+        backend, solver = backend_solver(other, None)
+    except (CertificateError, ImportError) as err:
+        return None, {"status": f"{other} unavailable ({err})",
+                      "report": None}
+    cert, info = attempt_lmis(joints, lifted, lam,
+                              **dict(kw, backend=backend, solver=solver))
+    if cert is not None:
+        try:
+            cert = prove_or_repair(cert, client)
+        except CertificateError as err:
+            cert, info = None, {"status": f"not proven ({err})",
+                                "report": None}
+    info["path"] = f"{backend}/{solver}"
+    return cert, info
 
 
 def attempt_or_fallback(joints, lifted, lam, kw, fallback, client=None):
     """`attempt_lmis` on the monolithic LMIs; when the solver *fails* (not
-    infeasible, see `solver_failed`), the same problem (common structure,
-    one lambda) is re-solved by the other path, constraint generation
-    with the block_sdp master (`ctrl_pwa.certification.constraint_generation`), before
-    the attempt counts as failed.  A solver failure is not infeasibility
-    (measured: picos/cvxopt returned 'empty' at every lambda on Case 1
-    with co-designed gains whose cross-coupling entries are 1e-11 SDP
-    noise, under OpenBLAS's Haswell kernel; block_sdp certified the same
-    data at lam = 1.9).  Only when the user named no solver
+    infeasible, see `solver_failed`), the same problem is re-solved by the
+    other paths before the attempt counts as failed: constraint generation
+    with the block_sdp master, which falls back to Clarabel
+    (`ctrl_pwa.certification.constraint_generation`; common structure, one
+    lambda), then the monolithic LMIs by the other modelling layer (cvxpy
+    with Clarabel after picos, picos after cvxpy).  A solver failure is not
+    infeasibility (measured: picos/cvxopt returned 'empty' at every lambda
+    on Case 1 with co-designed gains whose cross-coupling entries are
+    1e-11 SDP noise, under OpenBLAS's Haswell kernel; block_sdp certified
+    the same data at lam = 1.9).  Only when the user named no solver
     (``fallback``): a named solver is what `cross_check` compares.  A Dask
     ``client`` runs the proofs and the re-solve's per-pair work there.
-    Returns (cert or None, info)."""
+
+    Returns (cert or None, info); without a certificate ``info["kind"]``
+    is "infeasible" (a path claimed it, `claims_infeasible`) or "failed"
+    (every path failed), and ``info["paths"]`` lists each path's status.
+    """
     cert, info = attempt_lmis(joints, lifted, lam, **kw)
     if cert is not None:
         try:
@@ -414,41 +452,66 @@ def attempt_or_fallback(joints, lifted, lam, kw, fallback, client=None):
             # certificate (measured: lam = 2 x the x_2 rate, L3 +1.8e-10)
             cert, info = None, {"status": f"not proven ({err})",
                                 "report": None}
-    if cert is not None or not fallback or not solver_failed(info) or \
-            kw["structure"] != "common" or isinstance(lam, dict):
+    if cert is not None:
         return cert, info
-    try:
-        cert, _ = _cg.certify_constraint_generation(
-            joints, lam, solver=None, ubar_sup=kw["ubar_sup"],
-            x2_sup=kw["x2_sup"], margin=kw["margin"], return_info=True,
-            diagnose=False, client=client)
-        cert = prove_or_repair(cert, client)
-    except CertificateError as err:
-        _log.info("lam=%.6g: %s failed (status %r), the "
-                  "constraint-generation re-solve too: %s", lam,
-                  kw["backend"], info.get("status"), err)
-        return None, info
-    _log.info("lam=%.6g: %s failed (status %r); re-solved "
-              "by constraint generation", lam, kw["backend"],
-              info.get("status"))
-    return cert, {"status": cert.status, "report": None, "fallback": True}
+    paths = [(f"{kw['backend']}/{kw['solver']}", info.get("status"))]
+    info = dict(info, paths=paths)
+    if not solver_failed(info):
+        return None, dict(info, kind="infeasible")
+    if not fallback:
+        return None, dict(info, kind="failed")
+    if kw["structure"] == "common" and not isinstance(lam, dict):
+        try:
+            cert, _ = _cg.certify_constraint_generation(
+                joints, lam, solver=None, ubar_sup=kw["ubar_sup"],
+                x2_sup=kw["x2_sup"], margin=kw["margin"], return_info=True,
+                diagnose=False, client=client)
+            cert = prove_or_repair(cert, client)
+        except CertificateError as err:
+            paths.append(("constraint generation", str(err)))
+            _log.info("lam=%.6g: %s failed (status %r), the "
+                      "constraint-generation re-solve too: %s", lam,
+                      kw["backend"], info.get("status"), err)
+            if getattr(err, "reason", None) == "infeasible":
+                return None, dict(info, kind="infeasible")
+        else:
+            _log.info("lam=%.6g: %s failed (status %r); re-solved "
+                      "by constraint generation", lam, kw["backend"],
+                      info.get("status"))
+            return cert, {"status": cert.status, "report": None,
+                          "fallback": True}
+    cert, other = _other_backend(joints, lifted, lam, kw, client)
+    paths.append((other["path"], other.get("status")))
+    if cert is not None:
+        _log.info("lam=%.6g: %s failed (status %r); re-solved by %s", lam,
+                  kw["backend"], info.get("status"), other["path"])
+        return cert, {"status": cert.status, "report": None,
+                      "fallback": True}
+    kind = "failed" if solver_failed(other) else "infeasible"
+    return None, dict(info, kind=kind)
 
 
 def _search(joints, lifted, lam_range, lam_rtol, kw, fallback, client):
     """The lambda search of the monolithic path: `search_lambda` over
     `attempt_or_fallback`, with `_diagnose` naming the tightest pair when
-    no lambda is feasible."""
+    no lambda is feasible.  A lambda at which every path failed is a
+    `SolveFailure`, not an infeasible one."""
     fails = {}
 
     def attempt(lam):
         cert, info = attempt_or_fallback(joints, lifted, lam, kw, fallback,
                                          client)
+        what = "infeasible" if cert is None and \
+            info.get("kind") != "failed" else "solver failed"
         _progress.step(__name__, "lambda search: lam=%.6g -> %s", lam,
-                       "infeasible" if cert is None else f"{cert.bound:.6g}",
-                       lam=f"{lam:.4g}", bound="infeasible" if cert is None
+                       what if cert is None else f"{cert.bound:.6g}",
+                       lam=f"{lam:.4g}", bound=what if cert is None
                        else f"{cert.bound:.4g}")
         if cert is None:
             fails[lam] = info
+            if info.get("kind") == "failed":
+                return SolveFailure("; ".join(
+                    f"{p}: {st}" for p, st in info.get("paths", [])))
         return cert
 
     def infeasible(lam_f):

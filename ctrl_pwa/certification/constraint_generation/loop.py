@@ -65,7 +65,8 @@ from ...cluster import (as_client, chunks_for, map_calls, map_chunks,
 from ...config import get_default
 from ...errors import CertificateError, ModelError
 from ...progress import bar as progress_bar
-from ..lam_search import check_positive, prove_or_repair, search_lambda
+from ..lam_search import (SolveFailure, check_positive, claims_infeasible,
+                          prove_or_repair, search_lambda)
 from .masters import MASTERS, master_clarabel, master_cvxpy, master_ipm
 from .multipliers import check_margins, pair_multipliers, pair_multipliers_of
 from .packing import PairData, lmi_form, mbar
@@ -308,7 +309,8 @@ def certify_constraint_generation(joints, lam, solver=None, ubar_sup=1.0,
                 f"its closed loop decays at rate {pd.decay:.4g} < lam/2 and "
                 f"its cell gives the S-procedure no homogeneous rows "
                 f"({form} form). Try lam < {2 * pd.decay:.4g}, or faster "
-                "gains K.", pair=p, margin=pd.decay - lam / 2.0)
+                "gains K.", pair=p, margin=pd.decay - lam / 2.0,
+                reason="infeasible")
 
     nk = len(keys)
     if batch is None:
@@ -394,11 +396,14 @@ def certify_constraint_generation(joints, lam, solver=None, ubar_sup=1.0,
             if M is None:
                 if not diagnose:
                     a = int(np.argmin([reps[k].decay for k in work]))
+                    claim = claims_infeasible(status)
                     raise CertificateError(
-                        f"certify (constraint generation): infeasible at "
-                        f"lam={lam:.4g} (status {status!r}); slowest pair of "
-                        f"the working set {groups[work[a]][0]}.",
-                        pair=groups[work[a]][0])
+                        f"certify (constraint generation): "
+                        f"{'infeasible' if claim else 'the master failed'} "
+                        f"at lam={lam:.4g} (status {status!r}); slowest pair"
+                        f" of the working set {groups[work[a]][0]}.",
+                        pair=groups[work[a]][0],
+                        reason="infeasible" if claim else "solver_failure")
                 _diagnose(reps, groups, work, N, lifted, lam, wscale, solver,
                           status)
             Mb = mbar(M, m, lifted)
@@ -515,7 +520,8 @@ def certify_constraint_generation(joints, lam, solver=None, ubar_sup=1.0,
                         f"{solver} (status {status!r}) returned numbers that "
                         f"fail the numpy re-verification at lam={lam:.4g}: "
                         f"pair {p}, check {lmi}, margin {mg:.3e}. Try a "
-                        "smaller lam or a larger margin.", pair=p, margin=mg)
+                        "smaller lam or a larger margin.", pair=p, margin=mg,
+                        reason="solver_failure")
                 cert = None
                 viol = [(0.0, k) for k in add if k not in in_work]
                 viol1 = [(0.0, k) for k in add if k not in in_work1]
@@ -533,7 +539,8 @@ def certify_constraint_generation(joints, lam, solver=None, ubar_sup=1.0,
             raise CertificateError(
                 f"certify (constraint generation): no certificate after "
                 f"{max_rounds} rounds (working set {len(work)} of {nk}); "
-                "raise max_rounds.", pair=groups[work[-1]][0])
+                "raise max_rounds.", pair=groups[work[-1]][0],
+                reason="solver_failure")
     finally:
         bar.close()
         if shared is not None:
@@ -601,7 +608,9 @@ def _diagnose(reps, groups, work, N, lifted, lam, wscale, solver, status):
         f"are infeasible at lam={lam:.4g} on a working set of {len(work)} "
         f"pairs (status {status!r}); {where}. Try a smaller lam, faster "
         "gains K (place poles further left), or check the cells.",
-        pair=p, margin=worst)
+        pair=p, margin=worst,
+        reason="infeasible" if claims_infeasible(status) else
+        "solver_failure")
 
 
 # ---------------------------------------------------------------------------
@@ -670,9 +679,14 @@ def certify_search(joints, lam, solver, ubar_sup, x2_sup, margin, lam_range,
             cert, info = certify_constraint_generation(
                 joints, lv, initial=work or None, diagnose=False, **opts)
             cert = prove_or_repair(cert, client)  # no proof: no certificate
-        except CertificateError:
-            logger.info("certify: lam=%.6g -> infeasible", lv)
-            return None
+        except CertificateError as err:
+            if getattr(err, "reason", None) == "infeasible":
+                logger.info("certify: lam=%.6g -> infeasible", lv)
+                return None
+            # a failure is not infeasibility: the search never brackets on
+            # it (issue 19 item 6)
+            logger.info("certify: lam=%.6g -> solver failed: %s", lv, err)
+            return SolveFailure(str(err))
         for p in info["working_set"]:
             if p not in work:
                 work.append(p)
