@@ -101,7 +101,7 @@ def test_failing_everywhere_is_a_solver_failure_not_infeasibility(
     assert "not shown to be infeasibility" in str(err.value)
     tried = sorted({lam for _, lam in calls})
     assert len(tried) == MAX_FAILED_SOLVES
-    assert min(tried) >= LAM_STAR / 8        # 2, 1, 1.5, 0.5: no descent
+    assert min(tried) >= LAM_STAR / 8        # 2, 1, 0.5, 0.25: then it stops
     assert err.value.pair == (0, 0)
 
 
@@ -124,22 +124,78 @@ def test_a_fixed_lambda_failure_says_solver_failure(monkeypatch):
     assert "not infeasibility" in str(err.value)
 
 
-@pytest.mark.parametrize("reason", ["solver_failure", "infeasible"])
-def test_constraint_generation_search(monkeypatch, reason):
-    """The constraint-generation search: a master failure at lam = 1.5 is
-    not an upper end; a claimed infeasibility is."""
+def test_constraint_generation_search_re_solves_a_failure(monkeypatch):
+    """The constraint-generation search: a lambda at which the loop fails
+    is re-solved by the monolithic LMIs of both backends (few pairs);
+    when they fail too it is a failure, not an upper end."""
+    calls = _fail_at(monkeypatch, {1.5})
+    cert = cp.certify([_joint()], method="constraint_generation")
+    assert cert.prove().ok
+    assert cert.lam_max > 1.9 and dict(cert.search)[1.5] == math.inf
+    assert [c for c in calls if c[1] == 1.5] == [("cg", 1.5), ("lmis", 1.5),
+                                                 ("lmis", 1.5)]
+    assert "failed at lam=1.5" in cert.status
+
+
+def test_constraint_generation_search_believes_a_claim(monkeypatch):
     real = cg.certify_constraint_generation
 
     def cgen(joints, lam, *a, **kw):
         if lam == 1.5:
-            raise cp.CertificateError("the master failed", reason=reason)
+            raise cp.CertificateError("the master says infeasible",
+                                      reason="infeasible")
         return real(joints, lam, *a, **kw)
 
     monkeypatch.setattr(cg, "certify_constraint_generation", cgen)
     cert = cp.certify([_joint()], method="constraint_generation")
     assert cert.prove().ok
-    if reason == "solver_failure":
-        assert cert.lam_max > 1.9 and dict(cert.search)[1.5] == math.inf
-        assert "failed at lam=1.5" in cert.status
-    else:
-        assert 1.0 <= cert.lam_max < 1.5 and dict(cert.search)[1.5] is None
+    assert 1.0 <= cert.lam_max < 1.5 and dict(cert.search)[1.5] is None
+
+
+# ---------------------------------------------------------------------------
+# fewer solves (issue 21 item 6): the golden section reuses the bisection
+# ---------------------------------------------------------------------------
+def test_a_seeded_golden_section_needs_one_call_fewer():
+    from ctrl_pwa.certification.lam_search import golden_section
+
+    def counted(seed):
+        cache = {} if seed is None else {seed: (seed - 0.3) ** 2}
+
+        def f(x):
+            if x not in cache:
+                cache[x] = (x - 0.3) ** 2
+            return cache[x]
+        a, b = golden_section(f, 0.0, 1.0, 1e-3, seed=seed)
+        return len(cache) - (seed is not None), a, b
+
+    n0, a0, b0 = counted(None)
+    n1, a1, b1 = counted(1.0 - (math.sqrt(5.0) - 1.0) / 2.0)  # 0.382
+    assert n1 == n0 - 1
+    for a, b in ((a0, b0), (a1, b1)):
+        assert a <= 0.3 <= b and b - a <= 1e-3
+
+
+def test_the_seeded_bracket_contains_the_samples_bracket():
+    from ctrl_pwa.certification.lam_search import (_golden_calls,
+                                                   _seeded_bracket)
+    for a, x, b in ((0.0, 0.62, 1.0), (0.0, 0.3, 1.0), (2.0, 2.0625, 2.078)):
+        lo, hi, seed = _seeded_bracket(a, x, b, 1e-3)
+        assert lo <= a < x < b <= hi
+        if seed is not None:
+            assert seed == x and _golden_calls(hi - lo, 1e-3, True) < \
+                _golden_calls(b - a, 1e-3, False)
+
+
+def test_reusing_samples_is_never_worse(monkeypatch):
+    """The search with the reuse (default) against the search as before,
+    on the pair with a known limit: never a larger bound, never more
+    solves."""
+    import ctrl_pwa.certification.lam_search as lsr
+
+    new = cp.certify([_joint()])
+    monkeypatch.setattr(lsr, "REUSE_SAMPLES", False)
+    old = cp.certify([_joint()])
+    assert new.bound <= old.bound and len(new.search) <= len(old.search)
+    assert new.lam_max == old.lam_max
+    assert {lv for lv, _ in new.search} <= {lv for lv, _ in old.search} | \
+        {new.lam}

@@ -111,6 +111,15 @@ class SolveFailure:
         return f"SolveFailure({self.status!r})"
 
 
+#: The golden section of `search_lambda` reuses the best sample of the
+#: bisection as one of its two first points when a bracket that puts it
+#: there needs fewer solves, and is skipped when the bracket is already
+#: within the width
+#: (issue 21 item 6: fewer solves; the result is never worse, because the
+#: best certificate of every solve is kept).  False: the search as before
+#: (the baseline of benchmarks/bench_small_models.py).
+REUSE_SAMPLES = True
+
 #: The lambda search stops probing after this many failed solves (each
 #: one has already been re-solved by the other paths); lam_max is then the
 #: largest certified lambda, with the failures said in the record.
@@ -134,9 +143,10 @@ def search_lambda(attempt, joints, lam_range, lam_rtol, infeasible):
     every smaller lambda, since Mbar > 0 in (L3)), so an *infeasible*
     lambda is an upper end of the bracket.  A *failed* one (`SolveFailure`:
     every solver path failed, none claimed infeasibility) says nothing:
-    it never becomes an upper end.  The bisection then probes the widest
-    gap between the bracket's ends and the failures, upper gap first, at
-    most `MAX_FAILED_SOLVES` failures; failures are recorded in
+    it never becomes an upper end.  The bisection then probes the lowest
+    gap between the bracket's ends and the failures that is wider than
+    ``lam_rtol`` (below a failure, then above it), at most
+    `MAX_FAILED_SOLVES` failures; failures are recorded in
     ``search`` (bound inf: no bound is known there), in the returned
     certificate's ``status`` and in the log.
 
@@ -251,12 +261,18 @@ def search_lambda(attempt, joints, lam_range, lam_rtol, infeasible):
 
     pts = sorted((lv, bv) for lv, bv in cache.items()
                  if bv is not None and bv < np.inf and lo_b < lv <= lam_max)
-    a, b = lo_b, lam_max
+    a, b, seed = lo_b, lam_max, None
     if pts:
         k = min(range(len(pts)), key=lambda q: pts[q][1])
         a = pts[k - 1][0] if k > 0 else lo_b
         b = pts[k + 1][0] if k + 1 < len(pts) else lam_max
-    golden_section(f, a, b, width=lam_rtol * lam_max)
+        if REUSE_SAMPLES and lo_b < pts[k][0] < lam_max:
+            a, b, seed = _seeded_bracket(a, pts[k][0], b,
+                                         lam_rtol * lam_max)
+    if not REUSE_SAMPLES or b - a > lam_rtol * lam_max:
+        # (a bracket already within the width needs no solve: its best
+        # sample is an end, and every solve is in cert.search)
+        golden_section(f, a, b, width=lam_rtol * lam_max, seed=seed)
     out = best[0].annotated(search=log, lam_max=float(lam_max))
     if failed:
         above = sorted(lv for lv in failed if lv > lam_max)
@@ -277,14 +293,40 @@ def search_lambda(attempt, joints, lam_range, lam_rtol, infeasible):
     return out
 
 
+def _golden_calls(w, width, seeded):
+    """Calls of f that `golden_section` makes on a bracket of width w."""
+    n = 1 if seeded else 2
+    while w > width:
+        w *= _GOLDEN
+        n += 1
+    return n
+
+
+def _seeded_bracket(a, x, b, width):
+    """A bracket for the golden section around the best sample x (a < x <
+    b, f(x) <= f(a), f(b)): (a, b) itself, or the smallest bracket
+    containing it in which x is one of the two golden points, when that
+    needs fewer calls of f (the minimiser of a unimodal f lies in (a, b),
+    so both are valid).  Returns (a', b', seed or None)."""
+    best = (_golden_calls(b - a, width, False), a, b, None)
+    for lo, hi in ((a, a + (x - a) / _GOLDEN),       # x the upper point
+                   (b - (b - x) / _GOLDEN, b)):      # x the lower point
+        if lo <= a and hi >= b:
+            n = _golden_calls(hi - lo, width, True)
+            if n < best[0]:
+                best = (n, lo, hi, x)
+    return best[1:]
+
+
 def _feasibility_limit(evaluate, outcome, lo_b, hi_b, lam_rtol, floor):
     """Step 1 of `search_lambda` below a non-certified ``hi_b``: the
     largest certified lambda to ``lam_rtol`` of the smallest infeasible
     one, or None when none is found above ``floor * hi_b`` (or after
     `MAX_FAILED_SOLVES` failures).  The bracket [lo, hi] has a certified
     (or lo_b) lower end and an infeasible (or hi_b) upper end; failed
-    lambdas inside split it, and the widest gap is probed (ties: the
-    upper one), so a failure is never taken as an upper end."""
+    lambdas inside split it.  The lowest gap wider than ``lam_rtol``
+    is probed: below a failure first (solvers tend to fail near the
+    edge), then above it, so a failure is never taken as an upper end."""
     for _ in range(200):
         feas = [v for v, o in outcome.items() if o == "feasible"]
         lo = max(feas, default=lo_b)
@@ -293,16 +335,16 @@ def _feasibility_limit(evaluate, outcome, lo_b, hi_b, lam_rtol, floor):
         fails = sorted(v for v, o in outcome.items()
                        if o == "failed" and lo < v < hi)
         ends = [lo] + fails + [hi]
-        gaps = [(ends[k + 1] - ends[k], k) for k in range(len(ends) - 1)]
-        width, k = max(gaps)
+        wide = [k for k in range(len(ends) - 1)
+                if ends[k + 1] - ends[k] > lam_rtol * hi]
         nfail = sum(o == "failed" for o in outcome.values())
-        if feas and width <= lam_rtol * hi:
+        if feas and not wide:
             return lo
         if not feas and ends[1] <= floor * hi_b:
             return None
         if nfail >= MAX_FAILED_SOLVES:
             return lo if feas else None
-        # ties go to the upper gap (max over (width, k))
+        k = wide[0] if wide else 0
         evaluate(0.5 * (ends[k] + ends[k + 1]))
     return lo if feas else None      # pragma: no cover - 200 probes
 
@@ -339,7 +381,7 @@ def _no_feasible_lambda(infeasible, outcome, failed, floor, hi_b):
         pair=pair, reason="solver_failure")
 
 
-def golden_section(f, a, b, width=0.0, steps=None):
+def golden_section(f, a, b, width=0.0, steps=None, seed=None):
     """Golden-section search for a minimiser of a unimodal ``f`` on
     [a, b]: shrink the bracket until it is at most ``width`` wide, or for
     ``steps`` steps when given.  Only the calls of ``f`` matter (callers
@@ -357,6 +399,10 @@ def golden_section(f, a, b, width=0.0, steps=None):
         Stop when ``b - a <= width`` (ignored with ``steps``).
     steps : int, optional
         Number of shrinking steps instead of a width.
+    seed : float, optional
+        A point of (a, b) where f is known (the caller caches it): when it
+        is one of the two first golden points (to rounding), it is used
+        as that point, so its value costs no new call.
 
     Returns
     -------
@@ -371,6 +417,11 @@ def golden_section(f, a, b, width=0.0, steps=None):
     """
     c = b - _GOLDEN * (b - a)
     d = a + _GOLDEN * (b - a)
+    if seed is not None and a < seed < b:
+        near = min((c, d), key=lambda x: abs(x - seed))
+        if abs(near - seed) <= 1e-9 * (b - a):
+            c, d = (seed, d) if near == c else (c, seed)
+            c, d = min(c, d), max(c, d)
     fc, fd = f(c), f(d)
     k = 0
     while (k < steps) if steps is not None else (b - a > width):

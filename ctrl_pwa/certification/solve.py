@@ -365,9 +365,17 @@ def certify(joints, lam=None, solver=None, structure="common", ubar_sup=1.0,
                 f"method; got structure={structure!r}, method={method!r}.")
         lam = _pair_lams(joints, lam)
     elif _cg.use_constraint_generation(method, joints, structure):
+        resolve = None
+        if fallback and len(joints) < _cg.AUTO_MIN_PAIRS:
+            # few pairs: a failed lambda is re-solved monolithically too
+            kw = dict(structure="common", ubar_sup=ubar_sup, x2_sup=x2_sup,
+                      margin=margin, solver=solver, verbose=verbose,
+                      backend=backend, balance=balance_scales(joints))
+            resolve = _monolithic_resolve(joints, kw, client)
         return _cg.certify_search(
             joints, lam, solver if backend == "cvxpy" else None, ubar_sup,
-            x2_sup, margin, lam_range, lam_rtol, verbose, client)
+            x2_sup, margin, lam_range, lam_rtol, verbose, client,
+            resolve=resolve)
     lifted = _lifted_flags(joints, structure)
     kw = dict(structure=structure, ubar_sup=ubar_sup, x2_sup=x2_sup,
               margin=margin, solver=solver, verbose=verbose, backend=backend,
@@ -489,6 +497,25 @@ def attempt_or_fallback(joints, lifted, lam, kw, fallback, client=None):
                       "fallback": True}
     kind = "failed" if solver_failed(other) else "infeasible"
     return None, dict(info, kind=kind)
+
+
+def _monolithic_resolve(joints, kw, client):
+    """``resolve(lam)`` for the constraint-generation search: the
+    monolithic LMIs by ``kw``'s backend, then by the other one; a proven
+    certificate, None (a solver claims infeasibility) or a `SolveFailure`."""
+    lifted = _lifted_flags(joints, "common")
+
+    def resolve(lam):
+        cert, info = attempt_or_fallback(joints, lifted, lam, kw, False,
+                                         client)
+        if cert is not None or info.get("kind") == "infeasible":
+            return cert
+        cert, other = _other_backend(joints, lifted, lam, kw, client)
+        if cert is not None or not solver_failed(other):
+            return cert
+        return SolveFailure(f"{kw['backend']}: {info.get('status')}; "
+                            f"{other['path']}: {other.get('status')}")
+    return resolve
 
 
 def _search(joints, lifted, lam_range, lam_rtol, kw, fallback, client):

@@ -643,14 +643,17 @@ def use_constraint_generation(method, joints, structure):
 
 
 def certify_search(joints, lam, solver, ubar_sup, x2_sup, margin, lam_range,
-                   lam_rtol, verbose, client=None):
+                   lam_rtol, verbose, client=None, resolve=None):
     """`certify` by constraint generation, with the lambda search of the
     monolithic path (bisection for the feasibility limit, then golden
     section on the corrected bound; paper Theorems 1 and 2) when ``lam``
     is None.  Every lambda starts from the union of the working sets found
     so far, which do not depend on lambda much.  A Dask ``client`` runs
     the per-pair work and the proofs on its workers (bit for bit the same
-    certificate; `certify_constraint_generation`).
+    certificate; `certify_constraint_generation`).  ``resolve(lam)``
+    (optional; `certify` gives the monolithic LMIs for few pairs) re-solves
+    a lambda at which the loop failed without a claim of infeasibility,
+    before it counts as a failure (issue 19 item 6).
 
     Examples
     --------
@@ -686,6 +689,8 @@ def certify_search(joints, lam, solver, ubar_sup, x2_sup, margin, lam_range,
             # a failure is not infeasibility: the search never brackets on
             # it (issue 19 item 6)
             logger.info("certify: lam=%.6g -> solver failed: %s", lv, err)
+            if resolve is not None:
+                return resolve(lv)
             return SolveFailure(str(err))
         for p in info["working_set"]:
             if p not in work:
