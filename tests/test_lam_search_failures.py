@@ -184,6 +184,9 @@ def test_the_seeded_bracket_contains_the_samples_bracket():
         if seed is not None:
             assert seed == x and _golden_calls(hi - lo, 1e-3, True) < \
                 _golden_calls(b - a, 1e-3, False)
+        # never above the feasibility limit b
+        lo, hi, seed = _seeded_bracket(a, x, b, 1e-3, a, b)
+        assert (lo, hi) == (a, b) and seed is None
 
 
 def test_reusing_samples_is_never_worse(monkeypatch):

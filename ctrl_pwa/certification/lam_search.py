@@ -268,7 +268,7 @@ def search_lambda(attempt, joints, lam_range, lam_rtol, infeasible):
         b = pts[k + 1][0] if k + 1 < len(pts) else lam_max
         if REUSE_SAMPLES and lo_b < pts[k][0] < lam_max:
             a, b, seed = _seeded_bracket(a, pts[k][0], b,
-                                         lam_rtol * lam_max)
+                                         lam_rtol * lam_max, lo_b, lam_max)
     if not REUSE_SAMPLES or b - a > lam_rtol * lam_max:
         # (a bracket already within the width needs no solve: its best
         # sample is an end, and every solve is in cert.search)
@@ -302,16 +302,17 @@ def _golden_calls(w, width, seeded):
     return n
 
 
-def _seeded_bracket(a, x, b, width):
+def _seeded_bracket(a, x, b, width, lo_b=-np.inf, hi_b=np.inf):
     """A bracket for the golden section around the best sample x (a < x <
     b, f(x) <= f(a), f(b)): (a, b) itself, or the smallest bracket
     containing it in which x is one of the two golden points, when that
     needs fewer calls of f (the minimiser of a unimodal f lies in (a, b),
-    so both are valid).  Returns (a', b', seed or None)."""
+    so both are valid), within [lo_b, hi_b] (the search does not probe
+    above its feasibility limit).  Returns (a', b', seed or None)."""
     best = (_golden_calls(b - a, width, False), a, b, None)
     for lo, hi in ((a, a + (x - a) / _GOLDEN),       # x the upper point
                    (b - (b - x) / _GOLDEN, b)):      # x the lower point
-        if lo <= a and hi >= b:
+        if lo <= a and hi >= b and lo >= lo_b and hi <= hi_b:
             n = _golden_calls(hi - lo, width, True)
             if n < best[0]:
                 best = (n, lo, hi, x)
