@@ -156,6 +156,7 @@ def reach_bound(asim, T, x1_0, x2_0, ubar, *, dt=None, n_dirs=64,
     nan = np.full(K, np.nan)
     out = dict(tube=nan.copy(), mismatch=nan.copy(), trajectory=nan.copy(),
                node=np.zeros(K + 1), worst=np.zeros(K + 1, int),
+               support=np.zeros(K + 1, bool),
                sound=np.zeros(K, bool),
                inwin=np.zeros(K, bool))
     windows = []
@@ -189,6 +190,16 @@ def reach_bound(asim, T, x1_0, x2_0, ubar, *, dt=None, n_dirs=64,
     sound = np.ones(K + 1, bool)
     sound[:-1] &= sound_step
     sound[1:] &= sound_step
+    # nodes without a sound support (inside a window covered by the
+    # restarted comparison bound): the bound at the node is the smaller
+    # neighbouring step bound, the direction that of the nominal error
+    node, worst = out["node"], out["worst"]
+    at_node = np.empty(K + 1)
+    at_node[0], at_node[-1] = step[0], step[-1]
+    at_node[1:-1] = np.minimum(step[:-1], step[1:])
+    fill = ~out["support"]
+    node[fill] = at_node[fill]
+    worst[fill] = np.argmax(run.Z @ run.e0[:, fill], axis=0)
     wins = []
     for w in windows:
         ka = int(round(w["t0"] / run.h))

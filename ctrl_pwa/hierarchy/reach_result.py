@@ -75,7 +75,12 @@ class ReachBound:
     step_bound : ndarray (K,)
         The bound on each step ``[time[k], time[k+1]]``.
     node_bound : ndarray (K+1,)
-        The bound at the nodes alone.
+        The bound at the nodes alone.  Where the exact tube or the mismatch
+        cover holds it is the support bound ``max_l h(zeta_l) / c`` of
+        Lemma R2 (no between-sample margin); at the nodes of a window
+        covered by the restarted comparison bound (no support exists there)
+        it is the smaller of the two neighbouring step bounds, which hold at
+        the node too.
     sound : ndarray of bool (K+1,)
         True where the bound holds for every admissible disturbance; False
         only inside `windows` that no sound cover reached.
@@ -93,7 +98,10 @@ class ReachBound:
         Seconds spent: ``"nominal_run"``, ``"tube"`` (stretches),
         ``"windows"``, ``"total"``.
     worst_index : ndarray of int (K+1,)
-        Per node, the row of `directions` with the largest support.
+        Per node, the row of `directions` with the largest support; at the
+        nodes of a window covered by the restarted comparison bound, the
+        row closest to the undisturbed error e_0 (largest ``zeta' e_0``),
+        since no adjoint direction is known there.
     kind : str
         ``"reach"``.
     """
@@ -163,6 +171,8 @@ class ReachBound:
         """The output direction zeta whose support is largest at the node
         nearest ``t`` (the adjoint's start lambda(t) = C' zeta of
         Proposition F1, to seed `falsify`; an extension beyond the paper).
+        Inside a window covered by the restarted comparison bound there is
+        no support: the direction of the undisturbed error (`worst_index`).
 
         Parameters
         ----------

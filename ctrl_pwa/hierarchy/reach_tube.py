@@ -444,6 +444,7 @@ def exact_stretch(run, k0, entry, out):
     out["tube"][k0:kend] = step[:nst]
     out["node"][k0:kend + 1] = B[:nst + 1]
     out["worst"][k0:kend + 1] = worst[:nst + 1]
+    out["support"][k0:kend + 1] = True
     out["sound"][k0:kend] = True
     bc, br = box_from(hp[nst], hm[nst])
     return kend, EntrySet("box", c=bc, r=br), Hs[nst], sl

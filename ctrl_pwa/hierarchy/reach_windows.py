@@ -72,6 +72,7 @@ def cover_window(run, kw, entry, out, use_mismatch, tb, cert, max_steps):
     H = entry.support(dirs)
     vals = node_values(run, kw, H, c0, sl)
     out["node"][kw], out["worst"][kw] = vals[0], vals[1]
+    out["support"][kw] = True
     # trajectory cover: S at the entry, sup over the box (x_2 nominal)
     beta = None
     if tb is not None:
@@ -218,6 +219,8 @@ def cover_window(run, kw, entry, out, use_mismatch, tb, cert, max_steps):
         c1 = int(run.cnode[k + 1])
         vals1 = node_values(run, k + 1, H1, c1, sl)
         out["node"][k + 1], out["worst"][k + 1] = vals1[0], vals1[1]
+        # a sound support at the node only while the mismatch cover holds
+        out["support"][k + 1] = bool(use_mismatch and mismatch_ok)
         # the cover's step bound (Lemma R3 with the mismatch as input)
         C = pr[0].C
         nC = float(np.linalg.norm(C, 2))
@@ -231,6 +234,10 @@ def cover_window(run, kw, entry, out, use_mismatch, tb, cert, max_steps):
         val = 0.5 * (Bk + vals1[0] + run.h * G)
         key = "mismatch" if use_mismatch else "tube"
         if use_mismatch and not mismatch_ok:
+            key = None
+        if key == "tube" and beta is not None:
+            # the tube along the nominal pairs is no bound in a window: with
+            # a sound cover at hand it must not enter the minimum
             key = None
         if key is not None:
             out[key][k] = val
