@@ -339,6 +339,19 @@ def test_case2_windows_are_covered_and_hold(case2_reach):
 
 
 
+def test_trajectory_only_cover_ignores_the_nominal_tube(case2_reach):
+    # with covers=("trajectory",) the window's tube along the nominal pairs
+    # is computed but is no bound there: the window's steps carry the
+    # restarted comparison bound alone
+    case, asim, _ = case2_reach
+    rt = asim.reach_bound(T_PLAN, case.x1_0, case.x2_0, case.ubar,
+                          covers=("trajectory",))
+    win = np.isfinite(rt.covers["trajectory"])
+    assert rt.sound_everywhere and win.any()
+    assert not np.any(np.isfinite(rt.covers["tube"][win]))
+    assert np.array_equal(rt.step_bound[win], rt.covers["trajectory"][win])
+
+
 def test_response_bound_reach(case1_reach):
     case, asim, _ = case1_reach
     r = asim.simulate(2.0, case.x1_0, case.x2_0, case.ubar,

@@ -111,8 +111,10 @@ def cover_window(run, kw, entry, out, use_mismatch, tb, cert, max_steps):
         cmax = max(P.cbar for P in run.pairs)
         eta0 = (D0.grow - 1.0) * rk + run.h * D0.grow * cmax
         mu, R = 0.0, list(range(len(run.pairs)))
-        if use_mismatch and not mismatch_ok:
-            # only the trajectory cover is left, to the end
+        if (use_mismatch and not mismatch_ok) or (not use_mismatch
+                                                  and beta is not None):
+            # only the trajectory cover is left, to the end (the tube along
+            # the nominal pairs would be no bound here)
             reach_union |= _beta_tail(run, tb, cert, k, beta, sqm, out)
             k = run.K
             break
