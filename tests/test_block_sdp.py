@@ -81,10 +81,10 @@ def test_schur_complement_equals_its_definition():
 
 
 def test_block_elimination_solves_the_schur_system():
-    """The local variables eliminated block by block (`_Arrow`) give the
+    """The local variables eliminated block by block (`ArrowFactor`) give the
     solution of the dense system, on a random positive definite H with
     the coupling pattern the components declare."""
-    from ctrl_pwa.certification.block_sdp import _Arrow
+    from ctrl_pwa.certification.sdp_linalg import ArrowFactor
     rng = np.random.default_rng(7)
     ng, comps = 6, [np.arange(6, 12).reshape(3, 2),
                     np.arange(12, 24).reshape(4, 3)]
@@ -99,7 +99,7 @@ def test_block_elimination_solves_the_schur_system():
     H = np.where(mask, B + B.T, 0.0)
     H += np.diag(np.abs(H).sum(1) + 1.0)      # diagonally dominant: PD
     b = rng.normal(size=n)
-    x = _Arrow(H, np.arange(ng), comps).solve(b)
+    x = ArrowFactor(H, np.arange(ng), comps).solve(b)
     assert np.allclose(x, np.linalg.solve(H, b), rtol=1e-10, atol=1e-12)
 
 

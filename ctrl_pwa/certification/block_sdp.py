@@ -50,14 +50,14 @@ True
 import logging
 import math
 import time
-import warnings
 
 import numpy as np
-import scipy.linalg as sla
 import scipy.sparse as sps
 
 from ..config import get_default
 from ..errors import ModelError
+from .sdp_linalg import (blockdiag, factor_schur, inv_chol, step_length,
+                         step_to)
 
 __all__ = ["CongruenceSDP", "SDPResult"]
 
@@ -85,20 +85,6 @@ _DIVERGE = 1e12
 _STALL_GAIN = 0.5
 _STALL_ITERS = 3
 _MIN_STEP = 1e-3
-
-#: The neighbourhood of the central path: eigenvalues of X S at least
-#: _CENTRAL times their mean (a ratio); steps are shortened by
-#: _BACKTRACK_FACTOR at most _BACKTRACK times to stay in it.  A safeguard:
-#: on the benchmark masters the iterates stayed at 0.19-0.4 of the mean,
-#: and it never shortened a step.
-_CENTRAL = 1e-3
-_BACKTRACK = 6
-_BACKTRACK_FACTOR = 0.7
-
-#: The Schur complement is factored by eliminating the local variables
-#: block by block when there are at least this many of them (a count;
-#: below it one dense factorisation is cheaper).
-_ARROW_MIN_LOCALS = 64
 
 #: Iterative-refinement steps of each Schur-complement solve (a count).
 _REFINE = 1
@@ -531,7 +517,7 @@ class CongruenceSDP:
                 # every local appears once in the group: plain indexing
                 cols = g.idx.ravel()
                 H[:nM, cols] += cross.reshape(-1, nM).T
-                H[cols[:, None], cols[None, :]] += _blockdiag(LL)
+                H[cols[:, None], cols[None, :]] += blockdiag(LL)
                 continue
             for a in range(nl):
                 np.add.at(H, (slice(0, nM), g.idx[:, a]), cross[:, a].T)
@@ -676,28 +662,28 @@ class CongruenceSDP:
                 # S^-1 from inv(S), not LiS' LiS: measured, the latter
                 # took 51/48 instead of 38/37 iterations on the 200x12
                 # masters at tol 1e-8.
-                LiS = [_inv_chol(S) for S in Ss]
-                LiX = [_inv_chol(X) for X in Xs] if cholX is None else \
+                LiS = [inv_chol(S) for S in Ss]
+                LiX = [inv_chol(X) for X in Xs] if cholX is None else \
                     [np.linalg.inv(L) for L in cholX]
                 Sis = [np.linalg.inv(S) for S in Ss]
                 H = self._schur(Xs, Sis, xs, ss)
-                cf = _factor(H, structure)
+                cf = factor_schur(H, structure)
 
                 lin = (Xs, Sis, xs, ss, Rp, rp, Rd, cf)
                 sigma, dX, dS, dxl, dsl = self._predictor(lin, LiS, LiX, Ss,
                                                           mu, dims)
                 dy, dS, dX, dsl, dxl = self._corrector(lin, sigma, mu, dX,
                                                        dS, dxl, dsl)
-                ap = min(1.0, _STEP_FRACTION * _step(LiS, dS, ss, dsl,
-                                                      cap=False))
-                ad = min(1.0, _STEP_FRACTION * _step(LiX, dX, xs, dxl,
-                                                      cap=False))
+                ap = min(1.0, _STEP_FRACTION * step_length(
+                    LiS, dS, ss, dsl, cap=False))
+                ad = min(1.0, _STEP_FRACTION * step_length(
+                    LiX, dX, xs, dxl, cap=False))
                 logger.debug("block_sdp: sigma %.2e, steps %.3f %.3f", sigma,
                              ap, ad)
                 if max(ap, ad) < _MIN_STEP:
                     status = "stalled"
                     break
-                ap, Ss, Xs, ss, xs, cholX = _step_to(Ss, Xs, ss, xs, dS, dX,
+                ap, Ss, Xs, ss, xs, cholX = step_to(Ss, Xs, ss, xs, dS, dX,
                                                      dsl, dxl, ap, ad, dims)
                 y = y + ap * dy
             except (np.linalg.LinAlgError, ValueError):
@@ -744,8 +730,8 @@ class CongruenceSDP:
         Xs, _, xs, ss = lin[:4]
         T0 = [-X for X in Xs]                  # (-X S) S^-1
         dy, dS, dX, dsl, dxl = self._direction(lin, T0, -xs * ss)
-        ap = _step(LiS, dS, ss, dsl)
-        ad = _step(LiX, dX, xs, dxl)
+        ap = step_length(LiS, dS, ss, dsl)
+        ad = step_length(LiX, dX, xs, dxl)
         mu_aff = (sum(np.einsum("kij,kji->", X + ad * a, S + ap * b)
                       for X, a, S, b in zip(Xs, dX, Ss, dS))
                   + (xs + ad * dxl) @ (ss + ap * dsl)) / dims
@@ -760,175 +746,3 @@ class CongruenceSDP:
               for X, Si, a, b in zip(Xs, Sis, dX, dS)]
         rc = sigma * mu - xs * ss - dxl * dsl
         return self._direction(lin, Ts, rc)
-
-
-def _step_to(Ss, Xs, ss, xs, dS, dX, dsl, dxl, ap, ad, dims):
-    """The next iterate along (dS, dX, dsl, dxl) with step lengths
-    (ap, ad), kept in a neighbourhood of the central path (every
-    eigenvalue of X S at least _CENTRAL * mu), with shorter steps
-    otherwise; a safeguard (see _CENTRAL).  Returns (ap, Ss, Xs, ss, xs,
-    cholX): the primal step length taken, the iterate and X's Cholesky
-    factors from the centrality check (None when it did not run)."""
-    cholX = None
-    for t in range(max(1, _BACKTRACK)):
-        Sn = [S + ap * d for S, d in zip(Ss, dS)]
-        Xn = [X + ad * d for X, d in zip(Xs, dX)]
-        Sn = [0.5 * (S + np.swapaxes(S, 1, 2)) for S in Sn]
-        Xn = [0.5 * (X + np.swapaxes(X, 1, 2)) for X in Xn]
-        ssn = ss + ap * dsl
-        xsn = xs + ad * dxl
-        if not _BACKTRACK:
-            break
-        ok, cholX = _central(Xn, Sn, xsn, ssn, dims)
-        if ok or t == _BACKTRACK - 1:
-            break           # the last try is taken as it is
-        ap, ad = _BACKTRACK_FACTOR * ap, _BACKTRACK_FACTOR * ad
-    return ap, Sn, Xn, ssn, xsn, cholX
-
-
-def _central(Xs, Ss, xs, ss, dims):
-    """Whether every eigenvalue of X S (block by block) and every x_l s_l
-    is at least _CENTRAL times their mean mu, and the Cholesky factors of
-    the X (None when one is not positive definite)."""
-    try:
-        Ls = [np.linalg.cholesky(X) for X in Xs]
-    except np.linalg.LinAlgError:
-        return False, None
-    mu = (sum(np.einsum("kij,kji->", X, S) for X, S in zip(Xs, Ss))
-          + xs @ ss) / dims
-    lo = min([float(np.linalg.eigvalsh(np.swapaxes(L, 1, 2) @ S @ L).min())
-              for L, S in zip(Ls, Ss)] + [float((xs * ss).min())
-                                          if len(xs) else np.inf])
-    logger.debug("block_sdp: centrality %.2e", lo / mu)
-    return lo >= _CENTRAL * mu, Ls
-
-
-def _blockdiag(B):
-    """The block-diagonal matrix of the stack B (k, n, n)."""
-    k, n, _ = B.shape
-    out = np.zeros((k, n, k, n))
-    out[np.arange(k), :, np.arange(k), :] = B
-    return out.reshape(k * n, k * n)
-
-
-def _unit_scale(H):
-    """d with D^-1 H D^-1 of unit diagonal, D = diag(d) (diagonal entries
-    floored at eps times the largest); LinAlgError for a non-finite H."""
-    if not np.all(np.isfinite(H)):
-        raise np.linalg.LinAlgError("Schur complement not finite")
-    dg = np.diag(H)
-    return np.sqrt(np.maximum(dg, np.finfo(float).eps
-                              * max(1e-300, dg.max())))
-
-
-def _factor(H, structure):
-    """Factor the Schur complement by eliminating the local variables
-    block by block (`_Arrow`), or densely (`_cho`) when there are few of
-    them or a block is not positive definite."""
-    glob, comps = structure
-    nloc = sum(c.size for c in comps)
-    if nloc < _ARROW_MIN_LOCALS:
-        return _cho(H)
-    try:
-        return _Arrow(H, glob, comps)
-    except np.linalg.LinAlgError:
-        logger.debug("block_sdp: block elimination failed, dense factor")
-        return _cho(H)
-
-
-class _Arrow:
-    """H x = b by eliminating the local components: with the unit-diagonal
-    scaling Hs = D^-1 H D^-1, S = Hs_gg - sum_c Hs_gc Hs_cc^-1 Hs_cg (the
-    size of the global variables), then x_c = Hs_cc^-1 (b_c - Hs_cg x_g).
-    Components of equal size are stacked, so every step is one batched
-    numpy call."""
-
-    def __init__(self, H, glob, comps):
-        d = _unit_scale(H)
-        self.d, self.glob, self.comps = d, glob, comps
-        dgl = d[glob]
-        Sg = H[np.ix_(glob, glob)] / dgl[:, None] / dgl[None, :]
-        self.Lcc, self.Hgc = [], []
-        for C in comps:                               # C (k, s)
-            dc = d[C]
-            Hcc = H[C[:, :, None], C[:, None, :]] / dc[:, :, None] \
-                / dc[:, None, :]                      # (k, s, s)
-            Hgc = H[glob[None, :, None], C[:, None, :]] \
-                / dgl[None, :, None] / dc[:, None, :]    # (k, ng, s)
-            Lc = np.linalg.cholesky(Hcc)
-            # Z = Hcc^-1 Hcg via the factor: W = L^-1 Hcg, S -= W' W
-            Wc = np.linalg.solve(Lc, np.swapaxes(Hgc, 1, 2))  # (k, s, ng)
-            Wf = Wc.reshape(-1, Wc.shape[2])
-            Sg -= Wf.T @ Wf
-            self.Lcc.append(Lc)
-            self.Hgc.append(Hgc)
-        self.S = sla.cho_factor(Sg, check_finite=False)
-
-    def solve(self, b):
-        bs = b / self.d
-        bg = bs[self.glob].copy()
-        for C, Lc, Hgc in zip(self.comps, self.Lcc, self.Hgc):
-            # Hcc^-1 b_c with Hcc = L L'
-            z = np.linalg.solve(Lc, bs[C][:, :, None])
-            z = np.linalg.solve(np.swapaxes(Lc, 1, 2), z)[:, :, 0]
-            bg -= np.einsum("kgs,ks->g", Hgc, z)
-        xg = sla.cho_solve(self.S, bg, check_finite=False)
-        x = np.empty_like(bs)
-        x[self.glob] = xg
-        for C, Lc, Hgc in zip(self.comps, self.Lcc, self.Hgc):
-            r = bs[C] - np.einsum("kgs,g->ks", Hgc, xg)
-            z = np.linalg.solve(Lc, r[:, :, None])
-            x[C] = np.linalg.solve(np.swapaxes(Lc, 1, 2), z)[:, :, 0]
-        return x / self.d
-
-
-def _cho(H):
-    """A factorisation of the Schur complement that solves H x = b.  H is
-    positive definite in exact arithmetic; near the optimum rounding can
-    make it slightly indefinite, and an LU factorisation (with the
-    refinement steps of the caller) is used instead of regularising it,
-    which was observed to spoil the direction."""
-    d = _unit_scale(H)
-    Hs = H / d[:, None] / d[None, :]          # unit diagonal
-    try:
-        return _Scaled(sla.cho_factor(Hs, check_finite=False), d, "cho")
-    except np.linalg.LinAlgError:
-        logger.debug("block_sdp: Schur complement not positive definite, "
-                     "LU instead")
-
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", sla.LinAlgWarning)
-            return _Scaled(sla.lu_factor(Hs, check_finite=False), d, "lu")
-
-
-class _Scaled:
-    """A factorisation of D^-1 H D^-1 that solves H x = b."""
-
-    def __init__(self, f, d, kind):
-        self.f, self.d, self.kind = f, d, kind
-
-    def solve(self, b):
-        solve = sla.cho_solve if self.kind == "cho" else sla.lu_solve
-        return solve(self.f, b / self.d, check_finite=False) / self.d
-
-
-def _inv_chol(M):
-    """L^-1 for the Cholesky factors M = L L' of a stack of blocks."""
-    return np.linalg.inv(np.linalg.cholesky(M))
-
-
-def _step(Lis, dMs, v, dv, cap=True):
-    """Largest alpha with M + alpha dM >= 0 for every block (given the
-    inverse Cholesky factors ``Lis`` of the M) and v + alpha dv >= 0
-    (capped at 1 when ``cap``)."""
-    amax = np.inf
-    for Li, dM in zip(Lis, dMs):
-        ev = np.linalg.eigvalsh(Li @ dM @ np.swapaxes(Li, 1, 2))[:, 0]
-        neg = ev < 0
-        if np.any(neg):
-            amax = min(amax, float(np.min(-1.0 / ev[neg])))
-    if len(v):
-        neg = dv < 0
-        if np.any(neg):
-            amax = min(amax, float(np.min(-v[neg] / dv[neg])))
-    return min(1.0, amax) if cap else amax
