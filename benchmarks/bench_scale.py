@@ -6,6 +6,7 @@ Not a test.  Run from the repository root::
     python benchmarks/bench_scale.py                      # every size
     python benchmarks/bench_scale.py --sizes 10x6,50x8 --monolithic-timeout 120
     python benchmarks/bench_scale.py --sizes 200x12 --profile
+    python benchmarks/bench_scale.py --family [--size 1000x20] [--seeds 0,1]
 
 Random matched PWA systems (a common P by construction, modes perturbed
 around one base mode, LQR gains, a linear abstraction of dimension 2,
@@ -47,6 +48,16 @@ The ratios are baseline time / constraint-generation time, and
 ``obj diff`` is how far the constraint-generation objective is from the
 baseline's (relative; negative means constraint generation is lower).
 
+``--family`` (issue 23, item 2) runs, one child process per instance,
+the family of tests/family_modes.py (strips along a random direction,
+grids in a random plane and hyperplane arrangements, each at three
+condition numbers of the base A, feasible by construction, P solved),
+the two generators of bench_matching.py and the two-link arm of
+`pwa_from_nonlinear`, and prints per instance the CPU seconds of
+construction, certify (constraint generation) and the proof, the rounds,
+the Clarabel fallbacks the loop counted, and the iterations and status of
+every block_sdp master.
+
 OpenBLAS threads are pinned to 1 (``OPENBLAS_NUM_THREADS=1``) unless set:
 on a shared 2-core machine multithreaded BLAS made every small LQR solve
 ~10x slower.
@@ -65,6 +76,7 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(
     os.path.abspath(__file__))), "tests"))   # matched_modes.py, checks.py
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 import numpy as np  # noqa: E402
 
@@ -392,6 +404,183 @@ def print_huge(r):
           + (f", {r['groups']} LMI group(s)" if r["groups"] else ""))
 
 
+# -- the family of instances (issue 23, item 2) --------------------------------
+FAMILY_SEEDS = "0,1,2,3,4"
+
+
+class _MasterLog:
+    """Every master of the run, in order: each `CongruenceSDP.solve` (the
+    block_sdp master) as (status, iterations, seconds) the solver
+    returned, and each Clarabel master the loop called (its fallback) as
+    ("clarabel", 0, seconds), by wrapping the method and the loop's
+    name."""
+
+    def __init__(self):
+        from ctrl_pwa.certification import block_sdp
+        from ctrl_pwa.certification.constraint_generation import loop
+        self.runs = []
+        cls = block_sdp.CongruenceSDP
+        orig = cls.solve
+        orig_cl = loop.master_clarabel
+        log = self
+
+        def solve(self, c, *a, **k):
+            res = orig(self, c, *a, **k)
+            log.runs.append((res.status, res.iterations, res.seconds))
+            return res
+
+        def master_clarabel(*a, **k):
+            out = orig_cl(*a, **k)
+            log.runs.append(("clarabel", 0, out[-1]))
+            return out
+        cls.solve = solve
+        loop.master_clarabel = master_clarabel
+
+
+def family_instances(size, seeds):
+    """(name, kwargs) of every instance of the family at ``size`` (modes,
+    n): the three layouts of tests/family_modes.py at three condition
+    numbers of the base A; the two generators of bench_matching.py
+    (``issue``: the instance of issue 23, B scaled by +-20 % and a random
+    Q per mode; ``skewed``: a non-orthonormal P, a base A of condition
+    1e3, three inputs scaled over two decades), which are not feasible by
+    construction; and the two-link arm of `pwa_from_nonlinear` (n = 4,
+    cells^2 ~ modes)."""
+    from family_modes import CONDS, LAYOUTS
+    out = []
+    for seed in seeds:
+        for layout in LAYOUTS:
+            for cond in CONDS:
+                out.append(dict(kind="family", layout=layout, cond=cond,
+                                modes=size[0], n=size[1], seed=seed))
+        for gen in ("issue", "skewed"):
+            out.append(dict(kind="family", layout=gen, cond=None,
+                            modes=size[0], n=size[1], seed=seed))
+        out.append(dict(kind="family", layout="arm", cond=None,
+                        modes=size[0], n=4, seed=seed))
+    return out
+
+
+def child_family(args):
+    """One instance of the family: construction (PWASystem and
+    ApproximateSimulation, P solved), certify by constraint generation,
+    the floating-point proof; CPU seconds of each, the rounds, the
+    Clarabel fallbacks the loop counted (``info["fallbacks"]``) and the
+    iterations of every block_sdp master."""
+    import ctrl_pwa as cp
+    from ctrl_pwa.certification.constraint_generation import \
+        certify_constraint_generation
+    from family_modes import common_lyapunov_margin, family_instance
+    log = _MasterLog()
+    c0 = time.process_time()
+    lam, kw, margin = LAM, {}, None
+    if args["layout"] == "arm":
+        cells = max(2, int(round(np.sqrt(args["modes"]))))
+        # the grid's sampling and bounds are seeded by the grid itself;
+        # the seed moves the joint ranges by up to 0.1 rad
+        rng = np.random.default_rng(args["seed"])
+        lo1, lo2 = rng.uniform(-0.1, 0.1, 2)
+        arm = cp.cases.two_link_arm(cells=cells,
+                                    q1_range=(-1.0 + lo1, 1.0 + lo1),
+                                    q2_range=(0.6 + lo2, 2.2 + lo2),
+                                    samples=32)
+        c1 = time.process_time()
+        # the case's computed-torque gains (with LQR gains lam = 4 is
+        # infeasible); P solved
+        asim = cp.ApproximateSimulation(arm.concrete, arm.abstraction,
+                                        K=arm.K, L=arm.L)
+        lam = arm.lam
+        kw = dict(ubar_sup=arm.ubar_sup, x2_sup=arm.x2_sup)
+    elif args["layout"] in ("issue", "skewed"):
+        from bench_matching import instance
+        con, absys = instance("strips" if args["layout"] == "issue"
+                              else "skewed", args["modes"], args["n"],
+                              args["seed"])
+        c1 = time.process_time()
+        asim = cp.ApproximateSimulation(con, absys)
+    else:
+        con, absys, _ = family_instance(args["layout"], args["modes"],
+                                        args["n"], args["seed"],
+                                        args["cond"])
+        c1 = time.process_time()
+        asim = cp.ApproximateSimulation(con, absys)
+    c2 = time.process_time()
+    joints = [asim.joint(*p) for p in asim.pairs]
+    if args["layout"] not in ("arm", "issue", "skewed"):
+        margin = common_lyapunov_margin(joints, lam)[1]
+    c3 = time.process_time()
+    out = dict(args, pairs=len(joints), model=c1 - c0, construct=c2 - c0,
+               margin=margin, lam=lam)
+    try:
+        cert, info = certify_constraint_generation(joints, lam,
+                                                   return_info=True, **kw)
+    except Exception as exc:  # noqa: BLE001 - a row, not a crash
+        out.update(certify=time.process_time() - c3, error=
+                   f"{type(exc).__name__}: {exc}"[:120],
+                   masters=log.runs)
+        return out
+    c4 = time.process_time()
+    try:
+        cert.prove()
+        proved = True
+    except Exception as exc:  # noqa: BLE001
+        proved = f"{type(exc).__name__}: {exc}"[:80]
+    c5 = time.process_time()
+    out.update(certify=c4 - c3, prove=c5 - c4, proved=proved,
+               rounds=info["rounds"], fallbacks=info["fallbacks"],
+               working=len(info["working_set"]), masters=log.runs,
+               objective=certify_objective(cert), status=cert.status)
+    return out
+
+
+def print_family_row(r):
+    name = (f"{r['layout']}" + (f" c{r['cond']:g}" if r["cond"] else ""))
+    size = f"{r['modes']}x{r['n']}"
+    head = f"{name:<16}{r['seed']:>5}{size:>9}"
+    if "pairs" not in r:
+        print(f"{head}  failed: {r.get('error')}")
+        return
+    its = ",".join("C" if s == "clarabel" else
+                   f"{k}{'' if s in ('solved', 'inaccurate') else s[0]}"
+                   for s, k, _ in r["masters"])
+    if "error" in r:
+        print(f"{head}{r['pairs']:>6}{r['construct']:>8.2f}"
+              f"{r['certify']:>9.2f}  error: {r['error']} [{its}]",
+              flush=True)
+        return
+    print(f"{head}{r['pairs']:>6}{r['construct']:>8.2f}{r['certify']:>9.2f}"
+          f"{r['prove']:>8.2f}{r['rounds']:>7}{r['fallbacks']:>5}"
+          f"{r['working']:>6}  {'yes' if r['proved'] is True else r['proved']}"
+          f"  [{its}]", flush=True)
+
+
+def run_family(size, seeds, only=None):
+    print(f"bench_scale --family: lam={LAM} (arm: its own), "
+          f"OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS')}, "
+          f"{os.cpu_count()} cores; CPU seconds per stage")
+    head = (f"{'instance':<16}{'seed':>5}{'size':>9}{'pairs':>6}"
+            f"{'constr':>8}{'certify':>9}{'prove':>8}{'rounds':>7}"
+            f"{'fb':>5}{'work':>6}  proved  [block_sdp iterations per "
+            "master; s = stalled, m = max_iter, d = diverged; C = a "
+            "Clarabel master]")
+    print(head)
+    print("-" * len(head))
+    rows = []
+    for args in family_instances(size, seeds):
+        if only and args["layout"] not in only:
+            continue
+        r, err = run_child(args, None)
+        if r is None:
+            r = dict(args, error=err)
+        print_family_row(r)
+        rows.append(r)
+    ok = [r for r in rows if "fallbacks" in r]
+    print(f"{len(rows)} instances, {len(ok)} certified, "
+          f"{sum(r['fallbacks'] for r in ok)} fallbacks in all, "
+          f"{sum(1 for r in ok if r['fallbacks'])} instance(s) with one")
+    return rows
+
+
 def run_child(args, timeout):
     cmd = [sys.executable, os.path.abspath(__file__), "--child",
            json.dumps(args)]
@@ -429,11 +618,28 @@ def main(argv=None):
                          "stage by stage (CPU seconds)")
     ap.add_argument("--huge-only", default=None,
                     help="with --huge: 'arm' or 'strips' only")
+    ap.add_argument("--family", action="store_true",
+                    help="the family of instances (issue 23): strips, "
+                         "grids and hyperplane arrangements at three "
+                         "conditionings of A, P solved, and the two-link "
+                         "arm; rounds, fallbacks, master iterations, "
+                         "CPU seconds per stage")
+    ap.add_argument("--size", default="200x12",
+                    help="with --family: MODESxN (default 200x12)")
+    ap.add_argument("--seeds", default=FAMILY_SEEDS,
+                    help=f"with --family: seeds (default {FAMILY_SEEDS})")
+    ap.add_argument("--family-only", default=None,
+                    help="with --family: comma-separated layouts "
+                         "(strips, grid, arrangement, arm)")
+    ap.add_argument("--json", default=None,
+                    help="with --family: write the rows to this file")
     ap.add_argument("--child", default=None, help=argparse.SUPPRESS)
     a = ap.parse_args(argv)
     if a.child is not None:
         args = json.loads(a.child)
-        if args["kind"] == "huge":
+        if args["kind"] == "family":
+            out = child_family(args)
+        elif args["kind"] == "huge":
             out = child_huge(args["which"])
         elif args["kind"] == "pipeline":
             out = child_pipeline(args["modes"], args["n"], args["layout"],
@@ -442,6 +648,15 @@ def main(argv=None):
             out = child_mono(args["modes"], args["n"], args["layout"],
                              args["kind"])
         print(json.dumps(out))
+        return
+    if a.family:
+        size = tuple(int(v) for v in a.size.lower().split("x"))
+        seeds = [int(v) for v in a.seeds.split(",") if v]
+        rows = run_family(size, seeds, a.family_only and
+                          a.family_only.split(","))
+        if a.json:
+            with open(a.json, "w") as fh:
+                json.dump(rows, fh)
         return
     if a.huge:
         print(f"bench_scale --huge: OPENBLAS_NUM_THREADS="
