@@ -542,7 +542,8 @@ def print_family_row(r):
         return
     its = ",".join("C" if s == "clarabel" else
                    f"{k}{'' if s in ('solved', 'inaccurate') else s[0]}"
-                   for s, k, _ in r["masters"])
+                   for s, k, _ in r["masters"]) + \
+        f"; {sum(sec for _, _, sec in r['masters']):.1f} s"
     if "error" in r:
         print(f"{head}{r['pairs']:>6}{r['construct']:>8.2f}"
               f"{r['certify']:>9.2f}  error: {r['error']} [{its}]",
@@ -554,7 +555,7 @@ def print_family_row(r):
           f"  [{its}]", flush=True)
 
 
-def run_family(size, seeds, only=None):
+def run_family(size, seeds, only=None, jsonl=None):
     print(f"bench_scale --family: lam={LAM} (arm: its own), "
           f"OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS')}, "
           f"{os.cpu_count()} cores; CPU seconds per stage")
@@ -562,7 +563,7 @@ def run_family(size, seeds, only=None):
             f"{'constr':>8}{'certify':>9}{'prove':>8}{'rounds':>7}"
             f"{'fb':>5}{'work':>6}  proved  [block_sdp iterations per "
             "master; s = stalled, m = max_iter, d = diverged; C = a "
-            "Clarabel master]")
+            "Clarabel master; wall s of the masters]")
     print(head)
     print("-" * len(head))
     rows = []
@@ -574,6 +575,9 @@ def run_family(size, seeds, only=None):
             r = dict(args, error=err)
         print_family_row(r)
         rows.append(r)
+        if jsonl:
+            with open(jsonl, "a") as fh:
+                fh.write(json.dumps(r) + "\n")
     ok = [r for r in rows if "fallbacks" in r]
     print(f"{len(rows)} instances, {len(ok)} certified, "
           f"{sum(r['fallbacks'] for r in ok)} fallbacks in all, "
@@ -632,7 +636,8 @@ def main(argv=None):
                     help="with --family: comma-separated layouts "
                          "(strips, grid, arrangement, arm)")
     ap.add_argument("--json", default=None,
-                    help="with --family: write the rows to this file")
+                    help="with --family: append each row to this file "
+                         "(one JSON object a line, as it finishes)")
     ap.add_argument("--child", default=None, help=argparse.SUPPRESS)
     a = ap.parse_args(argv)
     if a.child is not None:
@@ -652,11 +657,8 @@ def main(argv=None):
     if a.family:
         size = tuple(int(v) for v in a.size.lower().split("x"))
         seeds = [int(v) for v in a.seeds.split(",") if v]
-        rows = run_family(size, seeds, a.family_only and
-                          a.family_only.split(","))
-        if a.json:
-            with open(a.json, "w") as fh:
-                json.dump(rows, fh)
+        run_family(size, seeds, a.family_only and a.family_only.split(","),
+                   a.json)
         return
     if a.huge:
         print(f"bench_scale --huge: OPENBLAS_NUM_THREADS="
