@@ -300,6 +300,12 @@ class BoxHypothesis:
         return tuple(sorted(self.rows, key=repr))
 
     # -- the program's constraints -----------------------------------------
+    #: build the rows one cvxpy expression per row (the original form,
+    #: kept for ``benchmarks/bench_plan.py``); the default builds them as a
+    #: few stacked expressions with the same rows and cones, which cvxpy
+    #: compiles much faster (the program is rebuilt when rows are added).
+    rowwise = False
+
     def constraints(self, prog, cvx, X, U, modes, jk, corrected_margin=None):
         """cvxpy constraints of the rows, at both ends of their interval
         with the chord term (Lemma P2); the margins are one Parameter
@@ -312,6 +318,52 @@ class BoxHypothesis:
             return []
         par = cvx.Parameter(len(keys), nonneg=True)
         prog.box_margin = par
+        if self.rowwise:
+            return self.constraints_rowwise(par, cvx, X, U, modes, jk, keys,
+                                            corrected_margin)
+        nq, m = len(keys), X.shape[0]
+        q_in = U.shape[0]
+        Amat, Bmat = np.zeros((nq, m)), np.zeros((nq, q_in))
+        dv, rv, bv, cv = (np.zeros(nq) for _ in range(4))
+        kq = np.empty(nq, dtype=int)
+        for q, key in enumerate(keys):
+            k = key[0]
+            a, b, d, r, bound = self.row_data(key)
+            kq[q] = k
+            Amat[q], dv[q], rv[q], bv[q] = a, d, r, bound
+            if b.size:
+                Bmat[q] = b
+            cv[q] = float(np.linalg.norm(a)) * modes[jk[k]].eps_x
+        marg = (rv * corrected_margin if corrected_margin is not None
+                else cvx.multiply(rv, par))
+        rest = dv + marg + cvx.sum(cvx.multiply(Bmat.T, U[:, kq]), axis=0)
+        ch = np.flatnonzero(cv > 0)
+        if ch.size:
+            # the chord term: one norm (cone) per interval, shared by its
+            # rows (as cvxpy makes of the equal expressions of the row form)
+            first = {}
+            for q in ch:
+                first.setdefault(int(kq[q]), len(first))
+            ku = np.array(list(first))
+            Ak = np.array([modes[jk[k]].A for k in ku])      # (nu, m, m)
+            Gk = np.array([modes[jk[k]].G for k in ku])      # (nu, m, q)
+            Xs, Us = X[:, ku], U[:, ku]
+            rows = [cvx.sum(cvx.multiply(Ak[:, c, :].T, Xs), axis=0)
+                    + cvx.sum(cvx.multiply(Gk[:, c, :].T, Us), axis=0)
+                    for c in range(m)]
+            V = cvx.vstack(rows)                              # (m, nu)
+            S = np.zeros((nq, ku.size))
+            S[ch, [first[int(kq[q])] for q in ch]] = cv[ch]
+            rest = rest + S @ cvx.norm(V, axis=0)
+        cons = []
+        for off in (0, 1):
+            lhs = cvx.sum(cvx.multiply(Amat.T, X[:, kq + off]), axis=0)
+            cons.append(lhs + rest <= bv)
+        return cons
+
+    def constraints_rowwise(self, par, cvx, X, U, modes, jk, keys,
+                            corrected_margin):
+        """The rows of `constraints`, one cvxpy expression per row."""
         cons = []
         for q, key in enumerate(keys):
             k = key[0]
