@@ -20,6 +20,7 @@ import control as ct
 
 import ctrl_pwa as cp
 from ctrl_pwa.errors import HypothesisWarning
+from ctrl_pwa.hierarchy.hypotheses import box_hypothesis
 
 UMAX = 1.5
 START = np.array([-0.6, 0.0])
@@ -150,6 +151,23 @@ def test_plan_that_cannot_keep_the_box_is_refused(setup):
     p = asim.plan(START, ([1.5], 0.3), 6.0, steps=20, certificate=cert,
                   raise_on_failure=False)
     assert not p.feasible and p.reason == "outside_error_box"
+
+
+def test_infeasible_box_program_names_the_binding_row(setup):
+    """The target lies beyond the state box: 1.5 - 0.3 > 1 = the upper
+    limit of x[0] (x_range), so that row is the one the program cannot
+    meet, by at least (1.2 - 1) / rX[0] in units of the bound; the message
+    names it (not the worst row of the last feasible plan)."""
+    _, asim, cert = setup
+    with pytest.raises(cp.PlanningError) as err:
+        asim.plan(START, ([1.5], 0.3), 6.0, steps=20, certificate=cert)
+    msg = str(err.value)
+    assert "is infeasible" in msg
+    assert "The row it cannot meet" in msg
+    assert "x[0] against its upper limit 1 (x_range)" in msg
+    short = float(msg.split("short by ")[1].split(" ")[0])
+    hyp = box_hypothesis(asim, cert)
+    assert short >= (1.2 - 1.0) / hyp.rX[0] * (1 - 1e-6)
 
 
 def test_error_box_is_validated():

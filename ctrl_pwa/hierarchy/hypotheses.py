@@ -306,19 +306,24 @@ class BoxHypothesis:
     #: compiles much faster (the program is rebuilt when rows are added).
     rowwise = False
 
-    def constraints(self, prog, cvx, X, U, modes, jk, corrected_margin=None):
+    def constraints(self, prog, cvx, X, U, modes, jk, corrected_margin=None,
+                    elastic=False):
         """cvxpy constraints of the rows, at both ends of their interval
         with the chord term (Lemma P2); the margins are one Parameter
         (``prog.box_margin``, set by `prime`) or, for "corrected", the
-        program's own margin variable ``corrected_margin``."""
+        program's own margin variable ``corrected_margin``.  ``elastic``:
+        each row may exceed its limit by ``prog.box_excess[q]`` (>= 0, in
+        units of the row's margin coefficient ``prog.box_scale[q]``), for
+        naming the row an infeasible program cannot meet."""
         keys = list(self.signature())
         prog.box_keys = keys
+        prog.box_excess = None
         if not keys:
             prog.box_margin = None
             return []
         par = cvx.Parameter(len(keys), nonneg=True)
         prog.box_margin = par
-        if self.rowwise:
+        if self.rowwise and not elastic:
             return self.constraints_rowwise(par, cvx, X, U, modes, jk, keys,
                                             corrected_margin)
         nq, m = len(keys), X.shape[0]
@@ -355,10 +360,15 @@ class BoxHypothesis:
             S = np.zeros((nq, ku.size))
             S[ch, [first[int(kq[q])] for q in ch]] = cv[ch]
             rest = rest + S @ cvx.norm(V, axis=0)
+        limit = bv
+        if elastic:
+            prog.box_scale = np.where(rv > 0, rv, 1.0)
+            prog.box_excess = cvx.Variable(nq, nonneg=True)
+            limit = bv + cvx.multiply(prog.box_scale, prog.box_excess)
         cons = []
         for off in (0, 1):
             lhs = cvx.sum(cvx.multiply(Amat.T, X[:, kq + off]), axis=0)
-            cons.append(lhs + rest <= bv)
+            cons.append(lhs + rest <= limit)
         return cons
 
     def constraints_rowwise(self, par, cvx, X, U, modes, jk, keys,

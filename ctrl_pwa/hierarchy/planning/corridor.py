@@ -184,12 +184,37 @@ def _allocate(path, pts, N, settle):
     return np.repeat(np.arange(L), counts)
 
 
-def _box_failure(hyp, err):
+def _box_culprit(hyp, args, opts, dk, dT, solver):
+    """The box row an infeasible program cannot meet: the same program with
+    every box row allowed to exceed its limit, the least total excess (in
+    units of the certified bound); (excess, key) of the largest, or None
+    when that program fails too (then a box row is not the cause)."""
+    prog = Program(*args, elastic=True, **opts)
+    hyp.prime(prog)
+    u, _ = prog.solve(dk, dT, solver)
+    if u is None or prog.box_excess is None:
+        return None
+    ex = np.asarray(prog.box_excess.value, dtype=float)
+    q = int(np.argmax(ex))
+    return float(ex[q]), prog.box_keys[q]
+
+
+def _box_failure(hyp, err, culprit=None):
     """The message of `PlanningError` with reason ``"outside_error_box"``
-    (an extension beyond the paper, issue 21)."""
-    worst = "" if hyp.worst is None else (
-        f" The tightest row: {hyp.describe(hyp.worst[1])}, slack "
-        f"{hyp.worst[0]:.4g}.")
+    (an extension beyond the paper, issue 21).  ``culprit``: (excess, key)
+    of the row an infeasible program cannot meet (`_box_culprit`)."""
+    if err and culprit is not None:
+        # the slacks of the last plan do not say which limit binds the
+        # infeasible program; the elastic program does
+        worst = (f" The row it cannot meet: {hyp.describe(culprit[1])}, "
+                 f"short by {culprit[0]:.4g} times the certified bound "
+                 "(the least excess over all box rows).")
+    elif err:
+        worst = ""
+    else:
+        worst = "" if hyp.worst is None else (
+            f" The tightest row: {hyp.describe(hyp.worst[1])}, slack "
+            f"{hyp.worst[0]:.4g}.")
     why = ("the program with the box constraints is infeasible "
            f"({err})" if err else
            "the box constraints are still violated after the last round")
@@ -348,12 +373,11 @@ def corridor_loop(task):
                        + h / T)
             corr = ([gains[p] for p in cert.pairs], sqrt_m,
                     float(cert.lam), S0, rtol)
-            programs[key] = (Program(modes, cells, path, assign, x2_0,
-                                      target, pairs_k, weights, kind, corr,
-                                      h, peak_weight=(1.0 / a if obs
-                                                      else 0.0), hyp=hyp),
-                             cand)
-        prog, cand = programs[key]
+            args = (modes, cells, path, assign, x2_0, target, pairs_k,
+                    weights, kind, corr, h)
+            opts = dict(peak_weight=(1.0 / a if obs else 0.0), hyp=hyp)
+            programs[key] = (Program(*args, **opts), cand, args, opts)
+        prog, cand, args, opts = programs[key]
         if hyp is not None:
             hyp.prime(prog)
         u, err = prog.solve(dk, dT, solver)
@@ -362,7 +386,8 @@ def corridor_loop(task):
             continue
         retry_max = False
         if u is None and hyp is not None and hyp.rows:
-            return fail(_box_failure(hyp, err), "outside_error_box",
+            culprit = _box_culprit(hyp, args, opts, dk, dT, solver)
+            return fail(_box_failure(hyp, err, culprit), "outside_error_box",
                          max(dT, float(dk.max())), raise_on_failure, ctx)
         if u is None:
             return fail(

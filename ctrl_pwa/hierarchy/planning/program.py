@@ -77,7 +77,8 @@ class Program:
     the margins are cvxpy Parameters so the iteration re-solves fast."""
 
     def __init__(self, modes, cells, path, assign, x0, target, pairs_k,
-                 weights, kind, corr, h, peak_weight=0.0, hyp=None):
+                 weights, kind, corr, h, peak_weight=0.0, hyp=None,
+                 elastic=False):
         import cvxpy as cvx
         N = assign.size
         m, q = modes[0].m, modes[0].q
@@ -174,7 +175,11 @@ class Program:
         if hyp is not None:
             # the error boxes of a model from pwa_from_nonlinear (issue 21)
             cons += hyp.constraints(self, cvx, X, U, modes, jk,
-                                    dk_all if self.corrected else None)
+                                    dk_all if self.corrected else None,
+                                    elastic=elastic)
+            if elastic and self.box_excess is not None:
+                # which box row cannot be met: the least total excess
+                obj = cvx.sum(self.box_excess) + _TIE_BREAK * obj
         self.problem = cvx.Problem(cvx.Minimize(obj), cons)
         self.jk, self.ck = jk, ck
 
