@@ -119,8 +119,16 @@ VERTEX_RANK_RTOL = 1e-10
 
 #: `certify` balances the joint state (a diagonal similarity by powers of
 #: two, undone in the certificate) when the balancing factors spread by
-#: more than this ratio; a better-scaled problem is solved as stated.
-BALANCE_MIN_SPREAD = 1024.0
+#: more than this ratio; a problem whose balancing is the identity is
+#: solved as stated.  1: balance whenever the balancing changes anything.
+#: Powers of two make the balanced problem an exact rescaling, and the
+#: balanced solve is the more accurate one: with 1024 (before issue 19's
+#: last item) Case 1 (factors up to 32) and Case 2 (up to 8) were solved
+#: unbalanced, 6e-5 and 2e-4 relative above their balanced optimum, and
+#: Case 1 in the units T = diag(1, 1, 1e2, 1e2, 1e4, 1e4) (factors up to
+#: 512) got a bound 1.4e-3 away from the same problem in metres
+#: (`benchmarks/bench_trust.py`, tests/test_scaling.py).
+BALANCE_MIN_SPREAD = 1.0
 
 #: The balancing ignores entries below this fraction of the largest entry
 #: of the pair's joint data (rounding noise such as B R - P G ~ 1e-17;

@@ -20,11 +20,19 @@ from checks import independent_check
 #: um/s^2 (the reproducer of issue 8, defect 7).
 SCALE = np.diag([1.0, 1.0, 1e3, 1e3, 1e6, 1e6])
 
-#: The bound in both units agrees to this relative tolerance.  The two
-#: problems are the same up to the strictness margins (1e-7) and the trace
-#: regulariser (1e-6), which are relative to differently scaled data, and
-#: the solvers' stopping tolerances; measured: 3.8e-5 on Case 1.
-SAME_BOUND_RTOL = 1e-3
+#: The bound in both units agrees to this relative tolerance (issue 19,
+#: item 6).  Both problems are balanced (by powers of two) to nearly the
+#: same coordinates, so they differ only by the rounding of the balancing
+#: to powers of two, the strictness margins (1e-7) and the trace
+#: regulariser (1e-6), which are relative to the balanced data, and the
+#: solvers' stopping tolerances; measured: 2.0e-8 for SCALE and 1.5e-7 for
+#: ISSUE_SCALE on Case 1 at lam = 1.  (When a well-scaled problem was
+#: solved unbalanced, it was 3.8e-5 and 1.4e-3.)
+SAME_BOUND_RTOL = 1e-6
+
+#: The units of issue 19, item 8: balancing factors that spread by 512
+#: only, which the old threshold (1024) left unbalanced.
+ISSUE_SCALE = np.diag([1.0, 1.0, 1e2, 1e2, 1e4, 1e4])
 
 
 def _case1_in_units(S):
@@ -51,8 +59,11 @@ def both():
 
 def test_other_units_certify_with_the_same_bound(both):
     orig, c0, scaled, c1 = both
-    assert c0.balance is None                 # well scaled: solved as stated
-    assert c1.balance is not None
+    # both are balanced; the factors differ by about the change of units
+    # (powers of two nearest to it), on the x_1 block
+    assert c0.balance is not None and c1.balance is not None
+    ratio = np.log2(c1.balance[:6] / c0.balance[:6])
+    assert np.all(np.abs(ratio - np.log2(np.diag(SCALE))) <= 1.0)
     assert c1.verify().ok
     assert c1.bound == pytest.approx(c0.bound, rel=SAME_BOUND_RTOL)
     # the certificate holds M in the user's coordinates: M_user = S^-T M S^-1
@@ -63,6 +74,18 @@ def test_other_units_certify_with_the_same_bound(both):
     back = SCALE.T @ Mu @ SCALE                  # to the original units
     assert np.linalg.norm(back - Mo) <= 1e-2 * np.linalg.norm(Mo)
     assert np.abs(Mu).max() / np.abs(Mu[Mu != 0]).min() > 1e10
+
+
+def test_issue_units_certify_with_the_same_bound(both):
+    """Issue 19, item 6: Case 1 in the units T = diag(1, 1, 1e2, 1e2, 1e4,
+    1e4) (without a disturbance, so that the two problems are the same
+    quantity) certifies at lam = 1 with the bound in metres to 1e-6."""
+    _, c0, _, _ = both
+    scaled = _case1_in_units(ISSUE_SCALE)
+    c1 = scaled.certify(lam=1.0)
+    assert c1.balance is not None
+    assert c1.prove().ok
+    assert c1.bound == pytest.approx(c0.bound, rel=SAME_BOUND_RTOL)
 
 
 def test_balanced_certificate_passes_an_independent_check(both):
@@ -142,7 +165,7 @@ def test_shared_lmi_certificate_in_other_units():
     orig, scaled = _case1_in_units(np.eye(6)), _case1_in_units(SCALE)
     c0 = orig.certify(lam=1.0, s_procedure=False)
     c1 = scaled.certify(lam=1.0, s_procedure=False)
-    assert c0.balance is None and c1.balance is not None
+    assert c0.balance is not None and c1.balance is not None   # both balanced
     assert c1.verify().ok and list(c1.pairs) == scaled.pairs
     independent_check(c1, {p: scaled.joint(*p) for p in c1.pairs})
     assert c1.bound == pytest.approx(c0.bound, rel=SAME_BOUND_RTOL)

@@ -105,8 +105,9 @@ def balance_scales(joints):
     problem is the same (up to rounding T to powers of two).  Powers of two
     make every balanced matrix, and the certificate's M = T^-1 M_s T^-1,
     an exact rescaling.  T is used only when it spreads by more than
-    ``defaults["certificate.balance_min_spread"]``, so that a well-scaled
-    problem is solved exactly as stated.
+    ``defaults["certificate.balance_min_spread"]`` (by default 1: whenever
+    it is not the identity, since the balanced solve is the more accurate
+    one and makes the bound the same in any units to about 1e-7).
     """
     N = next(iter(joints.values())).N
     rows, rhs = [], []
