@@ -192,3 +192,20 @@ def test_a_balance_cannot_hide_a_wrong_certificate(shrink):
     assert not rep.ok
     with pytest.raises(cp.CertificateError):
         cert.verify()
+
+
+@pytest.mark.parametrize("status, units", [
+    ("infeasible", False), ("PrimalInfeasible", False),
+    ("infeasible_inaccurate", True), ("AlmostPrimalInfeasible", True),
+    ("DualInfeasible", True), ("unknown", True)])
+def test_only_a_claimed_infeasibility_gets_the_lambda_hint(status, units):
+    """The hint after a failed solve of badly scaled, unbalanced data: a
+    solver's claim of infeasibility (`claims_infeasible`) gets the lambda /
+    gains hint, every weak claim or failure the units hint (before, any
+    status containing "infeasible" got the lambda hint)."""
+    from ctrl_pwa.certification.solve import _hint
+    scaled = _case1_in_units(SCALE)
+    joints = {p: scaled.joint(*p) for p in scaled.pairs}
+    text = _hint(joints, status, None)
+    assert ("badly scaled" in text and "units" in text) is units
+    assert ("smaller lam" in text) is (not units)

@@ -95,11 +95,13 @@ def _lifted_flags(joints, structure):
 
 
 def _hint(joints, status, balance):
-    """What to change.  An infeasible problem (certified by the solver)
-    gets the lambda / gains hint; a numerical failure of badly scaled data
-    (entries spread by more than ``defaults["certificate.scaling_spread"]``
-    even after the balancing) gets the units hint instead."""
-    infeasible = "infeasible" in str(status).lower()
+    """What to change.  An infeasible problem (claimed by the solver,
+    `claims_infeasible`) gets the lambda / gains hint; any other status
+    (a failure, or a weak claim such as "infeasible_inaccurate") of badly
+    scaled data (entries spread by more than
+    ``defaults["certificate.scaling_spread"]`` even after the balancing)
+    gets the units hint instead."""
+    infeasible = claims_infeasible(status)
     spread = scale_spread(joints, balance)
     if not infeasible and spread > get_default("certificate.scaling_spread"):
         after = "" if balance is None else " after balancing the joint state"
