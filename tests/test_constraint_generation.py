@@ -6,6 +6,7 @@ of (L1)-(L3) on every pair, not only by Certificate.verify.
 """
 
 import logging
+import math
 
 import numpy as np
 import pytest
@@ -192,6 +193,35 @@ def test_paper_cases_same_pairs_and_bounds(which):
     cg = cp.certify(joints, lam=1.0, method="constraint_generation")
     assert cg.verify().ok
     independent_check(cg)
-    assert abs(objective(cg) - objective(mono)) <= \
-        OBJECTIVE_RTOL * objective(mono)
-    assert cg.bound == pytest.approx(mono.bound, rel=OBJECTIVE_RTOL)
+    # constraint generation solves the problem as stated (it does not
+    # balance the joint state), so it is compared with the monolithic
+    # problem as stated; the monolithic default balances (Case 1: factors
+    # up to 32, Case 2: up to 8), which is the more accurate solve: never
+    # worse (measured: objective 7.9e-5 / 3.6e-5 lower than unbalanced)
+    cp.set_defaults("certificate", balance_min_spread=math.inf)
+    try:
+        stated = cp.certify(joints, lam=1.0, method="monolithic")
+    finally:
+        cp.reset_defaults()
+    assert stated.balance is None and mono.balance is not None
+    assert abs(objective(cg) - objective(stated)) <= \
+        OBJECTIVE_RTOL * objective(stated)
+    assert cg.bound == pytest.approx(stated.bound, rel=OBJECTIVE_RTOL)
+    assert objective(mono) <= objective(stated) * (1 + 1e-9)
+    assert mono.bound <= cg.bound * (1 + 1e-9)
+
+
+def test_a_direct_call_returns_a_proven_certificate():
+    """`certify_constraint_generation` called directly (it is public)
+    proves before it returns, as `certify` does (issue 19: no proof, no
+    certificate); its bound is the proven precision, not the float
+    estimate.  Before, only the calls through `certify` were proven."""
+    _, joints = strips_system(10, 4, seed=3)
+    cert = certify_constraint_generation(joints, lam=0.1)
+    assert cert.proof_cache is not None and cert.proof_cache.ok
+    assert cert.repair is not None
+    assert cert.bound == cert.precision(0.0, cert.ubar_sup, cert.x2_sup)
+    est = cert.precision_estimate(0.0, cert.ubar_sup, cert.x2_sup)
+    assert est <= cert.bound <= est * (1 + 1e-8)
+    assert list(cert.search) == [(0.1, cert.bound)]
+    independent_check(cert)

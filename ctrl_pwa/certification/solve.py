@@ -477,8 +477,7 @@ def attempt_or_fallback(joints, lifted, lam, kw, fallback, client=None):
             cert, _ = _cg.certify_constraint_generation(
                 joints, lam, solver=None, ubar_sup=kw["ubar_sup"],
                 x2_sup=kw["x2_sup"], margin=kw["margin"], return_info=True,
-                diagnose=False, client=client)
-            cert = prove_or_repair(cert, client)
+                diagnose=False, client=client)   # proven when returned
         except CertificateError as err:
             paths.append(("constraint generation", str(err)))
             _log.info("lam=%.6g: %s failed (status %r), the "

@@ -243,14 +243,16 @@ def certify_constraint_generation(joints, lam, solver=None, ubar_sup=1.0,
     Returns
     -------
     Certificate or (Certificate, ConstraintGenerationInfo)
-        Verified on every pair (`Certificate.verify`), structure "common",
-        backend "cvxpy".
+        Verified on every pair (`Certificate.verify`) and proven
+        (`Certificate.prove`, repaired if the raw proof fails, as `certify`
+        does: ``cert.repair``), structure "common", backend "cvxpy"; its
+        ``bound`` is the proven precision.
 
     Raises
     ------
     CertificateError
-        The LMIs are infeasible at ``lam`` (names the worst pair), or the
-        solver's numbers fail the verification.
+        The LMIs are infeasible at ``lam`` (names the worst pair), the
+        solver's numbers fail the verification, or no repair proves them.
 
     Examples
     --------
@@ -550,6 +552,10 @@ def certify_constraint_generation(joints, lam, solver=None, ubar_sup=1.0,
     info["seconds"] = time.perf_counter() - t_start
     est = cert.precision_estimate(0.0, ubar_sup, x2_sup)
     cert = dataclasses.replace(cert, bound=est, search=[(lam, est)])
+    # no proof: not a certificate (issue 19); the bound becomes the proven
+    # precision, and a raw proof that fails is repaired or refused
+    cert = prove_or_repair(cert, client)
+    cert = cert.annotated(search=[(lam, cert.bound)])
     return (cert, info) if return_info else cert
 
 
@@ -675,14 +681,13 @@ def certify_search(joints, lam, solver, ubar_sup, x2_sup, margin, lam_range,
                 margin=margin, return_info=True, client=client)
     if lam is not None:
         cert, info = certify_constraint_generation(joints, lam, **opts)
-        # no proof: not a certificate
-        return prove_or_repair(cert, client)
+        return cert                  # proven (or repaired) before returned
 
     def attempt(lv):
         try:
             cert, info = certify_constraint_generation(
                 joints, lv, initial=work or None, diagnose=False, **opts)
-            cert = prove_or_repair(cert, client)  # no proof: no certificate
+            # proven (or repaired) before returned: no proof, no certificate
         except CertificateError as err:
             if getattr(err, "reason", None) == "infeasible":
                 logger.info("certify: lam=%.6g -> infeasible", lv)
