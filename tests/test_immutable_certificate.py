@@ -148,3 +148,37 @@ def test_proven_precision_bounds_the_float_formula(cert):
     assert cp.precision(cert, 0.0, 1.0, 1.0) == pr
     # the proof module's own evaluation agrees to the last bits
     assert cert.proven_precision() == pytest.approx(pr, rel=1e-14)
+
+
+def test_a_joint_systems_meta_is_read_only():
+    """The meta of a joint system (the gains L the u2_sup bound reads, the
+    offsets and residuals) refuses changes, as the certificate's own
+    mappings do; the arrays in it are read-only copies of the builder's."""
+    case = cp.cases.case1()
+    asim = cp.ApproximateSimulation(case.concrete, case.abstraction,
+                                    K=case.K, L=case.L)
+    c = asim.certify(lam=1.0)
+    p = c.pairs[0]
+    J = c.joints[p]
+    gains = c.plan_gains(p)
+    for key in ("L", "u_offset"):
+        with pytest.raises(CertificateError, match="meta"):
+            J.meta[key] = np.zeros_like(J.meta[key])
+        with pytest.raises(ValueError, match="read-only"):
+            J.meta[key][...] = 0.0
+    with pytest.raises(CertificateError):
+        J.meta.update({"L": None})
+    with pytest.raises(CertificateError):
+        del J.meta["L"]
+    # a caller's dict cannot reach in either
+    L = np.array([[-2.0]])
+    meta = {"L": L}
+    K = JointSystem((0, 0), 1, 1, np.diag([-2.0, -1.0]), [[1.0], [0.0]],
+                    [[-1.0], [1.0]], [[1.0, 0.0]], np.array([[1.0, 1, 0]]),
+                    np.zeros((1, 1)), 0.1, meta=meta)
+    L[0, 0] = 7.0
+    meta["L"] = None
+    assert K.meta["L"][0, 0] == -2.0
+    # a new joint system is the way to change it, and the bound is the same
+    J2 = dataclasses.replace(J, meta={**J.meta})
+    assert J2.meta is not J.meta and c.plan_gains(p) == gains

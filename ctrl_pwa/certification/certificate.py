@@ -7,7 +7,7 @@ which recomputes every LMI in numpy from the stored numbers (through
 every pair's LMIs are `ctrl_pwa.certification.certificate_lmis`
 (`lmi_matrices`), the proven gains and precision of a certificate
 `ctrl_pwa.certification.certificate_bounds`, its read-only containers
-`ctrl_pwa.certification.certificate_frozen`, and the floating-point proof
+`ctrl_pwa.frozen`, and the floating-point proof
 `ctrl_pwa.certification.proof` and its ``proof_*`` modules.  Nothing here
 calls a solver.
 
@@ -61,7 +61,7 @@ import numpy as np
 from ..config import get_default
 from ..errors import CertificateError
 from . import certificate_bounds
-from .certificate_frozen import FrozenDict, frozen_value
+from ..frozen import FrozenDict, frozen_value
 from .certificate_lmis import lmi_matrices, scale_spread, sym_sqrt
 from .certificate_verify import (LMICheck, verification_report,
                                  verify_pair)

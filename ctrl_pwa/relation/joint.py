@@ -26,12 +26,26 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import PWATypeError
+from ..frozen import FrozenDict, frozen_value
 from .interface import Interface
 from .modes import check_compatible, check_pairs, mode_data, pinv_each
 from .pairs import as_P, check_switching, ebar_rows
 from ..geometry.polyhedron import Polyhedron
 
 __all__ = ["JointSystem", "joint_system", "joint_systems"]
+
+
+class FrozenMeta(FrozenDict):
+    """The read-only ``meta`` of a `JointSystem` (an extension beyond the
+    paper, issue 19 item 3): a certificate proven for a joint system must
+    not see the data its bounds read change afterwards."""
+
+    __slots__ = ()
+
+    refusal = ("a joint system's meta cannot be changed (a certificate "
+               "proven for it reads the gains L and the offsets there): "
+               "build a new joint system, e.g. dataclasses.replace(J, "
+               "meta={**J.meta, key: value}).")
 
 
 @dataclass(frozen=True, eq=False)
@@ -69,7 +83,8 @@ class JointSystem:
         structured disturbance (``D`` given) the bound on the coordinates
         in range D: ||D' offset_i + c(t)||.
     meta : dict
-        Extra information from the builder (see `joint_system`).
+        Extra information from the builder (see `joint_system`); stored
+        as a read-only mapping (`FrozenMeta`) of read-only arrays.
     D : ndarray (n, q) or None
         Disturbance directions of mode i (extension beyond the paper,
         docs/theory/structured.md): the forcing is C_c c with
@@ -125,6 +140,13 @@ class JointSystem:
                 a = np.frombuffer(np.ascontiguousarray(a).tobytes(),
                                   dtype=a.dtype).reshape(a.shape)
             object.__setattr__(self, name, a)
+        # meta too (the interface gains L, the offsets and residuals that
+        # the precision's u2_sup form and the reports read): a read-only
+        # mapping of read-only arrays
+        if isinstance(self.meta, dict) and not isinstance(self.meta,
+                                                          FrozenMeta):
+            object.__setattr__(self, "meta",
+                               frozen_value(self.meta, mapping=FrozenMeta))
 
     @property
     def N(self):

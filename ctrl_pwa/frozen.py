@@ -1,12 +1,15 @@
-"""The read-only containers that make a `Certificate` immutable (issue
-19, item 3): a dict that refuses changes, read-only array copies that
-cannot be made writeable again.  Trusted: part of the kernel of
-`ctrl_pwa.certification.certificate`.
+"""The read-only containers that make a `Certificate` and the data it is
+proven for immutable (issue 19, item 3): a dict that refuses changes,
+read-only array copies that cannot be made writeable again.  Trusted:
+part of the kernel of `ctrl_pwa.certification.certificate` (the import
+rules hold it to numpy and `ctrl_pwa.errors`).  On the foundation floor so
+that `ctrl_pwa.relation.joint.JointSystem`, a sibling of the kernel, can
+freeze its ``meta`` with the same containers.
 """
 
 import numpy as np
 
-from ..errors import CertificateError
+from .errors import CertificateError
 
 __all__ = []
 
@@ -19,7 +22,7 @@ class FrozenDict(dict):
 
     Examples
     --------
-    >>> from ctrl_pwa.certification.certificate_frozen import FrozenDict
+    >>> from ctrl_pwa.frozen import FrozenDict
     >>> d = FrozenDict({"a": 1})
     >>> try:
     ...     d["a"] = 2
@@ -32,12 +35,15 @@ class FrozenDict(dict):
 
     __slots__ = ()
 
+    #: The message of the error a change raises (subclasses name their
+    #: own mapping and what to do instead).
+    refusal = ("a certificate's mappings (M, m, U, W, lifted, joints, "
+               "pair_lam) cannot be changed: build a new dict and a new "
+               "certificate, e.g. dataclasses.replace(cert, W={**cert.W, "
+               "pair: W_new}); it is proven again on first use.")
+
     def _refuse(self, *args, **kwargs):
-        raise CertificateError(
-            "a certificate's mappings (M, m, U, W, lifted, joints, pair_lam) "
-            "cannot be changed: build a new dict and a new certificate, e.g. "
-            "dataclasses.replace(cert, W={**cert.W, pair: W_new}); it is "
-            "proven again on first use.")
+        raise CertificateError(self.refusal)
 
     __setitem__ = __delitem__ = __ior__ = _refuse
     clear = pop = popitem = setdefault = update = _refuse
@@ -66,7 +72,7 @@ def frozen_array(a):
     Examples
     --------
     >>> import numpy as np
-    >>> from ctrl_pwa.certification.certificate_frozen import frozen_array
+    >>> from ctrl_pwa.frozen import frozen_array
     >>> X = frozen_array(np.eye(2))
     >>> X.flags.writeable
     False
@@ -83,12 +89,13 @@ def frozen_array(a):
     return out.reshape(a.shape)
 
 
-def frozen_value(v, memo=None):
+def frozen_value(v, memo=None, mapping=FrozenDict):
     """``v`` as stored in a `Certificate`: numeric arrays (and nested lists
-    of numbers) become `frozen_array` copies, dicts `FrozenDict`, anything
-    else (numbers, joint systems, or malformed data that `verify` and
-    `prove` then report) is kept.  ``memo`` maps id(v) to the frozen
-    value, so an array shared by several pairs stays one array."""
+    of numbers) become `frozen_array` copies, dicts ``mapping`` (default
+    `FrozenDict`), anything else (numbers, joint systems, or malformed
+    data that `verify` and `prove` then report) is kept.  ``memo`` maps
+    id(v) to the frozen value, so an array shared by several pairs stays
+    one array."""
     key = id(v)
     if memo is not None and key in memo:
         return memo[key][1]
@@ -102,7 +109,8 @@ def frozen_value(v, memo=None):
         if a is not None and a.dtype.kind in "biuf":
             out = frozen_array(a)
     elif isinstance(v, dict):
-        out = FrozenDict({k: frozen_value(x, memo) for k, x in v.items()})
+        out = mapping({k: frozen_value(x, memo, mapping)
+                       for k, x in v.items()})
     if memo is not None:
         memo[key] = (v, out)                 # keep v alive: ids stay unique
     return out
