@@ -446,3 +446,32 @@ def test_proven_precision_covers_a_structured_remainder_channel():
     assert c.disturbance_term((0, 0)) == pytest.approx(0.7, rel=1e-12)
     pp = c.proven_precision(0.0, 0.0, 0.0)
     assert 1.4 <= pp <= 1.4 * (1 + 1e-9)
+
+
+@pytest.mark.parametrize("seed, cond", [(0, 1.0), (1, 1e6), (2, 1e12)])
+def test_storage_is_an_exact_upper_bound(seed, cond):
+    """S(omega) = sqrt(omega' M omega + m), where every bound starts, is
+    rounded up: checked in exact rationals (S_float^2 >= the exact value)
+    for PSD M of several conditionings and states of mixed magnitudes,
+    one state and a batch, and it stays within 1e-12 of the exact value."""
+    from ctrl_pwa.certification.proof_bounds import upper_storage
+    rng = np.random.default_rng(seed)
+    N, T = 7, 5
+    Q = np.linalg.qr(rng.normal(size=(N, N)))[0]
+    M = Q @ np.diag(np.geomspace(1.0, 1.0 / cond, N)) @ Q.T
+    M = 0.5 * (M + M.T)
+    W = rng.normal(size=(N, T)) * np.geomspace(1e-3, 1e3, N)[:, None]
+    m = float(rng.uniform(0.0, 2.0))
+    Mf = _F(M)
+    S1 = upper_storage(M, W[:, 0], m)
+    Sb = upper_storage(M, W, m)
+    assert isinstance(S1, float) and Sb.shape == (T,)
+    for t in range(T):
+        w = [Fraction(float(v)) for v in W[:, t]]
+        exact = sum(w[i] * Mf[i][j] * w[j] for i in range(N)
+                    for j in range(N)) + Fraction(m)
+        assert exact >= 0
+        for S in ([S1] if t == 0 else []) + [float(Sb[t])]:
+            assert Fraction(S) ** 2 >= exact
+            assert float(Fraction(S) ** 2 - exact) <= 1e-12 * float(
+                exact) + 1e-300

@@ -43,6 +43,7 @@ import math
 import numpy as np
 
 from .certificate import Certificate
+from .proof_bounds import upper_storage
 from .proof_rounding import next_up
 from ..errors import CertificateError, DimensionError, ModelError
 
@@ -90,7 +91,10 @@ def storage(cert, pair, omega):
     """S = sqrt(omega_bar' Mbar omega_bar), the simulation function with
     kappa = 1 (paper eqs. (12)/(13)/(23)/(24) times kappa;
     D9).  ``S >= ||C' omega|| = ||e||`` by (L1), the inequality of
-    paper eq. (17) in the proof of Theorem 1.
+    paper eq. (17) in the proof of Theorem 1.  Evaluated rounded up: the
+    float returned is >= the exact S of the stored M, m and omega
+    (`ctrl_pwa.certification.proof_bounds.upper_storage`; an extension
+    beyond the paper, issue 19), a few units in the last place above it.
 
     Parameters
     ----------
@@ -112,10 +116,12 @@ def storage(cert, pair, omega):
     >>> c = Certificate(1.0, [(0, 0)], {(0, 0): np.diag([4.0, 1.0])},
     ...                 {(0, 0): 9.0}, {}, {}, {(0, 0): True}, "common",
     ...                 "cvxopt", "optimal", 0.0, {(0, 0): None})
-    >>> storage(c, (0, 0), [1.0, 0.0])          # sqrt(4 + 9)
-    3.605551275463989
-    >>> storage(c, (0, 0), np.zeros((2, 3))).tolist()
-    [3.0, 3.0, 3.0]
+    >>> S = storage(c, (0, 0), [1.0, 0.0])      # sqrt(4 + 9), rounded up
+    >>> bool(np.sqrt(13.0) < S <= np.sqrt(13.0) * (1 + 1e-14))
+    True
+    >>> S0 = storage(c, (0, 0), np.zeros((2, 3)))
+    >>> bool(np.all((3.0 < S0) & (S0 <= 3.0 * (1 + 1e-15))))
+    True
     """
     cert = _check_cert(cert)
     pair = cert.check_pair(pair)
@@ -125,15 +131,10 @@ def storage(cert, pair, omega):
     if w.ndim not in (1, 2) or w.shape[0] != N:
         raise DimensionError(f"omega has shape {w.shape}, expected ({N},) or "
                              f"({N}, T) for pair {pair} (omega = [x~; x_2]).")
-    if w.ndim == 1:
-        q = float(w @ M @ w)
-    else:
-        q = np.einsum("it,ij,jt->t", w, M, w)
-    if cert.lifted[pair]:
-        q = q + float(cert.m[pair])
-    if w.ndim == 1:
-        return math.sqrt(max(q, 0.0))
-    return np.sqrt(np.clip(q, 0.0, None))
+    # rounded up: an upper bound of the exact S at the stored numbers, as
+    # every bound that starts from S(0) needs (`upper_storage`, issue 19)
+    m = float(cert.m[pair]) if cert.lifted[pair] else 0.0
+    return upper_storage(M, w, m)
 
 
 #: Alias of `storage`.
@@ -464,8 +465,8 @@ class TrajectoryBound:
         ...                 "cvxopt", "optimal", 0.0, {(0, 0): J})
         >>> tb = TrajectoryBound(c, check=False)
         >>> b0 = tb.beta0(storage(c, (0, 0), np.array([1.0, 3.0])))
-        >>> b0, type(b0).__name__                 # sqrt(4 + 9)
-        (3.605551275463989, 'float')
+        >>> round(b0, 12), type(b0).__name__       # sqrt(4 + 9), rounded up
+        (3.605551275464, 'float')
         """
         return float(S0)
 

@@ -24,7 +24,7 @@ from .proof_rounding import (ETA, UNIT, gamma_bound, mirror_upper, ub_lin,
                              ub_matmul, ub_sum, up_bound, up_bound_inplace,
                              up_float)
 
-__all__ = ["proven_gains", "proven_precision"]
+__all__ = ["proven_gains", "proven_precision", "upper_storage"]
 
 
 #: Relative inflations of a gain's trial t (`proven_gains`).
@@ -272,3 +272,56 @@ def proven_precision(cert, S0=0.0, ubar_sup=None, x2_sup=None, report=None):
     lam = float(cert.lam)
     val = up_float(up_float(math.sqrt(m_max)) + up_float(up_float(2.0 * dbar) / lam))
     return max(S0, val)
+
+
+def upper_storage(M, w, m=0.0):
+    """An upper bound, computed in float64, of the exact
+    S = sqrt(w' M w + m) for the float M (N x N) and w ((N,) or (N, T)):
+    the simulation function of paper eqs. (12)/(23) with kappa = 1 at the
+    stored numbers (an extension beyond the paper, issue 19: S(0) enters
+    every bound, so it is rounded up like the gains).
+
+    With z = fl(M w) and q = fl(sum_i w_i z_i) (any summation order),
+    Higham's bounds give |z - M w| <= gamma_N |M| |w| + N eta and
+    |q - w' z| <= gamma_N |w|' |z| + N eta, so
+    |q - w' M w| <= gamma_{2N+1} |w|' |M| |w| + N eta (2 ||w||_1 + 1),
+    with |w|' |M| |w| itself bounded from above (`ub_matmul`, `ub_sum`).
+    Then q + err + m and the square root are each rounded up once.
+
+    Parameters
+    ----------
+    M : ndarray (N, N)
+    w : ndarray (N,) or (N, T)
+    m : float
+        The lifted pair's m >= 0 (0 on a cone).
+
+    Returns
+    -------
+    float or ndarray (T,)
+
+    Examples
+    --------
+    >>> import math
+    >>> import numpy as np
+    >>> from ctrl_pwa.certification.proof_bounds import upper_storage
+    >>> S = upper_storage(np.diag([4.0, 1.0]), np.array([1.0, 0.0]), 9.0)
+    >>> math.sqrt(13.0) < S <= math.sqrt(13.0) * (1 + 1e-14)
+    True
+    """
+    M = np.asarray(M, dtype=float)
+    w = np.asarray(w, dtype=float)
+    one = w.ndim == 1
+    W = w[:, None] if one else w
+    N = M.shape[0]
+    z = M @ W
+    q = np.sum(W * z, axis=0)
+    aW = np.abs(W)
+    b = ub_sum(up_bound(aW * ub_matmul(np.abs(M), aW, N)), 0, N)
+    g = gamma_bound(2 * N + 1)
+    w1 = ub_sum(aW, 0, N)
+    err = ub_lin([(g, b), (up_float(N * ETA * 2.0), w1)], up_float(N * ETA))
+    mm = max(float(m), 0.0)
+    tot = ub_lin([(1.0, np.maximum(q, 0.0)), (1.0, err)], mm)
+    S = up_bound_inplace(np.sqrt(tot))
+    return float(S[0]) if one else S
+
