@@ -3,6 +3,8 @@ computations: its Schur complement against the definition entry by entry,
 its optima against cvxpy + Clarabel, and the constraint-generation loop
 with it against the loop with the Clarabel master."""
 
+import math
+
 import numpy as np
 import pytest
 import scipy.sparse as sps
@@ -223,7 +225,16 @@ def test_multiplier_sdp_on_clarabel_data_matches_cvxpy():
     asim = cp.ApproximateSimulation(case.concrete, case.abstraction,
                                     K=case.K, L=case.L)
     joints = {p: asim.joint(*p) for p in asim.pairs}
-    cert = cp.certify(list(joints.values()), lam=1.0)
+    # M of the problem as stated (unbalanced): with the balanced solve's M
+    # (the default since issue 19's last item) the pairs' best (L3)
+    # margins are ~6e-8, at the solvers' own tolerance (1e-8), where the
+    # two cannot be compared to 10 %; the instance is kept as it was
+    cp.set_defaults("certificate", balance_min_spread=math.inf)
+    try:
+        cert = cp.certify(list(joints.values()), lam=1.0)
+    finally:
+        cp.reset_defaults()
+    assert cert.balance is None
     lifted = lmi_form(joints) == "lifted"
     assert lifted
     tried = 0

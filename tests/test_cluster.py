@@ -32,7 +32,9 @@ def _same_certificate(a, b):
     proof rows (but the timings)."""
     assert a.pairs == b.pairs
     assert a.lam == b.lam and a.bound == b.bound and a.status == b.status
-    assert a.lifted == b.lifted and a.balance == b.balance
+    assert a.lifted == b.lifted
+    assert (a.balance is None and b.balance is None) or np.array_equal(
+        a.balance, b.balance)
     for p in a.pairs:
         assert np.array_equal(a.M[p], b.M[p]), p
         assert a.m[p] == b.m[p], p

@@ -367,7 +367,11 @@ def test_genuine_certificates_prove(genuine):
 
 def test_repair_makes_a_slightly_false_certificate_provable(genuine):
     cert = genuine["case2 lam=1"]
-    p = cert.pairs[1]
+    # an off-diagonal multiplier that is exactly 0 in the genuine
+    # certificate becomes -1e-16: false by that much, clipped by the repair
+    # (an entry that is not 0 would be a change of its whole size)
+    p = next(q for q in cert.pairs
+             if cert.W[q].shape[0] > 1 and cert.W[q][0, 1] == 0.0)
     W = cert.W[p].copy()
     W[0, 1] = W[1, 0] = -1e-16            # clipped by the repair
     bad = dataclasses.replace(cert, W={**cert.W, p: W})

@@ -82,3 +82,18 @@ def test_a_named_solver_is_not_replaced(monkeypatch):
         None, {"status": "unknown", "report": None}))
     with pytest.raises(cp.CertificateError):
         asim.certify(lam=1.0, solver="cvxopt")
+
+
+def test_solver_noise_does_not_steer_the_balancing():
+    """The 1e-11 cross-couplings of the synthesised gains are noise to the
+    balancing (`lmi.BALANCE_LOCAL_RTOL`): the noisy and the clean gains are
+    balanced alike (before: factors 2^-14 on the accelerations for the
+    noisy ones, [1, 1, 2, 2, 8, 8] for the clean ones)."""
+    from ctrl_pwa.certification.lmi import balance_scales
+    clean_K = [np.where(np.abs(k) > 1e-9, k, 0.0) for k in map(np.array,
+                                                                NOISY_K)]
+    Ts = []
+    for K in (NOISY_K, clean_K):
+        asim = _asim(K)
+        Ts.append(balance_scales({p: asim.joint(*p) for p in asim.pairs}))
+    assert Ts[1] is not None and np.array_equal(Ts[0], Ts[1])
