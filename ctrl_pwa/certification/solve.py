@@ -95,11 +95,13 @@ def _lifted_flags(joints, structure):
 
 
 def _hint(joints, status, balance):
-    """What to change.  An infeasible problem (certified by the solver)
-    gets the lambda / gains hint; a numerical failure of badly scaled data
-    (entries spread by more than ``defaults["certificate.scaling_spread"]``
-    even after the balancing) gets the units hint instead."""
-    infeasible = "infeasible" in str(status).lower()
+    """What to change.  An infeasible problem (claimed by the solver,
+    `claims_infeasible`) gets the lambda / gains hint; any other status
+    (a failure, or a weak claim such as "infeasible_inaccurate") of badly
+    scaled data (entries spread by more than
+    ``defaults["certificate.scaling_spread"]`` even after the balancing)
+    gets the units hint instead."""
+    infeasible = claims_infeasible(status)
     spread = scale_spread(joints, balance)
     if not infeasible and spread > get_default("certificate.scaling_spread"):
         after = "" if balance is None else " after balancing the joint state"
@@ -475,8 +477,7 @@ def attempt_or_fallback(joints, lifted, lam, kw, fallback, client=None):
             cert, _ = _cg.certify_constraint_generation(
                 joints, lam, solver=None, ubar_sup=kw["ubar_sup"],
                 x2_sup=kw["x2_sup"], margin=kw["margin"], return_info=True,
-                diagnose=False, client=client)
-            cert = prove_or_repair(cert, client)
+                diagnose=False, client=client)   # proven when returned
         except CertificateError as err:
             paths.append(("constraint generation", str(err)))
             _log.info("lam=%.6g: %s failed (status %r), the "
