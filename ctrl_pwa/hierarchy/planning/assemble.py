@@ -102,5 +102,6 @@ def assemble(task, outcome):
                 reach=rm.reach if kind == "reach" else None,
                 linearization_method=asim.concrete.linearization_method,
                 error_box_slack=(None if hyp is None or hyp.worst is None
-                                 else float(hyp.worst[0])))
+                                 else float(hyp.worst[0])),
+                candidate_pairs=outcome.counts)
 

@@ -268,6 +268,7 @@ class Outcome:
     dT: object
     ok_guar: object
     rm: object
+    counts: object = None
 
 
 def corridor_loop(task):
@@ -417,8 +418,10 @@ def corridor_loop(task):
             d_eff = float(prog.delta.value) * (1.0 + rtol) + rtol
             prog_dk, prog_dT = np.full(N, d_eff), d_eff
         else:
-            tf, xf, beta, bk = plan_bound((a, sqrt_m, pdata, cand), modes, jk, x,
-                                     u, h, nsub, S0, proj=proj)
+            tf, xf, beta, bk, counts = plan_bound(
+                (a, sqrt_m, pdata, cand), modes, jk, x, u, h, nsub, S0,
+                proj=proj, cells=(None if task.tube is None
+                                  else (task.tube, growth)))
             bT = float(beta[-1])
             if kind == "reach":
                 rm = reach_margins(asim, T, x1_0, x2_0, PiecewiseConstant(
@@ -461,4 +464,6 @@ def corridor_loop(task):
         break
     return Outcome(it=it, path=path, assign=assign, jk=jk, u=u, tf=tf, xf=xf,
                    beta=beta, bk=bk, bT=bT, dk=dk, dT=dT, ok_guar=ok_guar,
-                   rm=rm if kind == "reach" else None)
+                   rm=rm if kind == "reach" else None,
+                   counts=(counts if kind in ("trajectory", "number")
+                           else None))

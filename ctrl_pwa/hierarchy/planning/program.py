@@ -233,19 +233,28 @@ def fine_grid(modes, jk, x, u, h, nsub):
             np.concatenate(ks).astype(int))
 
 
-def plan_bound(data, modes, jk, x, u, h, nsub, S0, proj=None):
+def plan_bound(data, modes, jk, x, u, h, nsub, S0, proj=None, cells=None):
     """Rigorous upper bound of the comparison bound beta of D9 along the
     planned run (module docs and theory page): on each sub-interval the
     plan term is bounded by its value at the left end plus
     ||Mbar^½ B1|| times the motion bound, then the linear ODE is solved
-    exactly.  Returns (times, x2, beta, beta_max per interval).
+    exactly.  Returns (times, x2, beta, beta_max per interval, counts),
+    counts (steps, 2): per interval the most pairs the mode rule allows on
+    a sub-interval and the most the bound used.
 
     ``proj = (rho, growth)`` (PWA abstraction, projected switching): the
     abstraction mode j of the closed loop is the region of
     pinv(P) x_1 = x_2 + pinv(P) x~, and ||pinv(P) x~|| <= rho S; so on a
     sub-interval where beta <= B only the pairs whose region j lies within
-    rho B (+ the motion) of x_2 can be active.  B is guessed, checked
-    (beta cannot reach B on the sub-interval) and enlarged if needed."""
+    rho B (+ the motion) of x_2 can be active.
+
+    ``cells = (TubeCells, growth)`` (`ctrl_pwa.hierarchy.planning.cells`):
+    on a sub-interval where S <= B only the pairs whose concrete cell
+    meets the tube {S <= B} around the planned x_2 can be active.
+
+    With either, B is guessed, checked (beta cannot reach B on the
+    sub-interval) and enlarged if needed; a first-exit argument makes this
+    sound (theory page, section "Only the cells the tube meets")."""
     t, xf, vf, kf = fine_grid(modes, jk, x, u, h, nsub)
     a, sqrt_m, pair_data, cand = data
     hs = h / nsub
@@ -255,42 +264,78 @@ def plan_bound(data, modes, jk, x, u, h, nsub, S0, proj=None):
     uf = u[kf]                                           # (M, q)
     psi = np.array([modes[jk[k]].psi_sub for k in kf])
     vn = np.linalg.norm(vf, axis=0)
+    reach = psi * vn
     keys = list(pair_data)
     D = np.full((len(keys), M), -np.inf)
+    ok = np.zeros((len(keys), M), bool)
     for r, key in enumerate(keys):
         F1, F2, c, n1 = pair_data[key]
-        ok = cand[key][kf]
-        val = np.linalg.norm(F1 @ xf + F2 @ uf.T, axis=0) + c + n1 * psi * vn
-        D[r] = np.where(ok, val, -np.inf)
+        ok[r] = cand[key][kf]
+        val = np.linalg.norm(F1 @ xf + F2 @ uf.T, axis=0) + c + n1 * reach
+        D[r] = np.where(ok[r], val, -np.inf)
     dall = np.maximum(D.max(axis=0), 0.0)
+    n_mode = ok.sum(axis=0)
+    n_used = n_mode.copy()
     beta = np.empty(M)
     beta[0] = S0
-    if proj is None:
+    th = None
+    if cells is not None:
+        th = cells[0].thresholds(keys, xf, reach)
+        growth = cells[1]
+        if not np.any(th > 0):
+            th = None                    # no cell can be excluded
+    if proj is None and th is None:
         for i in range(M - 1):
             beta[i + 1] = e * beta[i] + phi * (a * sqrt_m + dall[i])
     else:
-        rho, growth = proj
-        # necessary distance from x_2 to each abstraction region j
-        gap = np.array([np.max(md.fx[:, None] - md.Ex @ xf, axis=0)
-                        if md.Ex.shape[0] else np.full(M, -np.inf)
-                        for md in modes])                 # (J, M)
-        jkey = np.array([key[1] for key in keys])
-        reach = psi * vn
+        # the smallest B at which each pair can be active on sub-interval i
+        TH = np.zeros((len(keys), M)) if th is None else th
+        if proj is not None:
+            rho, growth = proj
+            # necessary distance from x_2 to each abstraction region j:
+            # region j of pair r is near iff gap <= rho B + reach
+            gap = np.array([np.max(md.fx[:, None] - md.Ex @ xf, axis=0)
+                            if md.Ex.shape[0] else np.full(M, -np.inf)
+                            for md in modes])             # (J, M)
+            g = gap[[key[1] for key in keys]] - reach[None, :]
+            with np.errstate(divide="ignore", invalid="ignore"):
+                tp = np.where(g <= 0, 0.0,
+                              g / rho if rho > 0 else np.inf)
+            TH = np.maximum(TH, np.nan_to_num(tp, nan=0.0))
+        TH = np.where(ok, TH, np.inf)
+        # per sub-interval, the pairs sorted by that B with the running
+        # largest plan term: the bound's d for any B is one look-up
+        order = np.argsort(TH, axis=0, kind="stable")
+        THs = np.take_along_axis(TH, order, axis=0).T.copy()   # (M, R)
+        Ds = np.maximum.accumulate(np.take_along_axis(D, order, axis=0),
+                                   axis=0).T.copy()
+        tiny = np.finfo(float).tiny
         for i in range(M - 1):
-            B = beta[i] * (1.0 + growth)
-            d = dall[i]
+            B = max(beta[i] * (1.0 + growth), tiny)
+            d, used = dall[i], n_mode[i]
+            col = THs[i]
             for _ in range(8):
-                near = gap[:, i] <= rho * B + reach[i]
-                rows = near[jkey]
-                di = max(float(D[rows, i].max()) if rows.any() else 0.0, 0.0)
-                top = max(beta[i], sqrt_m + di / a)
+                nb = int(np.searchsorted(col, B, side="right"))
+                # no pair meets the tube: the hypotheses exclude this,
+                # keep the mode rule's pairs (sound either way)
+                di = dall[i] if nb == 0 else max(float(Ds[i, nb - 1]), 0.0)
+                if th is None:
+                    # the bound's equilibrium (the rule before issue 21)
+                    top = max(beta[i], sqrt_m + di / a)
+                else:
+                    # beta is monotone on the sub-interval: its largest
+                    # value is at one of the two ends
+                    top = max(beta[i], e * beta[i] + phi * (a * sqrt_m + di))
                 if top < B:
-                    d = di
+                    d, used = di, (nb if nb else n_mode[i])
                     break
                 B = top * (1.0 + growth)
             beta[i + 1] = e * beta[i] + phi * (a * sqrt_m + d)
+            n_used[i] = used
     bk = np.maximum(beta[:-1], beta[1:]).reshape(-1, nsub).max(axis=1)
-    return t, xf, beta, bk
+    counts = np.column_stack([n_mode[:-1].reshape(-1, nsub).max(axis=1),
+                              n_used[:-1].reshape(-1, nsub).max(axis=1)])
+    return t, xf, beta, bk, counts
 
 
 def check_program(modes, cells, path, assign, jk, x, vel, target, dk, dT,

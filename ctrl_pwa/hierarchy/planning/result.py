@@ -101,6 +101,14 @@ class Plan:
         slack, over the plan's intervals, of the state and input boxes
         after the certified margin (> 0: every reachable (x_1, u_1) stays
         in its cell's box); None without boxes.
+    candidate_pairs : ndarray of int, shape (steps, 2), or None
+        Which pairs (concrete cell i, abstraction mode j) the trajectory
+        bound along the plan maximises over, per interval: column 0 the
+        most that the abstraction mode alone allows on a sub-step, column
+        1 the most it used, only those whose cell meets the certified tube
+        around the plan (docs' page "Planning with a guarantee", section
+        "Only the cells the tube meets").  None for "corrected" and
+        "reach", whose margins are not this bound.
     T : float
         The horizon.
     steps : int
@@ -142,6 +150,7 @@ class Plan:
     reach: object = None
     linearization_method: str = None
     error_box_slack: float = None
+    candidate_pairs: np.ndarray = None
 
     def plot(self, ax=None, *, response=None, bounds=None, partition=None,
              dims=(0, 1)):

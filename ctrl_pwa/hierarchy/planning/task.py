@@ -17,6 +17,7 @@ from ...config import get_default
 from ...errors import ModelError, count_arg, real_vector
 from ...geometry.polyhedron import Polyhedron
 from ..hypotheses import box_hypothesis
+from .cells import tube_cells
 from .program import Mode
 from .result import fail
 from .sets import (Disc, as_set, free_cells, obstacle_hull,
@@ -73,6 +74,7 @@ class Task:
     cells: object
     dk: object
     dT: object
+    tube: object = None
 
 
 def pair_data(asim, cert):
@@ -216,6 +218,8 @@ def make_task(asim, x2_0, target, T, *, obstacles, margin, steps, x1_0,
         proj = (rho, get_default("planning.margin_growth"))
     a = 0.5 * float(cert.lam)
     sqrt_m = math.sqrt(cert.m_max)
+    # the concrete cells the certified tube can meet (issue 21)
+    tube = tube_cells(asim, cert)
 
     # task geometry
     hulls = [obstacle_hull(o, int(disc_sides), f"obstacle {i}")
@@ -265,4 +269,4 @@ def make_task(asim, x2_0, target, T, *, obstacles, margin, steps, x1_0,
                 reach_options=reach_options, modes=modes, adj=adj, cert=cert,
                 hyp=hyp, S0=S0, cbar=cbar, ctx=ctx, pdata=pdata, gains=gains,
                 own=own, proj=proj, a=a, sqrt_m=sqrt_m, hulls=hulls,
-                cells=cells, dk=dk, dT=dT)
+                cells=cells, dk=dk, dT=dT, tube=tube)
