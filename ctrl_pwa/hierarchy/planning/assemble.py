@@ -27,6 +27,17 @@ def _structure_text(cert):
             f"remainder outside range D of at most c_perp = {cperp:.4g})")
 
 
+def _cbar_text(cert, cbar):
+    """The disturbance bound as the guarantee states it: one cbar, or the
+    bound of the active concrete cell when the pairs' bounds differ (the
+    trajectory bound charges each pair its own c_bound)."""
+    cb = [float(cert.joints[p].c_bound) for p in cert.pairs]
+    if min(cb) == max(cb):
+        return f"cbar = {cbar:.4g}"
+    return (f"cbar_i, the bound of the active concrete cell i ({min(cb):.4g}"
+            f" to cbar = {cbar:.4g})")
+
+
 def assemble(task, outcome):
     """The `Plan` of a `Task` and the `Outcome` of its corridor loop, or
     the failed `Plan` of a corrected margin that does not fit
@@ -70,7 +81,8 @@ def assemble(task, outcome):
         if obs else ""
     if certified:
         guarantee = (
-            f"For every disturbance with ||c(t)|| <= cbar = {cbar:.4g}"
+            f"For every disturbance with ||c(t)|| <= "
+            + _cbar_text(cert, cbar)
             + _structure_text(cert) + " and "
             f"every initial concrete state with S(x1_0, x2_0) <= "
             f"{S0:.4g}, y_1(T) is in the target{obs_txt}: the abstraction "
