@@ -98,10 +98,13 @@ class TubeCells:
             if key not in self.data:
                 continue
             G, gn, f, s, Sh, shn, lift = self.data[key]
-            lin = G.T @ xf + gn[:, None] * rho[None, :]     # (rows, M)
+            mot = gn[:, None] * rho[None, :]
+            lin = G.T @ xf + mot                             # (rows, M)
             gap = f[:, None] - lin
+            # the reserve covers the rounding of every term (no cancellation)
+            gap = gap - _RESERVE * (np.abs(f)[:, None] + np.abs(G).T
+                                    @ np.abs(xf) + mot)
             # a row with s = 0 (degenerate) excludes nothing
-            gap = gap - _RESERVE * (np.abs(f)[:, None] + np.abs(lin))
             need = np.where(s[:, None] > 0,
                             gap / np.where(s > 0, s, 1.0)[:, None],
                             -np.inf)

@@ -63,8 +63,12 @@ def plan(asim, x2_0, target, T, *, obstacles=(), margin="trajectory",
         "trajectory" (default): iterate plan -> certified trajectory bound
         beta along the plan -> re-plan with the larger margins (per
         interval for the obstacles, beta(T) for the target) until the
-        plan's own bound fits.  "reach": the same iteration with the reach
-        bound (`ctrl_pwa.hierarchy.reach.reach_margins`, docs page
+        plan's own bound fits; beta charges at each time only the pairs
+        whose concrete cell the certified tube around the plan can meet
+        (``Plan.candidate_pairs``; docs' page "Planning with a guarantee",
+        section "Only the cells the tube meets").  "reach": the same
+        iteration with the reach bound
+        (`ctrl_pwa.hierarchy.reach.reach_margins`, docs page
         "Reachable tubes") along the plan from the point ``x1_0``, exact
         where the switching is known and sound across it (an extension);
         ``Plan.reach`` keeps the last bound.

@@ -302,7 +302,7 @@ def plan_bound(data, modes, jk, x, u, h, nsub, S0, proj=None, cells=None):
                 tp = np.where(g <= 0, 0.0,
                               g / rho if rho > 0 else np.inf)
             TH = np.maximum(TH, np.nan_to_num(tp, nan=0.0))
-        TH = np.where(ok, TH, np.inf)
+        TH = np.where(ok, np.nan_to_num(TH, nan=0.0), np.inf)
         # per sub-interval, the pairs sorted by that B with the running
         # largest plan term: the bound's d for any B is one look-up
         order = np.argsort(TH, axis=0, kind="stable")
