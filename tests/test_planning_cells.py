@@ -8,7 +8,8 @@ and four times that in the two cones far from it.  The checks are
 independent of the planner: the closed loop is simulated under
 disturbances of the size each cell allows (the large one wherever the run
 would enter a far cell), the tube is sampled and its points located with
-the polyhedra's own rows E x >= f, and the old rule (every pair of the
+the polyhedra's own rows E x >= f (and checked against an exact convex
+program for the ellipsoid-polyhedron intersection), and the old rule (every pair of the
 mode) is the baseline of the comparison.
 """
 
@@ -209,3 +210,55 @@ def test_paper_cases_unchanged_or_tighter(name):
     assert np.all(new.candidate_pairs[:, 1] <= new.candidate_pairs[:, 0])
     # the tube leaves some pairs out along the way
     assert new.candidate_pairs[:, 1].sum() < new.candidate_pairs[:, 0].sum()
+
+
+@pytest.mark.parametrize("name", ["case1", "case2"])
+def test_candidate_test_keeps_every_cell_the_exact_program_finds(name):
+    """Exact ellipsoid-polyhedron intersection by a convex program (the
+    least (x - z)' M11 (x - z) over the cell, against the slice's level):
+    every cell it finds clearly meeting the tube at some x_2 within rho of
+    xi passes the row test at (xi, rho)."""
+    import cvxpy as cvx
+    rng = np.random.default_rng(4)
+    case = getattr(cp.cases, name)()
+    asim = cp.ApproximateSimulation(case.concrete, case.abstraction,
+                                    K=case.K, L=case.L)
+    cert = asim.certify(lam=1.9 if name == "case1" else 2.0)
+    tc = TubeCells(asim, cert)
+    pairs = list(cert.pairs)
+    conc = asim.concrete
+    n, m = conc.nstates, asim.P.shape[1]
+    P = np.asarray(asim.P, dtype=float)
+    x = cvx.Variable(n)
+    meets = kept_wrongly = 0
+    for _ in range(40):
+        xi = rng.uniform(-4.0, 4.0, m)
+        rho = float(rng.choice([0.0, 0.3]))
+        th = tc.thresholds(pairs, xi[:, None], np.array([rho]))[:, 0]
+        # B near a threshold, where a wrong test would show (the
+        # thresholds do not depend on B; the check below is independent)
+        pos = th[th > 0]
+        B = (float(rng.choice(pos)) * rng.uniform(0.9, 1.1) if pos.size
+             else rng.uniform(0.05, 3.0))
+        v = rng.standard_normal(m)
+        z2 = xi + rho * rng.random() * v / np.linalg.norm(v)
+        for r, p in enumerate(pairs):
+            M = np.asarray(cert.M[p], dtype=float)
+            M = 0.5 * (M + M.T)
+            M11, M12, M22 = M[:n, :n], M[:n, n:], M[n:, n:]
+            lift = float(cert.m[p]) if cert.lifted[p] else 0.0
+            R = B ** 2 - lift - z2 @ (M22 - M12.T @ np.linalg.solve(
+                M11, M12)) @ z2
+            if R <= 0:
+                continue
+            zc = (P - np.linalg.solve(M11, M12)) @ z2
+            reg = conc.regions[p[0]]
+            prob = cvx.Problem(cvx.Minimize(cvx.quad_form(x - zc, M11)),
+                               [np.asarray(reg.E) @ x >= np.asarray(reg.f)])
+            prob.solve(solver="CLARABEL")
+            assert prob.status == "optimal"
+            if prob.value <= R * (1 - 1e-6):
+                meets += 1
+                kept_wrongly += int(th[r] > B)
+    assert meets > 20
+    assert kept_wrongly == 0
