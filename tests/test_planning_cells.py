@@ -8,9 +8,9 @@ and four times that in the two cones far from it.  The checks are
 independent of the planner: the closed loop is simulated under
 disturbances of the size each cell allows (the large one wherever the run
 would enter a far cell), the tube is sampled and its points located with
-the polyhedra's own rows E x >= f (and checked against an exact convex
-program for the ellipsoid-polyhedron intersection), and the old rule (every pair of the
-mode) is the baseline of the comparison.
+the polyhedra's own rows E x >= f (and the test is checked against an
+exact convex program for the ellipsoid-polyhedron intersection), and the
+old rule (every pair of the mode) is the baseline of the comparison.
 """
 
 import numpy as np
