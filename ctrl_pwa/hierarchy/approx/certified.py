@@ -22,12 +22,14 @@ from ...certification.solve import certify as _certify
 from ...certification.lam_search import prove_or_repair
 from ...certification.certificate import Certificate
 from ...certification.explain import explain_precision
+from . import scaling as _scaling
 
 __all__ = []
 
 
 def certify(self, lam=None, *, solver=None, ubar_sup=1.0, x2_sup=1.0,
-            s_procedure=True, **options):
+            s_procedure=True, scale=None, scale_groups=None,
+            scale_merit=None, scale_budget=None, **options):
     """Certify a simulation function with the LMIs (paper eqs. (14),
     (15), (25), (26)).
 
@@ -73,15 +75,39 @@ def certify(self, lam=None, *, solver=None, ubar_sup=1.0, x2_sup=1.0,
     (1.0, True, True)
     """
     joints = [self._joints[p] for p in self.pairs]
-    if not s_procedure:
-        self.certificate = self._certify_global(
-            joints, lam=lam, solver=solver, ubar_sup=ubar_sup,
-            x2_sup=x2_sup, **options)
+    scale = _scaling.check_scale(scale, self.concrete.nstates)
+    if scale is None:
+        if scale_groups is not None or scale_budget is not None or \
+                scale_merit is not None:
+            raise ModelError(
+                "certify: scale_groups, scale_merit and scale_budget need "
+                "scale='auto' (or scale= factors for scale_merit); with "
+                "scale=None the LMIs are solved as stated.")
+        self.scale_search = None
+        if not s_procedure:
+            self.certificate = self._certify_global(
+                joints, lam=lam, solver=solver, ubar_sup=ubar_sup,
+                x2_sup=x2_sup, **options)
+            return self.certificate
+        self.certificate = _certify(joints, lam=lam, solver=solver,
+                                    ubar_sup=ubar_sup, x2_sup=x2_sup,
+                                    **options)
         return self.certificate
-    self.certificate = _certify(joints, lam=lam, solver=solver,
-                                ubar_sup=ubar_sup, x2_sup=x2_sup,
-                                **options)
-    return self.certificate
+
+    def solve(js, lam_run):
+        if not s_procedure:
+            return self._certify_global(
+                js, lam=lam_run, solver=solver, ubar_sup=ubar_sup,
+                x2_sup=x2_sup, **options)
+        return _certify(js, lam=lam_run, solver=solver, ubar_sup=ubar_sup,
+                        x2_sup=x2_sup, **options)
+
+    cert, record = _scaling.scaled_certify(
+        solve, {J.pair: J for J in joints}, scale, lam,
+        groups=scale_groups, merit=scale_merit, budget=scale_budget,
+        client=options.get("client"))
+    self.certificate, self.scale_search = cert, record
+    return cert
 
 
 def certify_global(self, joints, **kw):

@@ -123,6 +123,8 @@ class ApproximateSimulation:
         interface input (zeros with ``compensate_offsets=False``).
     certificate : Certificate or None
         Set by `certify`.
+    scale_search : ScaleSearch or None
+        What ``certify(scale=...)`` tried (None after ``scale=None``).
 
     Examples
     --------
@@ -203,6 +205,7 @@ class ApproximateSimulation:
             self.u_offset.append(uc)
             self._residual_offsets.append(c + B @ uc)
         self.certificate = None
+        self.scale_search = None
 
     # -- construction helpers -------------------------------------------
     def _match(self, P):
