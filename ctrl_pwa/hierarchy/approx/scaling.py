@@ -148,9 +148,9 @@ def check_scale(scale, n):
     bad = [k for k in range(n) if not (np.isfinite(t[k]) and t[k] > 0)]
     if bad:
         raise ModelError(
-            f"certify: scale[{bad[0]}] = {t[bad[0]]!r}; every factor of "
-            "scale must be finite and > 0 (give 1.0 to leave a coordinate "
-            "as it is).")
+            f"certify: scale[{bad[0]}] = {float(t[bad[0]])!r}; every factor "
+            "of scale must be finite and > 0 (give 1.0 to leave a "
+            "coordinate as it is).")
     return t
 
 
@@ -334,7 +334,8 @@ def scaled_certify(solve, joints, scale, lam, *, groups=None, merit=None,
             "precision cert.bound) or a callable cert -> float (e.g. "
             "lambda c: asim.precision(x1_0, x2_0, ubar_sup, x2_sup, "
             f"certificate=c)), got {type(merit).__name__}.")
-    if scale == "auto":
+    auto = isinstance(scale, str)           # "auto", checked by check_scale
+    if auto:
         groups = default_groups(Js) if groups is None else \
             check_groups(groups, n)
         budget = AUTO_BUDGET if budget is None else budget
@@ -362,7 +363,6 @@ def scaled_certify(solve, joints, scale, lam, *, groups=None, merit=None,
                 cert = solve(Js, lam_run)
             else:
                 cs = solve([scaled_joint(J, t) for J in Js], lam_run)
-                row["solves"] = len(cs.search)
                 cert = user_certificate(cs, joints, t, client)
             row["solves"] = len(cert.search)
             value = float(merit(cert))
@@ -383,7 +383,7 @@ def scaled_certify(solve, joints, scale, lam, *, groups=None, merit=None,
             best[:] = [row["merit"], cert, t.copy()]
         return row["merit"]
 
-    if scale != "auto":
+    if not auto:
         run(np.asarray(scale, dtype=float), lam)
         if best[1] is None:
             raise CertificateError(
