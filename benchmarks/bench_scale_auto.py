@@ -24,7 +24,8 @@ with the arm's own hand scaling ``velocity_scale=10`` as a third model.
 The hand scaling is a different model, not a different certificate: in
 the coordinates (q, q'/10) its unstructured disturbance ball is 10 times
 smaller on the velocities, so its bound is for a smaller disturbance set
-than the unstructured user-unit model (see docs/theory/scaling.md).
+than the unstructured user-unit model (docs/theory/structured.md,
+"Coordinate scaling").
 """
 
 import argparse

@@ -53,6 +53,40 @@ def certify(self, lam=None, *, solver=None, ubar_sup=1.0, x2_sup=1.0,
         LMI: only the distinct ones are solved (with the largest
         c_bound of each group), and the certificate for all pairs is
         re-verified in numpy as usual.
+    scale : None, "auto" or array_like (n,)
+        None (default): the LMIs as stated, today's certificate.  Positive
+        factors t, one per concrete state coordinate: the LMIs are solved
+        in the coordinates x_1 = diag(t) x_1' and the certificate is
+        mapped back by the congruence (M = S^-1 M_s S^-1 with
+        S = blkdiag(diag(t), I_m); m, U_p, W_p unchanged) and proven in
+        the user's coordinates, so every bound is in the user's units (an
+        extension beyond the paper, docs/theory/structured.md,
+        "Coordinate scaling").  "auto": a small search over such t that
+        keeps the best proven certificate by ``scale_merit``, T = I
+        (today's certificate) included; the coordinates the output reads
+        keep the factor 1, the others are grouped by ``scale_groups``
+        (default: those a structured D touches and the rest; with D = I
+        one group per coordinate when there are at most four, else one
+        group), each group's factor 2^k searched over k in
+        {-6, -3, 3, 6} and the neighbours of the best (one pass of
+        coordinate descent at the lambda of the first certificate, then
+        one certify with a lambda search at the best t when ``lam`` is
+        None).  A candidate that fails (infeasible, solver failure, no
+        proof) is recorded and skipped.  What was tried is
+        ``self.scale_search`` (a ``ScaleSearch``: candidates, certify calls,
+        LMI solves, CPU time).
+    scale_groups : list of sequence of int, optional
+        For ``scale="auto"``: disjoint groups of concrete coordinates
+        that share one factor; coordinates in no group keep 1.
+    scale_merit : callable, optional
+        ``merit(cert) -> float`` of a proven user-coordinate certificate,
+        smaller is better; default ``cert.bound`` (the proven corrected
+        precision with S(0) = 0).  For example
+        ``lambda c: asim.precision(x1_0, x2_0, ubar_sup, x2_sup,
+        certificate=c)``, or a run's trajectory bound.
+    scale_budget : int, optional
+        For ``scale="auto"``: at most this many certify calls (default
+        16, the first at T = I and the final one included).
     **options
         Passed to `ctrl_pwa.certify` (e.g. ``backend="cvxpy"``,
         ``structure``, ``margin``, or ``client=`` a
@@ -73,6 +107,19 @@ def certify(self, lam=None, *, solver=None, ubar_sup=1.0, x2_sup=1.0,
     >>> cert = asim.certify(lam=1.0)
     >>> cert.lam, cert.verify().ok, asim.certificate is cert
     (1.0, True, True)
+
+    The same LMIs solved in other units of the velocities, the
+    certificate proven in the user's coordinates, and a small search:
+
+    >>> sc = asim.certify(lam=1.0, scale=[1, 1, 4, 4, 0.5, 0.5])
+    >>> sc.prove().ok, sc.joints[sc.pairs[0]] is asim.joint(0, 0)
+    (True, True)
+    >>> auto = asim.certify(lam=1.0, scale="auto", scale_budget=3)
+    >>> rec = asim.scale_search
+    >>> rec.groups, rec.calls
+    ([(2,), (3,), (4,), (5,)], 3)
+    >>> bool(auto.bound <= cert.bound), auto.prove().ok
+    (True, True)
     """
     joints = [self._joints[p] for p in self.pairs]
     scale = _scaling.check_scale(scale, self.concrete.nstates)

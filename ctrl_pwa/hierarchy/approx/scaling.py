@@ -1,6 +1,6 @@
-"""Diagonal coordinate scaling of `certify` (``scale=``; an extension beyond
-the paper, docs/theory/scaling.md): the LMIs solved in the coordinates
-x_1 = T x_1', the certificate mapped back to the user's coordinates by
+"""Diagonal coordinate scaling of `certify` (``scale=``; an extension
+beyond the paper, docs/theory/structured.md, "Coordinate scaling"): the
+LMIs solved in the coordinates x_1 = T x_1', the certificate mapped back to the user's coordinates by
 the congruence and proven there, and the small outer search of
 ``scale="auto"``.
 
@@ -42,7 +42,7 @@ from ...certification.lmi import balance_scales
 from ...errors import CertificateError, DimensionError, ModelError
 from ...relation.joint import JointSystem
 
-__all__ = ["ScaleSearch", "ScaledJointSystem"]
+__all__ = []
 
 #: The coarse grid of ``scale="auto"``: log2 of a group's factor.  Powers
 #: of two make M = S^-1 M_s S^-1 an exact rescaling in floating point.
