@@ -307,3 +307,38 @@ def test_bad_scale_is_refused(small, scale, err, match):
 def test_bad_scale_options_are_refused(small, kw, match):
     with pytest.raises(cp.ModelError, match=match):
         small.certify(lam=1.0, **kw)
+
+
+@pytest.mark.parametrize("name, t, kw", [
+    ("case1", [1.0, 1.0, 2.0, 2.0, 0.5, 0.5],
+     {"method": "constraint_generation"}),
+    ("case1", [1.0, 1.0, 2.0, 2.0, 0.5, 0.5], {"structure": "per_pair"}),
+    ("case1", [1.0, 1.0, 2.0, 2.0, 0.5, 0.5], {"backend": "cvxpy"}),
+    ("case2", [1.0, 1.0, 3.0, 0.3], {}),
+])
+def test_given_scale_on_every_path_proves_in_user_coordinates(name, t, kw):
+    _, asim = _paper(name)
+    cert = asim.certify(lam=1.0, scale=t, **kw)
+    joints = {p: asim.joint(*p) for p in cert.pairs}
+    assert all(cert.joints[p] is joints[p] for p in cert.pairs)
+    assert cert.prove().ok
+    _assert_lmis_hold(cert, joints)
+    ref = asim.certify(lam=1.0, **kw)
+    # the same problem in other units: the bound moves only by what the
+    # margins, the regulariser and the solver make of the units
+    assert cert.bound == pytest.approx(ref.bound, rel=0.05)
+
+
+def test_given_scale_on_the_arm_with_the_s_procedure():
+    """Lifted cells (affine rows, U_p and W_p in use) of a model built by
+    pwa_from_nonlinear: the map keeps m, U and W and proves."""
+    arm = cp.cases.two_link_arm(cells=3, structured=True)
+    asim = cp.ApproximateSimulation(arm.concrete, arm.abstraction, P=arm.P,
+                                    K=arm.K, L=arm.L)
+    cert = asim.certify(lam=arm.lam, ubar_sup=arm.ubar_sup,
+                        x2_sup=arm.x2_sup, scale=[1.0, 1.0, 8.0, 8.0])
+    joints = {p: asim.joint(*p) for p in cert.pairs}
+    assert any(cert.lifted.values())
+    assert any(np.abs(np.asarray(cert.W[p])).max() > 0 for p in cert.pairs)
+    assert cert.prove().ok
+    _assert_lmis_hold(cert, joints)
