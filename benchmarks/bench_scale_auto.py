@@ -58,7 +58,8 @@ def case1_in_units(S):
 
 def row(name, variant, asim, cert, cpu, prec, extra=""):
     rec = asim.scale_search
-    calls = "" if rec is None else f"{rec.calls:3d} calls {rec.solves:3d} solves"
+    calls = "" if rec is None else \
+        f"{rec.calls:3d} calls {rec.solves:3d} solves"
     best = "" if rec is None else f" best {np.round(rec.best, 4).tolist()}"
     print(f"{name:22s} {variant:18s} bound {cert.bound:.7g}  precision "
           f"{prec:.7g}  cpu {cpu:7.2f} s  {calls}{extra}{best}")

@@ -1,8 +1,8 @@
 """Diagonal coordinate scaling of `certify` (``scale=``; an extension
 beyond the paper, docs/theory/structured.md, "Coordinate scaling"): the
-LMIs solved in the coordinates x_1 = T x_1', the certificate mapped back to the user's coordinates by
-the congruence and proven there, and the small outer search of
-``scale="auto"``.
+LMIs solved in the coordinates x_1 = T x_1', the certificate mapped back
+to the user's coordinates by the congruence and proven there, and the
+small outer search of ``scale="auto"``.
 
 Why it is sound.  With x_1 = T x_1' (T = diag(t) > 0) the error state is
 x~ = x_1 - P x_2 = T x~' (P' = T^-1 P), so omega = S omega' with
@@ -85,7 +85,8 @@ class ScaledJointSystem(JointSystem):
 
 @dataclasses.dataclass
 class ScaleSearch:
-    """What ``certify(scale=...)`` tried (`ApproximateSimulation.scale_search`).
+    """What ``certify(scale=...)`` tried
+    (``ApproximateSimulation.scale_search``).
 
     Attributes
     ----------
