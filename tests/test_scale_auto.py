@@ -342,3 +342,32 @@ def test_given_scale_on_the_arm_with_the_s_procedure():
     assert any(np.abs(np.asarray(cert.W[p])).max() > 0 for p in cert.pairs)
     assert cert.prove().ok
     _assert_lmis_hold(cert, joints)
+
+
+def test_auto_goes_on_when_the_identity_fails():
+    """T = I failing (here a simulated solver failure) is not the end of
+    the search: the other T are tried at the user's lambda."""
+    _, asim = _paper("case1")
+    joints = {p: asim.joint(*p) for p in asim.pairs}
+
+    def solve(js, lam):
+        if getattr(js[0], "scale", None) is None:
+            raise cp.CertificateError("simulated failure at T = I",
+                                      reason="solver_failure")
+        return cp.certify(js, lam=lam)
+
+    cert, rec = scaling.scaled_certify(solve, joints, "auto", 1.0,
+                                       groups=[(2, 3)], budget=3)
+    assert rec.candidates[0]["reason"] == "solver_failure"
+    assert rec.calls == 3 and rec.best[2] != 1.0
+    assert cert.prove().ok
+    _assert_lmis_hold(cert, joints)
+
+    def never(js, lam):
+        raise cp.CertificateError("simulated failure", reason="solver_failure")
+
+    with pytest.raises(cp.CertificateError, match="no candidate certified") \
+            as err:
+        scaling.scaled_certify(never, joints, "auto", 1.0, groups=[(2, 3)],
+                               budget=3)
+    assert err.value.reason == "solver_failure"

@@ -98,7 +98,8 @@ class ScaleSearch:
         coordinates), ``lam`` (given, or None for a lambda search),
         ``merit`` (the proven bound in the user's units, or None),
         ``solves`` (the LMI solves of the call, the length of its lambda
-        log), ``status`` ("proven" or why not) and ``cpu`` (seconds of
+        log), ``status`` ("proven" or why not), ``reason`` (None, or the
+        `CertificateError` reason of a failure) and ``cpu`` (seconds of
         CPU time).
     best : ndarray (n,)
         The factors of the returned certificate.
@@ -357,7 +358,7 @@ def scaled_certify(solve, joints, scale, lam, *, groups=None, merit=None,
     def run(t, lam_run):
         c1 = time.process_time()
         row = {"scale": t.copy(), "lam": lam_run, "merit": None,
-               "solves": 0, "status": ""}
+               "solves": 0, "status": "", "reason": None}
         cert = None
         try:
             if np.all(t == 1.0):
@@ -374,8 +375,8 @@ def scaled_certify(solve, joints, scale, lam, *, groups=None, merit=None,
             # infeasible at this T, a solver failure or a failed proof: not
             # a candidate, recorded, the search goes on
             cert = None
-            row["status"] = f"{getattr(err, 'reason', None) or 'failed'}: " \
-                f"{str(err)[:200]}"
+            row["reason"] = getattr(err, "reason", None) or "failed"
+            row["status"] = f"{row['reason']}: {str(err)[:200]}"
         row["cpu"] = time.process_time() - c1
         record.candidates.append(row)
         record.calls += 1
@@ -390,24 +391,24 @@ def scaled_certify(solve, joints, scale, lam, *, groups=None, merit=None,
             raise CertificateError(
                 f"certify: no certificate at scale={np.asarray(scale)}: "
                 f"{record.candidates[0]['status']}. Try scale=None or "
-                "other factors.", reason="infeasible")
+                "other factors.", reason=record.candidates[0]["reason"])
         record.best, record.cpu = best[2], time.process_time() - c0
         return best[1], record
 
-    first = solve(Js, lam)              # today's certificate, T = I
-    record.calls, record.solves = 1, len(first.search)
-    m0 = float(merit(first))
-    record.candidates.append({"scale": np.ones(n), "lam": lam, "merit": m0,
-                              "solves": len(first.search),
-                              "status": "proven",
-                              "cpu": time.process_time() - c0})
-    best[:] = [m0, first, np.ones(n)]
-    lam_fix = first.lam if first.pair_lam is None else dict(first.pair_lam)
+    m0 = run(np.ones(n), lam)           # today's certificate, T = I
+    first = best[1]
+    if first is None:
+        # T = I failed (infeasible at the user's lambda, or a solver
+        # failure): the other T are tried at the user's lambda as given
+        lam_fix = lam
+    else:
+        lam_fix = first.lam if first.pair_lam is None \
+            else dict(first.pair_lam)
     logs = [0] * len(groups)
     # one pass of coordinate descent: a coarse log2 grid per group, then
     # the neighbours of its best point; the final call (a full certify
     # at the best T when lambda was searched) is kept in the budget
-    reserve = 1 if lam is None else 0
+    reserve = 1 if lam is None and first is not None else 0
     tried = {tuple(logs): m0}
     for gi in range(len(groups)):
         for ladder in (AUTO_COARSE, AUTO_REFINE):
@@ -422,9 +423,19 @@ def scaled_certify(solve, joints, scale, lam, *, groups=None, merit=None,
                     break
                 tried[key] = run(_factors(groups, trial, n), lam_fix)
             ok = {key: v for key, v in tried.items() if v is not None}
-            logs = list(min(ok, key=ok.get))
-    if lam is None and any(v != 0 for v in logs) and \
-            record.calls < budget:
+            if ok:
+                logs = list(min(ok, key=ok.get))
+    if lam is None and first is not None and any(v != 0 for v in logs) \
+            and record.calls < budget:
         run(_factors(groups, logs, n), None)    # lambda searched at best T
     record.best, record.cpu = best[2], time.process_time() - c0
+    if best[1] is None:
+        raise CertificateError(
+            "certify(scale='auto'): no candidate certified: "
+            + "; ".join(f"scale={np.round(r['scale'], 6).tolist()}: "
+                        f"{r['status']}" for r in record.candidates[:4])
+            + ". Try another lam, or scale=None for the diagnosis of the "
+            "LMIs as stated.", reason="infeasible" if all(
+                r["reason"] == "infeasible" for r in record.candidates)
+            else "solver_failure")
     return best[1], record
