@@ -152,6 +152,29 @@ def arm(cells, auto_trajectory):
                   f"{t / t0:.2f}")
 
 
+def arm_margin(cells):
+    """Why "auto" gains on the structured arm: the strictness margin is
+    relative to ||A'||, which the velocity factor 8 shrinks, and the
+    plan-forcing gain g1 goes with the square root of the margin."""
+    from ctrl_pwa.hierarchy.approx.scaling import scaled_joint
+    a = cp.cases.two_link_arm(cells=cells, structured=True)
+    asim = cp.ApproximateSimulation(a.concrete, a.abstraction, P=a.P,
+                                    K=a.K, L=a.L)
+    J = asim.joint(*asim.pairs[0])
+    t = np.array([1.0, 1.0, 8.0, 8.0])
+    print(f"arm {cells}x{cells} structured: ||A'|| = "
+          f"{np.linalg.norm(J.A_prime, 2):.4g}, at velocities x 8 "
+          f"{np.linalg.norm(scaled_joint(J, t).A_prime, 2):.4g}")
+    kw = dict(lam=a.lam, ubar_sup=a.ubar_sup, x2_sup=a.x2_sup,
+              s_procedure=False)
+    for margin, sc in ((None, None), (None, t), (2e-8, None), (1e-9, None)):
+        c = asim.certify(margin=margin, scale=sc, **kw)
+        g1, g2, _ = c.gains(c.pairs[0])
+        print(f"  margin {margin or 1e-7:g} scale "
+              f"{None if sc is None else sc.tolist()}: bound {c.bound:.4g}"
+              f" g1 {g1:.4g} g2 {g2:.6g} proven {c.prove().ok}")
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true",
@@ -168,6 +191,7 @@ def main():
         badly_scaled()
     if args.only in (None, "arm"):
         arm(args.cells, not args.no_trajectory_merit)
+        arm_margin(args.cells)
 
 
 if __name__ == "__main__":
