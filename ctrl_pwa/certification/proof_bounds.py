@@ -282,11 +282,12 @@ def upper_storage(M, w, m=0.0):
     every bound, so it is rounded up like the gains).
 
     With z = fl(M w) and q = fl(sum_i w_i z_i) (any summation order),
-    Higham's bounds give |z - M w| <= gamma_N |M| |w| + N eta and
-    |q - w' z| <= gamma_N |w|' |z| + N eta, so
-    |q - w' M w| <= gamma_{2N+1} |w|' |M| |w| + N eta (2 ||w||_1 + 1),
-    with |w|' |M| |w| itself bounded from above (`ub_matmul`, `ub_sum`).
-    Then q + err + m and the square root are each rounded up once.
+    Higham's bounds give ``abs(z - M w) <= gamma_N abs(M) abs(w) + N eta``
+    and ``abs(q - w' z) <= gamma_N abs(w)' abs(z) + N eta``, so
+    ``abs(q - w' M w) <= gamma_{2N+1} abs(w)' abs(M) abs(w)
+    + N eta (2 ||w||_1 + 1)``, with ``abs(w)' abs(M) abs(w)`` itself
+    bounded from above (`ub_matmul`, `ub_sum`).  Then q + err + m and the
+    square root are each rounded up once.
 
     Parameters
     ----------
