@@ -24,7 +24,7 @@ from .proof_rounding import (ETA, UNIT, gamma_bound, mirror_upper, ub_lin,
                              ub_matmul, ub_sum, up_bound, up_bound_inplace,
                              up_float)
 
-__all__ = ["proven_gains", "proven_precision", "upper_storage"]
+__all__ = ["proven_gains", "proven_precision"]
 
 
 #: Relative inflations of a gain's trial t (`proven_gains`).
