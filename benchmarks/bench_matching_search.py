@@ -60,7 +60,7 @@ def _dyn_start(con, abs_, rtol, rounds=5, tol=None):
     Pk = _lstsq_joint(con, abs_, pairs)[0]
     seen = sol = None
     for _ in range(rounds):
-        rep = admissible_pairs(con, abs_, Pk, "projected", tol)
+        rep = admissible_pairs(con, abs_, Pk, switching="projected", tol=tol)
         if not rep.pairs:
             raise cp.MatchingError("no admissible pair")
         if rep.pairs == seen:

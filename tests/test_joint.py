@@ -120,7 +120,7 @@ def _check_closed_loop(conc, absys, itf, pair, rng, switching="projected"):
         np.testing.assert_allclose(J.C_prime @ om,
                                    conc.Cs[i] @ x1 - H @ x2, atol=1e-12)
         # the cell in omega space is the pair's region in z = [x1; x2]
-        Z = pair_region(conc, absys, P, pair, switching)
+        Z = pair_region(conc, absys, P, pair, switching=switching)
         np.testing.assert_allclose(
             J.Ebar @ np.concatenate([om, [1.0]]),
             Z.slack(np.concatenate([x1, x2])), atol=1e-12)
@@ -237,7 +237,7 @@ def test_own_switching_gives_different_cells():
     assert not own.cells[0, 0].contains(om)
     assert own.cells[0, 1].contains(om)
     Zp = pair_region(c.concrete, c.abstraction, c.P, (0, 0))
-    Zo = pair_region(c.concrete, c.abstraction, c.P, (0, 0), "own")
+    Zo = pair_region(c.concrete, c.abstraction, c.P, (0, 0), switching="own")
     z = np.concatenate([x1, x2])
     assert Zp.contains(z) and not Zo.contains(z)
     assert Zp.dim == Zo.dim == 6

@@ -172,7 +172,7 @@ class CrossCheckReport:
 
 
 @reject_unknown_keywords
-def cross_check(joints_or_cert, lam=None, backend=None, solver=None,
+def cross_check(joints_or_cert, lam=None, *, backend=None, solver=None,
                 rtol=None, **certify_options):
     """Solve one certificate problem with a second modelling backend and
     solver, and compare (paper eqs. (14)/(25),

@@ -541,7 +541,7 @@ class CongruenceSDP:
         return H
 
     # -- the method --------------------------------------------------------------
-    def solve(self, c, tol=None, max_iter=None, accept=None):
+    def solve(self, c, *, tol=None, max_iter=None, accept=None):
         """Minimise c'y over the blocks and rows added so far (Mehrotra's
         predictor-corrector, HKM direction; the master problem of
         ``docs/scale.md``, an extension beyond the paper).

@@ -140,7 +140,7 @@ def storage(cert, pair, omega):
 S_value = storage
 
 
-def simulation_function(cert, pair, omega, kappa=1.0):
+def simulation_function(cert, pair, omega, *, kappa=1.0):
     """V = S / kappa, paper eqs. (12), (13) (Theorem 1) and paper eqs. (23),
     (24) (Theorem 2); ``kappa * V >= ||e||``.
 
@@ -214,7 +214,7 @@ def paper_b(cert, pair, ubar_sup, x2_sup):
     return b
 
 
-def precision(cert, S0, ubar_sup, x2_sup, kind="corrected", kappa=1.0,
+def precision(cert, S0, ubar_sup, x2_sup, *, kind="corrected", kappa=1.0,
               u2_sup=None):
     """A-priori precision delta with ||e(t)|| <= delta for all t >= 0.
 
@@ -417,7 +417,7 @@ class TrajectoryBound:
     (1.5, -0.5)
     """
 
-    def __init__(self, cert, check=True):
+    def __init__(self, cert, *, check=True):
         cert = _check_cert(cert)
         _require_common(cert, "the trajectory bound")
         # the bound needs a proven certificate (cached after the first

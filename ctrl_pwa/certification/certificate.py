@@ -458,7 +458,7 @@ class Certificate:
     proven_precision = certificate_bounds.proven_precision
 
     # -- proof ---------------------------------------------------------------
-    def prove(self, raise_on_failure=True, bounds=True):
+    def prove(self, *, raise_on_failure=True, bounds=True):
         """Prove in floating point that the stored numbers satisfy paper
         eqs. (14), (15) / (25), (26) exactly:
         (L1), (L2) strictly, (L3), and the exact side conditions (an
@@ -503,7 +503,7 @@ class Certificate:
         return rep
 
     # -- verification -------------------------------------------------------
-    def verify(self, rtol=None, raise_on_failure=True):
+    def verify(self, *, rtol=None, raise_on_failure=True):
         """Recompute every LMI's eigenvalues in numpy from the stored
         numbers (paper eqs. (14), (15),
         (25), (26)).

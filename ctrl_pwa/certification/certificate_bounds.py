@@ -238,7 +238,7 @@ def m_max(self):
     return max([float(v) for v in self.m.values()] + [0.0])
 
 
-def d_bar(self, ubar_sup, x2_sup, pair=None, u2_sup=None):
+def d_bar(self, ubar_sup, x2_sup, *, pair=None, u2_sup=None):
     """dbar = max over pairs of g1 ubar_sup + g2 c_sup_p + g3 x2_sup
     (D9; the sup of the disturbance term in the proof of Theorem 1),
     with c_sup_p = ``J_p.c_bound`` (g2 c_sup_p is

@@ -236,7 +236,7 @@ class BoundExplanation:
         """
         return math.fsum(t.value for t in self.terms if t.binding)
 
-    def to_pandas(self, per_pair=False):
+    def to_pandas(self, *, per_pair=False):
         """The terms as a table (`ctrl_pwa.present.tables.explanation_table`):
         one row per term with ``key``, ``term``, ``formula``, ``value``, ``share``,
         ``binding``, ``knob`` and ``pair`` (an extension beyond the paper).
@@ -399,7 +399,7 @@ def explain_precision(cert, S0=0.0, ubar_sup=None, x2_sup=None,
                                     "u2_sup": u2})
 
 
-def explain_trajectory(cert, time, pairs_t, x2, ubar, S0, at=None,
+def explain_trajectory(cert, time, pairs_t, x2, ubar, S0, *, at=None,
                        reference=None):
     """The terms of the comparison bound of D9 along sampled signals (the
     trajectory version of paper eqs. (16), (27); an extension beyond the
@@ -572,7 +572,7 @@ def _psi(x):
     return (-math.expm1(-x) - x * math.exp(-x)) / (x * x)
 
 
-def explain(obj, kind=None, *, S0=None, x1_0=None, x2_0=None,
+def explain(obj, *, kind=None, S0=None, x1_0=None, x2_0=None,
             ubar_sup=None, x2_sup=None, u2_sup=None, at=None):
     """Take an error bound apart into its terms: which one dominates, as a
     share of the bound, and which knob moves it (an extension beyond the

@@ -245,7 +245,7 @@ def _pair_rates(items, solver, rtol, margin):
     return out
 
 
-def pair_decay_rates(cert, solver=None, rtol=None, margin=None,
+def pair_decay_rates(cert, *, solver=None, rtol=None, margin=None,
                      client=None):
     """The largest decay rate lambda_p of every pair for the certificate's
     Mbar (its (L3), paper eqs. (15), (26), with lambda

@@ -352,7 +352,7 @@ def _prove_group(Xh, R, zero, strict, tb, Mb, bounds):
     return ok, s, lower, margin, np.sum(~keep, axis=-1)
 
 
-def prove_certificate(cert, raise_on_failure=True, bounds=True):
+def prove_certificate(cert, *, raise_on_failure=True, bounds=True):
     """Prove a certificate's LMIs in floating point (see the module
     docstring for the theorem): `Certificate.prove`.
 

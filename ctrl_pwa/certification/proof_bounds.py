@@ -196,7 +196,8 @@ def _proven_gains(cert):
             {p: g.get((p, 3), 0.0) for p in cert.pairs})
 
 
-def proven_precision(cert, S0=0.0, ubar_sup=None, x2_sup=None, report=None):
+def proven_precision(cert, S0=0.0, ubar_sup=None, x2_sup=None, *,
+                     report=None):
     """A rigorous upper bound of the corrected precision of D9,
     max(S0, sqrt(m) + 2 dbar / lambda), for a PROVEN certificate:
     the LMIs are proven first (`prove_certificate`, raising

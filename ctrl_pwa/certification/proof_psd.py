@@ -159,7 +159,7 @@ def psd_batch(Xh, R, keep, mu=None):
     return ok, s, delta, c, r
 
 
-def prove_psd(X, R=None, strict=False):
+def prove_psd(X, R=None, *, strict=False):
     """Prove that every symmetric X' with ``|X' - X| <= R`` is positive
     semidefinite (definite with ``strict``), by Rump's Cholesky test (see
     the module docstring; the test behind the proof of the paper's LMIs,

@@ -104,7 +104,7 @@ def _repaired(cert, eps, eta):
     return new
 
 
-def repair_certificate(cert, ladder=REPAIR_LADDER, return_info=False,
+def repair_certificate(cert, *, ladder=REPAIR_LADDER, return_info=False,
                        prove=None):
     """A certificate that is proven: ``cert`` itself when its raw proof
     passes, else a NEW one with M, m, W scaled by (1 + eps), U and W

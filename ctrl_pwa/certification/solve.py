@@ -194,9 +194,10 @@ def _pair_lams(joints, lam):
 
 
 @reject_unknown_keywords
-def certify(joints, lam=None, solver=None, structure="common", ubar_sup=1.0,
-            x2_sup=1.0, lam_range=None, margin=None, verbose=False,
-            lam_rtol=None, backend="picos", method="auto", client=None):
+def certify(joints, lam=None, *, solver=None, structure="common",
+            ubar_sup=1.0, x2_sup=1.0, lam_range=None, margin=None,
+            verbose=False, lam_rtol=None, backend="picos", method="auto",
+            client=None):
     """Certify a simulation function for all pairs (paper Theorems 1, 2).
 
     Solves paper eqs. (14) and (15) (Theorem 1) or paper eqs. (25)

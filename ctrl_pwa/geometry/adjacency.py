@@ -241,7 +241,7 @@ class RegionAdjacency:
     (1, 1, 2)
     """
 
-    def __init__(self, regions, tol=None, facets=True):
+    def __init__(self, regions, *, tol=None, facets=True):
         tol = get_default("polyhedron.interior_rtol", tol)
         self.tol = float(tol)
         self._regions = list(regions)
@@ -448,7 +448,7 @@ class RegionAdjacency:
             self._contact_nbrs = [sorted(v) for v in nb]
         return list(self._contact_nbrs[int(i)])
 
-    def contains_all(self, x, tol=None):
+    def contains_all(self, x, *, tol=None):
         """Boolean array: which regions X^i of paper eq. (1) contain
         ``x`` (the test of `Polyhedron.contains`, vectorised over all rows
         at once; an extension beyond the paper, see ``docs/scale.md``).
@@ -483,7 +483,7 @@ class RegionAdjacency:
         nbad = np.bincount(rows.owner[bad], minlength=self.nregions)
         return nbad == 0
 
-    def locate(self, x, tol=None, hint=None):
+    def locate(self, x, *, tol=None, hint=None):
         """A region containing ``x``, or None.
 
         Without ``hint`` the lowest index (as a scan in index order would
@@ -519,13 +519,13 @@ class RegionAdjacency:
         (0, 1, 1)
         """
         if hint is not None:
-            k = self.locate_near(x, hint, tol)
+            k = self.locate_near(x, hint, tol=tol)
             if k is not None:
                 return k
-        inside = np.flatnonzero(self.contains_all(x, tol))
+        inside = np.flatnonzero(self.contains_all(x, tol=tol))
         return int(inside[0]) if len(inside) else None
 
-    def locate_near(self, x, hint, tol=None):
+    def locate_near(self, x, hint, *, tol=None):
         """``hint`` if its region contains ``x``, else the lowest-index
         facet neighbour of ``hint`` that does, else the lowest-index
         contact neighbour, else None: the part of `locate` whose cost does
@@ -557,16 +557,16 @@ class RegionAdjacency:
         (1, None)
         """
         hint = int(hint)
-        if self._regions[hint].contains(x, tol):
+        if self._regions[hint].contains(x, tol=tol):
             return hint
         for group in (self.neighbors(hint), self.contact_neighbors(hint)):
             for k in group:
-                if self._regions[k].contains(x, tol):
+                if self._regions[k].contains(x, tol=tol):
                     return k
         return None
 
 
-def region_adjacency(regions, tol=None):
+def region_adjacency(regions, *, tol=None):
     """Facet adjacency and overlaps of ``regions`` without an LP for every
     pair (see the module docs; an extension beyond the paper, for the
     regions of paper eq. (1)).
@@ -597,4 +597,4 @@ def region_adjacency(regions, tol=None):
     >>> (0, 3) in adj.contacts, adj.nlp
     (True, 4)
     """
-    return RegionAdjacency(list(regions), tol)
+    return RegionAdjacency(list(regions), tol=tol)

@@ -78,7 +78,7 @@ class Polyhedron:
     True
     """
 
-    def __init__(self, E, f, dim=None):
+    def __init__(self, E, f, *, dim=None):
         E = _as_real("E", E)
         if E.size == 0:
             if dim is None:
@@ -231,7 +231,7 @@ class Polyhedron:
         return np.maximum(np.maximum(1.0, np.abs(self.f)),
                           np.multiply.outer(xn, self._row_norms))
 
-    def contains(self, x, tol=None):
+    def contains(self, x, *, tol=None):
         """Whether ``x`` (shape (n,) or (N, n)) satisfies E x >= f.
 
         A row k may be violated by ``tol * max(1, |f_k|, ||E_k|| ||x||)``
@@ -262,7 +262,7 @@ class Polyhedron:
     def __contains__(self, x):
         return bool(self.contains(x))
 
-    def active(self, x, tol=None):
+    def active(self, x, *, tol=None):
         """Boolean mask of the rows that hold with equality at ``x``
         (within the tolerance of `contains`).
 
@@ -289,7 +289,7 @@ class Polyhedron:
         return np.abs(s) <= tol * self._scale(x)
 
     # -- LP based queries -------------------------------------------------
-    def chebyshev_center(self, max_radius=None):
+    def chebyshev_center(self, *, max_radius=None):
         """Centre and radius of the largest inscribed Euclidean ball.
 
         Used to decide whether a region of paper eq. (1) or a cell of
@@ -394,7 +394,7 @@ class Polyhedron:
         center, _ = self.chebyshev_center()
         return center is None
 
-    def has_interior(self, tol=None):
+    def has_interior(self, *, tol=None):
         """True when the Chebyshev radius exceeds
         ``tol * max(1, ||centre||)`` (default ``defaults['polyhedron.interior_rtol']``).
 
@@ -414,9 +414,9 @@ class Polyhedron:
         >>> cp.Polyhedron.box([0, 0], [1, 0]).has_interior()   # a segment
         False
         """
-        return self.interior_witness(tol)[0] is not None
+        return self.interior_witness(tol=tol)[0] is not None
 
-    def interior_witness(self, tol=None):
+    def interior_witness(self, *, tol=None):
         """A point deep inside the set: the Chebyshev centre when the
         interior is non-empty (the test of `has_interior`), else None.
 
@@ -491,7 +491,7 @@ class Polyhedron:
                     return False
         return True
 
-    def remove_duplicate_rows(self, tol=None):
+    def remove_duplicate_rows(self, *, tol=None):
         """The same set without repeated constraints.
 
         Used on the pair regions of paper eq. (20).
@@ -623,7 +623,7 @@ class Polyhedron:
             raise DimensionError("box has lo > hi in some coordinate.")
         return lo.astype(float), hi.astype(float)
 
-    def vertices(self, box=None, tol=None):
+    def vertices(self, *, box=None, tol=None):
         """Vertices of the polyhedron (clipped to ``box`` if given).
 
         Enumerates the n-row subsets of the (normalised) rows of E, solves
@@ -680,7 +680,7 @@ class Polyhedron:
         E = P.E[keep_rows] / P._row_norms[keep_rows, None]
         f = P.f[keep_rows] / P._row_norms[keep_rows]
         return vertex_points(E, f, center, r,
-                             lambda X: P.contains(X, tol))
+                             lambda X: P.contains(X, tol=tol))
 
     def _default_box(self, ax, dims):
         """Clipping box for `plot`: the axis limits on ``dims`` when the
@@ -695,7 +695,7 @@ class Polyhedron:
                 lo[d], hi[d] = min(lim), max(lim)
         return lo, hi
 
-    def plot(self, ax=None, dims=(0, 1), box=None, **kwargs):
+    def plot(self, ax=None, *, dims=(0, 1), box=None, **kwargs):
         """Draw the projection of the set on the coordinates ``dims``.
 
         An extension beyond the paper (drawing the regions of paper eq.

@@ -126,7 +126,7 @@ class _Pair:
         # deviation input w lies in a ball of radius c_bound + ||offset||
         self.cbar = float(J.c_bound) + float(np.linalg.norm(self.off))
         reg = pair_region(asim.concrete_modes, asim.abstraction_modes, asim.P, p,
-                          asim.abstraction_switching)
+                          switching=asim.abstraction_switching)
         n = self.A11.shape[0]
         self.E1 = np.asarray(reg.E, float)[:, :n]
         self.E2 = np.asarray(reg.E, float)[:, n:]

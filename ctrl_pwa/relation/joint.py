@@ -198,7 +198,7 @@ class JointSystem:
         return np.hstack([self.C_prime, np.zeros((self.C_prime.shape[0], 1))])
 
 
-def joint_system(concrete, abstraction, interface, pair,
+def joint_system(concrete, abstraction, interface, pair, *,
                  switching="projected", compensate_offsets=False):
     """Joint system of the pair (i, j) under the interface (paper eqs.
     (11), (22); cell bounding of paper eq. (20)).
@@ -273,7 +273,7 @@ def joint_system(concrete, abstraction, interface, pair,
                          compensate_offsets=compensate_offsets)[0]
 
 
-def joint_systems(concrete, abstraction, interface, pairs,
+def joint_systems(concrete, abstraction, interface, pairs, *,
                   switching="projected", compensate_offsets=False):
     """`joint_system` of many pairs (paper eq. (22)),
     sharing what pairs have in common.

@@ -427,8 +427,8 @@ class MatchingSolution:
         return max(self.residuals.values())
 
 
-def solve_matching(concrete, abstraction, P=None, pairs=None,
-                   rtol=None, *, exact=True, injective_rtol=None):
+def solve_matching(concrete, abstraction, P=None, pairs=None, *,
+                   rtol=None, exact=True, injective_rtol=None):
     """Solve the matching equations with one common P (paper eqs.
     (6), (9); D3).
 

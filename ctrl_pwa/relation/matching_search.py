@@ -317,7 +317,7 @@ class _Search:
         i, j = pair
         Xj = self.abs.regions[j]
         cell = Polyhedron(Xj.E @ np.linalg.pinv(P), Xj.f, dim=self.n)
-        return self.con.regions[i].intersect(cell).has_interior(self.tol)
+        return self.con.regions[i].intersect(cell).has_interior(tol=self.tol)
 
     # -- the search -----------------------------------------------------------
     def run(self):
@@ -424,8 +424,8 @@ class _Search:
                     consistent=False, note=note))
                 return
             P = sol.P
-            rep = admissible_pairs(self.con, self.abs, P, "projected",
-                                   self.tol)
+            rep = admissible_pairs(self.con, self.abs, P,
+                                   switching="projected", tol=self.tol)
             if list(rep.pairs) == pairs:
                 break
             if not rep.pairs:
@@ -606,7 +606,7 @@ def _match_by_search(con, abs_, rtol, tol, max_pairings, first_error,
                         max_pairings=max_pairings)
     if res.solutions:
         best = res.best
-        rep = admissible_pairs(con, abs_, best.P, "projected", tol)
+        rep = admissible_pairs(con, abs_, best.P, switching="projected", tol=tol)
         sol = best.solution
         meta = dict(sol.meta)
         meta.update(method="search", tried=res.tried,
@@ -650,8 +650,8 @@ def _match_by_search(con, abs_, rtol, tol, max_pairings, first_error,
                         entries=getattr(first_error, "entries", None))
 
 
-def match_and_pair(concrete, abstraction, P=None, switching="projected",
-                   rtol=None, max_iter=5, tol=None, *, max_pairings=None):
+def match_and_pair(concrete, abstraction, P=None, *, switching="projected",
+                   rtol=None, max_iter=5, tol=None, max_pairings=None):
     """Find P, the admissible pairs and the matching together.
 
     With D5 the admissible pairs depend on P (through E_cj = E_aj pinv(P))
@@ -724,7 +724,7 @@ def match_and_pair(concrete, abstraction, P=None, switching="projected",
     n, m = con.nstates, abs_.nstates
     if P is not None:
         P = as_P(P, n, m)
-        rep = admissible_pairs(con, abs_, P, "projected", tol)
+        rep = admissible_pairs(con, abs_, P, switching="projected", tol=tol)
         sol = solve_matching(con, abs_, P=P, pairs=rep.pairs, rtol=rtol)
     else:
         try:
@@ -735,7 +735,7 @@ def match_and_pair(concrete, abstraction, P=None, switching="projected",
             sol, rep = _match_by_search(con, abs_, rtol, tol, max_pairings,
                                         err, max_iter)
     if switching == "own":
-        rep = admissible_pairs(con, abs_, sol.P, "own", tol)
+        rep = admissible_pairs(con, abs_, sol.P, switching="own", tol=tol)
         extra = [pr for pr in rep.pairs if pr not in sol.pairs]
         if extra:
             ls = solve_matching(con, abs_, P=sol.P, pairs=extra, rtol=rtol,
@@ -762,7 +762,7 @@ def _alternate(con, abs_, rtol, max_iter, tol):
     seen = None
     sol = rep = None
     for _ in range(max(1, int(max_iter))):
-        rep = admissible_pairs(con, abs_, Pk, "projected", tol)
+        rep = admissible_pairs(con, abs_, Pk, switching="projected", tol=tol)
         if not rep.pairs:
             raise MatchingError(
                 "no admissible pair for the current P; give P or "
@@ -772,7 +772,7 @@ def _alternate(con, abs_, rtol, max_iter, tol):
         sol = solve_matching(con, abs_, pairs=rep.pairs, rtol=rtol)
         seen, Pk = rep.pairs, sol.P
     else:
-        rep = admissible_pairs(con, abs_, Pk, "projected", tol)
+        rep = admissible_pairs(con, abs_, Pk, switching="projected", tol=tol)
         if rep.pairs != seen:
             raise MatchingError(
                 f"the admissible pairs did not settle after {max_iter} "

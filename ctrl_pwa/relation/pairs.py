@@ -107,7 +107,7 @@ def ebar_rows(con, abs_, P, pair, switching, Pp=None):
     Ebar = np.vstack(rows) if rows else np.zeros((0, n + m + 1))
     return Ebar, Ec, fc
 
-def pair_region(concrete, abstraction, P, pair, switching="projected"):
+def pair_region(concrete, abstraction, P, pair, *, switching="projected"):
     """Region of the pair (i, j) in the closed-loop state z = [x_1; x_2].
 
     This is where the simulator keeps the pair active (the cell of paper
@@ -229,7 +229,7 @@ def _classify(X, tol):
     """None when X has interior, else the reason it has none (a product
     of orthogonal intervals is decided in closed form,
     `Polyhedron.interior_witness`, else by the Chebyshev LP)."""
-    if X.interior_witness(tol)[0] is not None:
+    if X.interior_witness(tol=tol)[0] is not None:
         return None
     center, r = X.chebyshev_center()
     if center is None or (r < 0 and not X.contains(center)):
@@ -241,7 +241,7 @@ def _classify(X, tol):
             "touch")
 
 
-def admissible_pairs(concrete, abstraction, P, switching="projected",
+def admissible_pairs(concrete, abstraction, P, *, switching="projected",
                      tol=None):
     """Admissible pairs (i, j): joint cells with non-empty interior (D4).
 

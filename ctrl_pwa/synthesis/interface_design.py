@@ -25,7 +25,7 @@ __all__ = ["design_interface", "is_hurwitz", "GAIN_CONVENTIONS"]
 GAIN_CONVENTIONS = ("paper", "python-control")
 
 
-def is_hurwitz(A, margin=None):
+def is_hurwitz(A, *, margin=None):
     """Whether every eigenvalue of ``A`` has real part below
     ``-margin * max(1, ||A||_2)``.
 
@@ -291,7 +291,7 @@ def _lqr_gains(As, Bs, Qw, Rw, what, margin=None):
     for i in reps:
         if not flags[i] and i in batched:
             gains[i] = _lqr_gain(As[i], Bs[i], Qw, Rw, what(i))
-            flags[i] = is_hurwitz(As[i] + Bs[i] @ gains[i], margin)
+            flags[i] = is_hurwitz(As[i] + Bs[i] @ gains[i], margin=margin)
     keys = [first[(A.shape, B.shape, A.tobytes(), B.tobytes())]
             for A, B in zip(As, Bs)]
     return ([gains[k].copy() for k in keys],
@@ -320,7 +320,7 @@ def _place_gain(A, B, poles, what):
     return -np.asarray(K, dtype=float)
 
 
-def design_interface(concrete, abstraction, matching, K=None, L=None,
+def design_interface(concrete, abstraction, matching, *, K=None, L=None,
                      R=None, poles=None, lqr_weights=None,
                      margin=None, gain_convention="paper", gain_bound=None,
                      codesign=None):
@@ -452,7 +452,7 @@ def design_interface(concrete, abstraction, matching, K=None, L=None,
             f"(paper mode {i + 1}): eigenvalue {_fmt_eig(z)} has the "
             "largest real part.  "
             + (_sign_hint("K", gain_convention)
-               if is_hurwitz(con.As[i] - con.Bs[i] @ Ki, margin) else
+               if is_hurwitz(con.As[i] - con.Bs[i] @ Ki, margin=margin) else
                "Use K='place' with poles=[...] in the open left "
                "half-plane, or an LQR gain (K=None)."))
 
@@ -470,14 +470,14 @@ def design_interface(concrete, abstraction, matching, K=None, L=None,
             Ls = [-Lj for Lj in Ls]
     for j, Lj in enumerate(Ls):
         Fcl = abs_.As[j] + abs_.Bs[j] @ Lj
-        if not is_hurwitz(Fcl, margin):
+        if not is_hurwitz(Fcl, margin=margin):
             z = _worst_eig(Fcl)
             raise GainError(
                 f"F_j + G_j L_j is not Hurwitz for abstraction mode j = {j} "
                 f"(paper mode {j + 1}): eigenvalue {_fmt_eig(z)} has the "
                 "largest real part.  "
                 + (_sign_hint("L", gain_convention)
-                   if is_hurwitz(abs_.As[j] - abs_.Bs[j] @ Lj, margin) else
+                   if is_hurwitz(abs_.As[j] - abs_.Bs[j] @ Lj, margin=margin) else
                    "Choose L_j with F_j + G_j L_j stable (e.g. L_j = -k I "
                    "with k large enough), or L=None for LQR."))
 
@@ -516,7 +516,7 @@ def design_interface(concrete, abstraction, matching, K=None, L=None,
         Ks = design.K
         meta["codesign"] = design
         for i, Ki in enumerate(Ks):
-            if not is_hurwitz(con.As[i] + con.Bs[i] @ Ki, margin):
+            if not is_hurwitz(con.As[i] + con.Bs[i] @ Ki, margin=margin):
                 raise GainError(
                     f"the co-designed K_i does not stabilise concrete mode "
                     f"i = {i} (paper {i + 1}); raise gain_bound.")

@@ -57,7 +57,7 @@ class GriddedPWASystem(PWASystem):
     True
     """
 
-    def __init__(self, modes, edges, coords, bounded=False, offsets=None,
+    def __init__(self, modes, edges, coords, *, bounded=False, offsets=None,
                  disturbance_bound=None, linearization=None, name=None):
         self._edges = [np.asarray(e, dtype=float) for e in edges]
         self._coords = tuple(int(c) for c in coords)
@@ -143,7 +143,7 @@ class GriddedPWASystem(PWASystem):
             idx.append(min(max(k, 0), e.size - 2))
         return tuple(idx)
 
-    def mode(self, x, tol=None, hint=None):
+    def mode(self, x, *, tol=None, hint=None):
         """Index of the first grid cell containing ``x`` (paper eq.
         (1)); on a shared face the lower cell.
 
@@ -184,15 +184,15 @@ class GriddedPWASystem(PWASystem):
         x = self._as_state(x)
         hint = self._check_hint(hint)
         if hint is not None:
-            k = self._adjacency.locate_near(x, hint, tol)
+            k = self._adjacency.locate_near(x, hint, tol=tol)
             if k is not None:
                 return k
         cell = self.cell_of(x)
         if cell is not None:
             k = int(np.ravel_multi_index(cell, self._shape))
-            if self._regions[k].contains(x, tol):
+            if self._regions[k].contains(x, tol=tol):
                 return k
-        return super().mode(x, tol)
+        return super().mode(x, tol=tol)
 
     def simulate(self, T=None, x0=None, inputs=None, disturbance=None,
                  **options):

@@ -113,7 +113,7 @@ class CellLinearization:
         """True for a sampled estimate (not a proven bound)."""
         return self.method == "sampled"
 
-    def contains(self, x, u, rtol=None):
+    def contains(self, x, u, *, rtol=None):
         """Whether (x, u) lies in the box where ``error_bound`` holds
         (an extension beyond the paper: the box of the cell's error bound,
         see the theory page, "From a nonlinear model").

@@ -23,7 +23,7 @@ def find_empty(regions, tol=None):
     """Indices (and radii) of the regions without interior."""
     out = []
     for k, R in enumerate(regions):
-        c, r = R.interior_witness(tol)
+        c, r = R.interior_witness(tol=tol)
         if c is None:
             out.append((k, r))
     return out
@@ -36,7 +36,7 @@ def find_overlaps(regions, tol=None):
     direction, `ctrl_pwa.geometry.adjacency`) get an LP; the result is the one of
     an LP for every pair.
     """
-    return RegionAdjacency(regions, tol, facets=False).overlaps
+    return RegionAdjacency(regions, tol=tol, facets=False).overlaps
 
 
 def _separated(P, Q, tol=None):
@@ -80,7 +80,7 @@ def _difference(P, Q, tol=None):
     closure of P \\ Q and intersect only on boundaries.
     """
     if _separated(P, Q, tol) or \
-            P.intersect(Q).interior_witness(tol)[0] is None:
+            P.intersect(Q).interior_witness(tol=tol)[0] is None:
         return [P]                 # Q does not cut P: keep P whole
     pieces = []
     E, f = P.E, P.f
@@ -89,7 +89,7 @@ def _difference(P, Q, tol=None):
         rows_f = np.concatenate([f, Q.f[:k], -Q.f[k:k + 1]])
         piece = _tighten(Polyhedron(rows_E, rows_f, dim=P.dim))
         if piece is not None and \
-                piece.interior_witness(tol)[0] is not None:
+                piece.interior_witness(tol=tol)[0] is not None:
             pieces.append(piece)
     return pieces
 
@@ -101,7 +101,7 @@ def find_gaps(domain, regions, tol=None):
     keeping only pieces with non-empty interior; one witness (Chebyshev
     centre) per remaining piece.
     """
-    pieces = [domain] if domain.interior_witness(tol)[0] is not None \
+    pieces = [domain] if domain.interior_witness(tol=tol)[0] is not None \
         else []
     for R in regions:
         new = []
@@ -110,7 +110,7 @@ def find_gaps(domain, regions, tol=None):
         pieces = new
         if not pieces:
             break
-    return [p.interior_witness(tol)[0] for p in pieces]
+    return [p.interior_witness(tol=tol)[0] for p in pieces]
 
 
 @dataclass

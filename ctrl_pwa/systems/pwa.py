@@ -359,7 +359,7 @@ class PWASystem(ct.NonlinearIOSystem):
                 f"{self.nstates} states.")
         return x
 
-    def modes_of(self, x, tol=None):
+    def modes_of(self, x, *, tol=None):
         """All regions containing ``x`` (several on shared boundaries).
 
         Membership as in `Polyhedron.contains` (regions of paper eq.
@@ -382,9 +382,9 @@ class PWASystem(ct.NonlinearIOSystem):
         ([0, 1], [1])
         """
         x = self._as_state(x)
-        return np.flatnonzero(self._adjacency.contains_all(x, tol)).tolist()
+        return np.flatnonzero(self._adjacency.contains_all(x, tol=tol)).tolist()
 
-    def mode(self, x, tol=None, hint=None):
+    def mode(self, x, *, tol=None, hint=None):
         """Index of the first region of paper eq. (1) containing ``x``.
 
         On a boundary shared by several regions the lowest index is
@@ -434,7 +434,7 @@ class PWASystem(ct.NonlinearIOSystem):
         """
         x = self._as_state(x)
         hint = self._check_hint(hint)
-        k = self._adjacency.locate(x, tol, hint)
+        k = self._adjacency.locate(x, tol=tol, hint=hint)
         if k is not None:
             return k
         gap = get_default("polyhedron.interior_rtol") * max(
@@ -546,7 +546,7 @@ class PWASystem(ct.NonlinearIOSystem):
         return self._Cs[i] @ x
 
     # -- partition check ---------------------------------------------------
-    def check(self, domain=None, tol=None):
+    def check(self, domain=None, *, tol=None):
         """Check the partition: empty regions, overlaps and gaps.
 
         The regions X^i of paper eq. (1) should be full-dimensional,
@@ -603,8 +603,8 @@ class PWASystem(ct.NonlinearIOSystem):
                                domain=domain)
 
     # -- plotting -----------------------------------------------------------
-    def plot_partition(self, ax=None, dims=(0, 1), bounds=None, labels=True,
-                       index_base=1, **kwargs):
+    def plot_partition(self, ax=None, *, dims=(0, 1), bounds=None,
+                       labels=True, index_base=1, **kwargs):
         """Draw the regions X^i of paper eq. (1) projected on ``dims``.
 
         Parameters

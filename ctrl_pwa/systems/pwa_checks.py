@@ -108,7 +108,7 @@ def check_regions(regions, nmodes, n):
             f"region {k} has no interior (Chebyshev radius "
             f"{r + 0.0:.3g}); it is empty or lower-dimensional. Check "
             "the sign convention E x >= f (not E x <= f).")
-    adj = RegionAdjacency(out, None, facets=False)
+    adj = RegionAdjacency(out, tol=None, facets=False)
     for i, j, w in adj.overlaps:
         raise RegionError(
             f"regions {i} and {j} overlap (their intersection has "

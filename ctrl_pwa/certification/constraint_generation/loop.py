@@ -167,7 +167,7 @@ def _as_joints(joints):
     return out
 
 
-def certify_constraint_generation(joints, lam, solver=None, ubar_sup=1.0,
+def certify_constraint_generation(joints, lam, *, solver=None, ubar_sup=1.0,
                                   x2_sup=1.0, margin=None, initial=None,
                                   batch=None, max_rounds=None,
                                   verify_rtol=None, objective_rtol=None,

@@ -290,7 +290,7 @@ def simulate(self, T=None, x1_0=None, x2_0=None, ubar=None,
                       if fplant is None else
                       self._plant_loop(p, u_sig, w_sig, tb, fplant))
         reg = pair_region(self._con_modes, self._abs_modes, self.P, p,
-                          self.abstraction_switching)
+                          switching=self.abstraction_switching)
         regions.append(Polyhedron(
             np.hstack([reg.E, np.zeros((reg.nconstraints, 1))]), reg.f,
             dim=n + m + 1))

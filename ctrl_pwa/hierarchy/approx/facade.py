@@ -346,7 +346,7 @@ class ApproximateSimulation:
             if p[0] != i:
                 continue
             region = pair_region(self._con_modes, self._abs_modes, self.P, p,
-                                 self.abstraction_switching)
+                                 switching=self.abstraction_switching)
             if region.contains(np.concatenate([x1, x2])):
                 return p
         raise OutsideDomainError(
