@@ -85,7 +85,8 @@ def closed_loop_regions(asim):
     regions = []
     for p in asim.pairs:
         reg = pair_region(asim.concrete, asim.abstraction, asim.P, p,
-                          switching=asim.abstraction_switching).remove_duplicate_rows()
+                          switching=asim.abstraction_switching)
+        reg = reg.remove_duplicate_rows()
         regions.append(Polyhedron(
             np.hstack([reg.E, np.zeros((reg.nconstraints, 1))]), reg.f,
             dim=n + m + 1))

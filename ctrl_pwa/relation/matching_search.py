@@ -606,7 +606,8 @@ def _match_by_search(con, abs_, rtol, tol, max_pairings, first_error,
                         max_pairings=max_pairings)
     if res.solutions:
         best = res.best
-        rep = admissible_pairs(con, abs_, best.P, switching="projected", tol=tol)
+        rep = admissible_pairs(con, abs_, best.P, switching="projected",
+                               tol=tol)
         sol = best.solution
         meta = dict(sol.meta)
         meta.update(method="search", tried=res.tried,

@@ -477,7 +477,8 @@ def design_interface(concrete, abstraction, matching, *, K=None, L=None,
                 f"(paper mode {j + 1}): eigenvalue {_fmt_eig(z)} has the "
                 "largest real part.  "
                 + (_sign_hint("L", gain_convention)
-                   if is_hurwitz(abs_.As[j] - abs_.Bs[j] @ Lj, margin=margin) else
+                   if is_hurwitz(abs_.As[j] - abs_.Bs[j] @ Lj,
+                                 margin=margin) else
                    "Choose L_j with F_j + G_j L_j stable (e.g. L_j = -k I "
                    "with k large enough), or L=None for LQR."))
 

@@ -382,7 +382,8 @@ class PWASystem(ct.NonlinearIOSystem):
         ([0, 1], [1])
         """
         x = self._as_state(x)
-        return np.flatnonzero(self._adjacency.contains_all(x, tol=tol)).tolist()
+        inside = self._adjacency.contains_all(x, tol=tol)
+        return np.flatnonzero(inside).tolist()
 
     def mode(self, x, *, tol=None, hint=None):
         """Index of the first region of paper eq. (1) containing ``x``.
