@@ -268,9 +268,10 @@ class RegionAdjacency:
             self._build_facets()
 
     @classmethod
-    def _from_grid(cls, regions, shape, tol=None):
+    def from_grid(cls, regions, shape, *, tol=None):
         """The adjacency of the boxes of a grid, read off the cell indices
-        (no LP).
+        (no LP; the regions X^i of paper eq. (1) on a box grid, an
+        extension beyond the paper, see ``docs/scale.md``).
 
         ``regions`` are the cells of a grid of ``shape`` cells in C order
         of the grid index, as built by `ctrl_pwa.GriddedPWASystem`.  Boxes
@@ -280,7 +281,40 @@ class RegionAdjacency:
         overlap with interior in every other coordinate), and they meet at
         all (a contact, corners included) when the indices differ by at
         most one in every coordinate.  These are the pairs the generic
-        construction finds with LPs.
+        construction finds with LPs.  The boxes are not checked: give the
+        cells of one grid with strictly increasing edges.
+
+        Parameters
+        ----------
+        regions : list of Polyhedron
+            The grid's boxes, one per cell, in C order of the cell index.
+        shape : tuple of int
+            Cells per gridded coordinate; ``prod(shape) == len(regions)``.
+        tol : float, optional
+            Interior tolerance kept for `locate` and `contains_all`
+            (default ``defaults['polyhedron.interior_rtol']``, read at
+            call time), as in `RegionAdjacency`.
+
+        Returns
+        -------
+        RegionAdjacency
+            With ``nlp == 0`` and no overlaps.
+
+        Raises
+        ------
+        DimensionError
+            When ``prod(shape)`` differs from the number of regions.
+
+        Examples
+        --------
+        Two unit boxes side by side on a 2 x 1 grid of the line:
+
+        >>> import ctrl_pwa as cp
+        >>> boxes = [cp.Polyhedron.box([0.0], [1.0]),
+        ...          cp.Polyhedron.box([1.0], [2.0])]
+        >>> adj = cp.RegionAdjacency.from_grid(boxes, (2,))
+        >>> adj.facets, adj.nlp, adj.locate([1.5])
+        ([(0, 1)], 0, 1)
         """
         self = cls.__new__(cls)
         self.tol = float(get_default("polyhedron.interior_rtol", tol))

@@ -100,7 +100,7 @@ class GriddedPWASystem(PWASystem):
         # increasing edges make every box full-dimensional and the boxes
         # meet only on faces, so no LP per pair is needed, and the facet
         # adjacency (cells whose indices differ by one in one coordinate)
-        # is read off the grid (RegionAdjacency._from_grid, no LP).
+        # is read off the grid (RegionAdjacency.from_grid, no LP).
         check_edges(self._edges, self._coords, n)
         ncells = int(np.prod(self._shape))
         if ncells != nmodes:
@@ -109,7 +109,7 @@ class GriddedPWASystem(PWASystem):
                 "modes were given; give one mode per cell (C order).")
         boxes = [cell_box(self._edges, self._coords, k, n, self._bounded)
                  for k in itertools.product(*(range(s) for s in self._shape))]
-        return boxes, RegionAdjacency._from_grid(boxes, self._shape)
+        return boxes, RegionAdjacency.from_grid(boxes, self._shape)
 
     def cell_of(self, x):
         """Grid index of the cell containing ``x`` (lowest on a face), or
