@@ -40,35 +40,20 @@ ALLOWED = {
         "value": "data: the caller's value, None meaning the default"},
     "ctrl_pwa.progress.set_progress": {
         "enabled": "data: the setting itself (its only argument)"},
-    # -- present (outside this pass: issue 20 item 7 left open here) --------
-    "ctrl_pwa.present.tables.to_pandas": {
-        "kappa": "PENDING: present/ not converted in this pass"},
-    "ctrl_pwa.present.plotting.plot_outputs": {
-        "ax": _AX,
-        **{p: "PENDING: present/ not converted in this pass"
-           for p in ("bounds", "start", "target", "dims", "index_base")}},
-    "ctrl_pwa.present.plotting.plot_simulation_function": {
-        "kappa": "PENDING: present/ not converted in this pass",
-        "ax": _AX},
-    "ctrl_pwa.present.plotting.plot_bounds": {
-        **{p: "PENDING: present/ not converted in this pass"
-           for p in ("kappa", "kinds", "log")},
-        "ax": _AX},
-    "ctrl_pwa.present.plotting.plot_hybrid_response": {
-        "ax": _AX,
-        **{p: "PENDING: present/ not converted in this pass"
-           for p in ("outputs", "shade", "index_base", "legend")}},
+    # -- present ------------------------------------------------------------
+    "ctrl_pwa.present.plotting.plot_outputs": {"ax": _AX},
+    "ctrl_pwa.present.plotting.plot_hybrid_response": {"ax": _AX},
     # -- geometry -----------------------------------------------------------
     "ctrl_pwa.geometry.polyhedron.Polyhedron.plot": {"ax": _AX},
     # -- simulation ---------------------------------------------------------
+    # as_signal(value, size, name): the value, the dimension it must have
+    # and the name its messages use, passed positionally by every caller.
     "ctrl_pwa.simulation.signals.Signal": {
         "value": "data: the signal itself",
-        "size": "PENDING: simulation/ not converted in this pass",
-        "name": "PENDING: simulation/ not converted in this pass"},
+        "size": "data: the dimension, as as_signal(value, size, name)",
+        "name": "as as_signal(value, size, name): the label of messages"},
     "ctrl_pwa.simulation.signals.Signal.sup_norm": {
         "states": "data: the states a state-dependent signal reads"},
-    "ctrl_pwa.simulation.switching.one_sided": {
-        "rtol": "PENDING: simulation/ not converted in this pass"},
     "ctrl_pwa.simulation.results.HybridResponse.plot": {"ax": _AX},
     # -- systems ------------------------------------------------------------
     "ctrl_pwa.systems.pwa_simulation.simulate_pwa": {
@@ -136,13 +121,16 @@ ALLOWED = {
         "random": "data: the random-search result drawn beside result"},
     "ctrl_pwa.hierarchy.planning.result.Plan.plot": {"ax": _AX},
     "ctrl_pwa.hierarchy.reach_tube.covering_directions": {
-        "n_dirs": "PENDING: reach_tube not converted in this pass"},
+        "n_dirs": "data: how many directions in R^k to make (the doctest "
+                  "and tests call covering_directions(k, n))"},
     "ctrl_pwa.hierarchy.reach_result.ReachWindow": {
         p: "data: a record's fields" for p in ("cover", "max_bound", "reason")},
     "ctrl_pwa.hierarchy.reach.reach_margins": {
         "times": "data: the sample times (the step grid when None)"},
+    # PENDING: an option, but its one caller is in hierarchy/planning/,
+    # which another branch edits now; convert after that merge.
     "ctrl_pwa.hierarchy.reach.reach_guarantee": {
-        "obstacles": "PENDING: reach not converted in this pass"},
+        "obstacles": "PENDING (flag): caller in hierarchy/planning/"},
     "ctrl_pwa.hierarchy.approx.facade.ApproximateSimulation.joint": {
         "j": "data: the abstraction mode of the pair (i, j); SPEC 3 "
              "shows asim.joint(i, j)"},

@@ -350,7 +350,7 @@ def _mark_switches(ax, resp):
                    label="concrete mode switch" if k == 0 else None)
 
 
-def plot_outputs(resp, ax=None, bounds=None, start=None, target=None,
+def plot_outputs(resp, ax=None, *, bounds=None, start=None, target=None,
                  dims=(0, 1), index_base=1):
     """Partition, concrete output y_1 and abstraction output y_2
     (paper Figs. 2 and 5).
@@ -434,7 +434,7 @@ def plot_outputs(resp, ax=None, bounds=None, start=None, target=None,
     return control_plot(ax, lines, legend)
 
 
-def plot_simulation_function(resp, kappa=1.0, ax=None):
+def plot_simulation_function(resp, *, kappa=1.0, ax=None):
     """||e(t)|| with the simulation function (paper Figs. 3 and 6).
 
     Draws ||y_1 - y_2||, kappa V = sqrt(w_bar' M_bar w_bar) (which bounds
@@ -494,7 +494,7 @@ def plot_simulation_function(resp, kappa=1.0, ax=None):
     return control_plot(ax, lines, legend)
 
 
-def plot_bounds(resp, kappa=1.0, ax=None,
+def plot_bounds(resp, *, kappa=1.0, ax=None,
                 kinds=("paper", "corrected", "trajectory"), log=True):
     """Error bounds of several kinds with ||e(t)|| (paper Figs. 4 and 7).
 
@@ -551,7 +551,7 @@ def plot_bounds(resp, kappa=1.0, ax=None,
 
 
 @reject_unknown_keywords
-def plot_hybrid_response(resp, ax=None, outputs=None, shade=True,
+def plot_hybrid_response(resp, ax=None, *, outputs=None, shade=True,
                          index_base=1, legend=True):
     """Outputs of a PWA system's run over time, the active mode shaded.
 

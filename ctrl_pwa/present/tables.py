@@ -140,7 +140,7 @@ def explanation_text(expl):
     return "\n".join(lines)
 
 
-def to_pandas(obj, kappa=1.0):
+def to_pandas(obj, *, kappa=1.0):
     """One pandas DataFrame for a response or a report.
 
     An extension beyond the paper; the columns are listed in the module

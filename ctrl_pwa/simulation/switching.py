@@ -578,7 +578,7 @@ def _filippov_stays(part, a, b, k, n, sa, sb, fa, fb, s, scale):
 # ---------------------------------------------------------------------------
 # one-sided limits of state-dependent signals
 # ---------------------------------------------------------------------------
-def one_sided(region, rtol=None):
+def one_sided(region, *, rtol=None):
     """The map x -> x_q under which a state-dependent signal is evaluated
     for the mode of ``region`` (Filippov's one-sided limits).
 
