@@ -109,6 +109,45 @@ class CodesignResult:
     certified: dict = field(default_factory=dict)
 
 
+@dataclass(frozen=True)
+class _Problem:
+    """What every route of `synthesize_gains` shares, built once there:
+    the interface data of paper eqs. (10), (21) but the gains K_i (the
+    unknowns), and the options that travel with them (the weights of the
+    D9 bound, the abstraction switching of the joint systems, the cvxpy
+    solver, the LMI margin), resolved to their defaults."""
+
+    concrete: object
+    abstraction: object
+    P: np.ndarray
+    Q: dict
+    R: dict
+    L: list
+    pairs: tuple
+    ubar_sup: float
+    x2_sup: float
+    switching: str
+    solver: str
+    margin: float
+
+    def joints_for(self, Ks):
+        """The joint systems of every pair under the gains ``Ks``."""
+        itf = Interface(P=self.P, Q=self.Q, R=self.R, K=list(Ks),
+                        L=list(self.L), pairs=list(self.pairs))
+        return [joint_system(self.concrete, self.abstraction, itf, pr,
+                             switching=self.switching) for pr in self.pairs]
+
+    def certified_bound(self, Ks, lam):
+        """The bound of the usual certificate of the gains ``Ks`` at
+        ``lam`` (inf if infeasible)."""
+        try:
+            return float(certify(self.joints_for(Ks), lam=lam,
+                                 ubar_sup=self.ubar_sup,
+                                 x2_sup=self.x2_sup).bound)
+        except CertificateError:
+            return math.inf
+
+
 def _gain_limits(gain_bound, s):
     if gain_bound is None:
         raise GainError("K='lmi' needs gain_bound=: a limit on ||K_i|| "
@@ -125,11 +164,13 @@ def _gain_limits(gain_bound, s):
     return [float(v) for v in g]
 
 
-def _pair_terms(con, abs_, P, Q, R, L, pairs, ubar_sup, x2_sup):
+def _pair_terms(con, abs_, prob):
     """Per pair: list of (B_k1, B_k2, w_k) of the D9 gain terms."""
     n, m = con.nstates, abs_.nstates
+    P, Q, R, L = prob.P, prob.Q, prob.R, prob.L
+    ubar_sup, x2_sup = prob.ubar_sup, prob.x2_sup
     out = {}
-    for (i, j) in pairs:
+    for (i, j) in prob.pairs:
         A, B = con.As[i], con.Bs[i]
         F, G = abs_.As[j], abs_.Bs[j]
         D = B @ R[(i, j)] - P @ G
@@ -180,9 +221,9 @@ class _ConvexSDP:
     gain limit linearised around X0; ``"mu"``: the conservative limit
     ||Y_i|| <= g_i mu, X >= mu I."""
 
-    def __init__(self, con, abs_, Fcl, terms, glim, margin, solver):
-        self.args = (con, abs_, Fcl, terms, glim, margin)
-        self.solver = solver
+    def __init__(self, con, abs_, Fcl, terms, glim, prob):
+        self.args = (con, abs_, Fcl, terms, glim, prob.margin)
+        self.solver = prob.solver
         self.probs = {}
 
     def _build(self, kind):
@@ -411,7 +452,11 @@ def synthesize_gains(concrete, abstraction, P, Q, R, L, pairs, *, gain_bound,
                 f"K='lmi' needs the output matching H_j = C_i P, which fails "
                 f"for pair {(i, j)} (residual {np.abs(res).max():.3g}); "
                 "design K by hand for this abstraction.")
-    terms = _pair_terms(con, abs_, P, Q, R, L, pairs, ubar_sup, x2_sup)
+    prob = _Problem(concrete=concrete, abstraction=abstraction, P=P, Q=Q,
+                    R=R, L=L, pairs=tuple(pairs), ubar_sup=ubar_sup,
+                    x2_sup=x2_sup, switching=switching, solver=solver,
+                    margin=margin)
+    terms = _pair_terms(con, abs_, prob)
     Fcl = [abs_.As[j] + abs_.Bs[j] @ L[j] for j in range(abs_.nmodes)]
     used_j = sorted({j for _, j in pairs})
     Fcl_used = [Fcl[j] for j in used_j]
@@ -433,16 +478,14 @@ def synthesize_gains(concrete, abstraction, P, Q, R, L, pairs, *, gain_bound,
                for k, g in zip(K0, glim)):
             starts.insert(0, K0)
     if route == "alternating":
-        return _alternating(concrete, abstraction, P, Q, R, L, pairs, glim,
-                            starts[0], ubar_sup, x2_sup, refine, switching,
-                            solver, margin)
+        return _alternating(prob, glim, starts[0], refine)
     lam_cap = 2.0 * min(_decay(F) for F in Fcl_used)
     if lam_cap <= 0:
         raise GainError("an abstraction closed loop F_j + G_j L_j is not "
                         "Hurwitz; choose L first.")
     log = []
     cache = {}
-    sdp = _ConvexSDP(con, abs_, Fcl_used, terms, glim, margin, solver)
+    sdp = _ConvexSDP(con, abs_, Fcl_used, terms, glim, prob)
 
     def evaluate(lm):
         if lm in cache:
@@ -467,8 +510,8 @@ def synthesize_gains(concrete, abstraction, P, Q, R, L, pairs, *, gain_bound,
         # smallest lambda, one per factor of GAIN_FACTORS), never search
         # lambda -> 0
         fac = smallest_feasible_factor(
-            lambda g: _ConvexSDP(con, abs_, Fcl_used, terms, g, margin,
-                                 solver), glim, min(lams))
+            lambda g: _ConvexSDP(con, abs_, Fcl_used, terms, g, prob),
+            glim, min(lams))
         hint = (f"the smallest bound found feasible is {fac:g} x "
                 f"gain_bound = {[round(fac * g, 6) for g in glim]}"
                 if fac is not None else
@@ -502,8 +545,6 @@ def synthesize_gains(concrete, abstraction, P, Q, R, L, pairs, *, gain_bound,
         # differently from the certificate: certify the synthesised gains,
         # every iterate and the starting gains at the same lambda and keep
         # the best
-        jf = _joints_factory(concrete, abstraction, P, Q, R, L, pairs,
-                             switching)
         # (starts whose fixed-gain SDP was infeasible at this lambda are
         # skipped, and so are repeated candidates)
         cands = [("synthesized", K)] + [
@@ -516,7 +557,7 @@ def synthesize_gains(concrete, abstraction, P, Q, R, L, pairs, *, gain_bound,
                    for S in seen):
                 continue
             seen.append(Ks)
-            b = _certified_bound(jf(Ks), lbest, ubar_sup, x2_sup)
+            b = prob.certified_bound(Ks, lbest)
             certified[name] = b
             if best is None or b < best[0]:
                 best = (b, name, Ks)
@@ -580,25 +621,6 @@ def smallest_feasible_factor(make_sdp, glim, lam, *, max_solves=None):
         if make_sdp([f * g for g in glim]).solve("mu", lam) is not None:
             return f
     return None
-
-
-def _joints_factory(concrete, abstraction, P, Q, R, L, pairs, switching):
-
-    def joints_for(Ks):
-        itf = Interface(P=P, Q=Q, R=R, K=list(Ks), L=list(L),
-                        pairs=list(pairs))
-        return [joint_system(concrete, abstraction, itf, pr,
-                             switching=switching) for pr in pairs]
-    return joints_for
-
-
-def _certified_bound(joints, lam, ubar_sup, x2_sup):
-    """The bound of the usual certificate at ``lam`` (inf if infeasible)."""
-    try:
-        return float(certify(joints, lam=lam, ubar_sup=ubar_sup,
-                             x2_sup=x2_sup).bound)
-    except CertificateError:
-        return math.inf
 
 
 def _clip_gains(K, glim):
@@ -691,16 +713,13 @@ def _k_step(cert, K, glim, n, Bs, solver, margin):
     return _clip_gains(Knew, glim), float(lam.value)
 
 
-def _alternating(concrete, abstraction, P, Q, R, L, pairs, glim, K, ubar_sup,
-                 x2_sup, iters, switching, solver, margin):
-    con = mode_data(concrete, "concrete")
+def _alternating(prob, glim, K, iters):
+    con = mode_data(prob.concrete, "concrete")
     n = con.nstates
+    joints_for = prob.joints_for
 
-    joints_for = _joints_factory(concrete, abstraction, P, Q, R, L, pairs,
-                                 switching)
-
-    kw = dict(ubar_sup=ubar_sup, x2_sup=x2_sup, backend="cvxpy",
-              solver=solver)
+    kw = dict(ubar_sup=prob.ubar_sup, x2_sup=prob.x2_sup, backend="cvxpy",
+              solver=prob.solver)
     try:
         cert = certify(joints_for(K), **kw)
     except CertificateError as exc:
@@ -709,7 +728,8 @@ def _alternating(concrete, abstraction, P, Q, R, L, pairs, glim, K, ubar_sup,
             f"(the largest LQR gains within gain_bound, or K0): {exc}") from exc
     log = [(cert.lam, cert.bound)]
     for _ in range(int(iters)):
-        Knew, lam_new = _k_step(cert, K, glim, n, con.Bs, solver, margin)
+        Knew, lam_new = _k_step(cert, K, glim, n, con.Bs, prob.solver,
+                                prob.margin)
         if Knew is None or lam_new <= cert.lam * (1 + 1e-3):
             break
         try:
