@@ -3,6 +3,8 @@ serially, in parallel with joblib (``n_jobs=``) or on a Dask cluster, in
 order, with one progress bar (an extension beyond the paper).
 """
 
+from dataclasses import dataclass
+
 from ...errors import FalsificationError
 from ...progress import bar as progress_bar
 
@@ -16,17 +18,31 @@ def _is_dask_client(obj):
     return type(obj).__name__ == "Client" and hasattr(obj, "submit")
 
 
-def map_jobs(fn, asim, cert, jobs, solver_opts, n_jobs, backend, client,
-         progress, desc):
-    """Run ``fn(asim, cert, job, solver_opts)`` for every job, in order."""
-    bar = progress_bar(len(jobs), desc, unit="run", enabled=progress)
+@dataclass(frozen=True)
+class Execution:
+    """Where and how the starts run, as `falsify`'s keywords ``n_jobs``,
+    ``backend``, ``client`` and ``progress`` say (built once there, read
+    by `map_jobs`)."""
+
+    n_jobs: object = None
+    backend: object = None
+    client: object = None
+    progress: object = None
+
+
+def map_jobs(fn, runner, jobs, execution, desc):
+    """Run ``fn(runner, job)`` for every job, in order, as ``execution``
+    says."""
+    n_jobs, backend = execution.n_jobs, execution.backend
+    bar = progress_bar(len(jobs), desc, unit="run",
+                       enabled=execution.progress)
     out = [None] * len(jobs)
     try:
         if backend is not None and (backend == "dask" or _is_dask_client(backend)
                                     or (isinstance(backend, str)
                                         and "://" in backend)):
-            out = _map_dask(fn, asim, cert, jobs, solver_opts, backend,
-                            client, bar)
+            out = _map_dask(fn, runner, jobs, backend, execution.client,
+                            bar)
         elif backend not in (None, "loky", "joblib", "threading",
                              "multiprocessing", "sequential"):
             raise FalsificationError(
@@ -36,7 +52,7 @@ def map_jobs(fn, asim, cert, jobs, solver_opts, n_jobs, backend, client,
         elif (n_jobs in (None, 1) and backend in (None, "sequential")) \
                 or len(jobs) <= 1:
             for k, job in enumerate(jobs):
-                out[k] = fn(asim, cert, job, solver_opts)
+                out[k] = fn(runner, job)
                 if bar is not None:
                     bar.update(1)
         else:
@@ -48,8 +64,7 @@ def map_jobs(fn, asim, cert, jobs, solver_opts, n_jobs, backend, client,
                     "'ctrl-pwa[parallel]'.") from exc
             jb = None if backend in (None, "joblib") else backend
             par = Parallel(n_jobs=n_jobs, backend=jb, return_as="generator")
-            gen = par(delayed(fn)(asim, cert, job, solver_opts)
-                      for job in jobs)
+            gen = par(delayed(fn)(runner, job) for job in jobs)
             for k, res in enumerate(gen):
                 out[k] = res
                 if bar is not None:
@@ -60,7 +75,7 @@ def map_jobs(fn, asim, cert, jobs, solver_opts, n_jobs, backend, client,
     return out
 
 
-def _map_dask(fn, asim, cert, jobs, solver_opts, backend, client, bar):
+def _map_dask(fn, runner, jobs, backend, client, bar):
     try:
         import distributed
     except ImportError as exc:
@@ -83,10 +98,8 @@ def _map_dask(fn, asim, cert, jobs, solver_opts, backend, client, bar):
     elif isinstance(client, str):
         client = own = distributed.Client(client)
     try:
-        fa = client.scatter(asim, broadcast=True)
-        fc = client.scatter(cert, broadcast=True)
-        futures = [client.submit(fn, fa, fc, job, solver_opts, pure=False)
-                   for job in jobs]
+        fr = client.scatter(runner, broadcast=True)
+        futures = [client.submit(fn, fr, job, pure=False) for job in jobs]
         index = {f.key: k for k, f in enumerate(futures)}
         out = [None] * len(jobs)
         for fut in distributed.as_completed(futures):

@@ -13,10 +13,10 @@ import numpy as np
 from ...config import get_default
 from ...errors import FalsificationError
 from .adjoint import cbar_of, schedule_of, structure_of
-from .backends import map_jobs
+from .backends import Execution, map_jobs
 from .disturbances import GridDisturbance, mode_scale, wrap_scaled
-from .starts import (adjoint_start, count_option, pair_sequence, random_job,
-                     reach_starts, run_checked, stopped_early)
+from .starts import (Runner, adjoint_start, count_option, pair_sequence,
+                     random_job, reach_starts, run_checked, stopped_early)
 
 __all__ = ["FalsificationResult", "falsify", "FALSIFY_METHODS"]
 
@@ -259,8 +259,9 @@ def falsify(asim, T, x1_0, x2_0, ubar, *, method="adjoint", n_starts=4,
     base = dict(grid=grid, x1_0=np.asarray(x1_0, float),
                 x2_0=np.asarray(x2_0, float), ubar=ubar, cbar=cbar,
                 mode_scale=mode_scale(asim, radius))
-    common = dict(n_jobs=n_jobs, backend=backend, client=client,
-                  progress=progress)
+    runner = Runner(asim, cert, tuple(solver_opts.items()))
+    execution = Execution(n_jobs=n_jobs, backend=backend, client=client,
+                          progress=progress)
 
     if method == "random":
         nsim = (1 + n_starts * max_iter) if budget is None else budget
@@ -293,8 +294,8 @@ def falsify(asim, T, x1_0, x2_0, ubar, *, method="adjoint", n_starts=4,
                     v = v + cperp * r / np.linalg.norm(r, axis=1,
                                                        keepdims=True)
             jobs.append(dict(base, w=GridDisturbance(tp, v, kind="hold")))
-        outs = map_jobs(random_job, asim, cert, jobs, solver_opts,
-                    desc="falsify (random)", **common)
+        outs = map_jobs(random_job, runner, jobs, execution,
+                        desc="falsify (random)")
         vals = [o["values"][0] for o in outs]
         notes = [o["notes"][0] for o in outs]
         complete = any(np.isfinite(vals))
@@ -307,8 +308,8 @@ def falsify(asim, T, x1_0, x2_0, ubar, *, method="adjoint", n_starts=4,
         t_star = None
         resp = None
     else:
-        resp0, note0, x1u = run_checked(asim, cert, dict(base, w=GridDisturbance(
-            grid[:1], np.zeros((1, n)))), solver_opts)
+        resp0, note0, x1u = run_checked(runner, dict(base, w=GridDisturbance(
+            grid[:1], np.zeros((1, n)))))
         # every run of the search starts where the undisturbed one could
         # (nudged off the boundary if it had to be)
         base["x1_0"] = x1u
@@ -338,8 +339,8 @@ def falsify(asim, T, x1_0, x2_0, ubar, *, method="adjoint", n_starts=4,
         serial = (n_jobs in (None, 1) and backend in (None, "sequential"))
         for job in jobs:
             job["keep_response"] = serial
-        outs = map_jobs(adjoint_start, asim, cert, jobs, solver_opts,
-                    desc="falsify (adjoint)", **common)
+        outs = map_jobs(adjoint_start, runner, jobs, execution,
+                        desc="falsify (adjoint)")
         v0 = -math.inf if note0.startswith("stopped") else float(en0[k0])
         vals = [v0] + [v for o in outs for v in o["values"]]
         notes = ["undisturbed run: " + note0] + [
@@ -357,8 +358,7 @@ def falsify(asim, T, x1_0, x2_0, ubar, *, method="adjoint", n_starts=4,
         en_all = None
         resp = bests[kb][4]
     if resp is None:
-        resp, _, _ = run_checked(asim, cert, dict(base, w=w, x1_0=x1_used),
-                                 solver_opts)
+        resp, _, _ = run_checked(runner, dict(base, w=w, x1_0=x1_used))
     mb, holds = _summarise(resp, kappa)
     emax = float(np.max(resp.error_norm))
     k = int(np.argmax(resp.error_norm))

@@ -6,6 +6,7 @@ extension beyond the paper; docs page "Tightness of the bounds").
 """
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -27,13 +28,28 @@ def count_option(name, value, minimum=1):
 # ---------------------------------------------------------------------------
 # one start of the search (runs in a worker)
 # ---------------------------------------------------------------------------
-def _run(asim, cert, job, solver_opts):
-    """Simulate with ``job``'s disturbance; return the response."""
-    n = asim.concrete.nstates
-    w = wrap_scaled(asim, job, job["w"])
-    return asim.simulate(job["grid"], job["x1_0"], job["x2_0"], job["ubar"],
-                         disturbance=w.as_signal(n), certificate=cert,
-                         **solver_opts)
+@dataclass(frozen=True)
+class Runner:
+    """What every start of the search shares, built once by `falsify`:
+    the approximate simulation, the certificate its runs use, and the
+    keywords of `ApproximateSimulation.simulate` that ``falsify`` was
+    given (``simulate_options``, (name, value) pairs in their order), so
+    that they travel as one frozen record (pickled to the workers) instead
+    of three arguments through `map_jobs`, the start and `run_checked`."""
+
+    asim: object
+    cert: object
+    simulate_options: tuple = ()
+
+    def run(self, job):
+        """Simulate with ``job``'s disturbance; return the response."""
+        asim = self.asim
+        n = asim.concrete.nstates
+        w = wrap_scaled(asim, job, job["w"])
+        return asim.simulate(job["grid"], job["x1_0"], job["x2_0"],
+                             job["ubar"], disturbance=w.as_signal(n),
+                             certificate=self.cert,
+                             **dict(self.simulate_options))
 
 
 #: Relative sizes (times max(1, ||x1_0||)) of the nudges off the boundary
@@ -74,8 +90,8 @@ def nudge_direction(asim, x1_0, x2_0):
     return None if dn == 0 else d / dn
 
 
-def run_checked(asim, cert, job, solver_opts):
-    """`_run`, but a run that stopped early (chattering, sliding_stop,
+def run_checked(runner, job):
+    """`Runner.run`, but a run that stopped early (chattering, sliding_stop,
     outside, max_switches) is not taken as it is: it is restarted from
     x1_0 nudged off the boundary into its start cell (`NUDGES`), and the
     first restart that completes is used (an extension beyond the paper,
@@ -90,7 +106,8 @@ def run_checked(asim, cert, job, solver_opts):
     x1_0 : ndarray
         The initial concrete state of ``resp``.
     """
-    resp = _run(asim, cert, job, solver_opts)
+    asim = runner.asim
+    resp = runner.run(job)
     x1 = np.asarray(job["x1_0"], dtype=float)
     if not stopped_early(resp):
         return resp, "completed", x1
@@ -100,7 +117,7 @@ def run_checked(asim, cert, job, solver_opts):
         scale = max(1.0, float(np.linalg.norm(x1)))
         for rel in NUDGES:
             xn = x1 + rel * scale * d
-            again = _run(asim, cert, dict(job, x1_0=xn), solver_opts)
+            again = runner.run(dict(job, x1_0=xn))
             if not stopped_early(again):
                 return again, (f"restarted: {why}; x1_0 nudged by "
                                f"{rel * scale:.1e} off the cell boundary"), xn
@@ -126,9 +143,10 @@ def pair_sequence(resp):
     return seq, times
 
 
-def adjoint_start(asim, cert, job, solver_opts):
+def adjoint_start(runner, job):
     """One start (t*, z) of the adjoint search: iterate until the sequence
     of pairs settles.  Returns plain data (values, best grid signal)."""
+    asim = runner.asim
     grid = job["grid"]
     cbar = job["cbar"]
     schedule = job["schedule"]
@@ -142,7 +160,7 @@ def adjoint_start(asim, cert, job, solver_opts):
         W, _ = adjoint_disturbance(asim, schedule, z, t_star, grid,
                                    cbar=cbar)
         w = GridDisturbance(grid, W, kind="linear")
-        resp, note, x1u = run_checked(asim, cert, dict(job, w=w), solver_opts)
+        resp, note, x1u = run_checked(runner, dict(job, w=w))
         notes.append(note)
         job = dict(job, x1_0=x1u)
         en = resp.error_norm
@@ -252,8 +270,8 @@ def reach_starts(rb, n_starts, *, T=None):
             for k in chosen]
 
 
-def random_job(asim, cert, job, solver_opts):
-    resp, note, x1u = run_checked(asim, cert, job, solver_opts)
+def random_job(runner, job):
+    resp, note, x1u = run_checked(runner, job)
     val = float(np.max(resp.error_norm))
     return {"values": [-math.inf if note.startswith("stopped") else val],
             "raw": val, "notes": [note], "x1_0": x1u,
