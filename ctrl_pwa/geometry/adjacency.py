@@ -241,7 +241,7 @@ class RegionAdjacency:
     (1, 1, 2)
     """
 
-    def __init__(self, regions, tol=None, facets=True):
+    def __init__(self, regions, *, tol=None, facets=True):
         tol = get_default("polyhedron.interior_rtol", tol)
         self.tol = float(tol)
         self._regions = list(regions)
@@ -268,9 +268,10 @@ class RegionAdjacency:
             self._build_facets()
 
     @classmethod
-    def _from_grid(cls, regions, shape, tol=None):
+    def from_grid(cls, regions, shape, *, tol=None):
         """The adjacency of the boxes of a grid, read off the cell indices
-        (no LP).
+        (no LP; the regions X^i of paper eq. (1) on a box grid, an
+        extension beyond the paper, see ``docs/scale.md``).
 
         ``regions`` are the cells of a grid of ``shape`` cells in C order
         of the grid index, as built by `ctrl_pwa.GriddedPWASystem`.  Boxes
@@ -280,7 +281,40 @@ class RegionAdjacency:
         overlap with interior in every other coordinate), and they meet at
         all (a contact, corners included) when the indices differ by at
         most one in every coordinate.  These are the pairs the generic
-        construction finds with LPs.
+        construction finds with LPs.  The boxes are not checked: give the
+        cells of one grid with strictly increasing edges.
+
+        Parameters
+        ----------
+        regions : list of Polyhedron
+            The grid's boxes, one per cell, in C order of the cell index.
+        shape : tuple of int
+            Cells per gridded coordinate; ``prod(shape) == len(regions)``.
+        tol : float, optional
+            Interior tolerance kept for `locate` and `contains_all`
+            (default ``defaults['polyhedron.interior_rtol']``, read at
+            call time), as in `RegionAdjacency`.
+
+        Returns
+        -------
+        RegionAdjacency
+            With ``nlp == 0`` and no overlaps.
+
+        Raises
+        ------
+        DimensionError
+            When ``prod(shape)`` differs from the number of regions.
+
+        Examples
+        --------
+        Two unit boxes side by side on a 2 x 1 grid of the line:
+
+        >>> import ctrl_pwa as cp
+        >>> boxes = [cp.Polyhedron.box([0.0], [1.0]),
+        ...          cp.Polyhedron.box([1.0], [2.0])]
+        >>> adj = cp.RegionAdjacency.from_grid(boxes, (2,))
+        >>> adj.facets, adj.nlp, adj.locate([1.5])
+        ([(0, 1)], 0, 1)
         """
         self = cls.__new__(cls)
         self.tol = float(get_default("polyhedron.interior_rtol", tol))
@@ -448,7 +482,7 @@ class RegionAdjacency:
             self._contact_nbrs = [sorted(v) for v in nb]
         return list(self._contact_nbrs[int(i)])
 
-    def contains_all(self, x, tol=None):
+    def contains_all(self, x, *, tol=None):
         """Boolean array: which regions X^i of paper eq. (1) contain
         ``x`` (the test of `Polyhedron.contains`, vectorised over all rows
         at once; an extension beyond the paper, see ``docs/scale.md``).
@@ -483,7 +517,7 @@ class RegionAdjacency:
         nbad = np.bincount(rows.owner[bad], minlength=self.nregions)
         return nbad == 0
 
-    def locate(self, x, tol=None, hint=None):
+    def locate(self, x, *, tol=None, hint=None):
         """A region containing ``x``, or None.
 
         Without ``hint`` the lowest index (as a scan in index order would
@@ -519,13 +553,13 @@ class RegionAdjacency:
         (0, 1, 1)
         """
         if hint is not None:
-            k = self.locate_near(x, hint, tol)
+            k = self.locate_near(x, hint, tol=tol)
             if k is not None:
                 return k
-        inside = np.flatnonzero(self.contains_all(x, tol))
+        inside = np.flatnonzero(self.contains_all(x, tol=tol))
         return int(inside[0]) if len(inside) else None
 
-    def locate_near(self, x, hint, tol=None):
+    def locate_near(self, x, hint, *, tol=None):
         """``hint`` if its region contains ``x``, else the lowest-index
         facet neighbour of ``hint`` that does, else the lowest-index
         contact neighbour, else None: the part of `locate` whose cost does
@@ -557,16 +591,16 @@ class RegionAdjacency:
         (1, None)
         """
         hint = int(hint)
-        if self._regions[hint].contains(x, tol):
+        if self._regions[hint].contains(x, tol=tol):
             return hint
         for group in (self.neighbors(hint), self.contact_neighbors(hint)):
             for k in group:
-                if self._regions[k].contains(x, tol):
+                if self._regions[k].contains(x, tol=tol):
                     return k
         return None
 
 
-def region_adjacency(regions, tol=None):
+def region_adjacency(regions, *, tol=None):
     """Facet adjacency and overlaps of ``regions`` without an LP for every
     pair (see the module docs; an extension beyond the paper, for the
     regions of paper eq. (1)).
@@ -597,4 +631,4 @@ def region_adjacency(regions, tol=None):
     >>> (0, 3) in adj.contacts, adj.nlp
     (True, 4)
     """
-    return RegionAdjacency(list(regions), tol)
+    return RegionAdjacency(list(regions), tol=tol)

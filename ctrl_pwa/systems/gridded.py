@@ -57,7 +57,7 @@ class GriddedPWASystem(PWASystem):
     True
     """
 
-    def __init__(self, modes, edges, coords, bounded=False, offsets=None,
+    def __init__(self, modes, edges, coords, *, bounded=False, offsets=None,
                  disturbance_bound=None, linearization=None, name=None):
         self._edges = [np.asarray(e, dtype=float) for e in edges]
         self._coords = tuple(int(c) for c in coords)
@@ -100,7 +100,7 @@ class GriddedPWASystem(PWASystem):
         # increasing edges make every box full-dimensional and the boxes
         # meet only on faces, so no LP per pair is needed, and the facet
         # adjacency (cells whose indices differ by one in one coordinate)
-        # is read off the grid (RegionAdjacency._from_grid, no LP).
+        # is read off the grid (RegionAdjacency.from_grid, no LP).
         check_edges(self._edges, self._coords, n)
         ncells = int(np.prod(self._shape))
         if ncells != nmodes:
@@ -109,7 +109,7 @@ class GriddedPWASystem(PWASystem):
                 "modes were given; give one mode per cell (C order).")
         boxes = [cell_box(self._edges, self._coords, k, n, self._bounded)
                  for k in itertools.product(*(range(s) for s in self._shape))]
-        return boxes, RegionAdjacency._from_grid(boxes, self._shape)
+        return boxes, RegionAdjacency.from_grid(boxes, self._shape)
 
     def cell_of(self, x):
         """Grid index of the cell containing ``x`` (lowest on a face), or
@@ -143,7 +143,7 @@ class GriddedPWASystem(PWASystem):
             idx.append(min(max(k, 0), e.size - 2))
         return tuple(idx)
 
-    def mode(self, x, tol=None, hint=None):
+    def mode(self, x, *, tol=None, hint=None):
         """Index of the first grid cell containing ``x`` (paper eq.
         (1)); on a shared face the lower cell.
 
@@ -184,15 +184,15 @@ class GriddedPWASystem(PWASystem):
         x = self._as_state(x)
         hint = self._check_hint(hint)
         if hint is not None:
-            k = self._adjacency.locate_near(x, hint, tol)
+            k = self._adjacency.locate_near(x, hint, tol=tol)
             if k is not None:
                 return k
         cell = self.cell_of(x)
         if cell is not None:
             k = int(np.ravel_multi_index(cell, self._shape))
-            if self._regions[k].contains(x, tol):
+            if self._regions[k].contains(x, tol=tol):
                 return k
-        return super().mode(x, tol)
+        return super().mode(x, tol=tol)
 
     def simulate(self, T=None, x0=None, inputs=None, disturbance=None,
                  **options):
