@@ -127,10 +127,6 @@ ALLOWED = {
         p: "data: a record's fields" for p in ("cover", "max_bound", "reason")},
     "ctrl_pwa.hierarchy.reach.reach_margins": {
         "times": "data: the sample times (the step grid when None)"},
-    # PENDING: an option, but its one caller is in hierarchy/planning/,
-    # which another branch edits now; convert after that merge.
-    "ctrl_pwa.hierarchy.reach.reach_guarantee": {
-        "obstacles": "PENDING (flag): caller in hierarchy/planning/"},
     "ctrl_pwa.hierarchy.approx.facade.ApproximateSimulation.joint": {
         "j": "data: the abstraction mode of the pair (i, j); SPEC 3 "
              "shows asim.joint(i, j)"},

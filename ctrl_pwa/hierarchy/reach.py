@@ -367,7 +367,7 @@ def reach_margins(asim, T, x1_0, x2_0, ubar, steps, times=None, *, dt=None,
 
 
 def reach_guarantee(margins, cbar, x1_0, target_margin, obstacle_margins,
-                    obstacles=False):
+                    *, obstacles=False):
     """The sentence `Plan.guarantee` gives for ``margin="reach"`` (an
     extension beyond the paper): which bound, from which initial state, and
     whether it is sound everywhere or relies on covered windows.

@@ -100,7 +100,8 @@ def assemble(task, outcome):
             "the margin; only if ||y_1 - y_2|| <= margin does y_1(T) reach "
             f"the target{obs_txt}." + hypotheses_text(asim, hyp))
     if certified and kind == "reach":
-        guarantee = (reach_guarantee(rm, cbar, x1_0, dT, dk, bool(obs))
+        guarantee = (reach_guarantee(rm, cbar, x1_0, dT, dk,
+                                      obstacles=bool(obs))
                      + hypotheses_text(asim, hyp))
     return Plan(ubar=ub, samples=(ub.times[:-1].copy(), u.copy()),
                 margin=float(dT), obstacle_margin=np.asarray(dk, float),
