@@ -193,22 +193,26 @@ def test_paper_cases_same_pairs_and_bounds(which):
     cg = cp.certify(joints, lam=1.0, method="constraint_generation")
     assert cg.verify().ok
     independent_check(cg)
-    # constraint generation solves the problem as stated (it does not
-    # balance the joint state), so it is compared with the monolithic
-    # problem as stated; the monolithic default balances (Case 1: factors
-    # up to 32, Case 2: up to 8), which is the more accurate solve: never
-    # worse (measured: objective 7.9e-5 / 3.6e-5 lower than unbalanced)
+    # both paths balance the joint state the same way (Case 1: factors up
+    # to 32, Case 2: up to 8) and solve the same problem there: the same
+    # objective and bound (measured: objective 8.6e-9 / 8.5e-10, bound
+    # 1.0e-7 / 1.7e-6 apart; before constraint generation balanced,
+    # objective 7.9e-5 / 3.6e-5 and bound 4.2e-5 / 9.4e-5 above)
+    assert mono.balance is not None
+    assert np.array_equal(cg.balance, mono.balance)
+    assert abs(objective(cg) - objective(mono)) <= \
+        OBJECTIVE_RTOL * objective(mono)
+    assert cg.bound == pytest.approx(mono.bound, rel=OBJECTIVE_RTOL)
+    # the problem as stated (unbalanced) is the less accurate solve: the
+    # balanced ones are never worse in objective
     cp.set_defaults("certificate", balance_min_spread=math.inf)
     try:
         stated = cp.certify(joints, lam=1.0, method="monolithic")
     finally:
         cp.reset_defaults()
-    assert stated.balance is None and mono.balance is not None
-    assert abs(objective(cg) - objective(stated)) <= \
-        OBJECTIVE_RTOL * objective(stated)
-    assert cg.bound == pytest.approx(stated.bound, rel=OBJECTIVE_RTOL)
+    assert stated.balance is None
     assert objective(mono) <= objective(stated) * (1 + 1e-9)
-    assert mono.bound <= cg.bound * (1 + 1e-9)
+    assert objective(cg) <= objective(stated) * (1 + 1e-9)
 
 
 def test_a_direct_call_returns_a_proven_certificate():

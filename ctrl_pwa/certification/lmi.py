@@ -27,7 +27,8 @@ import numpy as np
 
 from .certificate import Certificate
 from .certificate_lmis import (balanced_matrices, maxabs, norm2, pair_scale,
-                               significant_entries, lmi_matrices)
+                               scale_spread, significant_entries,
+                               lmi_matrices)
 from ..config import get_default
 from ..errors import CertificateError, ModelError
 
@@ -60,14 +61,24 @@ _DIAGNOSIS_TRACE_CAP = 1e3
 # ---------------------------------------------------------------------------
 # the numbers both backends use
 # ---------------------------------------------------------------------------
-def _scale(J, T=None):
-    """Problem scale of a pair for the strictness margins (of the balanced
-    problem when ``T`` is given)."""
+def margin_scale(J, T=None):
+    """Problem scale of a pair for the strictness margins,
+    max(1, ||A'||, ||C'||^2) (of the balanced problem, T^-1 A' T and C' T,
+    when ``T`` is given); the monolithic problem and constraint
+    generation both use it."""
     A = np.asarray(J.A_prime, float)
     C = np.asarray(J.C_prime, float)
     if T is not None:
         A, C = A / T[:, None] * T[None, :], C * T[None, :]
     return max(1.0, norm2(A), norm2(C) ** 2)
+
+
+def balanced_channel(B, T=None):
+    """An input channel of the joint state in the balanced coordinates
+    omega = T omega_s: T^-1 B (``B`` itself when ``T`` is None).  The D9
+    gains ||M^1/2 B|| are unchanged by it: M = T^-1 M_s T^-1."""
+    B = np.asarray(B, float)
+    return B if T is None else B / np.asarray(T, float)[:, None]
 
 
 def lmi_terms(J, ubar_sup, x2_sup, T=None):
@@ -81,7 +92,7 @@ def lmi_terms(J, ubar_sup, x2_sup, T=None):
                  (np.asarray(J.B1, float), x2_sup)):
         w = float(w)
         if w > 0 and B.size and maxabs(B) > 0:
-            out.append((B if T is None else B / T[:, None], w))
+            out.append((balanced_channel(B, T), w))
     return out
 
 
@@ -107,7 +118,9 @@ def balance_scales(joints):
     an exact rescaling.  T is used only when it spreads by more than
     ``defaults["certificate.balance_min_spread"]`` (by default 1: whenever
     it is not the identity, since the balanced solve is the more accurate
-    one and makes the bound the same in any units to about 1e-7).
+    one and makes the bound the same in any units to about 1e-7), and
+    only when it leaves the data no more spread than it found them
+    (`scale_spread`), which `Certificate.verify` requires.
     """
     N = next(iter(joints.values())).N
     rows, rhs = [], []
@@ -148,6 +161,14 @@ def balance_scales(joints):
     T = np.exp2(np.round(t))
     if T.max() / T.min() <= get_default("certificate.balance_min_spread"):
         return None
+    # the least squares above equalise the entries' logarithms, which can
+    # still widen the ratio largest / smallest entry that
+    # `Certificate.verify` judges a balancing by ("balance spread"); such a
+    # T would be refused, so it is not used (measured: random matched
+    # strip systems, 10 x 4 to 60 x 4, spread 8.8e3 -> 1.2e4 and
+    # 1.4e4 -> 2.3e4)
+    if scale_spread(joints, T) > scale_spread(joints, None):
+        return None
     return T
 
 
@@ -179,7 +200,7 @@ class _PairLMI:
         else:
             self.JN = self.ee = None
             self.blk = np.eye(N)
-        self.mg = margin * _scale(J, T)
+        self.mg = margin * margin_scale(J, T)
         self.ID = np.eye(self.D)
         self.CtC = self.mats.C.T @ self.mats.C
         self.terms = lmi_terms(J, ubar_sup, x2_sup, T)

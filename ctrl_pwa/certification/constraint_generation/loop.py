@@ -68,6 +68,7 @@ from ...errors import CertificateError, ModelError
 from ...progress import bar as progress_bar
 from ..lam_search import (SolveFailure, check_positive, claims_infeasible,
                           prove_or_repair, search_lambda)
+from ..lmi import balance_scales
 from .masters import MASTERS, master_clarabel, master_cvxpy, master_ipm
 from .multipliers import check_margins, pair_multipliers, pair_multipliers_of
 from .packing import PairData, lmi_form, mbar
@@ -288,7 +289,11 @@ def certify_constraint_generation(joints, lam, solver=None, ubar_sup=1.0,
     form = lmi_form(joints)
     lifted = form == "lifted"
     N = next(iter(joints.values())).N
-    pds = {p: PairData(J, lam, form, margin, ubar_sup, x2_sup)
+    # the rounds run in the balanced coordinates omega = T omega_s of the
+    # monolithic problem (`balance_scales`, None when well scaled); the
+    # certificate holds M = T^-1 M_s T^-1 and records T
+    balance = balance_scales(joints)
+    pds = {p: PairData(J, lam, form, margin, ubar_sup, x2_sup, balance)
            for p, J in joints.items()}
     # identical LMI data: one representative per group
     groups = {}
@@ -298,7 +303,7 @@ def certify_constraint_generation(joints, lam, solver=None, ubar_sup=1.0,
     keys = list(reps)
     wscale = max([w ** 2 * norm2(B) ** 2 for pd in reps.values()
                   for B, w in pd.terms]
-                 + [pd.cbound ** 2 for pd in reps.values()] + [0.0]) or 1.0
+                 + [pd.cweight for pd in reps.values()] + [0.0]) or 1.0
     info = ConstraintGenerationInfo(form=form, groups=len(keys), rounds=0,
                                     history=[], multiplier_sdps=0)
 
@@ -496,7 +501,8 @@ def certify_constraint_generation(joints, lam, solver=None, ubar_sup=1.0,
                 cert = _assemble(joints, pds, groups, reps, work, vals,
                                  outside_W, M, m, lam, lifted, form, status,
                                  solver, ubar_sup, x2_sup, margin,
-                                 time.perf_counter() - t_start, rnd)
+                                 time.perf_counter() - t_start, rnd,
+                                 balance)
                 rep = cert.verify(rtol=verify_rtol, raise_on_failure=False)
                 if rep.ok:
                     break
@@ -561,8 +567,14 @@ def certify_constraint_generation(joints, lam, solver=None, ubar_sup=1.0,
 
 def _assemble(joints, pds, groups, reps, work, vals, outside_W, M, m, lam,
               lifted, form, status, solver, ubar_sup, x2_sup, margin,
-              elapsed, rounds):
+              elapsed, rounds, balance=None):
+    """The certificate of the last round, in the original coordinates:
+    M = T^-1 M_s T^-1 (exact: T holds powers of two) with ``balance`` T
+    recorded, as the monolithic path does; U, W and m are unchanged by the
+    congruence."""
     pairs = list(joints)
+    if balance is not None:
+        M = M / balance[:, None] / balance[None, :]
     U, W = {}, {}
     for key, ps in groups.items():
         pd = reps[key]
@@ -582,7 +594,8 @@ def _assemble(joints, pds, groups, reps, work, vals, outside_W, M, m, lam,
                 "form)"),
         solve_time=float(elapsed), joints=dict(joints),
         ubar_sup=float(ubar_sup), x2_sup=float(x2_sup), margin=float(margin),
-        backend="cvxpy")
+        backend="cvxpy",
+        balance=None if balance is None else np.array(balance, dtype=float))
 
 
 def _diagnose(reps, groups, work, N, lifted, lam, wscale, solver, status):

@@ -12,6 +12,7 @@ import numpy as np
 
 from ..block_sdp import CongruenceSDP
 from ..lmi import OBJECTIVE_TRACE_WEIGHT, SOLVER_MAX_ITERATIONS
+from .packing import shared_channel
 
 __all__ = ["MASTERS"]
 
@@ -64,11 +65,13 @@ def master_cvxpy(reps, N, lifted, lam, wscale, solver, relax=False, cap=None):
     # satisfies it strictly and it is not stated (verify still checks it).
     UW = {}
     seen_l1 = set()
-    n = reps[0].n if reps else N
     tc = None
-    if not relax and any(pd.cbound > 0 for pd in reps):
+    d = shared_channel(reps)
+    if not relax and d is not None:
+        # t_c >= lambda_max(diag(d) M_11 diag(d)), d = T^-1 on x~
         tc = cvx.Variable(name="t_c")
-        cons.append(tc * np.eye(n) - M[:n, :n] >> 0)
+        Lc = np.eye(N, len(d)) * d[None, :]
+        cons.append(tc * np.eye(len(d)) - Lc.T @ M @ Lc >> 0)
     for a, pd in enumerate(reps):
         bu = len(pd.rows)
         Mb3 = pd.mb3(Mb, M)
@@ -331,9 +334,11 @@ def master_clarabel(work, allp, N, lifted, lam, wscale, work1=None):
             TM = -(w ** 2) * sq.rows(sN.cols(np.kron(B.T, B.T)))
             psd(TM, {c: sq.of(np.eye(q))}, np.zeros(sq.n), q)
     if any_c:
+        # t_c I - diag(d) M_11 diag(d): the svec of M_11 leads svec(M)
+        d = shared_channel(allp)
         sn = Svec(n)
         TM = np.zeros((sn.n, nM))
-        TM[np.arange(sn.n), np.arange(sn.n)] = -1.0
+        TM[np.arange(sn.n), np.arange(sn.n)] = -(d[sn.I] * d[sn.J])
         psd(TM, {itc: sn.of(np.eye(n))}, np.zeros(sn.n), n)
     # linear rows: tau >= sum t + c^2 t_c + (lam/2)^2 m ; W >= 0
     lin_rows = []
@@ -448,8 +453,11 @@ def master_ipm(work, objp, N, lifted, lam, wscale, work1):
         sdp.add_cong(Ls, -np.ones(len(grp)), np.zeros((len(grp), q, q)),
                      idx=np.array([[c] for _, c in grp]), F=F)
     if any_c:
-        sdp.add_cong(np.eye(N, n)[None], [-1.0], np.zeros((1, n, n)),
-                     idx=[[itc]], F=np.eye(n)[None, None])
+        # t_c I - L' M L with L = T^-1 [I_n; 0] = [diag(d); 0]
+        d = shared_channel(objp)
+        sdp.add_cong((np.eye(N, n) * d[None, :])[None], [-1.0],
+                     np.zeros((1, n, n)), idx=[[itc]],
+                     F=np.eye(n)[None, None])
     # linear rows: tau >= sum t + c^2 t_c + (lam/2)^2 m ; W >= 0
     rows = []
     for pd in objp:

@@ -8,6 +8,7 @@ import numpy as np
 
 from ..certificate_lmis import norm2
 from .masters import Svec, clarabel_settings, solve_cvxpy
+from .packing import shared_channel
 
 __all__ = []
 
@@ -38,11 +39,12 @@ def check_margins(pds, Mb, M, m, lam, lifted, rtol, W=None):
     sc3 = np.empty(k)
     nMb = norm2(Mb)
     term = np.zeros(k)
-    lmax11 = float(np.linalg.eigvalsh(M[:pds[0].n, :pds[0].n])[-1]) if k \
-        else 0.0
+    d = shared_channel(pds)
+    lmax11 = 0.0 if d is None else float(np.linalg.eigvalsh(
+        M[:len(d), :len(d)] * d[:, None] * d[None, :])[-1])
     for a, pd in enumerate(pds):
         X1[a] = Mb - pd.CtC
-        sc1[a] = max(1.0, nMb, norm2(pd.CtC))
+        sc1[a] = max(pd.unit, nMb, norm2(pd.CtC))
         Mb3 = pd.mb3(Mb, M)
         AM = pd.A3.T @ Mb3 + Mb3 @ pd.A3
         LM = pd.Lam3 @ Mb3
@@ -53,7 +55,7 @@ def check_margins(pds, Mb, M, m, lam, lifted, rtol, W=None):
             X = X + EWE
             nE = norm2(EWE)
         X3[a] = 0.5 * (X + X.T)
-        sc3[a] = max(1.0, norm2(AM), nE, norm2(LM))
+        sc3[a] = max(pd.unit, norm2(AM), nE, norm2(LM))
         tp = pd.cbound ** 2 * lmax11
         for B, w in pd.terms:
             tp += w ** 2 * float(np.linalg.eigvalsh(B.T @ M @ B)[-1])

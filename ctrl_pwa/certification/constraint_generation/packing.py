@@ -7,7 +7,8 @@ import hashlib
 
 import numpy as np
 
-from ..certificate_lmis import norm2
+from ..certificate_lmis import balanced_matrices, lmi_matrices, norm2
+from ..lmi import balanced_channel, margin_scale
 
 __all__ = []
 
@@ -25,21 +26,40 @@ class PairData:
     multipliers live on the homogeneous rows, so the lifted (L3) is the
     reduced one bordered by a zero row and column, and stating the reduced
     one keeps the problem strictly feasible.
+
+    With a ``balance`` T (`ctrl_pwa.certification.lmi.balance_scales`, one
+    for all pairs) every matrix is the balanced problem's, omega = T
+    omega_s, as the monolithic problem states it: A'_s = T^-1 A' T,
+    C'_s = C' T, Ebar_s = Ebar blkdiag(T, 1) (`balanced_matrices`), the
+    gain channels T^-1 B (`balanced_channel`), among them the shared
+    disturbance channel T^-1 [I_n; 0] = [diag(``cdiag``); 0], and the
+    margin scale of the balanced data (`margin_scale`).  The multipliers
+    are those of the original problem (E_s omega_s = E omega), and the
+    master's M_s is the original M = T^-1 M_s T^-1.  ``unit`` is the
+    floor of the relative scales that `Certificate.verify` uses through
+    the congruence, min(Tb)^2.
     """
 
     __slots__ = ("pair", "J", "D", "D3", "CtC", "E2", "A3", "Lam3", "E3",
                  "blk3", "rows", "mg", "terms", "b", "key", "decay",
-                 "weight", "degenerate", "cbound", "n", "ckey")
+                 "weight", "degenerate", "cbound", "n", "ckey", "cdiag",
+                 "cweight", "unit")
 
-    def __init__(self, J, lam, form, margin, ubar_sup, x2_sup):
+    def __init__(self, J, lam, form, margin, ubar_sup, x2_sup, balance=None):
         N = J.N
         self.pair = tuple(int(k) for k in J.pair)
         self.J = J
-        Ebar = np.asarray(J.Ebar, dtype=float)
+        T = None if balance is None else np.asarray(balance, dtype=float)
+        # the lifted matrices Abar, Cbar, Ebar (balanced: the congruence by
+        # blkdiag(T, 1)); their omega blocks are A', C' and Ebar[:, :N]
+        mats = lmi_matrices(J, lam, True)
+        if T is not None:
+            mats = balanced_matrices(mats, T)
+        Ebar = mats.E
         self.b = Ebar.shape[0]
         g = Ebar[:, -1]
-        Ap = np.asarray(J.A_prime, dtype=float)
-        Cp = np.asarray(J.C_prime, dtype=float)
+        Ap = mats.A[:N, :N]
+        Cp = mats.C[:, :N]
         self.degenerate = bool(np.any(g != 0)
                                and not (np.any(g > 0) and np.any(g < 0)))
         homog = np.flatnonzero(g == 0)
@@ -70,7 +90,12 @@ class PairData:
             self.E2 = self.E3 = Ebar[homog, :N]
             self.A3, self.Lam3, self.blk3 = Ap, lam * np.eye(N), np.eye(N)
         self.CtC = C.T @ C
-        self.mg = margin * max(1.0, norm2(Ap), norm2(Cp) ** 2)
+        self.mg = margin * margin_scale(J, T)
+        if T is None:
+            self.unit = 1.0
+        else:                    # Certificate.verify's floor, min(Tb)^2
+            self.unit = float(min(T.min(), 1.0) if form == "lifted"
+                              else T.min()) ** 2
         # the three D9 gain terms (B, w); C_c = [I_n; 0] is the same for
         # every pair, so its term c_bound^2 lambda_max(M_11) shares one
         # epigraph variable in the master (``cbound``, not in ``terms``)
@@ -85,12 +110,17 @@ class PairData:
                      (np.asarray(J.B1, float), x2_sup)):
             w = float(w)
             if w > 0 and B.size and float(np.max(np.abs(B))) > 0:
-                self.terms.append((np.asarray(B, float), w))
+                self.terms.append((balanced_channel(B, T), w))
         self.cbound = 0.0 if structured else float(J.c_bound)
         self.n = J.n
-        self.decay = -float(np.max(np.linalg.eigvals(Ap).real))
+        # the shared channel [I_n; 0] in the balanced coordinates
+        self.cdiag = np.ones(self.n) if T is None else 1.0 / T[:self.n]
+        self.cweight = self.cbound ** 2 * float(self.cdiag.max()) ** 2
+        # (the decay rate does not depend on the coordinates)
+        self.decay = -float(np.max(np.linalg.eigvals(
+            np.asarray(J.A_prime, dtype=float)).real))
         self.weight = sum(w ** 2 * norm2(B) ** 2 for B, w in self.terms) \
-            + self.cbound ** 2
+            + self.cweight
         h = hashlib.sha1()
         for X in (self.A3, self.CtC, self.E2, self.E3,
                   np.array([self.mg, lam])):
@@ -100,6 +130,7 @@ class PairData:
             h.update(np.ascontiguousarray(B).tobytes())
             h.update(str((B.shape, w)).encode())
         h.update(str(self.cbound).encode())
+        h.update(np.ascontiguousarray(self.cdiag).tobytes())
         self.key = h.hexdigest()
         # (L1) depends on C' only: pairs with equal C'C share it
         hc = hashlib.sha1(np.ascontiguousarray(self.CtC).tobytes())
@@ -110,6 +141,17 @@ class PairData:
         """The Mbar of (L3): Mbar itself, or M on a degenerate lifted
         cell."""
         return Mb if self.D3 == self.D else M
+
+
+def shared_channel(pds):
+    """The diagonal d of the shared disturbance channel [diag(d); 0]
+    (T^-1 [I_n; 0], `PairData.cdiag`) of the pairs ``pds`` that use it
+    (c_bound > 0), or None when none does: their term is
+    c_bound^2 lambda_max(diag(d) M_11 diag(d))."""
+    for pd in pds:
+        if pd.cbound > 0:
+            return pd.cdiag
+    return None
 
 
 def lmi_form(joints):
