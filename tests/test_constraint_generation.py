@@ -7,6 +7,7 @@ of (L1)-(L3) on every pair, not only by Certificate.verify.
 
 import logging
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -16,6 +17,7 @@ import ctrl_pwa as cp
 from ctrl_pwa.certification.constraint_generation import certify_constraint_generation
 from matched_modes import matched_modes
 from checks import certify_objective as objective
+from checks import independent_check as independent_check_of
 
 #: Agreement of the constraint-generation objective (and of the paper
 #: cases' bounds) with the monolithic optimum, relative.  Constraint
@@ -229,3 +231,37 @@ def test_a_direct_call_returns_a_proven_certificate():
     assert est <= cert.bound <= est * (1 + 1e-8)
     assert list(cert.search) == [(0.1, cert.bound)]
     independent_check(cert)
+
+
+def _in_units(J, s1):
+    """J in the units x~ -> diag(s1) x~ (the joint state omega = [x~; x_2]
+    rescaled by S = blkdiag(diag(s1), I)): S A' S^-1, S B1, S B2,
+    C' S^-1, Ebar blkdiag(S^-1, 1); without a disturbance (c_bound = 0),
+    whose ball is stated in the user's units, the same problem."""
+    s = np.concatenate([s1, np.ones(J.m)])
+    return replace(J, A_prime=J.A_prime * s[:, None] / s[None, :],
+                   B1=J.B1 * s[:, None], B2=J.B2 * s[:, None],
+                   C_prime=J.C_prime / s[None, :],
+                   Ebar=J.Ebar / np.append(s, 1.0)[None, :], c_bound=0.0)
+
+
+def test_badly_scaled_many_pairs_balance_and_prove():
+    """Issue 23, item 5: 60 pairs (certify's "auto" takes constraint
+    generation) with x~ in units spread by 1e6 certify with the bound of
+    the well-scaled units (measured: 3.7e-6 apart), the balancing
+    recorded, and a proof on the given joint systems.  Before, the rounds
+    ran on the data as stated: bound 4e5 times too large."""
+    _, joints = strips_system(60, 4, seed=4, spread=0.05)
+    base = [_in_units(J, np.ones(J.n)) for J in joints]
+    ref = cp.certify(base, lam=0.1)
+    scaled = [_in_units(J, np.array([1.0, 1e3, 1e6, 1.0])) for J in joints]
+    cert, info = certify_constraint_generation(scaled, lam=0.1,
+                                               return_info=True)
+    via = cp.certify(scaled, lam=0.1)                  # auto: 60 pairs
+    assert "constraint generation" in via.status
+    assert via.bound == cert.bound
+    assert cert.balance is not None and info["fallbacks"] == 0
+    assert np.ptp(np.log2(cert.balance)) >= 19         # it balanced 1e6
+    assert cert.prove().ok
+    assert cert.bound == pytest.approx(ref.bound, rel=OBJECTIVE_RTOL)
+    independent_check_of(cert, scaled)

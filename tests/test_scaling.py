@@ -209,3 +209,37 @@ def test_only_a_claimed_infeasibility_gets_the_lambda_hint(status, units):
     text = _hint(joints, status, None)
     assert ("badly scaled" in text and "units" in text) is units
     assert ("smaller lam" in text) is (not units)
+
+
+def test_constraint_generation_balances_too(both):
+    """Issue 23, item 5: constraint generation balances the joint state as
+    the monolithic path does, so Case 1 in the units SCALE certified with
+    method="constraint_generation" gives the bound in metres (measured:
+    3.4e-7 from the monolithic one) and records the balancing it solved
+    in.  Before, it solved the problem as stated and failed (Clarabel:
+    NumericalError, reported as infeasible)."""
+    _, c0, scaled, _ = both
+    cg = scaled.certify(lam=1.0, method="constraint_generation")
+    assert "constraint generation" in cg.status
+    assert cg.balance is not None
+    assert cg.prove().ok
+    assert cg.bound == pytest.approx(c0.bound, rel=SAME_BOUND_RTOL)
+    independent_check(cg, {p: scaled.joint(*p) for p in cg.pairs})
+
+
+def test_a_balancing_that_widens_the_spread_is_not_used():
+    """`Certificate.verify` refuses a balancing that leaves the data more
+    spread than it found them ("balance spread"), so `balance_scales`
+    does not return one: on a random matched strip system (10 x 4) the
+    least-squares balancing (factors 1/8 to 1/2) widens the spread
+    (measured: 8.8e3 -> 1.2e4), and the monolithic problem is solved as
+    stated.  Before, the balanced numbers failed that check and certify
+    fell back on constraint generation without saying so."""
+    from ctrl_pwa.certification.lmi import balance_scales as _balance
+    from test_constraint_generation import strips_system
+    _, joints = strips_system(10, 4, seed=3)
+    assert _balance({J.pair: J for J in joints}) is None
+    cert = cp.certify(joints, lam=0.1, method="monolithic")
+    assert cert.balance is None
+    assert "constraint generation" not in cert.status
+    assert cert.prove().ok
