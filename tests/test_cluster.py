@@ -32,7 +32,9 @@ def _same_certificate(a, b):
     proof rows (but the timings)."""
     assert a.pairs == b.pairs
     assert a.lam == b.lam and a.bound == b.bound and a.status == b.status
-    assert a.lifted == b.lifted and a.balance == b.balance
+    assert a.lifted == b.lifted
+    assert (a.balance is None) == (b.balance is None)
+    assert a.balance is None or np.array_equal(a.balance, b.balance)
     for p in a.pairs:
         assert np.array_equal(a.M[p], b.M[p]), p
         assert a.m[p] == b.m[p], p
@@ -138,6 +140,20 @@ def test_constraint_generation_multipliers_on_a_cluster(strips200, client):
         assert np.array_equal(a.W[p], b.W[p]) and np.array_equal(a.M[p],
                                                                  b.M[p])
     assert a.bound == b.bound
+
+
+@pytest.mark.parallel
+def test_balanced_constraint_generation_on_a_cluster(client):
+    """Constraint generation in the balanced coordinates (issue 23, item
+    5: 60 pairs in units spread by 1e6) on the cluster is the serial
+    certificate, bit for bit, balance included."""
+    from test_constraint_generation import _in_units
+    _, joints = strips_system(60, 4, seed=4, spread=0.05)
+    scaled = [_in_units(J, np.array([1.0, 1e3, 1e6, 1.0])) for J in joints]
+    serial = cp.certify(scaled, lam=0.1)
+    assert "constraint generation" in serial.status
+    assert serial.balance is not None
+    _same_certificate(serial, cp.certify(scaled, lam=0.1, client=client))
 
 
 @pytest.mark.parallel
