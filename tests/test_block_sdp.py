@@ -227,16 +227,21 @@ def test_multiplier_sdp_on_clarabel_data_matches_cvxpy():
     lifted = lmi_form(joints) == "lifted"
     assert lifted
     tried = 0
+    # in the balanced coordinates the certificate was solved in, as
+    # constraint generation states the pairs: M_s = T M T
+    T = cert.balance
+    assert T is not None
     for p, J in joints.items():
-        pd = PairData(J, 1.0, "lifted", cert.margin, 1.0, 1.0)
+        pd = PairData(J, 1.0, "lifted", cert.margin, 1.0, 1.0, T)
         if not len(pd.rows):
             continue
-        Mb = mbar(cert.M[p], cert.m[p], True)
+        Ms = cert.M[p] * T[:, None] * T[None, :]
+        Mb = mbar(Ms, cert.m[p], True)
         margins = []
         for solver in ("CLARABEL", "CVXOPT"):
-            W = multiplier_sdp(pd, pd.mb3(Mb, cert.M[p]), solver)
+            W = multiplier_sdp(pd, pd.mb3(Mb, Ms), solver)
             assert W is not None and W.min() >= 0
-            _, l3, _ = check_margins([pd], Mb, cert.M[p], cert.m[p], 1.0,
+            _, l3, _ = check_margins([pd], Mb, Ms, cert.m[p], 1.0,
                                  True, 0.0, W=[W])
             margins.append(float(l3[0]))
         # both maximise the same margin, capped at mg (~1e-7 relative)
