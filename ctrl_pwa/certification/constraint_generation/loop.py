@@ -87,8 +87,8 @@ logger = logging.getLogger(__package__)
 #: pairs on (a count, measured with benchmarks/bench_scale.py: below it one
 #: problem with every pair is solved faster than the rounds of the loop,
 #: 0.3-0.8x at 10-50 pairs).  Below it `certify` keeps its monolithic path,
-#: which also handles per-pair M, per-pair rates and badly scaled data
-#: (docs/solvers.md).
+#: which also handles per-pair M and per-pair rates (docs/solvers.md); both
+#: balance badly scaled data the same way.
 AUTO_MIN_PAIRS = 40
 
 #: Outside pairs are accepted when their (L1), (L3) eigenvalue margins are
