@@ -123,39 +123,56 @@ def balance_scales(joints):
     (`scale_spread`), which `Certificate.verify` requires.
     """
     N = next(iter(joints.values())).N
-    rows, rhs = [], []
-    def eq(coefs, value):
-        r = np.zeros(N)
-        for k, c in coefs:
-            r[k] += c
-        rows.append(r)
-        rhs.append(value)
+    # every equation reads log2 t_p - log2 t_q = v (q = N: no second
+    # term); collected as index arrays, pair by pair, without a loop over
+    # the entries (3.7 s at 1000 pairs of N = 22 with one)
+    P, Q, V = [], [], []
 
+    def eqs(p, q, v):
+        P.append(np.asarray(p, dtype=np.intp))
+        Q.append(np.broadcast_to(np.asarray(q, dtype=np.intp), len(P[-1])))
+        V.append(np.asarray(v, dtype=float))
+
+    none = N
     for J in joints.values():
         scale = pair_scale(J)
-
-        def nonzero(X):
-            return significant_entries(X, scale)
-
         A = np.asarray(J.A_prime, float)
-        for i, j in zip(*nonzero(A)):
-            if i != j:                 # (T^-1 A T)_ij = A_ij t_j / t_i
-                eq([(j, 1.0), (i, -1.0)], -np.log2(abs(A[i, j])))
+        i, j = significant_entries(A, scale)
+        off = i != j                   # (T^-1 A T)_ij = A_ij t_j / t_i
+        i, j = i[off], j[off]
+        eqs(j, i, -np.log2(np.abs(A[i, j])))
         C = np.asarray(J.C_prime, float)
-        for r, j in zip(*nonzero(C)):
-            eq([(j, 1.0)], -np.log2(abs(C[r, j])))
+        r, j = significant_entries(C, scale)
+        eqs(j, none, -np.log2(np.abs(C[r, j])))
         for B in (np.asarray(J.B1, float), np.asarray(J.B2, float)):
-            for i, k in zip(*nonzero(B)):
-                eq([(i, 1.0)], np.log2(abs(B[i, k])))
-        E = np.asarray(J.Ebar, float)[:, :N]
-        for r in range(E.shape[0]):
-            nz = nonzero(E[r])[0]
-            for a, b in zip(nz[:-1], nz[1:]):
-                eq([(a, 1.0), (b, -1.0)],
-                   np.log2(abs(E[r, b])) - np.log2(abs(E[r, a])))
-    if not rows:
+            i, k = significant_entries(B, scale)
+            eqs(i, none, np.log2(np.abs(B[i, k])))
+        # equal magnitudes along each row of Ebar blkdiag(T, 1): the
+        # consecutive significant entries of a row (each row is judged
+        # against max(scale, its own largest entry), as
+        # `significant_entries` of the row does)
+        E = np.abs(np.asarray(J.Ebar, float)[:, :N])
+        if E.size:
+            ref = np.maximum(float(scale), E.max(axis=1))
+            r, c = np.nonzero(E > get_default(
+                "certificate.balance_zero_rtol") * ref[:, None])
+            nxt = np.flatnonzero(r[:-1] == r[1:])
+            a, b = c[nxt], c[nxt + 1]
+            eqs(a, b, np.log2(E[r[nxt], b]) - np.log2(E[r[nxt], a]))
+    P, Q, V = (np.concatenate(X) if X else np.zeros(0) for X in (P, Q, V))
+    if not len(V):
         return None
-    t = np.linalg.lstsq(np.array(rows), np.array(rhs), rcond=None)[0]
+    # identical rows e_p - e_q are merged (same least-squares problem: a
+    # group of n rows with values v_k is the row sqrt(n) (e_p - e_q) with
+    # value sum(v_k) / sqrt(n)), so lstsq sees at most N (N + 1) rows
+    key, inv, cnt = np.unique(P * (N + 1) + Q, return_inverse=True,
+                              return_counts=True)
+    w = np.sqrt(cnt.astype(float))
+    rows = np.zeros((len(key), N + 1))
+    rows[np.arange(len(key)), key // (N + 1)] = w
+    rows[np.arange(len(key)), key % (N + 1)] -= w
+    rhs = np.bincount(inv.ravel(), weights=V, minlength=len(key)) / w
+    t = np.linalg.lstsq(rows[:, :N], rhs, rcond=None)[0]
     if not np.all(np.isfinite(t)):
         return None
     T = np.exp2(np.round(t))
