@@ -97,8 +97,9 @@ class PairData:
             self.unit = float(min(T.min(), 1.0) if form == "lifted"
                               else T.min()) ** 2
         # the three D9 gain terms (B, w); C_c = [I_n; 0] is the same for
-        # every pair, so its term c_bound^2 lambda_max(M_11) shares one
-        # epigraph variable in the master (``cbound``, not in ``terms``)
+        # every pair, so its term c_bound^2 lambda_max(M_11) (balanced:
+        # of diag(cdiag) M_11 diag(cdiag)) shares one epigraph variable in
+        # the master (``cbound``, not in ``terms``)
         # A structured disturbance (C_c = [D_i; 0], maybe a remainder
         # channel) is not the shared [I_n; 0]: its channels become
         # ordinary terms and the shared variable is not used for the pair.
