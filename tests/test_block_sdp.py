@@ -3,7 +3,6 @@ computations: its Schur complement against the definition entry by entry,
 its optima against cvxpy + Clarabel, and the constraint-generation loop
 with it against the loop with the Clarabel master."""
 
-import math
 
 import numpy as np
 import pytest
@@ -225,29 +224,25 @@ def test_multiplier_sdp_on_clarabel_data_matches_cvxpy():
     asim = cp.ApproximateSimulation(case.concrete, case.abstraction,
                                     K=case.K, L=case.L)
     joints = {p: asim.joint(*p) for p in asim.pairs}
-    # M of the problem as stated (unbalanced): with the balanced solve's M
-    # (the default since issue 19's last item) the pairs' best (L3)
-    # margins are ~6e-8, at the solvers' own tolerance (1e-8), where the
-    # two cannot be compared to 10 %; the instance is kept as it was
-    cp.set_defaults("certificate", balance_min_spread=math.inf)
-    try:
-        cert = cp.certify(list(joints.values()), lam=1.0)
-    finally:
-        cp.reset_defaults()
-    assert cert.balance is None
+    cert = cp.certify(list(joints.values()), lam=1.0)
     lifted = lmi_form(joints) == "lifted"
     assert lifted
     tried = 0
+    # in the balanced coordinates the certificate was solved in, as
+    # constraint generation states the pairs: M_s = T M T
+    T = cert.balance
+    assert T is not None
     for p, J in joints.items():
-        pd = PairData(J, 1.0, "lifted", cert.margin, 1.0, 1.0)
+        pd = PairData(J, 1.0, "lifted", cert.margin, 1.0, 1.0, T)
         if not len(pd.rows):
             continue
-        Mb = mbar(cert.M[p], cert.m[p], True)
+        Ms = cert.M[p] * T[:, None] * T[None, :]
+        Mb = mbar(Ms, cert.m[p], True)
         margins = []
         for solver in ("CLARABEL", "CVXOPT"):
-            W = multiplier_sdp(pd, pd.mb3(Mb, cert.M[p]), solver)
+            W = multiplier_sdp(pd, pd.mb3(Mb, Ms), solver)
             assert W is not None and W.min() >= 0
-            _, l3, _ = check_margins([pd], Mb, cert.M[p], cert.m[p], 1.0,
+            _, l3, _ = check_margins([pd], Mb, Ms, cert.m[p], 1.0,
                                  True, 0.0, W=[W])
             margins.append(float(l3[0]))
         # both maximise the same margin, capped at mg (~1e-7 relative)

@@ -7,6 +7,7 @@ of (L1)-(L3) on every pair, not only by Certificate.verify.
 
 import logging
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -16,6 +17,7 @@ import ctrl_pwa as cp
 from ctrl_pwa.certification.constraint_generation import certify_constraint_generation
 from matched_modes import matched_modes
 from checks import certify_objective as objective
+from checks import independent_check as independent_check_of
 
 #: Agreement of the constraint-generation objective (and of the paper
 #: cases' bounds) with the monolithic optimum, relative.  Constraint
@@ -193,22 +195,26 @@ def test_paper_cases_same_pairs_and_bounds(which):
     cg = cp.certify(joints, lam=1.0, method="constraint_generation")
     assert cg.verify().ok
     independent_check(cg)
-    # constraint generation solves the problem as stated (it does not
-    # balance the joint state), so it is compared with the monolithic
-    # problem as stated; the monolithic default balances (Case 1: factors
-    # up to 32, Case 2: up to 8), which is the more accurate solve: never
-    # worse (measured: objective 7.9e-5 / 3.6e-5 lower than unbalanced)
+    # both paths balance the joint state the same way (Case 1: factors up
+    # to 32, Case 2: up to 8) and solve the same problem there: the same
+    # objective and bound (measured: objective 8.6e-9 / 8.5e-10, bound
+    # 1.0e-7 / 1.7e-6 apart; before constraint generation balanced,
+    # objective 7.9e-5 / 3.6e-5 and bound 4.2e-5 / 9.4e-5 above)
+    assert mono.balance is not None
+    assert np.array_equal(cg.balance, mono.balance)
+    assert abs(objective(cg) - objective(mono)) <= \
+        OBJECTIVE_RTOL * objective(mono)
+    assert cg.bound == pytest.approx(mono.bound, rel=OBJECTIVE_RTOL)
+    # the problem as stated (unbalanced) is the less accurate solve: the
+    # balanced ones are never worse in objective
     cp.set_defaults("certificate", balance_min_spread=math.inf)
     try:
         stated = cp.certify(joints, lam=1.0, method="monolithic")
     finally:
         cp.reset_defaults()
-    assert stated.balance is None and mono.balance is not None
-    assert abs(objective(cg) - objective(stated)) <= \
-        OBJECTIVE_RTOL * objective(stated)
-    assert cg.bound == pytest.approx(stated.bound, rel=OBJECTIVE_RTOL)
+    assert stated.balance is None
     assert objective(mono) <= objective(stated) * (1 + 1e-9)
-    assert mono.bound <= cg.bound * (1 + 1e-9)
+    assert objective(cg) <= objective(stated) * (1 + 1e-9)
 
 
 def test_a_direct_call_returns_a_proven_certificate():
@@ -225,3 +231,37 @@ def test_a_direct_call_returns_a_proven_certificate():
     assert est <= cert.bound <= est * (1 + 1e-8)
     assert list(cert.search) == [(0.1, cert.bound)]
     independent_check(cert)
+
+
+def _in_units(J, s1):
+    """J in the units x~ -> diag(s1) x~ (the joint state omega = [x~; x_2]
+    rescaled by S = blkdiag(diag(s1), I)): S A' S^-1, S B1, S B2,
+    C' S^-1, Ebar blkdiag(S^-1, 1); without a disturbance (c_bound = 0),
+    whose ball is stated in the user's units, the same problem."""
+    s = np.concatenate([s1, np.ones(J.m)])
+    return replace(J, A_prime=J.A_prime * s[:, None] / s[None, :],
+                   B1=J.B1 * s[:, None], B2=J.B2 * s[:, None],
+                   C_prime=J.C_prime / s[None, :],
+                   Ebar=J.Ebar / np.append(s, 1.0)[None, :], c_bound=0.0)
+
+
+def test_badly_scaled_many_pairs_balance_and_prove():
+    """Issue 23, item 5: 60 pairs (certify's "auto" takes constraint
+    generation) with x~ in units spread by 1e6 certify with the bound of
+    the well-scaled units (measured: 3.7e-6 apart), the balancing
+    recorded, and a proof on the given joint systems.  Before, the rounds
+    ran on the data as stated: bound 4e5 times too large."""
+    _, joints = strips_system(60, 4, seed=4, spread=0.05)
+    base = [_in_units(J, np.ones(J.n)) for J in joints]
+    ref = cp.certify(base, lam=0.1)
+    scaled = [_in_units(J, np.array([1.0, 1e3, 1e6, 1.0])) for J in joints]
+    cert, info = certify_constraint_generation(scaled, lam=0.1,
+                                               return_info=True)
+    via = cp.certify(scaled, lam=0.1)                  # auto: 60 pairs
+    assert "constraint generation" in via.status
+    assert via.bound == cert.bound
+    assert cert.balance is not None and info["fallbacks"] == 0
+    assert np.ptp(np.log2(cert.balance)) >= 19         # it balanced 1e6
+    assert cert.prove().ok
+    assert cert.bound == pytest.approx(ref.bound, rel=OBJECTIVE_RTOL)
+    independent_check_of(cert, scaled)

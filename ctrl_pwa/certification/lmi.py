@@ -27,7 +27,8 @@ import numpy as np
 
 from .certificate import Certificate
 from .certificate_lmis import (balanced_matrices, maxabs, norm2, pair_scale,
-                               significant_entries, lmi_matrices)
+                               scale_spread, significant_entries,
+                               lmi_matrices)
 from ..config import get_default
 from ..errors import CertificateError, ModelError
 
@@ -74,14 +75,24 @@ _DIAGNOSIS_TRACE_CAP = 1e3
 # ---------------------------------------------------------------------------
 # the numbers both backends use
 # ---------------------------------------------------------------------------
-def _scale(J, T=None):
-    """Problem scale of a pair for the strictness margins (of the balanced
-    problem when ``T`` is given)."""
+def margin_scale(J, T=None):
+    """Problem scale of a pair for the strictness margins,
+    max(1, ||A'||, ||C'||^2) (of the balanced problem, T^-1 A' T and C' T,
+    when ``T`` is given); the monolithic problem and constraint
+    generation both use it."""
     A = np.asarray(J.A_prime, float)
     C = np.asarray(J.C_prime, float)
     if T is not None:
         A, C = A / T[:, None] * T[None, :], C * T[None, :]
     return max(1.0, norm2(A), norm2(C) ** 2)
+
+
+def balanced_channel(B, T=None):
+    """An input channel of the joint state in the balanced coordinates
+    omega = T omega_s: T^-1 B (``B`` itself when ``T`` is None).  The D9
+    gains ||M^1/2 B|| are unchanged by it: M = T^-1 M_s T^-1."""
+    B = np.asarray(B, float)
+    return B if T is None else B / np.asarray(T, float)[:, None]
 
 
 def lmi_terms(J, ubar_sup, x2_sup, T=None):
@@ -95,7 +106,7 @@ def lmi_terms(J, ubar_sup, x2_sup, T=None):
                  (np.asarray(J.B1, float), x2_sup)):
         w = float(w)
         if w > 0 and B.size and maxabs(B) > 0:
-            out.append((B if T is None else B / T[:, None], w))
+            out.append((balanced_channel(B, T), w))
     return out
 
 
@@ -121,17 +132,22 @@ def balance_scales(joints):
     an exact rescaling.  T is used only when it spreads by more than
     ``defaults["certificate.balance_min_spread"]`` (by default 1: whenever
     it is not the identity, since the balanced solve is the more accurate
-    one and makes the bound the same in any units to about 1e-7).
+    one and makes the bound the same in any units to about 1e-7), and
+    only when it leaves the data no more spread than it found them
+    (`scale_spread`), which `Certificate.verify` requires.
     """
     N = next(iter(joints.values())).N
-    rows, rhs = [], []
-    def eq(coefs, value):
-        r = np.zeros(N)
-        for k, c in coefs:
-            r[k] += c
-        rows.append(r)
-        rhs.append(value)
+    # every equation reads log2 t_p - log2 t_q = v (q = N: no second
+    # term); collected as index arrays, pair by pair, without a loop over
+    # the entries (3.7 s at 1000 pairs of N = 22 with one)
+    P, Q, V = [], [], []
 
+    def eqs(p, q, v):
+        P.append(np.asarray(p, dtype=np.intp))
+        Q.append(np.broadcast_to(np.asarray(q, dtype=np.intp), len(P[-1])))
+        V.append(np.asarray(v, dtype=float))
+
+    none = N
     for J in joints.values():
         scale = pair_scale(J)
 
@@ -145,28 +161,54 @@ def balance_scales(joints):
             return idx[0][keep], idx[1][keep]
 
         A = np.asarray(J.A_prime, float)
-        for i, j in zip(*nonzero(A)):
-            if i != j:                 # (T^-1 A T)_ij = A_ij t_j / t_i
-                eq([(j, 1.0), (i, -1.0)], -np.log2(abs(A[i, j])))
+        i, j = nonzero(A)
+        off = i != j                   # (T^-1 A T)_ij = A_ij t_j / t_i
+        i, j = i[off], j[off]
+        eqs(j, i, -np.log2(np.abs(A[i, j])))
         C = np.asarray(J.C_prime, float)
-        for r, j in zip(*nonzero(C)):
-            eq([(j, 1.0)], -np.log2(abs(C[r, j])))
+        r, j = nonzero(C)
+        eqs(j, none, -np.log2(np.abs(C[r, j])))
         for B in (np.asarray(J.B1, float), np.asarray(J.B2, float)):
-            for i, k in zip(*nonzero(B)):
-                eq([(i, 1.0)], np.log2(abs(B[i, k])))
-        E = np.asarray(J.Ebar, float)[:, :N]
-        for r in range(E.shape[0]):
-            nz = nonzero(E[r])[0]
-            for a, b in zip(nz[:-1], nz[1:]):
-                eq([(a, 1.0), (b, -1.0)],
-                   np.log2(abs(E[r, b])) - np.log2(abs(E[r, a])))
-    if not rows:
+            i, k = nonzero(B)
+            eqs(i, none, np.log2(np.abs(B[i, k])))
+        # equal magnitudes along each row of Ebar blkdiag(T, 1): the
+        # consecutive significant entries of a row (each row is judged
+        # against max(scale, its own largest entry), as
+        # `significant_entries` of the row does)
+        E = np.abs(np.asarray(J.Ebar, float)[:, :N])
+        if E.size:
+            ref = np.maximum(float(scale), E.max(axis=1))
+            r, c = np.nonzero(E > get_default(
+                "certificate.balance_zero_rtol") * ref[:, None])
+            nxt = np.flatnonzero(r[:-1] == r[1:])
+            a, b = c[nxt], c[nxt + 1]
+            eqs(a, b, np.log2(E[r[nxt], b]) - np.log2(E[r[nxt], a]))
+    P, Q, V = (np.concatenate(X) if X else np.zeros(0) for X in (P, Q, V))
+    if not len(V):
         return None
-    t = np.linalg.lstsq(np.array(rows), np.array(rhs), rcond=None)[0]
+    # identical rows e_p - e_q are merged (same least-squares problem: a
+    # group of n rows with values v_k is the row sqrt(n) (e_p - e_q) with
+    # value sum(v_k) / sqrt(n)), so lstsq sees at most N (N + 1) rows
+    key, inv, cnt = np.unique(P * (N + 1) + Q, return_inverse=True,
+                              return_counts=True)
+    w = np.sqrt(cnt.astype(float))
+    rows = np.zeros((len(key), N + 1))
+    rows[np.arange(len(key)), key // (N + 1)] = w
+    rows[np.arange(len(key)), key % (N + 1)] -= w
+    rhs = np.bincount(inv.ravel(), weights=V, minlength=len(key)) / w
+    t = np.linalg.lstsq(rows[:, :N], rhs, rcond=None)[0]
     if not np.all(np.isfinite(t)):
         return None
     T = np.exp2(np.round(t))
     if T.max() / T.min() <= get_default("certificate.balance_min_spread"):
+        return None
+    # the least squares above equalise the entries' logarithms, which can
+    # still widen the ratio largest / smallest entry that
+    # `Certificate.verify` judges a balancing by ("balance spread"); such a
+    # T would be refused, so it is not used (measured: random matched
+    # strip systems, 10 x 4 to 60 x 4, spread 8.8e3 -> 1.2e4 and
+    # 1.4e4 -> 2.3e4)
+    if scale_spread(joints, T) > scale_spread(joints, None):
         return None
     return T
 
@@ -199,7 +241,7 @@ class _PairLMI:
         else:
             self.JN = self.ee = None
             self.blk = np.eye(N)
-        self.mg = margin * _scale(J, T)
+        self.mg = margin * margin_scale(J, T)
         self.ID = np.eye(self.D)
         self.CtC = self.mats.C.T @ self.mats.C
         self.terms = lmi_terms(J, ubar_sup, x2_sup, T)
