@@ -8,6 +8,8 @@ down to 1.85e-6 and CI's docs build failed.  The same data certify at
 lambda = 1.9 through constraint generation.
 """
 
+import math
+
 import numpy as np
 import pytest
 
@@ -40,13 +42,26 @@ def _asim(K):
 
 def test_noisy_codesign_gains_certify_at_lam_1_9():
     """On every BLAS kernel the noisy gains certify at lam = 1.9, with the
-    bound of the same gains without the noise (to 1e-6 relative)."""
+    bound of the same gains without the noise solved the same way (to 1e-6
+    relative).  The noisy data are solved as stated: balancing them would
+    widen the spread of their entries (the 1e-11 noise included), which
+    `Certificate.verify` refuses, so `balance_scales` does not use it.  The
+    clean gains are balanced by default, the more accurate solve, so their
+    default bound is never above (measured 4.8e-6 below)."""
     noisy = _asim(NOISY_K).certify(lam=1.9, ubar_sup=1.0, x2_sup=1.0)
     clean_K = [np.where(np.abs(k) > 1e-9, k, 0.0) for k in map(np.array,
                                                                 NOISY_K)]
     clean = _asim(clean_K).certify(lam=1.9, ubar_sup=1.0, x2_sup=1.0)
+    cp.set_defaults("certificate", balance_min_spread=math.inf)
+    try:
+        stated = _asim(clean_K).certify(lam=1.9, ubar_sup=1.0, x2_sup=1.0)
+    finally:
+        cp.reset_defaults()
     independent_check(noisy, noisy.joints)
-    assert noisy.bound == pytest.approx(clean.bound, rel=1e-6)
+    assert noisy.balance is None and stated.balance is None
+    assert clean.balance is not None
+    assert noisy.bound == pytest.approx(stated.bound, rel=1e-6)
+    assert clean.bound <= noisy.bound * (1 + 1e-9)
 
 
 def test_a_failed_solve_is_re_solved_not_called_infeasible(monkeypatch):
@@ -83,17 +98,3 @@ def test_a_named_solver_is_not_replaced(monkeypatch):
     with pytest.raises(cp.CertificateError):
         asim.certify(lam=1.0, solver="cvxopt")
 
-
-def test_solver_noise_does_not_steer_the_balancing():
-    """The 1e-11 cross-couplings of the synthesised gains are noise to the
-    balancing (`lmi.BALANCE_LOCAL_RTOL`): the noisy and the clean gains are
-    balanced alike (before: factors 2^-14 on the accelerations for the
-    noisy ones, [1, 1, 2, 2, 8, 8] for the clean ones)."""
-    from ctrl_pwa.certification.lmi import balance_scales
-    clean_K = [np.where(np.abs(k) > 1e-9, k, 0.0) for k in map(np.array,
-                                                                NOISY_K)]
-    Ts = []
-    for K in (NOISY_K, clean_K):
-        asim = _asim(K)
-        Ts.append(balance_scales({p: asim.joint(*p) for p in asim.pairs}))
-    assert Ts[1] is not None and np.array_equal(Ts[0], Ts[1])

@@ -47,20 +47,6 @@ BACKENDS = ("picos", "cvxpy")
 #: directions of M that the bound does not see).
 OBJECTIVE_TRACE_WEIGHT = 1e-6
 
-#: `balance_scales` also ignores an entry of A', B or C' that is below
-#: this fraction of both the largest entry of its row and the largest of
-#: its column: solver noise such as the 1e-11 cross-couplings of gains
-#: that ``K="lmi"`` synthesised (4e-13 of their row and column), which
-#: steered the balancing to factors 2^-14, after which cvxopt failed and
-#: the fallback's bound was 4.8e-6 above that of the same gains without
-#: the noise (tests/test_solver_fallback.py).  A change of units whose
-#: factors spread by s moves an entry relative to its row, and relative to
-#: its column, by at most s, so with units up to 1e6 apart
-#: (tests/test_scaling.py) a genuine entry within 1e-3 of its row or
-#: column is kept.  The balancing is a preconditioner
-#: only: the LMIs keep every entry.
-BALANCE_LOCAL_RTOL = 1e-9
-
 #: Iteration cap of one interior-point solve (a count).  Interior-point
 #: methods converge in tens of iterations; a problem that needs hundreds
 #: is infeasible or ill-posed, and without a cap cvxopt was seen to spend
@@ -150,26 +136,16 @@ def balance_scales(joints):
     none = N
     for J in joints.values():
         scale = pair_scale(J)
-
-        def nonzero(X):
-            idx = significant_entries(X, scale)
-            if X.ndim != 2 or not len(idx[0]):
-                return idx
-            aX = np.abs(X)
-            ref = np.minimum(aX.max(axis=1)[idx[0]], aX.max(axis=0)[idx[1]])
-            keep = aX[idx] > BALANCE_LOCAL_RTOL * ref
-            return idx[0][keep], idx[1][keep]
-
         A = np.asarray(J.A_prime, float)
-        i, j = nonzero(A)
+        i, j = significant_entries(A, scale)
         off = i != j                   # (T^-1 A T)_ij = A_ij t_j / t_i
         i, j = i[off], j[off]
         eqs(j, i, -np.log2(np.abs(A[i, j])))
         C = np.asarray(J.C_prime, float)
-        r, j = nonzero(C)
+        r, j = significant_entries(C, scale)
         eqs(j, none, -np.log2(np.abs(C[r, j])))
         for B in (np.asarray(J.B1, float), np.asarray(J.B2, float)):
-            i, k = nonzero(B)
+            i, k = significant_entries(B, scale)
             eqs(i, none, np.log2(np.abs(B[i, k])))
         # equal magnitudes along each row of Ebar blkdiag(T, 1): the
         # consecutive significant entries of a row (each row is judged
