@@ -5,6 +5,7 @@ search whose merit is the proven bound in the user's units.
 """
 
 import dataclasses
+import math
 
 import control as ct
 import numpy as np
@@ -125,7 +126,8 @@ def test_given_scale_is_not_the_same_m_but_the_same_lmis(case1_scaled):
     proof's repair, which scales M by 1 + eps)."""
     case, asim, t, cert = case1_scaled
     Js = [scaling.scaled_joint(asim.joint(*p), t) for p in asim.pairs]
-    cs = cp.certify(Js, lam=1.0)
+    with scaling.as_stated():       # a scaled candidate is not balanced
+        cs = cp.certify(Js, lam=1.0)
     s = np.concatenate([t, np.ones(Js[0].m)])
     p = cert.pairs[0]
     back = np.asarray(cs.M[p]) / np.outer(s, s)
@@ -157,16 +159,25 @@ def test_given_scale_bound_holds_under_a_bang_bang_disturbance(
 
 def test_scale_on_badly_scaled_units_undoes_them():
     """Case 1 in units diag(1, 1, 1e2, 1e2, 1e4, 1e4) (issue 19 item 8):
-    the scale that undoes the units certifies and proves in the user's
-    (badly scaled) coordinates with the bound of the well-scaled system."""
+    the scale that undoes the units (x_user = S x', so t = diag(S))
+    certifies and proves in the user's (badly scaled) coordinates with the
+    bound of the well-scaled system solved as stated (the same problem:
+    equal to 1e-12; measured: bit for bit), and within 1e-4 of its balanced
+    default (measured 3.8e-5).  The other direction (t = 1 / diag(S))
+    makes the units worse, and as stated they fail: a typed error."""
     S = np.diag([1.0, 1.0, 1e2, 1e2, 1e4, 1e4])
     well, bad = _case1_in_units(np.eye(6)), _case1_in_units(S)
     c0 = well.certify(lam=1.0)
-    c1 = bad.certify(lam=1.0, scale=1.0 / np.diag(S))
+    with scaling.as_stated():
+        stated = _case1_in_units(np.eye(6)).certify(lam=1.0)
+    c1 = bad.certify(lam=1.0, scale=np.diag(S))
     assert c1.prove().ok
     joints = {p: bad.joint(*p) for p in c1.pairs}
     _assert_lmis_hold(c1, joints)
-    assert c1.bound == pytest.approx(c0.bound, rel=1e-3)
+    assert c1.bound == pytest.approx(stated.bound, rel=1e-12)
+    assert c1.bound == pytest.approx(c0.bound, rel=1e-4)
+    with pytest.raises(cp.CertificateError):
+        bad.certify(lam=1.0, scale=1.0 / np.diag(S))
 
 
 # ---------------------------------------------------------------------------
@@ -371,3 +382,19 @@ def test_auto_goes_on_when_the_identity_fails():
         scaling.scaled_certify(never, joints, "auto", 1.0, groups=[(2, 3)],
                                budget=3)
     assert err.value.reason == "solver_failure"
+
+
+def test_a_scaled_candidate_leaves_the_users_balancing_setting_alone():
+    """Scaled candidates are solved without the balancing (it would map
+    every power-of-two T back to one balanced problem); the user's value
+    of certificate.balance_min_spread is restored, also after an error."""
+    cp.set_defaults("certificate", balance_min_spread=64.0)
+    try:
+        with pytest.raises(RuntimeError):
+            with scaling.as_stated():
+                assert cp.defaults["certificate.balance_min_spread"] == \
+                    math.inf
+                raise RuntimeError("inside")
+        assert cp.defaults["certificate.balance_min_spread"] == 64.0
+    finally:
+        cp.reset_defaults()

@@ -26,12 +26,21 @@ in both coordinates, so each bound is in the user's units.
 
 What moves with T is only the solver's choice of M: the strictness
 margins (margin * scale * I in the scaled coordinates is
-margin * scale * S'S in the user's), the trace regulariser, the
-balancing, and the solver's path.  ``scale="auto"`` therefore compares
-the PROVEN bounds in the user's units of a few candidate T, T = I first.
+margin * scale * S'S in the user's), the trace regulariser, and the
+solver's path.  ``scale="auto"`` therefore compares the PROVEN bounds in
+the user's units of a few candidate T, T = I first.
+
+The scaling replaces `certify`'s own balancing (a diagonal similarity by
+powers of two chosen by least squares, `balance_scales`): a scaled
+candidate is solved as stated in its coordinates (`as_stated`), since the
+balancing would map any power-of-two T back to the same balanced
+problem.  T = I is solved with the default balancing, so ``"auto"`` is a
+search over balancings that starts from the least-squares one.
 """
 
+import contextlib
 import dataclasses
+import math
 import time
 
 import numpy as np
@@ -39,6 +48,7 @@ import numpy as np
 from ...certification.certificate import Certificate
 from ...certification.lam_search import prove_or_repair
 from ...certification.lmi import balance_scales
+from ...config import get_default, set_defaults
 from ...errors import CertificateError, DimensionError, ModelError
 from ...relation.joint import JointSystem
 
@@ -252,6 +262,20 @@ def scaled_joint(J, t):
         c_perp=J.c_perp, scale=t.copy())
 
 
+@contextlib.contextmanager
+def as_stated():
+    """`certify` without its balancing inside the block (the user's value
+    of ``certificate.balance_min_spread`` is restored afterwards, also on
+    an error): a scaled candidate is solved in its own coordinates."""
+    key = "certificate.balance_min_spread"
+    old = get_default(key)
+    set_defaults("certificate", balance_min_spread=math.inf)
+    try:
+        yield
+    finally:
+        set_defaults("certificate", balance_min_spread=old)
+
+
 def user_certificate(cert_s, joints, t, client=None):
     """The certificate ``cert_s`` of the scaled joint systems stated for
     the user's ``joints`` (dict pair -> JointSystem): M = S^-1 M_s S^-1,
@@ -364,7 +388,8 @@ def scaled_certify(solve, joints, scale, lam, *, groups=None, merit=None,
             if np.all(t == 1.0):
                 cert = solve(Js, lam_run)
             else:
-                cs = solve([scaled_joint(J, t) for J in Js], lam_run)
+                with as_stated():      # the scaling replaces the balancing
+                    cs = solve([scaled_joint(J, t) for J in Js], lam_run)
                 cert = user_certificate(cs, joints, t, client)
             row["solves"] = len(cert.search)
             value = float(merit(cert))
