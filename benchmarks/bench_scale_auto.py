@@ -89,7 +89,7 @@ def badly_scaled():
     asim, x1_0, x2_0 = case1_in_units(S)
     out = {}
     for variant, sc in (("scale=None", None), ("scale='auto'", "auto"),
-                        ("scale=1/diag(S)", 1.0 / np.diag(S))):
+                        ("scale=diag(S)", np.diag(S))):
         cert, cpu = timed(lambda: asim.certify(lam=1.0, scale=sc))
         prec = asim.precision(x1_0, x2_0, 3.5, 3.1, certificate=cert)
         out[variant] = (cert.bound, prec, cpu)

@@ -100,8 +100,9 @@ def test_S_dominates_error(which, request):
 def test_S_at_zero_is_sqrt_m(affine_cert, cone_cert):
     J, cert, _ = affine_cert
     assert cert.m[J.pair] > 0
-    assert np.isclose(storage(cert, J.pair, np.zeros(J.N)),
-                      np.sqrt(cert.m[J.pair]))
+    # S is rounded up (issue 19): sqrt(m) to the float just above
+    S0, r = storage(cert, J.pair, np.zeros(J.N)), np.sqrt(cert.m[J.pair])
+    assert r <= S0 <= np.nextafter(r, np.inf)
     J, cert, _ = cone_cert
     assert storage(cert, J.pair, np.zeros(J.N)) == 0.0
 

@@ -325,5 +325,10 @@ def upper_storage(M, w, m=0.0):
     mm = max(float(m), 0.0)
     tot = ub_lin([(1.0, np.maximum(q, 0.0)), (1.0, err)], mm)
     S = up_bound_inplace(np.sqrt(tot))
+    # a zero state: every product is exactly 0, so S = sqrt(m) exactly
+    # (0 on a cone, not the underflow allowance's 1e-161)
+    zero = ~np.any(W != 0.0, axis=0)
+    if np.any(zero):
+        S[zero] = 0.0 if mm == 0.0 else up_float(math.sqrt(mm))
     return float(S[0]) if one else S
 
