@@ -129,7 +129,8 @@ def certify(self, lam=None, *, solver=None, ubar_sup=1.0, x2_sup=1.0,
             raise ModelError(
                 "certify: scale_groups, scale_merit and scale_budget need "
                 "scale='auto' (or scale= factors for scale_merit); with "
-                "scale=None the LMIs are solved as stated.")
+                "scale=None certify's own balancing chooses the "
+                "coordinates.")
         self.scale_search = None
         if not s_procedure:
             self.certificate = self._certify_global(
