@@ -10,6 +10,7 @@ or of a relaxed solution).  Every certificate it returns passed
 certificate is returned.
 """
 
+import dataclasses
 import logging
 
 
@@ -85,6 +86,29 @@ def _check_joints(joints, structure):
         raise ModelError(f"certify: structure must be one of {STRUCTURES}, "
                          f"got {structure!r}.")
     return out
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class SolveOptions:
+    """The options of the monolithic LMIs that travel together through
+    `attempt_or_fallback`, its re-solves, the lambda search and the
+    diagnosis (an extension beyond the paper, issue 20 item 7): built once
+    by `certify` from its keyword arguments.  ``balance`` is the balancing
+    T of `ctrl_pwa.certification.lmi.balance_scales` (or None)."""
+
+    structure: str
+    ubar_sup: float
+    x2_sup: float
+    margin: float
+    solver: object
+    verbose: bool
+    backend: str
+    balance: object
+
+    def lmi_arguments(self):
+        """The keyword arguments of `attempt_lmis` (all of the fields)."""
+        return {f.name: getattr(self, f.name)
+                for f in dataclasses.fields(self)}
 
 
 def _lifted_flags(joints, structure):
@@ -373,27 +397,25 @@ def certify(joints, lam=None, *, solver=None, structure="common",
         resolve = None
         if fallback and len(joints) < _cg.AUTO_MIN_PAIRS:
             # few pairs: a failed lambda is re-solved monolithically too
-            kw = dict(structure="common", ubar_sup=ubar_sup, x2_sup=x2_sup,
-                      margin=margin, solver=solver, verbose=verbose,
-                      backend=backend, balance=balance_scales(joints))
-            resolve = _monolithic_resolve(joints, kw, client)
+            opts = SolveOptions("common", ubar_sup, x2_sup, margin, solver,
+                                verbose, backend, balance_scales(joints))
+            resolve = _monolithic_resolve(joints, opts, client)
         return _cg.certify_search(
             joints, lam, solver if backend == "cvxpy" else None, ubar_sup,
             x2_sup, margin, lam_range, lam_rtol, verbose, client,
             resolve=resolve)
     lifted = _lifted_flags(joints, structure)
-    kw = dict(structure=structure, ubar_sup=ubar_sup, x2_sup=x2_sup,
-              margin=margin, solver=solver, verbose=verbose, backend=backend,
-              balance=balance_scales(joints))
+    opts = SolveOptions(structure, ubar_sup, x2_sup, margin, solver, verbose,
+                        backend, balance_scales(joints))
 
     if lam is not None:
         if not isinstance(lam, dict):
             lam = check_positive("lam", lam, allow_zero=False)
-        cert, info = attempt_or_fallback(joints, lifted, lam, kw, fallback,
-                                         client)
+        cert, info = attempt_or_fallback(joints, lifted, lam, opts,
+                                         fallback, client)
         if cert is None:
             _diagnose(joints, lifted, lam, structure, margin, solver, info,
-                      backend, kw["balance"])
+                      backend, opts.balance)
         cert = cert.annotated(search=[(cert.lam, cert.bound)])
         _progress.step(__name__, "certified lam=%s: bound %.6g, %d pairs, "
                        "%.3g s", _fmt(lam), cert.bound, len(cert.pairs),
@@ -402,7 +424,7 @@ def certify(joints, lam=None, *, solver=None, structure="common",
 
     with _progress.task("lambda search", __name__, verbose=verbose,
                         unit="solve"):
-        return _search(joints, lifted, lam_range, lam_rtol, kw, fallback,
+        return _search(joints, lifted, lam_range, lam_rtol, opts, fallback,
                        client)
 
 
@@ -415,18 +437,18 @@ def solver_failed(info):
         not claims_infeasible(info.get("status"))
 
 
-def _other_backend(joints, lifted, lam, kw, client):
+def _other_backend(joints, lifted, lam, opts, client):
     """The monolithic LMIs by the other modelling layer and its default
     solver (picos/cvxopt <-> cvxpy/Clarabel), proven; (cert or None,
     info)."""
-    other = "cvxpy" if kw["backend"] == "picos" else "picos"
+    other = "cvxpy" if opts.backend == "picos" else "picos"
     try:
         backend, solver = backend_solver(other, None)
     except (CertificateError, ImportError) as err:
         return None, {"status": f"{other} unavailable ({err})",
                       "report": None}
-    cert, info = attempt_lmis(joints, lifted, lam,
-                              **dict(kw, backend=backend, solver=solver))
+    cert, info = attempt_lmis(joints, lifted, lam, **dataclasses.replace(
+        opts, backend=backend, solver=solver).lmi_arguments())
     if cert is not None:
         try:
             cert = prove_or_repair(cert, client)
@@ -437,7 +459,7 @@ def _other_backend(joints, lifted, lam, kw, client):
     return cert, info
 
 
-def attempt_or_fallback(joints, lifted, lam, kw, fallback, client=None):
+def attempt_or_fallback(joints, lifted, lam, opts, fallback, client=None):
     """`attempt_lmis` on the monolithic LMIs; when the solver *fails* (not
     infeasible, see `solver_failed`), the same problem is re-solved by the
     other paths before the attempt counts as failed: constraint generation
@@ -456,7 +478,7 @@ def attempt_or_fallback(joints, lifted, lam, kw, fallback, client=None):
     is "infeasible" (a path claimed it, `claims_infeasible`) or "failed"
     (every path failed), and ``info["paths"]`` lists each path's status.
     """
-    cert, info = attempt_lmis(joints, lifted, lam, **kw)
+    cert, info = attempt_lmis(joints, lifted, lam, **opts.lmi_arguments())
     if cert is not None:
         try:
             cert = prove_or_repair(cert, client)
@@ -467,62 +489,62 @@ def attempt_or_fallback(joints, lifted, lam, kw, fallback, client=None):
                                 "report": None}
     if cert is not None:
         return cert, info
-    paths = [(f"{kw['backend']}/{kw['solver']}", info.get("status"))]
+    paths = [(f"{opts.backend}/{opts.solver}", info.get("status"))]
     info = dict(info, paths=paths)
     if not solver_failed(info):
         return None, dict(info, kind="infeasible")
     if not fallback:
         return None, dict(info, kind="failed")
-    if kw["structure"] == "common" and not isinstance(lam, dict):
+    if opts.structure == "common" and not isinstance(lam, dict):
         try:
             cert, _ = _cg.certify_constraint_generation(
-                joints, lam, solver=None, ubar_sup=kw["ubar_sup"],
-                x2_sup=kw["x2_sup"], margin=kw["margin"], return_info=True,
+                joints, lam, solver=None, ubar_sup=opts.ubar_sup,
+                x2_sup=opts.x2_sup, margin=opts.margin, return_info=True,
                 diagnose=False, client=client)   # proven when returned
         except CertificateError as err:
             paths.append(("constraint generation", str(err)))
             _log.info("lam=%.6g: %s failed (status %r), the "
                       "constraint-generation re-solve too: %s", lam,
-                      kw["backend"], info.get("status"), err)
+                      opts.backend, info.get("status"), err)
             if getattr(err, "reason", None) == "infeasible":
                 return None, dict(info, kind="infeasible")
         else:
             _log.info("lam=%.6g: %s failed (status %r); re-solved "
-                      "by constraint generation", lam, kw["backend"],
+                      "by constraint generation", lam, opts.backend,
                       info.get("status"))
             return cert, {"status": cert.status, "report": None,
                           "fallback": True}
-    cert, other = _other_backend(joints, lifted, lam, kw, client)
+    cert, other = _other_backend(joints, lifted, lam, opts, client)
     paths.append((other["path"], other.get("status")))
     if cert is not None:
         _log.info("lam=%.6g: %s failed (status %r); re-solved by %s", lam,
-                  kw["backend"], info.get("status"), other["path"])
+                  opts.backend, info.get("status"), other["path"])
         return cert, {"status": cert.status, "report": None,
                       "fallback": True}
     kind = "failed" if solver_failed(other) else "infeasible"
     return None, dict(info, kind=kind)
 
 
-def _monolithic_resolve(joints, kw, client):
+def _monolithic_resolve(joints, opts, client):
     """``resolve(lam)`` for the constraint-generation search: the
-    monolithic LMIs by ``kw``'s backend, then by the other one; a proven
+    monolithic LMIs by ``opts``' backend, then by the other one; a proven
     certificate, None (a solver claims infeasibility) or a `SolveFailure`."""
     lifted = _lifted_flags(joints, "common")
 
     def resolve(lam):
-        cert, info = attempt_or_fallback(joints, lifted, lam, kw, False,
+        cert, info = attempt_or_fallback(joints, lifted, lam, opts, False,
                                          client)
         if cert is not None or info.get("kind") == "infeasible":
             return cert
-        cert, other = _other_backend(joints, lifted, lam, kw, client)
+        cert, other = _other_backend(joints, lifted, lam, opts, client)
         if cert is not None or not solver_failed(other):
             return cert
-        return SolveFailure(f"{kw['backend']}: {info.get('status')}; "
+        return SolveFailure(f"{opts.backend}: {info.get('status')}; "
                             f"{other['path']}: {other.get('status')}")
     return resolve
 
 
-def _search(joints, lifted, lam_range, lam_rtol, kw, fallback, client):
+def _search(joints, lifted, lam_range, lam_rtol, opts, fallback, client):
     """The lambda search of the monolithic path: `search_lambda` over
     `attempt_or_fallback`, with `_diagnose` naming the tightest pair when
     no lambda is feasible.  A lambda at which every path failed is a
@@ -530,8 +552,8 @@ def _search(joints, lifted, lam_range, lam_rtol, kw, fallback, client):
     fails = {}
 
     def attempt(lam):
-        cert, info = attempt_or_fallback(joints, lifted, lam, kw, fallback,
-                                         client)
+        cert, info = attempt_or_fallback(joints, lifted, lam, opts,
+                                         fallback, client)
         what = "infeasible" if cert is None and \
             info.get("kind") != "failed" else "solver failed"
         _progress.step(__name__, "lambda search: lam=%.6g -> %s", lam,
@@ -546,7 +568,7 @@ def _search(joints, lifted, lam_range, lam_rtol, kw, fallback, client):
         return cert
 
     def infeasible(lam_f):
-        _diagnose(joints, lifted, lam_f, kw["structure"], kw["margin"],
-                  kw["solver"], fails[lam_f], kw["backend"], kw["balance"])
+        _diagnose(joints, lifted, lam_f, opts.structure, opts.margin,
+                  opts.solver, fails[lam_f], opts.backend, opts.balance)
 
     return search_lambda(attempt, joints, lam_range, lam_rtol, infeasible)
