@@ -24,9 +24,9 @@ cannot be active.  Between the sub-grid points x_2 moves by at most rho
 it may keep a cell the tube misses but never drops one it meets.
 """
 
-import math
-
 import numpy as np
+
+from .sets import normalised
 
 __all__ = []
 
@@ -42,14 +42,6 @@ RESTRICT = True
 _RESERVE = 1e-9
 
 
-def _unit_rows(E, f):
-    E = np.atleast_2d(np.asarray(E, dtype=float))
-    f = np.asarray(f, dtype=float).reshape(-1)
-    nrm = np.linalg.norm(E, axis=1)
-    keep = nrm > 0
-    return E[keep] / nrm[keep, None], f[keep] / nrm[keep]
-
-
 class TubeCells:
     """Per pair p = (i, j): the data of the row test of cell i against the
     tube (module docs); built once per task by `tube_cells`.
@@ -63,7 +55,7 @@ class TubeCells:
     def __init__(self, asim, cert):
         n = asim.concrete.nstates
         P = np.asarray(asim.P, dtype=float)
-        regions = [_unit_rows(R.E, R.f) for R in asim.concrete.regions]
+        regions = [normalised(R.E, R.f) for R in asim.concrete.regions]
         self.data = {}
         for p in cert.pairs:
             M = np.asarray(cert.M[p], dtype=float)
