@@ -262,3 +262,18 @@ def test_candidate_test_keeps_every_cell_the_exact_program_finds(name):
                 kept_wrongly += int(th[r] > B)
     assert meets > 20
     assert kept_wrongly == 0
+
+
+def test_cbar_range_text_shows_the_digits_where_the_ends_differ():
+    # The drone's pairs' bounds differ only in the 6th digit; the guarantee
+    # used to print both ends as 0.3048.
+    from types import SimpleNamespace as NS
+    from ctrl_pwa.hierarchy.planning.assemble import _cbar_text
+    joints = {0: NS(c_bound=0.30481234), 1: NS(c_bound=0.30481299)}
+    cert = NS(pairs=[0, 1], joints=joints)
+    text = _cbar_text(cert, 0.30481299)
+    lo, hi = text.split("(")[1].rstrip(")").split(" to cbar = ")
+    assert float(lo) < float(hi)
+    assert float(lo) <= 0.30481234 <= 0.30481299 <= float(hi) + 5e-8
+    same = NS(pairs=[0, 1], joints={0: NS(c_bound=0.5), 1: NS(c_bound=0.5)})
+    assert _cbar_text(same, 0.5) == "cbar = 0.5"

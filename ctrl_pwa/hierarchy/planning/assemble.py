@@ -34,8 +34,11 @@ def _cbar_text(cert, cbar):
     cb = [float(cert.joints[p].c_bound) for p in cert.pairs]
     if min(cb) == max(cb):
         return f"cbar = {cbar:.4g}"
-    return (f"cbar_i, the bound of the active concrete cell i ({min(cb):.4g}"
-            f" to cbar = {cbar:.4g})")
+    lo, hi = min(cb), max(cb)
+    digits = next(d for d in range(4, 18)
+                  if f"{lo:.{d}g}" != f"{hi:.{d}g}")
+    return (f"cbar_i, the bound of the active concrete cell i "
+            f"({lo:.{digits}g} to cbar = {cbar:.{digits}g})")
 
 
 def assemble(task, outcome):
