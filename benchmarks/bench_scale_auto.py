@@ -29,12 +29,17 @@ than the unstructured user-unit model (docs/theory/structured.md,
 """
 
 import argparse
+import os
+import sys
 import time
 
-import control as ct
 import numpy as np
 
 import ctrl_pwa as cp
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(
+    os.path.abspath(__file__))), "tests"))
+import paper_cases  # noqa: E402  (tests/paper_cases.py, the one home)
 
 
 def timed(fn):
@@ -44,16 +49,9 @@ def timed(fn):
 
 
 def case1_in_units(S):
+    """tests/paper_cases.case1_in_units, with the start in the new units."""
     case = cp.cases.case1()
-    conc = case.concrete
-    Si = np.linalg.inv(S)
-    modes = [ct.ss(S @ conc.A(i) @ Si, S @ conc.B(i), conc.C(i) @ Si, 0)
-             for i in range(conc.nmodes)]
-    regions = [cp.Polyhedron(R.E @ Si, R.f) for R in conc.regions]
-    scaled = cp.PWASystem(modes, regions, disturbance_bound=0.0)
-    asim = cp.ApproximateSimulation(scaled, case.abstraction,
-                                    K=[K @ Si for K in case.K], L=case.L)
-    return asim, S @ case.x1_0, case.x2_0
+    return paper_cases.case1_in_units(S), S @ case.x1_0, case.x2_0
 
 
 def row(name, variant, asim, cert, cpu, prec, extra=""):

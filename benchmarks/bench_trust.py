@@ -21,28 +21,28 @@ Not a test.  Run from the repository root::
 """
 
 import argparse
+import os
+import sys
 import time
 
-import control as ct
 import numpy as np
 
 import ctrl_pwa as cp
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(
+    os.path.abspath(__file__))), "tests"))
+import paper_cases  # noqa: E402  (tests/paper_cases.py, the one home)
 
 T_SCALE = np.diag([1.0, 1.0, 1e2, 1e2, 1e4, 1e4])
 
 
 def case1_in_units(T, dbound=None):
-    """Case 1 with x = T x' (the reproducer of issue 19, item 8)."""
-    case = cp.cases.case1()
-    conc = case.concrete
-    Ti = np.linalg.inv(T)
-    modes = [ct.ss(Ti @ conc.A(i) @ T, Ti @ conc.B(i), conc.C(i) @ T, 0)
-             for i in range(conc.nmodes)]
-    regions = [cp.Polyhedron(R.E @ T, R.f) for R in conc.regions]
-    cbar = conc.disturbance_bound if dbound is None else dbound
-    sysT = cp.PWASystem(modes, regions, disturbance_bound=cbar)
-    return cp.ApproximateSimulation(sysT, case.abstraction,
-                                    K=[K @ T for K in case.K], L=case.L)
+    """Case 1 with x = T x' (the reproducer of issue 19, item 8):
+    tests/paper_cases.case1_in_units with S = T^-1."""
+    cbar = cp.cases.case1().concrete.disturbance_bound \
+        if dbound is None else dbound
+    return paper_cases.case1_in_units(np.linalg.inv(T),
+                                      disturbance_bound=cbar)
 
 
 def proven_vs_float():

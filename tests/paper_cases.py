@@ -8,8 +8,10 @@ All indices are 0-based (paper mode 1 is mode 0 here).
 
 from types import SimpleNamespace
 
+import control as ct
 import numpy as np
 
+import ctrl_pwa as cp
 from ctrl_pwa import cases
 
 I2 = np.eye(2)
@@ -39,3 +41,27 @@ def case2():
     return SimpleNamespace(concrete=c.concrete, abstraction=c.abstraction,
                            K=list(c.K), L=list(c.L), P=np.vstack([I2, Z2]),
                            pairs=list(PAIRS2))
+
+
+def case1_in_units(S, *, disturbance_bound=0.0):
+    """`ApproximateSimulation` of paper Case 1 in the coordinates
+    x_1 -> S x_1 (the same plant in other units), with the paper's gains
+    mapped along (K -> K S^-1).
+
+    The disturbance is off by default: the ball ||c|| <= c_bar is stated
+    in the user's units, so with c_bar > 0 the two systems would differ (a
+    ball is not an ellipsoid).  The one home of this set-up for the
+    scaling tests and benchmarks (tests/test_scaling.py,
+    tests/test_scale_auto.py, benchmarks/bench_trust.py,
+    benchmarks/bench_scale_auto.py).
+    """
+    case = cases.case1()
+    conc = case.concrete
+    Si = np.linalg.inv(S)
+    modes = [ct.ss(S @ conc.A(i) @ Si, S @ conc.B(i), conc.C(i) @ Si, 0)
+             for i in range(conc.nmodes)]
+    regions = [cp.Polyhedron(R.E @ Si, R.f) for R in conc.regions]
+    scaled = cp.PWASystem(modes, regions,
+                          disturbance_bound=disturbance_bound)
+    return cp.ApproximateSimulation(scaled, case.abstraction,
+                                    K=[K @ Si for K in case.K], L=case.L)

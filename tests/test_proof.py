@@ -410,8 +410,9 @@ def test_balanced_certificate_proves_and_matches_exact_rationals():
     """A certificate solved in balanced coordinates (a stored T of powers
     of two, badly scaled units; tests/test_scaling.py) proves, and its
     proven lower bounds, stated after the congruence by T, hold exactly."""
-    from test_scaling import SCALE, _case1_in_units
-    cert = _case1_in_units(SCALE).certify(lam=1.0)
+    from paper_cases import case1_in_units
+    from test_scaling import SCALE
+    cert = case1_in_units(SCALE).certify(lam=1.0)
     assert cert.balance is not None
     rep = cert.prove()
     T = np.asarray(cert.balance, float)

@@ -166,8 +166,9 @@ def test_balance_and_offset_compensation_round_trip(tmp_path):
     and compensate_offsets=False (without it the loaded joint systems
     differ from the saved ones and load refuses the file)."""
     import control as ct
-    from test_scaling import SCALE, _case1_in_units
-    asim = _case1_in_units(SCALE)
+    from paper_cases import case1_in_units
+    from test_scaling import SCALE
+    asim = case1_in_units(SCALE)
     cert = asim.certify(lam=1.0)
     assert cert.balance is not None
     back = cp.load(cp.save(asim, tmp_path / "scaled.json"))

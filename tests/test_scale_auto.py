@@ -7,13 +7,13 @@ search whose merit is the proven bound in the user's units.
 import dataclasses
 import math
 
-import control as ct
 import numpy as np
 import pytest
 
 import ctrl_pwa as cp
 from ctrl_pwa.hierarchy.approx import scaling
 from checks import independent_check
+from paper_cases import case1_in_units
 
 
 def _paper(name):
@@ -21,20 +21,6 @@ def _paper(name):
     asim = cp.ApproximateSimulation(case.concrete, case.abstraction,
                                     K=case.K, L=case.L)
     return case, asim
-
-
-def _case1_in_units(S):
-    """Case 1 with x_1 -> S x_1 and no disturbance (tests/test_scaling.py
-    states why: a ball is not an ellipsoid)."""
-    case = cp.cases.case1()
-    conc = case.concrete
-    Si = np.linalg.inv(S)
-    modes = [ct.ss(S @ conc.A(i) @ Si, S @ conc.B(i), conc.C(i) @ Si, 0)
-             for i in range(conc.nmodes)]
-    regions = [cp.Polyhedron(R.E @ Si, R.f) for R in conc.regions]
-    scaled = cp.PWASystem(modes, regions, disturbance_bound=0.0)
-    return cp.ApproximateSimulation(scaled, case.abstraction,
-                                    K=[K @ Si for K in case.K], L=case.L)
 
 
 def _lmi_eigs(cert, J):
@@ -166,10 +152,10 @@ def test_scale_on_badly_scaled_units_undoes_them():
     default (measured 3.8e-5).  The other direction (t = 1 / diag(S))
     makes the units worse, and as stated they fail: a typed error."""
     S = np.diag([1.0, 1.0, 1e2, 1e2, 1e4, 1e4])
-    well, bad = _case1_in_units(np.eye(6)), _case1_in_units(S)
+    well, bad = case1_in_units(np.eye(6)), case1_in_units(S)
     c0 = well.certify(lam=1.0)
     with scaling.as_stated():
-        stated = _case1_in_units(np.eye(6)).certify(lam=1.0)
+        stated = case1_in_units(np.eye(6)).certify(lam=1.0)
     c1 = bad.certify(lam=1.0, scale=np.diag(S))
     assert c1.prove().ok
     joints = {p: bad.joint(*p) for p in c1.pairs}
@@ -224,7 +210,7 @@ def test_auto_never_worse_than_none_on_the_arm(structured):
 
 
 def test_auto_on_badly_scaled_units():
-    bad = _case1_in_units(np.diag([1.0, 1.0, 1e2, 1e2, 1e4, 1e4]))
+    bad = case1_in_units(np.diag([1.0, 1.0, 1e2, 1e2, 1e4, 1e4]))
     c0 = bad.certify(lam=1.0)
     ca = bad.certify(lam=1.0, scale="auto", scale_groups=[(2, 3), (4, 5)],
                      scale_budget=6)

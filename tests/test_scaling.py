@@ -9,12 +9,12 @@ through the congruence by the balancing (Sylvester's law of inertia).
 
 from dataclasses import replace
 
-import control as ct
 import numpy as np
 import pytest
 
 import ctrl_pwa as cp
 from checks import independent_check
+from paper_cases import case1_in_units
 
 #: x_1 -> S x_1: positions in m, velocities in mm/s, accelerations in
 #: um/s^2 (the reproducer of issue 8, defect 7).
@@ -35,25 +35,10 @@ SAME_BOUND_RTOL = 1e-6
 ISSUE_SCALE = np.diag([1.0, 1.0, 1e2, 1e2, 1e4, 1e4])
 
 
-def _case1_in_units(S):
-    """Paper Case 1 with x_1 -> S x_1, and no disturbance: the
-    disturbance ball ||c|| <= c_bar is stated in the user's units, so with
-    c_bar > 0 the two systems would differ (a ball is not an ellipsoid)."""
-    case = cp.cases.case1()
-    conc = case.concrete
-    Si = np.linalg.inv(S)
-    modes = [ct.ss(S @ conc.A(i) @ Si, S @ conc.B(i), conc.C(i) @ Si, 0)
-             for i in range(conc.nmodes)]
-    regions = [cp.Polyhedron(R.E @ Si, R.f) for R in conc.regions]
-    scaled = cp.PWASystem(modes, regions, disturbance_bound=0.0)
-    return cp.ApproximateSimulation(scaled, case.abstraction,
-                                    K=[K @ Si for K in case.K], L=case.L)
-
-
 @pytest.fixture(scope="module")
 def both():
-    orig = _case1_in_units(np.eye(6))
-    scaled = _case1_in_units(SCALE)
+    orig = case1_in_units(np.eye(6))
+    scaled = case1_in_units(SCALE)
     return orig, orig.certify(lam=1.0), scaled, scaled.certify(lam=1.0)
 
 
@@ -81,7 +66,7 @@ def test_issue_units_certify_with_the_same_bound(both):
     1e4) (without a disturbance, so that the two problems are the same
     quantity) certifies at lam = 1 with the bound in metres to 1e-6."""
     _, c0, _, _ = both
-    scaled = _case1_in_units(ISSUE_SCALE)
+    scaled = case1_in_units(ISSUE_SCALE)
     c1 = scaled.certify(lam=1.0)
     assert c1.balance is not None
     assert c1.prove().ok
@@ -122,7 +107,7 @@ def test_without_balancing_the_hint_names_the_units():
     """With the balancing switched off the solver fails numerically; the
     error says the data are badly scaled, does not suggest a smaller lam,
     and does not pass on the solver's own message."""
-    scaled = _case1_in_units(SCALE)
+    scaled = case1_in_units(SCALE)
     cp.set_defaults("certificate", balance_min_spread=float("inf"))
     try:
         with pytest.raises(cp.CertificateError) as err:
@@ -144,7 +129,7 @@ def test_rounding_noise_matrix_does_not_steer_the_balancing():
     and T spread by ~1e13)."""
     from ctrl_pwa.certification.certificate_lmis import scale_spread as _spread
     from ctrl_pwa.certification.lmi import balance_scales as _balance
-    for asim in (_case1_in_units(np.eye(6)), _case1_in_units(SCALE)):
+    for asim in (case1_in_units(np.eye(6)), case1_in_units(SCALE)):
         rng = np.random.default_rng(1)
         p = asim.pairs[0]
         J = asim.joint(*p)
@@ -162,7 +147,7 @@ def test_shared_lmi_certificate_in_other_units():
     issue 12) balances like certify: in badly scaled units it keeps the
     balance it was solved with, verifies every pair, passes the
     independent check and gives the bound of the well-scaled units."""
-    orig, scaled = _case1_in_units(np.eye(6)), _case1_in_units(SCALE)
+    orig, scaled = case1_in_units(np.eye(6)), case1_in_units(SCALE)
     c0 = orig.certify(lam=1.0, s_procedure=False)
     c1 = scaled.certify(lam=1.0, s_procedure=False)
     assert c0.balance is not None and c1.balance is not None   # both balanced
@@ -179,7 +164,7 @@ def test_a_balance_cannot_hide_a_wrong_certificate(shrink):
     made the unit floor of the checks dominate) or on the positions only
     (which made the relative checks blind there).  verify refuses a
     balance that leaves the data more spread than it found them."""
-    asim = _case1_in_units(np.eye(6))
+    asim = case1_in_units(np.eye(6))
     cert = asim.certify(lam=1.0)
     N = cert.M[cert.pairs[0]].shape[0]
     cert = replace(cert, M={p: 0.5 * cert.M[p] for p in cert.pairs})
@@ -204,7 +189,7 @@ def test_only_a_claimed_infeasibility_gets_the_lambda_hint(status, units):
     gains hint, every weak claim or failure the units hint (before, any
     status containing "infeasible" got the lambda hint)."""
     from ctrl_pwa.certification.solve import _hint
-    scaled = _case1_in_units(SCALE)
+    scaled = case1_in_units(SCALE)
     joints = {p: scaled.joint(*p) for p in scaled.pairs}
     text = _hint(joints, status, None)
     assert ("badly scaled" in text and "units" in text) is units
