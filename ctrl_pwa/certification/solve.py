@@ -400,10 +400,11 @@ def certify(joints, lam=None, *, solver=None, structure="common",
             opts = SolveOptions("common", ubar_sup, x2_sup, margin, solver,
                                 verbose, backend, balance_scales(joints))
             resolve = _monolithic_resolve(joints, opts, client)
-        return _cg.certify_search(
-            joints, lam, solver if backend == "cvxpy" else None, ubar_sup,
-            x2_sup, margin, lam_range, lam_rtol, verbose, client,
-            resolve=resolve)
+        search = _cg.SearchOptions(
+            solver=solver if backend == "cvxpy" else None,
+            ubar_sup=ubar_sup, x2_sup=x2_sup, margin=margin, client=client)
+        return _cg.certify_search(joints, lam, search, lam_range=lam_range,
+                                  lam_rtol=lam_rtol, resolve=resolve)
     lifted = _lifted_flags(joints, structure)
     opts = SolveOptions(structure, ubar_sup, x2_sup, margin, solver, verbose,
                         backend, balance_scales(joints))

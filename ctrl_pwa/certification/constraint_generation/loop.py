@@ -662,44 +662,66 @@ def use_constraint_generation(method, joints, structure):
     return structure == "common" and len(joints) >= AUTO_MIN_PAIRS
 
 
-def certify_search(joints, lam, solver, ubar_sup, x2_sup, margin, lam_range,
-                   lam_rtol, verbose, client=None, resolve=None):
+@dataclasses.dataclass(frozen=True, eq=False)
+class SearchOptions:
+    """The options of `certify_constraint_generation` that `certify_search`
+    passes unchanged to every lambda it tries (an extension beyond the
+    paper, issue 20 item 7): built once by `certify` from its keyword
+    arguments.  ``client`` is a Dask client or None."""
+
+    solver: object = None
+    ubar_sup: float = 1.0
+    x2_sup: float = 1.0
+    margin: float = None
+    client: object = None
+
+    def run(self, joints, lam, *, initial=None, diagnose=True):
+        """`certify_constraint_generation` at ``lam`` with these options:
+        (certificate, `ConstraintGenerationInfo`)."""
+        return certify_constraint_generation(
+            joints, lam, solver=self.solver, ubar_sup=self.ubar_sup,
+            x2_sup=self.x2_sup, margin=self.margin, initial=initial,
+            return_info=True, diagnose=diagnose, client=self.client)
+
+
+def certify_search(joints, lam, options, *, lam_range=None, lam_rtol=None,
+                   resolve=None):
     """`certify` by constraint generation, with the lambda search of the
     monolithic path (bisection for the feasibility limit, then golden
     section on the corrected bound; paper Theorems 1 and 2) when ``lam``
     is None.  Every lambda starts from the union of the working sets found
-    so far, which do not depend on lambda much.  A Dask ``client`` runs
-    the per-pair work and the proofs on its workers (bit for bit the same
-    certificate; `certify_constraint_generation`).  ``resolve(lam)``
-    (optional; `certify` gives the monolithic LMIs for few pairs) re-solves
-    a lambda at which the loop failed without a claim of infeasibility,
-    before it counts as a failure (issue 19 item 6).
+    so far, which do not depend on lambda much.  ``options`` (a
+    `SearchOptions`) are those of `certify_constraint_generation`; its
+    Dask ``client`` runs the per-pair work and the proofs on its workers
+    (bit for bit the same certificate).  ``resolve(lam)`` (optional;
+    `certify` gives the monolithic LMIs for few pairs) re-solves a lambda
+    at which the loop failed without a claim of infeasibility, before it
+    counts as a failure (issue 19 item 6).
 
     Examples
     --------
     >>> import numpy as np
     >>> from ctrl_pwa.relation.joint import JointSystem
-    >>> from ctrl_pwa.certification.constraint_generation.loop import certify_search
+    >>> from ctrl_pwa.certification.constraint_generation.loop import (
+    ...     SearchOptions, certify_search)
     >>> J = JointSystem((0, 0), 1, 1, np.diag([-2.0, -1.0]), [[1.0], [0.0]],
     ...                 [[-1.0], [1.0]], [[1.0, 0.0]], np.zeros((0, 3)),
     ...                 np.zeros((1, 1)), 0.1)
-    >>> cert = certify_search({(0, 0): J}, None, None, 1.0, 1.0, 1e-7,
-    ...                       None, 0.05, False)
+    >>> cert = certify_search({(0, 0): J}, None, SearchOptions(margin=1e-7),
+    ...                       lam_rtol=0.05)
     >>> cert.verify().ok, bool(0 < cert.lam < 2.0), len(cert.search) > 3
     (True, True, True)
     """
     lam_rtol = get_default("certificate.lam_search_rtol", lam_rtol)
     work = []
-    opts = dict(solver=solver, ubar_sup=ubar_sup, x2_sup=x2_sup,
-                margin=margin, return_info=True, client=client)
     if lam is not None:
-        cert, info = certify_constraint_generation(joints, lam, **opts)
+        cert, info = options.run(joints, lam)
         return cert                  # proven (or repaired) before returned
 
     def attempt(lv):
         try:
-            cert, info = certify_constraint_generation(
-                joints, lv, initial=work or None, diagnose=False, **opts)
+            cert, info = options.run(joints, lv, initial=work or None,
+                                     diagnose=False)
             # proven (or repaired) before returned: no proof, no certificate
         except CertificateError as err:
             if getattr(err, "reason", None) == "infeasible":
@@ -720,6 +742,6 @@ def certify_search(joints, lam, solver, ubar_sup, x2_sup, margin, lam_range,
 
     def infeasible(lv):
         # name the worst pair properly at the last lambda tried
-        certify_constraint_generation(joints, lv, **opts)
+        options.run(joints, lv)
 
     return search_lambda(attempt, joints, lam_range, lam_rtol, infeasible)
