@@ -12,6 +12,7 @@ internal to `ctrl_pwa.hierarchy.approx`.
 """
 
 import dataclasses
+import types
 
 import numpy as np
 
@@ -25,6 +26,45 @@ from ...certification.explain import explain_precision
 from . import scaling as _scaling
 
 __all__ = []
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class CertifyOptions:
+    """The options that `certify` (the method) passes unchanged to every
+    `ctrl_pwa.certify` it makes: that of each scale candidate and the
+    grouped LMIs of ``s_procedure=False`` (an extension beyond the paper,
+    issue 20 item 7), built once by `CertifyOptions.of` from the method's
+    keywords.  ``passed`` are the method's ``**options`` for
+    `ctrl_pwa.certify`, which checks their names; ``group_rtol`` is
+    `certify_global`'s own (None: ``defaults['approx.joint_group_rtol']``).
+    """
+
+    solver: object
+    ubar_sup: float
+    x2_sup: float
+    passed: types.MappingProxyType
+    group_rtol: object = None
+
+    @classmethod
+    def of(cls, *, solver, ubar_sup, x2_sup, s_procedure, options):
+        """From the keywords of the method; ``group_rtol`` is taken out of
+        ``options`` only for ``s_procedure=False`` (with the S-procedure
+        `ctrl_pwa.certify` refuses it as an unknown keyword)."""
+        options = dict(options)
+        group_rtol = None if s_procedure else options.pop("group_rtol", None)
+        return cls(solver, ubar_sup, x2_sup,
+                   types.MappingProxyType(options), group_rtol)
+
+    @property
+    def client(self):
+        """The Dask client passed to `ctrl_pwa.certify` (or None)."""
+        return self.passed.get("client")
+
+    def certify(self, joints, lam):
+        """`ctrl_pwa.certify` of ``joints`` at ``lam`` with these options."""
+        return _certify(joints, lam=lam, solver=self.solver,
+                        ubar_sup=self.ubar_sup, x2_sup=self.x2_sup,
+                        **self.passed)
 
 
 def certify(self, lam=None, *, solver=None, ubar_sup=1.0, x2_sup=1.0,
@@ -123,6 +163,8 @@ def certify(self, lam=None, *, solver=None, ubar_sup=1.0, x2_sup=1.0,
     """
     joints = [self._joints[p] for p in self.pairs]
     scale = _scaling.check_scale(scale, self.concrete.nstates)
+    opts = CertifyOptions.of(solver=solver, ubar_sup=ubar_sup, x2_sup=x2_sup,
+                             s_procedure=s_procedure, options=options)
     if scale is None:
         if scale_groups is not None or scale_budget is not None or \
                 scale_merit is not None:
@@ -133,39 +175,32 @@ def certify(self, lam=None, *, solver=None, ubar_sup=1.0, x2_sup=1.0,
                 "coordinates.")
         self.scale_search = None
         if not s_procedure:
-            self.certificate = self._certify_global(
-                joints, lam=lam, solver=solver, ubar_sup=ubar_sup,
-                x2_sup=x2_sup, **options)
+            self.certificate = certify_global(joints, opts, lam=lam)
             return self.certificate
-        self.certificate = _certify(joints, lam=lam, solver=solver,
-                                    ubar_sup=ubar_sup, x2_sup=x2_sup,
-                                    **options)
+        self.certificate = opts.certify(joints, lam)
         return self.certificate
 
     def solve(js, lam_run):
         if not s_procedure:
-            return self._certify_global(
-                js, lam=lam_run, solver=solver, ubar_sup=ubar_sup,
-                x2_sup=x2_sup, **options)
-        return _certify(js, lam=lam_run, solver=solver, ubar_sup=ubar_sup,
-                        x2_sup=x2_sup, **options)
+            return certify_global(js, opts, lam=lam_run)
+        return opts.certify(js, lam_run)
 
     cert, record = _scaling.scaled_certify(
         solve, {J.pair: J for J in joints}, scale, lam,
         groups=scale_groups, merit=scale_merit, budget=scale_budget,
-        client=options.get("client"))
+        client=opts.client)
     self.certificate, self.scale_search = cert, record
     return cert
 
 
-def certify_global(self, joints, **kw):
+def certify_global(joints, options, *, lam):
     """Certificate with U_p = W_p = 0 (LMIs on the whole space): solve
     one LMI per group of identical joint matrices, then state it for
-    every pair and re-verify all of them in numpy."""
-    if kw.get("structure", "common") != "common":
+    every pair and re-verify all of them in numpy.  ``options`` are the
+    `CertifyOptions` of `certify` (the method)."""
+    if options.passed.get("structure", "common") != "common":
         raise ModelError("s_procedure=False needs structure='common'.")
-    rtol = get_default("approx.joint_group_rtol",
-                       kw.pop("group_rtol", None))
+    rtol = get_default("approx.joint_group_rtol", options.group_rtol)
     names = ("A_prime", "B1", "B2", "C_prime", "C_c")
     groups = []                     # [(reference matrices, members)]
     for J in joints:
@@ -186,7 +221,7 @@ def certify_global(self, joints, **kw):
         reps.append(dataclasses.replace(J0, pair=(k, 0),
                             Ebar=np.zeros((0, J0.N + 1)),
                             c_perp=max(J.c_perp for J in members)))
-    sub = _certify(reps, **kw)
+    sub = options.certify(reps, lam)
     M = np.asarray(sub.M[reps[0].pair], dtype=float)
     pairs = [J.pair for J in joints]
     zeros = {J.pair: np.zeros((J.Ebar.shape[0],) * 2) for J in joints}
@@ -202,7 +237,7 @@ def certify_global(self, joints, **kw):
     cert.verify()                   # raises CertificateError on failure
     # the proof (on the cluster, if certify had one); bound = proven
     # precision
-    cert = prove_or_repair(cert, kw.get("client"))
+    cert = prove_or_repair(cert, options.client)
     return cert.annotated(meta_groups=len(reps))
 
 

@@ -250,7 +250,6 @@ class ApproximateSimulation:
                 f"{self.pairs}.", pair=(i, j)) from None
 
     certify = certified.certify
-    _certify_global = certified.certify_global
 
     @property
     def linearization_method(self):
