@@ -15,7 +15,8 @@ import numpy as np
 from ...errors import PlanningError
 from ...geometry.polyhedron import Polyhedron
 from ..reach import reach_margins
-from .program import Program, check_program, fine_grid, plan_bound, rollout
+from .program import (Corrected, Program, ProgramData, check_program,
+                      fine_grid, plan_bound, rollout)
 from .result import PiecewiseConstant, fail
 from .sets import Disc, normalised
 
@@ -184,12 +185,12 @@ def _allocate(path, pts, N, settle):
     return np.repeat(np.arange(L), counts)
 
 
-def _box_culprit(hyp, args, opts, dk, dT, solver):
+def _box_culprit(hyp, data, dk, dT, solver):
     """The box row an infeasible program cannot meet: the same program with
     every box row allowed to exceed its limit, the least total excess (in
     units of the certified bound); (excess, key) of the largest, or None
     when that program fails too (then a box row is not the cause)."""
-    prog = Program(*args, elastic=True, **opts)
+    prog = Program(data, elastic=True)
     hyp.prime(prog)
     u, _ = prog.solve(dk, dT, solver)
     if u is None or prog.box_excess is None:
@@ -372,13 +373,16 @@ def corridor_loop(task):
             tk = np.arange(1, N + 1) * h
             weights = (np.exp(-a * (T - tk)) * (-math.expm1(-a * h)) / a
                        + h / T)
-            corr = ([gains[p] for p in cert.pairs], sqrt_m,
-                    float(cert.lam), S0, rtol)
-            args = (modes, cells, path, assign, x2_0, target, pairs_k,
-                    weights, kind, corr, h)
-            opts = dict(peak_weight=(1.0 / a if obs else 0.0), hyp=hyp)
-            programs[key] = (Program(*args, **opts), cand, args, opts)
-        prog, cand, args, opts = programs[key]
+            corr = Corrected(gains=[gains[p] for p in cert.pairs],
+                             sqrt_m=sqrt_m, lam=float(cert.lam), S0=S0,
+                             rtol=rtol)
+            data = ProgramData(
+                modes=modes, cells=cells, path=path, assign=assign,
+                x0=x2_0, target=target, pairs_k=pairs_k, weights=weights,
+                kind=kind, corr=corr, h=h,
+                peak_weight=(1.0 / a if obs else 0.0), hyp=hyp)
+            programs[key] = (Program(data), cand, data)
+        prog, cand, data = programs[key]
         if hyp is not None:
             hyp.prime(prog)
         u, err = prog.solve(dk, dT, solver)
@@ -387,7 +391,7 @@ def corridor_loop(task):
             continue
         retry_max = False
         if u is None and hyp is not None and hyp.rows:
-            culprit = _box_culprit(hyp, args, opts, dk, dT, solver)
+            culprit = _box_culprit(hyp, data, dk, dT, solver)
             return fail(_box_failure(hyp, err, culprit), "outside_error_box",
                          max(dT, float(dk.max())), raise_on_failure, ctx)
         if u is None:

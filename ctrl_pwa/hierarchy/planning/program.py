@@ -7,6 +7,7 @@ planned run) and the re-check of the program's constraints in numpy.
 """
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.linalg import expm
@@ -72,14 +73,62 @@ class Mode:
 # ---------------------------------------------------------------------------
 # The convex program
 # ---------------------------------------------------------------------------
-class Program:
-    """One SOCP for a fixed assignment of intervals to corridor nodes;
-    the margins are cvxpy Parameters so the iteration re-solves fast."""
+@dataclass(frozen=True, eq=False)
+class Corrected:
+    """What the program of ``kind="corrected"`` needs of the corrected
+    bound (D9): the gains (g1, g2c, g3) of every pair, sqrt(m), the
+    certificate's lambda, S(0) and the relative reserve ``rtol`` that lets
+    the numpy re-check of the guarantee pass despite the solver's
+    accuracy."""
 
-    def __init__(self, modes, cells, path, assign, x0, target, pairs_k,
-                 weights, kind, corr, h, peak_weight=0.0, hyp=None,
-                 elastic=False):
+    gains: list
+    sqrt_m: float
+    lam: float
+    S0: float
+    rtol: float
+
+
+@dataclass(frozen=True, eq=False)
+class ProgramData:
+    """The inputs of one `Program` (issue 20 item 7), built once per
+    corridor and interval assignment by the corridor loop: the
+    abstraction `Mode` s, the free cells, the corridor ``path`` of nodes
+    (j, c), the node of every interval (``assign``), the start x_2(0),
+    the target, the candidate pairs' plan-term data per interval
+    (``pairs_k``: pair -> (F1, F2, interval indices)) and the objective
+    ``weights``, the bound ``kind``, its `Corrected` data, the step h, the
+    weight of the largest plan term and the error boxes ``hyp`` (or
+    None)."""
+
+    modes: list
+    cells: list
+    path: list
+    assign: np.ndarray
+    x0: np.ndarray
+    target: object
+    pairs_k: dict
+    weights: np.ndarray
+    kind: str
+    corr: Corrected
+    h: float
+    peak_weight: float = 0.0
+    hyp: object = None
+
+
+class Program:
+    """One SOCP for a fixed assignment of intervals to corridor nodes
+    (its `ProgramData`); the margins are cvxpy Parameters so the
+    iteration re-solves fast.  ``elastic``: every box row of ``hyp`` may
+    exceed its limit, at a cost (for naming the row an infeasible program
+    cannot meet)."""
+
+    def __init__(self, data, *, elastic=False):
         import cvxpy as cvx
+        modes, cells, path, assign = (data.modes, data.cells, data.path,
+                                      data.assign)
+        x0, target, kind, corr, h = (data.x0, data.target, data.kind,
+                                     data.corr, data.h)
+        hyp = data.hyp
         N = assign.size
         m, q = modes[0].m, modes[0].q
         self.cvx = cvx
@@ -99,8 +148,7 @@ class Program:
             self.Xbar = cvx.Variable(nonneg=True)
             # a relative reserve so that the numpy re-check of the
             # guarantee (no tolerance) passes despite the solver's accuracy
-            g_, sqrt_m_, lam_, S0_, rtol_ = corr
-            dk_all = self.delta * (1.0 + rtol_) + rtol_
+            dk_all = self.delta * (1.0 + corr.rtol) + corr.rtol
             dT = dk_all
         else:
             dT = self.dT
@@ -155,22 +203,21 @@ class Program:
         # objective: the plan terms of the trajectory bound (D9),
         # t_k >= ||Mbar^½ (B1 x_k + B2 u_k)|| for every candidate pair
         t = cvx.Variable(N)
-        for key, (F1, F2, idx) in pairs_k.items():
+        for key, (F1, F2, idx) in data.pairs_k.items():
             cons.append(cvx.norm(F1 @ X[:, idx] + F2 @ U[:, idx], axis=0)
                         <= t[idx])
-        obj = weights @ t + _EFFORT_WEIGHT * h * cvx.sum_squares(U)
-        if peak_weight:
+        obj = data.weights @ t + _EFFORT_WEIGHT * h * cvx.sum_squares(U)
+        if data.peak_weight:
             # the obstacle margins follow the peak of the bound: keep the
             # largest plan term small too (beta ~ d / (lam/2))
-            obj = obj + peak_weight * cvx.max(t)
+            obj = obj + data.peak_weight * cvx.max(t)
         if self.corrected:
-            g, sqrt_m, lam, S0, _ = corr
             cons.append(cvx.norm(U, axis=0) <= self.Ubar)
             cons.append(cvx.norm(X[:, N]) <= self.Xbar)
-            for g1, g2c, g3 in g:
-                cons.append(self.delta >= sqrt_m + 2.0 / lam
+            for g1, g2c, g3 in corr.gains:
+                cons.append(self.delta >= corr.sqrt_m + 2.0 / corr.lam
                             * (g1 * self.Ubar + g2c + g3 * self.Xbar))
-            cons.append(self.delta >= S0)
+            cons.append(self.delta >= corr.S0)
             obj = self.delta + _TIE_BREAK * obj
         if hyp is not None:
             # the error boxes of a model from pwa_from_nonlinear (issue 21)
