@@ -117,6 +117,7 @@ next to `PWASystem` in `ctrl_pwa.systems.pwa_simulation` (importable from here
 too).
 """
 
+import inspect
 import time as _time
 
 import numpy as np
@@ -136,14 +137,6 @@ __all__ = ["simulate_hybrid"]
 # Re-exported: the names that lived here before the split (issue 9) stay
 # importable from ctrl_pwa.simulation.hybrid.
 _REEXPORTED = (Switch, HybridTrajectory, HybridResponse, one_sided)
-
-#: The keyword options of `simulate_hybrid` (also accepted, and checked,
-#: by `ctrl_pwa.systems.pwa_simulation.simulate_pwa`).
-SIMULATE_OPTIONS = ("mode0", "breakpoints", "event_tol", "max_switches",
-                    "sliding", "outside", "method", "rtol", "atol",
-                    "max_step", "mode_labels", "lean", "check_grazing",
-                    "neighbors")
-
 
 # ---------------------------------------------------------------------------
 # public driver
@@ -403,6 +396,14 @@ def simulate_hybrid(fields, regions, T, x0, *, mode0=None, breakpoints=(),
         run.loop(tf, bps.tolist())
     return run.finish(wall0)
 
+
+
+#: The keyword options of `simulate_hybrid` (also accepted, and checked,
+#: by `ctrl_pwa.systems.pwa_simulation.simulate_pwa`), read from its
+#: signature: its keyword-only parameters are their one home.
+SIMULATE_OPTIONS = tuple(
+    name for name, par in inspect.signature(simulate_hybrid).parameters.items()
+    if par.kind is par.KEYWORD_ONLY)
 
 
 def _time_grid(T):
