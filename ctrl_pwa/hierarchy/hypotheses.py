@@ -30,6 +30,7 @@ import numpy as np
 
 from ..config import get_default
 from ..errors import HypothesisWarning
+from ..geometry.rows import unit_rows
 
 __all__ = []
 
@@ -122,14 +123,6 @@ def warn_error_box(first, t, n):
 # ---------------------------------------------------------------------------
 # the box along a planned run
 # ---------------------------------------------------------------------------
-def _unit_rows(E, f):
-    E = np.atleast_2d(np.asarray(E, dtype=float))
-    f = np.asarray(f, dtype=float).reshape(-1)
-    nrm = np.linalg.norm(E, axis=1)
-    keep = nrm > 0
-    return E[keep] / nrm[keep, None], f[keep] / nrm[keep]
-
-
 def _quad_root(M, a):
     """sqrt(a' M^-1 a): the largest |a' w| over w' M w <= 1."""
     v = np.linalg.solve(M, a)
@@ -180,7 +173,7 @@ class BoxHypothesis:
         self.Pn = float(np.linalg.norm(self.P, 2))
         m = self.P.shape[1]
         self.m = m
-        self.regions = [_unit_rows(R.E, R.f) for R in conc.regions]
+        self.regions = [unit_rows(R.E, R.f) for R in conc.regions]
         self.pairs = list(cert.pairs)
         self.own = (not asim.is_linear) and \
             asim.abstraction_switching == "own"

@@ -26,7 +26,7 @@ it may keep a cell the tube misses but never drops one it meets.
 
 import numpy as np
 
-from .sets import normalised
+from ...geometry.rows import unit_rows
 
 __all__ = []
 
@@ -55,7 +55,7 @@ class TubeCells:
     def __init__(self, asim, cert):
         n = asim.concrete.nstates
         P = np.asarray(asim.P, dtype=float)
-        regions = [normalised(R.E, R.f) for R in asim.concrete.regions]
+        regions = [unit_rows(R.E, R.f) for R in asim.concrete.regions]
         self.data = {}
         for p in cert.pairs:
             M = np.asarray(cert.M[p], dtype=float)

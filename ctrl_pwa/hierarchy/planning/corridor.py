@@ -14,11 +14,12 @@ import numpy as np
 
 from ...errors import PlanningError
 from ...geometry.polyhedron import Polyhedron
+from ...geometry.rows import unit_rows
 from ..reach import reach_margins
 from .program import (Corrected, Program, ProgramData, check_program,
                       fine_grid, plan_bound, rollout)
 from .result import PiecewiseConstant, fail
-from .sets import Disc, normalised
+from .sets import Disc
 
 __all__ = []
 
@@ -41,10 +42,10 @@ def _target_inner(target, delta, k):
         if r <= 0:
             return None
         w = r / math.sqrt(k)
-        return normalised(np.vstack([np.eye(k), -np.eye(k)]),
-                           np.concatenate([target.center - w,
-                                           -target.center - w]))
-    E, f = normalised(target.E, target.f)
+        return unit_rows(np.vstack([np.eye(k), -np.eye(k)]),
+                         np.concatenate([target.center - w,
+                                         -target.center - w]))
+    E, f = unit_rows(target.E, target.f)
     return E, f + delta
 
 

@@ -12,7 +12,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import expm
 
-from .sets import Disc, normalised
+from ...geometry.rows import unit_rows
+from .sets import Disc
 
 __all__ = []
 
@@ -67,7 +68,7 @@ class Mode:
         if region is None:
             self.Ex, self.fx = np.zeros((0, m)), np.zeros(0)
         else:
-            self.Ex, self.fx = normalised(region.E, region.f)
+            self.Ex, self.fx = unit_rows(region.E, region.f)
 
 
 # ---------------------------------------------------------------------------
@@ -198,7 +199,7 @@ class Program:
         if isinstance(target, Disc):
             cons.append(cvx.norm(yN - target.center) <= target.radius - dT)
         else:
-            E, f = normalised(target.E, target.f)
+            E, f = unit_rows(target.E, target.f)
             cons.append(E @ yN >= f + dT)
         # objective: the plan terms of the trajectory bound (D9),
         # t_k >= ||Mbar^½ (B1 x_k + B2 u_k)|| for every candidate pair
@@ -416,7 +417,7 @@ def check_program(modes, cells, path, assign, jk, x, vel, target, dk, dT,
         dist = float(np.linalg.norm(yN - target.center))
         sT = target.radius - dist
     else:
-        E, f = normalised(target.E, target.f)
+        E, f = unit_rows(target.E, target.f)
         sT = float((E @ yN - f).min())
     worst_prog = min(worst_prog, (sT - dT) / max(1.0, float(np.linalg.norm(yN))))
     gT = sT - bound_T

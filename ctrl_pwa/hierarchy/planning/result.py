@@ -10,8 +10,9 @@ import numpy as np
 
 from ...errors import PlanningError
 from ...geometry.polyhedron import Polyhedron
+from ...geometry.rows import unit_rows
 from ...present.plotting import place_legend, tube_path
-from .sets import Disc, normalised
+from .sets import Disc
 
 __all__ = ["Plan"]
 
@@ -220,7 +221,7 @@ class Plan:
                 if r > 0:
                     ax.add_patch(mpatches.Circle(obj.center[d], r, **kw))
             else:
-                E, f = normalised(obj.E, obj.f)
+                E, f = unit_rows(obj.E, obj.f)
                 Polyhedron(E, f - grow_by).plot(ax=ax, dims=(0, 1),
                                                 box=(lo, hi), **kw)
 

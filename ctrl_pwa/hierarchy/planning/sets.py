@@ -12,6 +12,7 @@ import numpy as np
 
 from ...errors import DimensionError, ModelError
 from ...geometry.polyhedron import Polyhedron
+from ...geometry.rows import unit_rows
 
 __all__ = []
 
@@ -48,20 +49,12 @@ def as_set(obj, k, what):
     return Disc(center, radius)
 
 
-def normalised(E, f):
-    E = np.atleast_2d(np.asarray(E, dtype=float))
-    f = np.asarray(f, dtype=float).reshape(-1)
-    nrm = np.linalg.norm(E, axis=1)
-    keep = nrm > 0
-    return E[keep] / nrm[keep, None], f[keep] / nrm[keep]
-
-
 def obstacle_hull(obs, sides, what):
     """Normalised rows (E, f) of a polyhedron {E y >= f} containing the
     obstacle: the obstacle itself, or a regular polygon circumscribing a
     disc (its apothem is the radius, so the disc is inside)."""
     if isinstance(obs, Polyhedron):
-        return normalised(obs.E, obs.f)
+        return unit_rows(obs.E, obs.f)
     if obs.center.size != 2:
         raise ModelError(
             f"{what}: disc obstacles are supported in 2-D output spaces; "
