@@ -420,7 +420,7 @@ def _state(d, be):
         else:
             Mb = M
             lamM = pd.lam * M
-        mg, ID, blk = pd.mg, pd.ID, pd.blk
+        mg, ID = pd.mg, pd.ID
         U, EUE = _multiplier(be, f"U{pd.tag}", mats.E)
         if pd.wrows is not None:
             # degenerate lifted cell: (L3) reduced (see _PairLMI)

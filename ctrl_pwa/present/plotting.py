@@ -488,7 +488,7 @@ def plot_simulation_function(resp, *, kappa=1.0, ax=None):
     # lie below ||e|| when kappa > 1, which is the point of the figure
     title = None
     if kappa > 1.0:
-        title = (rf"$V$ may lie below $\|e\|$: only $\kappa V \geq \|e\|$"
+        title = (r"$V$ may lie below $\|e\|$: only $\kappa V \geq \|e\|$"
                  "\nis proven (the kappa slip, D9)")
     legend = place_legend(ax, title=title, title_fontsize="small")
     return control_plot(ax, lines, legend)

@@ -305,7 +305,6 @@ def falsify(asim, T, x1_0, x2_0, ubar, *, method="adjoint", n_starts=4,
         en_all = np.array([o["error_norm"] for o in outs])
         n_sims = nsim
         history = np.maximum.accumulate(np.array(vals))
-        t_star = None
         resp = None
     else:
         resp0, note0, x1u = run_checked(runner, dict(base, w=GridDisturbance(

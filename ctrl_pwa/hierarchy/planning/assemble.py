@@ -81,7 +81,7 @@ def assemble(task, outcome):
         if obs else ""
     if certified:
         guarantee = (
-            f"For every disturbance with ||c(t)|| <= "
+            "For every disturbance with ||c(t)|| <= "
             + _cbar_text(cert, cbar)
             + _structure_text(cert) + " and "
             f"every initial concrete state with S(x1_0, x2_0) <= "
