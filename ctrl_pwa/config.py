@@ -104,7 +104,7 @@ _RULES = {
     "matching.injective_rtol": ("rtol", 0.0, 1.0,
                                 "singular-value ratio of P"),
     "interface.hurwitz_margin": ("rtol", 0.0, 1.0,
-                                 "Hurwitz margin relative to ||A||"),
+                                 "Hurwitz margin relative to the balanced ||A||"),
     "certificate.lmi_margin": ("rtol", 0.0, 1.0,
                                "LMI strictness margin (relative)"),
     "certificate.verify_rtol": ("rtol", 0.0, 1.0,

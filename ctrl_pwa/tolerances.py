@@ -40,7 +40,9 @@ MATCHING_RTOL = 1e-8
 #: P is injective when sigma_min(P) > INJECTIVE_RTOL * sigma_max(P).
 INJECTIVE_RTOL = 1e-9
 
-#: A matrix is Hurwitz when max Re(eig) < -HURWITZ_MARGIN * max(1, ||A||).
+#: A matrix is Hurwitz when max Re(eig) < -HURWITZ_MARGIN * max(1, s), with
+#: s = min(||A||, ||balanced A||) (`ctrl_pwa.is_hurwitz`: the units of the
+#: state do not matter).
 HURWITZ_MARGIN = 1e-9
 
 #: Margin imposed on strict LMIs in the solver, relative to the problem scale.

@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 import control as ct
+import ctrl_pwa as cp
 
 from ctrl_pwa import (DimensionError, GainError, Interface, design_interface,
                       is_hurwitz, solve_matching)
@@ -209,3 +210,48 @@ def test_is_hurwitz_margin():
     assert is_hurwitz([[-1e-3]])
     assert not is_hurwitz([[-1e-12]])
     assert not is_hurwitz([[0.0, 1.0], [-1.0, 0.0]])
+
+
+def _case1_closed_loop_in_units(k, coords):
+    """Case 1 in the units x -> S x, S = diag(2^k on ``coords``, 1
+    elsewhere): powers of two, so S A S^-1 is exact and has exactly the
+    eigenvalues of A.  Returns (case, S, S^-1, the scaled system)."""
+    case = cp.cases.case1()
+    conc = case.concrete
+    s = np.ones(conc.nstates)
+    s[list(coords)] = 2.0 ** k
+    S, Si = np.diag(s), np.diag(1.0 / s)
+    modes = [ct.ss(S @ conc.A(i) @ Si, S @ conc.B(i), conc.C(i) @ Si, 0)
+             for i in range(conc.nmodes)]
+    regions = [cp.Polyhedron(R.E @ Si, R.f) for R in conc.regions]
+    return case, S, Si, cp.PWASystem(modes, regions, disturbance_bound=0.0)
+
+
+@pytest.mark.parametrize("k, coords", [(30, (4, 5)), (34, (2, 3)),
+                                       (40, (4, 5))])
+def test_is_hurwitz_does_not_depend_on_the_state_units(k, coords):
+    """A diagonal change of units multiplies ||A_i + B_i K_i|| by up to
+    2^k but leaves the eigenvalues alone; the margin is measured against
+    the balanced matrix the eigensolver reduces, so the closed loops of
+    case 1 stay Hurwitz, and its gains accepted, in those units (before:
+    GainError "eigenvalue -1.47166 ... not Hurwitz" from 2^30 on).  The
+    independent check: the well-scaled matrix, exactly similar."""
+    case, S, Si, scaled = _case1_closed_loop_in_units(k, coords)
+    conc = case.concrete
+    for i in range(conc.nmodes):
+        A0 = conc.A(i) + conc.B(i) @ case.K[i]
+        A = scaled.A(i) + scaled.B(i) @ (case.K[i] @ Si)
+        assert np.array_equal(Si @ A @ S, A0)            # exactly similar
+        assert np.linalg.norm(A, 2) > 1e8 * np.linalg.norm(A0, 2)
+        worst = np.linalg.eigvals(A0).real.max()
+        assert worst < -1.0                              # well inside
+        assert is_hurwitz(A0) and is_hurwitz(A)
+        # the margin still bites in these units: not Hurwitz stays so,
+        # and an eigenvalue on the axis (to rounding) is refused
+        assert not is_hurwitz(A + 2.0 * np.eye(6))
+        assert not is_hurwitz(A - worst * np.eye(6))
+        assert not is_hurwitz(A0 - worst * np.eye(6))
+    asim = cp.ApproximateSimulation(scaled, case.abstraction,
+                                    K=[K @ Si for K in case.K], L=case.L)
+    for i, K in enumerate(asim.interface.K):
+        np.testing.assert_array_equal(K, case.K[i] @ Si)

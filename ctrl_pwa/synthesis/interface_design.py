@@ -10,6 +10,7 @@ abstraction mode and R_ij per pair (design decision D1, see
 
 import numpy as np
 import control as ct
+from scipy.linalg import matrix_balance
 
 from .codesign import synthesize_gains
 from ..config import get_default
@@ -27,10 +28,17 @@ GAIN_CONVENTIONS = ("paper", "python-control")
 
 def is_hurwitz(A, *, margin=None):
     """Whether every eigenvalue of ``A`` has real part below
-    ``-margin * max(1, ||A||_2)``.
+    ``-margin * max(1, s)``, s = min(||A||_2, ||T^-1 A T||_2) with T the
+    balancing of `scipy.linalg.matrix_balance` (the permuted diagonal
+    scaling with which LAPACK's eigensolver starts).
 
     This is the stability requirement on A_i + B_i K_i and F_j + G_j L_j
-    stated with paper eqs. (10) and (4).
+    stated with paper eqs. (10) and (4).  The margin is measured against
+    the balanced matrix, whose eigenvalues are those of ``A`` and are
+    computed from it, so a change of the state's units (x -> D x, D
+    diagonal) does not make a Hurwitz matrix fail the test through a
+    large ||A|| (an extension beyond the paper); no matrix that passes
+    with s = ||A||_2 fails.
 
     Parameters
     ----------
@@ -50,15 +58,24 @@ def is_hurwitz(A, *, margin=None):
     if A.size == 0:
         return True
     margin = get_default("interface.hurwitz_margin", margin)
-    ev = np.linalg.eigvals(A)
-    return bool(ev.real.max() < -margin * max(1.0, np.linalg.norm(A, 2)))
+    worst = np.linalg.eigvals(A).real.max()
+    if worst < -margin * max(1.0, np.linalg.norm(A, 2)):
+        return True
+    return bool(worst < 0 and worst < -margin * max(1.0, _balanced_norm(A)))
+
+
+def _balanced_norm(A):
+    """||T^-1 A T||_2 with T the balancing of `scipy.linalg.matrix_balance`
+    (permutation and powers of two: the balanced matrix is exact)."""
+    return float(np.linalg.norm(matrix_balance(A)[0], 2))
 
 
 def _hurwitz_flags(mats, margin=None):
     """`is_hurwitz` of each of a list of (n, n) matrices, the same
     decisions: the eigenvalues by one batched call (the values of
-    `numpy.linalg.eigvals` matrix by matrix), and ||A||_2 only where the
-    bound ||A||_2 <= ||A||_F does not already decide."""
+    `numpy.linalg.eigvals` matrix by matrix), ||A||_2 only where the
+    bound ||A||_2 <= ||A||_F does not already decide, and the balanced
+    norm only where ||A||_2 does not."""
     if not mats:
         return np.zeros(0, dtype=bool)
     if mats[0].size == 0:
@@ -72,6 +89,8 @@ def _hurwitz_flags(mats, margin=None):
     if unsure.size:
         two = np.linalg.norm(stack[unsure], 2, axis=(1, 2))
         ok[unsure] = worst[unsure] < -margin * np.maximum(1.0, two)
+    for k in unsure[~ok[unsure]]:
+        ok[k] = worst[k] < -margin * max(1.0, _balanced_norm(stack[k]))
     return ok
 
 
