@@ -496,3 +496,15 @@ def test_simulate_checks_the_model_once_and_gives_the_same_run():
         assert np.array_equal(r.states, first.states)
         assert [s.time for s in r.switches] == [s.time for s in
                                                 first.switches]
+
+
+def test_simulate_option_errors_name_only_the_options_it_takes():
+    sysc = cp.cases.case1().concrete
+    with pytest.raises(cp.SimulationError) as err:
+        sysc.simulate(1.0, np.zeros(6), mode_labels=["a", "b", "c"])
+    assert "simulate_hybrid" in str(err.value)
+    with pytest.raises(cp.SimulationError) as err:
+        sysc.simulate(1.0, np.zeros(6), not_an_option=1)
+    msg = str(err.value)
+    assert "not_an_option" in msg and "rtol" in msg
+    assert "mode_labels" not in msg

@@ -192,13 +192,16 @@ def simulate_pwa(sys, T, x0, inputs=None, disturbance=None, *, squeeze=None,
     if not np.all(np.isfinite(x0)):
         raise ModelError(f"x0 = {x0.tolist()} contains NaN or inf; give a "
                          "finite initial state.")
-    bad = sorted(set(opts) - set(SIMULATE_OPTIONS))
+    if "mode_labels" in opts:
+        raise SimulationError(
+            "mode_labels is set by simulate_pwa (the regions' indices); "
+            "drop it, or call simulate_hybrid to label the modes yourself.")
+    valid = [o for o in SIMULATE_OPTIONS if o != "mode_labels"]
+    bad = sorted(set(opts) - set(valid))
     if bad:
         raise SimulationError(
             f"unknown option(s) {bad}; valid options are "
-            f"{', '.join(SIMULATE_OPTIONS)}, squeeze.")
-    if "mode_labels" in opts:
-        raise SimulationError("mode_labels is set by simulate_pwa.")
+            f"{', '.join(valid)}, squeeze.")
     if opts.get("neighbors") is None:
         opts["neighbors"] = nbs
 
