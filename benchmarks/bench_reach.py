@@ -14,7 +14,11 @@ adjoint search, 8 starts, 4 iterations, seed 0):
   (one ``simulate``);
 - the trajectory bound with per-pair rates (``cp.pair_decay_rates`` and
   ``simulate(..., decay=...)``), and its cost (the rate SDPs plus one
-  ``simulate``);
+  ``simulate``); both are integrated along the worst run's own pairs, so
+  they bound that run only;
+- the same two comparison bounds from t = 0 over the pairs the tube and
+  the window covers found reachable (the ``"trajectory_t0"`` cover of the
+  reach bound, Lemma R8), which bound every admissible run;
 - the reach bound (``asim.reach_bound``), sound or not, its windows and
   which cover was used in each, and its cost split into the nominal run,
   the tube and the windows;
@@ -93,6 +97,9 @@ def main():
         t = time.perf_counter()
         rb = asim.reach_bound(T, case.x1_0, case.x2_0, case.ubar, decay=dec)
         t_reach = time.perf_counter() - t
+        t = time.perf_counter()
+        rbc = asim.reach_bound(T, case.x1_0, case.x2_0, case.ubar)
+        t_rbc = time.perf_counter() - t
         reach = rb.max_bound
         tube = rb.covers["tube"]
         held_fal = bool(np.all(wr.error_norm <= rb.at(wr.time)))
@@ -103,6 +110,12 @@ def main():
               f"cost {t_traj:.2f} s (one simulate)")
         print(f"  per-pair trajectory    {pair:8.4f}  x{pair / worst:6.3f}  "
               f"cost {t_dec:.2f} s rates + {t_pair:.2f} s simulate")
+        for lab, r_, tt in (("common lambda", rbc, t_rbc),
+                            ("per-pair rates", rb, t_reach)):
+            v = float(np.nanmax(r_.covers["trajectory_t0"]))
+            print(f"  sound from-t0 trajectory over the reachable pairs, "
+                  f"{lab}: {v:8.4f}  x{v / worst:6.3f} (reach bound with "
+                  f"it: {r_.max_bound:.4f}, {tt:.2f} s)")
         print(f"  reach bound            {reach:8.4f}  x{reach / worst:6.3f}  "
               f"cost {t_reach:.2f} s (nominal run "
               f"{rb.cost['nominal_run']:.2f} s, tube {rb.cost['tube']:.2f} "
@@ -130,6 +143,8 @@ def main():
                            if np.isfinite(v))
             print(f"  window [{w.t0:.3f}, {w.t1:.3f}] pairs {list(w.pairs)} "
                   f"cover {w.cover} (max: {mb}) {w.reason}")
+            print("    covers by step: " + ", ".join(
+                f"[{a:.3f}, {b:.3f}] {c}" for a, b, c in w.segments))
         if args.runs:
             rng = np.random.default_rng(2022)
             n = case.concrete.nstates

@@ -39,7 +39,8 @@ from ..errors import ReachError
 from .reach_result import ReachBound, ReachWindow
 from .reach_tube import (ReachRun, covering_directions, exact_stretch,
                          initial_entry)
-from .reach_windows import cover_window
+from .reach_windows import (comparison_run, cover_window, entry_storage,
+                            x2_fixed_until)
 
 # ReachBound, ReachWindow (reach_result) and covering_directions
 # (reach_tube) are imported here for the users of this module; their owners
@@ -50,8 +51,10 @@ __all__ = ["reach_bound", "COVERS", "ReachMargins", "reach_margins",
 #: Names this module shows for its users although other modules own them.
 REEXPORTED = (ReachBound, ReachWindow, covering_directions)
 
-#: Window covers of `reach_bound`, in the order they are tried.
-COVERS = ("mismatch", "trajectory")
+#: Window covers of `reach_bound`: the mismatch cover (Lemma R6), the
+#: comparison bound restarted at each window's entry (Lemma R7) and the
+#: comparison bound from t = 0 over the reachable pairs (Lemma R8).
+COVERS = ("mismatch", "trajectory", "trajectory_t0")
 
 
 def reach_bound(asim, T, x1_0, x2_0, ubar, *, dt=None, n_dirs=64,
@@ -143,7 +146,7 @@ def reach_bound(asim, T, x1_0, x2_0, ubar, *, dt=None, n_dirs=64,
                          f"< T = {T:.6g} ({resp.status}).")
     run = ReachRun(asim, resp, grid, n_dirs)
     tb = None
-    if "trajectory" in covers:
+    if "trajectory" in covers or "trajectory_t0" in covers:
         if decay is not None:
             tb = decay.trajectory_bound()
         elif getattr(cert, "pair_lam", None) is not None:
@@ -155,10 +158,14 @@ def reach_bound(asim, T, x1_0, x2_0, ubar, *, dt=None, n_dirs=64,
                  else max(int(math.ceil(float(max_window) / run.h)), 1))
     nan = np.full(K, np.nan)
     out = dict(tube=nan.copy(), mismatch=nan.copy(), trajectory=nan.copy(),
+               trajectory_t0=nan.copy(),
                node=np.zeros(K + 1), worst=np.zeros(K + 1, int),
                support=np.zeros(K + 1, bool),
                sound=np.zeros(K, bool),
-               inwin=np.zeros(K, bool))
+               inwin=np.zeros(K, bool),
+               reach=np.ones((K, len(run.pairs)), bool))
+    tb_win = tb if "trajectory" in covers else None
+    start = entry
     windows = []
     t_tube = t_win = 0.0
     k = 0
@@ -169,18 +176,44 @@ def reach_bound(asim, T, x1_0, x2_0, ubar, *, dt=None, n_dirs=64,
         if kend >= K:
             break
         ts = _time.perf_counter()
-        k, entry, win = cover_window(run, kend, box, out, use_mismatch, tb,
-                                     cert, max_steps)
+        k, entry, win = cover_window(run, kend, box, out, use_mismatch,
+                                     tb_win, cert, max_steps)
         t_win += _time.perf_counter() - ts
         windows.append(win)
-    # combine the covers on each step
-    step = np.full(K, np.inf)
-    for key in ("tube",) + COVERS:
-        v = out[key]
-        ok = np.isfinite(v)
-        step[ok] = np.minimum(step[ok], v[ok])
-    sound_step = out["sound"]
-    # an uncovered window keeps the tube along the nominal pairs (unsound)
+    ts = _time.perf_counter()
+    if tb is not None and "trajectory_t0" in covers:
+        # the comparison bound from t = 0 over the pairs the tube and the
+        # window covers found reachable (Lemma R8)
+        if start.kind == "ellipsoid":
+            bc0, br0 = np.zeros(n), np.sqrt(np.clip(np.diag(start.Q), 0, None))
+        elif start.kind == "box":
+            bc0, br0 = start.c, start.r
+        else:
+            bc0, br0 = np.zeros(n), np.zeros(n)
+        beta0 = max(entry_storage(run, cert, 0, bc0, br0), float(tb.sqrt_m))
+        bstep, mask = comparison_run(run, tb, cert, 0, beta0, out["reach"])
+        out["trajectory_t0"][:] = bstep
+    t_win += _time.perf_counter() - ts
+    # the comparison covers need x_2 to be the nominal one: every pair a
+    # run can be in has the nominal pair's x_2 field (Lemma R7)
+    kf = x2_fixed_until(run, out["reach"])
+    s_ok = np.arange(K) < kf
+    inwin = out["inwin"]
+    sound_c = {"tube": ~inwin & out["sound"] & np.isfinite(out["tube"]),
+               "mismatch": np.isfinite(out["mismatch"]),
+               "trajectory": np.isfinite(out["trajectory"]) & s_ok,
+               "trajectory_t0": np.isfinite(out["trajectory_t0"]) & s_ok}
+    # combine the covers on each step: the smallest sound one, else (an
+    # uncovered window) the smallest computed one, flagged unsound
+    names = ("tube",) + COVERS
+    vals_c = np.vstack([out[c] for c in names])
+    sound_step = np.any(np.vstack([sound_c[c] for c in names]), axis=0)
+    use = np.vstack([np.where(sound_step, sound_c[c], np.isfinite(out[c]))
+                     for c in names])
+    masked = np.where(use, vals_c, np.inf)
+    which_i = np.argmin(masked, axis=0)
+    step = masked[which_i, np.arange(K)]
+    which = np.array(names, dtype=object)[which_i]
     bad = ~np.isfinite(step)
     if np.any(bad):
         raise ReachError("internal: a step got no bound.")  # pragma: no cover
@@ -210,18 +243,31 @@ def reach_bound(asim, T, x1_0, x2_0, ubar, *, dt=None, n_dirs=64,
         best = None
         if np.all(sound_step[ka:kb]):
             kp = ka + int(np.argmax(step[ka:kb]))
-            cand = {c: out[c][kp] for c in COVERS
-                    if np.isfinite(out[c][kp])}
-            best = min(cand, key=cand.get) if cand else None
+            best = str(which[kp]) if which[kp] in COVERS else None
+        segs = []
+        for k in range(ka, kb):
+            c = str(which[k]) if sound_step[k] else None
+            if segs and segs[-1][2] == c:
+                segs[-1][1] = run.grid[k + 1]
+            else:
+                segs.append([run.grid[k], run.grid[k + 1], c])
+        reason = w["reason"]
+        if kf < kb:
+            reason = (reason + "; " if reason else "") + (
+                "x_2 of some run may leave the nominal one (pairs with "
+                "another x_2 field are reachable): the comparison covers "
+                f"are not sound from t = {run.grid[kf]:.4g}")
         wins.append(ReachWindow(w["t0"], w["t1"], w["pairs"], cover=best,
-                                max_bound=mb, reason=w["reason"]))
+                                max_bound=mb, reason=reason,
+                                segments=[tuple(g) for g in segs]))
     cost = dict(nominal_run=t_run, tube=t_tube, windows=t_win,
                 total=_time.perf_counter() - t_all)
     covers_out = {c: out[c] for c in ("tube",) + COVERS}
     return ReachBound(time=grid, bound=bound, step_bound=step,
                       node_bound=out["node"], sound=sound, windows=wins,
                       covers=covers_out, directions=run.Z, factor=run.cos,
-                      nominal=resp, cost=cost, worst_index=out["worst"])
+                      nominal=resp, cost=cost, worst_index=out["worst"],
+                      step_cover=which, reach_pairs=out["reach"])
 
 
 # ---------------------------------------------------------------------------

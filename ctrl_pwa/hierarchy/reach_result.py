@@ -25,12 +25,16 @@ class ReachWindow(tuple):
         Every pair some admissible run may be in during the window.
     cover : str or None
         The cover that gives the bound at the window's largest value
-        ("mismatch", "trajectory"), or None when no sound cover applied.
+        ("mismatch", "trajectory", "trajectory_t0"), or None when no
+        sound cover applied.
     max_bound : dict
         Largest value of each cover in the window (``nan`` if it did not
         apply).
     reason : str
         Why a cover stopped applying, if one did.
+    segments : list of (t_a, t_b, cover)
+        The cover that gives the bound on each stretch of the window's
+        steps (the smallest sound one there; None where none is sound).
 
     Examples
     --------
@@ -41,10 +45,12 @@ class ReachWindow(tuple):
     (1.0, ((0, 0), (1, 0)), 'trajectory')
     """
 
-    def __new__(cls, t0, t1, pairs, cover=None, max_bound=None, reason=""):
+    def __new__(cls, t0, t1, pairs, cover=None, max_bound=None, reason="",
+                segments=()):
         self = super().__new__(cls, (float(t0), float(t1),
                                      tuple(tuple(p) for p in pairs)))
         self.cover = cover
+        self.segments = [(float(a), float(b), c) for a, b, c in segments]
         self.max_bound = dict(max_bound or {})
         self.reason = reason
         return self
@@ -97,6 +103,13 @@ class ReachBound:
     cost : dict
         Seconds spent: ``"nominal_run"``, ``"tube"`` (stretches),
         ``"windows"``, ``"total"``.
+    step_cover : ndarray of str (K,)
+        Per step, the cover whose value `step_bound` is (``"tube"``,
+        ``"mismatch"``, ``"trajectory"``, ``"trajectory_t0"``): the
+        smallest sound one there.
+    reach_pairs : ndarray of bool (K, npairs)
+        Per step, the pairs (in ``asim.pairs`` order) some admissible run
+        may be in, as the tube and the window covers proved.
     worst_index : ndarray of int (K+1,)
         Per node, the row of `directions` with the largest support; at the
         nodes of a window covered by the restarted comparison bound, the
@@ -118,6 +131,9 @@ class ReachBound:
     nominal: object
     cost: dict
     worst_index: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
+    step_cover: np.ndarray = field(default_factory=lambda: np.zeros(0, object))
+    reach_pairs: np.ndarray = field(
+        default_factory=lambda: np.zeros((0, 0), bool))
     kind: str = "reach"
 
     @property

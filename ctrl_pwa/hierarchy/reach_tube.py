@@ -446,5 +446,8 @@ def exact_stretch(run, k0, entry, out):
     out["worst"][k0:kend + 1] = worst[:nst + 1]
     out["support"][k0:kend + 1] = True
     out["sound"][k0:kend] = True
+    # the pairs a run can be in on each step (Lemma R4; R5 makes it
+    # sound): the trajectory covers use them
+    out["reach"][k0:kend] &= R[:nst]
     bc, br = box_from(hp[nst], hm[nst])
     return kend, EntrySet("box", c=bc, r=br), Hs[nst], sl

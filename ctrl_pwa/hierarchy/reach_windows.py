@@ -76,21 +76,8 @@ def cover_window(run, kw, entry, out, use_mismatch, tb, cert, max_steps):
     # trajectory cover: S at the entry, sup over the box (x_2 nominal)
     beta = None
     if tb is not None:
-        bc, br = vals[4], vals[5]
-        x1c = run.x1[:, kw] + bc
-        om = np.concatenate([x1c - run.asim.P @ run.x2[:, kw],
-                             run.x2[:, kw]])
-        if V is not None:
-            X = om[:, None] + np.vstack([br[:, None] * V,
-                                         np.zeros((run.m, V.shape[1]))])
-            beta = float(np.max(_bounds.storage(
-                cert, cert.pairs[0], X)))
-        else:
-            Rf = cert.factor(cert.pairs[0])
-            beta = float(_bounds.storage(cert, cert.pairs[0], om)
-                         + np.sum(np.linalg.norm(Rf[:, :n], axis=0) * br))
+        beta = entry_storage(run, cert, kw, vals[4], vals[5])
         sqm = float(tb.sqrt_m)
-    beta_prev = beta
     mismatch_ok, reason = use_mismatch, ""
     k = kw
     reach_union = set()
@@ -185,6 +172,11 @@ def cover_window(run, kw, entry, out, use_mismatch, tb, cert, max_steps):
         if not mismatch_ok:
             R = list(range(len(run.pairs)))
             pr = run.pairs
+        elif use_mismatch:
+            # the mismatch cover's fixed point is a sound set of pairs
+            keep = np.zeros(len(run.pairs), bool)
+            keep[R] = True
+            out["reach"][k] &= keep
             mu = 0.0 if not use_mismatch else mu
         reach_union |= {run.pairs[q].pair for q in R}
         cbar_s = max(P.cbar for P in pr)
@@ -246,8 +238,13 @@ def cover_window(run, kw, entry, out, use_mismatch, tb, cert, max_steps):
         out["sound"][k] = bool(use_mismatch and mismatch_ok)
         out["inwin"][k] = True
         if beta is not None:
-            prb = beta_pairs(run, cert, k, beta, beta_prev, pr)
-            beta_prev = beta
+            # first over every pair of pr (sound), then over the pairs the
+            # enclosure {S <= max of that pass on the step} meets
+            b1 = beta_step(run, tb, pr, k, beta, sqm)
+            prb = beta_pairs(run, cert, k, beta, b1, pr)
+            keep = np.zeros(len(run.pairs), bool)
+            keep[[run.index[P.pair] for P in prb]] = True
+            out["reach"][k] &= keep
             beta = beta_step(run, tb, prb, k, beta, sqm, out)
             out["sound"][k] = True
             if use_mismatch and mismatch_ok and val > GIVE_UP * max(
@@ -266,6 +263,22 @@ def cover_window(run, kw, entry, out, use_mismatch, tb, cert, max_steps):
                reason=reason)
     _, _, _, _, bc, br = vals
     return k, EntrySet("box", c=bc, r=br), win
+
+
+def x2_fixed_until(run, reach):
+    """The first step on which a pair some run can be in (``reach``, bool
+    (K, npairs)) or the nominal run itself has another x_2 field
+    (F_j + G_j L_j, G_j) than the nominal pair at the step's start (K if
+    none): up to there every run's x_2 is the nominal one, which the
+    comparison covers need (Lemmas R7, R8)."""
+    keys = [(P.A22, P.G) for P in run.pairs]
+    for k in range(run.K):
+        ref = keys[run.pnode[k]]
+        qs = set(np.flatnonzero(reach[k]).tolist()) | {int(run.pnode[k + 1])}
+        qs |= {q for _, q in run.sub.get(k, [])}
+        if any(not same_matrices(keys[q], ref) for q in qs):
+            return k
+    return run.K
 
 
 def _beta_mask(run, cert, ks, b):
@@ -303,11 +316,11 @@ def _beta_mask(run, cert, ks, b):
     return reach_matrix(run, sup, ks)
 
 
-def beta_pairs(run, cert, k, beta, beta_prev, pairs=None):
+def beta_pairs(run, cert, k, beta, beta_other, pairs=None):
     """The pairs (among ``pairs``, default all) whose cells meet the
-    enclosure {S <= max(beta, beta_prev)} on step k."""
+    enclosure {S <= max(beta, beta_other)} on step k."""
     pairs = run.pairs if pairs is None else pairs
-    R = _beta_mask(run, cert, [k], [max(beta, beta_prev)])[0]
+    R = _beta_mask(run, cert, [k], [max(beta, beta_other)])[0]
     return [P for P in pairs if R[run.index[P.pair]]]
 
 
@@ -328,15 +341,18 @@ def _rates(run, tb):
     return res
 
 
-def _beta_tail(run, tb, cert, k0, beta0, sqm, out):
+def comparison_run(run, tb, cert, k0, beta0, mask0=None, passes=3):
     """The comparison bound from node k0 to the end, over the pairs the
-    enclosure {S <= beta} can meet; each pass re-selects the pairs with
-    the previous (sound) beta, so every pass is sound (Lemma R6)."""
+    enclosure {S <= beta} can meet (and ``mask0``, a sound set of pairs
+    per step, default all); each pass re-selects the pairs with the
+    previous (sound) beta, so every pass is sound (Lemmas R6, R8).
+    Returns (step bounds on the steps k0.., the pairs' mask used)."""
     rates = _rates(run, tb)
     ks = np.arange(k0, run.K)
-    mask = np.ones((ks.size, len(run.pairs)), bool)
+    mask = (np.ones((ks.size, len(run.pairs)), bool) if mask0 is None
+            else np.array(mask0, bool))
     h = run.h
-    for _ in range(3):
+    for _ in range(passes):
         a = np.full(ks.size, np.inf)
         d = np.zeros(ks.size)
         for q, P in enumerate(run.pairs):
@@ -349,6 +365,7 @@ def _beta_tail(run, tb, cert, k0, beta0, sqm, out):
         beta[0] = beta0
         ex = np.exp(-a * h)
         g = d * (-np.expm1(-a * h)) / a
+        sqm = float(tb.sqrt_m)
         for j in range(ks.size):
             beta[j + 1] = sqm + (beta[j] - sqm) * ex[j] + g[j]
         bstep = np.maximum(beta[:-1], beta[1:])
@@ -356,13 +373,40 @@ def _beta_tail(run, tb, cert, k0, beta0, sqm, out):
         if np.array_equal(new, mask):
             break
         mask = new
+    return bstep, mask
+
+
+def _beta_tail(run, tb, cert, k0, beta0, sqm, out):
+    """The restarted comparison bound from node k0 to the end
+    (`comparison_run`), written into ``out``; returns the pairs it
+    covered."""
+    bstep, mask = comparison_run(run, tb, cert, k0, beta0,
+                                 out["reach"][k0:])
     out["trajectory"][k0:] = bstep
+    out["reach"][k0:] &= mask
     out["sound"][k0:] = True
     out["inwin"][k0:] = True
     return {run.pairs[q].pair for q in np.flatnonzero(np.any(mask, axis=0))}
 
 
-def beta_step(run, tb, pr, k, beta, sqm, out):
+def entry_storage(run, cert, k, bc, br):
+    """sup S over the box x_1 in x1_nominal(t_k) + bc + [-br, br], x_2
+    nominal: the maximum over the box's vertices (S is convex), or for
+    n > 12 S at the centre plus the columns' norms times br (Lemma R7)."""
+    n = run.n
+    V = cube_vertices(n)
+    x1c = run.x1[:, k] + bc
+    om = np.concatenate([x1c - run.asim.P @ run.x2[:, k], run.x2[:, k]])
+    if V is not None:
+        X = om[:, None] + np.vstack([br[:, None] * V,
+                                     np.zeros((run.m, V.shape[1]))])
+        return float(np.max(_bounds.storage(cert, cert.pairs[0], X)))
+    Rf = cert.factor(cert.pairs[0])
+    return float(_bounds.storage(cert, cert.pairs[0], om)
+                 + np.sum(np.linalg.norm(Rf[:, :n], axis=0) * br))
+
+
+def beta_step(run, tb, pr, k, beta, sqm, out=None):
     """One step of the restarted comparison bound (Lemma R6): the
     smallest rate and the largest d_p over the reachable pairs, d_p taken
     at both ends plus its change (the known signals at the grid's
@@ -378,5 +422,6 @@ def beta_step(run, tb, pr, k, beta, sqm, out):
         d = max(d, max(dd) + abs(dd[1] - dd[0]))
     beta1 = (sqm + (beta - sqm) * math.exp(-a * run.h)
              + d * (-math.expm1(-a * run.h)) / a)
-    out["trajectory"][k] = max(beta, beta1)
+    if out is not None:
+        out["trajectory"][k] = max(beta, beta1)
     return beta1
