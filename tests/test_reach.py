@@ -306,10 +306,24 @@ def test_case1_random_disturbances(case1_reach):
     assert e.shape[0] == 200
 
 
+def _node_values(step):
+    """A bound on each closed step, as a bound at the nodes: the smaller
+    of the two neighbouring steps (each holds at its ends)."""
+    node = np.empty(step.size + 1)
+    node[0], node[-1] = step[0], step[-1]
+    node[1:-1] = np.minimum(step[:-1], step[1:])
+    return node
+
+
 def test_case2_random_disturbances(case2_reach):
     case, asim, rb = case2_reach
     e = _random_check(asim, rb, case, 7, 0.3)
     assert e.shape[0] == 200
+    # the comparison bound from t = 0 over the reachable pairs (Lemma R8)
+    # is a bound for every run by itself, not only through the minimum
+    t0 = rb.covers["trajectory_t0"]
+    assert np.all(np.isfinite(t0))
+    assert np.all(e <= _node_values(t0)[None, :])
 
 
 def test_case2_windows_are_covered_and_hold(case2_reach):
@@ -330,6 +344,28 @@ def test_case2_windows_are_covered_and_hold(case2_reach):
         rb.covers["trajectory"])
     ks = np.flatnonzero(tr[:-1] & tr[1:]) + 1
     assert ks.size and np.all(rb.node_bound[ks] > 0)
+    # the window takes the smallest sound cover on each step: the
+    # mismatch cover first, then the restarted comparison bound, which
+    # lies below the one from t = 0 (same scalar ODE, the pairs of a
+    # smaller enclosure, a lower start: Lemma R8's remark)
+    ka = int(round(t0 / (rb.time[1] - rb.time[0])))
+    cov = np.vstack([rb.covers[c][ka:] for c in cp.COVERS])
+    assert np.array_equal(rb.step_bound[ka:], np.nanmin(cov, axis=0))
+    names = [c for _, _, c in w.segments]
+    assert names == ["mismatch", "trajectory"], w.segments
+    assert w.segments[0][0] == t0 and w.segments[-1][1] == t1
+    for k in range(ka, rb.step_bound.size):
+        assert rb.step_bound[k] == rb.covers[rb.step_cover[k]][k]
+    tr, t0c = rb.covers["trajectory"][ka:], rb.covers["trajectory_t0"][ka:]
+    assert np.all(tr <= t0c)
+    # every cover from t = 0 bounds the falsified run, and it lies above
+    # that run's own comparison bound (which uses the run's own pairs)
+    en_t0 = _node_values(rb.covers["trajectory_t0"])
+    assert np.all(en <= en_t0)
+    own = asim.simulate(rb.time, case.x1_0, case.x2_0, case.ubar,
+                        disturbance=res.disturbance)
+    assert np.all(own.bound("trajectory") <= np.interp(own.time, rb.time,
+                                                       en_t0))
     # before the window the tube is exact: at most the worst case found
     # there plus the margins
     k0 = int(np.searchsorted(rb.time, t0))
@@ -404,3 +440,46 @@ def test_forced_switch_window_uncovered_then_covered():
     # the uncovered tube (along the nominal pairs only) is not a bound for
     # this run everywhere, or it is and then it is below the covered one
     assert np.all(bare.bound <= cov.bound + 1e-12)
+
+
+def test_cover_changes_to_the_comparison_bound_from_t0():
+    # x_2 holds at pos = (-0.44, 0) inside strip 2 (pair (2, 1)), x_1 starts
+    # there too, 0.06 from the boundary x1[0] = -0.5: the tube reaches
+    # pair (1, 0) at once.  The mismatch cover takes the first steps, then
+    # the comparison bound from t = 0 (over the pairs the tube and the
+    # covers found reachable) is the smallest: at the window's entry the
+    # box of the tube gives a larger sup S than that bound's value there
+    case = cp.cases.case2()
+    asim = _asim(case)
+    pos = np.array([-0.44, 0.0])
+    x1_0 = np.array([-0.44, 0.0, 0.0, 0.0])
+    ubar = 2.0 * pos
+    T = 3.0
+    rb = asim.reach_bound(T, x1_0, pos, ubar)
+    assert rb.sound_everywhere and len(rb.windows) == 1
+    w = rb.windows[0]
+    names = [c for _, _, c in w.segments]
+    assert names == ["mismatch", "trajectory_t0"], w.segments
+    assert w.cover == "trajectory_t0"
+    ks = np.flatnonzero(rb.step_cover == "trajectory_t0")
+    tr, t0 = rb.covers["trajectory"][ks], rb.covers["trajectory_t0"][ks]
+    assert ks.size and np.all(t0 < tr)
+    assert np.array_equal(rb.step_bound[ks], t0)
+    # without the cover the restarted comparison bound takes its place
+    r2 = asim.reach_bound(T, x1_0, pos, ubar,
+                          covers=("mismatch", "trajectory"))
+    assert [c for _, _, c in r2.windows[0].segments] == ["mismatch",
+                                                         "trajectory"]
+    assert np.all(rb.step_bound <= r2.step_bound)
+    # pushes that force pair (1, 0) and that keep the run in (2, 1): the
+    # bound holds, and the cover lies above each run's own comparison
+    # bound (an upper solution of its scalar ODE)
+    for push in (-0.3, 0.3):
+        d = np.array([push, 0.0, 0.0, 0.0])
+        r = asim.simulate(rb.time, x1_0, pos, ubar, disturbance=d)
+        assert r.disturbance_ok
+        if push < 0:
+            assert (1, 0) in {tuple(p) for p in r.active_pairs}
+        assert np.all(r.error_norm <= rb.at(r.time))
+        own = np.interp(rb.time, r.time, r.bound("trajectory"))
+        assert np.all(own <= _node_values(rb.covers["trajectory_t0"]))
