@@ -16,6 +16,7 @@ from scipy.linalg import expm
 import ctrl_pwa as cp
 from ctrl_pwa.hierarchy.reach import covering_directions
 from ctrl_pwa.hierarchy.reach_tube import ReachRun
+from ctrl_pwa.tolerances import DEFAULT_ATOL, DEFAULT_RTOL
 
 T_PLAN = 12.0
 
@@ -482,4 +483,12 @@ def test_cover_changes_to_the_comparison_bound_from_t0():
             assert (1, 0) in {tuple(p) for p in r.active_pairs}
         assert np.all(r.error_norm <= rb.at(r.time))
         own = np.interp(rb.time, r.time, r.bound("trajectory"))
-        assert np.all(own <= _node_values(rb.covers["trajectory_t0"]))
+        # where only the run's own pair is reachable and d_p is constant
+        # (x_2 at rest) the two are the same solution of the same ODE:
+        # allow simulate's integrator tolerances for its beta
+        t0 = _node_values(rb.covers["trajectory_t0"])
+        assert np.all(own <= t0 * (1 + DEFAULT_RTOL) + DEFAULT_ATOL)
+        if push < 0:
+            # the run in (1, 0) has the smaller d_p; the cover holds for
+            # the runs that stay in (2, 1) too (measured 0.73 above)
+            assert np.max(t0 - own) > 0.5
