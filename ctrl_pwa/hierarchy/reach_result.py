@@ -46,7 +46,7 @@ class ReachWindow(tuple):
     """
 
     def __new__(cls, t0, t1, pairs, cover=None, max_bound=None, reason="",
-                segments=()):
+                *, segments=()):
         self = super().__new__(cls, (float(t0), float(t1),
                                      tuple(tuple(p) for p in pairs)))
         self.cover = cover
