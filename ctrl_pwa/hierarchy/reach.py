@@ -14,8 +14,11 @@ While only pairs with the nominal dynamics are reachable the tube is exact
 (a first-exit argument); where other pairs become reachable (a "window")
 it is replaced by sound covers: a support-function enclosure of the
 differential inclusion with the mode mismatch as a bounded input
-(``"mismatch"``), and the comparison bound of D9 restarted from the tube
-(``"trajectory"``).  Proofs: docs page "Reachable tubes" (theory/reach).
+(``"mismatch"``), the comparison bound of D9 restarted from the tube
+(``"trajectory"``) and the comparison bound from t = 0 over the pairs the
+tube and the covers proved reachable (``"trajectory_t0"``); each step takes
+the smallest sound one (``rb.step_cover``).  Proofs: docs page "Reachable
+tubes" (theory/reach).
 
 All pair sequences, matrix exponentials and supports are vectorised over
 the directions; within a stretch of constant dynamics on a uniform grid the
@@ -85,7 +88,7 @@ def reach_bound(asim, T, x1_0, x2_0, ubar, *, dt=None, n_dirs=64,
     certificate : Certificate, optional
         For the nominal run and the trajectory cover; default the object's.
     decay : PairDecay, optional
-        Per-pair rates for the trajectory cover (`pair_decay_rates`).
+        Per-pair rates for the comparison covers (`pair_decay_rates`).
     covers : sequence of str
         Window covers to use, from `COVERS`; ``()`` leaves the windows
         uncovered (``sound`` False there, the bound there is the tube along
