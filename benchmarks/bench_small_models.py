@@ -13,9 +13,13 @@ lam=None) by
   which is what ``"auto"`` picks below `AUTO_MIN_PAIRS` pairs) and the
   golden section without the reuse of the bisection's samples
   (``lam_search.REUSE_SAMPLES = False``);
-* ``new``: the default now (monolithic, samples reused);
-* ``cg``: constraint generation with the block_sdp master
-  (``method="constraint_generation"``, samples reused), the candidate for
+* ``new0``: monolithic, samples reused, the golden section run out
+  (``defaults["certificate.lam_search_stop_rtol"] = 0``: the search
+  before the secant stop);
+* ``new``: the default now (monolithic, samples reused, the golden section
+  stopped by the secant floor, `lam_search.secant_floor`);
+* ``cg0``, ``cg``: the same two searches by constraint generation with the
+  block_sdp master (``method="constraint_generation"``), the candidate for
   the default at these sizes.
 
 It prints CPU seconds (``time.process_time``: the machine is shared, so
@@ -80,9 +84,22 @@ def paper_joints(name):
     return [asim.joint(*p) for p in asim.pairs]
 
 
+#: variant -> (method, REUSE_SAMPLES, lam_search_stop_rtol or None for the
+#: default)
+VARIANTS = {"old": ("monolithic", False, 0.0),
+            "new0": ("monolithic", True, 0.0),
+            "new": ("monolithic", True, None),
+            "cg0": ("constraint_generation", True, 0.0),
+            "cg": ("constraint_generation", True, None)}
+
+
 def run(label, joints, variant):
-    lam_search.REUSE_SAMPLES = variant != "old"
-    method = "constraint_generation" if variant == "cg" else "monolithic"
+    method, reuse, stop = VARIANTS[variant]
+    lam_search.REUSE_SAMPLES = reuse
+    key = "certificate.lam_search_stop_rtol"
+    saved = cp.defaults[key]
+    if stop is not None:
+        cp.defaults[key] = stop
     t0, w0 = time.process_time(), time.perf_counter()
     try:
         cert = cp.certify(joints, lam=None, method=method)
@@ -92,6 +109,7 @@ def run(label, joints, variant):
         out = f"{type(err).__name__}: {str(err)[:120]}"
     finally:
         lam_search.REUSE_SAMPLES = True
+        cp.defaults[key] = saved
     print(f"{label:14s} {variant:4s} cpu {time.process_time() - t0:7.2f} s "
           f"(wall {time.perf_counter() - w0:6.1f} s)  {out}", flush=True)
 
@@ -100,7 +118,8 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--cells", type=int, nargs="*", default=[6])
     ap.add_argument("--no-cases", action="store_true")
-    ap.add_argument("--variants", nargs="*", default=["old", "new", "cg"])
+    ap.add_argument("--variants", nargs="*", default=list(VARIANTS),
+                    choices=list(VARIANTS))
     args = ap.parse_args()
     cp.certify(paper_joints("case1"), lam=1.0)                  # imports
     cp.certify(paper_joints("case1"), lam=1.0, method="constraint_generation")

@@ -43,6 +43,7 @@ _factory = {
     "certificate.cross_check_rtol": _tol.CROSS_CHECK_RTOL,
     "certificate.lam_search_rtol": _tol.LAM_SEARCH_RTOL,
     "certificate.lam_search_floor": _tol.LAM_SEARCH_FLOOR,
+    "certificate.lam_search_stop_rtol": _tol.LAM_SEARCH_STOP_RTOL,
     "certificate.balance_min_spread": _tol.BALANCE_MIN_SPREAD,
     "certificate.balance_zero_rtol": _tol.BALANCE_ZERO_RTOL,
     "certificate.scaling_spread": _tol.SCALING_SPREAD,
@@ -115,6 +116,9 @@ _RULES = {
                                     "lambda search bracket width"),
     "certificate.lam_search_floor": ("rtol", 0.0, 1.0,
                                      "fraction of the upper bracket"),
+    "certificate.lam_search_stop_rtol": ("ratio", 0.0, _INF,
+                                         "fraction of the best bound; 0 "
+                                         "runs the golden section out"),
     "certificate.balance_min_spread": ("ratio", 1.0, _INF,
                                        "balancing spread ratio"),
     "certificate.balance_zero_rtol": ("rtol", 0.0, 1.0,

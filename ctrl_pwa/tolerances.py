@@ -15,7 +15,7 @@ __all__ = [
     "DEFAULT_RTOL", "DEFAULT_ATOL", "DIRECTION_RTOL", "VERTEX_DEDUP_RTOL",
     "DISTURBANCE_BOUND_RTOL", "CROSS_CHECK_RTOL", "LAM_SEARCH_RTOL",
     "PLAN_CHECK_RTOL", "PLAN_MARGIN_GROWTH",
-    "LAM_SEARCH_FLOOR", "RADIUS_CAP_RTOL", "RECESSION_TOL",
+    "LAM_SEARCH_FLOOR", "LAM_SEARCH_STOP_RTOL", "RADIUS_CAP_RTOL", "RECESSION_TOL",
     "VERTEX_RANK_RTOL", "BALANCE_MIN_SPREAD", "BALANCE_ZERO_RTOL",
     "SCALING_SPREAD",
     "REBUILD_RTOL",
@@ -103,6 +103,14 @@ PLAN_MARGIN_GROWTH = 0.02
 #: The bisection for the feasibility limit gives up (no feasible lambda)
 #: once its upper end is below this fraction of the initial upper bracket.
 LAM_SEARCH_FLOOR = 1e-6
+
+#: The golden section of the lambda search also stops when no lambda in its
+#: bracket can improve the best sampled bound by more than this fraction of
+#: it, by the lower envelope of the secants through its samples (exact for
+#: a bound convex in lambda, an estimate otherwise; relative to the best
+#: bound).  0 runs the golden section to `LAM_SEARCH_RTOL` (issue 21
+#: item 6; the measured effect is in docs/solvers.md).
+LAM_SEARCH_STOP_RTOL = 1e-3
 
 #: `Polyhedron.chebyshev_center` solves with a radius cap; a radius within
 #: this fraction of the cap is re-checked without it (relative to the cap).

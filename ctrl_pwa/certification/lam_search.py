@@ -138,7 +138,15 @@ def search_lambda(attempt, joints, lam_range, lam_rtol, infeasible):
     below it); step 2 runs a golden section for the smallest bound on
     (lo, lam_max), started from the bracket around the best sample of
     step 1 (for a unimodal bound the minimiser lies between its
-    neighbours).
+    neighbours).  The golden section also stops once the lower envelope
+    of the secants through its bracket's samples (`secant_floor`: a
+    bound on the smallest value for a bound convex in lambda, an estimate
+    otherwise) is within ``defaults["certificate.lam_search_stop_rtol"]``
+    of the best bound (0: run it to ``lam_rtol``).  The certificate
+    returned is always the best proven sample, so this can only cost the
+    improvement the remaining samples would have found (measured: none on
+    the paper's Cases 1 and 2, +3e-5 relative on the 6-cell PVTOL of
+    benchmarks/bench_small_models.py, 3 solves of 18 fewer).
 
     Feasibility is monotone in lambda (a certificate at lambda is one at
     every smaller lambda, since Mbar > 0 in (L3)), so an *infeasible*
@@ -273,7 +281,11 @@ def search_lambda(attempt, joints, lam_range, lam_rtol, infeasible):
     if not REUSE_SAMPLES or b - a > lam_rtol * lam_max:
         # (a bracket already within the width needs no solve: its best
         # sample is an end, and every solve is in cert.search)
-        golden_section(f, a, b, width=lam_rtol * lam_max, seed=seed)
+        golden_section(f, a, b, width=lam_rtol * lam_max, seed=seed,
+                       stop_rtol=get_default(
+                           "certificate.lam_search_stop_rtol"),
+                       ends=(f(a) if a in cache else math.inf,
+                             f(b) if b in cache else math.inf))
     out = best[0].annotated(search=log, lam_max=float(lam_max))
     if failed:
         above = sorted(lv for lv in failed if lv > lam_max)
@@ -383,7 +395,8 @@ def _no_feasible_lambda(infeasible, outcome, failed, floor, hi_b):
         pair=pair, reason="solver_failure")
 
 
-def golden_section(f, a, b, width=0.0, steps=None, seed=None):
+def golden_section(f, a, b, width=0.0, steps=None, seed=None,
+                   stop_rtol=0.0, ends=(math.inf, math.inf)):
     """Golden-section search for a minimiser of a unimodal ``f`` on
     [a, b]: shrink the bracket until it is at most ``width`` wide, or for
     ``steps`` steps when given.  Only the calls of ``f`` matter (callers
@@ -405,6 +418,14 @@ def golden_section(f, a, b, width=0.0, steps=None, seed=None):
         A point of (a, b) where f is known (the caller caches it): when it
         is one of the two first golden points (to rounding), it is used
         as that point, so its value costs no new call.
+    stop_rtol : float
+        Also stop when the lower envelope of the secants through the four
+        points a < c < d < b (`secant_floor`; exact for a convex ``f``, an
+        estimate otherwise) is within ``stop_rtol`` times the best value
+        of it (0: never; an extension beyond the paper, issue 21 item 6).
+    ends : (float, float)
+        f(a) and f(b) when known (inf otherwise: no information), for
+        ``stop_rtol``.
 
     Returns
     -------
@@ -424,19 +445,67 @@ def golden_section(f, a, b, width=0.0, steps=None, seed=None):
         if abs(near - seed) <= 1e-9 * (b - a):
             c, d = (seed, d) if near == c else (c, seed)
             c, d = min(c, d), max(c, d)
+    fa, fb = (float(v) for v in ends)
     fc, fd = f(c), f(d)
     k = 0
     while (k < steps) if steps is not None else (b - a > width):
+        if stop_rtol > 0:
+            top = min(fa, fb, fc, fd)
+            if np.isfinite(top) and top - secant_floor(
+                    (a, c, d, b), (fa, fc, fd, fb)) <= stop_rtol * abs(top):
+                break
         if fc <= fd:
-            b, d, fd = d, c, fc
+            b, fb, d, fd = d, fd, c, fc
             c = b - _GOLDEN * (b - a)
             fc = f(c)
         else:
-            a, c, fc = c, d, fd
+            a, fa, c, fc = c, fc, d, fd
             d = a + _GOLDEN * (b - a)
             fd = f(d)
         k += 1
     return a, b
+
+
+def secant_floor(xs, fs):
+    """A lower bound on min f over [xs[0], xs[-1]] for a convex ``f``
+    known at the increasing points ``xs`` (values ``fs``; inf where f is
+    undefined or unknown): on each gap the largest of the secants through
+    the neighbouring pairs of finite samples, extended into it (a convex
+    f lies above every secant outside its own interval).  -inf when a gap
+    has no such secant.  The stopping rule of `golden_section` (an
+    extension beyond the paper, issue 21 item 6).
+
+    Examples
+    --------
+    >>> from ctrl_pwa.certification.lam_search import secant_floor
+    >>> f = lambda x: (x - 0.45) ** 2
+    >>> xs = (0.0, 0.3, 0.6, 1.0)
+    >>> lo = secant_floor(xs, [f(x) for x in xs])
+    >>> bool(lo <= 0.0), round(lo, 4)
+    (True, -0.0744)
+    """
+    xs = [float(x) for x in xs]
+    fs = [float(v) for v in fs]
+    lines = [(xs[i], fs[i], xs[i + 1], fs[i + 1]) for i in range(len(xs) - 1)
+             if np.isfinite(fs[i]) and np.isfinite(fs[i + 1])]
+    floor = math.inf
+    for lo, hi in zip(xs[:-1], xs[1:]):
+        # secants of the other gaps: valid on (lo, hi) by convexity
+        ok = [(x0, f0, (f1 - f0) / (x1 - x0)) for x0, f0, x1, f1 in lines
+              if x1 <= lo or x0 >= hi]
+        if not ok:
+            return -math.inf
+        cand = [lo, hi]
+        for i in range(len(ok)):
+            for j in range(i + 1, len(ok)):
+                (x0, f0, s0), (x1, f1, s1) = ok[i], ok[j]
+                if s0 != s1:
+                    x = (f1 - f0 + s0 * x0 - s1 * x1) / (s0 - s1)
+                    if lo < x < hi:
+                        cand.append(x)
+        floor = min(floor, min(max(f0 + s0 * (x - x0) for x0, f0, s0 in ok)
+                               for x in cand))
+    return floor
 
 
 def cluster_proof(client):
