@@ -132,3 +132,19 @@ def test_certify_stop_against_full_search(restore_stop):
     assert short.bound <= full.bound * (1 + 1e-3)
     # the bound is the best proven sample's
     assert short.bound == min(b for _, b in short.search if b is not None)
+
+
+def test_bisection_stops_once_the_bound_is_bracketed(restore_stop):
+    # bound 1 + (lam - 0.8)^2 / lam is smallest at 0.8, far below the
+    # feasibility limit 3.7: with the stop the bisection ends at the first
+    # certified sample with certified worse ones on both sides
+    def run(stop):
+        cp.defaults[STOP] = stop
+        return search_lambda(lambda lam: _Stand(lam) if lam < 3.7 else None,
+                             {}, (0.0, 8.0), 1e-3, None)
+    full, short = run(0.0), run(1e-3)
+    assert len(short.search) < len(full.search)
+    assert full.lam_max == pytest.approx(3.7, rel=2e-3)
+    # still a certified lambda, below the limit
+    assert short.lam_max < 3.7 and dict(short.search)[short.lam_max]
+    assert short.bound <= 1.0 * (1 + 1e-3)

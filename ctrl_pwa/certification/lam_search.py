@@ -146,7 +146,12 @@ def search_lambda(attempt, joints, lam_range, lam_rtol, infeasible):
     returned is always the best proven sample, so this can only cost the
     improvement the remaining samples would have found (measured: none on
     the paper's Cases 1 and 2, +3e-5 relative on the 6-cell PVTOL of
-    benchmarks/bench_small_models.py, 3 solves of 18 fewer).
+    benchmarks/bench_small_models.py, 3 solves of 18 fewer).  With a
+    positive stop_rtol the bisection of step 1 also stops as soon as a
+    certified sample has certified worse ones on both sides (the
+    minimiser of a unimodal bound is then inside, and only lam_max, the
+    largest certified lambda, is less precise); stop_rtol = 0 is the
+    search as it was before (issue 21 item 6).
 
     Feasibility is monotone in lambda (a certificate at lambda is one at
     every smaller lambda, since Mbar > 0 in (L3)), so an *infeasible*
@@ -247,6 +252,16 @@ def search_lambda(attempt, joints, lam_range, lam_rtol, infeasible):
         expand = True
     # 1. feasibility limit
     floor = get_default("certificate.lam_search_floor")
+    stop_rtol = get_default("certificate.lam_search_stop_rtol")
+
+    def bracketed():
+        # a certified sample with certified worse ones on both sides: the
+        # minimiser of a unimodal bound lies between them
+        pts = sorted((lv, bv) for lv, bv in log
+                     if bv is not None and bv < math.inf)
+        k = min(range(len(pts)), key=lambda q: pts[q][1], default=0)
+        return 0 < k < len(pts) - 1
+
     if evaluate(hi_b) is not None:
         lam_max = hi_b
         for _ in range(3 if expand else 0):   # S-procedure may allow more
@@ -255,7 +270,8 @@ def search_lambda(attempt, joints, lam_range, lam_rtol, infeasible):
             lam_max *= 2.0
     else:
         lam_max = _feasibility_limit(evaluate, outcome, lo_b, hi_b,
-                                     lam_rtol, floor)
+                                     lam_rtol, floor,
+                                     bracketed if stop_rtol > 0 else None)
         if lam_max is None:
             _no_feasible_lambda(infeasible, outcome, failed, floor, hi_b)
     # 2. golden section on (lo_b, lam_max)
@@ -282,8 +298,7 @@ def search_lambda(attempt, joints, lam_range, lam_rtol, infeasible):
         # (a bracket already within the width needs no solve: its best
         # sample is an end, and every solve is in cert.search)
         golden_section(f, a, b, width=lam_rtol * lam_max, seed=seed,
-                       stop_rtol=get_default(
-                           "certificate.lam_search_stop_rtol"),
+                       stop_rtol=stop_rtol,
                        ends=(f(a) if a in cache else math.inf,
                              f(b) if b in cache else math.inf))
     out = best[0].annotated(search=log, lam_max=float(lam_max))
@@ -332,7 +347,8 @@ def _seeded_bracket(a, x, b, width, lo_b=-np.inf, hi_b=np.inf):
     return best[1:]
 
 
-def _feasibility_limit(evaluate, outcome, lo_b, hi_b, lam_rtol, floor):
+def _feasibility_limit(evaluate, outcome, lo_b, hi_b, lam_rtol, floor,
+                       bracketed=None):
     """Step 1 of `search_lambda` below a non-certified ``hi_b``: the
     largest certified lambda to ``lam_rtol`` of the smallest infeasible
     one, or None when none is found above ``floor * hi_b`` (or after
@@ -340,7 +356,10 @@ def _feasibility_limit(evaluate, outcome, lo_b, hi_b, lam_rtol, floor):
     (or lo_b) lower end and an infeasible (or hi_b) upper end; failed
     lambdas inside split it.  The lowest gap wider than ``lam_rtol``
     is probed: below a failure first (solvers tend to fail near the
-    edge), then above it, so a failure is never taken as an upper end."""
+    edge), then above it, so a failure is never taken as an upper end.
+    With ``bracketed`` the bisection also stops, at the largest certified
+    lambda, as soon as ``bracketed()`` (the samples bracket the smallest
+    bound, so the limit's last digits do not matter to the search)."""
     for _ in range(200):
         feas = [v for v, o in outcome.items() if o == "feasible"]
         lo = max(feas, default=lo_b)
@@ -352,7 +371,7 @@ def _feasibility_limit(evaluate, outcome, lo_b, hi_b, lam_rtol, floor):
         wide = [k for k in range(len(ends) - 1)
                 if ends[k + 1] - ends[k] > lam_rtol * hi]
         nfail = sum(o == "failed" for o in outcome.values())
-        if feas and not wide:
+        if feas and (not wide or (bracketed is not None and bracketed())):
             return lo
         if not feas and ends[1] <= floor * hi_b:
             return None
