@@ -92,6 +92,22 @@ _REFINE = 1
 logger = logging.getLogger(__name__)
 
 
+#: The warm start of `CongruenceSDP.solve` adds this multiple of the cold
+#: start's xi I to the given X's and S's (a ratio).
+_WARM_SHIFT = 1e-2
+
+
+def _same_shapes(start, y, Ss, Xs, xs, ss):
+    """Whether a warm-start iterate (y, Ss, Xs, xs, ss) fits."""
+    try:
+        return (np.shape(start[0]) == y.shape and np.shape(start[3]) ==
+                xs.shape and np.shape(start[4]) == ss.shape and
+                [np.shape(S) for S in start[1]] == [S.shape for S in Ss] and
+                [np.shape(X) for X in start[2]] == [X.shape for X in Xs])
+    except (TypeError, IndexError):
+        return False
+
+
 class _SvecIndex:
     """svec coordinates of a symmetric N x N matrix: the upper triangle,
     off-diagonals scaled by sqrt(2) (an isometry: <A, B> = svec(A) .
@@ -541,7 +557,8 @@ class CongruenceSDP:
         return H
 
     # -- the method --------------------------------------------------------------
-    def solve(self, c, *, tol=None, max_iter=None, accept=None):
+    def solve(self, c, *, tol=None, max_iter=None, accept=None, start=None,
+              shift=None):
         """Minimise c'y over the blocks and rows added so far (Mehrotra's
         predictor-corrector, HKM direction; the master problem of
         ``docs/scale.md``, an extension beyond the paper).
@@ -560,6 +577,15 @@ class CongruenceSDP:
             complement near the optimum) returns its best iterate as
             "inaccurate" when its relative gap and infeasibilities are
             below this (default ``defaults['block_sdp.accept']``).
+        start : tuple, optional
+            A warm start: ``last_iterate`` (y, S's, X's, s, x) of a solve
+            of a problem of the same shape (e.g. the master at the
+            previous lambda of a search); the S's and X's are shifted by
+            ``shift`` times the cold start's scale times I (default
+            `_WARM_SHIFT`).  Ignored when the shapes differ.  After every
+            solve ``self.last_iterate`` holds the final iterate.
+        shift : float, optional
+            See ``start``.
 
         Returns
         -------
@@ -601,6 +627,14 @@ class CongruenceSDP:
               for g in self.groups]
         xs = np.full(nlp, xi)
         ss = np.full(nlp, eta)
+        if start is not None and _same_shapes(start, y, Ss, Xs, xs, ss):
+            # warm start: the iterate of a neighbouring problem, pushed
+            # into the interior by shift * xi I
+            d = (_WARM_SHIFT if shift is None else float(shift)) * xi
+            y = np.array(start[0], float)
+            Ss = [S + d * np.eye(S.shape[-1]) for S in start[1]]
+            Xs = [X + d * np.eye(X.shape[-1]) for X in start[2]]
+            xs, ss = start[3] + d, start[4] + d
         with np.errstate(all="ignore"):
             y, status, it, gap, pinf, dinf, best = self._iterate(
                 c, y, Ss, Xs, xs, ss, Gs, glp, nG, nc, dims, tol, max_iter,
@@ -690,6 +724,7 @@ class CongruenceSDP:
                 # lost definiteness to rounding near the optimum
                 status = "stalled"
                 break
+        self.last_iterate = (y, Ss, Xs, xs, ss)
         return y, status, it, gap, pinf, dinf, best
 
     def _direction(self, lin, Ts, rc, refine=_REFINE):

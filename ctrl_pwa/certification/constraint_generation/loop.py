@@ -173,7 +173,8 @@ def certify_constraint_generation(joints, lam, *, solver=None, ubar_sup=1.0,
                                   batch=None, max_rounds=None,
                                   verify_rtol=None, objective_rtol=None,
                                   return_info=False, progress=None,
-                                  diagnose=True, master="ipm", client=None):
+                                  diagnose=True, master="ipm", client=None,
+                                  warm_start=None):
     """Certify a common simulation function for many pairs by constraint
     generation (paper eqs. (14), (15) / (25),
     (26) with one M; an extension beyond the paper, see
@@ -240,6 +241,16 @@ def certify_constraint_generation(joints, lam, *, solver=None, ubar_sup=1.0,
         the failing outside pairs are solved there too.  The master
         problem stays here.  The certificate is bit for bit the one
         without a client.  None (default): everything in this process.
+    warm_start : dict, optional
+        A store, shared by the calls of one lambda search
+        (`certify_search`), of the last converged block_sdp iterate per
+        master shape: the master starts from it (shifted into the
+        interior) instead of the cold start, measured 22 -> 14-15
+        iterations on the PVTOL masters of
+        benchmarks/bench_small_models.py (an extension beyond the paper,
+        issue 21 item 6).  The certificate is verified and proven as
+        always; it differs from the cold start's only within the
+        solver's accuracy.  None (default): cold starts.
 
     Returns
     -------
@@ -384,7 +395,8 @@ def certify_constraint_generation(joints, lam, *, solver=None, ubar_sup=1.0,
             if active == "ipm":
                 M, m, vals, status, sec = master_ipm(
                     [reps[k] for k in work], [reps[k] for k in workT], N,
-                    lifted, lam, wscale, [reps[k] for k in work1])
+                    lifted, lam, wscale, [reps[k] for k in work1],
+                    warm=warm_start)
                 if M is None:
                     # not converged: this round and the next are solved by
                     # Clarabel (which states every objective term)
@@ -689,7 +701,7 @@ def certify_search(joints, lam, solver, ubar_sup, x2_sup, margin, lam_range,
     (True, True, True)
     """
     lam_rtol = get_default("certificate.lam_search_rtol", lam_rtol)
-    work = []
+    work, warm = [], {}         # working set, block_sdp iterates (masters)
     opts = dict(solver=solver, ubar_sup=ubar_sup, x2_sup=x2_sup,
                 margin=margin, return_info=True, client=client)
     if lam is not None:
@@ -699,7 +711,8 @@ def certify_search(joints, lam, solver, ubar_sup, x2_sup, margin, lam_range,
     def attempt(lv):
         try:
             cert, info = certify_constraint_generation(
-                joints, lv, initial=work or None, diagnose=False, **opts)
+                joints, lv, initial=work or None, diagnose=False,
+                warm_start=warm, **opts)
             # proven (or repaired) before returned: no proof, no certificate
         except CertificateError as err:
             if getattr(err, "reason", None) == "infeasible":

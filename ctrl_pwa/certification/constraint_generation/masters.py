@@ -383,10 +383,13 @@ def master_clarabel(work, allp, N, lifted, lam, wscale, work1=None):
     return M, m, _unpack_W(work, x, wcols), status, sec
 
 
-def master_ipm(work, objp, N, lifted, lam, wscale, work1):
+def master_ipm(work, objp, N, lifted, lam, wscale, work1, warm=None):
     """The master problem solved by the interior-point method of
     `ctrl_pwa.certification.block_sdp` (Schur complement from Kronecker products): (L3)
     on ``work``, (L1) on ``work1``, the objective terms of ``objp``.
+    ``warm`` (a dict, optional) keeps the last converged iterate per
+    problem shape: a master of the same shape (the next lambda of a
+    search) starts from it (`CongruenceSDP.solve`'s ``start``).
     Returns (M, m, {key: (None, W)}, status, seconds), M None when the
     method did not converge."""
 
@@ -478,7 +481,10 @@ def master_ipm(work, objp, N, lifted, lam, wscale, work1):
                                                for r in rows)))
     c = sdp.trace_objective(OBJECTIVE_TRACE_WEIGHT / N)
     c[nM + itau] = 1.0 / wscale
-    res = sdp.solve(c)
+    shape = (sdp.nvar, tuple(g.G.shape for g in sdp.groups))
+    res = sdp.solve(c, start=None if warm is None else warm.get(shape))
+    if warm is not None and res.status == "solved":
+        warm[shape] = sdp.last_iterate
     status = (f"{res.status} (block_sdp: {res.iterations} iterations, gap "
               f"{res.gap:.1e})")
     if res.status not in ("solved", "inaccurate"):
