@@ -18,9 +18,13 @@ lam=None) by
   before the secant stop);
 * ``new``: the default now (monolithic, samples reused, the golden section
   stopped by the secant floor, `lam_search.secant_floor`);
-* ``cg0``, ``cg``: the same two searches by constraint generation with the
-  block_sdp master (``method="constraint_generation"``), the candidate for
-  the default at these sizes.
+* ``cgcold``: constraint generation with the block_sdp master
+  (``method="constraint_generation"``), the golden section run out and
+  every master cold-started (``masters.WARM_START = False``): that path
+  before issue 21 item 6;
+* ``cg0``, ``cg``: the ``new0`` and ``new`` searches by constraint
+  generation, the masters warm-started across lambdas (the default of
+  that path now), the candidate for the default at these sizes.
 
 It prints CPU seconds (``time.process_time``: the machine is shared, so
 wall time is printed too but says little), the number of LMI solves (the
@@ -45,6 +49,7 @@ import control as ct
 import numpy as np
 
 import ctrl_pwa as cp
+import ctrl_pwa.certification.constraint_generation.masters as masters
 import ctrl_pwa.certification.lam_search as lam_search
 
 PV = dict(m=4.0, J=0.0475, r=0.25, g=9.8, c=0.05)
@@ -89,6 +94,7 @@ def paper_joints(name):
 VARIANTS = {"old": ("monolithic", False, 0.0),
             "new0": ("monolithic", True, 0.0),
             "new": ("monolithic", True, None),
+            "cgcold": ("constraint_generation", True, 0.0),
             "cg0": ("constraint_generation", True, 0.0),
             "cg": ("constraint_generation", True, None)}
 
@@ -96,6 +102,7 @@ VARIANTS = {"old": ("monolithic", False, 0.0),
 def run(label, joints, variant):
     method, reuse, stop = VARIANTS[variant]
     lam_search.REUSE_SAMPLES = reuse
+    masters.WARM_START = variant != "cgcold"
     key = "certificate.lam_search_stop_rtol"
     saved = cp.defaults[key]
     if stop is not None:
@@ -109,6 +116,7 @@ def run(label, joints, variant):
         out = f"{type(err).__name__}: {str(err)[:120]}"
     finally:
         lam_search.REUSE_SAMPLES = True
+        masters.WARM_START = True
         cp.defaults[key] = saved
     print(f"{label:14s} {variant:4s} cpu {time.process_time() - t0:7.2f} s "
           f"(wall {time.perf_counter() - w0:6.1f} s)  {out}", flush=True)

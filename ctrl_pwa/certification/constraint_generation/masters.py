@@ -383,6 +383,11 @@ def master_clarabel(work, allp, N, lifted, lam, wscale, work1=None):
     return M, m, _unpack_W(work, x, wcols), status, sec
 
 
+#: `master_ipm` uses its ``warm`` store (issue 21 item 6).  False: cold
+#: starts always (the baseline of benchmarks/bench_small_models.py).
+WARM_START = True
+
+
 def master_ipm(work, objp, N, lifted, lam, wscale, work1, warm=None):
     """The master problem solved by the interior-point method of
     `ctrl_pwa.certification.block_sdp` (Schur complement from Kronecker products): (L3)
@@ -482,6 +487,7 @@ def master_ipm(work, objp, N, lifted, lam, wscale, work1, warm=None):
     c = sdp.trace_objective(OBJECTIVE_TRACE_WEIGHT / N)
     c[nM + itau] = 1.0 / wscale
     shape = (sdp.nvar, tuple(g.G.shape for g in sdp.groups))
+    warm = warm if WARM_START else None
     res = sdp.solve(c, start=None if warm is None else warm.get(shape))
     if warm is not None and res.status == "solved":
         warm[shape] = sdp.last_iterate
