@@ -160,6 +160,8 @@ def test_all_is_unchanged_but_for_methods():
 DEFAULTS_ADDED = [
     # issue 23 (scale): the batched default LQR gains
     "interface.lqr_batch_min", "interface.lqr_residual_rtol",
+    # issue 21 item 6: the early stop of the lambda search
+    "certificate.lam_search_stop_rtol",
 ]
 
 
