@@ -138,7 +138,20 @@ def search_lambda(attempt, joints, lam_range, lam_rtol, infeasible):
     below it); step 2 runs a golden section for the smallest bound on
     (lo, lam_max), started from the bracket around the best sample of
     step 1 (for a unimodal bound the minimiser lies between its
-    neighbours).
+    neighbours).  The golden section also stops once the lower envelope
+    of the secants through its bracket's samples (`secant_floor`: a
+    bound on the smallest value for a bound convex in lambda, an estimate
+    otherwise) is within ``defaults["certificate.lam_search_stop_rtol"]``
+    of the best bound (0: run it to ``lam_rtol``).  The certificate
+    returned is always the best proven sample, so this can only cost the
+    improvement the remaining samples would have found (measured: none on
+    the paper's Cases 1 and 2, +3e-5 relative on the 6-cell PVTOL of
+    benchmarks/bench_small_models.py, 3 solves of 18 fewer).  With a
+    positive stop_rtol the bisection of step 1 also stops as soon as a
+    certified sample has certified worse ones on both sides (the
+    minimiser of a unimodal bound is then inside, and only lam_max, the
+    largest certified lambda, is less precise); stop_rtol = 0 is the
+    search as it was before (issue 21 item 6).
 
     Feasibility is monotone in lambda (a certificate at lambda is one at
     every smaller lambda, since Mbar > 0 in (L3)), so an *infeasible*
@@ -239,6 +252,16 @@ def search_lambda(attempt, joints, lam_range, lam_rtol, infeasible):
         expand = True
     # 1. feasibility limit
     floor = get_default("certificate.lam_search_floor")
+    stop_rtol = get_default("certificate.lam_search_stop_rtol")
+
+    def bracketed():
+        # a certified sample with certified worse ones on both sides: the
+        # minimiser of a unimodal bound lies between them
+        pts = sorted((lv, bv) for lv, bv in log
+                     if bv is not None and bv < math.inf)
+        k = min(range(len(pts)), key=lambda q: pts[q][1], default=0)
+        return 0 < k < len(pts) - 1
+
     if evaluate(hi_b) is not None:
         lam_max = hi_b
         for _ in range(3 if expand else 0):   # S-procedure may allow more
@@ -247,7 +270,8 @@ def search_lambda(attempt, joints, lam_range, lam_rtol, infeasible):
             lam_max *= 2.0
     else:
         lam_max = _feasibility_limit(evaluate, outcome, lo_b, hi_b,
-                                     lam_rtol, floor)
+                                     lam_rtol, floor,
+                                     bracketed if stop_rtol > 0 else None)
         if lam_max is None:
             _no_feasible_lambda(infeasible, outcome, failed, floor, hi_b)
     # 2. golden section on (lo_b, lam_max)
@@ -273,7 +297,10 @@ def search_lambda(attempt, joints, lam_range, lam_rtol, infeasible):
     if not REUSE_SAMPLES or b - a > lam_rtol * lam_max:
         # (a bracket already within the width needs no solve: its best
         # sample is an end, and every solve is in cert.search)
-        golden_section(f, a, b, width=lam_rtol * lam_max, seed=seed)
+        golden_section(f, a, b, width=lam_rtol * lam_max, seed=seed,
+                       stop_rtol=stop_rtol,
+                       ends=(f(a) if a in cache else math.inf,
+                             f(b) if b in cache else math.inf))
     out = best[0].annotated(search=log, lam_max=float(lam_max))
     if failed:
         above = sorted(lv for lv in failed if lv > lam_max)
@@ -320,7 +347,8 @@ def _seeded_bracket(a, x, b, width, lo_b=-np.inf, hi_b=np.inf):
     return best[1:]
 
 
-def _feasibility_limit(evaluate, outcome, lo_b, hi_b, lam_rtol, floor):
+def _feasibility_limit(evaluate, outcome, lo_b, hi_b, lam_rtol, floor,
+                       bracketed=None):
     """Step 1 of `search_lambda` below a non-certified ``hi_b``: the
     largest certified lambda to ``lam_rtol`` of the smallest infeasible
     one, or None when none is found above ``floor * hi_b`` (or after
@@ -328,7 +356,10 @@ def _feasibility_limit(evaluate, outcome, lo_b, hi_b, lam_rtol, floor):
     (or lo_b) lower end and an infeasible (or hi_b) upper end; failed
     lambdas inside split it.  The lowest gap wider than ``lam_rtol``
     is probed: below a failure first (solvers tend to fail near the
-    edge), then above it, so a failure is never taken as an upper end."""
+    edge), then above it, so a failure is never taken as an upper end.
+    With ``bracketed`` the bisection also stops, at the largest certified
+    lambda, as soon as ``bracketed()`` (the samples bracket the smallest
+    bound, so the limit's last digits do not matter to the search)."""
     for _ in range(200):
         feas = [v for v, o in outcome.items() if o == "feasible"]
         lo = max(feas, default=lo_b)
@@ -340,7 +371,7 @@ def _feasibility_limit(evaluate, outcome, lo_b, hi_b, lam_rtol, floor):
         wide = [k for k in range(len(ends) - 1)
                 if ends[k + 1] - ends[k] > lam_rtol * hi]
         nfail = sum(o == "failed" for o in outcome.values())
-        if feas and not wide:
+        if feas and (not wide or (bracketed is not None and bracketed())):
             return lo
         if not feas and ends[1] <= floor * hi_b:
             return None
@@ -383,7 +414,8 @@ def _no_feasible_lambda(infeasible, outcome, failed, floor, hi_b):
         pair=pair, reason="solver_failure")
 
 
-def golden_section(f, a, b, width=0.0, steps=None, seed=None):
+def golden_section(f, a, b, width=0.0, steps=None, seed=None,
+                   stop_rtol=0.0, ends=(math.inf, math.inf)):
     """Golden-section search for a minimiser of a unimodal ``f`` on
     [a, b]: shrink the bracket until it is at most ``width`` wide, or for
     ``steps`` steps when given.  Only the calls of ``f`` matter (callers
@@ -405,6 +437,14 @@ def golden_section(f, a, b, width=0.0, steps=None, seed=None):
         A point of (a, b) where f is known (the caller caches it): when it
         is one of the two first golden points (to rounding), it is used
         as that point, so its value costs no new call.
+    stop_rtol : float
+        Also stop when the lower envelope of the secants through the four
+        points a < c < d < b (`secant_floor`; exact for a convex ``f``, an
+        estimate otherwise) is within ``stop_rtol`` times the best value
+        of it (0: never; an extension beyond the paper, issue 21 item 6).
+    ends : (float, float)
+        f(a) and f(b) when known (inf otherwise: no information), for
+        ``stop_rtol``.
 
     Returns
     -------
@@ -424,19 +464,67 @@ def golden_section(f, a, b, width=0.0, steps=None, seed=None):
         if abs(near - seed) <= 1e-9 * (b - a):
             c, d = (seed, d) if near == c else (c, seed)
             c, d = min(c, d), max(c, d)
+    fa, fb = (float(v) for v in ends)
     fc, fd = f(c), f(d)
     k = 0
     while (k < steps) if steps is not None else (b - a > width):
+        if stop_rtol > 0:
+            top = min(fa, fb, fc, fd)
+            if np.isfinite(top) and top - secant_floor(
+                    (a, c, d, b), (fa, fc, fd, fb)) <= stop_rtol * abs(top):
+                break
         if fc <= fd:
-            b, d, fd = d, c, fc
+            b, fb, d, fd = d, fd, c, fc
             c = b - _GOLDEN * (b - a)
             fc = f(c)
         else:
-            a, c, fc = c, d, fd
+            a, fa, c, fc = c, fc, d, fd
             d = a + _GOLDEN * (b - a)
             fd = f(d)
         k += 1
     return a, b
+
+
+def secant_floor(xs, fs):
+    """A lower bound on min f over [xs[0], xs[-1]] for a convex ``f``
+    known at the increasing points ``xs`` (values ``fs``; inf where f is
+    undefined or unknown): on each gap the largest of the secants through
+    the neighbouring pairs of finite samples, extended into it (a convex
+    f lies above every secant outside its own interval).  -inf when a gap
+    has no such secant.  The stopping rule of `golden_section` (an
+    extension beyond the paper, issue 21 item 6).
+
+    Examples
+    --------
+    >>> from ctrl_pwa.certification.lam_search import secant_floor
+    >>> f = lambda x: (x - 0.45) ** 2
+    >>> xs = (0.0, 0.3, 0.6, 1.0)
+    >>> lo = secant_floor(xs, [f(x) for x in xs])
+    >>> bool(lo <= 0.0), round(lo, 4)
+    (True, -0.0744)
+    """
+    xs = [float(x) for x in xs]
+    fs = [float(v) for v in fs]
+    lines = [(xs[i], fs[i], xs[i + 1], fs[i + 1]) for i in range(len(xs) - 1)
+             if np.isfinite(fs[i]) and np.isfinite(fs[i + 1])]
+    floor = math.inf
+    for lo, hi in zip(xs[:-1], xs[1:]):
+        # secants of the other gaps: valid on (lo, hi) by convexity
+        ok = [(x0, f0, (f1 - f0) / (x1 - x0)) for x0, f0, x1, f1 in lines
+              if x1 <= lo or x0 >= hi]
+        if not ok:
+            return -math.inf
+        cand = [lo, hi]
+        for i in range(len(ok)):
+            for j in range(i + 1, len(ok)):
+                (x0, f0, s0), (x1, f1, s1) = ok[i], ok[j]
+                if s0 != s1:
+                    x = (f1 - f0 + s0 * x0 - s1 * x1) / (s0 - s1)
+                    if lo < x < hi:
+                        cand.append(x)
+        floor = min(floor, min(max(f0 + s0 * (x - x0) for x0, f0, s0 in ok)
+                               for x in cand))
+    return floor
 
 
 def cluster_proof(client):
