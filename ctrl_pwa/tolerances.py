@@ -16,12 +16,13 @@ __all__ = [
     "DISTURBANCE_BOUND_RTOL", "CROSS_CHECK_RTOL", "LAM_SEARCH_RTOL",
     "PLAN_CHECK_RTOL", "PLAN_MARGIN_GROWTH",
     "LAM_SEARCH_FLOOR", "LAM_SEARCH_STOP_RTOL", "RADIUS_CAP_RTOL", "RECESSION_TOL",
-    "VERTEX_RANK_RTOL", "BALANCE_MIN_SPREAD", "BALANCE_ZERO_RTOL",
+    "VERTEX_RANK_RTOL", "REDUNDANCY_RTOL", "BALANCE_MIN_SPREAD",
+    "BALANCE_ZERO_RTOL",
     "SCALING_SPREAD",
     "REBUILD_RTOL",
     "EVENT_MARGIN_RTOL", "PARALLEL_RTOL", "FACET_NUDGE_RTOL",
     "OUTPUT_LINEAR_RTOL", "JOINT_GROUP_RTOL",
-    "CG_OBJECTIVE_RTOL", "BLOCK_SDP_TOL", "BLOCK_SDP_ACCEPT",
+    "CG_OBJECTIVE_RTOL", "CG_REDUCE_ROWS", "BLOCK_SDP_TOL", "BLOCK_SDP_ACCEPT",
     "BLOCK_SDP_MAX_ITER",
 ]
 
@@ -127,6 +128,12 @@ RECESSION_TOL = 1e-9
 #: singular value exceeds this fraction of the largest (rows normalised).
 VERTEX_RANK_RTOL = 1e-10
 
+#: A row of {E x >= f} is dropped as redundant only when the others imply
+#: it with the margin ``REDUNDANCY_RTOL * max(1, |f_k| / ||E_k||)``
+#: (distance along the unit normal; far above the LP solver's 1e-7, so a
+#: row kept is never a sliver cut off; `ctrl_pwa.geometry.redundancy`).
+REDUNDANCY_RTOL = 1e-6
+
 #: `certify` balances the joint state (a diagonal similarity by powers of
 #: two, undone in the certificate) when the balancing factors spread by
 #: more than this ratio; a problem whose balancing is the identity is
@@ -216,6 +223,12 @@ __all__ += ["PAIR_DECAY_FRACTION", "PAIR_DECAY_MAX_ITER"]
 #: objective is within this relative amount of the optimum over all pairs
 #: (relative to tau).
 CG_OBJECTIVE_RTOL = 1e-5
+
+#: Constraint generation states each lifted cell's S-procedure on the rows
+#: the other rows do not imply (`ctrl_pwa.geometry.redundancy`; a hyperplane
+#: arrangement repeats every hyperplane in every cell).  False: on every
+#: row, as given.
+CG_REDUCE_ROWS = True
 
 #: The interior-point master of constraint generation (`ctrl_pwa.certification.block_sdp`)
 #: stops when its duality gap and its primal and dual infeasibilities,

@@ -71,7 +71,7 @@ from ..lam_search import (SolveFailure, check_positive, claims_infeasible,
 from ..lmi import balance_scales
 from .masters import MASTERS, master_clarabel, master_cvxpy, master_ipm
 from .multipliers import check_margins, pair_multipliers, pair_multipliers_of
-from .packing import PairData, lmi_form, mbar
+from .packing import PairData, cell_rows, lmi_form, mbar
 
 __all__ = ["certify_constraint_generation", "ConstraintGenerationInfo",
            "AUTO_MIN_PAIRS", "CERTIFY_METHODS"]
@@ -304,7 +304,12 @@ def certify_constraint_generation(joints, lam, *, solver=None, ubar_sup=1.0,
     # monolithic problem (`balance_scales`, None when well scaled); the
     # certificate holds M = T^-1 M_s T^-1 and records T
     balance = balance_scales(joints)
-    pds = {p: PairData(J, lam, form, margin, ubar_sup, x2_sup, balance)
+    # the S-procedure on the rows of each cell that the others do not
+    # imply (`cell_rows`; computed once per joint system)
+    keep = (cell_rows(joints) if lifted and get_default(
+        "constraint_generation.reduce_rows") else {})
+    pds = {p: PairData(J, lam, form, margin, ubar_sup, x2_sup, balance,
+                       keep.get(p))
            for p, J in joints.items()}
     # identical LMI data: one representative per group
     groups = {}

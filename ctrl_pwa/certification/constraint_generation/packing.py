@@ -4,9 +4,13 @@ with identical data once) and the form of the LMIs (`lmi_form`); see
 `ctrl_pwa.certification.constraint_generation.loop` for the method."""
 
 import hashlib
+import weakref
 
 import numpy as np
 
+from ...config import get_default
+from ...geometry.polyhedron import Polyhedron
+from ...geometry.redundancy import redundant_rows
 from ..certificate_lmis import balanced_matrices, lmi_matrices, norm2
 from ..lmi import balanced_channel, margin_scale
 
@@ -38,6 +42,14 @@ class PairData:
     master's M_s is the original M = T^-1 M_s T^-1.  ``unit`` is the
     floor of the relative scales that `Certificate.verify` uses through
     the congruence, min(Tb)^2.
+
+    ``cell_rows`` (`cell_rows`: the rows of the cell that the others do
+    not imply) restricts the S-procedure of a non-degenerate lifted cell
+    to those rows, unless that would leave its affine rows of one sign
+    (then every row stays, and the form of the pair does not change).
+    The multipliers of the other rows are zero (`rows` says which rows
+    carry them), so the certificate holds on the cell whatever rows are
+    left out; leaving out implied rows only makes the problem smaller.
     """
 
     __slots__ = ("pair", "J", "D", "D3", "CtC", "E2", "A3", "Lam3", "E3",
@@ -45,7 +57,8 @@ class PairData:
                  "weight", "degenerate", "cbound", "n", "ckey", "cdiag",
                  "cweight", "unit")
 
-    def __init__(self, J, lam, form, margin, ubar_sup, x2_sup, balance=None):
+    def __init__(self, J, lam, form, margin, ubar_sup, x2_sup, balance=None,
+                 cell_rows=None):
         N = J.N
         self.pair = tuple(int(k) for k in J.pair)
         self.J = J
@@ -74,6 +87,11 @@ class PairData:
                 self.Lam3, self.blk3 = lam * np.eye(N), np.eye(N)
             else:
                 self.rows = np.arange(self.b)
+                if cell_rows is not None and len(cell_rows) < self.b:
+                    gk = g[cell_rows]
+                    if np.any(gk > 0) and np.any(gk < 0):
+                        self.rows = np.asarray(cell_rows, dtype=np.intp)
+                        Ebar = Ebar[self.rows]
                 self.E2 = Ebar
                 self.D3 = N + 1
                 A = np.zeros((N + 1, N + 1))
@@ -142,6 +160,40 @@ class PairData:
         """The Mbar of (L3): Mbar itself, or M on a degenerate lifted
         cell."""
         return Mb if self.D3 == self.D else M
+
+
+#: `cell_rows` per joint system (immutable) and tolerance
+_CELL_ROWS = weakref.WeakKeyDictionary()
+
+
+def cell_rows(joints):
+    """{pair: the indices of the rows of the pair's cell {Ebar omega_bar
+    >= 0} that the other rows do not imply} (`ctrl_pwa.geometry.redundancy`,
+    an extension beyond the paper; docs/scale.md), for the cells with
+    affine rows (a cone's rows are never implied with a margin: the
+    S-procedure keeps them all).  One batch of LPs for the joint systems
+    not seen before; cached per joint system, so the lambda search
+    computes them once.  A hyperplane arrangement repeats every hyperplane
+    in every cell: 12 rows per cell, 5.9 of them needed on average (200
+    cells in R^12, tests/family_modes.py)."""
+    rtol = get_default("polyhedron.redundancy_rtol")
+    out, need = {}, []
+    for p, J in joints.items():
+        hit = _CELL_ROWS.get(J, {}).get(rtol)
+        if hit is not None:
+            out[p] = hit
+        elif np.any(np.asarray(J.Ebar)[:, -1] != 0):
+            need.append(p)
+    if need:
+        Es = [np.asarray(joints[p].Ebar, dtype=float) for p in need]
+        masks = redundant_rows([Polyhedron(E[:, :-1], -E[:, -1],
+                                           dim=E.shape[1] - 1) for E in Es])
+        for p, mask in zip(need, masks):
+            keep = np.flatnonzero(~mask)
+            keep.setflags(write=False)
+            _CELL_ROWS.setdefault(joints[p], {})[rtol] = keep
+            out[p] = keep
+    return out
 
 
 def shared_channel(pds):
