@@ -174,7 +174,7 @@ def certify_constraint_generation(joints, lam, *, solver=None, ubar_sup=1.0,
                                   verify_rtol=None, objective_rtol=None,
                                   return_info=False, progress=None,
                                   diagnose=True, master="ipm", client=None,
-                                  warm_start=None):
+                                  warm_start=None, balance="auto"):
     """Certify a common simulation function for many pairs by constraint
     generation (paper eqs. (14), (15) / (25),
     (26) with one M; an extension beyond the paper, see
@@ -251,6 +251,11 @@ def certify_constraint_generation(joints, lam, *, solver=None, ubar_sup=1.0,
         issue 21 item 6).  The certificate is verified and proven as
         always; it differs from the cold start's only within the
         solver's accuracy.  None (default): cold starts.
+    balance : "auto", None or ndarray
+        The balancing T of the joint state (`ctrl_pwa.certification.lmi.balance_scales`
+        of ``joints``): "auto" (default) computes it here; the lambda
+        search of `certify` computes it once and passes it (None: no
+        balancing), since it depends on the joint systems only.
 
     Returns
     -------
@@ -303,7 +308,15 @@ def certify_constraint_generation(joints, lam, *, solver=None, ubar_sup=1.0,
     # the rounds run in the balanced coordinates omega = T omega_s of the
     # monolithic problem (`balance_scales`, None when well scaled); the
     # certificate holds M = T^-1 M_s T^-1 and records T
-    balance = balance_scales(joints)
+    if isinstance(balance, str) and balance == "auto":
+        balance = balance_scales(joints)
+    elif balance is not None:
+        balance = np.asarray(balance, dtype=float)
+        if balance.shape != (N,) or not np.all(balance > 0):
+            raise ModelError(
+                f"certify: balance must be 'auto', None or {N} positive "
+                f"scales (balance_scales of the joints), got shape "
+                f"{balance.shape}.")
     # the S-procedure on the rows of each cell that the others do not
     # imply (`cell_rows`; computed once per joint system)
     keep = (cell_rows(joints) if lifted and get_default(
@@ -693,14 +706,14 @@ class SearchOptions:
     client: object = None
 
     def run(self, joints, lam, *, initial=None, diagnose=True,
-            warm_start=None):
+            warm_start=None, balance="auto"):
         """`certify_constraint_generation` at ``lam`` with these options:
         (certificate, `ConstraintGenerationInfo`)."""
         return certify_constraint_generation(
             joints, lam, solver=self.solver, ubar_sup=self.ubar_sup,
             x2_sup=self.x2_sup, margin=self.margin, initial=initial,
             return_info=True, diagnose=diagnose, client=self.client,
-            warm_start=warm_start)
+            warm_start=warm_start, balance=balance)
 
 
 def certify_search(joints, lam, options, *, lam_range=None, lam_rtol=None,
@@ -733,14 +746,17 @@ def certify_search(joints, lam, options, *, lam_range=None, lam_rtol=None,
     """
     lam_rtol = get_default("certificate.lam_search_rtol", lam_rtol)
     work, warm = [], {}         # working set, block_sdp iterates (masters)
+    # T of the balancing does not depend on lambda: computed once
+    balance = balance_scales(_as_joints(joints))
     if lam is not None:
-        cert, info = options.run(joints, lam)
+        cert, info = options.run(joints, lam, balance=balance)
         return cert                  # proven (or repaired) before returned
 
     def attempt(lv):
         try:
             cert, info = options.run(joints, lv, initial=work or None,
-                                     diagnose=False, warm_start=warm)
+                                     diagnose=False, warm_start=warm,
+                                     balance=balance)
             # proven (or repaired) before returned: no proof, no certificate
         except CertificateError as err:
             if getattr(err, "reason", None) == "infeasible":
@@ -761,6 +777,6 @@ def certify_search(joints, lam, options, *, lam_range=None, lam_rtol=None,
 
     def infeasible(lv):
         # name the worst pair properly at the last lambda tried
-        options.run(joints, lv)
+        options.run(joints, lv, balance=balance)
 
     return search_lambda(attempt, joints, lam_range, lam_rtol, infeasible)
