@@ -162,6 +162,9 @@ DEFAULTS_ADDED = [
     "interface.lqr_batch_min", "interface.lqr_residual_rtol",
     # issue 21 item 6: the early stop of the lambda search
     "certificate.lam_search_stop_rtol",
+    # issue 23 (scale): implied rows of the cells left out of the
+    # S-procedure of constraint generation
+    "polyhedron.redundancy_rtol", "constraint_generation.reduce_rows",
 ]
 
 

@@ -62,7 +62,9 @@ from ..config import get_default
 from ..errors import PWATypeError
 from .polyhedron import Polyhedron
 
-__all__ = ["redundant_rows", "irredundant_rows", "irredundant"]
+# reached by module path (ctrl_pwa.geometry.redundancy), not exported by
+# the package face: the certification uses it on the cells of the pairs
+__all__ = []
 
 #: Most LP variables (rows times dimension) in one batched LP (a count:
 #: HiGHS's time grows faster than the size; measured on 200 cells of a
@@ -235,10 +237,10 @@ def irredundant_rows(X, *, rtol=None):
     >>> irredundant_rows(X).tolist()
     [0, 2]
     """
-    return irredundant_rows_many([X], rtol=rtol)[0]
+    return _irredundant_rows_many([X], rtol=rtol)[0]
 
 
-def irredundant_rows_many(polys, *, rtol=None):
+def _irredundant_rows_many(polys, *, rtol=None):
     """`irredundant_rows` of many polyhedra, the LPs of those not cached
     yet batched (`redundant_rows`)."""
     rtol = get_default("polyhedron.redundancy_rtol", rtol)
