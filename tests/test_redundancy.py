@@ -19,6 +19,7 @@ from ctrl_pwa.certification.constraint_generation.packing import cell_rows
 from ctrl_pwa.errors import PWATypeError
 from ctrl_pwa.geometry.redundancy import (irredundant, irredundant_rows,
                                           redundant_rows)
+from checks import certify_objective as objective
 from family_modes import arrangement_regions, family_instance
 
 
@@ -172,9 +173,11 @@ def test_arrangement_certificate_with_fewer_rows_same_bound():
                 assert slack is not None and slack >= 0
     assert dropped > 0
     # the same problem up to the products of the implied rows in the
-    # S-procedure: the proven bounds agree to the loop's tolerance
-    # (CG_OBJECTIVE_RTOL = 1e-5 of its master's optimum); measured: the
-    # reduced bound 1.5e-6 above, relative (60 x 6, seed 0: 7.3e-6)
+    # S-procedure: the objectives and the proven bounds agree to the
+    # loop's tolerance (CG_OBJECTIVE_RTOL = 1e-5 of its master's optimum).
+    # Measured: objective 2e-9 apart, bound 1.5e-6 (the Clarabel master
+    # on the same rows gives a bound 2e-5 from the interior-point one)
+    assert objective(red) == pytest.approx(objective(full), rel=1e-5)
     assert red.bound == pytest.approx(full.bound, rel=1e-5)
 
 
