@@ -7,6 +7,8 @@ of the closed loop (`_batch_errors`), independent of the reach engine; it
 is checked against ``asim.simulate`` on six of them first.
 """
 
+import re
+
 import numpy as np
 import control as ct
 import pytest
@@ -232,6 +234,36 @@ def test_typed_errors_name_the_field():
         asim.reach_bound(1.0, [0, 0], [0], [0], covers=("zonotope",))
     with pytest.raises(cp.ReachError, match="T"):
         asim.reach_bound(0.0, [0, 0], [0], [0])
+
+
+def test_unknown_keyword_is_refused_before_any_work(monkeypatch):
+    asim, _, _ = _one_mode()
+    resp = asim.simulate(0.5, [0.0, 0.0], [0.0], [0.0])
+    fresh = cp.ApproximateSimulation(asim.concrete, asim.abstraction,
+                                     K=asim.K, L=asim.L)
+
+    def no_work(*args, **kwargs):
+        pytest.fail("reach_bound certified or simulated before it checked "
+                    "its keywords")
+
+    for a in (asim, fresh):
+        monkeypatch.setattr(a, "certify", no_work)
+        monkeypatch.setattr(a, "simulate", no_work)
+    calls = [lambda: fresh.reach_bound(1.0, [0, 0], [0], [0], n_dir=8),
+             lambda: cp.reach_bound(fresh, 1.0, [0, 0], [0], [0], n_dir=8),
+             lambda: resp.reach_bound(n_dir=8)]
+    for call in calls:
+        with pytest.raises(cp.ReachError, match="n_dir") as err:
+            call()
+        listed = set(re.findall(r"\w+", str(err.value).split("valid")[1]))
+        # reach_bound's own keywords and simulate's solver options
+        assert {"dt", "n_dirs", "covers", "initial_set", "decay",
+                "max_window", "certificate", "rtol", "max_step"} <= listed
+        assert "n_dir" not in listed and "disturbance" not in listed
+    assert fresh.certificate is None
+    # the nominal run has w = 0: a disturbance is not an option
+    with pytest.raises(cp.ReachError, match="disturbance"):
+        fresh.reach_bound(1.0, [0, 0], [0], [0], disturbance=[0.0, 0.1])
 
 
 # ---------------------------------------------------------------------------

@@ -31,6 +31,7 @@ window covers); this module assembles them and turns the bound into
 planning margins.
 """
 
+import inspect
 import math
 import time as _time
 from dataclasses import dataclass
@@ -97,7 +98,9 @@ def reach_bound(asim, T, x1_0, x2_0, ubar, *, dt=None, n_dirs=64,
         Longest window (seconds) the mismatch cover follows before it
         gives up (default: no limit).
     **solver_opts
-        Passed to `ApproximateSimulation.simulate` for the nominal run.
+        Options of `ApproximateSimulation.simulate` for the nominal run
+        (``asim.simulate_options``); an unknown keyword raises `ReachError`
+        before any certify or simulation work.
 
     Returns
     -------
@@ -119,6 +122,7 @@ def reach_bound(asim, T, x1_0, x2_0, ubar, *, dt=None, n_dirs=64,
     True
     """
     t_all = _time.perf_counter()
+    check_keywords(asim, solver_opts)
     try:
         T = float(T)
     except (TypeError, ValueError):
@@ -306,6 +310,27 @@ class ReachMargins:
     per_interval: np.ndarray
     at_T: float
     sound: bool
+
+
+#: The keywords of `reach_bound` itself, read from its signature.
+OWN_KEYWORDS = tuple(
+    name for name, par in inspect.signature(reach_bound).parameters.items()
+    if par.kind is par.KEYWORD_ONLY)
+
+
+def check_keywords(asim, options):
+    """Refuse a keyword that `reach_bound` (called with ``options`` beyond
+    its own) does not take, before any certify or simulation work: the
+    message lists its own keywords and the options of ``asim.simulate``
+    it passes on (an extension beyond the paper)."""
+    own = set(OWN_KEYWORDS)
+    passed = [o for o in asim.simulate_options if o not in own]
+    bad = sorted(set(options) - set(passed))
+    if bad:
+        raise ReachError(
+            f"reach_bound: unknown keyword(s) {bad}; valid keywords are "
+            f"{', '.join(OWN_KEYWORDS)} and the options of simulate "
+            f"{', '.join(passed)}.")
 
 
 def reach_margins(asim, T, x1_0, x2_0, ubar, steps, times=None, *, dt=None,

@@ -10,6 +10,7 @@ Each is a function of the façade (``self``), bound in the class body of
 internal to `ctrl_pwa.hierarchy.approx`.
 """
 
+import inspect
 import logging
 
 import numpy as np
@@ -18,7 +19,8 @@ import control as ct
 from ...certification import bounds as _bounds
 from ...errors import (CertificateError, DimensionError, ModelError,
                        OutsideDomainError, SimulationError, real_vector)
-from ...simulation.hybrid import one_sided, simulate_hybrid
+from ...simulation.hybrid import (SIMULATE_OPTIONS, one_sided,
+                                  simulate_hybrid)
 from ...simulation.integrator import io_rhs
 from ...systems.pwa_simulation import partition_neighbors
 from ...certification.certificate import Certificate
@@ -321,6 +323,20 @@ def simulate(self, T=None, x1_0=None, x2_0=None, ubar=None,
               float(resp.time[-1]), resp.status, len(resp.switches),
               float(resp.error_norm.max()))
     return resp
+
+
+#: python-control's names of the data arguments of `simulate`: the time,
+#: the joint initial state and the plan.
+DATA_ALIASES = ("timepts", "initial_state", "X0", "inputs", "U")
+
+#: The options of `simulate`: its keyword-only parameters, read from its
+#: signature, but the `DATA_ALIASES`, then the options of `simulate_hybrid`
+#: that it passes on (all but ``breakpoints`` and ``mode_labels``, which it
+#: sets itself).
+SIMULATE_KEYWORDS = tuple(
+    name for name, par in inspect.signature(simulate).parameters.items()
+    if par.kind is par.KEYWORD_ONLY and name not in DATA_ALIASES) + tuple(
+    o for o in SIMULATE_OPTIONS if o not in ("breakpoints", "mode_labels"))
 
 
 def pair_neighbors(self):

@@ -125,6 +125,10 @@ class ApproximateSimulation:
         Set by `certify`.
     scale_search : ScaleSearch or None
         What ``certify(scale=...)`` tried (None after ``scale=None``).
+    simulate_options : tuple of str
+        The options of `simulate` (its keywords but the data arguments and
+        their python-control names); `reach_bound` checks its own keywords
+        against them before any work.
 
     Examples
     --------
@@ -362,6 +366,7 @@ class ApproximateSimulation:
     # -- closed-loop simulation ---------------------------------------------
     _closed_loop = closed_loop.closed_loop_field
     simulate = closed_loop.simulate
+    simulate_options = closed_loop.SIMULATE_KEYWORDS
     _pair_neighbors = closed_loop.pair_neighbors
 
     # -- the interface input and a nonlinear plant ----------------------------
