@@ -299,8 +299,8 @@ class BoxHypothesis:
     #: compiles much faster (the program is rebuilt when rows are added).
     rowwise = False
 
-    def constraints(self, prog, cvx, X, U, modes, jk, corrected_margin=None,
-                    elastic=False):
+    def constraints(self, prog, cvx, X, U, modes, jk, *,
+                    corrected_margin=None, elastic=False):
         """cvxpy constraints of the rows, at both ends of their interval
         with the chord term (Lemma P2); the margins are one Parameter
         (``prog.box_margin``, set by `prime`) or, for "corrected", the
@@ -317,8 +317,9 @@ class BoxHypothesis:
         par = cvx.Parameter(len(keys), nonneg=True)
         prog.box_margin = par
         if self.rowwise and not elastic:
-            return self.constraints_rowwise(par, cvx, X, U, modes, jk, keys,
-                                            corrected_margin)
+            return self.constraints_rowwise(
+                par, cvx, X, U, modes, jk, keys,
+                corrected_margin=corrected_margin)
         nq, m = len(keys), X.shape[0]
         q_in = U.shape[0]
         Amat, Bmat = np.zeros((nq, m)), np.zeros((nq, q_in))
@@ -364,7 +365,7 @@ class BoxHypothesis:
             cons.append(lhs + rest <= limit)
         return cons
 
-    def constraints_rowwise(self, par, cvx, X, U, modes, jk, keys,
+    def constraints_rowwise(self, par, cvx, X, U, modes, jk, keys, *,
                             corrected_margin):
         """The rows of `constraints`, one cvxpy expression per row."""
         cons = []

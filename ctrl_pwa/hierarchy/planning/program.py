@@ -222,9 +222,10 @@ class Program:
             obj = self.delta + _TIE_BREAK * obj
         if hyp is not None:
             # the error boxes of a model from pwa_from_nonlinear (issue 21)
-            cons += hyp.constraints(self, cvx, X, U, modes, jk,
-                                    dk_all if self.corrected else None,
-                                    elastic=elastic)
+            cons += hyp.constraints(
+                self, cvx, X, U, modes, jk,
+                corrected_margin=dk_all if self.corrected else None,
+                elastic=elastic)
             if elastic and self.box_excess is not None:
                 # which box row cannot be met: the least total excess
                 obj = cvx.sum(self.box_excess) + _TIE_BREAK * obj
