@@ -98,3 +98,23 @@ def test_conflicting_or_unknown_keywords(asim, kw, match):
 def test_wrong_joint_state_size(asim):
     with pytest.raises(cp.PWAError, match="initial_state"):
         asim.simulate(T, initial_state=[1.0, 2.0, 3.0])
+
+
+def test_simulate_refuses_a_typo_before_certifying(monkeypatch):
+    """An unknown option is refused before the default certificate is
+    computed (a typo must not cost a lambda search), and the message lists
+    simulate's options without breakpoints and mode_labels, which simulate
+    sets itself."""
+    case = cp.cases.case1()
+    asim = cp.ApproximateSimulation(case.concrete, case.abstraction,
+                                    K=case.K, L=case.L)
+
+    def no_certify(*args, **kwargs):
+        raise AssertionError("simulate certified before checking options")
+
+    monkeypatch.setattr(asim, "resolve_certificate", no_certify)
+    with pytest.raises(cp.SimulationError) as err:
+        asim.simulate(1.0, case.x1_0, case.x2_0, case.ubar, rtoll=1e-6)
+    msg = str(err.value)
+    assert "rtoll" in msg and "rtol" in msg and "plant" in msg
+    assert "mode_labels" not in msg and "breakpoints" not in msg

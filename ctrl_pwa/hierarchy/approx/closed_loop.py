@@ -205,6 +205,11 @@ def simulate(self, T=None, x1_0=None, x2_0=None, ubar=None,
     >>> r.states.shape, r.inputs[:, 0].tolist()
     ((8, 6), [1.0, 1.0])
     """
+    bad = sorted(set(solver_opts) - set(SIMULATE_KEYWORDS))
+    if bad:                   # before any certify: a typo costs no search
+        raise SimulationError(
+            f"simulate: unknown option(s) {bad}; valid options are "
+            f"{', '.join(SIMULATE_KEYWORDS)}.")
     cert = self.resolve_certificate(certificate)
     n, m = self.concrete.nstates, self.P.shape[1]
     q = (self.abstraction.ninputs)
