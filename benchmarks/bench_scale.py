@@ -507,11 +507,14 @@ def child_family(args):
         asim = cp.ApproximateSimulation(con, absys)
     c2 = time.process_time()
     joints = [asim.joint(*p) for p in asim.pairs]
+    cj = time.process_time()
     if args["layout"] not in ("arm", "issue", "skewed"):
         margin = common_lyapunov_margin(joints, lam)[1]
     c3 = time.process_time()
+    # joints: building the joint systems (part of end to end); margin_s:
+    # the diagnostic common-Lyapunov margin (not part of end to end)
     out = dict(args, pairs=len(joints), model=c1 - c0, construct=c2 - c0,
-               margin=margin, lam=lam)
+               joints=cj - c2, margin_s=c3 - cj, margin=margin, lam=lam)
     try:
         cert, info = certify_constraint_generation(joints, lam,
                                                    return_info=True, **kw)
@@ -527,7 +530,10 @@ def child_family(args):
     except Exception as exc:  # noqa: BLE001
         proved = f"{type(exc).__name__}: {exc}"[:80]
     c5 = time.process_time()
+    # end to end: construction, joints, certify and prove (CPU s; the
+    # margin diagnostic and the imports left out)
     out.update(certify=c4 - c3, prove=c5 - c4, proved=proved,
+               end_to_end=(c2 - c0) + (cj - c2) + (c5 - c3),
                rounds=info["rounds"], fallbacks=info["fallbacks"],
                working=len(info["working_set"]), masters=log.runs,
                objective=certify_objective(cert), status=cert.status)
@@ -551,7 +557,7 @@ def print_family_row(r):
               flush=True)
         return
     print(f"{head}{r['pairs']:>6}{r['construct']:>8.2f}{r['certify']:>9.2f}"
-          f"{r['prove']:>8.2f}{r['rounds']:>7}{r['fallbacks']:>5}"
+          f"{r['prove']:>8.2f}{r['end_to_end']:>8.2f}{r['rounds']:>7}{r['fallbacks']:>5}"
           f"{r['working']:>6}  {'yes' if r['proved'] is True else r['proved']}"
           f"  [{its}]", flush=True)
 
@@ -561,7 +567,7 @@ def run_family(size, seeds, only=None, jsonl=None):
           f"OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS')}, "
           f"{os.cpu_count()} cores; CPU seconds per stage")
     head = (f"{'instance':<16}{'seed':>5}{'size':>9}{'pairs':>6}"
-            f"{'constr':>8}{'certify':>9}{'prove':>8}{'rounds':>7}"
+            f"{'constr':>8}{'certify':>9}{'prove':>8}{'e2e':>8}{'rounds':>7}"
             f"{'fb':>5}{'work':>6}  proved  [block_sdp iterations per "
             "master; s = stalled, m = max_iter, d = diverged; C = a "
             "Clarabel master; wall s of the masters]")
