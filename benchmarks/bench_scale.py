@@ -586,9 +586,14 @@ def run_family(size, seeds, only=None, jsonl=None):
             with open(jsonl, "a") as fh:
                 fh.write(json.dumps(r) + "\n")
     ok = [r for r in rows if "fallbacks" in r]
+    # a certify that raised returns no info: count its Clarabel masters
+    # from the log, or the summary reads 0 fallbacks where there were some
+    fb = [r["fallbacks"] if "fallbacks" in r else
+          sum(1 for s, _, _ in r.get("masters", ()) if s == "clarabel")
+          for r in rows]
     print(f"{len(rows)} instances, {len(ok)} certified, "
-          f"{sum(r['fallbacks'] for r in ok)} fallbacks in all, "
-          f"{sum(1 for r in ok if r['fallbacks'])} instance(s) with one")
+          f"{sum(fb)} fallbacks in all (certified or not), "
+          f"{sum(1 for f in fb if f)} instance(s) with one")
     return rows
 
 
