@@ -199,16 +199,28 @@ def test_loop_with_ipm_master_equals_loop_with_clarabel_master():
     assert hist["kinds"]["objective"] == 0
 
 
-def test_round_that_does_not_converge_falls_back_to_clarabel():
+def test_round_that_does_not_converge_falls_back_to_clarabel(monkeypatch):
+    from ctrl_pwa.certification.constraint_generation import loop
     asim, joints = strips_system(12, 3, seed=6)
     ref = certify_constraint_generation(joints, lam=0.1, master="clarabel")
+    calls = []
+    real = loop.master_clarabel
+
+    def counted(*args, **kwargs):
+        calls.append(1)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(loop, "master_clarabel", counted)
     cp.set_defaults("block_sdp", max_iter=2)
     try:
         cert, info = certify_constraint_generation(joints, lam=0.1,
                                                    return_info=True)
     finally:
         cp.reset_defaults()
-    assert info["fallbacks"] >= 1 and "block_sdp" not in cert.status
+    # every master Clarabel solved instead counts, not only the switch
+    assert info["fallbacks"] == len(calls) >= 1
+    assert info["fallbacks"] == info["rounds"]
+    assert "block_sdp" not in cert.status
     assert cert.verify().ok
     independent_check(cert)
     assert objective(cert) == pytest.approx(objective(ref),

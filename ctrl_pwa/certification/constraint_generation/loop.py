@@ -119,9 +119,10 @@ class ConstraintGenerationInfo(dict):
     multiplier_sdps : int
         Per-pair multiplier SDPs solved.
     fallbacks : int
-        Rounds whose interior-point master (`ctrl_pwa.certification.block_sdp`) did not
-        converge or gave numbers that failed the verification, and that
-        Clarabel solved instead.
+        Master problems that Clarabel solved instead of the interior-point
+        master (`ctrl_pwa.certification.block_sdp`): once that master has
+        not converged, or has given numbers that fail the verification,
+        every later round is solved by Clarabel, and each of them counts.
     seconds : float, optional
         Wall time of the loop.
 
@@ -420,10 +421,11 @@ def certify_constraint_generation(joints, lam, *, solver=None, ubar_sup=1.0,
                     # Clarabel (which states every objective term)
                     logger.info("constraint generation round %d: %s, "
                                 "solved by Clarabel instead", rnd, status)
-                    info["fallbacks"] += 1
                     workT = list(keys)
                     active = "clarabel"
             if active == "clarabel":
+                if master == "ipm":     # every round Clarabel solves instead
+                    info["fallbacks"] += 1
                 M, m, vals, status, sec2 = master_clarabel(
                     [reps[k] for k in work], [reps[k] for k in keys], N,
                     lifted, lam, wscale, [reps[k] for k in work1])
@@ -547,7 +549,6 @@ def certify_constraint_generation(joints, lam, *, solver=None, ubar_sup=1.0,
                     logger.info("constraint generation round %d: block_sdp "
                                 "numbers fail the verification, Clarabel "
                                 "instead", rnd)
-                    info["fallbacks"] += 1
                     active = "clarabel"
                     workT = list(keys)
                     cert = None
