@@ -102,7 +102,7 @@ def cover_window(run, kw, entry, out, use_mismatch, tb, cert, max_steps):
                                                   and beta is not None):
             # only the trajectory cover is left, to the end (the tube along
             # the nominal pairs would be no bound here)
-            reach_union |= _beta_tail(run, tb, cert, k, beta, sqm, out)
+            reach_union |= _beta_tail(run, tb, cert, k, beta, out)
             k = run.K
             break
         for _ in range(len(run.pairs) + 1):
@@ -177,7 +177,6 @@ def cover_window(run, kw, entry, out, use_mismatch, tb, cert, max_steps):
             keep = np.zeros(len(run.pairs), bool)
             keep[R] = True
             out["reach"][k] &= keep
-            mu = 0.0 if not use_mismatch else mu
         reach_union |= {run.pairs[q].pair for q in R}
         cbar_s = max(P.cbar for P in pr)
         radius = cbar_s + (mu if use_mismatch else 0.0)
@@ -191,7 +190,7 @@ def cover_window(run, kw, entry, out, use_mismatch, tb, cert, max_steps):
         else:
             subs.append((pieces, radius, [[] for _ in pieces], 0.0))
         if use_mismatch and not mismatch_ok:
-            reach_union |= _beta_tail(run, tb, cert, k, beta, sqm, out)
+            reach_union |= _beta_tail(run, tb, cert, k, beta, out)
             k = run.K
             break
         # supports at node k+1: one backward sweep over the window
@@ -376,7 +375,7 @@ def comparison_run(run, tb, cert, k0, beta0, mask0=None, passes=3):
     return bstep, mask
 
 
-def _beta_tail(run, tb, cert, k0, beta0, sqm, out):
+def _beta_tail(run, tb, cert, k0, beta0, out):
     """The restarted comparison bound from node k0 to the end
     (`comparison_run`), written into ``out``; returns the pairs it
     covered."""

@@ -55,13 +55,7 @@ def is_hurwitz(A, *, margin=None):
     (True, False)
     """
     A = np.atleast_2d(np.array(A, dtype=float))
-    if A.size == 0:
-        return True
-    margin = get_default("interface.hurwitz_margin", margin)
-    worst = np.linalg.eigvals(A).real.max()
-    if worst < -margin * max(1.0, np.linalg.norm(A, 2)):
-        return True
-    return bool(worst < 0 and worst < -margin * max(1.0, _balanced_norm(A)))
+    return bool(_hurwitz_flags([A], margin)[0])
 
 
 def _balanced_norm(A):
@@ -71,8 +65,8 @@ def _balanced_norm(A):
 
 
 def _hurwitz_flags(mats, margin=None):
-    """`is_hurwitz` of each of a list of (n, n) matrices, the same
-    decisions: the eigenvalues by one batched call (the values of
+    """`is_hurwitz` of each of a list of (n, n) matrices (its one
+    implementation): the eigenvalues by one batched call (the values of
     `numpy.linalg.eigvals` matrix by matrix), ||A||_2 only where the
     bound ||A||_2 <= ||A||_F does not already decide, and the balanced
     norm only where ||A||_2 does not."""
