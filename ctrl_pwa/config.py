@@ -84,6 +84,9 @@ _factory = {
 #: * ``"ratio"``: a real number with low <= v <= inf (spreads, >= 1; inf
 #:   turns the check off, e.g. ``balance_min_spread = inf`` never
 #:   balances);
+#: * ``"nonneg"``: a finite real number >= low (a fraction where 0 has a
+#:   meaning of its own, e.g. ``lam_search_stop_rtol = 0`` runs the search
+#:   out);
 #: * ``"fraction"``: a real number with 0 < v <= 1;
 #: * ``"count"``: an integer (Python or numpy, not bool, not float) >= low;
 #: * ``"bool"``: True or False;
@@ -120,7 +123,7 @@ _RULES = {
                                     "lambda search bracket width"),
     "certificate.lam_search_floor": ("rtol", 0.0, 1.0,
                                      "fraction of the upper bracket"),
-    "certificate.lam_search_stop_rtol": ("ratio", 0.0, _INF,
+    "certificate.lam_search_stop_rtol": ("nonneg", 0.0, _INF,
                                          "fraction of the best bound; 0 "
                                          "runs the golden section out"),
     "certificate.balance_min_spread": ("ratio", 1.0, _INF,
@@ -205,6 +208,8 @@ def default_range(key):
         text = f"a finite real number > {low:g}"
     elif kind == "ratio":
         text = f"a real number >= {low:g} (inf turns the check off)"
+    elif kind == "nonneg":
+        text = f"a finite real number >= {low:g}"
     elif kind == "fraction":
         text = f"a real number with {low:g} < value <= {high:g}"
     elif kind == "count":
@@ -248,7 +253,7 @@ def _check_value(key, value):
         ok = False
     else:
         out = v = float(value)
-        if kind == "ratio":
+        if kind in ("ratio", "nonneg"):
             ok = v >= low
         elif kind == "fraction":
             ok = low < v <= high

@@ -58,6 +58,10 @@ def test_the_table_covers_every_key_and_the_factory_values_pass():
     ("certificate", {"balance_min_spread": -math.inf}),
     ("hybrid", {"atol": math.nan}),
     ("hybrid", {"event_tol": "1e-9"}),
+    # inf is not "the check off" here: the stop rule would end the search
+    # after its first bracket, so a finite fraction >= 0 is asked for
+    ("certificate", {"lam_search_stop_rtol": math.inf}),
+    ("certificate", {"lam_search_stop_rtol": -1e-3}),
 ])
 def test_out_of_range_values_are_refused(module, kw):
     before = dict(cp.defaults)
@@ -81,6 +85,11 @@ def test_verify_rtol_inf_no_longer_lets_a_scaled_M_verify(case1):
     with pytest.raises(cp.DefaultsError):
         cp.set_defaults("certificate", verify_rtol=math.inf)
     assert not small.verify(raise_on_failure=False).ok
+
+
+def test_stop_rule_range_names_no_inf():
+    text = cp.default_range("certificate.lam_search_stop_rtol")
+    assert text.startswith("a finite real number >= 0") and "inf" not in text
 
 
 def test_a_spread_ratio_may_be_inf_to_turn_the_check_off():
