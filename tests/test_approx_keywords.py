@@ -118,3 +118,16 @@ def test_simulate_refuses_a_typo_before_certifying(monkeypatch):
     msg = str(err.value)
     assert "rtoll" in msg and "rtol" in msg and "plant" in msg
     assert "mode_labels" not in msg and "breakpoints" not in msg
+
+
+@pytest.mark.parametrize("kw", [{"certificate": None}, {"T": 2.0},
+                                {"x1_0": [0.0], "ubar": None}])
+def test_response_reach_bound_refuses_what_the_run_fixes(asim, kw):
+    # these came out as a bare TypeError ("got multiple values for
+    # keyword argument") from inside the facade
+    r = asim.simulate(0.5, [0.2], [0.0], lambda t: 0.5)
+    with pytest.raises(cp.ReachError) as err:
+        r.reach_bound(**kw)
+    for name in kw:
+        assert repr(name) in str(err.value)
+    assert "asim.reach_bound" in str(err.value)

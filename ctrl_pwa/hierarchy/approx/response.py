@@ -12,7 +12,7 @@ import control as ct
 from ...certification import bounds as _bounds
 from ...config import get_default
 from ...errors import (CertificateError, HypothesisWarning, ModelError,
-                       warn_deprecated)
+                       ReachError, warn_deprecated)
 from ...certification.explain import explain_precision, explain_trajectory
 from ..hypotheses import error_box_check, warn_error_box
 from ...present.tables import approx_table
@@ -20,6 +20,8 @@ from ...present.tables import approx_table
 __all__ = ["ApproximateSimulationResponse"]
 
 _KINDS = ("trajectory", "corrected", "paper", "reach")
+#: The arguments of `ApproximateSimulation.reach_bound` that a run fixes.
+_RUN_FIXED = ("T", "x1_0", "x2_0", "ubar", "certificate")
 
 
 class ApproximateSimulationResponse(ct.TimeResponseData):
@@ -395,6 +397,13 @@ class ApproximateSimulationResponse(ct.TimeResponseData):
         >>> bool((r.error_norm <= r.bound("reach")).all())
         True
         """
+        fixed = sorted(set(options) & set(_RUN_FIXED))
+        if fixed:
+            raise ReachError(
+                f"response.reach_bound: {fixed} are fixed by this run (its "
+                f"horizon, initial states, plan and certificate); drop them, "
+                f"or call asim.reach_bound(T, x1_0, x2_0, ubar, "
+                f"certificate=...) for other ones.")
         if self._reach is None or options:
             self._reach = self.asim.reach_bound(
                 float(self.time[-1]), self.x1[:, 0], self.x2[:, 0],
