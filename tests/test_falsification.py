@@ -268,3 +268,33 @@ def test_falsify_from_a_cell_edge_returns_a_real_worst_case():
                              for s in restarted)
     assert not np.array_equal(res.x1_0, x0)      # nudged off the edge
     assert res.response.x1[:, 0] == pytest.approx(res.x1_0)
+
+
+def test_nudge_direction_is_the_unit_inward_normal_sum():
+    # the first quadrant {x0 >= 0, x1 >= 0} written with rows of norms 5
+    # and 0.2, and the rest of the plane as three other cells: the nudge
+    # from a point of a facet is that facet's unit inward normal, from the
+    # corner the normalised sum of both, whatever the rows' scales
+    from ctrl_pwa.hierarchy.falsification.starts import nudge_direction
+    m = ct.ss(-np.eye(2), np.eye(2), np.eye(2), np.zeros((2, 2)))
+    regions = [([[5.0, 0.0], [0.0, 0.2]], [0.0, 0.0]),
+               ([[-1.0, 0.0], [0.0, 1.0]], [0.0, 0.0]),
+               ([[-1.0, 0.0], [0.0, -1.0]], [0.0, 0.0]),
+               ([[1.0, 0.0], [0.0, -1.0]], [0.0, 0.0])]
+    sys = cp.PWASystem([m] * 4, regions, disturbance_bound=0.1)
+    asim = cp.ApproximateSimulation(
+        sys, ct.ss(-np.eye(2), np.eye(2), np.eye(2), np.zeros((2, 2))))
+    assert nudge_direction(asim, [0.5, 0.5], [0.0, 0.0]) is None
+    # which cell a facet point is assigned to is the partition's choice;
+    # the nudge must point into that cell, along its facet's unit normal
+    for x, expected in [([0.5, 0.0], {(0.0, 1.0), (0.0, -1.0)}),
+                        ([0.0, 0.5], {(1.0, 0.0), (-1.0, 0.0)})]:
+        d = nudge_direction(asim, x, [0.0, 0.0])
+        assert tuple(np.round(d, 12) + 0.0) in expected
+        i = asim.active_pair(x, [0.0, 0.0])[0]
+        assert sys.regions[i].contains(np.asarray(x) + 1e-3 * d)
+    # the corner is in the scaled cell 0: without the normalisation the
+    # sum of its rows would point along (5, 0.2)
+    assert asim.active_pair([0.0, 0.0], [0.0, 0.0])[0] == 0
+    d = nudge_direction(asim, [0.0, 0.0], [0.0, 0.0])
+    assert np.allclose(d, [math.sqrt(0.5)] * 2, rtol=0, atol=1e-12)

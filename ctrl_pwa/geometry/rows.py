@@ -4,8 +4,8 @@ A row e' x >= f_k with ||e|| > 0 is the same half-space as
 (e / ||e||)' x >= f_k / ||e||, whose left-hand side minus the right-hand
 side is the signed distance to its facet (paper eq. (1) and (3) write
 every region this way).  Used by the planner (cells, obstacles, targets,
-the regions of the abstraction) and by the error boxes of its hypotheses;
-one home for the normalisation.  No public name of the package.
+the regions of the abstraction), by the error boxes of its hypotheses and
+by the falsifier's nudge off a facet; one home for the normalisation.  No public name of the package.
 """
 
 import numpy as np

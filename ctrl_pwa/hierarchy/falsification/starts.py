@@ -11,6 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ...errors import FalsificationError, PWAError, is_count
+from ...geometry.rows import unit_rows
 from .adjoint import adjoint_disturbance, schedule_of
 from .disturbances import GridDisturbance, wrap_scaled
 
@@ -75,17 +76,13 @@ def nudge_direction(asim, x1_0, x2_0):
     except PWAError:
         return None
     R = asim.concrete.regions[i]
-    E, f = np.atleast_2d(np.asarray(R.E, float)), np.asarray(R.f, float)
-    if E.shape[0] == 0:
+    if np.size(R.E) == 0:
         return None
-    nrm = np.linalg.norm(E, axis=1)
-    ok = nrm > 0
-    E, f, nrm = E[ok], f[ok], nrm[ok]
-    gap = (E @ x - f) / nrm
-    on = gap <= 1e-9 * max(1.0, float(np.linalg.norm(x)))
+    E, f = unit_rows(R.E, R.f)
+    on = E @ x - f <= 1e-9 * max(1.0, float(np.linalg.norm(x)))
     if not on.any():
         return None
-    d = (E[on] / nrm[on, None]).sum(axis=0)
+    d = E[on].sum(axis=0)
     dn = float(np.linalg.norm(d))
     return None if dn == 0 else d / dn
 
