@@ -261,24 +261,25 @@ class _Stages:
 
 
 def _instrument():
-    """Wrap the stages of the many-mode path: adjacency, pairs, matching,
-    interface (gains), joints, certify's solve, the floating-point proof."""
-    from ctrl_pwa.systems import pwa as pwa_mod
+    """Wrap the stages of the many-mode path: adjacency (of a list of
+    regions, or read off a grid), pairs, matching, interface (gains),
+    joints, certify's solve, the floating-point proof."""
+    from ctrl_pwa.systems import pwa_checks as checks_mod
+    from ctrl_pwa.geometry.adjacency import RegionAdjacency
     from ctrl_pwa.hierarchy.approx import facade as approx_mod
     from ctrl_pwa.hierarchy.approx import certified as certified_mod
     from ctrl_pwa.relation import matching_search as ms_mod
-    from ctrl_pwa.certification import lam_search, solve as solve_mod
+    from ctrl_pwa.certification import solve as solve_mod
     from ctrl_pwa.certification.constraint_generation import loop as cg_mod
     st = _Stages()
-    st.wrap(pwa_mod, "RegionAdjacency", "adjacency")
+    st.wrap(checks_mod, "RegionAdjacency", "adjacency")
+    st.wrap(RegionAdjacency, "from_grid", "adjacency")
     st.wrap(ms_mod, "admissible_pairs", "pairs")
     st.wrap(ms_mod, "solve_matching", "matching")
     st.wrap(approx_mod, "design_interface", "gains")
     st.wrap(approx_mod, "joint_systems", "joints")
     for mod in (certified_mod, solve_mod, cg_mod):
-        if hasattr(mod, "prove_or_repair"):
-            st.wrap(mod, "prove_or_repair", "prove")
-    del lam_search
+        st.wrap(mod, "prove_or_repair", "prove")
     return st
 
 
@@ -366,12 +367,65 @@ def huge_strips(nmodes=10000, n=8, seed=0):
     return con, asim, cert, resp, st
 
 
-def child_huge(which):
+def huge_dump(path, con, asim, cert, resp):
+    """Save the outputs of every stage of a --huge run (the model, the
+    pairs, P and gains, the joint systems, the certificate, the run) to
+    ``path`` (.npz), so that two versions of the code can be compared
+    array by array (``np.array_equal``)."""
+    pairs = list(asim.pairs)
+    js = [asim.joint(*p) for p in pairs]
+    lins = getattr(con, "linearization", None)
+    out = dict(
+        As=np.array([con.A(i) for i in range(con.nmodes)]),
+        Bs=np.array([con.B(i) for i in range(con.nmodes)]),
+        Cs=np.array([con.C(i) for i in range(con.nmodes)]),
+        offsets=np.array([np.asarray(c, float) for c in con.offsets]),
+        dbound=np.asarray(con.disturbance_bound, float),
+        facets=np.array(sorted(tuple(f) for f in con.adjacency.facets)
+                        if con.adjacency.facets is not None else []),
+        neighbors=np.array([len(con.neighbors(i))
+                            for i in range(con.nmodes)]),
+        pairs=np.array(pairs), P=asim.P,
+        K=np.array([np.asarray(k, float) for k in asim.K]),
+        joint_A=np.array([J.A_prime for J in js]),
+        joint_B1=np.array([J.B1 for J in js]),
+        joint_B2=np.array([J.B2 for J in js]),
+        joint_c=np.array([J.c_bound for J in js]),
+        cert_M=np.array([np.asarray(cert.M[p], float) for p in cert.pairs]),
+        cert_m=np.array([cert.m[p] for p in cert.pairs]),
+        cert_bound=np.array(cert.bound),
+        time=resp.time, states=resp.states,
+        active=np.asarray(resp.active_pairs),
+        error=resp.error_norm,
+        **{f"bound_{k}": resp.bound(k, kappa=1.0)
+           for k in ("trajectory", "corrected", "paper")})
+    if lins is not None:
+        out["lin_error"] = np.array([c.error_bound for c in lins.cells])
+    np.savez_compressed(path, **out)
+
+
+def child_huge(which, profile=False, dump=None):
     import ctrl_pwa  # noqa: F401  (import time is not a stage)
+    prof = None
+    if profile:
+        import cProfile
+        prof = cProfile.Profile()
+        prof.enable()
     c0 = time.process_time()
     con, asim, cert, resp, st = (huge_arm() if which == "arm"
                                  else huge_strips())
     total = time.process_time() - c0
+    if dump:
+        huge_dump(dump, con, asim, cert, resp)
+    if prof is not None:
+        prof.disable()
+        import io
+        import pstats
+        buf = io.StringIO()
+        ps = pstats.Stats(prof, stream=buf)
+        ps.sort_stats("cumulative").print_stats(40)
+        ps.sort_stats("tottime").print_stats(25)
+        sys.stderr.write(buf.getvalue())
     switches = int(np.count_nonzero(np.diff(resp.active_pairs[:, 0]) != 0))
     e = resp.error_norm
     holds = {k: bool(np.all(e <= resp.bound(k, kappa=1.0) * (1 + 1e-9)))
@@ -634,6 +688,10 @@ def main(argv=None):
                          "stage by stage (CPU seconds)")
     ap.add_argument("--huge-only", default=None,
                     help="with --huge: 'arm' or 'strips' only")
+    ap.add_argument("--huge-dump", default=None,
+                    help="with --huge: save every stage's output to "
+                         "PREFIX_arm.npz / PREFIX_strips.npz (to compare "
+                         "two versions of the code array by array)")
     ap.add_argument("--family", action="store_true",
                     help="the family of instances (issue 23): strips, "
                          "grids and hyperplane arrangements at three "
@@ -657,7 +715,8 @@ def main(argv=None):
         if args["kind"] == "family":
             out = child_family(args)
         elif args["kind"] == "huge":
-            out = child_huge(args["which"])
+            out = child_huge(args["which"], args.get("profile"),
+                             args.get("dump"))
         elif args["kind"] == "pipeline":
             out = child_pipeline(args["modes"], args["n"], args["layout"],
                                  args["simulate"], args.get("profile"))
@@ -681,7 +740,10 @@ def main(argv=None):
         for which in ("arm", "strips"):
             if a.huge_only and which != a.huge_only:
                 continue
-            r, err = run_child(dict(kind="huge", which=which), None)
+            r, err = run_child(dict(kind="huge", which=which,
+                                    profile=a.profile,
+                                    dump=a.huge_dump and
+                                    f"{a.huge_dump}_{which}.npz"), None)
             if r is None:
                 print(f"{which}: failed: {err}")
                 continue
