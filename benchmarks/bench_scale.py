@@ -335,25 +335,73 @@ def huge_arm(cells=100, legs=2, seed=5):
     return con, asim, cert, resp, st
 
 
-def huge_strips(nmodes=10000, n=8, seed=0):
-    """``nmodes`` random matched strips in R^n (bench_scale's generator,
-    P given), certified by constraint generation at lam = 0.01, and
-    simulated along x_0 across the strips and back."""
+def common_lyapunov_check(asim, lam, extremes=60):
+    """Two cheap checks of one common quadratic Lyapunov function for the
+    closed loops A_i + B_i K_i (the blocks of A'_p that differ by mode;
+    the abstraction block F + G L is common):
+
+    * sufficient: with M0 solving Abar' M0 + M0 Abar = -I for the mean
+      closed loop Abar, the rate of V = x' M0 x in every mode,
+      mu_i = lambda_max(M0^-1/2 (A_i' M0 + M0 A_i) M0^-1/2); max mu_i <=
+      -lam means M = blkdiag(s M0, M_abs) (s large enough for (L1), U = W
+      = 0) satisfies every (L3) of the certificate: feasible by
+      construction;
+    * necessary (without the S-procedure): a common M for A_a and A_c
+      holds for (A_a + A_c) / 2, which must then be Hurwitz; the largest
+      spectral abscissa of the midpoints of the ``extremes`` modes
+      farthest from Abar.  (On strips, whose cells share their normal,
+      the S-procedure relaxes only one direction, so this is the
+      obstruction in practice, not a proof.)
+
+    Returns ``(max_mu, max_midpoint_abscissa)``."""
+    import scipy.linalg as sla
+    n = asim.concrete.nstates
+    A1 = np.array([asim.joint(*p).A_prime[:n, :n] for p in asim.pairs])
+    Abar = A1.mean(axis=0)
+    M0 = sla.solve_continuous_lyapunov(Abar.T, -np.eye(n))
+    w, V = np.linalg.eigh(M0)
+    Mh = (V * w ** -0.5) @ V.T
+    S = Mh @ (np.swapaxes(A1, 1, 2) @ M0 + M0 @ A1) @ Mh
+    mu = float(np.linalg.eigvalsh(0.5 * (S + np.swapaxes(S, 1, 2)))
+               .max(axis=1).max())
+    dev = np.linalg.norm(A1 - Abar, axis=(1, 2))
+    ext = np.argsort(dev)[-extremes:]
+    mid = max(float(np.linalg.eigvals(0.5 * (A1[a] + A1[c])).real.max())
+              for a in ext for c in ext)
+    return mu, mid
+
+
+#: The 10,000-strip instance: Q_i = Q_0 + HUGE_QSPREAD N(0, 1) (see
+#: matched_modes) and lam = LAM; with bench_scale's default (independent
+#: Q_i) the modes share no quadratic Lyapunov function (midpoints of
+#: extreme modes are unstable, measured +0.027).
+HUGE_QSPREAD = 0.2
+
+
+def huge_strips(nmodes=10000, n=8, seed=0, qspread=HUGE_QSPREAD, lam=LAM):
+    """``nmodes`` random matched strips in R^n (the generator of
+    tests/matched_modes.py, P given, Q_i = Q_0 + qspread N(0, 1)),
+    certified by constraint generation at ``lam``, and simulated along
+    x_0 across the strips and back.  Prints the common-Lyapunov check
+    (`common_lyapunov_check`) to stderr."""
+    import control as ct
     import ctrl_pwa as cp
+    from matched_modes import matched_modes
     st = _instrument()
     with st.block("grid"):
-        modes, regs, absys, P = random_matched(nmodes, n, "strips",
-                                               seed=seed)
+        modes, P, F = matched_modes(nmodes, n, seed, 0.1, 2,
+                                    qspread=qspread)
+        regs = regions(nmodes, n, "strips")
+        absys = ct.ss(F, np.eye(2), np.eye(2), 0)
     with st.block("construct"):
         con = cp.PWASystem(modes, regs, disturbance_bound=0.1)
     with st.block("asim"):
         asim = cp.ApproximateSimulation(con, absys, P=P)
+    with st.block("check"):
+        mu, mid = common_lyapunov_check(asim, lam)
+    st.check = dict(max_mu=mu, max_midpoint=mid, lam=lam, qspread=qspread)
     with st.block("certify"):
-        # lam = 0.1 (LAM) is infeasible with one M at 10,000 strips: the
-        # B_i are scaled by +-20 % per mode, and the more modes the closer
-        # the extremes (measured: working set of 431 pairs primal
-        # infeasible after 178 s CPU)
-        cert = asim.certify(lam=0.01, method="constraint_generation")
+        cert = asim.certify(lam=lam, method="constraint_generation")
     P = asim.P
     d = np.linalg.pinv(P)[:, 0]
     d /= np.linalg.norm(d)
@@ -438,11 +486,11 @@ def child_huge(which, profile=False, dump=None):
                         for k in holds},
                 holds=holds, verified=bool(cert.verify().ok),
                 groups=getattr(cert, "meta_groups", None),
-                rss_mb=_rss_mb())
+                check=getattr(st, "check", None), rss_mb=_rss_mb())
 
 
 HUGE_STAGES = ("grid", "construct", "adjacency", "asim", "pairs", "matching",
-               "gains", "joints", "certify", "prove", "simulate")
+               "gains", "joints", "check", "certify", "prove", "simulate")
 
 
 def print_huge(r):
@@ -457,6 +505,14 @@ def print_huge(r):
               for k in r["bounds"])
           + f"; verified {r['verified']}"
           + (f", {r['groups']} LMI group(s)" if r["groups"] else ""))
+    c = r.get("check")
+    if c:
+        print(f"  common Lyapunov check (qspread {c['qspread']:g}, lam "
+              f"{c['lam']:g}): max rate of x'M0x over the modes "
+              f"{c['max_mu']:.4f} ({'<=' if c['max_mu'] <= -c['lam'] else '>'}"
+              f" -lam: {'feasible by construction' if c['max_mu'] <= -c['lam'] else 'not shown feasible'}); "
+              f"largest abscissa of midpoints of extreme modes "
+              f"{c['max_midpoint']:.4f}")
 
 
 # -- the family of instances (issue 23, item 2) --------------------------------

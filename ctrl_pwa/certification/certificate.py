@@ -64,7 +64,7 @@ from . import certificate_bounds
 from ..frozen import FrozenDict, frozen_value
 from .certificate_lmis import lmi_matrices, scale_spread, sym_sqrt
 from .certificate_verify import (LMICheck, verification_report,
-                                 verify_pair)
+                                 verify_pairs)
 from .proof import prove_certificate  # trusted: the floating-point proof
 
 __all__ = ["Certificate", "STRUCTURES"]
@@ -612,8 +612,9 @@ class Certificate:
             if not spread_ok:
                 return verification_report(rows, rtol, raise_on_failure)
         ref = None
-        for p in self.pairs:
-            rows.extend(verify_pair(self, p, rtol))
+        for p, pair_rows in zip(self.pairs,
+                                verify_pairs(self, self.pairs, rtol)):
+            rows.extend(pair_rows)
             if self.structure == "common":
                 cur = (np.asarray(self.M[p], dtype=float), float(self.m[p]),
                        self.lifted[p])

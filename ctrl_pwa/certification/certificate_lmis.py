@@ -142,6 +142,9 @@ def scale_spread(joints, balance):
     after the balancing omega = T omega_s when there is one."""
     T = np.ones(next(iter(joints.values())).N) if balance is None \
         else np.asarray(balance, dtype=float)
+    stacked = _scale_spread_stacked(joints, T)
+    if stacked is not None:
+        return stacked
     vals = []
     for J in joints.values():
         scale = pair_scale(J)          # noise is judged on the user's data
@@ -154,6 +157,40 @@ def scale_spread(joints, balance):
             if a.size:
                 vals += [a.min(), a.max()]
     return max(vals) / min(vals) if vals else 1.0
+
+
+def _scale_spread_stacked(joints, T):
+    """`scale_spread` of joints whose A'_p, C'_p, B1_p, B2_p have one
+    shape each, from stacks: the largest and smallest significant |entry|
+    over all pairs are the max and min of the per-matrix extremes the
+    loop collects, and every entry is formed by the same elementwise
+    operations, so the ratio is the loop's, bit for bit (None when the
+    shapes differ: the loop then runs)."""
+    Js = list(joints.values())
+    try:
+        stacks = [np.array([np.asarray(getattr(J, name), dtype=float)
+                            for J in Js]) for name in
+                  ("A_prime", "C_prime", "B1", "B2")]
+    except ValueError:                      # ragged: shapes differ
+        return None
+    if any(X.dtype == object or X.ndim != 3 for X in stacks):
+        return None
+    absx = [np.abs(X) for X in stacks]
+    # pair_scale: the largest |entry| of the pair's four matrices
+    scale = np.max([a.max(axis=(1, 2)) if a[0].size else
+                    np.zeros(len(Js)) for a in absx], axis=0)
+    cut = get_default("certificate.balance_zero_rtol") * scale
+    lo, hi = np.inf, -np.inf
+    scaled = (lambda X: X / T[:, None] * T[None, :], lambda X: X * T[None, :],
+              lambda X: X / T[:, None], lambda X: X / T[:, None])
+    for X, a, Xs in zip(stacks, absx, scaled):
+        if not a[0].size:
+            continue
+        # significant_entries: |X| > rtol * max(scale, max|X|) = rtol * scale
+        sel = np.abs(Xs(X))[a > cut[:, None, None]]
+        if sel.size:
+            lo, hi = min(lo, sel.min()), max(hi, sel.max())
+    return float(hi / lo) if np.isfinite(hi) else 1.0
 
 
 def balanced_matrices(mats, T):

@@ -200,6 +200,42 @@ def verification_report(rows, rtol, raise_on_failure):
     return report
 
 def verify_pair(self, p, rtol):
+    """The rows of `Certificate.verify` for one pair."""
+    return verify_pairs(self, [p], rtol)[0]
+
+
+def verify_pairs(self, pairs, rtol):
+    """The rows of `Certificate.verify` for each of ``pairs`` (a list of
+    row lists, in the order of ``pairs``).
+
+    The side checks are made pair by pair; the eigenvalues and spectral
+    norms of (L1)-(L3) are computed for all pairs whose matrices have
+    the same shapes at once, as stacks (numpy's batched ``eigvalsh``
+    and ``svd`` run the same LAPACK routine on each matrix, so every
+    number is the one the pair alone gives; tested in
+    tests/test_certificate_verify_batch.py).  With 10,000 pairs the
+    per-call overhead of 15 small LAPACK calls per pair was most of
+    `Certificate.verify`.
+    """
+    out, todo = [], {}
+    for k, p in enumerate(pairs):
+        rows, inputs = _side_checks(self, p, rtol)
+        out.append(rows)
+        if inputs is not None:
+            mats, Mb, unit, U, W = inputs
+            key = (Mb.shape, mats.C.shape, mats.E.shape, U.shape)
+            todo.setdefault(key, []).append((k, p, mats, Mb, unit, U, W))
+    for group in todo.values():
+        for (k, p, *_), lmi_rows in zip(group, _lmi_rows(group, rtol)):
+            out[k].extend(lmi_rows)
+    return out
+
+
+def _side_checks(self, p, rtol):
+    """The rows of one pair before (L1)-(L3) (shapes, finiteness,
+    symmetry, signs, m, affine rows) and the inputs of its LMI checks
+    ``(mats, Mbar, unit, U, W)`` (None when the shapes or values do not
+    allow them)."""
     rows = []
     J = self.joints[p]
     lifted = bool(self.lifted[p])
@@ -209,17 +245,17 @@ def verify_pair(self, p, rtol):
         U = np.array(self.U[p], dtype=float)
         W = np.array(self.W[p], dtype=float)
     except (TypeError, ValueError, KeyError):
-        return [LMICheck(p, "shape", np.nan, 1.0, -np.inf, False)]
+        return [LMICheck(p, "shape", np.nan, 1.0, -np.inf, False)], None
     N = J.N
     b = np.asarray(J.Ebar).shape[0]
     shapes_ok = (M.shape == (N, N) and U.shape == (b, b)
                  and W.shape == (b, b))
     if not shapes_ok:
-        return [LMICheck(p, "shape", np.nan, 1.0, -np.inf, False)]
+        return [LMICheck(p, "shape", np.nan, 1.0, -np.inf, False)], None
     finite = bool(np.all(np.isfinite(M)) and np.isfinite(m)
                   and np.all(np.isfinite(U)) and np.all(np.isfinite(W)))
     if not finite:
-        return [LMICheck(p, "finite", np.nan, 1.0, -np.inf, False)]
+        return [LMICheck(p, "finite", np.nan, 1.0, -np.inf, False)], None
     # symmetry of M (eigvalsh would silently use one triangle)
     for name, X in (("M sym", M), ("U sym", U), ("W sym", W)):
         asym = maxabs(X - X.T)
@@ -264,25 +300,55 @@ def verify_pair(self, p, rtol):
         unit = float(np.min(tb)) ** 2
     U = 0.5 * (U + U.T)
     W = 0.5 * (W + W.T)
+    return rows, (mats, Mb, unit, U, W)
+
+
+def _norms2(X):
+    """The spectral norm of each matrix of the stack X (0 for empty
+    matrices): the largest singular value, as `norm2` gives it."""
+    if X.shape[1] == 0 or X.shape[2] == 0:
+        return np.zeros(X.shape[0])
+    return np.linalg.svd(X, compute_uv=False).max(axis=1)
+
+
+def _lmi_rows(group, rtol):
+    """The (L1)-(L3) rows of a group of pairs whose matrices have the
+    same shapes, from stacked products, eigenvalues and norms."""
+    ps = [g[1] for g in group]
+    A = np.array([g[2].A for g in group], dtype=float)
+    C = np.array([g[2].C for g in group], dtype=float)
+    E = np.array([g[2].E for g in group], dtype=float)
+    Lam = np.array([g[2].Lam for g in group], dtype=float)
+    Mb = np.array([g[3] for g in group], dtype=float)
+    unit = [g[4] for g in group]
+    U = np.array([g[5] for g in group], dtype=float)
+    W = np.array([g[6] for g in group], dtype=float)
+    Ct, Et, At = (np.swapaxes(X, 1, 2) for X in (C, E, A))
     # (L1)
-    CtC = mats.C.T @ mats.C
-    X = Mb - CtC
-    e = float(np.linalg.eigvalsh(X).min())
-    sc = max(unit, norm2(Mb), norm2(CtC))
-    rows.append(LMICheck(p, "L1", e, sc, e / sc, e >= -rtol * sc))
+    CtC = Ct @ C
+    e1 = np.linalg.eigvalsh(Mb - CtC).min(axis=1)
+    nM, nC = _norms2(Mb), _norms2(CtC)
     # (L2), strict
-    EUE = mats.E.T @ U @ mats.E
-    X = Mb - EUE
-    e = float(np.linalg.eigvalsh(X).min())
-    sc = max(unit, norm2(Mb), norm2(EUE))
-    rows.append(LMICheck(p, "L2", e, sc, e / sc, e > 0))
+    EUE = Et @ U @ E
+    e2 = np.linalg.eigvalsh(Mb - EUE).min(axis=1)
+    nU = _norms2(EUE)
     # (L3)
-    AM = mats.A.T @ Mb + Mb @ mats.A
-    EWE = mats.E.T @ W @ mats.E
-    LM = mats.Lam @ Mb
+    AM = At @ Mb + Mb @ A
+    EWE = Et @ W @ E
+    LM = Lam @ Mb
     X = AM + EWE + LM
-    X = 0.5 * (X + X.T)
-    e = -float(np.linalg.eigvalsh(X).max())
-    sc = max(unit, norm2(AM), norm2(EWE), norm2(LM))
-    rows.append(LMICheck(p, "L3", e, sc, e / sc, e >= -rtol * sc))
-    return rows
+    X = 0.5 * (X + np.swapaxes(X, 1, 2))
+    e3 = -np.linalg.eigvalsh(X).max(axis=1)
+    nA, nW, nL = _norms2(AM), _norms2(EWE), _norms2(LM)
+    out = []
+    for k, p in enumerate(ps):
+        rows = []
+        e, sc = float(e1[k]), max(unit[k], float(nM[k]), float(nC[k]))
+        rows.append(LMICheck(p, "L1", e, sc, e / sc, e >= -rtol * sc))
+        e, sc = float(e2[k]), max(unit[k], float(nM[k]), float(nU[k]))
+        rows.append(LMICheck(p, "L2", e, sc, e / sc, e > 0))
+        e = float(e3[k])
+        sc = max(unit[k], float(nA[k]), float(nW[k]), float(nL[k]))
+        rows.append(LMICheck(p, "L3", e, sc, e / sc, e >= -rtol * sc))
+        out.append(rows)
+    return out
