@@ -43,6 +43,7 @@ import math
 import numpy as np
 
 from .certificate import Certificate
+from .certificate_bounds import factors
 from .proof_bounds import upper_storage
 from .proof_rounding import next_up
 from ..errors import CertificateError, DimensionError, ModelError
@@ -430,9 +431,10 @@ class TrajectoryBound:
         self.half_lam = 0.5 * float(cert.lam)
         self.sqrt_m = next_up(math.sqrt(cert.m_max))
         self._data = {}
+        Rs = factors(cert)              # once per distinct M
         for p in cert.pairs:
             J = cert.joints[p]
-            R = cert.factor(p)          # R' R = M (Mhalf, or balanced)
+            R = Rs[p]                   # R' R = M (Mhalf, or balanced)
             F1 = R @ np.asarray(J.B1, dtype=float)
             F2 = R @ np.asarray(J.B2, dtype=float)
             # g2 c_bound, plus the remainder channel of a structured

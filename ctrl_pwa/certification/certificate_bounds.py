@@ -17,6 +17,20 @@ from .proof_rounding import next_up
 __all__ = []
 
 
+def factors(cert):
+    """``cert.factor(p)`` of every certified pair, as a dict: formed
+    once per distinct M (equal bytes give the same factor, and with
+    ``structure="common"`` all pairs share one M), not once per pair;
+    each is the array `Certificate.factor` returns, bit for bit."""
+    out, seen = {}, {}
+    for p in cert.pairs:
+        key = np.asarray(cert.M[p], dtype=float).tobytes()
+        if key not in seen:
+            seen[key] = cert.factor(p)
+        out[p] = seen[key]
+    return out
+
+
 def _nonneg_real(name, value):
     """A bound's argument as a float, finite and >= 0 (else ModelError)."""
     try:
@@ -410,9 +424,10 @@ def precision_estimate(self, S0=0.0, ubar_sup=None, x2_sup=None):
     u = float(self.ubar_sup if ubar_sup is None else ubar_sup)
     x = float(self.x2_sup if x2_sup is None else x2_sup)
     dbar = 0.0
+    Rs = factors(self)
     for p in self.pairs:
         J = self.joints[p]
-        R = self.factor(p)
+        R = Rs[p]
         dist = 0.0
         for C, b in (getattr(J, "disturbance_channels", None)
                      or [(J.C_c, J.c_bound)]):

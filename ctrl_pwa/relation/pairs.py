@@ -24,7 +24,7 @@ from .modes import check_compatible, check_pairs, mode_data
 from ..geometry.polyhedron import Polyhedron
 from ..present.tables import pairs_table
 
-__all__ = ["pair_region", "abstraction_cells", "PairReport",
+__all__ = ["pair_region", "pair_regions", "abstraction_cells", "PairReport",
            "admissible_pairs"]
 
 _SWITCHING = ("projected", "own")
@@ -144,21 +144,60 @@ def pair_region(concrete, abstraction, P, pair, *, switching="projected"):
     >>> Z.dim, Z.nconstraints
     (3, 0)
     """
+    return pair_regions(concrete, abstraction, P, [pair],
+                        switching=switching)[0]
+
+
+def pair_regions(concrete, abstraction, P, pairs, *, switching="projected"):
+    """`pair_region` of every pair of ``pairs``, in their order (an
+    extension beyond the paper, for many pairs): the systems are
+    normalised, P checked and pinv(P) formed once, not per pair, so
+    10,000 pairs cost 10,000 stacks of rows; each region is the one
+    `pair_region` gives, bit for bit.
+
+    Parameters
+    ----------
+    concrete, abstraction, P, switching
+        As for `pair_region`.
+    pairs : sequence of tuple (i, j)
+        The pairs (0-based; repeats are dropped, as `check_pairs` does).
+
+    Returns
+    -------
+    list of Polyhedron
+        In R^(n+m), one per (distinct) pair.
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> import ctrl_pwa as cp
+    >>> from ctrl_pwa.relation.pairs import pair_regions
+    >>> sys = cp.PWASystem([ct.ss(-1, 1, 1, 0)] * 2,
+    ...                    [cp.Polyhedron([[-1.0]], [0.0]),
+    ...                     cp.Polyhedron([[1.0]], [0.0])])
+    >>> Zs = pair_regions(sys, ct.ss(0, 1, 1, 0), [[1.0]], [(0, 0), (1, 0)])
+    >>> [Z.E.tolist() for Z in Zs]
+    [[[-1.0, 0.0]], [[1.0, 0.0]]]
+    """
     check_switching(switching)
     con = mode_data(concrete, "concrete")
     abs_ = mode_data(abstraction, "abstraction")
-    (i, j), = check_pairs([pair], con, abs_)
+    pairs = check_pairs(pairs, con, abs_)
     n, m = con.nstates, abs_.nstates
     P = as_P(P, n, m)
-    Xi, Xj = con.regions[i], abs_.regions[j]
-    rows = [np.hstack([Xi.E, np.zeros((Xi.nconstraints, m))])]
-    if switching == "projected":
-        Ec = Xj.E @ np.linalg.pinv(P)
-        rows.append(np.hstack([Ec, np.zeros((Xj.nconstraints, m))]))
-    else:
-        rows.append(np.hstack([np.zeros((Xj.nconstraints, n)), Xj.E]))
-    return Polyhedron(np.vstack(rows), np.concatenate([Xi.f, Xj.f]),
-                      dim=n + m)
+    Pp = np.linalg.pinv(P) if switching == "projected" else None
+    out = []
+    for i, j in pairs:
+        Xi, Xj = con.regions[i], abs_.regions[j]
+        rows = [np.hstack([Xi.E, np.zeros((Xi.nconstraints, m))])]
+        if switching == "projected":
+            Ec = Xj.E @ Pp
+            rows.append(np.hstack([Ec, np.zeros((Xj.nconstraints, m))]))
+        else:
+            rows.append(np.hstack([np.zeros((Xj.nconstraints, n)), Xj.E]))
+        out.append(Polyhedron(np.vstack(rows), np.concatenate([Xi.f, Xj.f]),
+                              dim=n + m))
+    return out
 
 
 @dataclass(frozen=True, eq=False)

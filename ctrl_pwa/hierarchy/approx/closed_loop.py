@@ -25,7 +25,7 @@ from ...simulation.integrator import io_rhs
 from ...systems.pwa_simulation import partition_neighbors
 from ...certification.certificate import Certificate
 from ...certification.pair_decay import PairTrajectoryBound
-from ...relation.pairs import pair_region
+from ...relation.pairs import pair_regions
 from ...geometry.polyhedron import Polyhedron
 from ...simulation.signals import as_signal
 from .response import ApproximateSimulationResponse
@@ -54,7 +54,8 @@ def closed_loop_field(self, pair, ubar, dist, tb):
     i, j = pair
     itf = self.interface
     n, m = self.concrete.nstates, self.P.shape[1]
-    A, B = self.concrete.As[i], self.concrete.Bs[i]
+    # A(i), B(i): the mode's own arrays (.As/.Bs copy the whole list)
+    A, B = self.concrete.A(i), self.concrete.B(i)
     # offset_i + B_i u_c,i: (I - B_i pinv(B_i)) offset_i when compensated
     off = self._residual_offsets[i]
     K, L, R, Q = itf.gains(pair)
@@ -292,12 +293,12 @@ def simulate(self, T=None, x1_0=None, x2_0=None, ubar=None,
         cert, pair0, self.joint_state(x1_0, x2_0), kappa=1.0))
     fplant = self._plant(plant)
     fields, regions = [], []
-    for p in self.pairs:
+    pair_regs = pair_regions(self._con_modes, self._abs_modes, self.P,
+                             self.pairs, switching=self.abstraction_switching)
+    for p, reg in zip(self.pairs, pair_regs):
         fields.append(self._closed_loop(p, u_sig, w_sig, tb)
                       if fplant is None else
                       self._plant_loop(p, u_sig, w_sig, tb, fplant))
-        reg = pair_region(self._con_modes, self._abs_modes, self.P, p,
-                          switching=self.abstraction_switching)
         regions.append(Polyhedron(
             np.hstack([reg.E, np.zeros((reg.nconstraints, 1))]), reg.f,
             dim=n + m + 1))

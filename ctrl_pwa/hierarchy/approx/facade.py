@@ -201,9 +201,11 @@ class ApproximateSimulation:
                 compensate_offsets=self.compensate_offsets)}
         # u_c,i = -pinv(B_i) offset_i and the residual (I - B_i B_i^+) c_i
         self.u_offset, self._residual_offsets = [], []
-        Bp = (pinv_each(concrete.Bs) if self.compensate_offsets else None)
+        # (the lists once: concrete.Bs and .offsets copy theirs per call)
+        Bs, offsets = concrete.Bs, concrete.offsets
+        Bp = (pinv_each(Bs) if self.compensate_offsets else None)
         for i in range(concrete.nmodes):
-            B, c = concrete.Bs[i], np.asarray(concrete.offsets[i], float)
+            B, c = Bs[i], np.asarray(offsets[i], float)
             uc = (-Bp[i] @ c if self.compensate_offsets
                   else np.zeros(B.shape[1]))
             self.u_offset.append(uc)
