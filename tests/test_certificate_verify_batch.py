@@ -133,3 +133,33 @@ def test_scale_spread_stacked_equals_loop():
         assert scale_spread(joints, T) == _scale_spread_loop(joints, T)
     assert scale_spread(joints, None) == _scale_spread_loop(joints,
                                                             np.ones(N))
+
+
+def _precision_estimate_loop(cert):
+    """`precision_estimate` with S0 = 0, pair by pair, written out."""
+    dbar = 0.0
+    for p in cert.pairs:
+        J = cert.joints[p]
+        R = cert.factor(p)
+        dist = 0.0
+        for C, b in J.disturbance_channels:
+            dist += float(np.linalg.norm(R @ C, 2)) * float(b)
+        dbar = max(dbar, float(np.linalg.norm(R @ J.B2, 2)) * cert.ubar_sup
+                   + dist + float(np.linalg.norm(R @ J.B1, 2)) * cert.x2_sup)
+    return max(0.0, np.sqrt(cert.m_max) + 2.0 * dbar / cert.lam)
+
+
+def test_precision_estimate_stacked_equals_loop():
+    case = cp.cases.case2()
+    asim = cp.ApproximateSimulation(case.concrete, case.abstraction,
+                                    K=case.K, L=case.L)
+    cert = asim.certify(lam=1.0)
+    assert cert.precision_estimate() == _precision_estimate_loop(cert)
+    # a structured disturbance with a remainder: two channels per pair
+    arm = cp.cases.two_link_arm(cells=3, structured=True)
+    asim = cp.ApproximateSimulation(arm.concrete, arm.abstraction, P=arm.P,
+                                    K=arm.K, L=arm.L)
+    cert = asim.certify(lam=arm.lam, ubar_sup=arm.ubar_sup,
+                        x2_sup=arm.x2_sup, s_procedure=False)
+    assert len(cert.joints[cert.pairs[0]].disturbance_channels) == 2
+    assert cert.precision_estimate() == _precision_estimate_loop(cert)

@@ -423,18 +423,53 @@ def precision_estimate(self, S0=0.0, ubar_sup=None, x2_sup=None):
     """
     u = float(self.ubar_sup if ubar_sup is None else ubar_sup)
     x = float(self.x2_sup if x2_sup is None else x2_sup)
-    dbar = 0.0
     Rs = factors(self)
+    terms = []                   # per pair: (R, [(C, b), ...], B2, B1)
     for p in self.pairs:
         J = self.joints[p]
-        R = Rs[p]
-        dist = 0.0
-        for C, b in (getattr(J, "disturbance_channels", None)
-                     or [(J.C_c, J.c_bound)]):
-            dist += norm2(R @ C) * float(b)
-        dbar = max(dbar, norm2(R @ np.asarray(J.B2, float)) * u + dist
-                   + norm2(R @ np.asarray(J.B1, float)) * x)
+        terms.append((Rs[p], [(np.asarray(C, float), float(b)) for C, b in
+                              (getattr(J, "disturbance_channels", None)
+                               or [(J.C_c, J.c_bound)])],
+                      np.asarray(J.B2, float), np.asarray(J.B1, float)))
+    dbar = _dbar_stacked(terms, u, x)
+    if dbar is None:            # shapes differ between pairs: pair by pair
+        dbar = 0.0
+        for R, chans, B2, B1 in terms:
+            dist = 0.0
+            for C, b in chans:
+                dist += norm2(R @ C) * b
+            dbar = max(dbar, norm2(R @ B2) * u + dist + norm2(R @ B1) * x)
     return max(float(S0), math.sqrt(self.m_max) + 2.0 * dbar / self.lam)
+
+
+def _dbar_stacked(terms, u, x):
+    """max over the pairs of ||R B2|| u + sum ||R C|| b + ||R B1|| x, the
+    loop of `precision_estimate`, from stacks of the products (numpy's
+    batched matmul and svd run the same BLAS/LAPACK call on each matrix,
+    and the sums are formed in the loop's order: the same number); None
+    when the pairs' shapes or channel counts differ."""
+    def shapes(t):
+        return (t[0].shape, tuple(C.shape for C, _ in t[1]), t[2].shape,
+                t[3].shape)
+    first = shapes(terms[0]) if terms else None
+    if first is None or any(shapes(t) != first for t in terms) or \
+            any(0 in s for s in (first[0], first[2], first[3])) or \
+            any(0 in s for s in first[1]):
+        return None
+    R = np.array([t[0] for t in terms])
+
+    def norms(X):
+        return np.linalg.svd(R @ X, compute_uv=False).max(axis=1)
+    dist = np.zeros(len(terms))
+    for k in range(len(first[1])):
+        C = np.array([t[1][k][0] for t in terms])
+        b = np.array([t[1][k][1] for t in terms])
+        dist = dist + norms(C) * b
+    B2 = np.array([t[2] for t in terms])
+    B1 = np.array([t[3] for t in terms])
+    vals = norms(B2) * u + dist + norms(B1) * x
+    vals = vals[~np.isnan(vals)]       # max(dbar, nan) keeps dbar
+    return max(0.0, float(vals.max())) if vals.size else 0.0
 
 
 def proven_precision(self, S0=0.0, ubar_sup=None, x2_sup=None):
