@@ -163,3 +163,44 @@ def test_precision_estimate_stacked_equals_loop():
                         x2_sup=arm.x2_sup, s_procedure=False)
     assert len(cert.joints[cert.pairs[0]].disturbance_channels) == 2
     assert cert.precision_estimate() == _precision_estimate_loop(cert)
+
+
+def _rows_by_pair(rows):
+    out = {}
+    for r in rows:
+        if r.pair is not None and r.lmi != "common":
+            out.setdefault(r.pair, []).append(
+                (r.lmi, r.value, r.scale, r.margin, r.ok))
+    return out
+
+
+def test_stacked_side_checks_equal_pair_by_pair():
+    # the side checks (symmetry, signs, m, affine rows) of all pairs at
+    # once against the per-pair path (one pair per call), on a sound and
+    # on a tampered certificate (asymmetric M on one pair, a negative
+    # multiplier on another)
+    from ctrl_pwa.certification.certificate_verify import verify_pair
+    case = cp.cases.case2()
+    asim = cp.ApproximateSimulation(case.concrete, case.abstraction,
+                                    K=case.K, L=case.L)
+    cert = asim.certify(lam=1.0)
+    M = dict(cert.M)
+    p0, p1 = cert.pairs[0], cert.pairs[2]
+    Mx = np.array(M[p0], dtype=float)
+    Mx[0, 1] += 1e-3
+    M[p0] = Mx
+    U = dict(cert.U)
+    Ux = np.array(U[p1], dtype=float)
+    if Ux.size:
+        Ux[0, 0] = -0.5
+    U[p1] = Ux
+    bad = dataclasses.replace(cert, M=M, U=U, structure="per_pair")
+    for c in (cert, bad):
+        rtol = 1e-9
+        whole = _rows_by_pair(c.verify(rtol=rtol,
+                                       raise_on_failure=False).rows)
+        for p in c.pairs:
+            assert whole[p] == _rows_by_pair(verify_pair(c, p, rtol))[p]
+    failed = {(r.pair, r.lmi) for r in bad.verify(
+        raise_on_failure=False).rows if not r.ok}
+    assert (p0, "M sym") in failed

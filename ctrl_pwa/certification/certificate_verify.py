@@ -218,8 +218,10 @@ def verify_pairs(self, pairs, rtol):
     `Certificate.verify`.
     """
     out, todo = [], {}
+    side = _side_checks_stacked(self, pairs, rtol)
     for k, p in enumerate(pairs):
-        rows, inputs = _side_checks(self, p, rtol)
+        rows, inputs = (_side_checks(self, p, rtol) if side is None
+                        else side[k])
         out.append(rows)
         if inputs is not None:
             mats, Mb, unit, U, W = inputs
@@ -301,6 +303,82 @@ def _side_checks(self, p, rtol):
     U = 0.5 * (U + U.T)
     W = 0.5 * (W + W.T)
     return rows, (mats, Mb, unit, U, W)
+
+
+def _side_checks_stacked(self, pairs, rtol):
+    """`_side_checks` of every pair, the maxima and minima taken over
+    stacks (exact operations: the same numbers as pair by pair), when
+    all pairs' M, U, W have one shape each, are finite and their joints
+    one N; else None (the pair-by-pair checks then run)."""
+    if len(pairs) < 2:
+        return None
+    try:
+        M = np.array([np.asarray(self.M[p], dtype=float) for p in pairs])
+        m = np.array([float(self.m[p]) for p in pairs])
+        U = np.array([np.asarray(self.U[p], dtype=float) for p in pairs])
+        W = np.array([np.asarray(self.W[p], dtype=float) for p in pairs])
+    except (TypeError, ValueError, KeyError):
+        return None
+    Js = [self.joints[p] for p in pairs]
+    N = Js[0].N
+    if M.ndim != 3 or U.ndim != 3 or W.ndim != 3 or \
+            any(J.N != N for J in Js) or M.shape[1:] != (N, N):
+        return None
+    Ebars = [np.asarray(J.Ebar, dtype=float) for J in Js]
+    b = U.shape[1]
+    if U.shape[1:] != (b, b) or W.shape[1:] != (b, b) or \
+            any(E.shape != (b, N + 1) for E in Ebars):
+        return None
+    if not (np.all(np.isfinite(M)) and np.all(np.isfinite(m))
+            and np.all(np.isfinite(U)) and np.all(np.isfinite(W))):
+        return None
+
+    def amax(X):            # maxabs of each matrix of the stack
+        return np.abs(X).max(axis=(1, 2)) if X[0].size else \
+            np.zeros(len(X))
+    sym = [(name, amax(X - np.swapaxes(X, 1, 2)), np.maximum(1.0, amax(X)))
+           for name, X in (("M sym", M), ("U sym", U), ("W sym", W))]
+    sgn = [(name, X.min(axis=(1, 2)) if X[0].size else np.zeros(len(X)),
+            np.maximum(1.0, amax(X))) for name, X in (("U>=0", U),
+                                                      ("W>=0", W))]
+    sc_m = np.maximum(1.0, amax(M))
+    aff = np.array([E[:, N] != 0.0 for E in Ebars]).reshape(len(pairs), b)
+    absU, absW = np.abs(U), np.abs(W)
+    out = []
+    for k, p in enumerate(pairs):
+        rows = []
+        for name, asym, sc in sym:
+            a, c = float(asym[k]), float(sc[k])
+            rows.append(LMICheck(p, name, -a, c, -a / c, a <= rtol * c))
+        for name, lo, sc in sgn:
+            a, c = float(lo[k]), float(sc[k])
+            rows.append(LMICheck(p, name, a, c, a / c, a >= -rtol * c))
+        lifted = bool(self.lifted[p])
+        mk, c = float(m[k]), float(sc_m[k])
+        rows.append(LMICheck(p, "m", mk, c, mk / c,
+                             (mk > 0) if lifted else (mk == 0.0)))
+        if not lifted and np.any(aff[k]):
+            r = aff[k]
+            bad = max(float(absU[k][r, :].max()), float(absU[k][:, r].max()),
+                      float(absW[k][r, :].max()), float(absW[k][:, r].max()))
+            rows.append(LMICheck(p, "affine rows", -bad, 1.0, -bad,
+                                 bad == 0.0))
+        lam_p = (float(self.lam) if self.pair_lam is None
+                 else float(self.pair_lam[p]))
+        mats = lmi_matrices(Js[k], lam_p, lifted)
+        Mb = self.Mbar(p)
+        Mb = 0.5 * (Mb + Mb.T)
+        unit = 1.0
+        if self.balance is not None:            # congruence by Tb
+            T = np.asarray(self.balance, dtype=float)
+            tb = np.append(T, 1.0) if lifted else T
+            mats = balanced_matrices(mats, T)
+            Mb = Mb * tb[:, None] * tb[None, :]
+            unit = float(np.min(tb)) ** 2
+        Uk, Wk = U[k], W[k]
+        out.append((rows, (mats, Mb, unit, 0.5 * (Uk + Uk.T),
+                           0.5 * (Wk + Wk.T))))
+    return out
 
 
 def _norms2(X):
