@@ -58,6 +58,12 @@ construction, certify (constraint generation) and the proof, the rounds,
 the Clarabel fallbacks the loop counted, and the iterations and status of
 every block_sdp master.
 
+``--huge`` (issue 23, item 3) runs the 10,000-mode instances of
+benchmarks/bench_huge.py (the two-link arm on a 100x100 grid, 10,000
+strips in R^8), one child process each, and prints the CPU seconds of
+every stage, the peak RSS, the simulation against every bound and, for
+the strips, the common-Lyapunov check of the instance.
+
 OpenBLAS threads are pinned to 1 (``OPENBLAS_NUM_THREADS=1``) unless set:
 on a shared 2-core machine multithreaded BLAS made every small LQR solve
 ~10x slower.
