@@ -12,9 +12,9 @@ versions of the code).
 
 import time
 
-import numpy as np
+import bench_scale as bs      # first: it pins the BLAS threads before numpy
 
-import bench_scale as bs
+import numpy as np  # noqa: E402
 
 
 def rss_mb():
