@@ -204,3 +204,20 @@ def test_stacked_side_checks_equal_pair_by_pair():
     failed = {(r.pair, r.lmi) for r in bad.verify(
         raise_on_failure=False).rows if not r.ok}
     assert (p0, "M sym") in failed
+
+
+def test_stacked_side_checks_ragged_pairs():
+    # strips: the two end cells have one facet row, the others two, so
+    # U and W come in two shapes; each shape is its own stack
+    from ctrl_pwa.certification.certificate_verify import verify_pair
+    con, absys, _ = family_instance("strips", 12, 4, 0, 30.0)
+    asim = cp.ApproximateSimulation(con, absys)
+    joints = [asim.joint(*p) for p in asim.pairs]
+    cert = certify_constraint_generation(joints, 0.5)
+    shapes = {np.shape(cert.U[p]) for p in cert.pairs}
+    assert len(shapes) > 1
+    rtol = 1e-9
+    whole = _rows_by_pair(cert.verify(rtol=rtol,
+                                      raise_on_failure=False).rows)
+    for p in cert.pairs:
+        assert whole[p] == _rows_by_pair(verify_pair(cert, p, rtol))[p]

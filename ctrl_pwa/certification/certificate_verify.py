@@ -218,9 +218,22 @@ def verify_pairs(self, pairs, rtol):
     `Certificate.verify`.
     """
     out, todo = [], {}
-    side = _side_checks_stacked(self, pairs, rtol)
+    # the side checks from stacks, one stack per shape of (M, U, W) (the
+    # end cells of a partition have fewer rows, so fewer multipliers)
+    side, by_shape = [None] * len(pairs), {}
     for k, p in enumerate(pairs):
-        rows, inputs = (_side_checks(self, p, rtol) if side is None
+        try:
+            key = (np.shape(self.M[p]), np.shape(self.U[p]),
+                   np.shape(self.W[p]))
+        except (TypeError, ValueError, KeyError):
+            continue                    # the per-pair checks report it
+        by_shape.setdefault(key, []).append(k)
+    for ks in by_shape.values():
+        res = _side_checks_stacked(self, [pairs[k] for k in ks], rtol)
+        for k, r in zip(ks, res or ()):
+            side[k] = r
+    for k, p in enumerate(pairs):
+        rows, inputs = (_side_checks(self, p, rtol) if side[k] is None
                         else side[k])
         out.append(rows)
         if inputs is not None:
