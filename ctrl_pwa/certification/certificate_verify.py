@@ -200,6 +200,57 @@ def verification_report(rows, rtol, raise_on_failure):
     return report
 
 def verify_pair(self, p, rtol):
+    """The rows of `Certificate.verify` for one pair."""
+    return verify_pairs(self, [p], rtol)[0]
+
+
+def verify_pairs(self, pairs, rtol):
+    """The rows of `Certificate.verify` for each of ``pairs`` (a list of
+    row lists, in the order of ``pairs``).
+
+    The side checks are made pair by pair; the eigenvalues and spectral
+    norms of (L1)-(L3) are computed for all pairs whose matrices have
+    the same shapes at once, as stacks (numpy's batched ``eigvalsh``
+    and ``svd`` run the same LAPACK routine on each matrix, so every
+    number is the one the pair alone gives; tested in
+    tests/test_certificate_verify_batch.py).  With 10,000 pairs the
+    per-call overhead of 15 small LAPACK calls per pair was most of
+    `Certificate.verify`.
+    """
+    out, todo = [], {}
+    # the side checks from stacks, one stack per shape of (M, U, W) (the
+    # end cells of a partition have fewer rows, so fewer multipliers)
+    side, by_shape = [None] * len(pairs), {}
+    for k, p in enumerate(pairs):
+        try:
+            key = (np.shape(self.M[p]), np.shape(self.U[p]),
+                   np.shape(self.W[p]))
+        except (TypeError, ValueError, KeyError):
+            continue                    # the per-pair checks report it
+        by_shape.setdefault(key, []).append(k)
+    for ks in by_shape.values():
+        res = _side_checks_stacked(self, [pairs[k] for k in ks], rtol)
+        for k, r in zip(ks, res or ()):
+            side[k] = r
+    for k, p in enumerate(pairs):
+        rows, inputs = (_side_checks(self, p, rtol) if side[k] is None
+                        else side[k])
+        out.append(rows)
+        if inputs is not None:
+            mats, Mb, unit, U, W = inputs
+            key = (Mb.shape, mats.C.shape, mats.E.shape, U.shape)
+            todo.setdefault(key, []).append((k, p, mats, Mb, unit, U, W))
+    for group in todo.values():
+        for (k, p, *_), lmi_rows in zip(group, _lmi_rows(group, rtol)):
+            out[k].extend(lmi_rows)
+    return out
+
+
+def _side_checks(self, p, rtol):
+    """The rows of one pair before (L1)-(L3) (shapes, finiteness,
+    symmetry, signs, m, affine rows) and the inputs of its LMI checks
+    ``(mats, Mbar, unit, U, W)`` (None when the shapes or values do not
+    allow them)."""
     rows = []
     J = self.joints[p]
     lifted = bool(self.lifted[p])
@@ -209,17 +260,17 @@ def verify_pair(self, p, rtol):
         U = np.array(self.U[p], dtype=float)
         W = np.array(self.W[p], dtype=float)
     except (TypeError, ValueError, KeyError):
-        return [LMICheck(p, "shape", np.nan, 1.0, -np.inf, False)]
+        return [LMICheck(p, "shape", np.nan, 1.0, -np.inf, False)], None
     N = J.N
     b = np.asarray(J.Ebar).shape[0]
     shapes_ok = (M.shape == (N, N) and U.shape == (b, b)
                  and W.shape == (b, b))
     if not shapes_ok:
-        return [LMICheck(p, "shape", np.nan, 1.0, -np.inf, False)]
+        return [LMICheck(p, "shape", np.nan, 1.0, -np.inf, False)], None
     finite = bool(np.all(np.isfinite(M)) and np.isfinite(m)
                   and np.all(np.isfinite(U)) and np.all(np.isfinite(W)))
     if not finite:
-        return [LMICheck(p, "finite", np.nan, 1.0, -np.inf, False)]
+        return [LMICheck(p, "finite", np.nan, 1.0, -np.inf, False)], None
     # symmetry of M (eigvalsh would silently use one triangle)
     for name, X in (("M sym", M), ("U sym", U), ("W sym", W)):
         asym = maxabs(X - X.T)
@@ -264,25 +315,131 @@ def verify_pair(self, p, rtol):
         unit = float(np.min(tb)) ** 2
     U = 0.5 * (U + U.T)
     W = 0.5 * (W + W.T)
+    return rows, (mats, Mb, unit, U, W)
+
+
+def _side_checks_stacked(self, pairs, rtol):
+    """`_side_checks` of every pair, the maxima and minima taken over
+    stacks (exact operations: the same numbers as pair by pair), when
+    all pairs' M, U, W have one shape each, are finite and their joints
+    one N; else None (the pair-by-pair checks then run)."""
+    if len(pairs) < 2:
+        return None
+    try:
+        M = np.array([np.asarray(self.M[p], dtype=float) for p in pairs])
+        m = np.array([float(self.m[p]) for p in pairs])
+        U = np.array([np.asarray(self.U[p], dtype=float) for p in pairs])
+        W = np.array([np.asarray(self.W[p], dtype=float) for p in pairs])
+    except (TypeError, ValueError, KeyError):
+        return None
+    Js = [self.joints[p] for p in pairs]
+    N = Js[0].N
+    if M.ndim != 3 or U.ndim != 3 or W.ndim != 3 or \
+            any(J.N != N for J in Js) or M.shape[1:] != (N, N):
+        return None
+    Ebars = [np.asarray(J.Ebar, dtype=float) for J in Js]
+    b = U.shape[1]
+    if U.shape[1:] != (b, b) or W.shape[1:] != (b, b) or \
+            any(E.shape != (b, N + 1) for E in Ebars):
+        return None
+    if not (np.all(np.isfinite(M)) and np.all(np.isfinite(m))
+            and np.all(np.isfinite(U)) and np.all(np.isfinite(W))):
+        return None
+
+    def amax(X):            # maxabs of each matrix of the stack
+        return np.abs(X).max(axis=(1, 2)) if X[0].size else \
+            np.zeros(len(X))
+    sym = [(name, amax(X - np.swapaxes(X, 1, 2)), np.maximum(1.0, amax(X)))
+           for name, X in (("M sym", M), ("U sym", U), ("W sym", W))]
+    sgn = [(name, X.min(axis=(1, 2)) if X[0].size else np.zeros(len(X)),
+            np.maximum(1.0, amax(X))) for name, X in (("U>=0", U),
+                                                      ("W>=0", W))]
+    sc_m = np.maximum(1.0, amax(M))
+    aff = np.array([E[:, N] != 0.0 for E in Ebars]).reshape(len(pairs), b)
+    absU, absW = np.abs(U), np.abs(W)
+    out = []
+    for k, p in enumerate(pairs):
+        rows = []
+        for name, asym, sc in sym:
+            a, c = float(asym[k]), float(sc[k])
+            rows.append(LMICheck(p, name, -a, c, -a / c, a <= rtol * c))
+        for name, lo, sc in sgn:
+            a, c = float(lo[k]), float(sc[k])
+            rows.append(LMICheck(p, name, a, c, a / c, a >= -rtol * c))
+        lifted = bool(self.lifted[p])
+        mk, c = float(m[k]), float(sc_m[k])
+        rows.append(LMICheck(p, "m", mk, c, mk / c,
+                             (mk > 0) if lifted else (mk == 0.0)))
+        if not lifted and np.any(aff[k]):
+            r = aff[k]
+            bad = max(float(absU[k][r, :].max()), float(absU[k][:, r].max()),
+                      float(absW[k][r, :].max()), float(absW[k][:, r].max()))
+            rows.append(LMICheck(p, "affine rows", -bad, 1.0, -bad,
+                                 bad == 0.0))
+        lam_p = (float(self.lam) if self.pair_lam is None
+                 else float(self.pair_lam[p]))
+        mats = lmi_matrices(Js[k], lam_p, lifted)
+        Mb = self.Mbar(p)
+        Mb = 0.5 * (Mb + Mb.T)
+        unit = 1.0
+        if self.balance is not None:            # congruence by Tb
+            T = np.asarray(self.balance, dtype=float)
+            tb = np.append(T, 1.0) if lifted else T
+            mats = balanced_matrices(mats, T)
+            Mb = Mb * tb[:, None] * tb[None, :]
+            unit = float(np.min(tb)) ** 2
+        Uk, Wk = U[k], W[k]
+        out.append((rows, (mats, Mb, unit, 0.5 * (Uk + Uk.T),
+                           0.5 * (Wk + Wk.T))))
+    return out
+
+
+def _norms2(X):
+    """The spectral norm of each matrix of the stack X (0 for empty
+    matrices): the largest singular value, as `norm2` gives it."""
+    if X.shape[1] == 0 or X.shape[2] == 0:
+        return np.zeros(X.shape[0])
+    return np.linalg.svd(X, compute_uv=False).max(axis=1)
+
+
+def _lmi_rows(group, rtol):
+    """The (L1)-(L3) rows of a group of pairs whose matrices have the
+    same shapes, from stacked products, eigenvalues and norms."""
+    ps = [g[1] for g in group]
+    A = np.array([g[2].A for g in group], dtype=float)
+    C = np.array([g[2].C for g in group], dtype=float)
+    E = np.array([g[2].E for g in group], dtype=float)
+    Lam = np.array([g[2].Lam for g in group], dtype=float)
+    Mb = np.array([g[3] for g in group], dtype=float)
+    unit = [g[4] for g in group]
+    U = np.array([g[5] for g in group], dtype=float)
+    W = np.array([g[6] for g in group], dtype=float)
+    Ct, Et, At = (np.swapaxes(X, 1, 2) for X in (C, E, A))
     # (L1)
-    CtC = mats.C.T @ mats.C
-    X = Mb - CtC
-    e = float(np.linalg.eigvalsh(X).min())
-    sc = max(unit, norm2(Mb), norm2(CtC))
-    rows.append(LMICheck(p, "L1", e, sc, e / sc, e >= -rtol * sc))
+    CtC = Ct @ C
+    e1 = np.linalg.eigvalsh(Mb - CtC).min(axis=1)
+    nM, nC = _norms2(Mb), _norms2(CtC)
     # (L2), strict
-    EUE = mats.E.T @ U @ mats.E
-    X = Mb - EUE
-    e = float(np.linalg.eigvalsh(X).min())
-    sc = max(unit, norm2(Mb), norm2(EUE))
-    rows.append(LMICheck(p, "L2", e, sc, e / sc, e > 0))
+    EUE = Et @ U @ E
+    e2 = np.linalg.eigvalsh(Mb - EUE).min(axis=1)
+    nU = _norms2(EUE)
     # (L3)
-    AM = mats.A.T @ Mb + Mb @ mats.A
-    EWE = mats.E.T @ W @ mats.E
-    LM = mats.Lam @ Mb
+    AM = At @ Mb + Mb @ A
+    EWE = Et @ W @ E
+    LM = Lam @ Mb
     X = AM + EWE + LM
-    X = 0.5 * (X + X.T)
-    e = -float(np.linalg.eigvalsh(X).max())
-    sc = max(unit, norm2(AM), norm2(EWE), norm2(LM))
-    rows.append(LMICheck(p, "L3", e, sc, e / sc, e >= -rtol * sc))
-    return rows
+    X = 0.5 * (X + np.swapaxes(X, 1, 2))
+    e3 = -np.linalg.eigvalsh(X).max(axis=1)
+    nA, nW, nL = _norms2(AM), _norms2(EWE), _norms2(LM)
+    out = []
+    for k, p in enumerate(ps):
+        rows = []
+        e, sc = float(e1[k]), max(unit[k], float(nM[k]), float(nC[k]))
+        rows.append(LMICheck(p, "L1", e, sc, e / sc, e >= -rtol * sc))
+        e, sc = float(e2[k]), max(unit[k], float(nM[k]), float(nU[k]))
+        rows.append(LMICheck(p, "L2", e, sc, e / sc, e > 0))
+        e = float(e3[k])
+        sc = max(unit[k], float(nA[k]), float(nW[k]), float(nL[k]))
+        rows.append(LMICheck(p, "L3", e, sc, e / sc, e >= -rtol * sc))
+        out.append(rows)
+    return out
