@@ -43,6 +43,7 @@ from ..errors import ReachError
 from .reach_result import ReachBound, ReachWindow
 from .reach_tube import (ReachRun, covering_directions, exact_stretch,
                          initial_entry)
+from .reach_sets import polytope_window
 from .reach_windows import (comparison_run, cover_window, entry_storage,
                             x2_fixed_until)
 
@@ -57,8 +58,9 @@ REEXPORTED = (ReachBound, ReachWindow, covering_directions)
 
 #: Window covers of `reach_bound`: the mismatch cover (Lemma R6), the
 #: comparison bound restarted at each window's entry (Lemma R7) and the
-#: comparison bound from t = 0 over the reachable pairs (Lemma R8).
-COVERS = ("mismatch", "trajectory", "trajectory_t0")
+#: comparison bound from t = 0 over the reachable pairs (Lemma R8) and the
+#: template-polytope enclosure with guard splitting (Lemma R9).
+COVERS = ("mismatch", "trajectory", "trajectory_t0", "polytope")
 
 
 def reach_bound(asim, T, x1_0, x2_0, ubar, *, dt=None, n_dirs=64,
@@ -161,11 +163,12 @@ def reach_bound(asim, T, x1_0, x2_0, ubar, *, dt=None, n_dirs=64,
         else:
             tb = asim.trajectory_bound_of(cert)
     use_mismatch = "mismatch" in covers
+    use_poly = "polytope" in covers
     max_steps = (K + 1 if max_window is None
                  else max(int(math.ceil(float(max_window) / run.h)), 1))
     nan = np.full(K, np.nan)
     out = dict(tube=nan.copy(), mismatch=nan.copy(), trajectory=nan.copy(),
-               trajectory_t0=nan.copy(),
+               trajectory_t0=nan.copy(), polytope=nan.copy(),
                node=np.zeros(K + 1), worst=np.zeros(K + 1, int),
                support=np.zeros(K + 1, bool),
                sound=np.zeros(K, bool),
@@ -174,11 +177,12 @@ def reach_bound(asim, T, x1_0, x2_0, ubar, *, dt=None, n_dirs=64,
     tb_win = tb if "trajectory" in covers else None
     start = entry
     windows = []
-    t_tube = t_win = 0.0
+    t_tube = t_win = t_poly = 0.0
     k = 0
     while k < K:
         ts = _time.perf_counter()
-        kend, box, _, _ = exact_stretch(run, k, entry, out)
+        c0 = int(run.cnode[k])
+        kend, box, h_end, sl_end = exact_stretch(run, k, entry, out)
         t_tube += _time.perf_counter() - ts
         if kend >= K:
             break
@@ -186,6 +190,17 @@ def reach_bound(asim, T, x1_0, x2_0, ubar, *, dt=None, n_dirs=64,
         k, entry, win = cover_window(run, kend, box, out, use_mismatch,
                                      tb_win, cert, max_steps)
         t_win += _time.perf_counter() - ts
+        if use_poly:
+            ts = _time.perf_counter()
+            kz, ez = polytope_window(run, kend, run.directions([c0]),
+                                     sl_end, h_end, out, max_steps)
+            t_poly += _time.perf_counter() - ts
+            if ez is not None:
+                # the polytope cover hands back to the exact tube: the
+                # tube restarts from its enclosure (Lemma R9)
+                k, entry = kz, ez
+                win["t1"] = run.grid[kz]
+                out["inwin"][kz:] = False
         windows.append(win)
     ts = _time.perf_counter()
     if tb is not None and "trajectory_t0" in covers:
@@ -207,6 +222,7 @@ def reach_bound(asim, T, x1_0, x2_0, ubar, *, dt=None, n_dirs=64,
     s_ok = np.arange(K) < kf
     inwin = out["inwin"]
     sound_c = {"tube": ~inwin & out["sound"] & np.isfinite(out["tube"]),
+               "polytope": np.isfinite(out["polytope"]),
                "mismatch": np.isfinite(out["mismatch"]),
                "trajectory": np.isfinite(out["trajectory"]) & s_ok,
                "trajectory_t0": np.isfinite(out["trajectory_t0"]) & s_ok}
@@ -268,6 +284,7 @@ def reach_bound(asim, T, x1_0, x2_0, ubar, *, dt=None, n_dirs=64,
                                 max_bound=mb, reason=reason,
                                 segments=[tuple(g) for g in segs]))
     cost = dict(nominal_run=t_run, tube=t_tube, windows=t_win,
+                polytope=t_poly,
                 total=_time.perf_counter() - t_all)
     covers_out = {c: out[c] for c in ("tube",) + COVERS}
     return ReachBound(time=grid, bound=bound, step_bound=step,
