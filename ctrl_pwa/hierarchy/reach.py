@@ -50,7 +50,7 @@ from .reach_windows import (comparison_run, cover_window, entry_storage,
 # ReachBound, ReachWindow (reach_result) and covering_directions
 # (reach_tube) are imported here for the users of this module; their owners
 # export them.
-__all__ = ["reach_bound", "COVERS", "ReachMargins", "reach_margins",
+__all__ = ["reach_bound", "COVERS", "DEFAULT_COVERS", "ReachMargins", "reach_margins",
            "reach_guarantee"]
 
 #: Names this module shows for its users although other modules own them.
@@ -61,11 +61,15 @@ REEXPORTED = (ReachBound, ReachWindow, covering_directions)
 #: comparison bound from t = 0 over the reachable pairs (Lemma R8) and the
 #: template-polytope enclosure with guard splitting (Lemma R9).
 COVERS = ("mismatch", "trajectory", "trajectory_t0", "polytope")
+#: The covers `reach_bound` uses by default: the polytope cover is asked
+#: for by name (measured on Case 2 it grows past the others within 0.1 s
+#: of the window and costs 10-20 s; docs page "Reachable tubes").
+DEFAULT_COVERS = ("mismatch", "trajectory", "trajectory_t0")
 
 
 def reach_bound(asim, T, x1_0, x2_0, ubar, *, dt=None, n_dirs=64,
                 initial_set=None, certificate=None, decay=None,
-                covers=COVERS, max_window=None, **solver_opts):
+                covers=DEFAULT_COVERS, max_window=None, **solver_opts):
     """A bound on ||e(t)|| for every admissible disturbance, exact along
     the nominal pairs and sound across switching (an extension beyond the
     paper; docs page "Reachable tubes").  Usually called as
@@ -93,7 +97,9 @@ def reach_bound(asim, T, x1_0, x2_0, ubar, *, dt=None, n_dirs=64,
     decay : PairDecay, optional
         Per-pair rates for the comparison covers (`pair_decay_rates`).
     covers : sequence of str
-        Window covers to use, from `COVERS`; ``()`` leaves the windows
+        Window covers to use, from `COVERS` (default `DEFAULT_COVERS`:
+        all but ``"polytope"``, the enclosure with guard splitting of
+        Lemma R9, which is asked for by name); ``()`` leaves the windows
         uncovered (``sound`` False there, the bound there is the tube along
         the nominal pairs).
     max_window : float, optional

@@ -33,6 +33,9 @@ EXIT_STEPS = 20
 #: Template reset period in steps: the moving directions Phi^-T D are
 #: replaced by the entry's directions (a re-wrap) this often.
 RESET_STEPS = 40
+#: The cover gives up once the enclosure's radius has grown this much
+#: since the window's entry (measured on Case 2: it then only grows).
+GROWTH = 10.0
 #: Every TEMPLATE_STRIDE-th output direction (and its derivative row) of
 #: the tube enters the polytope's template.
 TEMPLATE_STRIDE = 4
@@ -45,8 +48,20 @@ class PolytopeSet:
     rho >= sup ||x|| over the set; `support` gives proven upper bounds."""
 
     def __init__(self, G, g, rho, V=None):
-        self.G = np.asarray(G, float)
-        self.g = np.asarray(g, float)
+        G = np.asarray(G, float)
+        g = np.asarray(g, float)
+        # one row per normal (the smallest bound): repeated rows would make
+        # the dual systems of `certified_support` singular
+        nr = np.linalg.norm(G, axis=1)
+        Gu = G / nr[:, None]
+        _, inv = np.unique(np.round(Gu, 10), axis=0, return_inverse=True)
+        inv = inv.reshape(-1)
+        gu = g / nr
+        best = np.full(inv.max() + 1, np.inf)
+        np.minimum.at(best, inv, gu)
+        first = np.unique(inv, return_index=True)[1]
+        self.G = Gu[first]
+        self.g = best
         self.rho = float(rho)
         self.kind = "polytope"
         self.V = vertices(self.G, self.g) if V is None else V
@@ -188,14 +203,20 @@ def polytope_window(run, kw, dirs, sl, H0, out, max_steps):
     keep = sel[keep]
     H = (H0 / column_norms(dirs))[keep]
     D0 = D
-    hb = np.concatenate([H0[sl["e+"]], H0[sl["e-"]]])
+    # fixed rows: the box (the radius rho of (d)) and every output row
+    # C' zeta (the node bound reads them without wrapping)
+    no = column_norms(dirs[:, sl["out"]])
+    Bx = np.hstack([Bx, dirs[:, sl["out"]] / no])
+    hb = np.concatenate([H0[sl["e+"]], H0[sl["e-"]], H0[sl["out"]] / no])
     Zc = nom.C.T @ run.Z.T
     nC = float(np.linalg.norm(nom.C, 2))
-    box_r = np.maximum(hb[:n], hb[n:])
+    box_r = np.maximum(hb[:n], hb[n:2 * n])
     rho = float(np.linalg.norm(np.maximum(box_r, 0.0)))
     Pset = PolytopeSet(np.vstack([D.T, Bx.T]), np.concatenate([H, hb]), rho)
     B_prev = _node_bound(run, kw, Pset, Zc)
+    rho0 = rho
     calm = 0
+    anchor = None
     k = kw
     since = 0
     while k < run.K and k - kw < max_steps:
@@ -271,38 +292,37 @@ def polytope_window(run, kw, dirs, sl, H0, out, max_steps):
                 sc = column_norms(np.linalg.solve(E_c.T, D))
                 vals[:Dn.shape[1]] = np.minimum(vals[:Dn.shape[1]], H / sc)
             vals = vals + cb * F.w_support(Dall)
+            # the fixed rows lazily from the anchor (the set where the
+            # nominal-class stretch began): h_anchor(Phi'^m f) + the
+            # disturbance's sum, as the tube's sweep (no wrapping)
+            if anchor is None or anchor[0] != c:
+                anchor = [c, Pset, Bx.copy(), np.zeros(Bx.shape[1])]
+            anchor[3] = anchor[3] + cb * F.w_support(anchor[2])
+            anchor[2] = F.E.T @ anchor[2]
+            nd = Dn.shape[1]
+            vals[nd:] = np.minimum(vals[nd:], anchor[1].support(anchor[2])
+                                   + anchor[3])
             eps = 0.0
         else:
-            vals = np.full(Dall.shape[1], -np.inf)
-            done_c = False
-            for q in R:
-                F = flow(q)
-                if run.cls[q] == c and smooth:
-                    # the nominal class: the whole set (a superset of its
-                    # pieces), once
-                    if done_c:
-                        continue
-                    done_c = True
-                    piece = Pset
-                else:
-                    piece = _piece(run, k, Pset, q, S, xd, x2d)
-                v = (piece.support(F.E.T @ Dall) + (F.M @ g0[q]) @ Dall
-                     + F.kappa * h * Gh[q] + cb * F.w_support(Dall))
-                vals = np.maximum(vals, v)
+            anchor = None
             Ghm = max(Gh[q] for q in R)
             eps = h * h * L * S + 2.0 * h * Ghm
+            vals = np.full(Dall.shape[1], -np.inf)
+            for X, (q,), mixed in _pieces(run, k, Pset, R, S, xd, x2d, c,
+                                          smooth):
+                F = flow(q)
+                v = (X.support(F.E.T @ Dall) + (F.M @ g0[q]) @ Dall
+                     + F.kappa * h * Gh[q] + cb * F.w_support(Dall)
+                     + (eps if mixed else 0.0))
+                vals = np.maximum(vals, v)
+            eps = 0.0
         vals = vals + eps
         if not np.all(np.isfinite(vals)):
-            print("DBG", k, R, single, np.flatnonzero(~np.isfinite(vals))[:5], rho, Pset.V.shape)
             return k, None
         Dn_cnt = Dn.shape[1]
-        import os
-        if os.environ.get("ZDBG") and k - kw < 12:
-            print("DBG", k, R, single, "eps", eps, "rho", rho, "V", Pset.V.shape,
-                  "S", S, "maxH", float(np.max(vals)), "g0", [float(np.linalg.norm(g0[q])) for q in R], [Gh[q] for q in R])
         H, hb = vals[:Dn_cnt], vals[Dn_cnt:]
         D = Dn
-        box_r = np.maximum(np.maximum(hb[:n], hb[n:]), 0.0)
+        box_r = np.maximum(np.maximum(hb[:n], hb[n:2 * n]), 0.0)
         rho_new = float(np.linalg.norm(box_r))
         G_new = np.vstack([D.T, Bx.T])
         g_new = np.concatenate([H, hb])
@@ -313,6 +333,9 @@ def polytope_window(run, kw, dirs, sl, H0, out, max_steps):
                            V=vertices(G_new, g_new, x0))
         rho = rho_new
         B1 = _node_bound(run, k + 1, Pset, Zc)
+        if rho > GROWTH * max(rho0, cb * h * (k + 1 - kw)):
+            # the enclosure has blown up: it would only cost from here
+            return k, None
         de = np.linalg.norm(run.de[:, k:k + 2], axis=0)
         Ge = (max(de) + float(np.linalg.norm(run.de[:, k + 1]
                                              - run.de[:, k])) + nC * S)
@@ -362,50 +385,95 @@ def _node_bound(run, k, Pset, Zc):
 
 
 def _cell_rows(run, k, q, S, xd, x2d):
-    """Rows (a, b) with a' delta_0 >= b for every delta_0 from which a run
-    can be in pair q's cell during step k (the cell widened by the step's
-    motion), and whether a row without x_1 part already separates it."""
+    """Pair q's cell on step k in delta_0: rows (a, b, w) with
+    a' delta_0 >= b for every delta_0 from which a run can be in the cell
+    during the step (the cell widened by the motion w), and whether every
+    row without x_1 part holds strictly over the whole step; None when such
+    a row excludes the cell (Lemma R9 (b))."""
     P = run.pairs[q]
     h = run.h
-    rows = []
+    rows, sure = [], True
     for e1, e2, f in zip(P.E1, P.E2, P.f):
-        b = (f - e1 @ run.x1[:, k] - e2 @ run.x2[:, k]
-             - np.linalg.norm(e1) * h * (S + xd)
-             - np.linalg.norm(e2) * h * x2d)
+        w = (np.linalg.norm(e1) * h * (S + xd)
+             + np.linalg.norm(e2) * h * x2d)
+        b = f - e1 @ run.x1[:, k] - e2 @ run.x2[:, k] - w
         if not np.any(e1):
             if b > 0:
                 return None
+            sure &= bool(b + 2.0 * w < -1e-9 * max(1.0, abs(f)))
             continue
-        rows.append((e1, b))
-    return rows
+        rows.append((e1, b, w))
+    return rows, sure
 
 
 def _reachable(run, k, Pset, S, xd, x2d):
     """Pairs whose widened cell no single row separates from the set."""
     R = []
     for q in range(len(run.pairs)):
-        rows = _cell_rows(run, k, q, S, xd, x2d)
-        if rows is None:
+        cr = _cell_rows(run, k, q, S, xd, x2d)
+        if cr is None:
             continue
-        if rows:
-            A = np.array([a for a, _ in rows]).T
-            hb = Pset.support(A)
-            if np.any(hb < np.array([b for _, b in rows])):
-                continue
+        if cr[0] and not _meets(Pset, cr[0]):
+            continue
         R.append(q)
     return R
 
 
-def _piece(run, k, Pset, q, S, xd, x2d):
-    """The set cut by pair q's widened cell (a PolytopeSet, same radius)."""
-    rows = _cell_rows(run, k, q, S, xd, x2d)
+def _meets(Pset, rows):
+    """False when one row a' x >= b is proven to miss the set."""
+    A = np.array([r[0] for r in rows]).T
+    return not np.any(Pset.support(A) < np.array([r[1] for r in rows]))
+
+
+def _cut(Pset, rows):
+    """The set cut by rows a' x >= b (a PolytopeSet of the same radius;
+    the set itself when it is proven inside them), or None when a row is
+    proven to miss it."""
     if not rows:
         return Pset
-    A = np.array([a for a, _ in rows])
-    b = np.array([bb for _, bb in rows])
-    hb = Pset.support(-A.T)
-    if np.all(hb <= -b):
-        return Pset                      # the whole set is in the cell
+    if not _meets(Pset, rows):
+        return None
+    A = np.array([r[0] for r in rows])
+    b = np.array([r[1] for r in rows])
+    if np.all(Pset.support(-A.T) <= -b):
+        return Pset
     G = np.vstack([Pset.G, -A])
     g = np.concatenate([Pset.g, -b])
     return PolytopeSet(G, g, Pset.rho)
+
+
+def _pieces(run, k, Pset, R, S, xd, x2d, c, smooth):
+    """The pieces of Lemma R9 (c): [(set, pairs, eps?)]: the whole set
+    under the nominal class (exact for the runs that stay in it), each
+    other pair's shrunk cell under its flow (exact), and each band along a
+    row under every pair whose widened cell meets it (with the mixing
+    margin)."""
+    out = []
+    cells = {q: _cell_rows(run, k, q, S, xd, x2d) for q in R}
+    if smooth:
+        qc = [q for q in R if run.cls[q] == c]
+        if qc:
+            out.append((Pset, [qc[0]], False))
+    for q in R:
+        rows, sure = cells[q]
+        interior = sure and not (smooth and run.cls[q] == c)
+        if interior:
+            shr = [(a, b + 2.0 * w + 1e-9 * max(1.0, abs(b)), w)
+                   for a, b, w in rows]
+            X = _cut(Pset, shr)
+            if X is not None:
+                out.append((X, [q], False))
+        bands = ([[(-a, -(b + 2.0 * w), w)] for a, b, w in rows] if sure
+                 else [[]])
+        for extra in bands:
+            B = _cut(Pset, rows + extra)
+            if B is None:
+                continue
+            ps = []
+            for p in R:
+                Bp = _cut(B, cells[p][0])
+                if Bp is not None:
+                    ps.append((Bp, p))
+            for Bp, p in ps:
+                out.append((Bp, [p], True))
+    return out
