@@ -112,8 +112,8 @@ def _forced_case():
 @pytest.fixture(scope="module")
 def forced():
     case, asim, pos, x1_0, ubar = _forced_case()
-    T = 3.0
-    rb = asim.reach_bound(T, x1_0, pos, ubar, covers=("polytope",))
+    T = 1.0
+    rb = asim.reach_bound(T, x1_0, pos, ubar, dt=0.005, covers=("polytope",))
     return case, asim, pos, x1_0, ubar, T, rb
 
 
@@ -130,6 +130,10 @@ def test_forced_switch_polytope_cover_holds(forced):
     w = np.array([0.3, 0.0, 0.0, 0.0])
     r = asim.simulate(rb.time, x1_0, pos, ubar, disturbance=w)
     assert r.disturbance_ok and (2, 1) in {tuple(p) for p in r.active_pairs}
+    # ... on a step the polytope cover bounds
+    k_in = np.floor(r.time / 0.005).astype(int)
+    in21 = np.array([tuple(p) == (2, 1) for p in r.active_pairs])
+    assert np.any(in21 & np.isin(k_in, used))
     ok = np.interp(r.time, rb.time, rb.sound.astype(float)) == 1.0
     assert np.all(r.error_norm[ok] <= rb.at(r.time)[ok])
 
