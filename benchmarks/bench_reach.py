@@ -25,6 +25,9 @@ adjoint search, 8 starts, 4 iterations, seed 0):
 - the largest error under ``--runs`` random admissible disturbances
   (piecewise constant, bang-bang and state dependent, seeded) and whether
   the reach bound held at every sample of every run;
+- the reach bound with the polytope cover too (``covers=cp.COVERS``, Lemma
+  R9): its factor, whether it is sound, how long the polytope cover lasted
+  in each window and what it cost, and whether it held on every run;
 - the falsification seeded from the reach bound (``falsify(...,
   seed_from=rb)``, same starts and iterations) against the unseeded one.
 """
@@ -100,6 +103,10 @@ def main():
         t = time.perf_counter()
         rbc = asim.reach_bound(T, case.x1_0, case.x2_0, case.ubar)
         t_rbc = time.perf_counter() - t
+        t = time.perf_counter()
+        rbp = asim.reach_bound(T, case.x1_0, case.x2_0, case.ubar, decay=dec,
+                               covers=cp.COVERS)
+        t_rbp = time.perf_counter() - t
         reach = rb.max_bound
         tube = rb.covers["tube"]
         held_fal = bool(np.all(wr.error_norm <= rb.at(wr.time)))
@@ -122,6 +129,21 @@ def main():
               f"s, windows {rb.cost['windows']:.2f} s); sound everywhere: "
               f"{rb.sound_everywhere}; holds on the falsified run: "
               f"{held_fal}")
+        pc = rbp.covers["polytope"]
+        kp = np.flatnonzero(np.isfinite(pc))
+        won = int(np.sum(rbp.step_cover == "polytope"))
+        held_p = bool(np.all(wr.error_norm <= rbp.at(wr.time)))
+        print(f"  with the polytope cover {rbp.max_bound:8.4f}  "
+              f"x{rbp.max_bound / worst:6.3f}  cost {t_rbp:.2f} s (polytope "
+              f"cover {rbp.cost['polytope']:.2f} s); sound everywhere: "
+              f"{rbp.sound_everywhere}; holds on the falsified run: {held_p}; "
+              + (f"polytope cover on {kp.size} steps, t in [{rbp.time[kp[0]]:.3f}, "
+                 f"{rbp.time[kp[-1] + 1]:.3f}], from {pc[kp[0]]:.4f} to "
+                 f"{pc[kp[-1]]:.4f}, smallest sound cover on {won} steps"
+                 if kp.size else "polytope cover not used (no window)"))
+        for w in rbp.windows:
+            print("    polytope run, covers by step: " + ", ".join(
+                f"[{a:.3f}, {b:.3f}] {c}" for a, b, c in w.segments))
         if np.any(np.isfinite(tube)):
             ok = np.isfinite(tube)
             print(f"  exact tube (outside windows) max {np.max(tube[ok]):.4f} "
@@ -156,9 +178,11 @@ def main():
                 rr = asim.simulate(rb.time, case.x1_0, case.x2_0, case.ubar,
                                    disturbance=w, **kw)
                 held &= bool(np.all(rr.error_norm <= rb.at(rr.time)))
+                held_p &= bool(np.all(rr.error_norm <= rbp.at(rr.time)))
                 emax = max(emax, float(rr.error_norm.max()))
             print(f"  {args.runs} random disturbances: max ||e|| {emax:.4f}, "
-                  f"reach bound held at every sample: {held} "
+                  f"reach bound held at every sample: {held} (with the "
+                  f"polytope cover: {held_p}) "
                   f"({time.perf_counter() - t:.1f} s)")
 
 

@@ -155,3 +155,36 @@ def test_forced_switch_polytope_random_disturbances(forced):
     b = rb.at(t)
     s = rb.sound
     assert np.all(e[:, s] <= b[None, s])
+
+
+def test_case2_polytope_cover_holds_for_random_and_falsified_runs():
+    # Case 2 to 5 s: the window opens at 4.55 s; the polytope cover bounds
+    # its first steps (then grows past the others and gives up, Lemma R9's
+    # "what limits it"), the restarted comparison bound the rest
+    case = cp.cases.case2()
+    asim = _asim(case)
+    T = 5.0
+    rb = asim.reach_bound(T, case.x1_0, case.x2_0, case.ubar,
+                          covers=("polytope", "trajectory"))
+    assert rb.sound_everywhere
+    poly = rb.covers["polytope"]
+    ks = np.flatnonzero(np.isfinite(poly))
+    assert ks.size and rb.time[ks[0]] == pytest.approx(4.55)
+    rng = np.random.default_rng(7)
+    dists = _batch_disturbances(rng, 4, 0.3, T, 200)
+    t, e = _batch_errors(asim, rb, case, dists, T)
+    res = asim.falsify(T, case.x1_0, case.x2_0, case.ubar, n_starts=2,
+                       max_iter=3, seed=1)
+    ef = np.interp(t, res.response.time, res.response.error_norm)
+    e = np.vstack([e, ef[None, :]])
+    assert np.all(e <= rb.at(t)[None, :])
+    # the polytope cover by itself: each step's value bounds the error at
+    # both ends of the step (the nodes of the grid, sub = 1)
+    assert np.all(e[:, ks] <= poly[ks][None, :])
+    assert np.all(e[:, ks + 1] <= poly[ks][None, :])
+    # between the nodes, on the falsified run at simulate's resolution
+    tr = res.response.time
+    k = np.clip(np.floor(tr / (rb.time[1] - rb.time[0])).astype(int), 0,
+                poly.size - 1)
+    m = np.isfinite(poly[k])
+    assert np.all(res.response.error_norm[m] <= poly[k][m])

@@ -15,9 +15,11 @@ While only pairs with the nominal dynamics are reachable the tube is exact
 it is replaced by sound covers: a support-function enclosure of the
 differential inclusion with the mode mismatch as a bounded input
 (``"mismatch"``), the comparison bound of D9 restarted from the tube
-(``"trajectory"``) and the comparison bound from t = 0 over the pairs the
-tube and the covers proved reachable (``"trajectory_t0"``); each step takes
-the smallest sound one (``rb.step_cover``).  Proofs: docs page "Reachable
+(``"trajectory"``), the comparison bound from t = 0 over the pairs the
+tube and the covers proved reachable (``"trajectory_t0"``) and, when asked
+for, a template-polytope enclosure of the deviation set with guard
+splitting (``"polytope"``, `ctrl_pwa.hierarchy.reach_sets`); each step
+takes the smallest sound one (``rb.step_cover``).  Proofs: docs page "Reachable
 tubes" (theory/reach).
 
 All pair sequences, matrix exponentials and supports are vectorised over

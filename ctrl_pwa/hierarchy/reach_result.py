@@ -25,8 +25,8 @@ class ReachWindow(tuple):
         Every pair some admissible run may be in during the window.
     cover : str or None
         The cover that gives the bound at the window's largest value
-        ("mismatch", "trajectory", "trajectory_t0"), or None when no
-        sound cover applied.
+        ("mismatch", "trajectory", "trajectory_t0", "polytope"), or None
+        when no sound cover applied.
     max_bound : dict
         Largest value of each cover in the window (``nan`` if it did not
         apply).
@@ -92,8 +92,9 @@ class ReachBound:
         only inside `windows` that no sound cover reached.
     windows : list of ReachWindow
     covers : dict
-        Per cover (``"tube"``, ``"mismatch"``, ``"trajectory"``), its
-        bound on each step (nan where it was not computed).
+        Per cover (``"tube"``, ``"mismatch"``, ``"trajectory"``,
+        ``"trajectory_t0"``, ``"polytope"``), its bound on each step (nan
+        where it was not computed).
     directions : ndarray (D, k)
         Output directions; `worst_direction` returns one of them.
     factor : float
@@ -102,11 +103,11 @@ class ReachBound:
         The run with w = 0 on the grid.
     cost : dict
         Seconds spent: ``"nominal_run"``, ``"tube"`` (stretches),
-        ``"windows"``, ``"total"``.
+        ``"windows"``, ``"polytope"`` (the polytope cover), ``"total"``.
     step_cover : ndarray of str (K,)
         Per step, the cover whose value `step_bound` is (``"tube"``,
-        ``"mismatch"``, ``"trajectory"``, ``"trajectory_t0"``): the
-        smallest sound one there.
+        ``"mismatch"``, ``"trajectory"``, ``"trajectory_t0"``,
+        ``"polytope"``): the smallest sound one there.
     reach_pairs : ndarray of bool (K, npairs)
         Per step, the pairs (in ``asim.pairs`` order) some admissible run
         may be in, as the tube and the window covers proved.
