@@ -137,8 +137,9 @@ def main():
               f"x{rbp.max_bound / worst:6.3f}  cost {t_rbp:.2f} s (polytope "
               f"cover {rbp.cost['polytope']:.2f} s); sound everywhere: "
               f"{rbp.sound_everywhere}; holds on the falsified run: {held_p}; "
-              + (f"polytope cover on {kp.size} steps, t in [{rbp.time[kp[0]]:.3f}, "
-                 f"{rbp.time[kp[-1] + 1]:.3f}], from {pc[kp[0]]:.4f} to "
+              + (f"polytope cover on {kp.size} steps, t in "
+                 f"[{rbp.time[kp[0]]:.3f}, {rbp.time[kp[-1] + 1]:.3f}], "
+                 f"from {pc[kp[0]]:.4f} to "
                  f"{pc[kp[-1]]:.4f}, smallest sound cover on {won} steps"
                  if kp.size else "polytope cover not used (no window)"))
         for w in rbp.windows:

@@ -52,8 +52,8 @@ from .reach_windows import (comparison_run, cover_window, entry_storage,
 # ReachBound, ReachWindow (reach_result) and covering_directions
 # (reach_tube) are imported here for the users of this module; their owners
 # export them.
-__all__ = ["reach_bound", "COVERS", "DEFAULT_COVERS", "ReachMargins", "reach_margins",
-           "reach_guarantee"]
+__all__ = ["reach_bound", "COVERS", "DEFAULT_COVERS", "ReachMargins",
+           "reach_margins", "reach_guarantee"]
 
 #: Names this module shows for its users although other modules own them.
 REEXPORTED = (ReachBound, ReachWindow, covering_directions)

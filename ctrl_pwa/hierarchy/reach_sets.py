@@ -56,10 +56,12 @@ class PolytopeSet:
         Gu = G / nr[:, None]
         _, inv = np.unique(np.round(Gu, 10), axis=0, return_inverse=True)
         inv = inv.reshape(-1)
-        gu = g / nr
+        first = np.unique(inv, return_index=True)[1]
+        # a row within rounding of its group's first row a_0 keeps its set
+        # inside {a_0' x <= g_i + ||a_i - a_0|| rho}
+        gu = g / nr + np.linalg.norm(Gu - Gu[first][inv], axis=1) * rho
         best = np.full(inv.max() + 1, np.inf)
         np.minimum.at(best, inv, gu)
-        first = np.unique(inv, return_index=True)[1]
         self.G = Gu[first]
         self.g = best
         self.rho = float(rho)
@@ -191,14 +193,15 @@ def polytope_window(run, kw, dirs, sl, H0, out, max_steps):
         return F
 
     # the entry set: the tube's supports in its directions, and the box
-    sel = np.concatenate([np.arange(dirs.shape[1])[sl["out"]][::TEMPLATE_STRIDE]]
-                         + [np.arange(dirs.shape[1])[sl[key]][::TEMPLATE_STRIDE]
-                            for key in sl if isinstance(key, tuple)
-                            and key[0] == "der"]
-                         + [np.arange(dirs.shape[1])[sl[key]]
-                            for key in sl if key in ("e+", "e-", "fac")
-                            or (isinstance(key, tuple)
-                                and key[0] in ("facA", "facA-"))])
+    idx = np.arange(dirs.shape[1])
+    st = TEMPLATE_STRIDE
+    sel = np.concatenate(
+        [idx[sl["out"]][::st]]
+        + [idx[sl[key]][::st] for key in sl
+           if isinstance(key, tuple) and key[0] == "der"]
+        + [idx[sl[key]] for key in sl
+           if key in ("e+", "e-", "fac")
+           or (isinstance(key, tuple) and key[0] in ("facA", "facA-"))])
     D, keep = _template(dirs[:, sel])
     keep = sel[keep]
     H = (H0 / column_norms(dirs))[keep]
