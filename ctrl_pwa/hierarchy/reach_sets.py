@@ -268,7 +268,8 @@ def polytope_window(run, kw, dirs, sl, H0, out, max_steps):
         if L_all * h >= 0.5:
             return k, None
         _, _, S_all = motion(ok_pairs)
-        R = _reachable(run, k, Pset, S_all, xd, x2d)
+        R = _reachable(run, k, Pset, _mover(run, Pset, ok_pairs, g0, Gh,
+                                            cb, S_all), xd, x2d)
         if any(q not in ok_pairs for q in R):
             return k, None
         L, _, S = motion(R)
@@ -311,7 +312,8 @@ def polytope_window(run, kw, dirs, sl, H0, out, max_steps):
             Ghm = max(Gh[q] for q in R)
             eps = h * h * L * S + 2.0 * h * Ghm
             vals = np.full(Dall.shape[1], -np.inf)
-            for X, (q,), mixed in _pieces(run, k, Pset, R, S, xd, x2d, c,
+            move = _mover(run, Pset, R, g0, Gh, cb, S)
+            for X, (q,), mixed in _pieces(run, k, Pset, R, move, xd, x2d, c,
                                           smooth):
                 F = flow(q)
                 v = (X.support(F.E.T @ Dall) + (F.M @ g0[q]) @ Dall
@@ -387,7 +389,28 @@ def _node_bound(run, k, Pset, Zc):
     return max(float(s[w]), 0.0) / run.cos, w
 
 
-def _cell_rows(run, k, q, S, xd, x2d):
+def _mover(run, Pset, qs, g0, Gh, cb, S):
+    """A function a -> a bound on |a'(delta(s) - delta_k)| over the step
+    for every run in the pairs qs: h max_q (|a' A_q delta_k| over the set
+    (proven supports) + ||A_q' a|| h S + |a' g_q| + ||a|| (G_q + cbar));
+    Lemma R9 (b)."""
+    h = run.h
+
+    def move(a):
+        best = 0.0
+        for q in qs:
+            Aa = run.pairs[q].A11.T @ a
+            hs = Pset.support(np.column_stack([Aa, -Aa]))
+            na = float(np.linalg.norm(a))
+            v = (max(float(hs[0]), float(hs[1]), 0.0)
+                 + float(np.linalg.norm(Aa)) * h * S
+                 + abs(float(a @ g0[q])) + na * (Gh[q] + cb))
+            best = max(best, v)
+        return h * best
+    return move
+
+
+def _cell_rows(run, k, q, move, xd, x2d):
     """Pair q's cell on step k in delta_0: rows (a, b, w) with
     a' delta_0 >= b for every delta_0 from which a run can be in the cell
     during the step (the cell widened by the motion w), and whether every
@@ -397,8 +420,8 @@ def _cell_rows(run, k, q, S, xd, x2d):
     h = run.h
     rows, sure = [], True
     for e1, e2, f in zip(P.E1, P.E2, P.f):
-        w = (np.linalg.norm(e1) * h * (S + xd)
-             + np.linalg.norm(e2) * h * x2d)
+        w = ((move(e1) if np.any(e1) else 0.0)
+             + np.linalg.norm(e1) * h * xd + np.linalg.norm(e2) * h * x2d)
         b = f - e1 @ run.x1[:, k] - e2 @ run.x2[:, k] - w
         if not np.any(e1):
             if b > 0:
@@ -409,11 +432,11 @@ def _cell_rows(run, k, q, S, xd, x2d):
     return rows, sure
 
 
-def _reachable(run, k, Pset, S, xd, x2d):
+def _reachable(run, k, Pset, move, xd, x2d):
     """Pairs whose widened cell no single row separates from the set."""
     R = []
     for q in range(len(run.pairs)):
-        cr = _cell_rows(run, k, q, S, xd, x2d)
+        cr = _cell_rows(run, k, q, move, xd, x2d)
         if cr is None:
             continue
         if cr[0] and not _meets(Pset, cr[0]):
@@ -445,14 +468,14 @@ def _cut(Pset, rows):
     return PolytopeSet(G, g, Pset.rho)
 
 
-def _pieces(run, k, Pset, R, S, xd, x2d, c, smooth):
+def _pieces(run, k, Pset, R, move, xd, x2d, c, smooth):
     """The pieces of Lemma R9 (c): [(set, pairs, eps?)]: the whole set
     under the nominal class (exact for the runs that stay in it), each
     other pair's shrunk cell under its flow (exact), and each band along a
     row under every pair whose widened cell meets it (with the mixing
     margin)."""
     out = []
-    cells = {q: _cell_rows(run, k, q, S, xd, x2d) for q in R}
+    cells = {q: _cell_rows(run, k, q, move, xd, x2d) for q in R}
     if smooth:
         qc = [q for q in R if run.cls[q] == c]
         if qc:
