@@ -188,3 +188,5 @@ def test_case2_polytope_cover_holds_for_random_and_falsified_runs():
                 poly.size - 1)
     m = np.isfinite(poly[k])
     assert np.all(res.response.error_norm[m] <= poly[k][m])
+    # node values are at most the bound, in the window too
+    assert np.all(rb.node_bound <= rb.bound)

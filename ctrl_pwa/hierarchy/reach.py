@@ -263,6 +263,12 @@ def reach_bound(asim, T, x1_0, x2_0, ubar, *, dt=None, n_dirs=64,
     at_node[1:-1] = np.minimum(step[:-1], step[1:])
     fill = ~out["support"]
     node[fill] = at_node[fill]
+    # the polytope cover's node values are sound but may exceed the
+    # smaller neighbouring step bound (another cover's): both hold there
+    pn = np.zeros(K + 1, bool)
+    pn[:-1] |= np.isfinite(out["polytope"])
+    pn[1:] |= np.isfinite(out["polytope"])
+    node[pn] = np.minimum(node[pn], at_node[pn])
     worst[fill] = np.argmax(run.Z @ run.e0[:, fill], axis=0)
     wins = []
     for w in windows:
