@@ -113,7 +113,9 @@ def _forced_case():
 def forced():
     case, asim, pos, x1_0, ubar = _forced_case()
     T = 1.0
-    rb = asim.reach_bound(T, x1_0, pos, ubar, dt=0.005, covers=("polytope",))
+    # max_window keeps the test's CPU small: the cover follows 12 steps
+    rb = asim.reach_bound(T, x1_0, pos, ubar, dt=0.005, covers=("polytope",),
+                          max_window=0.06)
     return case, asim, pos, x1_0, ubar, T, rb
 
 
@@ -165,7 +167,7 @@ def test_case2_polytope_cover_holds_for_random_and_falsified_runs():
     asim = _asim(case)
     T = 5.0
     rb = asim.reach_bound(T, case.x1_0, case.x2_0, case.ubar,
-                          covers=("polytope", "trajectory"))
+                          covers=("polytope", "trajectory"), max_window=0.05)
     assert rb.sound_everywhere
     poly = rb.covers["polytope"]
     ks = np.flatnonzero(np.isfinite(poly))
