@@ -15,9 +15,11 @@ While only pairs with the nominal dynamics are reachable the tube is exact
 it is replaced by sound covers: a support-function enclosure of the
 differential inclusion with the mode mismatch as a bounded input
 (``"mismatch"``), the comparison bound of D9 restarted from the tube
-(``"trajectory"``) and the comparison bound from t = 0 over the pairs the
-tube and the covers proved reachable (``"trajectory_t0"``); each step takes
-the smallest sound one (``rb.step_cover``).  Proofs: docs page "Reachable
+(``"trajectory"``), the comparison bound from t = 0 over the pairs the
+tube and the covers proved reachable (``"trajectory_t0"``) and, when asked
+for, a template-polytope enclosure of the deviation set with guard
+splitting (``"polytope"``, `ctrl_pwa.hierarchy.reach_sets`); each step
+takes the smallest sound one (``rb.step_cover``).  Proofs: docs page "Reachable
 tubes" (theory/reach).
 
 All pair sequences, matrix exponentials and supports are vectorised over
@@ -43,27 +45,33 @@ from ..errors import ReachError
 from .reach_result import ReachBound, ReachWindow
 from .reach_tube import (ReachRun, covering_directions, exact_stretch,
                          initial_entry)
+from .reach_sets import polytope_window
 from .reach_windows import (comparison_run, cover_window, entry_storage,
                             x2_fixed_until)
 
 # ReachBound, ReachWindow (reach_result) and covering_directions
 # (reach_tube) are imported here for the users of this module; their owners
 # export them.
-__all__ = ["reach_bound", "COVERS", "ReachMargins", "reach_margins",
-           "reach_guarantee"]
+__all__ = ["reach_bound", "COVERS", "DEFAULT_COVERS", "ReachMargins",
+           "reach_margins", "reach_guarantee"]
 
 #: Names this module shows for its users although other modules own them.
 REEXPORTED = (ReachBound, ReachWindow, covering_directions)
 
 #: Window covers of `reach_bound`: the mismatch cover (Lemma R6), the
 #: comparison bound restarted at each window's entry (Lemma R7) and the
-#: comparison bound from t = 0 over the reachable pairs (Lemma R8).
-COVERS = ("mismatch", "trajectory", "trajectory_t0")
+#: comparison bound from t = 0 over the reachable pairs (Lemma R8) and the
+#: template-polytope enclosure with guard splitting (Lemma R9).
+COVERS = ("mismatch", "trajectory", "trajectory_t0", "polytope")
+#: The covers `reach_bound` uses by default: the polytope cover is asked
+#: for by name (measured on Case 2 it grows past the others within 0.1 s
+#: of the window and costs 10-20 s; docs page "Reachable tubes").
+DEFAULT_COVERS = ("mismatch", "trajectory", "trajectory_t0")
 
 
 def reach_bound(asim, T, x1_0, x2_0, ubar, *, dt=None, n_dirs=64,
                 initial_set=None, certificate=None, decay=None,
-                covers=COVERS, max_window=None, **solver_opts):
+                covers=DEFAULT_COVERS, max_window=None, **solver_opts):
     """A bound on ||e(t)|| for every admissible disturbance, exact along
     the nominal pairs and sound across switching (an extension beyond the
     paper; docs page "Reachable tubes").  Usually called as
@@ -91,7 +99,9 @@ def reach_bound(asim, T, x1_0, x2_0, ubar, *, dt=None, n_dirs=64,
     decay : PairDecay, optional
         Per-pair rates for the comparison covers (`pair_decay_rates`).
     covers : sequence of str
-        Window covers to use, from `COVERS`; ``()`` leaves the windows
+        Window covers to use, from `COVERS` (default `DEFAULT_COVERS`:
+        all but ``"polytope"``, the enclosure with guard splitting of
+        Lemma R9, which is asked for by name); ``()`` leaves the windows
         uncovered (``sound`` False there, the bound there is the tube along
         the nominal pairs).
     max_window : float, optional
@@ -161,11 +171,12 @@ def reach_bound(asim, T, x1_0, x2_0, ubar, *, dt=None, n_dirs=64,
         else:
             tb = asim.trajectory_bound_of(cert)
     use_mismatch = "mismatch" in covers
+    use_poly = "polytope" in covers
     max_steps = (K + 1 if max_window is None
                  else max(int(math.ceil(float(max_window) / run.h)), 1))
     nan = np.full(K, np.nan)
     out = dict(tube=nan.copy(), mismatch=nan.copy(), trajectory=nan.copy(),
-               trajectory_t0=nan.copy(),
+               trajectory_t0=nan.copy(), polytope=nan.copy(),
                node=np.zeros(K + 1), worst=np.zeros(K + 1, int),
                support=np.zeros(K + 1, bool),
                sound=np.zeros(K, bool),
@@ -174,11 +185,12 @@ def reach_bound(asim, T, x1_0, x2_0, ubar, *, dt=None, n_dirs=64,
     tb_win = tb if "trajectory" in covers else None
     start = entry
     windows = []
-    t_tube = t_win = 0.0
+    t_tube = t_win = t_poly = 0.0
     k = 0
     while k < K:
         ts = _time.perf_counter()
-        kend, box, _, _ = exact_stretch(run, k, entry, out)
+        c0 = int(run.cnode[k])
+        kend, box, h_end, sl_end = exact_stretch(run, k, entry, out)
         t_tube += _time.perf_counter() - ts
         if kend >= K:
             break
@@ -186,6 +198,17 @@ def reach_bound(asim, T, x1_0, x2_0, ubar, *, dt=None, n_dirs=64,
         k, entry, win = cover_window(run, kend, box, out, use_mismatch,
                                      tb_win, cert, max_steps)
         t_win += _time.perf_counter() - ts
+        if use_poly:
+            ts = _time.perf_counter()
+            kz, ez = polytope_window(run, kend, run.directions([c0]),
+                                     sl_end, h_end, out, max_steps)
+            t_poly += _time.perf_counter() - ts
+            if ez is not None:
+                # the polytope cover hands back to the exact tube: the
+                # tube restarts from its enclosure (Lemma R9)
+                k, entry = kz, ez
+                win["t1"] = run.grid[kz]
+                out["inwin"][kz:] = False
         windows.append(win)
     ts = _time.perf_counter()
     if tb is not None and "trajectory_t0" in covers:
@@ -207,6 +230,7 @@ def reach_bound(asim, T, x1_0, x2_0, ubar, *, dt=None, n_dirs=64,
     s_ok = np.arange(K) < kf
     inwin = out["inwin"]
     sound_c = {"tube": ~inwin & out["sound"] & np.isfinite(out["tube"]),
+               "polytope": np.isfinite(out["polytope"]),
                "mismatch": np.isfinite(out["mismatch"]),
                "trajectory": np.isfinite(out["trajectory"]) & s_ok,
                "trajectory_t0": np.isfinite(out["trajectory_t0"]) & s_ok}
@@ -239,6 +263,12 @@ def reach_bound(asim, T, x1_0, x2_0, ubar, *, dt=None, n_dirs=64,
     at_node[1:-1] = np.minimum(step[:-1], step[1:])
     fill = ~out["support"]
     node[fill] = at_node[fill]
+    # the polytope cover's node values are sound but may exceed the
+    # smaller neighbouring step bound (another cover's): both hold there
+    pn = np.zeros(K + 1, bool)
+    pn[:-1] |= np.isfinite(out["polytope"])
+    pn[1:] |= np.isfinite(out["polytope"])
+    node[pn] = np.minimum(node[pn], at_node[pn])
     worst[fill] = np.argmax(run.Z @ run.e0[:, fill], axis=0)
     wins = []
     for w in windows:
@@ -268,6 +298,7 @@ def reach_bound(asim, T, x1_0, x2_0, ubar, *, dt=None, n_dirs=64,
                                 max_bound=mb, reason=reason,
                                 segments=[tuple(g) for g in segs]))
     cost = dict(nominal_run=t_run, tube=t_tube, windows=t_win,
+                polytope=t_poly,
                 total=_time.perf_counter() - t_all)
     covers_out = {c: out[c] for c in ("tube",) + COVERS}
     return ReachBound(time=grid, bound=bound, step_bound=step,
