@@ -56,8 +56,8 @@ import scipy.sparse as sps
 
 from ..config import get_default
 from ..errors import ModelError
-from .sdp_linalg import (blockdiag, factor_schur, inv_chol, step_length,
-                         step_to)
+from .block_sdp_factor import regularised_factor
+from .sdp_linalg import blockdiag, inv_chol, step_length, step_to
 
 __all__ = ["CongruenceSDP", "SDPResult"]
 
@@ -701,7 +701,7 @@ class CongruenceSDP:
                     [np.linalg.inv(L) for L in cholX]
                 Sis = [np.linalg.inv(S) for S in Ss]
                 H = self._schur(Xs, Sis, xs, ss)
-                cf = factor_schur(H, structure)
+                cf = regularised_factor(H, structure)
 
                 lin = (Xs, Sis, xs, ss, Rp, rp, Rd, cf)
                 sigma, dX, dS, dxl, dsl = self._predictor(lin, LiS, LiX, Ss,

@@ -38,7 +38,7 @@ _BACKTRACK_FACTOR = 0.7
 #: The Schur complement is factored by eliminating the local variables
 #: block by block when there are at least this many of them (a count;
 #: below it one dense factorisation is cheaper).
-_ARROW_MIN_LOCALS = 64
+ARROW_MIN_LOCALS = 64
 
 logger = logging.getLogger(__name__)
 
@@ -108,7 +108,7 @@ def factor_schur(H, structure):
     there are few of them or a block is not positive definite."""
     glob, comps = structure
     nloc = sum(c.size for c in comps)
-    if nloc < _ARROW_MIN_LOCALS:
+    if nloc < ARROW_MIN_LOCALS:
         return dense_factor(H)
     try:
         return ArrowFactor(H, glob, comps)

@@ -388,6 +388,46 @@ def master_clarabel(work, allp, N, lifted, lam, wscale, work1=None):
 WARM_START = True
 
 
+#: Objective terms equal to this many significant digits (a count) are
+#: one term of the master: the balanced channels of equal B's differ by
+#: rounding (4e-16 measured on the family), which is far below the
+#: master's tolerance and never reaches the certificate (every pair's term
+#: is evaluated on the returned M by the verification).
+_TERM_DIGITS = 12
+
+
+def _rounded(X):
+    """X to _TERM_DIGITS significant digits of its largest entry, as
+    bytes (a dictionary key)."""
+    X = np.asarray(X, float)
+    s = float(np.max(np.abs(X), initial=0.0))
+    if s == 0.0:
+        return X.shape, b""
+    e = math.floor(math.log10(s))
+    return X.shape, np.round(X * 10.0 ** (-e), _TERM_DIGITS).tobytes(), e
+
+
+def distinct_terms(objp):
+    """The pairs of ``objp`` whose objective terms differ: one per set of
+    (B, w) terms and c_bound equal to `_TERM_DIGITS` digits (an extension
+    beyond the paper).  The epigraph rows tau >= sum t + c^2 t_c +
+    (lam/2)^2 m of two such pairs are one constraint, so the master
+    states it once: on the benchmark family the modes share one B, and
+    the 116 2 x 2 objective blocks of the 200x12 grid master (seed 17)
+    were 2 distinct ones.  (Not the cause of that master's stall, see
+    `ctrl_pwa.certification.block_sdp_factor`: it stalled without the
+    copies too; a smaller master, and copies of a constraint make its
+    dual multipliers non-unique.)"""
+    seen, out = set(), []
+    for pd in objp:
+        key = (tuple((B.shape, _rounded(w * B)) for B, w in pd.terms),
+               _rounded(np.array([pd.cbound])))
+        if key not in seen:
+            seen.add(key)
+            out.append(pd)
+    return out
+
+
 def master_ipm(work, objp, N, lifted, lam, wscale, work1, warm=None):
     """The master problem solved by the interior-point method of
     `ctrl_pwa.certification.block_sdp` (Schur complement from Kronecker products): (L3)
@@ -399,6 +439,7 @@ def master_ipm(work, objp, N, lifted, lam, wscale, work1, warm=None):
     method did not converge."""
 
     n = objp[0].n
+    objp = distinct_terms(objp)
     im, itau, itc, tcols, wcols, nl = _layout(work, objp, lifted, 0)
     any_c = itc is not None
     sdp = CongruenceSDP(N, nl)
