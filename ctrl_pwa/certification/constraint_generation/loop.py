@@ -416,7 +416,12 @@ def certify_constraint_generation(joints, lam, *, solver=None, ubar_sup=1.0,
                     [reps[k] for k in work], [reps[k] for k in workT], N,
                     lifted, lam, wscale, [reps[k] for k in work1],
                     warm=warm_start)
-                if M is None:
+                if M is None and claims_infeasible(status):
+                    # a proven infeasibility verdict of block_sdp (its
+                    # Farkas certificate): no Clarabel master
+                    logger.info("constraint generation round %d: %s", rnd,
+                                status)
+                elif M is None:
                     # not converged: this round and the next are solved by
                     # Clarabel (which states every objective term)
                     logger.info("constraint generation round %d: %s, "

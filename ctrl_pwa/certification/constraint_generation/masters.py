@@ -11,6 +11,7 @@ import warnings
 import numpy as np
 
 from ..block_sdp import CongruenceSDP
+from ..block_sdp_farkas import farkas_candidate, prove_infeasible
 from ..lmi import OBJECTIVE_TRACE_WEIGHT, SOLVER_MAX_ITERATIONS
 from .packing import shared_channel
 
@@ -535,7 +536,20 @@ def master_ipm(work, objp, N, lifted, lam, wscale, work1, warm=None):
     status = (f"{res.status} (block_sdp: {res.iterations} iterations, gap "
               f"{res.gap:.1e})")
     if res.status not in ("solved", "inaccurate"):
-        return None, None, {}, status, res.seconds
+        # the dual iterate of a run that did not converge, as a Farkas
+        # certificate: reported infeasible only when proven
+        # (`block_sdp_farkas.prove_infeasible`), else the caller falls
+        # back to Clarabel (a solver failure is not infeasibility)
+        t0 = time.perf_counter()
+        verdict = prove_infeasible(sdp, farkas_candidate(
+            sdp, sdp.last_iterate[2]))
+        sec = res.seconds + time.perf_counter() - t0
+        if verdict.ok:
+            status = (f"infeasible (block_sdp: proven Farkas certificate, "
+                      f"{res.iterations} iterations, b {verdict.b:.2e})")
+        else:
+            status += f"; no infeasibility proof: {verdict.reason}"
+        return None, None, {}, status, sec
     z = res.y[nM:]
     M = 0.5 * (res.M + res.M.T)
     m = float(z[im]) if lifted else 0.0
