@@ -256,12 +256,21 @@ def prove_infeasible(sdp, Xs):
         if g.idx.shape[1]:
             v = np.einsum("klij,kij->kl", g.F, X)
             av = np.einsum("klij,kij->kl", np.abs(g.F), aX)
-            for i, vi, ai in zip(g.idx.ravel(), v.ravel(), av.ravel()):
+            # structural nonzeros (0/1 counts, exact): a local with none
+            # has r_i = 0 exactly, whatever underflows
+            pv = np.einsum("klij,kij->kl", (g.F != 0).astype(float),
+                           (X != 0).astype(float))
+            for i, vi, ai, pi in zip(g.idx.ravel(), v.ravel(), av.ravel(),
+                                     pv.ravel()):
+                if pi == 0:
+                    continue
                 r[int(i)] = r.get(int(i), 0.0) + float(vi)
                 ur[int(i)] = ur.get(int(i), 0.0) + float(ai)
     if nblk == 0:
         return FarkasVerdict(False, "no multiplier", 0.0)
-    K = 2 * dmax + 2 * nblk + 4
+    # (the inner products of L X R' have 2 d terms; T + T', the k blocks
+    # of a group and the groups add nblk + ngroups + 2 more)
+    K = 2 * dmax + 2 * nblk + 2 * len(sdp.groups) + 4
     gam = 2.0 * gamma_bound(K)
     Rs = _symmetric(R)
     E = _up(gam * _up(U) + np.abs(Rs - R)) + 2.0 ** -1074 * K
@@ -275,8 +284,6 @@ def prove_infeasible(sdp, Xs):
     gl = 2.0 * gamma_bound(dmax * dmax + nblk + 2)
     for i, vi in r.items():
         err = up_float(gl * up_float(ur[i]) + 2.0 ** -1074 * K)
-        if ur[i] == 0.0:
-            continue                 # r_i = 0 exactly (all terms zero)
         if i < nM or i not in nonneg or not vi + err <= 0.0:
             return FarkasVerdict(False, f"variable {i} is not proven "
                                  "sign-compatible", b)
