@@ -31,6 +31,20 @@ exists.  The verdict is a proof or it is not reported; a failed check
 returns ``ok = False`` and the caller falls back to another solver (a
 solver failure is not infeasibility).
 
+What it proves and what it cannot: check 3 needs R <= 0 with a margin
+above rounding in every direction that R does not cancel exactly, since
+M is unbounded above on the feasible set.  A ray whose R is negative
+definite (every direction of M violates some (L3), e.g. a closed loop
+whose every mode decays slower than lam/2) is proven.  The infeasible
+masters measured on the benchmarks have rays of rank one in M instead
+(R = -X_1 for the rank-one (L1) multiplier X_1 of the margin: PVTOL with
+6 cells at its infeasible lambdas, R's other 13 eigenvalues within 1e-9
+of 0 and of both signs; the skewed 200x12 instances likewise), where the
+interior iterate's R is slightly positive along the ray's null space:
+they are not proven, and fall back to Clarabel as before
+(benchmarks/bench_block_sdp_stall.py measures the check at 0.01-0.07 s
+per master).
+
 Examples
 --------
 The master's shape in one dimension: (L1) M - 1 >= 0 and (L3)
