@@ -16,7 +16,8 @@ Instances: the grid c1 seed 17 at 200x12 of bench_scale --family (its
 master stalled), the ``skewed`` generator at 200x12 (infeasible at lam =
 0.1 on most seeds) and PVTOL with 6 cells (bench_small_models.py; the
 lambda search's infeasible lambdas).  Per instance and variant: the
-block_sdp masters (status letter and iterations), their CPU, the CPU of
+block_sdp masters (iterations; i = inaccurate, s = stalled, d =
+diverged, m = max_iter, no letter = solved), their CPU, the CPU of
 the Farkas checks and whether one was proven, the Clarabel masters and
 their CPU, and the outcome.
 """
@@ -88,7 +89,9 @@ class Probe:
                                         else self.orig[3])
 
     def row(self, name, variant, outcome, cpu):
-        its = ",".join(f"{k}{s[0]}" for s, k, _ in self.sdp)
+        tag = {"solved": "", "inaccurate": "i", "stalled": "s",
+               "diverged": "d", "max_iter": "m"}
+        its = ",".join(f"{k}{tag.get(s, s)}" for s, k, _ in self.sdp)
         fk = [ok for ok, _ in self.farkas]
         print(f"{name:<22}{variant:<8}{cpu:8.2f}  block_sdp [{its}] "
               f"{sum(t for *_, t in self.sdp):6.2f} s  farkas "
