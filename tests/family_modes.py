@@ -111,13 +111,87 @@ def grid_regions(nmodes, n, rng, width=3.0):
     return _polys(out, n)
 
 
-def arrangement_regions(nmodes, n, rng, width=3.0, dim=3):
-    """The first ``nmodes`` cells (in the order sampling meets them) of an
-    arrangement of k random affine hyperplanes whose normals span a random
-    ``dim``-dimensional subspace (k the smallest with more than 1.3
-    nmodes cells).  Every cell holds its sample point, so none is empty,
-    and distinct sign vectors do not overlap; the cells need not cover
-    the space."""
+#: The smallest Chebyshev radius of a cell of `arrangement_regions`
+#: (in the units of ``width`` = 3, where the offsets b_i are within
+#: +-1.8): thinner cells (slivers near a vertex of three nearly
+#: concurrent planes) are left out.
+ARRANGEMENT_MIN_RADIUS = 0.03
+
+
+def arrangement_cells(a, b):
+    """Every cell of the arrangement of the hyperplanes a_i . z = b_i of
+    R^dim (``a`` (k, dim) with rank dim, the hyperplanes in general
+    position), exactly and without an LP, as a (cells, k) boolean array
+    of sign vectors (a_i . z >= b_i), in the order met.
+
+    The normals span R^dim, so every cell is a pointed polyhedron and has
+    a vertex; in general position a vertex is the meeting point of dim
+    hyperplanes and touches exactly the 2^dim cells whose signs agree
+    with the vertex's off those dim hyperplanes.  Going over the
+    C(k, dim) vertices therefore meets every cell, and only cells.  In
+    general position there are sum_{i <= dim} C(k, i) of them."""
+    import itertools
+    k, dim = a.shape
+    flips = np.array(list(itertools.product((False, True), repeat=dim)))
+    seen, out = set(), []
+    for idx in itertools.combinations(range(k), dim):
+        idx = list(idx)
+        v = np.linalg.solve(a[idx], b[idx])
+        s = (a @ v - b) >= 0
+        for f in flips:
+            s2 = s.copy()
+            s2[idx] = f
+            key = s2.tobytes()
+            if key not in seen:
+                seen.add(key)
+                out.append(s2)
+    return np.array(out)
+
+
+def chebyshev_radii(a, b, cells, cap):
+    """The radius of the largest ball in each cell (sign vectors
+    ``cells``) of the arrangement, rows of ``a`` of unit norm, capped at
+    ``cap`` (an unbounded cell has no largest ball): the LPs
+    max t_j s.t. s_ji (a_i . z_j - b_i) >= t_j, t_j <= cap, solved as
+    one block-diagonal LP (they share nothing)."""
+    import scipy.sparse as sp
+    from scipy.optimize import linprog
+    k, dim = a.shape
+    S = np.where(cells, 1.0, -1.0)                    # (cells, k)
+    blocks = [sp.csr_matrix(np.hstack([-s[:, None] * a, np.ones((k, 1))]))
+              for s in S]
+    res = linprog(np.tile(np.r_[np.zeros(dim), -1.0], len(S)),
+                  A_ub=sp.block_diag(blocks, format="csr"),
+                  b_ub=(-S * b).ravel(),
+                  bounds=([(None, None)] * dim + [(None, cap)]) * len(S),
+                  method="highs")
+    if res.status != 0:
+        raise RuntimeError(f"arrangement: Chebyshev LP status "
+                           f"{res.status} ({res.message})")
+    return res.x.reshape(len(S), dim + 1)[:, -1]
+
+
+def arrangement_regions(nmodes, n, rng, width=3.0, dim=3, info=None):
+    """``nmodes`` cells of an arrangement of k random affine hyperplanes
+    a_i . z = b_i (unit normals, offsets in +-0.6 ``width``) whose
+    normals span a random ``dim``-dimensional subspace of R^n (k the
+    smallest with more than 1.3 nmodes cells in general position).
+
+    The cells are enumerated exactly (`arrangement_cells`; the count is
+    checked against sum_{i <= dim} C(k, i)).  They are taken in
+    breadth-first order over the cells' adjacency (two cells are
+    neighbours iff their sign vectors differ in one hyperplane: both then
+    hold a point of that hyperplane's facet), from the cell holding the
+    origin, with the hyperplanes in index order; a cell whose Chebyshev
+    radius is below `ARRANGEMENT_MIN_RADIUS` is left out and not gone
+    through, so the cells taken are connected by facets they share.
+    Every region keeps all k rows (an arrangement repeats every
+    hyperplane in every cell; the S-procedure's row reduction removes the
+    implied ones), so any two regions have a hyperplane between them.
+    The regions need not cover the space.  With ``info`` (a dict), it
+    receives k, the number of cells, of slivers met and left out, and the
+    radii of the cells taken (capped at 10 ``width``)."""
+    from collections import deque
     from math import comb
     k = dim
     while sum(comb(k, i) for i in range(dim + 1)) < 1.3 * nmodes:
@@ -126,23 +200,44 @@ def arrangement_regions(nmodes, n, rng, width=3.0, dim=3):
     a = rng.normal(size=(k, dim))
     a /= np.linalg.norm(a, axis=1, keepdims=True)
     b = rng.uniform(-0.6 * width, 0.6 * width, size=k)
-    seen, order = set(), []
-    for _ in range(40):
-        z = rng.uniform(-width, width, size=(20000, dim))
-        sg = (z @ a.T - b) >= 0
-        for row in sg:
-            key = row.tobytes()
-            if key not in seen:
-                seen.add(key)
-                order.append(row.copy())
-        if len(order) >= nmodes:
-            break
+    cells = arrangement_cells(a, b)
+    expect = sum(comb(k, i) for i in range(dim + 1))
+    if len(cells) != expect:
+        raise RuntimeError(f"arrangement: {len(cells)} cells, not "
+                           f"{expect}: the hyperplanes are not in general "
+                           "position; draw another seed")
+    index = {s.tobytes(): j for j, s in enumerate(cells)}
+    start = index[((a @ np.zeros(dim) - b) >= 0).tobytes()]
+    rad = chebyshev_radii(a, b, cells, cap=10.0 * width)
+    seen, queue, order, radii, slivers = {start}, deque([start]), [], [], 0
+    while queue and len(order) < nmodes:
+        j = queue.popleft()
+        r = rad[j]
+        if r < ARRANGEMENT_MIN_RADIUS:
+            slivers += 1
+            continue
+        order.append(j)
+        radii.append(r)
+        for i in range(k):
+            s = cells[j].copy()
+            s[i] = ~s[i]
+            nb = index.get(s.tobytes())
+            if nb is not None and nb not in seen:
+                seen.add(nb)
+                queue.append(nb)
     if len(order) < nmodes:
-        raise RuntimeError(f"arrangement: only {len(order)} cells met")
+        raise RuntimeError(
+            f"arrangement: only {len(order)} cells of radius >= "
+            f"{ARRANGEMENT_MIN_RADIUS} reached from the origin's cell "
+            f"({len(cells)} cells, {slivers} slivers); lower "
+            "ARRANGEMENT_MIN_RADIUS or take fewer modes")
+    if info is not None:
+        info.update(k=k, cells=len(cells), slivers=slivers,
+                    radii=np.array(radii))
     N = a @ U.T                                   # (k, n) normals in R^n
     out = []
-    for sg in order[:nmodes]:
-        s = np.where(sg, 1.0, -1.0)
+    for j in order:
+        s = np.where(cells[j], 1.0, -1.0)
         out.append([(s[i] * N[i], s[i] * b[i]) for i in range(k)])
     return _polys(out, n)
 
