@@ -158,10 +158,18 @@ def chebyshev_radii(a, b, cells, cap):
     from scipy.optimize import linprog
     k, dim = a.shape
     S = np.where(cells, 1.0, -1.0)                    # (cells, k)
-    blocks = [sp.csr_matrix(np.hstack([-s[:, None] * a, np.ones((k, 1))]))
-              for s in S]
+    c = len(S)
+    # block j: rows j k .. j k + k - 1, columns j (dim + 1) .. + dim
+    vals = np.concatenate([-S[:, :, None] * a[None], np.ones((c, k, 1))],
+                          axis=2)
+    rows = np.broadcast_to(np.arange(c * k).reshape(c, k, 1), vals.shape)
+    cols = (np.arange(c)[:, None, None] * (dim + 1)
+            + np.arange(dim + 1)[None, None, :])
+    cols = np.broadcast_to(cols, vals.shape)
+    A = sp.csr_matrix((vals.ravel(), (rows.ravel(), cols.ravel())),
+                      shape=(c * k, c * (dim + 1)))
     res = linprog(np.tile(np.r_[np.zeros(dim), -1.0], len(S)),
-                  A_ub=sp.block_diag(blocks, format="csr"),
+                  A_ub=A,
                   b_ub=(-S * b).ravel(),
                   bounds=([(None, None)] * dim + [(None, cap)]) * len(S),
                   method="highs")
