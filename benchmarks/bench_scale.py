@@ -559,7 +559,9 @@ def print_family_row(r):
     print(f"{head}{r['pairs']:>6}{r['construct']:>8.2f}{r['certify']:>9.2f}"
           f"{r['prove']:>8.2f}{r['end_to_end']:>8.2f}{r['rounds']:>7}{r['fallbacks']:>5}"
           f"{r['working']:>6}  {'yes' if r['proved'] is True else r['proved']}"
-          f"  [{its}]", flush=True)
+          f"  [{its}]" + (f" margin {r['margin']:.3g}"
+                          if r.get("margin") is not None else ""),
+          flush=True)
 
 
 def run_family(size, seeds, only=None, jsonl=None):
@@ -594,6 +596,24 @@ def run_family(size, seeds, only=None, jsonl=None):
     print(f"{len(rows)} instances, {len(ok)} certified, "
           f"{sum(fb)} fallbacks in all (certified or not), "
           f"{sum(1 for f in fb if f)} instance(s) with one")
+    # the family's layouts are feasible by construction when the
+    # common-Lyapunov margin is < 0 (a sufficient condition, checked in
+    # numpy); a margin >= 0 means the construction does not vouch for
+    # the instance, and the generators without the check (issue, skewed,
+    # arm) neither: their fallbacks are counted apart
+    for label, keep in (
+            ("feasible by construction (margin < 0)",
+             lambda r: r.get("margin") is not None and r["margin"] < 0),
+            ("not vouched for by the construction (margin >= 0)",
+             lambda r: r.get("margin") is not None and r["margin"] >= 0),
+            ("no construction check (issue, skewed, arm, or failed "
+             "before the check)", lambda r: r.get("margin") is None)):
+        sel = [(r, f) for r, f in zip(rows, fb) if keep(r)]
+        if sel:
+            print(f"  {label}: {len(sel)} instances, "
+                  f"{sum(1 for r, _ in sel if r.get('proved') is True)} "
+                  f"certified and proved, {sum(f for _, f in sel)} "
+                  f"fallbacks on {sum(1 for _, f in sel if f)} of them")
     return rows
 
 
