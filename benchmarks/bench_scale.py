@@ -520,7 +520,7 @@ def child_family(args):
                                                    return_info=True, **kw)
     except Exception as exc:  # noqa: BLE001 - a row, not a crash
         out.update(certify=time.process_time() - c3, error=
-                   f"{type(exc).__name__}: {exc}"[:120],
+                   f"{type(exc).__name__}: {exc}"[:600],
                    masters=log.runs)
         return out
     c4 = time.process_time()
@@ -528,7 +528,7 @@ def child_family(args):
         cert.prove()
         proved = True
     except Exception as exc:  # noqa: BLE001
-        proved = f"{type(exc).__name__}: {exc}"[:80]
+        proved = f"{type(exc).__name__}: {exc}"[:600]
     c5 = time.process_time()
     # end to end: construction, joints, certify and prove (CPU s; the
     # margin diagnostic and the imports left out)
