@@ -232,7 +232,9 @@ def test_case2_per_pair_and_large_lam():
 def test_mixed_cone_and_affine_lifts_every_pair():
     joints = mixed_joints()
     assert joints[0].is_cone and not joints[1].is_cone
-    cert = certify(joints, lam=0.5)
+    # the monolithic LMIs lift every pair (constraint generation states
+    # each pair in its own form)
+    cert = certify(joints, lam=0.5, method="monolithic")
     independent_check(cert, joints)
     assert cert.lifted[(0, 0)] and cert.lifted[(1, 0)]
     assert cert.m[(0, 0)] == cert.m[(1, 0)] > 0

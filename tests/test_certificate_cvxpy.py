@@ -44,14 +44,14 @@ C2_WEIGHTS = dict(ubar_sup=2.0, x2_sup=2.0)
 @pytest.fixture(scope="module")
 def c1():
     joints = case1_joints()
-    return (joints, certify(joints, lam=1.0),
+    return (joints, certify(joints, lam=1.0, backend="picos"),
             certify(joints, lam=1.0, backend="cvxpy"))
 
 
 @pytest.fixture(scope="module")
 def c2():
     joints = case2_joints()
-    return (joints, certify(joints, lam=1.0, **C2_WEIGHTS),
+    return (joints, certify(joints, lam=1.0, backend="picos", **C2_WEIGHTS),
             certify(joints, lam=1.0, backend="cvxpy", **C2_WEIGHTS))
 
 

@@ -188,11 +188,15 @@ def test_paper_cases_same_pairs_and_bounds(which):
                 "case2": [(0, 0), (1, 0), (2, 1), (3, 2), (4, 2)]}[which]
     assert asim.pairs == expected
     joints = [asim.joint(*p) for p in asim.pairs]
-    # few pairs: "auto" is the monolithic problem, unchanged
+    # few pairs: "auto" is constraint generation (issue 21 item 6), and a
+    # named backend keeps the monolithic problem of that backend
     auto = cp.certify(joints, lam=1.0)
     mono = cp.certify(joints, lam=1.0, method="monolithic")
-    assert auto.bound == mono.bound and auto.backend == "picos"
+    named = cp.certify(joints, lam=1.0, backend="picos")
+    assert named.bound == mono.bound and named.backend == "picos"
     cg = cp.certify(joints, lam=1.0, method="constraint_generation")
+    assert auto.bound == cg.bound and auto.backend == "cvxpy"
+    assert "constraint generation" in auto.status
     assert cg.verify().ok
     independent_check(cg)
     # both paths balance the joint state the same way (Case 1: factors up

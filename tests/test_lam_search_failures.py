@@ -58,10 +58,10 @@ def test_a_failed_lambda_is_not_an_upper_end(monkeypatch):
     """Every path fails at lam = 1.5, a feasible lambda the bisection
     visits (2 -> 1 -> 1.5): the search must not bracket on it, and must
     end where the search without the failure ends."""
-    clean = cp.certify([_joint()])
+    clean = cp.certify([_joint()], method="monolithic")
     assert 1.5 in [lv for lv, _ in clean.search]
     calls = _fail_at(monkeypatch, {1.5})
-    cert = cp.certify([_joint()])
+    cert = cp.certify([_joint()], method="monolithic")
     assert cert.lam_max > 1.5 and cert.lam > 1.5
     # the failure was re-solved by every path before it counted
     assert [c for c in calls if c[1] == 1.5] == [("lmis", 1.5), ("cg", 1.5),
@@ -81,7 +81,7 @@ def test_a_claimed_infeasibility_still_brackets(monkeypatch):
     """A solver that reports 'infeasible' at lam = 1.5 is believed (it is
     not re-solved), and lambda is searched below it."""
     calls = _fail_at(monkeypatch, {1.5}, status="infeasible")
-    cert = cp.certify([_joint()])
+    cert = cp.certify([_joint()], method="monolithic")
     assert [c for c in calls if c[1] == 1.5] == [("lmis", 1.5)]
     assert 1.0 <= cert.lam_max < 1.5
     assert dict(cert.search)[1.5] is None
@@ -96,7 +96,7 @@ def test_failing_everywhere_is_a_solver_failure_not_infeasibility(
     (which takes about 20 lambdas)."""
     calls = _fail_at(monkeypatch, None)
     with pytest.raises(cp.CertificateError) as err:
-        cp.certify([_joint()])
+        cp.certify([_joint()], method="monolithic")
     assert err.value.reason == "solver_failure"
     assert "not shown to be infeasibility" in str(err.value)
     tried = sorted({lam for _, lam in calls})
@@ -108,7 +108,7 @@ def test_failing_everywhere_is_a_solver_failure_not_infeasibility(
 def test_infeasible_everywhere_stops_at_the_floor(monkeypatch):
     calls = _fail_at(monkeypatch, None, status="infeasible")
     with pytest.raises(cp.CertificateError) as err:
-        cp.certify([_joint()])
+        cp.certify([_joint()], method="monolithic")
     assert err.value.reason == "infeasible"
     tried = sorted({lam for _, lam in calls})
     floor = get_default("certificate.lam_search_floor") * LAM_STAR
@@ -117,11 +117,14 @@ def test_infeasible_everywhere_stops_at_the_floor(monkeypatch):
 
 
 def test_a_fixed_lambda_failure_says_solver_failure(monkeypatch):
-    _fail_at(monkeypatch, {1.0})
+    calls = _fail_at(monkeypatch, {1.0})
     with pytest.raises(cp.CertificateError) as err:
         cp.certify([_joint()], lam=1.0)
     assert err.value.reason == "solver_failure"
     assert "not infeasibility" in str(err.value)
+    # the default path (constraint generation) was re-solved by the
+    # monolithic LMIs of both backends before the failure was raised
+    assert calls == [("cg", 1.0), ("lmis", 1.0), ("lmis", 1.0)]
 
 
 def test_constraint_generation_search_re_solves_a_failure(monkeypatch):

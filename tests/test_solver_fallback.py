@@ -76,7 +76,7 @@ def test_a_failed_solve_is_re_solved_not_called_infeasible(monkeypatch):
         return None, {"status": "unknown", "report": None}
 
     monkeypatch.setattr(ls, "attempt_lmis", failing)
-    cert = asim.certify(lam=1.0)
+    cert = asim.certify(lam=1.0, method="monolithic")
     assert calls == [1.0]
     assert cert.verify().ok
     independent_check(cert, cert.joints)
@@ -87,7 +87,7 @@ def test_a_claimed_infeasibility_is_not_re_solved(monkeypatch):
     monkeypatch.setattr(ls, "attempt_lmis", lambda *a, **k: (
         None, {"status": "infeasible", "report": None}))
     with pytest.raises(cp.CertificateError, match="infeasible"):
-        asim.certify(lam=1.0)
+        asim.certify(lam=1.0, method="monolithic")
 
 
 def test_a_named_solver_is_not_replaced(monkeypatch):

@@ -119,7 +119,7 @@ class CrossCheckReport:
     >>> J = JointSystem((0, 0), 1, 1, np.diag([-2.0, -1.0]), [[1.0], [0.0]],
     ...                 [[-1.0], [1.0]], [[1.0, 0.0]], np.array([[1.0, 1, 0]]),
     ...                 np.zeros((1, 1)), 0.1)
-    >>> rep = cross_check(certify([J], lam=1.0))
+    >>> rep = cross_check(certify([J], lam=1.0, backend="picos"))
     >>> rep.backends, rep.verified, rep.agree
     (('picos', 'cvxpy'), (True, True), True)
     """

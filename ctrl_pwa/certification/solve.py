@@ -222,15 +222,17 @@ def _pair_lams(joints, lam):
 @reject_unknown_keywords
 def certify(joints, lam=None, *, solver=None, structure="common",
             ubar_sup=1.0, x2_sup=1.0, lam_range=None, margin=None,
-            verbose=False, lam_rtol=None, backend="picos", method="auto",
+            verbose=False, lam_rtol=None, backend=None, method="auto",
             client=None):
     """Certify a simulation function for all pairs (paper Theorems 1, 2).
 
     Solves paper eqs. (14) and (15) (Theorem 1) or paper eqs. (25)
-    and (26) (Theorem 2) with picos or cvxpy (``backend``) for
-    every joint system, then rebuilds the certificate from the returned
-    numbers and re-verifies it in numpy (`Certificate.verify`); the
-    solver's status is never trusted.
+    and (26) (Theorem 2) for every joint system, by default by
+    constraint generation with the block_sdp master (one common M), else
+    with picos or cvxpy (``backend``, ``method``), then rebuilds the
+    certificate from the returned numbers and re-verifies and proves it
+    in numpy (`Certificate.verify`, `Certificate.prove`); the solver's
+    status is never trusted.
 
     Strictness: (L1) and (L2) are imposed as ``>= margin*scale*I`` and
     (L3) as ``<= -margin*scale*blkdiag(I_N, 0)`` with
@@ -311,17 +313,29 @@ def certify(joints, lam=None, *, solver=None, structure="common",
         Relative width at which the search stops; default
         ``defaults["certificate.lam_search_rtol"]``
         (`~ctrl_pwa.tolerances.LAM_SEARCH_RTOL`).
-    backend : {"picos", "cvxpy"}
-        The modelling layer (`BACKENDS`).  Both state the same LMIs,
-        margins and objective; the search and the verification are the
-        same.  Use `cross_check` to compare the two on one problem.
+    backend : {"picos", "cvxpy"}, optional
+        The modelling layer of the monolithic LMIs (`BACKENDS`).  Both
+        state the same LMIs, margins and objective; the search and the
+        verification are the same.  Use `cross_check` to compare the two
+        on one problem.  None (default): ``method="auto"`` chooses the
+        path (below), and the monolithic path uses picos.  A named
+        backend (or a named ``solver``) is honoured: "auto" then solves
+        the monolithic LMIs of that backend below
+        `~ctrl_pwa.certification.constraint_generation.AUTO_MIN_PAIRS`
+        pairs.
 
     method : {"auto", "monolithic", "constraint_generation"}
         "monolithic" states every pair in one problem; "constraint_generation"
         solves a working set of pairs and checks the others with M fixed
         (`ctrl_pwa.certification.constraint_generation`, Clarabel; common structure only);
-        "auto" uses constraint generation from
-        `~ctrl_pwa.certification.constraint_generation.AUTO_MIN_PAIRS` pairs on.
+        "auto" (default) uses constraint generation for the common
+        structure with one lambda (measured faster at every size,
+        docs/solvers.md; issue 21 item 6), except that a named
+        ``backend`` or ``solver`` keeps the monolithic LMIs below
+        `~ctrl_pwa.certification.constraint_generation.AUTO_MIN_PAIRS`
+        pairs; per-pair M and per-pair rates are monolithic.  Below that
+        count a lambda at which constraint generation fails (not
+        infeasible) is re-solved by the monolithic LMIs of both backends.
     client : dask.distributed.Client, optional
         Run the per-pair work on the client's workers, in contiguous
         chunks of pairs (an extension beyond the paper; docs/scale.md,
@@ -374,7 +388,12 @@ def certify(joints, lam=None, *, solver=None, structure="common",
     joints = _check_joints(joints, structure)
     client = as_client(client, "certify")
     fallback = solver is None
-    backend, solver = backend_solver(backend, solver)
+    # a named backend or solver is honoured: "auto" then keeps the
+    # monolithic LMIs of that backend (the cross-check path) below
+    # AUTO_MIN_PAIRS pairs (use_constraint_generation)
+    named = backend is not None or solver is not None
+    backend, solver = backend_solver("picos" if backend is None else backend,
+                                     solver)
     ubar_sup = check_positive("ubar_sup", ubar_sup)
     x2_sup = check_positive("x2_sup", x2_sup)
     # margin 0 is refused: the LMIs were then met only to the solver's
@@ -386,6 +405,7 @@ def certify(joints, lam=None, *, solver=None, structure="common",
     if lam is not None and not isinstance(lam, dict):
         lam = check_positive("lam", lam, allow_zero=False)
     lam_rtol = get_default("certificate.lam_search_rtol", lam_rtol)
+    cg_failure = None
     if isinstance(lam, dict):
         if structure != "common" or method == "constraint_generation":
             raise ModelError(
@@ -393,7 +413,8 @@ def certify(joints, lam=None, *, solver=None, structure="common",
                 "keeps S continuous across switches) and the monolithic "
                 f"method; got structure={structure!r}, method={method!r}.")
         lam = _pair_lams(joints, lam)
-    elif _cg.use_constraint_generation(method, joints, structure):
+    elif _cg.use_constraint_generation(method, joints, structure,
+                                       named=named):
         resolve = None
         if fallback and len(joints) < _cg.AUTO_MIN_PAIRS:
             # few pairs: a failed lambda is re-solved monolithically too
@@ -403,8 +424,20 @@ def certify(joints, lam=None, *, solver=None, structure="common",
         search = _cg.SearchOptions(
             solver=solver if backend == "cvxpy" else None,
             ubar_sup=ubar_sup, x2_sup=x2_sup, margin=margin, client=client)
-        return _cg.certify_search(joints, lam, search, lam_range=lam_range,
-                                  lam_rtol=lam_rtol, resolve=resolve)
+        if lam is None or resolve is None:
+            return _cg.certify_search(joints, lam, search,
+                                      lam_range=lam_range, lam_rtol=lam_rtol,
+                                      resolve=resolve)
+        try:
+            return _cg.certify_search(joints, lam, search, resolve=resolve)
+        except CertificateError as err:
+            if getattr(err, "reason", None) == "infeasible":
+                raise
+            # a failure is not infeasibility: one lambda is re-solved by
+            # the monolithic LMIs of both backends, as the search does
+            cg_failure = str(err)
+            _log.info("lam=%.6g: constraint generation failed (%s); "
+                      "re-solved by the monolithic LMIs", lam, err)
     lifted = _lifted_flags(joints, structure)
     opts = SolveOptions(structure, ubar_sup, x2_sup, margin, solver, verbose,
                         backend, balance_scales(joints))
@@ -413,7 +446,8 @@ def certify(joints, lam=None, *, solver=None, structure="common",
         if not isinstance(lam, dict):
             lam = check_positive("lam", lam, allow_zero=False)
         cert, info = attempt_or_fallback(joints, lifted, lam, opts,
-                                         fallback, client)
+                                         fallback, client,
+                                         cg_failure=cg_failure)
         if cert is None:
             _diagnose(joints, lifted, lam, structure, margin, solver, info,
                       backend, opts.balance)
@@ -460,7 +494,8 @@ def _other_backend(joints, lifted, lam, opts, client):
     return cert, info
 
 
-def attempt_or_fallback(joints, lifted, lam, opts, fallback, client=None):
+def attempt_or_fallback(joints, lifted, lam, opts, fallback, client=None,
+                        cg_failure=None):
     """`attempt_lmis` on the monolithic LMIs; when the solver *fails* (not
     infeasible, see `solver_failed`), the same problem is re-solved by the
     other paths before the attempt counts as failed: constraint generation
@@ -474,6 +509,9 @@ def attempt_or_fallback(joints, lifted, lam, opts, fallback, client=None):
     the same data at lam = 1.9).  Only when the user named no solver
     (``fallback``): a named solver is what `cross_check` compares.  A Dask
     ``client`` runs the proofs and the re-solve's per-pair work there.
+    ``cg_failure`` (the error of a constraint-generation solve of the same
+    lambda that already failed, `certify`'s default path) skips that
+    re-solve and is listed among the paths.
 
     Returns (cert or None, info); without a certificate ``info["kind"]``
     is "infeasible" (a path claimed it, `claims_infeasible`) or "failed"
@@ -496,7 +534,9 @@ def attempt_or_fallback(joints, lifted, lam, opts, fallback, client=None):
         return None, dict(info, kind="infeasible")
     if not fallback:
         return None, dict(info, kind="failed")
-    if opts.structure == "common" and not isinstance(lam, dict):
+    if cg_failure is not None:
+        paths.append(("constraint generation", cg_failure))
+    elif opts.structure == "common" and not isinstance(lam, dict):
         try:
             cert, _ = _cg.certify_constraint_generation(
                 joints, lam, solver=None, ubar_sup=opts.ubar_sup,

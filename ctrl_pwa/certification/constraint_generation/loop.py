@@ -83,12 +83,18 @@ CERTIFY_METHODS = ("auto", "monolithic", "constraint_generation")
 # the logger of the subpackage, named as before the split
 logger = logging.getLogger(__package__)
 
-#: ``certify(method="auto")`` uses constraint generation from this many
-#: pairs on (a count, measured with benchmarks/bench_scale.py: below it one
-#: problem with every pair is solved faster than the rounds of the loop,
-#: 0.3-0.8x at 10-50 pairs).  Below it `certify` keeps its monolithic path,
-#: which also handles per-pair M and per-pair rates (docs/solvers.md); both
-#: balance badly scaled data the same way.
+#: ``certify(method="auto")`` with the common structure uses constraint
+#: generation (block_sdp master) at every size unless the user names a
+#: ``backend=`` or ``solver=``; from this many pairs on it does so even
+#: then (a count).  Below it a named backend or solver is honoured: the
+#: monolithic LMIs of that backend, the cross-check path (docs/solvers.md).
+#: Measured with benchmarks/bench_small_models.py (CPU, lambda search
+#: included): constraint generation 1.5 / 2.9 / 4.8 / 4.5 / 6.6 s against
+#: 2.0 / 6.2 / 24.9 / 68.8 / ... s monolithic (picos) on Case 1, Case 2 and
+#: PVTOL with 6, 8, 10 cells (3-10 pairs), bounds within 1.1e-5 relative;
+#: with benchmarks/bench_scale.py the monolithic problem is slower still
+#: at 10-50 pairs and out of reach at 50 modes x 8 states.  Per-pair M
+#: and per-pair rates are monolithic at every size.
 AUTO_MIN_PAIRS = 40
 
 #: Outside pairs are accepted when their (L1), (L3) eigenvalue margins are
@@ -667,15 +673,22 @@ def _diagnose(reps, groups, work, N, lifted, lam, wscale, solver, status):
 # ---------------------------------------------------------------------------
 # the hook of `certify` and the lambda search
 # ---------------------------------------------------------------------------
-def use_constraint_generation(method, joints, structure):
+def use_constraint_generation(method, joints, structure, *, named=False):
     """Whether `ctrl_pwa.certify` hands the problem to constraint
     generation: ``method="constraint_generation"``, or ``"auto"`` with the
-    common structure and at least `AUTO_MIN_PAIRS` pairs.
+    common structure, unless ``named`` (the user named a backend or a
+    solver) with fewer than `AUTO_MIN_PAIRS` pairs: that request is
+    honoured by the monolithic LMIs (issue 21 item 6; an extension beyond
+    the paper, docs/solvers.md).
 
     Examples
     --------
     >>> from ctrl_pwa.certification.constraint_generation.loop import use_constraint_generation
     >>> use_constraint_generation("auto", {(0, 0): None}, "common")
+    True
+    >>> use_constraint_generation("auto", {(0, 0): None}, "common", named=True)
+    False
+    >>> use_constraint_generation("auto", {(0, 0): None}, "per_pair")
     False
     """
     if method not in CERTIFY_METHODS:
@@ -690,7 +703,8 @@ def use_constraint_generation(method, joints, structure):
                 "structure='common' (with per-pair M the pairs are already "
                 "independent problems); use method='monolithic'.")
         return True
-    return structure == "common" and len(joints) >= AUTO_MIN_PAIRS
+    return structure == "common" and (not named
+                                      or len(joints) >= AUTO_MIN_PAIRS)
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
