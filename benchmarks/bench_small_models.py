@@ -3,28 +3,36 @@
 Not a test.  Run from the repository root::
 
     python benchmarks/bench_small_models.py                 # PVTOL 6, Cases 1, 2
-    python benchmarks/bench_small_models.py --cells 6 12 24 # all sizes (long)
+    python benchmarks/bench_small_models.py --cells 6 8 10  # all sizes (long)
+    python benchmarks/bench_small_models.py --variants new auto  # old/new default
+
+The 12- and 24-cell models do not certify with one common M (at 12
+cells the lambda search finds no feasible lambda down to its floor,
+7e-7), so 10 cells is the largest size measured.
 
 For each model, in the same process, the lambda search (`certify` with
 lam=None) by
 
 * ``old``: the path `certify` took before this benchmark was written, forced
   by its options: the monolithic LMIs (picos/cvxopt, ``method="monolithic"``,
-  which is what ``"auto"`` picks below `AUTO_MIN_PAIRS` pairs) and the
-  golden section without the reuse of the bisection's samples
-  (``lam_search.REUSE_SAMPLES = False``);
+  which is what ``"auto"`` picked below `AUTO_MIN_PAIRS` pairs until issue
+  21 item 6) and the golden section without the reuse of the bisection's
+  samples (``lam_search.REUSE_SAMPLES = False``);
 * ``new0``: monolithic, samples reused, the golden section run out
   (``defaults["certificate.lam_search_stop_rtol"] = 0``: the search
   before the secant stop);
-* ``new``: the default now (monolithic, samples reused, the golden section
-  stopped by the secant floor, `lam_search.secant_floor`);
+* ``new``: the monolithic path with today's search (samples reused, the
+  golden section stopped by the secant floor, `lam_search.secant_floor`),
+  the default before the switch below and the path a named backend gets;
 * ``cgcold``: constraint generation with the block_sdp master
   (``method="constraint_generation"``), the golden section run out and
   every master cold-started (``masters.WARM_START = False``): that path
   before issue 21 item 6;
 * ``cg0``, ``cg``: the ``new0`` and ``new`` searches by constraint
   generation, the masters warm-started across lambdas (the default of
-  that path now), the candidate for the default at these sizes.
+  that path now);
+* ``auto``: `certify`'s default now (``method="auto"``, no backend or
+  solver named), which is ``cg`` at these sizes (issue 21 item 6).
 
 It prints CPU seconds (``time.process_time``: the machine is shared, so
 wall time is printed too but says little), the number of LMI solves (the
@@ -96,7 +104,8 @@ VARIANTS = {"old": ("monolithic", False, 0.0),
             "new": ("monolithic", True, None),
             "cgcold": ("constraint_generation", True, 0.0),
             "cg0": ("constraint_generation", True, 0.0),
-            "cg": ("constraint_generation", True, None)}
+            "cg": ("constraint_generation", True, None),
+            "auto": ("auto", True, None)}
 
 
 def run(label, joints, variant):
@@ -111,7 +120,8 @@ def run(label, joints, variant):
     try:
         cert = cp.certify(joints, lam=None, method=method)
         out = (f"solves {len(cert.search):3d}  lam {cert.lam:.6g}  bound "
-               f"{cert.bound:.10g}  proven {cert.prove().ok}")
+               f"{cert.bound:.10g}  proven {cert.prove().ok}  "
+               f"{cert.backend}")
     except cp.PWAError as err:
         out = f"{type(err).__name__}: {str(err)[:120]}"
     finally:
