@@ -79,7 +79,11 @@ def certify(self, lam=None, *, solver=None, ubar_sup=1.0, x2_sup=1.0,
         Decay rate lambda; None searches it for the smallest bound.
     solver : str, optional
         Solver name for the backend (picos: default cvxopt; cvxpy:
-        Clarabel or SCS).
+        Clarabel or SCS).  None (default) with no ``backend=``: the path
+        `ctrl_pwa.certify` chooses (constraint generation with the
+        block_sdp master for the common structure); a named solver or
+        backend gets the monolithic LMIs of that backend (the cross-check
+        path) below ``AUTO_MIN_PAIRS`` pairs.
     ubar_sup, x2_sup : float
         Expected sizes of ||u~_2|| and ||x_2||, used to weight the
         objective (the bound of D9).
