@@ -421,13 +421,17 @@ def certify(joints, lam=None, *, solver=None, structure="common",
             opts = SolveOptions("common", ubar_sup, x2_sup, margin, solver,
                                 verbose, backend, balance_scales(joints))
             resolve = _monolithic_resolve(joints, opts, client)
-        search = _cg.SearchOptions(
+        search = _ShownSearch(
             solver=solver if backend == "cvxpy" else None,
             ubar_sup=ubar_sup, x2_sup=x2_sup, margin=margin, client=client)
-        if lam is None or resolve is None:
-            return _cg.certify_search(joints, lam, search,
-                                      lam_range=lam_range, lam_rtol=lam_rtol,
-                                      resolve=resolve)
+        if lam is None:
+            with _progress.task("lambda search", __name__, verbose=verbose,
+                                unit="solve"):
+                return _cg.certify_search(joints, lam, search,
+                                          lam_range=lam_range,
+                                          lam_rtol=lam_rtol, resolve=resolve)
+        if resolve is None:
+            return _cg.certify_search(joints, lam, search, resolve=resolve)
         try:
             return _cg.certify_search(joints, lam, search, resolve=resolve)
         except CertificateError as err:
@@ -461,6 +465,26 @@ def certify(joints, lam=None, *, solver=None, structure="common",
                         unit="solve"):
         return _search(joints, lifted, lam_range, lam_rtol, opts, fallback,
                        client)
+
+
+class _ShownSearch(_cg.SearchOptions):
+    """The constraint-generation options of `certify`, each lambda one
+    step of its progress (a bar tick, and a log line with ``verbose``), as
+    the monolithic search shows them."""
+
+    def run(self, joints, lam, **kw):
+        try:
+            cert, info = super().run(joints, lam, **kw)
+        except CertificateError as err:
+            what = "infeasible" if getattr(err, "reason", None) == \
+                "infeasible" else "solver failed"
+            _progress.step(__name__, "lambda search: lam=%.6g -> %s", lam,
+                           what, lam=f"{lam:.4g}", bound=what)
+            raise
+        _progress.step(__name__, "lambda search: lam=%.6g -> %.6g", lam,
+                       cert.bound, lam=f"{lam:.4g}",
+                       bound=f"{cert.bound:.4g}")
+        return cert, info
 
 
 def solver_failed(info):
