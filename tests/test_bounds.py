@@ -64,7 +64,10 @@ def cone_cert():
 @pytest.fixture(scope="module")
 def affine_cert():
     J = affine_joint()
-    return J, certify([J], lam=1.0, ubar_sup=U_AMP, x2_sup=2.0), 2.0
+    # the lifted statement (m > 0, Mbar of size N + 1) is the monolithic
+    # path's; constraint generation states this cell in the cone form
+    return J, certify([J], lam=1.0, ubar_sup=U_AMP, x2_sup=2.0,
+                      method="monolithic"), 2.0
 
 
 @pytest.fixture(scope="module")
