@@ -438,8 +438,11 @@ def certify(joints, lam=None, *, solver=None, structure="common",
             if getattr(err, "reason", None) == "infeasible":
                 raise
             # a failure is not infeasibility: one lambda is re-solved by
-            # the monolithic LMIs of both backends, as the search does
-            cg_failure = str(err)
+            # the monolithic LMIs of both backends, as the search does.
+            # Only its reason is listed among the paths: its message ends
+            # in the infeasibility hint, which `_diagnose` chooses itself
+            why = getattr(err, "reason", None) or "solver failure"
+            cg_failure = f"failed ({why})"
             _log.info("lam=%.6g: constraint generation failed (%s); "
                       "re-solved by the monolithic LMIs", lam, err)
     lifted = _lifted_flags(joints, structure)
