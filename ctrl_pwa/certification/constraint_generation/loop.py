@@ -93,8 +93,9 @@ logger = logging.getLogger(__package__)
 #: 6.3 s against 1.8 / 5.8 / 26.2 / 63.7 / 90.3 s monolithic (picos) on
 #: Case 1, Case 2 and PVTOL with 6, 8, 10 cells (3-10 pairs), bounds
 #: within 1.8e-5 relative; at a fixed lambda it is faster at 3-20 pairs
-#: too, and picos is out of reach at 50 modes x 8 states (docs/solvers.md).  Per-pair M
-#: and per-pair rates are monolithic at every size.
+#: too, and picos is out of reach at 50 modes x 8 states
+#: (docs/solvers.md).  Per-pair M and per-pair rates are monolithic at
+#: every size.
 AUTO_MIN_PAIRS = 40
 
 #: Outside pairs are accepted when their (L1), (L3) eigenvalue margins are
