@@ -148,7 +148,7 @@ def _bound_pair(nm, n, seed, cond):
     return joints, out
 
 
-def test_arrangement_certificate_with_fewer_rows_same_bound():
+def test_arrangement_certificate_with_fewer_rows_costs_little():
     joints, out = _bound_pair(24, 5, 3, 30.0)
     full, _ = out[False]
     red, info = out[True]
@@ -172,13 +172,21 @@ def test_arrangement_certificate_with_fewer_rows_same_bound():
                 slack = implied_by_dual(E, f, k)
                 assert slack is not None and slack >= 0
     assert dropped > 0
-    # the same problem up to the products of the implied rows in the
-    # S-procedure: the objectives and the proven bounds agree to the
-    # loop's tolerance (CG_OBJECTIVE_RTOL = 1e-5 of its master's optimum).
-    # Measured: objective 2e-9 apart, bound 1.5e-6 (the Clarabel master
-    # on the same rows gives a bound 2e-5 from the interior-point one)
-    assert objective(red) == pytest.approx(objective(full), rel=1e-5)
-    assert red.bound == pytest.approx(full.bound, rel=1e-5)
+    # the reduced problem is the full one with the implied rows'
+    # multipliers held at zero: a restriction, so its optimum is never
+    # below the full one's (up to the loop's tolerance, CG_OBJECTIVE_RTOL
+    # = 1e-5 of its master's optimum)
+    assert objective(red) >= objective(full) * (1 - 1e-5)
+    # what it costs is the products of the implied rows in the
+    # S-procedure (tightness, never soundness).  On the arrangement
+    # generator of stop 29 it was 2e-9; on this instance of the exact-cell
+    # generator (stop 30) it is 8.6e-4 in the objective and 2.8e-4 in the
+    # bound (objective 1.20535 against 1.20431; the Clarabel master on the
+    # same rows gives the same two numbers, so it is the rows, not
+    # block_sdp).  The test holds that cost to 1e-3: a reduction that
+    # dropped rows the S-procedure needs would cost more
+    assert objective(red) <= objective(full) * (1 + 1e-3)
+    assert full.bound * (1 - 1e-5) <= red.bound <= full.bound * (1 + 1e-3)
 
 
 @pytest.mark.parametrize("which", ["case1", "case2"])
@@ -187,9 +195,8 @@ def test_paper_cases_unchanged_bit_for_bit(which):
     asim = cp.ApproximateSimulation(case.concrete, case.abstraction,
                                     K=case.K, L=case.L)
     joints = [asim.joint(*p) for p in asim.pairs]
-    # the paper path (monolithic, few pairs) does not use the reduction;
-    # constraint generation on the paper cases: the same numbers with and
-    # without it (Case 1 is a cone; Case 2's implied rows are those of
+    # constraint generation (certify's default path since stop 30) on
+    # the paper cases: the same numbers with and without the reduction (Case 1 is a cone; Case 2's implied rows are those of
     # cells whose kept rows would have one sign, which keep every row)
     certs = {}
     for reduce in (False, True):

@@ -174,8 +174,9 @@ def cell_rows(joints):
     S-procedure keeps them all).  One batch of LPs for the joint systems
     not seen before; cached per joint system, so the lambda search
     computes them once.  A hyperplane arrangement repeats every hyperplane
-    in every cell: 12 rows per cell, 5.9 of them needed on average (200
-    cells in R^12, tests/family_modes.py)."""
+    in every cell: 12 rows per cell, 5.9 of them needed on average on
+    the sampled arrangement cells of stop 29 (200 cells in R^12,
+    tests/family_modes.py)."""
     rtol = get_default("polyhedron.redundancy_rtol")
     out, need = {}, []
     for p, J in joints.items():
