@@ -524,3 +524,33 @@ def test_cover_changes_to_the_comparison_bound_from_t0():
             # the run in (1, 0) has the smaller d_p; the cover holds for
             # the runs that stay in (2, 1) too (measured 0.73 above)
             assert np.max(t0 - own) > 0.5
+
+
+def test_a_window_that_ends_unvouched_taints_what_follows(case2_reach,
+                                                          monkeypatch):
+    # A window that ends on supports no cover vouched for hands on a box
+    # that is no bound (the tube went on along the nominal pairs): the
+    # exact stretch that starts from it must not be flagged sound.  No
+    # instance at hand ends a window that way, so the window is replaced by
+    # one step that ends unvouched; before the guard, the stretch after it
+    # came out sound.
+    import ctrl_pwa.hierarchy.reach as reach_mod
+    case, asim, _ = case2_reach
+    exits = []
+
+    def one_step_window(run, kw, entry, out, *args):
+        k = kw + 1
+        out["inwin"][kw], out["sound"][kw] = True, False
+        out["tube"][kw] = 1e3
+        out["support"][k] = False
+        exits.append(float(run.grid[k]))
+        return k, entry, dict(t0=run.grid[kw], t1=run.grid[k], pairs=[],
+                              reason="one step, unvouched")
+
+    monkeypatch.setattr(reach_mod, "cover_window", one_step_window)
+    rb = asim.reach_bound(6.0, case.x1_0, case.x2_0, case.ubar,
+                          covers=("mismatch",))
+    assert exits and exits[0] < 6.0
+    after = rb.time > exits[0] + 1e-12
+    assert after.any() and not np.any(rb.sound[after])
+    assert np.all(rb.sound[rb.time < exits[0] - 0.1])

@@ -184,6 +184,7 @@ def reach_bound(asim, T, x1_0, x2_0, ubar, *, dt=None, n_dirs=64,
                reach=np.ones((K, len(run.pairs)), bool))
     tb_win = tb if "trajectory" in covers else None
     start = entry
+    taint = None
     windows = []
     t_tube = t_win = t_poly = 0.0
     k = 0
@@ -198,6 +199,7 @@ def reach_bound(asim, T, x1_0, x2_0, ubar, *, dt=None, n_dirs=64,
         k, entry, win = cover_window(run, kend, box, out, use_mismatch,
                                      tb_win, cert, max_steps)
         t_win += _time.perf_counter() - ts
+        handed = False
         if use_poly:
             ts = _time.perf_counter()
             kz, ez = polytope_window(run, kend, run.directions([c0]),
@@ -206,10 +208,18 @@ def reach_bound(asim, T, x1_0, x2_0, ubar, *, dt=None, n_dirs=64,
             if ez is not None:
                 # the polytope cover hands back to the exact tube: the
                 # tube restarts from its enclosure (Lemma R9)
-                k, entry = kz, ez
+                k, entry, handed = kz, ez, True
                 win["t1"] = run.grid[kz]
                 out["inwin"][kz:] = False
+        if k < K and not handed and not out["support"][k] and taint is None:
+            # the window ended on supports no cover vouched for (the tube
+            # went on along the nominal pairs, unsound): the box it hands
+            # on, and every stretch that starts from it, is no bound
+            taint = k
         windows.append(win)
+    if taint is not None:
+        out["sound"][taint:] = False
+        out["support"][taint:] = False
     ts = _time.perf_counter()
     if tb is not None and "trajectory_t0" in covers:
         # the comparison bound from t = 0 over the pairs the tube and the
