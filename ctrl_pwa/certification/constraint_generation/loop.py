@@ -86,16 +86,10 @@ logger = logging.getLogger(__package__)
 #: ``certify(method="auto")`` with the common structure uses constraint
 #: generation (block_sdp master) at every size unless the user names a
 #: ``backend=`` or ``solver=``; from this many pairs on it does so even
-#: then (a count).  Below it a named backend or solver is honoured: the
-#: monolithic LMIs of that backend, the cross-check path (docs/solvers.md).
-#: Measured with benchmarks/bench_small_models.py (CPU, lambda search
-#: included, one process): constraint generation 1.4 / 3.1 / 4.7 / 5.1 /
-#: 6.3 s against 1.8 / 5.8 / 26.2 / 63.7 / 90.3 s monolithic (picos) on
-#: Case 1, Case 2 and PVTOL with 6, 8, 10 cells (3-10 pairs), bounds
-#: within 1.8e-5 relative; at a fixed lambda it is faster at 3-20 pairs
-#: too, and picos is out of reach at 50 modes x 8 states
-#: (docs/solvers.md).  Per-pair M and per-pair rates are monolithic at
-#: every size.
+#: then (a count).  Below it a named backend or solver gets the monolithic
+#: LMIs of that backend, the cross-check path.  The measurements that
+#: chose this are in docs/solvers.md.  Per-pair M and per-pair rates are
+#: monolithic at every size.
 AUTO_MIN_PAIRS = 40
 
 #: Outside pairs are accepted when their (L1), (L3) eigenvalue margins are
