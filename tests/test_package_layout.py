@@ -110,6 +110,11 @@ ADDED = {
     "GAIN_FACTORS", "smallest_feasible_factor",
     # issue 23 (scale): the joint systems of many pairs at once
     "joint_systems",
+    # issue 23 (scale): the pair regions of many pairs at once
+    "pair_regions",
+    # issue 22 (reach): the window covers reach_bound uses unasked (the
+    # polytope cover is asked for by name)
+    "DEFAULT_COVERS",
 }
 
 #: The METHODS decision (module docstring).

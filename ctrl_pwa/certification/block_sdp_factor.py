@@ -42,7 +42,8 @@ import scipy.linalg as sla
 from .sdp_linalg import (ARROW_MIN_LOCALS, ArrowFactor, ScaledFactor,
                          dense_factor, unit_scale)
 
-__all__ = ["regularised_factor"]
+# Internal to block_sdp (reached by module path, as sdp_linalg).
+__all__ = []
 
 #: Relative diagonal shifts tried when H itself is not positive definite
 #: to rounding (ratios of diag(H); the smallest that factors is used).

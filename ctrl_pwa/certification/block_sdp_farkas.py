@@ -67,7 +67,9 @@ import numpy as np
 from .proof_psd import prove_psd
 from .proof_rounding import gamma_bound, up_float
 
-__all__ = ["FarkasVerdict", "prove_infeasible", "farkas_candidate"]
+# Internal to the block_sdp master (reached by module path, as sdp_linalg):
+# the names without an underscore are used by constraint_generation.masters.
+__all__ = []
 
 
 class FarkasVerdict:

@@ -10,7 +10,8 @@ from .falsification import (FalsificationResult, falsify,
                             FALSIFY_METHODS, reach_starts)
 from .planning import Plan, plan
 from .reach import (ReachBound, ReachWindow, reach_bound, covering_directions,
-                    COVERS, ReachMargins, reach_margins, reach_guarantee)
+                    COVERS, DEFAULT_COVERS, ReachMargins, reach_margins,
+                    reach_guarantee)
 from .approx import ApproximateSimulation, ApproximateSimulationResponse
 
 __all__ = ["FalsificationResult", "falsify",
@@ -18,5 +19,6 @@ __all__ = ["FalsificationResult", "falsify",
            "plot_falsification", "FALSIFY_METHODS", "reach_starts", "Plan",
            "plan",
            "ReachBound", "ReachWindow", "reach_bound", "covering_directions",
-           "COVERS", "ReachMargins", "reach_margins", "reach_guarantee",
+           "COVERS", "DEFAULT_COVERS", "ReachMargins", "reach_margins",
+           "reach_guarantee",
            "ApproximateSimulation", "ApproximateSimulationResponse"]
