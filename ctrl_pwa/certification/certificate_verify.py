@@ -298,6 +298,17 @@ def _side_checks(self, p, rtol):
                       maxabs(W[aff, :]), maxabs(W[:, aff]))
             rows.append(LMICheck(p, "affine rows", -bad, 1.0, -bad,
                                  bad == 0.0))
+    mats, Mb, unit = _pair_lmi_data(self, J, p, lifted)
+    U = 0.5 * (U + U.T)
+    W = 0.5 * (W + W.T)
+    return rows, (mats, Mb, unit, U, W)
+
+
+def _pair_lmi_data(self, J, p, lifted):
+    """(the LMI matrices of pair p at its rate, its symmetrised Mbar, the
+    unit floor of the scales), both in the balanced coordinates when the
+    certificate carries a balance; one home for the per-pair and the
+    stacked side checks."""
     lam_p = (float(self.lam) if self.pair_lam is None
              else float(self.pair_lam[p]))
     mats = lmi_matrices(J, lam_p, lifted)
@@ -313,9 +324,7 @@ def _side_checks(self, p, rtol):
         mats = balanced_matrices(mats, T)
         Mb = Mb * tb[:, None] * tb[None, :]
         unit = float(np.min(tb)) ** 2
-    U = 0.5 * (U + U.T)
-    W = 0.5 * (W + W.T)
-    return rows, (mats, Mb, unit, U, W)
+    return mats, Mb, unit
 
 
 def _side_checks_stacked(self, pairs, rtol):
@@ -376,18 +385,7 @@ def _side_checks_stacked(self, pairs, rtol):
                       float(absW[k][r, :].max()), float(absW[k][:, r].max()))
             rows.append(LMICheck(p, "affine rows", -bad, 1.0, -bad,
                                  bad == 0.0))
-        lam_p = (float(self.lam) if self.pair_lam is None
-                 else float(self.pair_lam[p]))
-        mats = lmi_matrices(Js[k], lam_p, lifted)
-        Mb = self.Mbar(p)
-        Mb = 0.5 * (Mb + Mb.T)
-        unit = 1.0
-        if self.balance is not None:            # congruence by Tb
-            T = np.asarray(self.balance, dtype=float)
-            tb = np.append(T, 1.0) if lifted else T
-            mats = balanced_matrices(mats, T)
-            Mb = Mb * tb[:, None] * tb[None, :]
-            unit = float(np.min(tb)) ** 2
+        mats, Mb, unit = _pair_lmi_data(self, Js[k], p, lifted)
         Uk, Wk = U[k], W[k]
         out.append((rows, (mats, Mb, unit, 0.5 * (Uk + Uk.T),
                            0.5 * (Wk + Wk.T))))
