@@ -57,7 +57,10 @@ def test_asim_save_load_verify_identical(case1_asim, tmp_path):
     vers = doc["content"]["versions"]
     assert vers["ctrl_pwa"] == cp.__version__
     assert vers["solver"]["name"] == asim.certificate.solver
-    assert vers["solver"]["version"]           # cvxopt's version string
+    # the default path's master is ctrl_pwa's own block_sdp: its version is
+    # the package's (a solver from a distribution gives that one's)
+    assert asim.certificate.solver == "block_sdp"
+    assert vers["solver"]["version"] == cp.__version__
     back = cp.load(path)
     assert isinstance(back, cp.ApproximateSimulation)
     assert back.pairs == asim.pairs

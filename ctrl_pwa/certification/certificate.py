@@ -108,8 +108,11 @@ class Certificate:
     structure : str
         "common" or "per_pair".
     solver : str
-        The solver's name, as the backend spells it ("cvxopt" for picos,
-        "CLARABEL" for cvxpy).
+        The solver that solved the last problem, as the backend spells it
+        ("cvxopt" for picos, "CLARABEL" for cvxpy), or "block_sdp" when
+        constraint generation's own interior-point master did (certify's
+        default path; ``backend`` then names the layer of its Clarabel
+        fallback, "cvxpy").
     status : str
         The solver's claimed status (informative only; never trusted).
     solve_time : float

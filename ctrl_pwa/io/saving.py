@@ -149,7 +149,10 @@ def _versions(cert=None):
         solver = str(cert.solver)
         out["backend"] = {"name": cert.backend,
                           "version": _version(cert.backend)}
-        out["solver"] = {"name": solver, "version": _version(solver.lower())}
+        # block_sdp is ctrl_pwa's own interior-point master
+        out["solver"] = {"name": solver,
+                         "version": (__version__ if solver == "block_sdp"
+                                     else _version(solver.lower()))}
     return out
 
 

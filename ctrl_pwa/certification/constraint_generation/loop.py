@@ -536,9 +536,11 @@ def certify_constraint_generation(joints, lam, *, solver=None, ubar_sup=1.0,
                         kinds["objective"], worst, sec, status)
             info["rounds"] = rnd
             if not viol and not viol1 and not violT:
+                # the solver that solved this master, as the status says
+                used = "block_sdp" if active == "ipm" else solver
                 cert = _assemble(joints, pds, groups, reps, work, vals,
                                  outside_W, M, m, lam, lifted, form, status,
-                                 solver, ubar_sup, x2_sup, margin,
+                                 used, ubar_sup, x2_sup, margin,
                                  time.perf_counter() - t_start, rnd,
                                  balance)
                 rep = cert.verify(rtol=verify_rtol, raise_on_failure=False)
